@@ -1,0 +1,67 @@
+"""Helpers shared by subcommands: the ``--seed``/``--json`` contract and progress."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any, TypeVar
+
+import numpy as np
+
+__all__ = ["add_common", "emit", "to_jsonable", "progress"]
+
+T = TypeVar("T")
+
+
+def add_common(parser: argparse.ArgumentParser, *, seed: int = 0) -> None:
+    """Add ``--seed`` and ``--json`` (required on every demo, evaluate and bench command)."""
+    parser.add_argument("--seed", type=int, default=seed, help=f"random seed (default {seed})")
+    parser.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+
+
+def to_jsonable(value: Any) -> Any:
+    """Convert numpy scalars/arrays and tuples; non-finite floats become ``null``."""
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        f = float(value)
+        return f if math.isfinite(f) else None
+    return value
+
+
+def emit(args: argparse.Namespace, result: dict[str, Any], human: Callable[[dict[str, Any]], str] | None = None) -> None:
+    """Print ``result``: one sorted JSON object with ``--json`` (byte-identical for the same
+    inputs), otherwise ``human(result)`` or an indented listing."""
+    data = to_jsonable(result)
+    if getattr(args, "json", False):
+        sys.stdout.write(json.dumps(data, sort_keys=True) + "\n")
+    elif human is not None:
+        sys.stdout.write(human(data).rstrip("\n") + "\n")
+    else:
+        sys.stdout.write(json.dumps(data, sort_keys=True, indent=2) + "\n")
+    sys.stdout.flush()
+
+
+def progress(items: Iterable[T], total: int, label: str, *, enabled: bool = True) -> Iterator[T]:
+    """Yield ``items``, drawing a one-line progress bar on stderr (only on a terminal)."""
+    show = enabled and sys.stderr.isatty()
+    step = max(1, total // 50)
+    for i, item in enumerate(items, 1):
+        if show and (i % step == 0 or i == total):
+            filled = int(30 * i / max(total, 1))
+            sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (30 - filled)}] {i}/{total}")
+            sys.stderr.flush()
+        yield item
+    if show:
+        sys.stderr.write("\n")

@@ -1,0 +1,222 @@
+"""Backends by URL: a lazy table of ``(module, class)`` strings plus the
+``handctl.backends`` entry-point group.
+
+A URL picks a backend the way pyserial's ``serial_for_url`` does::
+
+    sim://emg?channels=2&seed=3            # in-process fake, chosen by host
+    robolimb+can://pcan/PCAN_USBBUS1       # real hardware, chosen by scheme
+    vl6180x+i2c:///dev/i2c-1?mux=0x70
+
+The table key is ``scheme://host`` for fakes (``sim://emg``) and the bare scheme for
+everything else. No backend module is imported until that backend is chosen, so a
+missing optional dependency only matters to the user who needs it, and then raises
+:class:`~handctl.errors.BackendUnavailableError` naming the extra to install.
+
+Third-party backends register an entry point in the ``handctl.backends`` group whose
+name is the table key and whose value is ``"package.module:Class"``. The class needs
+class attributes ``interface`` (``"Hand"``, ``"EMGChannel"``...), ``url_form`` and
+``description``, and a ``from_url(url, **kwargs)`` classmethod (see
+:func:`config_from_url`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+import importlib.util
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+from urllib.parse import parse_qsl, unquote, urlsplit
+
+from pydantic import ValidationError
+
+from .config import BackendConfig, format_validation_error
+from .errors import BackendUnavailableError, ConfigError
+from .interfaces import INTERFACES
+
+__all__ = [
+    "BackendSpec",
+    "BackendURL",
+    "BUILTIN_BACKENDS",
+    "parse_url",
+    "backends",
+    "find_backend",
+    "open_device",
+    "config_from_url",
+]
+
+ENTRY_POINT_GROUP = "handctl.backends"
+_C = TypeVar("_C", bound=BackendConfig)
+
+
+@dataclass(frozen=True)
+class BackendSpec:
+    """One row of the backend table.
+
+    :ivar key: ``"sim://emg"`` or ``"robolimb+can"``.
+    :ivar interface: name of the interface the backend implements.
+    :ivar target: ``"module:Class"``, imported only when the backend is opened.
+    :ivar url_form: the URL with its options, quoted in errors and ``handctl devices``.
+    :ivar requires: import names of optional dependencies (checked without importing).
+    :ivar extra: the ``handctl[...]`` extra that provides ``requires``.
+    """
+
+    key: str
+    interface: str
+    target: str
+    url_form: str
+    description: str
+    requires: tuple[str, ...] = ()
+    extra: str | None = None
+    source: str = "builtin"
+
+    def missing(self) -> list[str]:
+        """Optional dependencies of this backend that are not installed."""
+        return [name for name in self.requires if importlib.util.find_spec(name) is None]
+
+    @property
+    def available(self) -> bool:
+        return not self.missing()
+
+    def load(self) -> type:
+        """Import and return the backend class.
+
+        :raises BackendUnavailableError: when an optional dependency is missing.
+        """
+        missing = self.missing()
+        if missing:
+            hint = f"pip install 'handctl[{self.extra}]'" if self.extra else f"pip install {' '.join(missing)}"
+            raise BackendUnavailableError(
+                f"backend {self.key} needs {', '.join(missing)}, which is not installed: {hint}",
+                extra=self.extra,
+                name=missing[0],
+            )
+        module_name, _, class_name = self.target.partition(":")
+        module = importlib.import_module(module_name)
+        return getattr(module, class_name)  # type: ignore[no-any-return]
+
+
+@dataclass(frozen=True)
+class BackendURL:
+    """A parsed backend URL. ``query`` holds each option once (repeats are rejected)."""
+
+    raw: str
+    scheme: str
+    host: str
+    path: str
+    query: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def key(self) -> str:
+        return f"{self.scheme}://{self.host}" if self.host else self.scheme
+
+
+def parse_url(url: str) -> BackendURL:
+    """Split a backend URL.
+
+    :raises ConfigError: for a URL without a scheme or with a repeated option.
+    """
+    if not isinstance(url, str) or "://" not in url:
+        raise ConfigError(f"expected a backend URL like 'sim://hand' or 'robolimb+can://pcan/PCAN_USBBUS1', got {url!r}")
+    parts = urlsplit(url)
+    query: dict[str, str] = {}
+    for name, value in parse_qsl(parts.query, keep_blank_values=True, strict_parsing=False):
+        if name in query:
+            raise ConfigError(f"option {name!r} is given twice in {url!r}")
+        query[name] = value
+    return BackendURL(url, parts.scheme.lower(), parts.netloc, unquote(parts.path), query)
+
+
+BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
+    BackendSpec("sim://hand", "Hand", "handctl.sim.hand:SimHand",
+                "sim://hand?seed=0&watchdog_s=0.5",
+                "fake 6-digit velocity-mode hand (Robo-Limb digit layout) on the SimWorld"),
+    BackendSpec("sim://emg", "EMGChannel", "handctl.sim.emg:SimEMG",
+                "sim://emg?channels=1&sample_rate_hz=1000&seed=0",
+                "fake surface EMG driven by the SimWorld subject's contractions"),
+    BackendSpec("sim://fsr", "FSRBand", "handctl.sim.fsr:SimFSRBand",
+                "sim://fsr?sample_rate_hz=1000&seed=0",
+                "fake FSR bands (8 near the elbow, 4 near the wrist) driven by the SimWorld subject"),
+    BackendSpec("sim://proximity", "ProximityArray", "handctl.sim.proximity:SimProximityArray",
+                "sim://proximity?sensors=16&period_s=0.01&seed=0",
+                "fake proximity array seeing the SimWorld hand close around an object"),
+    BackendSpec("sim://pose", "PoseTracker", "handctl.sim.pose:SimPoseTracker",
+                "sim://pose?rate_hz=200&seed=0",
+                "fake wrist pose tracker following the SimWorld wrist, with noise and drift"),
+    BackendSpec("sim://camera", "Camera", "handctl.sim.camera:SimCamera",
+                "sim://camera?width=320&height=240&fps=30&seed=0",
+                "fake camera rendering the SimWorld's camera scene"),
+)
+
+
+def _entry_point_specs() -> list[BackendSpec]:
+    specs = []
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        # The class is only imported when listed or opened; a broken plug-in must not
+        # break handctl for everyone, so failures here surface only for that backend.
+        try:
+            cls = ep.load()
+            specs.append(BackendSpec(ep.name, str(cls.interface), ep.value, str(cls.url_form),
+                                     str(getattr(cls, "description", "")), source=ep.dist.name if ep.dist else "entry point"))
+        except Exception as exc:  # noqa: BLE001 - report, do not crash the listing
+            specs.append(BackendSpec(ep.name, "?", ep.value, ep.name + "://", f"failed to load: {exc}", source="entry point"))
+    return specs
+
+
+def backends() -> list[BackendSpec]:
+    """Every backend: the built-in table, then registered entry points."""
+    return list(BUILTIN_BACKENDS) + _entry_point_specs()
+
+
+def find_backend(url: BackendURL) -> BackendSpec:
+    """The table row for ``url``.
+
+    :raises ConfigError: naming the known URL forms.
+    """
+    table = {spec.key: spec for spec in BUILTIN_BACKENDS}
+    for key in (url.key, url.scheme):
+        if key in table:
+            return table[key]
+    for spec in _entry_point_specs():
+        if spec.key in (url.key, url.scheme):
+            return spec
+    known = ", ".join(sorted(s.url_form.split("?")[0] for s in backends()))
+    raise ConfigError(f"no backend for {url.raw!r}; known forms: {known}")
+
+
+def config_from_url(config_cls: type[_C], url: BackendURL, url_form: str, **fixed: Any) -> _C:
+    """Validate ``url.query`` (plus ``fixed`` fields taken from host/path) into ``config_cls``.
+
+    :raises ConfigError: quoting ``url_form`` and naming the bad or unknown option.
+    """
+    data: dict[str, Any] = dict(url.query)
+    overlap = set(data) & set(fixed)
+    if overlap:
+        raise ConfigError(f"{url.raw!r}: {sorted(overlap)} come from the URL path, not the query; expected {url_form}")
+    data.update(fixed)
+    try:
+        return config_cls.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(f"{url.raw!r}: {format_validation_error(exc)}; expected {url_form}") from exc
+
+
+def open_device(url: str, *, interface: str | None = None, do_not_open: bool = False, **kwargs: Any) -> Any:
+    """Create the backend for ``url`` and (unless ``do_not_open``) open it.
+
+    :param interface: when given, the backend must implement this interface.
+    :param kwargs: passed to the backend (``clock=``, ``world=`` for fakes, ``bus=``...).
+    :raises ConfigError: unknown scheme, bad option, or wrong interface.
+    :raises BackendUnavailableError: an optional dependency is missing.
+    """
+    parsed = parse_url(url)
+    spec = find_backend(parsed)
+    if interface is not None and spec.interface != interface:
+        raise ConfigError(f"{parsed.raw!r} is a {spec.interface} backend, not a {interface}")
+    if interface is not None and interface not in INTERFACES:
+        raise ConfigError(f"unknown interface {interface!r}; expected one of {sorted(INTERFACES)}")
+    cls = spec.load()
+    device = cls.from_url(parsed, **kwargs)
+    if not do_not_open:
+        device.open()
+    return device
