@@ -24,10 +24,14 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.devices",
     "handctl.cli.demo",
     "handctl.cli.bench",
+    "handctl.cli.grips",
+    "handctl.cli.preshape",
+    "handctl.cli.vision",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
     "handctl.cli.demo_controller",
+    "handctl.cli.demo_preshape",
 )
 #: ``handctl bench NAME``: module names, each with register(bench_subparsers)
 BENCHES: tuple[str, ...] = (

@@ -1,0 +1,93 @@
+"""``handctl preshape evaluate-transitions``: Experiment III (pre-shape transitions) replayed.
+
+Runs a seeded sequence of transitions between the nine Table 3.1 grips with each
+strategy on a fresh hand (``sim://hand`` by default; any velocity-mode hand URL, e.g.
+``sim://robolimb``) and reports the mean pre-shape time per strategy, the reductions
+between them and the share of transitions that ended within tolerance.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from typing import Any
+
+from .common import add_common, emit
+
+__all__ = ["register", "evaluate"]
+
+log = logging.getLogger(__name__)
+THESIS = {"preprocessed_vs_open_first": 0.5258, "closed_loop_vs_open_first": 0.7164, "closed_loop_vs_preprocessed": 0.402}
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("preshape", help="grip pre-shape transitions")
+    cmds = p.add_subparsers(dest="preshape_command", metavar="COMMAND", required=True)
+    e = cmds.add_parser("evaluate-transitions", help="Experiment III: time and accuracy of the three strategies")
+    add_common(e, seed=0)
+    e.add_argument("--strategy", default="all", choices=["all", "open_first", "preprocessed", "closed_loop"])
+    e.add_argument("--transitions", type=int, default=900, help="transitions per strategy (default 900)")
+    e.add_argument("--tolerance", type=float, default=0.05, help="closure error of a correct transition (default 0.05)")
+    e.add_argument("--hand", default="sim://hand", help="hand URL (default sim://hand)")
+    e.set_defaults(func=_main)
+
+
+def _open(url: str, seed: int) -> tuple[Any, Any]:
+    import handctl
+    from handctl.clock import WallClock
+
+    if url.startswith("sim://"):
+        from handctl.sim import SimWorld
+
+        world = SimWorld(seed=seed)
+        return handctl.open_hand(url, world=world), world.clock
+    return handctl.open_hand(url), WallClock()
+
+
+def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance: float = 0.05,
+             hand_url: str = "sim://hand") -> dict[str, Any]:
+    """Run the evaluation; returns the JSON-ready result."""
+    from handctl.grips import load_library
+    from handctl.grips.evaluation import grip_sequence, reductions, run_transitions
+    from handctl.grips.transitions import STRATEGIES, make_strategy
+
+    if transitions < 1:
+        raise SystemExit("--transitions must be >= 1")
+    grips = load_library().with_objects()
+    sequence = grip_sequence(grips, transitions, seed)
+    names = list(STRATEGIES) if strategy == "all" else [strategy]
+    results = {}
+    truth_source = "reported"
+    for name in names:
+        hand, clock = _open(hand_url, seed)
+        try:
+            hand.enable()
+            truth = getattr(hand, "closure", None)
+            truth_source = "simulated truth" if callable(truth) else "reported closure"
+            results[name] = run_transitions(hand, clock, make_strategy(name), sequence, tolerance=tolerance,
+                                            truth=truth if callable(truth) else None)
+        finally:
+            hand.close()
+        log.info("%s: mean %.3f s", name, results[name].mean_preshape_s)
+    return {
+        "experiment": "III part I: transitions between pre-shapes, no grasping",
+        "hand": hand_url, "seed": seed, "transitions": transitions, "tolerance": tolerance,
+        "grips": [g.name for g in grips], "judged_on": truth_source,
+        "strategies": {n: r.summary() for n, r in results.items()},
+        "reduction": reductions(results),
+        "thesis": {"reduction": THESIS, "correct_fraction_closed_loop": 1.0},
+    }
+
+
+def _text(r: dict[str, Any]) -> str:
+    lines = [f"pre-shape transitions on {r['hand']}, {r['transitions']} per strategy, seed {r['seed']}"]
+    for name, s in r["strategies"].items():
+        lines.append(f"  {name:13s} mean {s['mean_preshape_s']:.3f} s   correct {100 * s['correct_fraction']:.1f} %")
+    for k, v in r["reduction"].items():
+        lines.append(f"  reduction {k}: {100 * v:.1f} % (thesis {100 * r['thesis']['reduction'][k]:.1f} %)")
+    return "\n".join(lines)
+
+
+def _main(args: argparse.Namespace) -> int:
+    emit(args, evaluate(args.seed, args.transitions, args.strategy, args.tolerance, args.hand), _text)
+    return 0

@@ -1,0 +1,8 @@
+<?xml version="1.0" encoding="utf-8"?>
+<Pregrasp version="1" name="cylindrical open">
+  <Digit1 iState="2" iVelocity="297" iStartTime="0" iSendTime="891"/>
+  <Digit2 iState="2" iVelocity="297" iStartTime="0" iSendTime="1200"/>
+  <Digit3 iState="2" iVelocity="297" iStartTime="0" iSendTime="1248"/>
+  <Digit4 iState="2" iVelocity="297" iStartTime="0" iSendTime="1080"/>
+  <Digit5 iState="2" iVelocity="297" iStartTime="0" iSendTime="1080"/>
+</Pregrasp>

@@ -1,0 +1,5 @@
+<?xml version="1.0" encoding="utf-8"?>
+<Pregrasp version="1" name="cylindrical preshape">
+  <Digit1 iState="1" iVelocity="297" iStartTime="0" iSendTime="99"/>
+  <Digit6 iState="1" iVelocity="297" iStartTime="0" iSendTime="1296"/>
+</Pregrasp>
