@@ -237,5 +237,5 @@ class GripExecutor:
         self._finished_s = self.clock.now()
         try:
             self.hand.stop()
-        except Exception as stop_exc:  # noqa: BLE001 - the original error matters more
+        except Exception as stop_exc:
             log.error("could not stop the hand after %s: %s", self._error, stop_exc)

@@ -101,7 +101,7 @@ class GripStep(BaseModel):
             by_digit.setdefault(c.digit, []).append(c)
         for digit, cmds in by_digit.items():
             cmds = sorted(cmds, key=lambda c: c.start_ms)
-            for a, b in zip(cmds, cmds[1:]):
+            for a, b in zip(cmds, cmds[1:], strict=False):
                 if b.start_ms < a.end_ms:
                     raise ValueError(f"Digit{digit} commands overlap: one starts at {b.start_ms} ms "
                                      f"before the previous ends at {a.end_ms} ms")

@@ -56,6 +56,9 @@ class _Base:
         self.travel = travel or DigitTravel()
         self.velocity, self.extreme_margin, self.gap_s = float(velocity), float(extreme_margin), float(gap_s)
 
+    def plan(self, grip: Grip, state: HandState) -> MotionPlan:
+        raise NotImplementedError
+
     def _extreme(self, digit: str, motion: DigitMotion, start_s: float = 0.0, fraction: float = 1.0) -> TimedCommand:
         seconds = self.extreme_margin * fraction * self.travel.full_s(digit, motion, self.velocity)
         return TimedCommand(digit, motion, self.velocity, start_s, seconds)

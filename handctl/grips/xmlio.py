@@ -90,7 +90,7 @@ class _Handler(xml.sax.handler.ContentHandler):
         self.children: list[tuple[str, int, dict[str, str]]] = []
         self._locator: Any = None
 
-    def setDocumentLocator(self, locator: Any) -> None:  # noqa: N802 - SAX API
+    def setDocumentLocator(self, locator: Any) -> None:
         self._locator = locator
 
     def line(self) -> int | None:
@@ -99,7 +99,7 @@ class _Handler(xml.sax.handler.ContentHandler):
     def fail(self, message: str, element: str | None = None, field: str | None = None) -> None:
         raise GripFileError(message, file=self.source, line=self.line(), element=element, field=field)
 
-    def startElement(self, name: str, attrs: Any) -> None:  # noqa: N802 - SAX API
+    def startElement(self, name: str, attrs: Any) -> None:
         values = {k: attrs.getValue(k) for k in attrs.getNames()}
         if self.depth == 0:
             if name != self.root_name:
@@ -111,7 +111,7 @@ class _Handler(xml.sax.handler.ContentHandler):
             self.fail("unexpected nested element", name)
         self.depth += 1
 
-    def endElement(self, name: str) -> None:  # noqa: N802 - SAX API
+    def endElement(self, name: str) -> None:
         self.depth -= 1
 
     def characters(self, content: str) -> None:
@@ -203,9 +203,11 @@ def parse_step(data: bytes | str, source: str = "<string>") -> GripStep:
                                 field=missing[0])
         values = {_ATTRS[a]: _int_attr(h, element, line, a, attrs[a]) for a in _ATTRS}
         try:
-            commands.append(DigitCommand(digit=digit, **values))
+            commands.append(DigitCommand.model_validate({"digit": digit, **values}))
         except ValidationError as exc:
             fld, msg = _pydantic_reason(exc)
+            if fld is None:  # a rule across fields: name the field the message is about
+                fld = next((f for f in _FIELDS if msg.startswith(f)), None)
             raise GripFileError(msg, file=source, line=line, element=element, field=_FIELDS.get(fld or "", fld)) from None
     try:
         return GripStep(commands=tuple(commands))

@@ -1,0 +1,120 @@
+"""The three transition strategies and the Experiment III evaluation."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from handctl.grips import GripExecutor, load_library, make_strategy
+from handctl.grips.evaluation import grip_sequence, open_hand_fully, reductions, run_transitions
+from handctl.grips.transitions import ClosedLoop, OpenFirst, Preprocessed, targets_of
+from handctl.types import DigitMotion
+
+LIB = load_library()
+
+
+def _state_after(hand, world, grip_name):
+    open_hand_fully(hand, world.clock)
+    GripExecutor(hand, world.clock).run(LIB[grip_name].preshape)
+    return hand.read()
+
+
+def test_open_first_opens_every_digit_before_the_preshape(hand, world):
+    state = _state_after(hand, world, "index_point")
+    plan = OpenFirst().plan(LIB["lateral"], state)
+    opens = [c for c in plan.commands if c.motion == DigitMotion.OPEN]
+    assert {c.digit for c in opens} == set(state.digits) and all(c.start_s == 0 for c in opens)
+    later = [c for c in plan.commands if c.motion == DigitMotion.CLOSE]
+    assert min(c.start_s for c in later) >= max(c.end_s for c in opens)
+
+
+def test_preprocessed_reopens_only_intermediate_digits(hand, world):
+    state = _state_after(hand, world, "index_point")
+    plan = Preprocessed().plan(LIB["lateral"], state)  # index 0.55 is the only intermediate target
+    per_digit = {}
+    for c in plan.commands:
+        per_digit.setdefault(c.digit, []).append(c.motion)
+    assert per_digit["index"] == [DigitMotion.OPEN, DigitMotion.CLOSE]
+    assert all(len(v) == 1 for d, v in per_digit.items() if d != "index")
+    assert per_digit["middle"] == [DigitMotion.CLOSE] and per_digit["thumb"] == [DigitMotion.OPEN]
+
+
+def test_closed_loop_moves_by_the_difference_only(hand, world):
+    state = _state_after(hand, world, "thumb_pinch_opened")  # thumb 0.5, rotator 1
+    plan = ClosedLoop().plan(LIB["thumb_pinch_closed"], state)  # thumb 0.5, rotator 1, middle/ring/little 1
+    assert {c.digit for c in plan.commands} == {"middle", "ring", "little"}
+    state_closed = hand.read()
+    again = ClosedLoop().plan(LIB["thumb_pinch_opened"], state_closed)
+    assert {c.digit for c in again.commands} == set()  # already there
+
+
+@pytest.mark.parametrize("strategy", ["open_first", "preprocessed", "closed_loop"])
+def test_every_strategy_reaches_every_target_from_every_grip(strategy, hand, world):
+    grips = LIB.with_objects()
+    seq = [g for a in grips for g in (a, grips[(grips.index(a) + 4) % len(grips)])]
+    result = run_transitions(hand, world.clock, make_strategy(strategy), seq, truth=hand.closure)
+    assert result.correct_fraction == 1.0
+    assert max(t.max_error for t in result.transitions) < 1e-6
+
+
+def test_closed_loop_judged_on_a_wrong_estimate_is_not_correct(hand, world):
+    """Closed loop is only as good as the estimate: a biased estimate misses the target."""
+
+    class BiasedEstimate:
+        def __init__(self, h):
+            self.h = h
+
+        def __getattr__(self, name):
+            return getattr(self.h, name)
+
+        def read(self, timeout=None):
+            s = self.h.read(timeout)
+            from handctl.types import HandState
+            return HandState(s.timestamp, s.digits, s.status, s.current_a, np.clip(s.closure + 0.2, 0, 1), enabled=True)
+
+    seq = grip_sequence(LIB.with_objects(), 18, seed=2)
+    result = run_transitions(BiasedEstimate(hand), world.clock, ClosedLoop(), seq, truth=hand.closure)
+    assert result.correct_fraction < 1.0
+
+
+def test_strategies_order_and_reductions(hand, world):
+    seq = grip_sequence(LIB.with_objects(), 45, seed=3)
+    results = {}
+    for name in ("open_first", "preprocessed", "closed_loop"):
+        results[name] = run_transitions(hand, world.clock, make_strategy(name), seq, truth=hand.closure)
+    means = [results[n].mean_preshape_s for n in ("open_first", "preprocessed", "closed_loop")]
+    assert means[0] > means[1] > means[2] > 0
+    red = reductions(results)
+    assert red["closed_loop_vs_open_first"] == pytest.approx(1 - means[2] / means[0])
+    assert set(red) == {"preprocessed_vs_open_first", "closed_loop_vs_open_first", "closed_loop_vs_preprocessed"}
+
+
+def test_sequence_is_balanced_without_repeats():
+    grips = LIB.with_objects()
+    seq = grip_sequence(grips, 90, seed=5)
+    names = [g.name for g in seq]
+    assert all(a != b for a, b in zip(names, names[1:], strict=False))
+    assert {names.count(g.name) for g in grips} == {10}
+    assert names == [g.name for g in grip_sequence(grips, 90, seed=5)]
+    assert names != [g.name for g in grip_sequence(grips, 90, seed=6)]
+
+
+def test_targets_are_the_preshape_from_open():
+    t = targets_of(LIB["lateral"])
+    assert t["middle"] == 1.0 and t["thumb"] == 0.0 and 0.5 < t["index"] < 0.6
+
+
+def test_evaluate_transitions_cli_json(capsys):
+    from handctl.cli import main
+
+    assert main(["preshape", "evaluate-transitions", "--transitions", "27", "--seed", "4", "--json"]) == 0
+    out = capsys.readouterr().out
+    data = json.loads(out)
+    assert set(data["strategies"]) == {"open_first", "preprocessed", "closed_loop"}
+    for s in data["strategies"].values():
+        assert 0 < s["mean_preshape_s"] < 5 and s["correct_fraction"] == 1.0
+    assert 0 < data["reduction"]["closed_loop_vs_open_first"] < 1
+    assert main(["preshape", "evaluate-transitions", "--transitions", "27", "--seed", "4", "--json"]) == 0
+    assert capsys.readouterr().out == out
