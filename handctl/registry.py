@@ -147,6 +147,10 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
     BackendSpec("sim://camera", "Camera", "handctl.sim.camera:SimCamera",
                 "sim://camera?width=320&height=240&fps=30&seed=0",
                 "fake camera rendering the SimWorld's camera scene"),
+    BackendSpec("opencv", "Camera", "handctl.drivers.opencv_camera:OpenCVCamera",
+                "opencv://0?width=640&height=480&fps=30",
+                "camera, video file or stream through OpenCV VideoCapture",
+                requires=("cv2",), extra="vision"),
 )
 
 

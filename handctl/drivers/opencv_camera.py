@@ -1,0 +1,100 @@
+"""``opencv://``: a camera (webcam, video file or stream) through OpenCV's ``VideoCapture``.
+
+URL forms::
+
+    opencv://0                          # camera index 0 (/dev/video0 on Linux)
+    opencv://0?width=640&height=480&fps=30
+    opencv:///dev/video2                # a device path
+    opencv:///home/me/approach.avi      # a recorded video (frames at the file's pace)
+
+``read()`` returns the newest frame as BGR uint8. OpenCV's ``read`` blocks inside the
+driver and cannot be interrupted, so ``timeout`` is checked after the call: a frame that
+took longer raises :class:`~handctl.errors.DeviceTimeoutError`, and a stream that ended or
+a camera that stopped delivering raises :class:`~handctl.errors.DeviceError`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from pydantic import Field
+
+from ..clock import Clock
+from ..config import BackendConfig
+from ..errors import ConfigError, DeviceError, DeviceNotFoundError, DeviceTimeoutError
+from ..lifecycle import SensorBase
+from ..registry import BackendURL, config_from_url
+from ..types import DeviceInfo, ImageFrame
+
+__all__ = ["OpenCVCamera", "OpenCVCameraConfig"]
+
+
+class OpenCVCameraConfig(BackendConfig):
+    source: str = Field(min_length=1, description="camera index, device path or video file")
+    width: int | None = Field(None, ge=16, le=8192, description="requested frame width, px")
+    height: int | None = Field(None, ge=16, le=8192, description="requested frame height, px")
+    fps: float | None = Field(None, gt=0, le=1000, description="requested frame rate")
+
+
+class OpenCVCamera(SensorBase[ImageFrame]):
+    """A :class:`~handctl.interfaces.Camera` over ``cv2.VideoCapture``."""
+
+    interface: ClassVar[str] = "Camera"
+    url_form: ClassVar[str] = "opencv://0?width=640&height=480&fps=30"
+    description: ClassVar[str] = "camera, video file or stream through OpenCV VideoCapture"
+
+    def __init__(self, config: OpenCVCameraConfig, *, clock: Clock | None = None) -> None:
+        super().__init__(clock=clock)
+        self.config = config
+        self._cap: Any = None
+        self._info = self._make_info(None, None, None)
+
+    @classmethod
+    def from_url(cls, url: BackendURL, *, clock: Clock | None = None) -> OpenCVCamera:
+        source = url.host or url.path
+        if not source:
+            raise ConfigError(f"{url.raw!r}: name a camera index or a path; expected {cls.url_form}")
+        return cls(config_from_url(OpenCVCameraConfig, url, cls.url_form, source=source), clock=clock)
+
+    def _make_info(self, w: int | None, h: int | None, fps: float | None) -> DeviceInfo:
+        return DeviceInfo(interface="Camera", backend="opencv://", model="OpenCV VideoCapture", channels=("b", "g", "r"),
+                          units="uint8", sample_rate_hz=fps, extra={"source": self.config.source, "width": w, "height": h})
+
+    def _open(self) -> None:
+        import cv2
+
+        src: int | str = int(self.config.source) if self.config.source.isdigit() else self.config.source
+        cap = cv2.VideoCapture(src)
+        if not cap.isOpened():
+            cap.release()
+            raise DeviceNotFoundError(f"opencv://{self.config.source}: cannot open this camera or file")
+        c = self.config
+        if c.width is not None:
+            cap.set(cv2.CAP_PROP_FRAME_WIDTH, c.width)
+        if c.height is not None:
+            cap.set(cv2.CAP_PROP_FRAME_HEIGHT, c.height)
+        if c.fps is not None:
+            cap.set(cv2.CAP_PROP_FPS, c.fps)
+        w, h = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        fps = float(cap.get(cv2.CAP_PROP_FPS)) or None
+        self._cap = cap
+        self._info = self._make_info(w or None, h or None, fps)
+
+    def _close(self) -> None:
+        if self._cap is not None:
+            try:
+                self._cap.release()
+            finally:
+                self._cap = None
+
+    def _read(self, timeout: float | None) -> ImageFrame:
+        t0 = self.clock.now()
+        ok, image = self._cap.read()
+        t1 = self.clock.now()
+        if not ok or image is None:
+            raise DeviceError(f"opencv://{self.config.source}: no frame (camera stopped or end of stream)")
+        if timeout is not None and t1 - t0 > timeout:
+            raise DeviceTimeoutError(f"opencv://{self.config.source}: frame took {t1 - t0:.3f} s (timeout {timeout:g} s)")
+        if image.ndim == 3 and image.shape[2] == 4:
+            image = image[:, :, :3]
+        return ImageFrame(timestamp=t1, image=image)

@@ -1,0 +1,195 @@
+"""A camera scene with QR-labelled objects, for the vision pre-grasp fakes.
+
+A QR label (version 1, 21 x 21 modules as in the thesis, plus its 4-module quiet zone)
+is a flat square of side ``label_m`` seen by a pinhole camera (``hfov_deg`` across the
+image width). :func:`render_label` draws one view of it under :class:`ViewConditions`:
+distance (the apparent size), yaw and pitch (perspective), defocus blur, sensor noise,
+overall light level, a directional light gradient across the image and partial damage
+(stains and tears over a share of the code's modules). Everything random comes from the
+``rng`` passed in, so a frame is a pure function of its seed.
+
+:class:`QRScene` plugs into ``world.extensions["camera_scene"]``, which ``sim://camera``
+renders: its ``view`` callable says, for each frame time, which payload is in view and
+how, so a session script can move the simulated hand towards an object.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+__all__ = ["ViewConditions", "QRScene", "render_label", "qr_modules"]
+
+QUIET_MODULES = 4
+
+
+@dataclass(frozen=True)
+class ViewConditions:
+    """How the label is seen.
+
+    :ivar distance_m: camera to label centre, m.
+    :ivar yaw_deg: label rotation about the vertical axis, degrees (0 faces the camera).
+    :ivar pitch_deg: label rotation about the horizontal axis, degrees.
+    :ivar roll_deg: label rotation in its own plane, degrees.
+    :ivar offset: label centre in the image, as a fraction of width/height from the centre.
+    :ivar blur_px: Gaussian defocus / motion blur sigma, px.
+    :ivar noise: sensor noise sigma, grey levels (0..255).
+    :ivar light: overall light level (1 = well lit; 0.15 is a dim room).
+    :ivar light_gradient: directional light: brightness changes by this fraction from the
+        image centre to its left / right edge (0 = even light).
+    :ivar damage: share of the code's modules covered by stains and tears, 0..1.
+    :ivar label_m: printed label side including the quiet zone, m.
+    """
+
+    distance_m: float = 0.3
+    yaw_deg: float = 0.0
+    pitch_deg: float = 0.0
+    roll_deg: float = 0.0
+    offset: tuple[float, float] = (0.0, 0.0)
+    blur_px: float = 0.0
+    noise: float = 2.0
+    light: float = 1.0
+    light_gradient: float = 0.0
+    damage: float = 0.0
+    label_m: float = 0.05
+
+
+@lru_cache(maxsize=64)
+def qr_modules(payload: str) -> NDArray[np.uint8]:
+    """The module matrix (1 = dark) of ``payload`` with its quiet zone, via segno; error
+    correction level H (about 30 % of the codewords may be lost).
+
+    :raises ImportError: when segno (``handctl[vision]``) is not installed.
+    """
+    import segno
+
+    qr = segno.make_qr(payload, error="h", boost_error=False)
+    core = np.array([list(row) for row in qr.matrix], dtype=np.uint8)
+    out = np.pad(core, QUIET_MODULES, constant_values=0)
+    out.flags.writeable = False
+    return out
+
+
+def _damage(modules: NDArray[np.uint8], fraction: float, rng: np.random.Generator) -> NDArray[np.uint8]:
+    """Cover ``fraction`` of the data modules with small stains (dark) and tears (white).
+
+    The three finder patterns (7 x 7 plus separator) are spared: a damaged finder stops
+    detection outright, a different failure from the data loss error correction handles.
+    """
+    if fraction <= 0:
+        return modules
+    out = modules.copy()
+    q, n = QUIET_MODULES, modules.shape[0] - 2 * QUIET_MODULES
+    finder = np.zeros((n, n), dtype=bool)
+    finder[:8, :8] = finder[:8, -8:] = finder[-8:, :8] = True
+    target = fraction * (~finder).sum()
+    covered = np.zeros((n, n), dtype=bool)
+    while (covered & ~finder).sum() < target:
+        h, w = (int(v) for v in rng.integers(1, 4, size=2))
+        r, c = (int(v) for v in rng.integers(0, n, size=2))
+        patch = np.zeros((n, n), dtype=bool)
+        patch[r:r + h, c:c + w] = True
+        patch &= ~finder
+        covered |= patch
+        out[q:q + n, q:q + n][patch] = int(rng.integers(0, 2))
+    return out
+
+
+def _homography(src: NDArray[np.float64], dst: NDArray[np.float64]) -> NDArray[np.float64]:
+    a, b = [], []
+    for (x, y), (u, v) in zip(src, dst, strict=True):
+        a.append([x, y, 1, 0, 0, 0, -u * x, -u * y])
+        a.append([0, 0, 0, x, y, 1, -v * x, -v * y])
+        b += [u, v]
+    h = np.linalg.solve(np.array(a, dtype=np.float64), np.array(b, dtype=np.float64))
+    return np.append(h, 1.0).reshape(3, 3)
+
+
+def _rotation(yaw: float, pitch: float, roll: float) -> NDArray[np.float64]:
+    cy, sy, cp, sp, cr, sr = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch), math.cos(roll), math.sin(roll)
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rx = np.array([[1, 0, 0], [0, cp, -sp], [0, sp, cp]])
+    rz = np.array([[cr, -sr, 0], [sr, cr, 0], [0, 0, 1]])
+    return ry @ rx @ rz
+
+
+def render_label(payload: str | None, cond: ViewConditions, rng: np.random.Generator, width: int = 640,
+                 height: int = 480, hfov_deg: float = 60.0, supersample: int = 2) -> NDArray[np.uint8]:
+    """One BGR frame (``height`` x ``width`` x 3, uint8) showing ``payload``'s label
+    under ``cond`` (``None``: just the table)."""
+    f = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
+    scene = np.full((height, width), 0.55, dtype=np.float64)  # a mid-grey table, reflectance 0..1
+    # a faint texture on the table, drawn coarse and enlarged (cheap, still seeded)
+    coarse = rng.standard_normal((height // 16 + 1, width // 16 + 1))
+    scene += 0.02 * np.kron(coarse, np.ones((16, 16)))[:height, :width]
+    if payload is not None:
+        modules = _damage(np.asarray(qr_modules(payload)), cond.damage, rng)
+        m = modules.shape[0]
+        half = cond.label_m / 2.0
+        corners = np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]])
+        rot = _rotation(math.radians(cond.yaw_deg), math.radians(cond.pitch_deg), math.radians(cond.roll_deg))
+        centre = np.array([cond.offset[0] * cond.distance_m * width / (2 * f),
+                           cond.offset[1] * cond.distance_m * height / (2 * f), cond.distance_m])
+        cam = corners @ rot.T + centre
+        if np.all(cam[:, 2] > 1e-3):
+            img_pts = np.stack([f * cam[:, 0] / cam[:, 2] + width / 2.0, f * cam[:, 1] / cam[:, 2] + height / 2.0], axis=1)
+            label_pts = np.array([[0, 0], [m, 0], [m, m], [0, m]], dtype=np.float64)
+            inv = np.linalg.inv(_homography(label_pts, img_pts))
+            x0, y0 = np.floor(img_pts.min(axis=0)).astype(int)
+            x1, y1 = np.ceil(img_pts.max(axis=0)).astype(int)
+            x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, width), min(y1, height)
+            if x1 > x0 and y1 > y0:
+                s = supersample
+                ys, xs = np.mgrid[y0:y1:1.0 / s, x0:x1:1.0 / s] + 0.5 / s
+                den = inv[2, 0] * xs + inv[2, 1] * ys + inv[2, 2]
+                u = (inv[0, 0] * xs + inv[0, 1] * ys + inv[0, 2]) / den
+                v = (inv[1, 0] * xs + inv[1, 1] * ys + inv[1, 2]) / den
+                inside = (u >= 0) & (u < m) & (v >= 0) & (v < m)
+                ui = np.clip(u.astype(int), 0, m - 1)
+                vi = np.clip(v.astype(int), 0, m - 1)
+                # paper white 0.9, ink 0.08 (reflectance)
+                label = np.where(modules[vi, ui] == 1, 0.08, 0.9)
+                hi_res = np.kron(scene[y0:y1, x0:x1], np.ones((s, s)))
+                hi_res = np.where(inside, label, hi_res)
+                scene[y0:y1, x0:x1] = hi_res.reshape(y1 - y0, s, x1 - x0, s).mean(axis=(1, 3))
+    xs_norm = (np.arange(width) - width / 2.0) / (width / 2.0)
+    light = cond.light * (1.0 + cond.light_gradient * xs_norm)[None, :]
+    img = scene * light * 255.0
+    if cond.blur_px > 0:
+        img = ndimage.gaussian_filter(img, cond.blur_px)
+    if cond.noise > 0:
+        img = img + cond.noise * rng.standard_normal(img.shape, dtype=np.float32)
+    grey = np.clip(np.round(img), 0, 255).astype(np.uint8)
+    return np.repeat(grey[:, :, None], 3, axis=2)
+
+
+#: ``t -> (payload or None, conditions)``: what the camera sees at time t
+ViewFn = Callable[[float], "tuple[str | None, ViewConditions]"]
+
+
+class QRScene:
+    """The scene ``sim://camera`` renders when attached as ``world.extensions["camera_scene"]``.
+
+    :param view: ``t -> (payload or None, ViewConditions)``; replace it any time (e.g.
+        when the simulated subject turns to another object).
+    :param hfov_deg: camera horizontal field of view, degrees.
+    """
+
+    def __init__(self, view: ViewFn | None = None, hfov_deg: float = 60.0) -> None:
+        self.view: ViewFn = view if view is not None else (lambda t: (None, ViewConditions()))
+        self.hfov_deg = hfov_deg
+
+    def attach(self, world: object) -> QRScene:
+        """Make ``world``'s fake cameras render this scene; returns ``self``."""
+        world.extensions["camera_scene"] = self  # type: ignore[attr-defined]
+        return self
+
+    def __call__(self, t: float, rng: np.random.Generator, width: int, height: int) -> NDArray[np.uint8]:
+        payload, cond = self.view(t)
+        return render_label(payload, cond, rng, width, height, self.hfov_deg)
