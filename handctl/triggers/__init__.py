@@ -4,5 +4,7 @@ Algorithms here depend only on :mod:`handctl.types` and :mod:`handctl.interfaces
 """
 
 from .envelope import EnvelopeDetector, HysteresisTrigger, TriggerEvent
+from .grip import EMGGripTrigger, GripCommand, GripTrigger, GripTriggerEvent, KeyboardEMGSimulator
 
-__all__ = ["EnvelopeDetector", "HysteresisTrigger", "TriggerEvent"]
+__all__ = ["EnvelopeDetector", "HysteresisTrigger", "TriggerEvent", "EMGGripTrigger", "GripCommand", "GripTrigger",
+           "GripTriggerEvent", "KeyboardEMGSimulator"]

@@ -10,7 +10,6 @@ from __future__ import annotations
 import logging
 import re
 from collections.abc import Iterable, Mapping
-
 from typing import ClassVar
 
 from pydantic import Field, field_validator
