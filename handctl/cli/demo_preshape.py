@@ -40,6 +40,7 @@ def register(demos: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--decoder", default="auto", choices=["auto", "pyzbar", "opencv"])
     p.add_argument("--rounds", type=int, default=1, help="times through the nine objects (default 1)")
     p.add_argument("--tolerance", type=float, default=0.05)
+    p.add_argument("--camera", default="640x480", help="simulated camera WIDTHxHEIGHT (default 640x480)")
     p.set_defaults(func=_main)
 
 
@@ -49,7 +50,7 @@ def _min_jerk(s: float) -> float:
 
 
 def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", rounds: int = 1,
-             tolerance: float = 0.05) -> dict[str, Any]:
+             tolerance: float = 0.05, camera: str = "640x480") -> dict[str, Any]:
     import handctl
     from handctl.grips import load_library
     from handctl.grips.evaluation import open_hand_fully
@@ -60,6 +61,10 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
     from handctl.triggers import KeyboardEMGSimulator
     from handctl.vision import GripMapping, PregraspSelector, make_decoder
 
+    try:
+        width, height = (int(v) for v in camera.lower().split("x"))
+    except ValueError:
+        raise SystemExit(f"--camera must be WIDTHxHEIGHT, got {camera!r}") from None
     world = SimWorld(seed=seed)
     clock = world.clock
     lib = load_library()
@@ -70,8 +75,9 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
     dec = make_decoder(decoder)
     trials: list[dict[str, Any]] = []
     with handctl.open_hand("sim://hand", world=world) as hand, \
-            handctl.open_camera("sim://camera?width=640&height=480&fps=15", world=world) as cam:
+            handctl.open_camera(f"sim://camera?width={width}&height={height}&fps=15", world=world) as cam:
         hand.enable()
+        truth_hand = world.hands["hand"]  # the fake's ground truth, for judging only
         open_hand_fully(hand, clock)
         keys = KeyboardEMGSimulator(clock)
         session = PreshapeSession(hand, PregraspSelector(cam, dec, mapping), keys, lib, clock, strategy=strategy)
@@ -108,7 +114,7 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
             trial["recognised_grip"] = rec.grip if rec else None
             trial["prompt_to_recognition_s"] = rec.timestamp - prompt if rec else None
             trial["prompt_to_preshape_s"] = pre.timestamp - prompt if pre else None
-            truth = hand.closure()
+            truth = truth_hand.closure()
             goal = targets_of(target)
             trial["preshape_error"] = max(abs(truth[d] - goal[d]) for d in goal)
             ok = pre is not None and rec is not None and rec.grip == target.name and trial["preshape_error"] <= tolerance
@@ -121,7 +127,7 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
                 while session.state != SessionState.HOLDING and clock.now() < prompt + 15.0:
                     session.run_for(0.05)
                 # held: the closing digits rest on the object (blocked at its surface, not closed through)
-                contact, c = CONTACT.get(target.object, {}), hand.closure()
+                contact, c = CONTACT.get(target.object, {}), truth_hand.closure()
                 closing = target.close.digits()
                 blocked = [d for d in closing if d in contact and abs(c[d] - contact[d]) < 0.02]
                 held = session.state == SessionState.HOLDING and len(blocked) >= min(2, len(closing))
@@ -135,7 +141,7 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
                 while session.state != SessionState.READY and clock.now() < prompt + 25.0:
                     session.run_for(0.05)
                 world.obstacles.clear()
-                c = hand.closure()
+                c = truth_hand.closure()
                 released = session.state == SessionState.READY and all(
                     c[d] < CONTACT[target.object][d] - 0.02 for d in target.close.digits() if d in CONTACT.get(target.object, {}))
             trial["held"], trial["released"] = held, released
@@ -150,7 +156,7 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
     pre_t = [t["prompt_to_preshape_s"] for t in trials if t["prompt_to_preshape_s"] is not None]
     return {
         "demo": "preshape", "experiment": "II: QR pick-and-place", "seed": seed, "strategy": strategy,
-        "decoder": dec.name, "trials": n,
+        "decoder": dec.name, "trials": n, "camera": [width, height],
         "recognition_accuracy": sum(t["recognised_grip"] == t["target_grip"] for t in trials) / n,
         "task_success": sum(t["success"] for t in trials) / n,
         "prompt_to_recognition_s_mean": float(np.mean(rec_t)) if rec_t else None,
@@ -174,5 +180,5 @@ def _text(r: dict[str, Any]) -> str:
 
 
 def _main(args: argparse.Namespace) -> int:
-    emit(args, run_demo(args.seed, args.strategy, args.decoder, args.rounds, args.tolerance), _text)
+    emit(args, run_demo(args.seed, args.strategy, args.decoder, args.rounds, args.tolerance, args.camera), _text)
     return 0

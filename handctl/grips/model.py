@@ -163,7 +163,7 @@ class Grip(BaseModel):
     @field_validator("name")
     @classmethod
     def _slug(cls, value: str) -> str:
-        if not _NAME_RE.match(value):
+        if not _NAME_RE.fullmatch(value):
             raise ValueError(f"grip name must match {_NAME_RE.pattern}, got {value!r}")
         return value
 

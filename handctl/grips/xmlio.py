@@ -165,7 +165,7 @@ def _sax(data: bytes | str, source: str, root: str) -> _Handler:
 
 
 def _int_attr(h: _Handler, element: str, line: int, attr: str, value: str) -> int:
-    if not _INT_RE.match(value):
+    if not _INT_RE.fullmatch(value):
         raise GripFileError(f"expected an integer, got {value[:40]!r}", file=h.source, line=line, element=element,
                             field=attr)
     return int(value)

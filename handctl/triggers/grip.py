@@ -64,10 +64,12 @@ class KeyboardEMGSimulator:
 
     def __init__(self, clock: Clock, presses: Iterable[tuple[float, str]] = ()) -> None:
         self.clock = clock
-        self._pending: list[tuple[float, str]] = sorted(presses, key=lambda p: p[0])
+        self._pending: list[tuple[float, str]] = []
         self._lock = threading.Lock()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
+        for at_s, key in presses:
+            self.press(key, at_s)
 
     def press(self, key: str, at_s: float | None = None) -> None:
         """Press ``key`` now, or at ``at_s`` on the clock. Other keys are ignored."""

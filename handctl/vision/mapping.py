@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import re
 from collections.abc import Iterable, Mapping
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from pydantic import Field, field_validator
 
@@ -38,17 +38,26 @@ class GripMapping(VersionedModel):
     @classmethod
     def _valid(cls, table: dict[str, str]) -> dict[str, str]:
         for payload, grip in table.items():
-            if not PAYLOAD_RE.match(payload):
+            if not PAYLOAD_RE.fullmatch(payload):
                 raise ValueError(f"payload {payload[:40]!r} must be 1..64 printable ASCII characters")
-            if not re.match(r"^[a-z][a-z0-9_]{0,39}$", grip):
+            if not re.fullmatch(r"[a-z][a-z0-9_]{0,39}", grip):
                 raise ValueError(f"grip name {grip[:40]!r} for payload {payload!r} is not a grip identifier")
         return table
 
     @classmethod
-    def from_library(cls, library: Mapping[str, object] | Iterable[object]) -> GripMapping:
-        """The default table: each grip's own ``qr_payload``."""
-        grips = library.values() if isinstance(library, Mapping) else library
-        return cls(grips={g.qr_payload: g.name for g in grips if getattr(g, "qr_payload", "")})  # type: ignore[attr-defined]
+    def from_library(cls, library: Mapping[str, Any] | Iterable[Any]) -> GripMapping:
+        """The default table: each grip's own ``qr_payload`` (grips without one are skipped).
+
+        :raises ValueError: when two grips share a payload.
+        """
+        grips = list(library.values() if isinstance(library, Mapping) else library)
+        table: dict[str, str] = {}
+        for g in grips:
+            if g.qr_payload:
+                if g.qr_payload in table:
+                    raise ValueError(f"grips {table[g.qr_payload]!r} and {g.name!r} share the QR payload {g.qr_payload!r}")
+                table[g.qr_payload] = g.name
+        return cls(grips=table)
 
     def check_against(self, grip_names: Iterable[str]) -> None:
         """:raises ValueError: when the table names a grip that is not in ``grip_names``."""
