@@ -16,7 +16,7 @@ from handctl.triggers import KeyboardEMGSimulator
 from handctl.vision import GripMapping, PregraspSelector, available_decoders, make_decoder
 
 pytest.importorskip("segno")
-from handctl.sim.qr_scene import QRScene, ViewConditions  # noqa: E402
+from handctl.sim.qr_scene import QRScene, ViewConditions
 
 pytestmark = pytest.mark.skipif(not available_decoders(), reason="no QR decoder installed")
 LIB = load_library()

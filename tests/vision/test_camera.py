@@ -13,7 +13,7 @@ from handctl.sim import SimWorld
 from handctl.vision import GripMapping, PregraspSelector, available_decoders, make_decoder
 
 pytest.importorskip("segno")
-from handctl.sim.qr_scene import QRScene, ViewConditions  # noqa: E402
+from handctl.sim.qr_scene import QRScene, ViewConditions
 
 
 def test_opencv_camera_reads_a_video_file_end_to_end(tmp_path: Path):

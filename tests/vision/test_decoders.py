@@ -12,7 +12,7 @@ from handctl.errors import BackendUnavailableError, ConfigError
 from handctl.vision import GripMapping, available_decoders, make_decoder
 
 pytest.importorskip("segno", reason="the QR scene needs segno (handctl[vision])")
-from handctl.sim.qr_scene import ViewConditions, qr_modules, render_label  # noqa: E402
+from handctl.sim.qr_scene import ViewConditions, qr_modules, render_label
 
 
 def _zbar_available() -> bool:
