@@ -136,7 +136,7 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
                 "sim://emg?channels=1&sample_rate_hz=1000&seed=0",
                 "fake surface EMG driven by the SimWorld subject's contractions"),
     BackendSpec("sim://fsr", "FSRBand", "handctl.sim.fsr:SimFSRBand",
-                "sim://fsr?sample_rate_hz=1000&seed=0",
+                "sim://fsr?sample_rate_hz=1000&excitation_v=0.1&seed=0",
                 "fake FSR bands (8 near the elbow, 4 near the wrist) driven by the SimWorld subject"),
     BackendSpec("sim://proximity", "ProximityArray", "handctl.sim.proximity:SimProximityArray",
                 "sim://proximity?sensors=16&period_s=0.01&seed=0",

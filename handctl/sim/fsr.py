@@ -4,7 +4,7 @@ Two bands as in the SEM Glove study: SBe (8 sensors near the elbow) and SBw (4 n
 wrist). Muscle activation presses each sensor with its own weight on top of the strap's
 pre-load; an FSR-402-like power law turns force into resistance, and the non-inverting
 amplifier gives ``Vout = (1 + Rref / Rfsr) * Vin`` (Rref = 100 kOhm), saturating at the
-ADC's full scale. The serial-port emulator of the real bands is a separate, fuller model.
+ADC's full scale (:mod:`handctl.sim.fsr_physics`). The serial-port emulator of the real bands is a separate, fuller model.
 """
 
 from __future__ import annotations
@@ -18,28 +18,20 @@ from ..clock import Clock
 from ..errors import CommandRangeError
 from ..types import DeviceInfo, FSRFrame
 from .base import SampledSensor, SimBackend, SimConfig, counter_rng
+from .fsr_physics import Amplifier, fsr402_resistance_ohm
 from .world import SimWorld
 
-__all__ = ["SimFSRBand", "SimFSRConfig", "fsr402_resistance_ohm"]
+__all__ = ["SimFSRBand", "SimFSRConfig"]
 
-R_REF_OHM = 100e3
-ADC_FULL_SCALE_V = 5.0
-
-
-def fsr402_resistance_ohm(force_n: np.ndarray) -> np.ndarray:
-    """FSR-402 resistance for a force, Ohm: ~ 1 / F above the ~0.2 N turn-on, open below.
-
-    Fit through the datasheet's typical curve (about 30 kOhm at 1 N, 3 kOhm at 10 N).
-    """
-    f = np.asarray(force_n, dtype=np.float64)
-    return np.where(f > 0.2, 30e3 / np.maximum(f, 1e-9) ** 1.0, 10e6)
+_AMP = Amplifier()
+ADC_FULL_SCALE_V = _AMP.full_scale_v
 
 
 class SimFSRConfig(SimConfig):
     sample_rate_hz: float = Field(1000.0, gt=0, le=10000)
     elbow_sensors: int = Field(8, ge=1, le=32, description="sensors on band SBe")
     wrist_sensors: int = Field(4, ge=1, le=32, description="sensors on band SBw")
-    excitation_v: float = Field(0.5, gt=0, le=ADC_FULL_SCALE_V, description="initial Vin of both bands, V")
+    excitation_v: float = Field(0.1, gt=0, le=ADC_FULL_SCALE_V, description="initial Vin of both bands, V")
 
 
 class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
@@ -63,7 +55,7 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
             channels=names, units="V", sample_rate_hz=c.sample_rate_hz,
             limits={"excitation_v": (0.0, ADC_FULL_SCALE_V), "voltage_v": (0.0, ADC_FULL_SCALE_V)},
             extra={"bands": ("SBe", "SBw"), "band_of_channel": tuple(int(b) for b in self._band_of),
-                   "r_ref_ohm": R_REF_OHM},
+                   "r_ref_ohm": _AMP.r_ref_ohm},
         )
         self.period_s = 1.0 / c.sample_rate_hz
         rng = self.world.rng(f"sim://fsr/{c.seed}")
@@ -88,5 +80,5 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
         rng = counter_rng(self._key, k)
         force = np.maximum(self._preload_n + self._gain_n * act + rng.normal(0.0, 0.02, self._preload_n.size), 0.0)
         vin = self._vin[self._band_of]
-        vout = np.minimum((1.0 + R_REF_OHM / fsr402_resistance_ohm(force)) * vin, ADC_FULL_SCALE_V)
+        vout = _AMP.volts(_AMP.counts(_AMP.vout(fsr402_resistance_ohm(force), vin)))
         return FSRFrame(timestamp=t, voltage_v=vout, excitation_v=vin)
