@@ -1,0 +1,306 @@
+"""The backend conformance kit, in the spirit of scikit-learn's ``check_estimator``.
+
+:func:`check_backend` takes a factory ``make(seed) -> device`` that builds a fresh,
+unopened device (with its own simulated world, emulator or bus) and checks what every
+handctl backend promises: lifecycle order, idempotent open/close, typed errors when closed
+or not enabled, unsupported and out-of-range commands refused, ``DeviceInfo`` consistent
+with what ``read()`` returns, and bit-for-bit determinism under a seed. Built-in backends
+run it in the test suite; third-party backends should too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..clock import SimClock
+from ..errors import CommandRangeError, NotEnabledError, NotOpenError, UnsupportedCommandError
+from ..interfaces import INTERFACES, Device
+from ..types import CommandMode, DeviceInfo, DigitMotion, EMGChunk, FSRFrame, HandState, ImageFrame, Pose, ProximityFrame
+
+__all__ = ["check_backend", "ConformanceReport", "frame_digest"]
+
+FRAME_TYPES: dict[str, type] = {
+    "ProximityArray": ProximityFrame,
+    "PoseTracker": Pose,
+    "EMGChannel": EMGChunk,
+    "FSRBand": FSRFrame,
+    "Camera": ImageFrame,
+    "Hand": HandState,
+}
+
+
+@dataclass
+class ConformanceReport:
+    """What :func:`check_backend` verified (``passed``) and chose not to (``skipped``)."""
+
+    backend: str
+    interface: str
+    passed: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        return f"{self.backend} ({self.interface}): {len(self.passed)} checks passed, {len(self.skipped)} skipped"
+
+
+def frame_digest(frame: Any) -> str:
+    """A SHA-256 over every field of a frame (array bytes, dtypes, shapes, scalars)."""
+    h = hashlib.sha256()
+
+    def feed(value: Any) -> None:
+        if isinstance(value, np.ndarray):
+            h.update(str((value.dtype.str, value.shape)).encode())
+            h.update(np.ascontiguousarray(value).tobytes())
+        elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+            h.update(type(value).__name__.encode())
+            for f in dataclasses.fields(value):
+                h.update(f.name.encode())
+                feed(getattr(value, f.name))
+        elif isinstance(value, (list, tuple)):
+            h.update(b"[")
+            for v in value:
+                feed(v)
+            h.update(b"]")
+        else:
+            h.update(repr(value).encode())
+
+    feed(frame)
+    return h.hexdigest()
+
+
+def _expect(exc: type[BaseException], what: str, fn: Callable[[], Any]) -> None:
+    try:
+        fn()
+    except exc:
+        return
+    except Exception as other:  # noqa: BLE001 - report the wrong type precisely
+        raise AssertionError(f"{what}: expected {exc.__name__}, got {type(other).__name__}: {other}") from other
+    raise AssertionError(f"{what}: expected {exc.__name__}, nothing was raised")
+
+
+def _let_time_pass(device: Any, seconds: float) -> None:
+    clock = getattr(device, "clock", None)
+    if isinstance(clock, SimClock):
+        clock.advance(seconds)
+
+
+def _check_info(info: Any) -> DeviceInfo:
+    assert isinstance(info, DeviceInfo), f"info must be a DeviceInfo, got {type(info).__name__}"
+    assert info.interface in INTERFACES, f"info.interface {info.interface!r} is not one of {sorted(INTERFACES)}"
+    assert info.backend, "info.backend must name the backend URL form"
+    if info.interface == "Hand":
+        assert info.digits, "a Hand must list its digits"
+        assert info.command_modes, "a Hand must list at least one command mode"
+        if CommandMode.DIGIT_VELOCITY in info.command_modes:
+            assert "velocity" in info.limits, "a digit-velocity hand must give limits['velocity']"
+        if CommandMode.JOINT_POSITION in info.command_modes:
+            assert info.joints, "a joint-position hand must list its joints"
+            missing = [j for j in info.joints if j not in info.limits]
+            assert not missing, f"joint limits missing from info.limits: {missing}"
+        if CommandMode.ASSIST_FORCE in info.command_modes:
+            assert "assist_level" in info.limits, "an assist-force hand must give limits['assist_level']"
+    return info
+
+
+def _check_frame(info: DeviceInfo, frame: Any) -> None:
+    expected = FRAME_TYPES[info.interface]
+    assert isinstance(frame, expected), f"read() returned {type(frame).__name__}, expected {expected.__name__}"
+    assert math.isfinite(frame.timestamp), f"frame timestamp must be finite, got {frame.timestamp!r}"
+    n = len(info.channels)
+    if isinstance(frame, ProximityFrame):
+        assert len(frame) == n, f"ProximityFrame has {len(frame)} sensors, info.channels lists {n}"
+        assert not np.any(frame.valid & ~np.isfinite(frame.distance_mm)), "a valid distance must be finite"
+    elif isinstance(frame, FSRFrame):
+        assert frame.voltage_v.shape == (n,), f"FSRFrame has {frame.voltage_v.shape[0]} sensors, info.channels lists {n}"
+    elif isinstance(frame, EMGChunk):
+        assert frame.n_channels == n, f"EMGChunk has {frame.n_channels} channels, info.channels lists {n}"
+        assert frame.n_samples >= 1, "an EMGChunk must hold at least one sample"
+        if info.sample_rate_hz:
+            assert abs(frame.sample_rate_hz - info.sample_rate_hz) < 1e-6 * info.sample_rate_hz, "chunk rate differs from info"
+    elif isinstance(frame, ImageFrame):
+        if n == 3:
+            assert frame.image.ndim == 3, "info lists 3 colour channels but the image is grey"
+    elif isinstance(frame, HandState):
+        assert frame.digits == info.digits, f"HandState digits {frame.digits} differ from info.digits {info.digits}"
+        if info.joints:
+            assert frame.joint_angles_rad is not None and frame.joint_angles_rad.shape == (len(info.joints),), \
+                "HandState.joint_angles_rad must have one angle per info.joints"
+
+
+def _valid_commands(info: DeviceInfo) -> dict[CommandMode, Callable[[Any], Any]]:
+    commands: dict[CommandMode, Callable[[Any], Any]] = {}
+    if CommandMode.DIGIT_VELOCITY in info.command_modes:
+        v = info.limit("velocity")[1]
+        commands[CommandMode.DIGIT_VELOCITY] = lambda d: d.move_digit(info.digits[0], DigitMotion.CLOSE, v, 0.1)
+    if CommandMode.JOINT_POSITION in info.command_modes:
+        mid = np.array([(info.limits[j][0] + info.limits[j][1]) / 2 for j in info.joints])
+        commands[CommandMode.JOINT_POSITION] = lambda d: d.set_joint_positions(mid)
+    if CommandMode.ASSIST_FORCE in info.command_modes:
+        lo, hi = info.limit("assist_level")
+        commands[CommandMode.ASSIST_FORCE] = lambda d: d.set_assist_level(lo + 0.5 * (hi - lo))
+    return commands
+
+
+def _any_command(mode: CommandMode, info: DeviceInfo) -> Callable[[Any], Any]:
+    if mode is CommandMode.DIGIT_VELOCITY:
+        return lambda d: d.move_digit(info.digits[0], DigitMotion.CLOSE)
+    if mode is CommandMode.JOINT_POSITION:
+        return lambda d: d.set_joint_positions(np.zeros(len(info.joints)))
+    return lambda d: d.set_assist_level(0.0)
+
+
+def _out_of_range(info: DeviceInfo) -> list[tuple[str, Callable[[Any], Any]]]:
+    cases: list[tuple[str, Callable[[Any], Any]]] = []
+    if CommandMode.DIGIT_VELOCITY in info.command_modes:
+        lo, hi = info.limit("velocity")
+        cases.append(("velocity above the maximum", lambda d: d.move_digit(info.digits[0], DigitMotion.CLOSE, hi + 1)))
+        cases.append(("velocity below the minimum", lambda d: d.move_digit(info.digits[0], DigitMotion.CLOSE, lo - 1)))
+        cases.append(("velocity NaN", lambda d: d.move_digit(info.digits[0], DigitMotion.CLOSE, float("nan"))))
+        cases.append(("unknown digit", lambda d: d.move_digit("no-such-digit", DigitMotion.CLOSE)))
+        cases.append(("negative duration", lambda d: d.move_digit(info.digits[0], DigitMotion.CLOSE, hi, -1.0)))
+    if CommandMode.JOINT_POSITION in info.command_modes:
+        over = np.array([info.limits[j][1] + 0.5 for j in info.joints])
+        cases.append(("joint beyond its limit", lambda d: d.set_joint_positions(over)))
+        cases.append(("wrong number of joints", lambda d: d.set_joint_positions(np.zeros(len(info.joints) + 1))))
+    if CommandMode.ASSIST_FORCE in info.command_modes:
+        lo, hi = info.limit("assist_level")
+        cases.append(("assist level above the maximum", lambda d: d.set_assist_level(hi + 0.1)))
+        cases.append(("assist level NaN", lambda d: d.set_assist_level(float("nan"))))
+    return cases
+
+
+def _trace(make: Callable[[int], Any], seed: int, reads: int, timeout: float) -> list[str]:
+    device = make(seed)
+    digests = []
+    with device:
+        info = device.info
+        if info.interface == "Hand":
+            device.enable()
+            commands = _valid_commands(info)
+            for command in commands.values():
+                command(device)
+        for _ in range(reads):
+            if info.interface == "Hand":
+                _let_time_pass(device, 0.02)
+            digests.append(frame_digest(device.read(timeout=timeout)))
+    return digests
+
+
+def check_backend(make: Callable[[int], Device], *, seed: int = 0, reads: int = 3, timeout: float = 2.0,
+                  deterministic: bool = True) -> ConformanceReport:
+    """Check a backend against the handctl contract.
+
+    :param make: builds a **fresh, unopened** device for a seed (its own world or emulator).
+    :param seed: seed for the determinism check.
+    :param reads: frames read in each phase.
+    :param timeout: s passed to every ``read()``.
+    :param deterministic: also require that two devices made with the same seed give
+        bit-identical frames (set False for drivers whose emulator runs on bus threads).
+    :raises AssertionError: describing the first broken promise.
+    """
+    device = make(seed)
+    info = _check_info(device.info)
+    report = ConformanceReport(info.backend, info.interface)
+    protocol = INTERFACES[info.interface]
+    assert isinstance(device, protocol), f"{type(device).__name__} does not implement {info.interface}"
+    assert not device.is_open, "a new device must not be open: constructors do no I/O"
+    report.passed.append("constructed closed, implements its interface")
+
+    _expect(NotOpenError, "read() before open()", lambda: device.read(timeout=timeout))
+    is_hand = info.interface == "Hand"
+    if is_hand:
+        _expect(NotOpenError, "enable() before open()", device.enable)  # type: ignore[attr-defined]
+    report.passed.append("NotOpenError before open()")
+
+    device.open()
+    device.open()
+    assert device.is_open, "is_open must be True after open()"
+    report.passed.append("open() is idempotent")
+    _check_info(device.info)
+
+    try:
+        if is_hand:
+            _check_hand(device, info, report, timeout, reads)
+        else:
+            stamps = []
+            for _ in range(reads):
+                frame = device.read(timeout=timeout)
+                _check_frame(device.info, frame)
+                stamps.append(frame.timestamp)
+            assert all(b >= a for a, b in zip(stamps, stamps[1:])), f"timestamps went backwards: {stamps}"
+            frame = next(iter(device))  # type: ignore[call-overload]
+            _check_frame(device.info, frame)
+            report.passed.append(f"{reads + 1} frames match info; timestamps monotonic; iterator yields frames")
+            if info.interface == "FSRBand":
+                lo, hi = info.limit("excitation_v")
+                band = info.extra["bands"][0]
+                _expect(CommandRangeError, "set_excitation above the limit",
+                        lambda: device.set_excitation(band, hi + 1.0))  # type: ignore[attr-defined]
+                _expect(CommandRangeError, "set_excitation to an unknown band",
+                        lambda: device.set_excitation("no-such-band", lo))  # type: ignore[attr-defined]
+                report.passed.append("set_excitation refuses out-of-range requests")
+    finally:
+        device.close()
+    device.close()
+    assert not device.is_open, "is_open must be False after close()"
+    _expect(NotOpenError, "read() after close()", lambda: device.read(timeout=timeout))
+    report.passed.append("close() is idempotent; NotOpenError after close()")
+
+    with make(seed) as fresh:
+        assert fresh.is_open, "`with` must open the device"
+    assert not fresh.is_open, "leaving `with` must close the device"
+    report.passed.append("context manager opens and closes")
+
+    if deterministic:
+        first, second = _trace(make, seed, reads, timeout), _trace(make, seed, reads, timeout)
+        assert first == second, "two devices built with the same seed gave different frames"
+        report.passed.append("same seed, bit-identical frames")
+    else:
+        report.skipped.append("determinism (deterministic=False)")
+    return report
+
+
+def _check_hand(device: Any, info: DeviceInfo, report: ConformanceReport, timeout: float, reads: int) -> None:
+    state = device.read(timeout=timeout)
+    _check_frame(info, state)
+    assert not device.is_enabled, "a hand must not be enabled by open()"
+    commands = _valid_commands(info)
+    for mode, command in commands.items():
+        _expect(NotEnabledError, f"{mode.value} command before enable()", lambda: command(device))
+    report.passed.append("commands refused before enable()")
+    device.stop()  # stop is always accepted while open
+    device.enable()
+    device.enable()
+    assert device.is_enabled, "is_enabled must be True after enable()"
+    for mode in CommandMode:
+        if mode not in info.command_modes:
+            _expect(UnsupportedCommandError, f"{mode.value} command on a hand without that mode",
+                    lambda: _any_command(mode, info)(device))
+    report.passed.append("unsupported command modes raise UnsupportedCommandError")
+    for what, bad in _out_of_range(info):
+        _expect(CommandRangeError, what, lambda: bad(device))
+    report.passed.append("out-of-range commands raise CommandRangeError")
+    for command in commands.values():
+        command(device)
+        device.heartbeat()
+    stamps = []
+    for _ in range(reads):
+        _let_time_pass(device, 0.02)
+        state = device.read(timeout=timeout)
+        _check_frame(info, state)
+        stamps.append(state.timestamp)
+    assert all(b >= a for a, b in zip(stamps, stamps[1:])), f"state timestamps went backwards: {stamps}"
+    assert state.enabled, "HandState.enabled must be True while enabled"
+    report.passed.append("accepted commands; states match info")
+    device.stop()
+    device.disable()
+    assert not device.is_enabled, "is_enabled must be False after disable()"
+    for mode, command in commands.items():
+        _expect(NotEnabledError, f"{mode.value} command after disable()", lambda: command(device))
+    report.passed.append("disable() stops and refuses commands")
