@@ -35,9 +35,13 @@ class DigitKinematics:
     motion: DigitMotion = DigitMotion.STOP
     velocity: float = 0.0
     status: DigitStatus = DigitStatus.STOPPED
-    #: time the current motion started (s) and the closure then, for current models
+    #: time the current motion started (s), for current models
     motion_start_s: float = 0.0
     stalled_since_s: float | None = None
+    #: closure and time the current constant-rate segment started from; closure is always
+    #: computed from these, so the result is the same however often it is queried
+    segment_closure: float = 0.0
+    segment_start_s: float = 0.0
 
     def rate(self) -> float:
         """Signed closure rate, 1/s (positive while closing)."""
@@ -53,6 +57,7 @@ class DigitKinematics:
             self.motion, self.velocity, self.status = DigitMotion.STOP, 0.0, DigitStatus.STOPPED
             self.stalled_since_s = None
             return
+        self.segment_closure, self.segment_start_s = self.closure, now
         if motion == self.motion and self.status in (DigitStatus.CLOSING, DigitStatus.OPENING):
             self.velocity = velocity
             return
@@ -75,23 +80,25 @@ class DigitKinematics:
             self.status, self.stalled_since_s = DigitStatus.STALLED_OPEN, now
 
     def time_to_stall(self) -> float:
-        """Seconds until the moving digit meets its limit (``inf`` if it is not moving freely)."""
+        """Seconds from the segment start until the moving digit meets its limit
+        (``inf`` if it is not moving freely)."""
         if self.status not in (DigitStatus.CLOSING, DigitStatus.OPENING):
             return math.inf
         r = self.rate()
         if r == 0:
             return math.inf
-        return max(0.0, (self._limit() - self.closure) / r)
+        return max(0.0, (self._limit() - self.segment_closure) / r)
 
     def advance(self, t0: float, t1: float) -> None:
-        """Integrate from ``t0`` to ``t1`` (s), stalling at the limit."""
-        dt = t1 - t0
-        if dt <= 0 or self.status not in (DigitStatus.CLOSING, DigitStatus.OPENING):
+        """Bring the digit to time ``t1`` (s), stalling at the limit. ``t0`` is the time it
+        was last brought to; closure is computed from the segment start, not accumulated."""
+        if t1 <= t0 or self.status not in (DigitStatus.CLOSING, DigitStatus.OPENING):
             return
         hit = self.time_to_stall()
-        if hit <= dt:
+        elapsed = t1 - self.segment_start_s
+        if hit <= elapsed:
             self.closure = self._limit()
             self.status = DigitStatus.STALLED_CLOSED if self.motion == DigitMotion.CLOSE else DigitStatus.STALLED_OPEN
-            self.stalled_since_s = t0 + hit
+            self.stalled_since_s = self.segment_start_s + hit
         else:
-            self.closure = min(1.0, max(0.0, self.closure + self.rate() * dt))
+            self.closure = min(1.0, max(0.0, self.segment_closure + self.rate() * elapsed))
