@@ -1,0 +1,55 @@
+"""The command-line contract: --json prints one object, the same seed the same bytes."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from handctl.cli import main
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "handctl", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_devices_json_lists_a_fake_for_every_interface() -> None:
+    out = run("devices", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    fakes = {b["interface"] for b in data["backends"] if b["url"].startswith("sim://") and b["available"]}
+    assert fakes >= {"Hand", "ProximityArray", "PoseTracker", "EMGChannel", "FSRBand", "Camera"}
+    assert all({"url", "interface", "available"} <= set(b) for b in data["backends"])
+
+
+def test_demo_controller_is_byte_identical_for_a_seed_and_differs_across_seeds() -> None:
+    a, b, c = run("demo", "controller", "--seed", "1", "--json"), run("demo", "controller", "--seed", "1", "--json"), \
+        run("demo", "controller", "--seed", "2", "--json")
+    assert a.returncode == b.returncode == c.returncode == 0, a.stderr + c.stderr
+    assert a.stdout == b.stdout
+    assert a.stdout.count("\n") == 1  # exactly one JSON object
+    first, other = json.loads(a.stdout), json.loads(c.stdout)
+    assert first["events"] != other["events"]
+    # the controller found every contraction of the fake subject and released each
+    assert first["detected"] == first["contractions"] > 0
+    assert first["released"] >= first["releases_due"]
+    assert first["false_events"] == 0
+    assert 0 < first["close_latency_ms_p50"] < 200
+
+
+def test_info_prints_capabilities(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["info", "sim://hand", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)["info"]
+    assert info["interface"] == "Hand" and "digit_velocity" in info["command_modes"]
+    assert info["limits"]["velocity"] == [10.0, 297.0]
+
+
+def test_bad_url_exits_2_with_the_reason(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["info", "sim://emg?chanels=1"]) == 2
+    err = capsys.readouterr().err
+    assert "chanels" in err and "expected sim://emg?channels=" in err
+
+
+def test_devices_text_mentions_the_extra_for_missing_backends(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["devices"]) == 0
+    assert "sim://hand" in capsys.readouterr().out
