@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from types import TracebackType
-from typing import Protocol, TypeVar, runtime_checkable
+from typing import Any, Protocol, TypeVar, runtime_checkable
 
 from numpy.typing import ArrayLike
 
@@ -185,7 +185,7 @@ class Hand(Device, Protocol):
 
 
 #: interface name -> Protocol, as used by ``DeviceInfo.interface`` and the backend table
-INTERFACES: dict[str, type] = {
+INTERFACES: dict[str, type[Any]] = {
     "Hand": Hand,
     "ProximityArray": ProximityArray,
     "PoseTracker": PoseTracker,

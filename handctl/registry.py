@@ -159,7 +159,7 @@ def _entry_point_specs() -> list[BackendSpec]:
             cls = ep.load()
             specs.append(BackendSpec(ep.name, str(cls.interface), ep.value, str(cls.url_form),
                                      str(getattr(cls, "description", "")), source=ep.dist.name if ep.dist else "entry point"))
-        except Exception as exc:  # noqa: BLE001 - report, do not crash the listing
+        except Exception as exc:
             specs.append(BackendSpec(ep.name, "?", ep.value, ep.name + "://", f"failed to load: {exc}", source="entry point"))
     return specs
 
@@ -215,7 +215,7 @@ def open_device(url: str, *, interface: str | None = None, do_not_open: bool = F
         raise ConfigError(f"{parsed.raw!r} is a {spec.interface} backend, not a {interface}")
     if interface is not None and interface not in INTERFACES:
         raise ConfigError(f"unknown interface {interface!r}; expected one of {sorted(INTERFACES)}")
-    cls = spec.load()
+    cls: Any = spec.load()
     device = cls.from_url(parsed, **kwargs)
     if not do_not_open:
         device.open()

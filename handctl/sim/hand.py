@@ -147,7 +147,7 @@ class SimHand(SimBackend, HandBase):
         """Integrate every digit up to now, applying timed stops and the watchdog in order."""
         now = self.clock.now()
         while True:
-            events = [(t, d) for d, t in self._stop_at.items()]
+            events: list[tuple[float, str | None]] = [(t, d) for d, t in self._stop_at.items()]
             if self.is_enabled and self._moving():
                 events.append((self._last_command_s + self.config.watchdog_s, None))
             due = [e for e in events if e[0] <= now]
@@ -156,7 +156,7 @@ class SimHand(SimBackend, HandBase):
             t_evt, digit = min(due, key=lambda e: (e[0], e[1] or ""))
             self._advance(t_evt)
             if digit is None:
-                for d, kin in self._digits.items():
+                for kin in self._digits.values():
                     kin.command(DigitMotion.STOP, 0.0, t_evt)
                 self._stop_at.clear()
                 self._faults.append(HandFault(FaultKind.WATCHDOG, t_evt, None,

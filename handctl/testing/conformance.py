@@ -21,12 +21,12 @@ import numpy as np
 
 from ..clock import SimClock
 from ..errors import CommandRangeError, NotEnabledError, NotOpenError, UnsupportedCommandError
-from ..interfaces import INTERFACES, Device
+from ..interfaces import INTERFACES
 from ..types import CommandMode, DeviceInfo, DigitMotion, EMGChunk, FSRFrame, HandState, ImageFrame, Pose, ProximityFrame
 
 __all__ = ["check_backend", "ConformanceReport", "frame_digest"]
 
-FRAME_TYPES: dict[str, type] = {
+FRAME_TYPES: dict[str, type[Any]] = {
     "ProximityArray": ProximityFrame,
     "PoseTracker": Pose,
     "EMGChannel": EMGChunk,
@@ -74,12 +74,12 @@ def frame_digest(frame: Any) -> str:
     return h.hexdigest()
 
 
-def _expect(exc: type[BaseException], what: str, fn: Callable[[], Any]) -> None:
+def _expect(exc: type[BaseException], what: str, fn: Callable[..., Any], *args: Any) -> None:
     try:
-        fn()
+        fn(*args)
     except exc:
         return
-    except Exception as other:  # noqa: BLE001 - report the wrong type precisely
+    except Exception as other:
         raise AssertionError(f"{what}: expected {exc.__name__}, got {type(other).__name__}: {other}") from other
     raise AssertionError(f"{what}: expected {exc.__name__}, nothing was raised")
 
@@ -108,7 +108,7 @@ def _check_info(info: Any) -> DeviceInfo:
     return info
 
 
-def _check_frame(info: DeviceInfo, frame: Any) -> None:
+def _check_frame(info: DeviceInfo, frame: Any) -> None:  # frame: any of FRAME_TYPES
     expected = FRAME_TYPES[info.interface]
     assert isinstance(frame, expected), f"read() returned {type(frame).__name__}, expected {expected.__name__}"
     assert math.isfinite(frame.timestamp), f"frame timestamp must be finite, got {frame.timestamp!r}"
@@ -176,7 +176,7 @@ def _out_of_range(info: DeviceInfo) -> list[tuple[str, Callable[[Any], Any]]]:
 
 
 def _trace(make: Callable[[int], Any], seed: int, reads: int, timeout: float) -> list[str]:
-    device = make(seed)
+    device: Any = make(seed)
     digests = []
     with device:
         info = device.info
@@ -192,7 +192,7 @@ def _trace(make: Callable[[int], Any], seed: int, reads: int, timeout: float) ->
     return digests
 
 
-def check_backend(make: Callable[[int], Device], *, seed: int = 0, reads: int = 3, timeout: float = 2.0,
+def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, timeout: float = 2.0,
                   deterministic: bool = True) -> ConformanceReport:
     """Check a backend against the handctl contract.
 
@@ -204,7 +204,7 @@ def check_backend(make: Callable[[int], Device], *, seed: int = 0, reads: int = 
         bit-identical frames (set False for drivers whose emulator runs on bus threads).
     :raises AssertionError: describing the first broken promise.
     """
-    device = make(seed)
+    device: Any = make(seed)
     info = _check_info(device.info)
     report = ConformanceReport(info.backend, info.interface)
     protocol = INTERFACES[info.interface]
@@ -272,7 +272,7 @@ def _check_hand(device: Any, info: DeviceInfo, report: ConformanceReport, timeou
     assert not device.is_enabled, "a hand must not be enabled by open()"
     commands = _valid_commands(info)
     for mode, command in commands.items():
-        _expect(NotEnabledError, f"{mode.value} command before enable()", lambda: command(device))
+        _expect(NotEnabledError, f"{mode.value} command before enable()", command, device)
     report.passed.append("commands refused before enable()")
     device.stop()  # stop is always accepted while open
     device.enable()
@@ -281,10 +281,10 @@ def _check_hand(device: Any, info: DeviceInfo, report: ConformanceReport, timeou
     for mode in CommandMode:
         if mode not in info.command_modes:
             _expect(UnsupportedCommandError, f"{mode.value} command on a hand without that mode",
-                    lambda: _any_command(mode, info)(device))
+                    _any_command(mode, info), device)
     report.passed.append("unsupported command modes raise UnsupportedCommandError")
     for what, bad in _out_of_range(info):
-        _expect(CommandRangeError, what, lambda: bad(device))
+        _expect(CommandRangeError, what, bad, device)
     report.passed.append("out-of-range commands raise CommandRangeError")
     for command in commands.values():
         command(device)
@@ -302,5 +302,5 @@ def _check_hand(device: Any, info: DeviceInfo, report: ConformanceReport, timeou
     device.disable()
     assert not device.is_enabled, "is_enabled must be False after disable()"
     for mode, command in commands.items():
-        _expect(NotEnabledError, f"{mode.value} command after disable()", lambda: command(device))
+        _expect(NotEnabledError, f"{mode.value} command after disable()", command, device)
     report.passed.append("disable() stops and refuses commands")

@@ -1,0 +1,101 @@
+#!/usr/bin/env python3
+"""Write your own grasp controller against handctl's interfaces.
+
+The controller below is ordinary user code: it only uses the ``Hand`` and ``EMGChannel``
+interfaces, so the same file drives the fakes (the default) or real hardware:
+
+    python examples/custom_controller.py                                 # fakes
+    python examples/custom_controller.py --hand robolimb+can://pcan/PCAN_USBBUS1 --emg lsl://MyEMG
+
+Its policy: a proportional "hold to close" grip. While the EMG envelope is above the
+threshold, the hand keeps closing at a speed proportional to how far above it is; below
+it, the digits hold where they are. A stalled digit (an object in the hand) is not driven
+further. At the end the hand is opened again to release the object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+import handctl
+from handctl.triggers import EnvelopeDetector
+from handctl.types import DigitMotion, DigitStatus
+
+
+class ProportionalGrip:
+    """Close at a speed proportional to the EMG envelope above ``threshold_v``."""
+
+    def __init__(self, hand: handctl.Hand, emg: handctl.EMGChannel, threshold_v: float, full_scale_v: float) -> None:
+        self.hand, self.emg = hand, emg
+        self.threshold_v, self.full_scale_v = threshold_v, full_scale_v
+        self.envelope = EnvelopeDetector(emg.info.sample_rate_hz or 1000.0, cutoff_hz=3.0)
+        self.v_min, self.v_max = hand.info.limit("velocity")
+        self.closing = False
+        self.log: list[dict[str, float | str]] = []
+
+    def step(self) -> float:
+        """Process one EMG chunk; returns its duration, s."""
+        chunk = self.emg.read(timeout=1.0)
+        level = float(self.envelope.process(chunk)[-1, 0])
+        state = self.hand.read()
+        t = chunk.timestamp + chunk.duration_s
+        if level > self.threshold_v:
+            drive = min(1.0, (level - self.threshold_v) / (self.full_scale_v - self.threshold_v))
+            velocity = self.v_min + drive * (self.v_max - self.v_min)
+            for digit, status in zip(state.digits, state.status):
+                if digit == "rotator" or status == DigitStatus.STALLED_CLOSED:
+                    continue  # never push a digit further into an object it already holds
+                self.hand.move_digit(digit, DigitMotion.CLOSE, velocity)
+            if not self.closing:
+                self.log.append({"t_s": round(t, 3), "event": "close", "envelope_uv": round(level * 1e6, 2)})
+            self.closing = True
+        else:
+            if self.closing:
+                self.hand.stop()
+                self.log.append({"t_s": round(t, 3), "event": "hold", "envelope_uv": round(level * 1e6, 2)})
+            self.closing = False
+            self.hand.heartbeat()
+        return chunk.duration_s
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--hand", default="sim://hand", help="Hand URL (default: the fake hand)")
+    parser.add_argument("--emg", default="sim://emg", help="EMGChannel URL (default: the fake EMG)")
+    parser.add_argument("--seconds", type=float, default=10.0, help="how long to run")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the simulated world (fakes only)")
+    args = parser.parse_args(argv)
+
+    kwargs = {}
+    if args.hand.startswith("sim://") or args.emg.startswith("sim://"):
+        from handctl.sim import SimWorld  # fakes share one world: what the hand does, they see
+
+        kwargs["world"] = SimWorld(seed=args.seed)
+    with handctl.open_hand(args.hand, **(kwargs if args.hand.startswith("sim://") else {})) as hand, \
+            handctl.open_emg(args.emg, **(kwargs if args.emg.startswith("sim://") else {})) as emg:
+        # Calibrate the threshold from one second of rest.
+        rest = EnvelopeDetector(emg.info.sample_rate_hz or 1000.0, cutoff_hz=3.0)
+        samples, collected = [], 0.0
+        while collected < 0.9:
+            chunk = emg.read(timeout=1.0)
+            samples.append(rest.process(chunk)[:, 0])
+            collected += chunk.duration_s
+        rest_v = float(np.mean(np.concatenate(samples)[200:]))
+        hand.enable()
+        grip = ProportionalGrip(hand, emg, threshold_v=8 * rest_v, full_scale_v=80 * rest_v)
+        processed = 0.0
+        while processed < args.seconds:
+            processed += grip.step()
+        final = hand.read()
+        hand.open_all()  # release
+    json.dump({"events": grip.log, "final_closure": [round(float(c), 3) for c in final.closure]}, sys.stdout)
+    sys.stdout.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
