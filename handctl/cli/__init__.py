@@ -22,8 +22,7 @@ __all__ = ["main", "COMMANDS", "DEMOS", "BENCHES"]
 #: top-level subcommands: module names, each with register(subparsers)
 COMMANDS: tuple[str, ...] = (
     "handctl.cli.devices",
-    "handctl.cli.demo",
-    "handctl.cli.bench",
+    "handctl.cli.groups",  # the demo and bench groups
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
