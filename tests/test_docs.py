@@ -16,6 +16,6 @@ def test_python_blocks_run(path: Path) -> None:
     namespace: dict[str, object] = {"__name__": "__docs__"}
     for i, block in enumerate(BLOCK.findall(path.read_text(encoding="utf-8"))):
         try:
-            exec(compile(block, f"{path.name}[block {i}]", "exec"), namespace)  # noqa: S102 - our own docs
+            exec(compile(block, f"{path.name}[block {i}]", "exec"), namespace)
         except Exception as exc:
             raise AssertionError(f"{path.relative_to(ROOT)} block {i} failed: {exc!r}") from exc
