@@ -55,7 +55,8 @@ class BackendSpec:
     """One row of the backend table.
 
     :ivar key: ``"sim://emg"`` or ``"robolimb+can"``.
-    :ivar interface: name of the interface the backend implements.
+    :ivar interface: name of the interface the backend implements (``"*"``: decided by
+        what it opens, e.g. a replayed recording).
     :ivar target: ``"module:Class"``, imported only when the backend is opened.
     :ivar url_form: the URL with its options, quoted in errors and ``handctl devices``.
     :ivar requires: import names of optional dependencies (checked without importing).
@@ -147,6 +148,9 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
     BackendSpec("sim://camera", "Camera", "handctl.sim.camera:SimCamera",
                 "sim://camera?width=320&height=240&fps=30&seed=0",
                 "fake camera rendering the SimWorld's camera scene"),
+    BackendSpec("replay", "*", "handctl.recording.replay:ReplaySensor",
+                "replay:///path/to/file.hrec?speed=1&loop=false",
+                "play a handctl recording back through the interface it was recorded from"),
 )
 
 
@@ -211,12 +215,14 @@ def open_device(url: str, *, interface: str | None = None, do_not_open: bool = F
     """
     parsed = parse_url(url)
     spec = find_backend(parsed)
-    if interface is not None and spec.interface != interface:
-        raise ConfigError(f"{parsed.raw!r} is a {spec.interface} backend, not a {interface}")
     if interface is not None and interface not in INTERFACES:
         raise ConfigError(f"unknown interface {interface!r}; expected one of {sorted(INTERFACES)}")
+    if interface is not None and spec.interface not in (interface, "*"):
+        raise ConfigError(f"{parsed.raw!r} is a {spec.interface} backend, not a {interface}")
     cls: Any = spec.load()
     device = cls.from_url(parsed, **kwargs)
+    if interface is not None and device.info.interface != interface:
+        raise ConfigError(f"{parsed.raw!r} opens a {device.info.interface}, not a {interface}")
     if not do_not_open:
         device.open()
     return device

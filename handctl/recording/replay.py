@@ -1,0 +1,106 @@
+"""``replay:///path/file.hrec``: a recording played back through the interface it came from.
+
+Frame *i* is delivered when the clock reaches ``t_open + (t_i - t_0) / speed``, stamped with
+that time, so a controller sees the same stream, with the same spacing, as it did live.
+Waiting on a :class:`~handctl.clock.SimClock` advances it, as with the fakes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, ClassVar
+
+from pydantic import Field
+
+from ..clock import Clock, SimClock
+from ..config import BackendConfig
+from ..errors import CommandRangeError, ConfigError, DeviceTimeoutError, UnsupportedCommandError
+from ..lifecycle import SensorBase
+from ..registry import BackendURL, config_from_url
+from ..types import DeviceInfo
+from .reader import read_recording
+
+__all__ = ["ReplaySensor", "ReplayConfig"]
+
+
+class ReplayConfig(BackendConfig):
+    path: str = Field(min_length=1, description="the .hrec file")
+    speed: float = Field(1.0, gt=0, le=1000, description="playback speed factor")
+    loop: bool = Field(False, description="start again after the last frame")
+
+
+class ReplaySensor(SensorBase[Any]):
+    """Plays a recorded sensor stream; its ``info.interface`` is the recorded one."""
+
+    interface: ClassVar[str] = "*"
+    url_form: ClassVar[str] = "replay:///path/to/file.hrec?speed=1&loop=false"
+    description: ClassVar[str] = "play back a handctl recording through its interface"
+
+    def __init__(self, config: ReplayConfig, *, clock: Clock | None = None) -> None:
+        super().__init__(clock=clock if clock is not None else SimClock())
+        self.config = config
+        self._recording = read_recording(config.path)  # reading a local file is not device I/O
+        header = self._recording.header
+        if header.interface == "Hand":
+            raise ConfigError(f"{config.path}: hand recordings cannot be replayed as a device (commands have no effect)")
+        info = dict(header.info)
+        self._info = DeviceInfo(
+            interface=header.interface, backend=f"replay://{config.path}", model=f"replay of {info.get('model', '?')}",
+            channels=tuple(info.get("channels", ())), units=str(info.get("units", "")),
+            sample_rate_hz=info.get("sample_rate_hz"),
+            limits={k: tuple(v) for k, v in info.get("limits", {}).items()},
+            extra={**info.get("extra", {}), "recorded_backend": info.get("backend"), "frames": len(self._recording.frames)},
+        )
+        if not self._recording.frames:
+            raise ConfigError(f"{config.path}: the recording holds no frames")
+
+    @classmethod
+    def from_url(cls, url: BackendURL, **kwargs: Any) -> ReplaySensor:
+        if url.host:
+            raise ConfigError(f"{url.raw!r}: use an absolute path with three slashes; expected {cls.url_form}")
+        config = config_from_url(ReplayConfig, url, cls.url_form, path=str(Path(url.path)))
+        return cls(config, **kwargs)
+
+    def _open(self) -> None:
+        self._t_open = self.clock.now()
+        self._next = 0
+        self._lap_offset = 0.0
+
+    def _due(self, i: int) -> float:
+        frames = self._recording.frames
+        return self._t_open + (self._lap_offset + frames[i].timestamp - frames[0].timestamp) / self.config.speed
+
+    def _read(self, timeout: float | None) -> Any:
+        frames = self._recording.frames
+        if self._next >= len(frames):
+            if not self.config.loop:
+                raise DeviceTimeoutError(f"{self._info.backend}: the recording has ended ({len(frames)} frames)")
+            # Loop: the next lap starts one mean frame period after the last frame.
+            span = frames[-1].timestamp - frames[0].timestamp
+            self._lap_offset += span + (span / max(len(frames) - 1, 1))
+            self._next = 0
+        due = self._due(self._next)
+        now = self.clock.now()
+        if timeout is not None and due - now > timeout:
+            self._wait(now + timeout)
+            raise DeviceTimeoutError(f"{self._info.backend}: next frame due in {due - now:.4f} s, beyond the timeout")
+        self._wait(due)
+        frame = frames[self._next]
+        self._next += 1
+        return dataclasses.replace(frame, timestamp=due)
+
+    def _wait(self, when: float) -> None:
+        if isinstance(self.clock, SimClock):
+            self.clock.advance_to(when)
+        else:
+            self.clock.sleep(when - self.clock.now())
+
+    def set_excitation(self, band: str, volts: float) -> None:
+        """A recording cannot change its excitation; out-of-range requests still raise
+        :class:`CommandRangeError` first, as on the device."""
+        self._require_open()
+        lo, hi = self._info.limits.get("excitation_v", (float("-inf"), float("inf")))
+        if band not in self._info.extra.get("bands", ()) or not (lo <= float(volts) <= hi):
+            raise CommandRangeError(f"excitation {volts!r} V for band {band!r} is outside the recorded device's limits")
+        raise UnsupportedCommandError("a replayed recording cannot change its excitation voltage")
