@@ -151,6 +151,10 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
     BackendSpec("replay", "*", "handctl.recording.replay:ReplaySensor",
                 "replay:///path/to/file.hrec?speed=1&loop=false",
                 "play a handctl recording back through the interface it was recorded from"),
+    BackendSpec("lsl", "EMGChannel", "handctl.drivers.lsl_emg:LSLEMGChannel",
+                "lsl://<stream name>?source_id=<id>&channels=8&sample_rate_hz=1000&unit=uV",
+                "EMG from a Lab Streaming Layer stream, matched by name and source id",
+                requires=("pylsl",), extra="lsl"),
 )
 
 

@@ -12,6 +12,7 @@ from typing import Any
 import pytest
 
 import handctl
+from handctl.clock import SimClock
 from handctl.sim import SimWorld
 from handctl.testing import check_backend
 
@@ -30,11 +31,26 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
 }
 #: backends that run on threads (real bus drivers on emulators) and cannot be bit-identical
 NOT_DETERMINISTIC: set[str] = set()
+#: backends whose factory needs per-test setup (a fake library in sys.modules): name -> setup returning the factory
+SETUP: dict[str, Callable[[pytest.MonkeyPatch], Callable[[int], Any]]] = {}
 
 
-@pytest.mark.parametrize("name", sorted(FACTORIES))
-def test_backend_conforms(name: str) -> None:
-    report = check_backend(FACTORIES[name], deterministic=name not in NOT_DETERMINISTIC)
+def _lsl(monkeypatch: pytest.MonkeyPatch) -> Callable[[int], Any]:
+    from lsl.fake_pylsl import FakeNetwork, install  # tests/lsl: a fake pylsl, no network traffic
+
+    net = install(monkeypatch, FakeNetwork(SimClock()))
+    net.add_sender("MyoEMG", source_id="myo-1234")
+    return lambda seed: handctl.open("lsl://MyoEMG?source_id=myo-1234&channels=2", clock=net.clock, do_not_open=True)
+
+
+SETUP["lsl"] = _lsl
+NOT_DETERMINISTIC.add("lsl")  # stands for a real network driver
+
+
+@pytest.mark.parametrize("name", sorted([*FACTORIES, *SETUP]))
+def test_backend_conforms(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    make = SETUP[name](monkeypatch) if name in SETUP else FACTORIES[name]
+    report = check_backend(make, deterministic=name not in NOT_DETERMINISTIC)
     assert not report.skipped or name in NOT_DETERMINISTIC
 
 
