@@ -289,6 +289,8 @@ class LSLEMGChannel(SensorBase[EMGChunk]):
                 self._reconnect(exc)
                 recovered = True
                 continue
+            except RuntimeError as exc:  # pylsl's InternalError / InvalidArgumentError
+                raise DeviceError(f"{self._backend}: liblsl failed while reading: {exc}") from exc
             if not got:
                 # a recovery listens for resolve_timeout_s, which may use up the whole timeout
                 why = " (the stream was lost and found again meanwhile)" if recovered else ""

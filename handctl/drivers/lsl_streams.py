@@ -25,8 +25,8 @@ __all__ = ["StreamIdentity", "describe", "select_stream", "check_format", "volts
 
 #: unit spellings -> volts per unit. Symbols are case-sensitive apart from an all-lowercase
 #: spelling ("mv" is read as millivolts; "MV" would be megavolts and is refused as unknown).
-_SYMBOLS = {"V": 1.0, "v": 1.0, "mV": 1e-3, "mv": 1e-3, "uV": 1e-6, "uv": 1e-6, "\u00b5V": 1e-6,
-            "\u03bcV": 1e-6, "nV": 1e-9, "nv": 1e-9}
+_SYMBOLS = {"V": 1.0, "v": 1.0, "mV": 1e-3, "mv": 1e-3, "uV": 1e-6, "uv": 1e-6, "\u00b5V": 1e-6, "\u00b5v": 1e-6,
+            "\u03bcV": 1e-6, "\u03bcv": 1e-6, "nV": 1e-9, "nv": 1e-9}
 _WORDS = {"volt": 1.0, "volts": 1.0, "millivolt": 1e-3, "millivolts": 1e-3, "microvolt": 1e-6,
           "microvolts": 1e-6, "nanovolt": 1e-9, "nanovolts": 1e-9}
 

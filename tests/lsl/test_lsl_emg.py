@@ -239,6 +239,7 @@ def test_a_lost_stream_that_restarts_with_the_same_identity_is_recovered(net: Fa
         chunk = emg.read(timeout=2.0)  # recovering listens for resolve_timeout_s (1 s) first
         assert chunk.n_samples >= 1
         assert (emg.stats.stream_losses, emg.stats.recoveries) == (1, 1)
+        assert emg.stats.gaps == 1  # the outage (at least the 1 s re-listen) shows as one gap
     assert [i.sender.uid for i in net.inlets] == [s.uid, net.senders[1].uid]
 
 
@@ -286,6 +287,17 @@ def test_loss_during_a_wait(net: FakeNetwork) -> None:
         emg.read(timeout=1.0)
         s.lost_at_local = net.local_clock() + 0.05  # dies while read() waits for the next sample
         with pytest.raises(DeviceError):
+            emg.read(timeout=1.0)
+
+
+def test_a_liblsl_failure_while_reading_is_a_device_error(net: FakeNetwork, monkeypatch: pytest.MonkeyPatch) -> None:
+    index_stream(net)
+    with open_emg(net) as emg:
+        def broken(*args: object, **kwargs: object) -> None:
+            raise RuntimeError("an internal error has occurred.")  # what pylsl raises for liblsl error -4
+
+        monkeypatch.setattr(net.inlets[0], "pull_chunk", broken)
+        with pytest.raises(DeviceError, match="internal error"):
             emg.read(timeout=1.0)
 
 
