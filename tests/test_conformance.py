@@ -44,6 +44,24 @@ def _lsl(monkeypatch: pytest.MonkeyPatch) -> Callable[[int], Any]:
 
 
 SETUP["lsl"] = _lsl
+
+
+def _opencv(monkeypatch: pytest.MonkeyPatch) -> Callable[[int], Any]:
+    """opencv:// on a real (tiny) video file written with OpenCV itself."""
+    import tempfile
+
+    cv2 = pytest.importorskip("cv2")
+    import numpy as np
+
+    path = tempfile.mkdtemp(prefix="handctl-opencv-") + "/clip.avi"
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 10, (32, 24))
+    for i in range(40):
+        writer.write(np.full((24, 32, 3), 4 * i, np.uint8))
+    writer.release()
+    return lambda seed: handctl.open(f"opencv://{path}", clock=SimClock(), do_not_open=True)
+
+
+SETUP["opencv"] = _opencv
 NOT_DETERMINISTIC.add("lsl")  # stands for a real network driver
 
 

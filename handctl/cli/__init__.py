@@ -22,16 +22,11 @@ __all__ = ["main", "COMMANDS", "DEMOS", "BENCHES"]
 #: top-level subcommands: module names, each with register(subparsers)
 COMMANDS: tuple[str, ...] = (
     "handctl.cli.devices",
-<<<<<<< HEAD
-    "handctl.cli.demo",
-    "handctl.cli.bench",
+    "handctl.cli.groups",  # the demo and bench groups
+    "handctl.cli.record",
     "handctl.cli.grips",
     "handctl.cli.preshape",
     "handctl.cli.vision",
-=======
-    "handctl.cli.groups",  # the demo and bench groups
-    "handctl.cli.record",
->>>>>>> main
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
