@@ -139,6 +139,8 @@ class PreshapeSession:
 
     def _command(self, cmd: GripCommand) -> None:
         g = self.grip
+        if cmd == GripCommand.TOGGLE:
+            cmd = GripCommand.OPEN if self.state == SessionState.HOLDING else GripCommand.CLOSE
         if self.state in _AFTER or g is None:
             self._emit("ignored", f"{cmd.value} while {self.state.value}")
             return

@@ -8,7 +8,8 @@ Two sources, one shape (``poll() -> list[GripTriggerEvent]``):
   is testable without a terminal.
 * :class:`EMGGripTrigger`: the linear envelope of any :class:`~handctl.interfaces.EMGChannel`
   through a hysteresis trigger. One site toggles (each contraction alternately closes and
-  opens); two sites give close (site 0) and open (site 1), the usual antagonist pair.
+  opens: it emits ``TOGGLE`` and the session decides); two sites give close (site 0) and
+  open (site 1), the usual antagonist pair.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ log = logging.getLogger(__name__)
 class GripCommand(str, enum.Enum):
     CLOSE = "close"
     OPEN = "open"
+    #: one-site control: close when open, open when closed (the receiver knows which)
+    TOGGLE = "toggle"
 
 
 @dataclass(frozen=True)
@@ -137,7 +140,6 @@ class EMGGripTrigger:
         self.on_factor, self.off_factor, self.min_hold_s = on_factor, off_factor, min_hold_s
         self._detector = EnvelopeDetector(emg.info.sample_rate_hz or 1000.0, cutoff_hz)
         self._triggers: list[HysteresisTrigger] = []
-        self._closed = False
         self.rest_envelope_v_: list[float] | None = None
         self._queue: deque[GripTriggerEvent] = deque()
 
@@ -183,9 +185,9 @@ class EMGGripTrigger:
         out = []
         for t, i, site in sorted(crossings):
             if self.mode == "toggle":
-                cmd = GripCommand.OPEN if self._closed else GripCommand.CLOSE
+                # The receiver decides: only it knows whether a command was carried out.
+                cmd = GripCommand.TOGGLE
             else:
                 cmd = GripCommand.CLOSE if i == 0 else GripCommand.OPEN
-            self._closed = cmd == GripCommand.CLOSE
             out.append(GripTriggerEvent(t, cmd, f"emg{site}"))
         return out

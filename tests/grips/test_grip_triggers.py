@@ -86,7 +86,7 @@ def test_one_site_toggles_on_the_simulated_subject():
         while world.now() < 12.0:
             events += trig.poll(timeout=0.1)
     onsets = [c.onset_s for c in world.subject.contractions_until(11.5)]
-    assert [e.command for e in events] == [GripCommand.CLOSE, GripCommand.OPEN, GripCommand.CLOSE][:len(onsets)]
+    assert [e.command for e in events] == [GripCommand.TOGGLE] * len(onsets) and len(onsets) == 3
     for e, onset in zip(events, onsets, strict=False):
         assert 0 <= e.timestamp - onset < 0.3
 

@@ -103,3 +103,18 @@ def test_demo_preshape_json(capsys):
         g.object for g in LIB.with_objects())
     assert data["recognition_accuracy"] == 1.0 and data["task_success"] == 1.0
     assert 1.0 < data["prompt_to_recognition_s_mean"] < data["prompt_to_preshape_s_mean"] < 5.0
+
+
+def test_example_session_runs_on_fakes():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "examples" / "qr_preshape_session.py"
+    out = subprocess.run([sys.executable, str(script), "--seconds", "11", "--seed", "0"], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    events = [(e["event"], e["grip"]) for e in json.loads(out.stdout)["events"] if e["event"] != "ignored"]
+    assert events[:4] == [("recognised", "standard_pinch_opened"), ("preshaped", "standard_pinch_opened"),
+                          ("recognised", "cylindrical"), ("preshaped", "cylindrical")]
+    assert ("closed", "cylindrical") in events and ("released", "cylindrical") in events
