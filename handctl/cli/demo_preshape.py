@@ -18,20 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from ..sim.objects import CONTACT
 from .common import add_common, emit
 
 __all__ = ["register", "run_demo"]
-
-#: closure at which each object blocks each closing digit (the object's size)
-CONTACT = {
-    "cup": {"thumb": 0.45, "index": 0.5, "middle": 0.5, "ring": 0.55, "little": 0.6},
-    "fork": {"thumb": 0.7},
-    "crisps": {"thumb": 0.55, "index": 0.6, "middle": 0.6},
-    "keys": {"thumb": 0.75, "index": 0.7},
-    "mouse": {"thumb": 0.6, "middle": 0.45, "ring": 0.5, "little": 0.5, "index": 0.33},
-    "spray": {"thumb": 0.55, "ring": 0.6, "little": 0.6, "index": 0.55, "middle": 0.55},
-}
-
 
 def register(demos: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = demos.add_parser("preshape", help="Experiment II: QR pick-and-place with automatic pre-shaping")

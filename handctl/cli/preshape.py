@@ -29,10 +29,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     e.add_argument("--transitions", type=int, default=900, help="transitions per strategy (default 900)")
     e.add_argument("--tolerance", type=float, default=0.05, help="closure error of a correct transition (default 0.05)")
     e.add_argument("--hand", default="sim://hand", help="hand URL (default sim://hand)")
+    e.add_argument("--grasping", action="store_true",
+                   help="part II: after each pre-shape close on the object (it blocks the closing digits), "
+                        "click for triple-step grips, open again; needs a sim:// hand")
     e.set_defaults(func=_main)
 
 
-def _open(url: str, seed: int) -> tuple[Any, Any]:
+def _open(url: str, seed: int) -> tuple[Any, Any, Any]:
     import handctl
     from handctl.clock import WallClock
 
@@ -40,12 +43,33 @@ def _open(url: str, seed: int) -> tuple[Any, Any]:
         from handctl.sim import SimWorld
 
         world = SimWorld(seed=seed)
-        return handctl.open_hand(url, world=world), world.clock
-    return handctl.open_hand(url), WallClock()
+        return handctl.open_hand(url, world=world), world.clock, world
+    return handctl.open_hand(url), WallClock(), None
+
+
+def _grasp_and_release(hand: Any, clock: Any, world: Any) -> Any:
+    """Experiment III part II between transitions: close on the object, click, release."""
+    from handctl.grips import GripExecutor
+    from handctl.sim.objects import CONTACT
+
+    executor = GripExecutor(hand, clock)
+
+    def between(grip: Any) -> None:
+        if grip.category.value == "passive":
+            return
+        world.obstacles.update(CONTACT.get(grip.object, {}))
+        for step in (grip.close, grip.click, grip.open):
+            if step is not None:
+                executor.run(step)
+                clock.sleep(0.5)  # the thesis's spacing between two motions of a digit
+                hand.heartbeat()
+        world.obstacles.clear()
+
+    return between
 
 
 def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance: float = 0.05,
-             hand_url: str = "sim://hand") -> dict[str, Any]:
+             hand_url: str = "sim://hand", grasping: bool = False) -> dict[str, Any]:
     """Run the evaluation; returns the JSON-ready result."""
     from handctl.grips import load_library
     from handctl.grips.evaluation import grip_sequence, reductions, run_transitions
@@ -59,23 +83,28 @@ def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance
     results = {}
     truth_source = "reported"
     for name in names:
-        hand, clock = _open(hand_url, seed)
+        hand, clock, world = _open(hand_url, seed)
         try:
+            if grasping and world is None:
+                raise SystemExit("--grasping needs a sim:// hand (the object is simulated)")
             hand.enable()
             truth = getattr(hand, "closure", None)
             truth_source = "simulated truth" if callable(truth) else "reported closure"
             results[name] = run_transitions(hand, clock, make_strategy(name), sequence, tolerance=tolerance,
-                                            truth=truth if callable(truth) else None)
+                                            truth=truth if callable(truth) else None,
+                                            between=_grasp_and_release(hand, clock, world) if grasping else None)
         finally:
             hand.close()
         log.info("%s: mean %.3f s", name, results[name].mean_preshape_s)
     return {
-        "experiment": "III part I: transitions between pre-shapes, no grasping",
+        "experiment": "III part II: pre-shape, grasp, release" if grasping else "III part I: transitions, no grasping",
+        "grasping": grasping,
         "hand": hand_url, "seed": seed, "transitions": transitions, "tolerance": tolerance,
         "grips": [g.name for g in grips], "judged_on": truth_source,
         "strategies": {n: r.summary() for n, r in results.items()},
         "reduction": reductions(results),
-        "thesis": {"reduction": THESIS, "correct_fraction_closed_loop": 1.0},
+        "thesis": {"reduction": THESIS, "correct_fraction_closed_loop": 1.0,
+                   "correct_fraction_closed_loop_with_grasping": [0.857, 0.9444]},
     }
 
 
@@ -89,5 +118,5 @@ def _text(r: dict[str, Any]) -> str:
 
 
 def _main(args: argparse.Namespace) -> int:
-    emit(args, evaluate(args.seed, args.transitions, args.strategy, args.tolerance, args.hand), _text)
+    emit(args, evaluate(args.seed, args.transitions, args.strategy, args.tolerance, args.hand, args.grasping), _text)
     return 0

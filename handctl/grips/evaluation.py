@@ -48,6 +48,8 @@ class TransitionResult:
     preshape_s: float
     max_error: float
     correct: bool
+    #: largest |reported closure - truth| at the end (nan without a truth source)
+    estimate_error: float = float("nan")
 
 
 @dataclass
@@ -69,8 +71,11 @@ class StrategyResult:
 
     def summary(self) -> dict[str, Any]:
         errs = [t.max_error for t in self.transitions]
+        est = [t.estimate_error for t in self.transitions if t.estimate_error == t.estimate_error]
         return {"mean_preshape_s": self.mean_preshape_s, "correct_fraction": self.correct_fraction,
                 "transitions": len(self.transitions), "max_closure_error": float(np.max(errs)) if errs else None,
+                "estimate_error_max": float(np.max(est)) if est else None,
+                "estimate_error_mean": float(np.mean(est)) if est else None,
                 "per_grip_mean_preshape_s": self.per_grip_s()}
 
 
@@ -104,14 +109,13 @@ def run_transitions(hand: Hand, clock: Clock, strategy: TransitionStrategy, sequ
         report = executor.run(plan)
         clock.sleep(settle_s)
         hand.heartbeat()
-        if truth is not None:
-            actual = dict(truth())
-        else:
-            state = hand.read()
-            actual = {d: float(state.closure[state.digit(d)]) for d in state.digits}
+        state = hand.read()
+        reported = {d: float(state.closure[state.digit(d)]) for d in state.digits}
+        actual = dict(truth()) if truth is not None else reported
         targets = targets_of(grip)
         err = max(abs(actual[d] - t) for d, t in targets.items() if d in actual)
-        result.transitions.append(TransitionResult(grip.name, report.duration_s, err, err <= tolerance))
+        est = max(abs(reported[d] - actual[d]) for d in actual if d in reported) if truth is not None else float("nan")
+        result.transitions.append(TransitionResult(grip.name, report.duration_s, err, err <= tolerance, est))
         if between is not None:
             between(grip)
         if on_progress is not None:
