@@ -47,6 +47,41 @@ def _open(url: str, seed: int) -> tuple[Any, Any, Any]:
     return handctl.open_hand(url), WallClock(), None
 
 
+def _firmware(hand: Any) -> Any:
+    """The firmware emulator behind a ``sim://robolimb`` hand, if that is what ``hand`` is."""
+    fw = getattr(getattr(hand, "emulator", None), "firmware", None)
+    return fw if fw is not None and callable(getattr(fw, "closure", None)) else None
+
+
+def _truth(hand: Any) -> Any:
+    """Ground truth closures of a fake hand (``sim://hand`` or the Robo-Limb emulator), else None."""
+    if callable(getattr(hand, "closure", None)):
+        return hand.closure
+    fw = _firmware(hand)
+    if fw is not None:
+        return lambda: {d: float(fw.closure(d)) for d in hand.info.digits}
+    return None
+
+
+def _set_obstacles(hand: Any, world: Any, contacts: dict[str, float] | None) -> None:
+    fw = _firmware(hand)
+    if fw is not None:  # the emulator reads obstacles from its firmware, not from the world
+        for d in hand.info.digits:
+            fw.set_obstacle(d, None if contacts is None else contacts.get(d))
+    if contacts is None:
+        world.obstacles.clear()
+    else:
+        world.obstacles.update(contacts)
+
+
+def _stall_ack(hand: Any) -> Any:
+    """The Robo-Limb driver latches a stall and refuses to drive that digit the same way
+    again until ``clear_stall()``; the open-loop strategies drive digits into stops they
+    already rest against on purpose, so stalls are acknowledged before each transition."""
+    clear = getattr(hand, "clear_stall", None)
+    return clear if callable(clear) else None
+
+
 def _grasp_and_release(hand: Any, clock: Any, world: Any) -> Any:
     """Experiment III part II between transitions: close on the object, click, release."""
     from handctl.grips import GripExecutor
@@ -57,13 +92,13 @@ def _grasp_and_release(hand: Any, clock: Any, world: Any) -> Any:
     def between(grip: Any) -> None:
         if grip.category.value == "passive":
             return
-        world.obstacles.update(CONTACT.get(grip.object, {}))
+        _set_obstacles(hand, world, dict(CONTACT.get(grip.object, {})))
         for step in (grip.close, grip.click, grip.open):
             if step is not None:
                 executor.run(step)
                 clock.sleep(0.5)  # the thesis's spacing between two motions of a digit
                 hand.heartbeat()
-        world.obstacles.clear()
+        _set_obstacles(hand, world, None)
 
     return between
 
@@ -88,10 +123,10 @@ def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance
             if grasping and world is None:
                 raise SystemExit("--grasping needs a sim:// hand (the object is simulated)")
             hand.enable()
-            truth = getattr(hand, "closure", None)
-            truth_source = "simulated truth" if callable(truth) else "reported closure"
+            truth = _truth(hand)
+            truth_source = "simulated truth" if truth is not None else "reported closure"
             results[name] = run_transitions(hand, clock, make_strategy(name), sequence, tolerance=tolerance,
-                                            truth=truth if callable(truth) else None,
+                                            truth=truth, prepare=_stall_ack(hand),
                                             between=_grasp_and_release(hand, clock, world) if grasping else None)
         finally:
             hand.close()

@@ -88,16 +88,22 @@ def open_hand_fully(hand: Hand, clock: Clock, travel: DigitTravel | None = None)
 
 
 def run_transitions(hand: Hand, clock: Clock, strategy: TransitionStrategy, sequence: Iterable[Grip], *,
-                    tolerance: float = 0.05, settle_s: float = 0.05, truth: TruthFn | None = None,
-                    between: Callable[[Grip], None] | None = None,
+                    tolerance: float = 0.05, settle_s: float = 0.5, truth: TruthFn | None = None,
+                    between: Callable[[Grip], None] | None = None, prepare: Callable[[], None] | None = None,
                     on_progress: Callable[[int], None] | None = None) -> StrategyResult:
     """Pre-shape ``hand`` through ``sequence`` with ``strategy``.
 
     :param hand: open and enabled, velocity mode; it is opened fully first.
     :param clock: the clock the hand runs on.
     :param tolerance: largest closure error (0..1) of a correct transition.
-    :param settle_s: wait after the last stop before judging (feedback catches up), s.
+    :param settle_s: wait after the last stop before judging and before the next transition,
+        s. The default is the thesis's minimum spacing of two motions of one digit (0.5 s):
+        the current listener separates motions by the quiet gap between them, so a digit
+        driven again sooner can be mis-segmented. (The subjects took longer anyway, moving
+        to the next object.) It is not part of the measured pre-shape time.
     :param truth: true closures (fakes); by default the hand's reported closure is judged.
+    :param prepare: called before each transition is planned (e.g. to acknowledge stalls
+        on a driver that refuses to drive a digit further into a stop it stalled against).
     :param between: called after each transition is judged (e.g. to grasp and release the
         object, as in Experiment III part II).
     """
@@ -105,6 +111,8 @@ def run_transitions(hand: Hand, clock: Clock, strategy: TransitionStrategy, sequ
     executor = GripExecutor(hand, clock)
     result = StrategyResult(strategy.name)
     for i, grip in enumerate(sequence):
+        if prepare is not None:
+            prepare()
         plan = strategy.plan(grip, hand.read())
         report = executor.run(plan)
         clock.sleep(settle_s)

@@ -5,7 +5,7 @@ The Robo-Limb has no position sensing, so a pre-shape file describes motion *tim
 fully open hand*. The strategies differ in what they assume about the starting shape:
 
 1. :class:`OpenFirst` (open loop, what the manufacturer does): open every digit fully, then
-   run the pre-shape file.
+   run the closing commands of the pre-shape file.
 2. :class:`Preprocessed` (open loop): digits bound for fully open or fully closed get one
    overly long extreme command (they stall at the stop); only digits bound for an
    intermediate closure are opened fully first and then closed for their time.
@@ -72,14 +72,18 @@ class _Base:
 
 
 class OpenFirst(_Base):
-    """Strategy 1: open every digit fully, wait ``gap_s``, then run the pre-shape file."""
+    """Strategy 1: open every digit fully, wait ``gap_s``, then run the pre-shape file's
+    closing commands."""
 
     name = "open_first"
 
     def plan(self, grip: Grip, state: HandState) -> MotionPlan:
         opening = [self._extreme(d, DigitMotion.OPEN) for d in DIGITS if d in state.digits]
         offset = max(c.end_s for c in opening) + self.gap_s
-        return MotionPlan(tuple(opening)) + MotionPlan.from_step(grip.preshape, offset)
+        # From a fully open hand only the closing commands of the file matter (thesis
+        # 3.4.1); its opening commands would drive digits into the stop they rest on.
+        shape = MotionPlan.from_step(grip.preshape, offset)
+        return MotionPlan(tuple(opening) + tuple(c for c in shape.commands if c.motion == DigitMotion.CLOSE))
 
 
 class Preprocessed(_Base):
