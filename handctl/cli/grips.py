@@ -50,7 +50,12 @@ def _show(args: argparse.Namespace) -> int:
     from handctl.grips import load_library
     from handctl.grips.xmlio import grip_files
 
-    grip = load_library()[args.name]
+    from handctl.errors import ConfigError
+
+    library = load_library()
+    if args.name not in library:
+        raise ConfigError(f"no grip {args.name!r}; the library has {', '.join(library)}")
+    grip = library[args.name]
     result = _row(grip)
     result["described_closures"] = {s: {d: round(v, 4) for d, v in c.items()} for s, c in grip.described_closures().items()}
     result["files"] = grip_files(grip)

@@ -83,3 +83,19 @@ def test_every_grip_runs_on_the_fake_hand_to_the_closures_its_files_describe(nam
         actual = hand.closure()
         np.testing.assert_allclose([actual[d] for d in described[step_name]], list(described[step_name].values()),
                                    atol=1e-6, err_msg=f"{name} after {step_name}")
+
+
+def test_show_and_list_cli(capsys):
+    import json
+
+    from handctl.cli import main
+
+    assert main(["grips", "list", "--json"]) == 0
+    names = [g["name"] for g in json.loads(capsys.readouterr().out)["grips"]]
+    assert names == list(LIB)
+    assert main(["grips", "show", "mouse", "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert set(shown["files"]) == {"grip.xml", "preshape.xml", "close.xml", "open.xml", "click.xml"}
+    assert shown["described_closures"]["click"]["index"] == pytest.approx(0.25, abs=0.01)
+    assert main(["grips", "show", "no_such_grip"]) == 2
+    assert "no grip 'no_such_grip'" in capsys.readouterr().err
