@@ -47,10 +47,9 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
+    from handctl.errors import ConfigError
     from handctl.grips import load_library
     from handctl.grips.xmlio import grip_files
-
-    from handctl.errors import ConfigError
 
     library = load_library()
     if args.name not in library:

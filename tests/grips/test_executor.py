@@ -5,9 +5,11 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from handctl.errors import CommandRangeError, ConfigError
-from handctl.grips import ExecutorState, GripExecutor, MotionPlan, TimedCommand, parse_step
+from handctl.grips import DigitCommand, ExecutorState, GripExecutor, GripStep, MotionPlan, TimedCommand, parse_step
 from handctl.types import DigitMotion, HandState
 
 
@@ -105,3 +107,36 @@ def test_start_rejects_unknown_digits_and_double_start(hand, world):
 def test_empty_plan_is_done_immediately(hand, world):
     report = GripExecutor(hand, world.clock).run(MotionPlan())
     assert report.state == ExecutorState.DONE and report.duration_s == 0.0 and not math.isnan(report.finished_s)
+
+
+@st.composite
+def _steps(draw):
+    cmds, busy = [], {}
+    for _ in range(draw(st.integers(1, 8))):
+        digit = draw(st.integers(1, 6))
+        start = busy.get(digit, 0) + draw(st.integers(0, 400))
+        send = draw(st.integers(1, 900))
+        state = draw(st.sampled_from([DigitMotion.CLOSE, DigitMotion.OPEN]))
+        cmds.append(DigitCommand(digit=digit, state=state, velocity=draw(st.integers(10, 297)), start_ms=start, send_ms=send))
+        busy[digit] = start + send
+    return GripStep(commands=tuple(cmds))
+
+
+@settings(max_examples=25, deadline=None)
+@given(_steps(), st.lists(st.floats(0, 1), min_size=6, max_size=6))
+def test_any_step_ends_where_its_timing_says(step, start):
+    import handctl
+    from handctl.grips.timing import DIGITS
+    from handctl.sim import SimWorld
+
+    world = SimWorld(seed=0)
+    with handctl.open_hand("sim://hand", world=world) as hand:
+        hand.enable()
+        for d, c in zip(DIGITS, start, strict=True):
+            hand._digits[d].closure = c  # place the fake's digits (test set-up of the fake, not the executor)
+        report = GripExecutor(hand, world.clock).run(step)
+        assert report.duration_s == pytest.approx(step.duration_ms / 1000.0)
+        expected = step.final_closures(dict(zip(DIGITS, start, strict=True)))
+        actual = hand.closure()
+        for d in DIGITS:
+            assert actual[d] == pytest.approx(expected[d], abs=1e-9)
