@@ -7,14 +7,17 @@ URL forms::
     opencv:///dev/video2                # a device path
     opencv:///home/me/approach.avi      # a recorded video (frames at the file's pace)
 
-``read()`` returns the newest frame as BGR uint8. OpenCV's ``read`` blocks inside the
-driver and cannot be interrupted, so ``timeout`` is checked after the call: a frame that
-took longer raises :class:`~handctl.errors.DeviceTimeoutError`, and a stream that ended or
-a camera that stopped delivering raises :class:`~handctl.errors.DeviceError`.
+``read()`` returns the next frame as BGR uint8. OpenCV's ``read`` blocks inside the driver
+(up to one frame period on a live camera) and cannot be interrupted, so ``timeout`` is
+advisory: a frame that arrives late is still returned (a poll loop with ``timeout=0``
+would otherwise never see one); a failed read raises
+:class:`~handctl.errors.DeviceTimeoutError` when it took longer than ``timeout``, else
+:class:`~handctl.errors.DeviceError` (a stream that ended or a camera that stopped).
 """
 
 from __future__ import annotations
 
+import logging
 from typing import Any, ClassVar
 
 from pydantic import Field
@@ -27,6 +30,8 @@ from ..registry import BackendURL, config_from_url
 from ..types import DeviceInfo, ImageFrame
 
 __all__ = ["OpenCVCamera", "OpenCVCameraConfig"]
+
+log = logging.getLogger(__name__)
 
 
 class OpenCVCameraConfig(BackendConfig):
@@ -92,9 +97,13 @@ class OpenCVCamera(SensorBase[ImageFrame]):
         ok, image = self._cap.read()
         t1 = self.clock.now()
         if not ok or image is None:
+            if timeout is not None and t1 - t0 > timeout:
+                raise DeviceTimeoutError(f"opencv://{self.config.source}: no frame within {timeout:g} s "
+                                         f"(waited {t1 - t0:.3f} s)")
             raise DeviceError(f"opencv://{self.config.source}: no frame (camera stopped or end of stream)")
         if timeout is not None and t1 - t0 > timeout:
-            raise DeviceTimeoutError(f"opencv://{self.config.source}: frame took {t1 - t0:.3f} s (timeout {timeout:g} s)")
+            # The frame exists; dropping it would only make a poll loop (timeout=0) blind.
+            log.debug("opencv://%s: frame took %.3f s (timeout %g s)", self.config.source, t1 - t0, timeout)
         if image.ndim == 3 and image.shape[2] == 4:
             image = image[:, :, :3]
         return ImageFrame(timestamp=t1, image=image)

@@ -58,3 +58,16 @@ def test_selector_recognises_the_object_in_view_on_sim_camera():
         got = sel.wait(world.clock, 1.0)
         assert got is not None and got.grip == "mouse" and got.payload == "5"
         assert got.timestamp - t0 == pytest.approx(0.2, abs=0.101)  # two frames at 10 fps
+
+
+def test_opencv_camera_returns_frames_even_with_a_zero_timeout(tmp_path: Path):
+    cv2 = pytest.importorskip("cv2")
+    from handctl.clock import WallClock
+
+    path = tmp_path / "clip.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10, (64, 48))
+    for _ in range(3):
+        writer.write(np.zeros((48, 64, 3), np.uint8))
+    writer.release()
+    with handctl.open_camera(f"opencv://{path}", clock=WallClock()) as cam:
+        assert cam.read(timeout=0.0).shape == (48, 64, 3)  # a real read always takes > 0 s
