@@ -93,6 +93,14 @@ class PreshapeSession:
         if self.on_event is not None:
             self.on_event(ev)
 
+    def _acknowledge_stalls(self) -> None:
+        # A transition drives digits into their end stops on purpose. Hands that latch a
+        # stall and refuse that direction until it is acknowledged (the Robo-Limb driver's
+        # clear_stall(); not part of the Hand interface) would otherwise refuse the plan.
+        clear = getattr(self.hand, "clear_stall", None)
+        if callable(clear):
+            clear()
+
     def _start(self, plan: MotionPlan, state: SessionState) -> None:
         self.executor.start(plan)
         self.state = state
@@ -129,6 +137,7 @@ class PreshapeSession:
             if sel is not None and sel.grip in self.grips and (self.grip is None or sel.grip != self.grip.name):
                 self.grip = self.grips[sel.grip]
                 self._emit("recognised", f"payload {sel.payload!r}")
+                self._acknowledge_stalls()
                 self._start(self.strategy.plan(self.grip, self.hand.read()), SessionState.PRESHAPING)
                 ignored, commands = commands, []
                 for c in ignored:
