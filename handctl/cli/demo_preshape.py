@@ -20,6 +20,7 @@ import numpy as np
 
 from ..sim.objects import CONTACT
 from .common import add_common, emit
+from .preshape import _set_obstacles, _truth
 
 __all__ = ["register", "run_demo"]
 
@@ -31,6 +32,7 @@ def register(demos: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--rounds", type=int, default=1, help="times through the nine objects (default 1)")
     p.add_argument("--tolerance", type=float, default=0.05)
     p.add_argument("--camera", default="640x480", help="simulated camera WIDTHxHEIGHT (default 640x480)")
+    p.add_argument("--hand", default="sim://hand", help="fake hand URL (default sim://hand; or sim://robolimb)")
     p.set_defaults(func=_main)
 
 
@@ -40,7 +42,7 @@ def _min_jerk(s: float) -> float:
 
 
 def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", rounds: int = 1,
-             tolerance: float = 0.05, camera: str = "640x480") -> dict[str, Any]:
+             tolerance: float = 0.05, camera: str = "640x480", hand_url: str = "sim://hand") -> dict[str, Any]:
     import handctl
     from handctl.grips import load_library
     from handctl.grips.evaluation import open_hand_fully
@@ -64,10 +66,14 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
     mapping = GripMapping.from_library(lib)
     dec = make_decoder(decoder)
     trials: list[dict[str, Any]] = []
-    with handctl.open_hand("sim://hand", world=world) as hand, \
+    if not hand_url.startswith("sim://"):
+        raise SystemExit("demo preshape runs on fakes: --hand must be a sim:// URL (sim://hand, sim://robolimb)")
+    with handctl.open_hand(hand_url, world=world) as hand, \
             handctl.open_camera(f"sim://camera?width={width}&height={height}&fps=15", world=world) as cam:
         hand.enable()
-        truth_hand = world.hands["hand"]  # the fake's ground truth, for judging only
+        truth = _truth(hand)  # the fake's ground truth, for judging only
+        if truth is None:
+            raise SystemExit(f"{hand_url} does not expose its true closures; use sim://hand or sim://robolimb")
         open_hand_fully(hand, clock)
         keys = KeyboardEMGSimulator(clock)
         session = PreshapeSession(hand, PregraspSelector(cam, dec, mapping), keys, lib, clock, strategy=strategy)
@@ -104,20 +110,20 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
             trial["recognised_grip"] = rec.grip if rec else None
             trial["prompt_to_recognition_s"] = rec.timestamp - prompt if rec else None
             trial["prompt_to_preshape_s"] = pre.timestamp - prompt if pre else None
-            truth = truth_hand.closure()
+            true_now = truth()
             goal = targets_of(target)
-            trial["preshape_error"] = max(abs(truth[d] - goal[d]) for d in goal)
+            trial["preshape_error"] = max(abs(true_now[d] - goal[d]) for d in goal)
             ok = pre is not None and rec is not None and rec.grip == target.name and trial["preshape_error"] <= tolerance
             held = released = True
             if ok and target.category.value != "passive":
                 # close once the hand is at the object and the pre-shape alarm has sounded
-                world.obstacles.update(CONTACT.get(target.object, {}))
+                _set_obstacles(hand, world, dict(CONTACT.get(target.object, {})))
                 keys.press("s", max(clock.now(), arrive) + float(rng.uniform(0.3, 0.6)))
                 session.run_for(0.1)
                 while session.state != SessionState.HOLDING and clock.now() < prompt + 15.0:
                     session.run_for(0.05)
                 # held: the closing digits rest on the object (blocked at its surface, not closed through)
-                contact, c = CONTACT.get(target.object, {}), truth_hand.closure()
+                contact, c = CONTACT.get(target.object, {}), truth()
                 closing = target.close.digits()
                 blocked = [d for d in closing if d in contact and abs(c[d] - contact[d]) < 0.02]
                 held = session.state == SessionState.HOLDING and len(blocked) >= min(2, len(closing))
@@ -130,8 +136,8 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
                 session.run_for(0.1)
                 while session.state != SessionState.READY and clock.now() < prompt + 25.0:
                     session.run_for(0.05)
-                world.obstacles.clear()
-                c = truth_hand.closure()
+                _set_obstacles(hand, world, None)
+                c = truth()
                 released = session.state == SessionState.READY and all(
                     c[d] < CONTACT[target.object][d] - 0.02 for d in target.close.digits() if d in CONTACT.get(target.object, {}))
             trial["held"], trial["released"] = held, released
@@ -146,7 +152,7 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
     pre_t = [t["prompt_to_preshape_s"] for t in trials if t["prompt_to_preshape_s"] is not None]
     return {
         "demo": "preshape", "experiment": "II: QR pick-and-place", "seed": seed, "strategy": strategy,
-        "decoder": dec.name, "trials": n, "camera": [width, height],
+        "decoder": dec.name, "trials": n, "camera": [width, height], "hand": hand_url,
         "recognition_accuracy": sum(t["recognised_grip"] == t["target_grip"] for t in trials) / n,
         "task_success": sum(t["success"] for t in trials) / n,
         "prompt_to_recognition_s_mean": float(np.mean(rec_t)) if rec_t else None,
@@ -170,5 +176,5 @@ def _text(r: dict[str, Any]) -> str:
 
 
 def _main(args: argparse.Namespace) -> int:
-    emit(args, run_demo(args.seed, args.strategy, args.decoder, args.rounds, args.tolerance, args.camera), _text)
+    emit(args, run_demo(args.seed, args.strategy, args.decoder, args.rounds, args.tolerance, args.camera, args.hand), _text)
     return 0
