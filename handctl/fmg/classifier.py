@@ -1,0 +1,183 @@
+"""The threshold classifier of hand motion (SEM Glove paper, sections 3.4, Eq. 4-10).
+
+Thresholds come from slopes recorded while the subject rests for 5 s: per sensor, the
+largest and smallest rest slope (Eq. 4-6). A live slope row is then judged by four rules
+with the gain ``k`` (Eq. 7-10), ``w`` the wrist band SBw and ``e`` the elbow band SBe::
+
+    rest   H_R:  w <= k xi_w_max  and  e <= k xi_e_max
+    open   H_O:  w >  k xi_w_max  and  e <  k xi_e_min
+    close  H_C:  w <  k xi_w_min  and  e >  k xi_e_max
+    grasp  H_G:  w >  k xi_w_max  and  e >  k xi_e_max
+
+The paper writes each comparison on a per-sensor row vector and does not say how the
+per-sensor results combine into one truth value per band. ``aggregation`` makes that
+explicit:
+
+* ``"all"``: every sensor of the band satisfies the comparison (the literal reading of a
+  vector inequality);
+* ``"any"``: at least one sensor does;
+* ``"majority"``: more than half of the band's sensors do;
+* ``"mean"``: the band-mean slope is compared with the band-mean threshold.
+
+With ``all``, ``majority`` and ``mean`` at most one rule can hold (their comparisons are
+complementary or disjoint, given ``k > 0`` and ``xi_min <= xi_max``). With ``any`` two can
+(e.g. grasp and rest); ties are broken by ``priority`` (grasp, open, close, rest by default:
+a motion the sensors do show beats the absence of one). When **no** rule holds (e.g. only
+the wrist band moves), ``undecided`` says what to report: ``"hold"`` repeats the previous
+decision (a controller keeps its mode), ``"rest"`` reports rest.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import ConfigError
+
+__all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "AGGREGATIONS", "ThresholdClassifier"]
+
+#: decision labels, index = label code
+LABELS = ("rest", "open", "close", "grasp")
+REST, OPEN, CLOSE, GRASP = range(4)
+#: code of a window where no rule holds (before ``undecided`` is applied)
+UNDECIDED = -1
+AGGREGATIONS = ("all", "any", "majority", "mean")
+Aggregation = Literal["all", "any", "majority", "mean"]
+
+
+class ThresholdClassifier:
+    """Rest / open / close / grasp from FMG slopes.
+
+    :param wrist_channels: column indices of the SBw sensors in the slope rows.
+    :param elbow_channels: column indices of the SBe sensors.
+    :param k: threshold gain of Eq. 7-10 (> 0); larger is more conservative.
+    :param aggregation: how per-sensor comparisons combine (module docstring).
+    :param undecided: ``"hold"`` or ``"rest"``: the output when no rule holds.
+    :param priority: label order used when several rules hold (only possible with ``any``).
+
+    Learned by :meth:`fit`: ``xi_max_``, ``xi_min_`` ((C,) per-sensor rest slope extremes,
+    signal unit / s) and ``n_rest_windows_``.
+    """
+
+    def __init__(self, *, wrist_channels: Sequence[int] = (8, 9, 10, 11), elbow_channels: Sequence[int] = tuple(range(8)),
+                 k: float = 1.5, aggregation: Aggregation = "majority", undecided: Literal["hold", "rest"] = "hold",
+                 priority: Sequence[str] = ("grasp", "open", "close", "rest")) -> None:
+        self.wrist_channels = wrist_channels
+        self.elbow_channels = elbow_channels
+        self.k = k
+        self.aggregation = aggregation
+        self.undecided = undecided
+        self.priority = priority
+
+    @classmethod
+    def for_bands(cls, band_of_channel: Sequence[int], bands: Sequence[str] = ("SBe", "SBw"),
+                  **params: object) -> ThresholdClassifier:
+        """Build from a band layout (``DeviceInfo.extra["band_of_channel"]`` and ``["bands"]``)."""
+        names = [bands[int(b)] for b in band_of_channel]
+        wrist = tuple(i for i, n in enumerate(names) if n == "SBw")
+        elbow = tuple(i for i, n in enumerate(names) if n == "SBe")
+        return cls(wrist_channels=wrist, elbow_channels=elbow, **params)  # type: ignore[arg-type]
+
+    def get_params(self) -> dict[str, object]:
+        return {"wrist_channels": tuple(self.wrist_channels), "elbow_channels": tuple(self.elbow_channels), "k": self.k,
+                "aggregation": self.aggregation, "undecided": self.undecided, "priority": tuple(self.priority)}
+
+    def _check(self) -> None:
+        if self.aggregation not in AGGREGATIONS:
+            raise ConfigError(f"aggregation must be one of {AGGREGATIONS}, got {self.aggregation!r}")
+        if self.undecided not in ("hold", "rest"):
+            raise ConfigError(f"undecided must be 'hold' or 'rest', got {self.undecided!r}")
+        if not (float(self.k) > 0):
+            raise ConfigError(f"k must be positive, got {self.k!r}")
+        if sorted(self.priority) != sorted(LABELS):
+            raise ConfigError(f"priority must order every label {LABELS}, got {tuple(self.priority)!r}")
+        if not self.wrist_channels or not self.elbow_channels:
+            raise ConfigError("both bands need at least one channel")
+        if set(self.wrist_channels) & set(self.elbow_channels):
+            raise ConfigError("a channel cannot belong to both bands")
+
+    def _rows(self, slopes: ArrayLike) -> NDArray[np.float64]:
+        x = np.asarray(slopes, dtype=np.float64)
+        if x.ndim == 1:
+            x = x[None, :]
+        n = max(max(self.wrist_channels), max(self.elbow_channels)) + 1
+        if x.ndim != 2 or x.shape[1] < n:
+            raise ConfigError(f"slopes must be (n_windows, >= {n} channels), got shape {x.shape}")
+        return x
+
+    def fit(self, rest_slopes: ArrayLike, y: object = None) -> ThresholdClassifier:
+        """Learn the rest thresholds (Eq. 4-6) from slope rows recorded at rest.
+
+        Rows with ``nan`` (a stream's first window) are skipped.
+
+        :raises ConfigError: bad parameters, or fewer than 2 usable rest windows.
+        """
+        self._check()
+        x = self._rows(rest_slopes)
+        x = x[np.all(np.isfinite(x), axis=1)]
+        if x.shape[0] < 2:
+            raise ConfigError(f"need at least 2 rest windows with a slope to set thresholds, got {x.shape[0]}")
+        self.xi_max_ = x.max(axis=0)
+        self.xi_min_ = x.min(axis=0)
+        self.n_rest_windows_ = int(x.shape[0])
+        return self
+
+    def _band(self, passed: NDArray[np.bool_], slopes: NDArray[np.float64], limit: NDArray[np.float64],
+              cols: list[int], op: str) -> NDArray[np.bool_]:
+        if self.aggregation == "all":
+            return passed[:, cols].all(axis=1)
+        if self.aggregation == "any":
+            return passed[:, cols].any(axis=1)
+        if self.aggregation == "majority":
+            return passed[:, cols].sum(axis=1) * 2 > len(cols)
+        m, lim = slopes[:, cols].mean(axis=1), limit[cols].mean()
+        return {"<=": m <= lim, ">": m > lim, "<": m < lim}[op]
+
+    def rules(self, slopes: ArrayLike) -> NDArray[np.bool_]:
+        """(n, 4) truth of H_R, H_O, H_C, H_G (columns in :data:`LABELS` order).
+
+        :raises ConfigError: before :meth:`fit` or for a wrong shape.
+        """
+        if not hasattr(self, "xi_max_"):
+            raise ConfigError("ThresholdClassifier is not fitted: call fit(rest_slopes) first")
+        self._check()
+        x = self._rows(slopes)
+        hi, lo = self.k * self.xi_max_, self.k * self.xi_min_
+        w, e = list(self.wrist_channels), list(self.elbow_channels)
+
+        def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
+            passed = {"<=": x <= limit, ">": x > limit, "<": x < limit}[op]
+            return self._band(passed, x, limit, cols, op)
+
+        h_r = band(w, "<=", hi) & band(e, "<=", hi)
+        h_o = band(w, ">", hi) & band(e, "<", lo)
+        h_c = band(w, "<", lo) & band(e, ">", hi)
+        h_g = band(w, ">", hi) & band(e, ">", hi)
+        out = np.column_stack([h_r, h_o, h_c, h_g])
+        out &= np.all(np.isfinite(x), axis=1)[:, None]  # a window without a slope decides nothing
+        return out
+
+    def decide(self, slopes: ArrayLike) -> NDArray[np.int64]:
+        """Label code per row from the rules alone: :data:`UNDECIDED` where none holds."""
+        h = self.rules(slopes)
+        out = np.full(h.shape[0], UNDECIDED, dtype=np.int64)
+        for name in reversed(tuple(self.priority)):  # highest priority written last
+            code = LABELS.index(name)
+            out[h[:, code]] = code
+        return out
+
+    def predict(self, slopes: ArrayLike, previous: int = REST) -> NDArray[np.int64]:
+        """Label code per row (index into :data:`LABELS`), ``undecided`` applied.
+
+        :param previous: the decision before the first row (for ``undecided="hold"``).
+        """
+        d = self.decide(slopes)
+        if self.undecided == "rest":
+            return np.where(d == UNDECIDED, REST, d)
+        # Forward-fill: each undecided row takes the last decided one before it.
+        idx = np.where(d != UNDECIDED, np.arange(d.size), -1)
+        last = np.maximum.accumulate(idx) if d.size else idx
+        return np.where(last >= 0, d[np.maximum(last, 0)], int(previous)).astype(np.int64)

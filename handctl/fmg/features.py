@@ -1,0 +1,209 @@
+"""FMG features: windowed RMS and its slope (SEM Glove paper, section 3.3, Eq. 3).
+
+The RMS of each sensor's signal is taken over windows of ``window_s`` (150 ms) that
+advance by ``step_s`` (100 ms, so consecutive windows overlap by 50 ms); the slope of
+window ``i`` is ``kappa_i = (R_i - R_{i-1}) / t_ws`` with ``t_ws`` the window time
+(``window_s``). The first window has no predecessor, so its slope is ``nan``.
+
+Two paths give **bit-identical** results: :func:`extract` (a whole recording at once) and
+:class:`FeatureStream` (samples pushed one at a time or in chunks of any size). Both split
+the signal into blocks of ``g = gcd(window, step)`` samples, sum the squares of each
+block sequentially, and sum ``window / g`` consecutive block sums sequentially; every
+operation is element-wise and vectorised over blocks and channels, so the arithmetic of
+a window never depends on how the samples arrived.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import ConfigError
+
+__all__ = ["WindowSpec", "FeatureBlock", "FeatureStream", "extract"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class WindowSpec:
+    """Window geometry in samples.
+
+    :ivar sample_rate_hz: sampling rate, Hz.
+    :ivar window_s: RMS window length, s (paper: 0.150).
+    :ivar step_s: window advance, s (paper: 0.100).
+    """
+
+    sample_rate_hz: float = 1000.0
+    window_s: float = 0.150
+    step_s: float = 0.100
+
+    def __post_init__(self) -> None:
+        if not (self.sample_rate_hz > 0 and math.isfinite(self.sample_rate_hz)):
+            raise ConfigError(f"sample_rate_hz must be a positive number, got {self.sample_rate_hz!r}")
+        w, s = self.window_s * self.sample_rate_hz, self.step_s * self.sample_rate_hz
+        for name, value in (("window_s", w), ("step_s", s)):
+            if not (value >= 1 and abs(value - round(value)) < 1e-6):
+                raise ConfigError(f"{name} must be a whole number (>= 1) of samples at {self.sample_rate_hz:g} Hz, "
+                                  f"got {value:g} samples")
+        if round(s) > round(w):
+            raise ConfigError(f"step_s ({self.step_s}) must not exceed window_s ({self.window_s}): samples would be skipped")
+
+    @property
+    def window(self) -> int:
+        """Window length, samples."""
+        return int(round(self.window_s * self.sample_rate_hz))
+
+    @property
+    def step(self) -> int:
+        """Window advance, samples."""
+        return int(round(self.step_s * self.sample_rate_hz))
+
+    @property
+    def block(self) -> int:
+        """Block size g = gcd(window, step), samples."""
+        return math.gcd(self.window, self.step)
+
+    def window_end(self, i: int | NDArray[np.int64]) -> int | NDArray[np.int64]:
+        """Index one past the last sample of window ``i`` (window 0 ends at ``window``)."""
+        return self.window + i * self.step
+
+
+@dataclass(frozen=True, eq=False)
+class FeatureBlock:
+    """Features of consecutive windows.
+
+    :ivar index: (m,) window numbers (0 = first window of the stream).
+    :ivar end_sample: (m,) index one past each window's last sample.
+    :ivar rms: (m, C) RMS per window and channel, in the signal's unit (V).
+    :ivar slope: (m, C) Eq. 3 slope, signal unit per s; ``nan`` for window 0.
+    """
+
+    index: NDArray[np.int64]
+    end_sample: NDArray[np.int64]
+    rms: FloatArray
+    slope: FloatArray
+
+    def __len__(self) -> int:
+        return int(self.index.shape[0])
+
+    @staticmethod
+    def concat(blocks: list[FeatureBlock], n_channels: int) -> FeatureBlock:
+        """Join blocks in order (an empty list gives an empty block of ``n_channels``)."""
+        if not blocks:
+            empty = np.zeros((0, n_channels))
+            return FeatureBlock(np.zeros(0, np.int64), np.zeros(0, np.int64), empty, empty.copy())
+        return FeatureBlock(np.concatenate([b.index for b in blocks]), np.concatenate([b.end_sample for b in blocks]),
+                            np.concatenate([b.rms for b in blocks]), np.concatenate([b.slope for b in blocks]))
+
+
+def _block_sums(squares: FloatArray, g: int) -> FloatArray:
+    """(n // g, C) sums of ``g`` consecutive rows, added in order (bit-stable)."""
+    nb = squares.shape[0] // g
+    view = squares[: nb * g].reshape(nb, g, squares.shape[1])
+    acc = view[:, 0, :].copy()
+    for j in range(1, g):
+        acc += view[:, j, :]
+    return acc
+
+
+def _window_rms(block_sums: FloatArray, per_window: int, per_step: int, window: int) -> FloatArray:
+    """RMS of every complete window over ``block_sums`` whose first window starts at block 0."""
+    n = block_sums.shape[0]
+    if n < per_window:
+        return np.zeros((0, block_sums.shape[1]))
+    m = (n - per_window) // per_step + 1
+    starts = np.arange(m) * per_step
+    acc = block_sums[starts].copy()
+    for j in range(1, per_window):
+        acc += block_sums[starts + j]
+    return np.sqrt(acc / window)
+
+
+def _as_samples(samples: ArrayLike, n_channels: int | None) -> FloatArray:
+    x = np.asarray(samples, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None] if n_channels in (None, 1) else x[None, :]
+    if x.ndim != 2:
+        raise ConfigError(f"samples must be (n_samples, n_channels), got shape {x.shape}")
+    if n_channels is not None and x.shape[1] != n_channels:
+        raise ConfigError(f"expected {n_channels} channels, got {x.shape[1]}")
+    if not np.all(np.isfinite(x)):
+        raise ConfigError("samples contain nan or inf; drop or repair them before feature extraction")
+    return x
+
+
+def extract(samples: ArrayLike, spec: WindowSpec | None = None) -> FeatureBlock:
+    """Features of every complete window of a whole recording (the batch path).
+
+    :param samples: (n_samples, n_channels) signal, e.g. FSR volts.
+    :raises ConfigError: for a wrong shape or non-finite samples.
+    """
+    spec = spec or WindowSpec()
+    x = _as_samples(samples, None)
+    g = spec.block
+    rms = _window_rms(_block_sums(x * x, g), spec.window // g, spec.step // g, spec.window)
+    slope = np.full_like(rms, np.nan)
+    if rms.shape[0] > 1:
+        slope[1:] = (rms[1:] - rms[:-1]) / spec.window_s
+    idx = np.arange(rms.shape[0], dtype=np.int64)
+    return FeatureBlock(idx, np.asarray(spec.window_end(idx), dtype=np.int64), rms, slope)
+
+
+class FeatureStream:
+    """The streaming path: push samples as they arrive, get the windows they complete.
+
+    :param n_channels: channels per sample.
+    :param spec: window geometry (paper defaults).
+    """
+
+    def __init__(self, n_channels: int, spec: WindowSpec | None = None) -> None:
+        if n_channels < 1:
+            raise ConfigError(f"n_channels must be >= 1, got {n_channels}")
+        self.n_channels = int(n_channels)
+        self.spec = spec or WindowSpec()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every sample (the next one starts window 0)."""
+        self._pending = np.zeros((0, self.n_channels))  # samples not yet forming a whole block
+        self._sums = np.zeros((0, self.n_channels))  # block sums still needed by future windows
+        self._first_block = 0  # stream block number of self._sums[0]
+        self._next_window = 0
+        self._last_rms: FloatArray | None = None
+        self.samples_seen = 0
+
+    def push(self, samples: ArrayLike) -> FeatureBlock:
+        """Add ``samples`` ((n, C), or (C,) for one sample) and return the windows now complete.
+
+        :raises ConfigError: wrong channel count or non-finite values (nothing is consumed).
+        """
+        x = np.asarray(samples, dtype=np.float64)
+        x = _as_samples(x[None, :] if x.ndim == 1 else x, self.n_channels)
+        spec, g = self.spec, self.spec.block
+        self.samples_seen += x.shape[0]
+        buf = np.concatenate([self._pending, x]) if self._pending.shape[0] else x
+        nb = buf.shape[0] // g
+        self._pending = buf[nb * g:].copy()
+        if nb == 0:
+            return FeatureBlock.concat([], self.n_channels)
+        self._sums = np.concatenate([self._sums, _block_sums(buf[: nb * g] * buf[: nb * g], g)])
+        per_window, per_step = spec.window // g, spec.step // g
+        # Window w covers stream blocks [w * per_step, w * per_step + per_window).
+        offset = self._next_window * per_step - self._first_block
+        rms = _window_rms(self._sums[offset:], per_window, per_step, spec.window)
+        m = rms.shape[0]
+        if m == 0:
+            return FeatureBlock.concat([], self.n_channels)
+        prev = np.full((1, self.n_channels), np.nan) if self._last_rms is None else self._last_rms[None, :]
+        slope = (rms - np.concatenate([prev, rms[:-1]])) / spec.window_s
+        idx = np.arange(self._next_window, self._next_window + m, dtype=np.int64)
+        self._next_window += m
+        self._last_rms = rms[-1].copy()
+        drop = self._next_window * per_step - self._first_block
+        self._sums = self._sums[drop:]
+        self._first_block += drop
+        return FeatureBlock(idx, np.asarray(spec.window_end(idx), dtype=np.int64), rms, slope)
