@@ -24,6 +24,7 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://hand": _sim("sim://hand"),
     "sim://emg": _sim("sim://emg?channels=2"),
     "sim://fsr": _sim("sim://fsr"),
+    "sim://semglove": _sim("sim://semglove"),
     "sim://proximity": _sim("sim://proximity"),
     "sim://pose": _sim("sim://pose"),
     "sim://camera": _sim("sim://camera?width=64&height=48"),

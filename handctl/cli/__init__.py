@@ -23,6 +23,7 @@ __all__ = ["main", "COMMANDS", "DEMOS", "BENCHES"]
 COMMANDS: tuple[str, ...] = (
     "handctl.cli.devices",
     "handctl.cli.groups",  # the demo and bench groups
+    "handctl.cli.fmg",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (

@@ -4,7 +4,8 @@ For class ``c``: TP = predicted c and truly c, FP = predicted c but not c, FN = 
 predicted otherwise, TN = neither. Then precision = TP / (TP + FP) (Eq. 13), recall =
 TP / (TP + FN) (Eq. 14), F1 = 2 P R / (P + R) (Eq. 15) and accuracy = (TP + TN) / all
 (Eq. 16). A ratio with a zero denominator is ``nan`` (e.g. precision of a class never
-predicted), never silently 0 or 1.
+predicted), never silently 0 or 1; F1 is computed as ``2 TP / (2 TP + FP + FN)``, the same
+value where P and R exist and 0 for a class that occurs but is never hit.
 """
 
 from __future__ import annotations
@@ -44,7 +45,9 @@ def class_scores(cm: np.ndarray, c: int) -> dict[str, float]:
     fn = float(cm[c, :].sum() - tp)
     tn = float(cm.sum() - tp - fp - fn)
     precision, recall = _ratio(tp, tp + fp), _ratio(tp, tp + fn)
-    f1 = _ratio(2 * precision * recall, precision + recall) if np.isfinite(precision) and np.isfinite(recall) else float("nan")
+    # Eq. 15 rewritten as 2 TP / (2 TP + FP + FN): equal wherever P and R exist, and 0 (not
+    # undefined) for a class that occurs but is never predicted correctly.
+    f1 = _ratio(2 * tp, 2 * tp + fp + fn)
     return {"precision": precision, "recall": recall, "f1": f1, "accuracy": _ratio(tp + tn, tp + tn + fp + fn),
             "support": tp + fn, "tp": tp, "fp": fp, "fn": fn, "tn": tn}
 

@@ -88,6 +88,10 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
         self._key = int(self.world.rng(f"sim://fsr/{c.seed}").integers(2**63))
         self._vin = np.array([c.excitation_v, c.excitation_v])
         self._cache_block = -1
+        self._vin_version = 0
+        self._volts_key: tuple[int, int] = (-1, -1)
+        self._volts = np.zeros((_BLOCK, len(names)))
+        self._vin_ch = self._vin[self._band_of]
         self._cache: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
 
     @property
@@ -107,6 +111,7 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
         super()._open()
         self.forearm  # noqa: B018 - attach (or check) the forearm now, not mid-session
         self._cache_block = -1
+        self._volts_key = (-1, -1)
 
     def set_excitation(self, band: str, volts: float) -> None:
         self._require_open()
@@ -118,6 +123,7 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
         if not (lo < v <= hi):
             raise CommandRangeError(f"excitation {volts!r} V is outside ({lo}, {hi}] V")
         self._vin[bands.index(band)] = v
+        self._vin_version += 1
 
     @property
     def excitation_v(self) -> dict[str, float]:
@@ -125,21 +131,30 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
         return {b: float(v) for b, v in zip(self._info.extra["bands"], self._vin)}
 
     def _block(self, b: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(forces N, electrical noise V) of samples ``b*100 .. b*100+99``."""
+        """(amplifier gain 1 + Rref / Rfsr, electrical noise V) of samples ``b*100 .. b*100+99``."""
         if b != self._cache_block or self._cache is None:
             c = self.config
             k = b * _BLOCK + np.arange(_BLOCK)
             t = self._t0 + k * self.period_s
             rng = counter_rng(self._key, b)
             n = len(self._band_of)
-            force = self.forearm.force_n(t) + rng.normal(0.0, c.sensor_noise_n, (_BLOCK, n))
-            self._cache = (np.maximum(force, 0.0), rng.normal(0.0, c.electrical_noise_v, (_BLOCK, n)))
+            force = np.maximum(self.forearm.force_n(t) + rng.normal(0.0, c.sensor_noise_n, (_BLOCK, n)), 0.0)
+            gain = 1.0 + _AMP.r_ref_ohm / fsr402_resistance_ohm(force)  # Eq. 1 without Vin
+            self._cache = (gain, rng.normal(0.0, c.electrical_noise_v, (_BLOCK, n)))
             self._cache_block = b
         return self._cache
 
     def _frame(self, k: int, t: float) -> FSRFrame:
-        force, noise = self._block(k // _BLOCK)
-        j = k % _BLOCK
-        vin = self._vin[self._band_of]
-        vout = _AMP.volts(_AMP.counts(_AMP.vout(fsr402_resistance_ohm(force[j]), vin) + noise[j]))
-        return FSRFrame(timestamp=t, voltage_v=vout, excitation_v=vin)
+        b = k // _BLOCK
+        if self._volts_key != (b, self._vin_version):
+            # Convert the whole block at the present Vin; a set_excitation() bumps the
+            # version, so samples read after it are converted again at the new Vin.
+            gain, noise = self._block(b)
+            vin = self._vin[self._band_of]
+            # Amplifier output clipped at the rail, plus input noise, then the ADC (clip + quantise).
+            volts = np.minimum(gain * vin, _AMP.full_scale_v) + noise
+            counts = np.rint(np.minimum(np.maximum(volts, 0.0), _AMP.full_scale_v) / _AMP.lsb_v)
+            self._volts = counts * _AMP.lsb_v
+            self._vin_ch = vin
+            self._volts_key = (b, self._vin_version)
+        return FSRFrame(timestamp=t, voltage_v=self._volts[k % _BLOCK], excitation_v=self._vin_ch)

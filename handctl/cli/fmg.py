@@ -1,0 +1,227 @@
+"""``handctl fmg evaluate``: the SEM Glove paper's three experiments on simulated subjects.
+
+1. Task identification (section 4.1): calibration, 5 s rest, open/close cycles and grasps of
+   objects A, B, C; precision, recall, F1 and accuracy per class and per subject (Eq. 13-16).
+2. Sensor placement (section 4.2): the bands rotated to placements A, B and C; open/close
+   and grasps of object C, 10 each; accuracy per class and placement.
+3. Grasp assistance (section 4.3): 1.2, 2.3 and 3.4 kg payloads grasped three times each
+   with ``sim://semglove`` driven by the session; fingertip force with and without it.
+
+Per-class figures are averaged over subjects (as the paper's Table 2 and Figure 12); an
+``accuracy`` is the mean of the one-vs-rest class accuracies, as fractions 0..1.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from .common import add_common, emit, progress
+
+__all__ = ["register", "evaluate"]
+
+METRICS = ("precision", "recall", "f1", "accuracy")
+PAPER = {
+    "identification": {"precision": 0.97, "recall": 0.97, "f1": 0.97, "accuracy": 0.98,
+                       "per_class": {"rest": {"precision": 0.96, "recall": 0.98}, "grasp": {"precision": 0.97, "recall": 0.94}}},
+    "placement_per_class_accuracy": {"rest": 0.9815, "open": 0.9924, "close": 1.0, "grasp": 0.9816},
+    "calibration_resolution": {"SBw": {"before": 27.88, "after": 60.13}, "SBe": {"before": 27.94, "after": 61.74}},
+}
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    parser = sub.add_parser("fmg", help="FMG motion classifier and grasp assistance (SEM Glove paper)")
+    inner = parser.add_subparsers(dest="fmg", metavar="ACTION", required=True)
+    p = inner.add_parser("evaluate", help="the paper's three experiments on simulated subjects")
+    add_common(p)
+    p.add_argument("--subjects", type=int, default=6, help="simulated subjects (default 6, as the paper)")
+    p.add_argument("--repetitions", type=int, default=6, help="open/close cycles and grasps per object (default 6)")
+    p.add_argument("--placement-repetitions", type=int, default=10, help="repetitions per placement (paper: 10)")
+    p.add_argument("--aggregation", choices=("all", "any", "majority", "mean"), default="mean",
+                   help="how per-sensor comparisons combine in the rules (default mean)")
+    p.add_argument("--undecided", choices=("hold", "rest"), default="hold", help="output when no rule holds")
+    p.add_argument("--k", type=float, default=1.5, help="threshold gain k of Eq. 7-10 (default 1.5)")
+    p.add_argument("--gain", type=float, default=0.1, help="assistance gain K, level per V of net SBe RMS")
+    p.set_defaults(func=_main)
+
+
+def _class_means(per_subject: list[dict[str, Any]], labels: tuple[str, ...]) -> dict[str, dict[str, float]]:
+    out: dict[str, dict[str, float]] = {}
+    for c in labels:
+        out[c] = {}
+        for m in METRICS:
+            vals = [s["per_class"][c][m] for s in per_subject]
+            out[c][m] = float(np.nanmean(vals)) if np.isfinite(vals).any() else float("nan")
+            out[c][m + "_std"] = float(np.nanstd(vals)) if np.isfinite(vals).any() else float("nan")
+    return out
+
+
+def _summary(per_subject: list[dict[str, Any]], labels: tuple[str, ...]) -> dict[str, Any]:
+    per_class = _class_means(per_subject, labels)
+    macro = {m: float(np.nanmean([s["macro"][m] for s in per_subject])) for m in METRICS}
+    return {"accuracy": macro["accuracy"], "macro": macro, "per_class": per_class,
+            "overall_accuracy": float(np.mean([s["overall_accuracy"] for s in per_subject]))}
+
+
+def _slim(s: dict[str, Any], labels: tuple[str, ...]) -> dict[str, Any]:
+    return {"macro": s["macro"], "overall_accuracy": s["overall_accuracy"], "windows": s["windows"],
+            "per_class": {c: {m: s["per_class"][c][m] for m in (*METRICS, "support")} for c in labels},
+            "confusion": s["confusion"]}
+
+
+def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repetitions: int = 10,
+             aggregation: str = "mean", undecided: str = "hold", k: float = 1.5, gain: float = 0.1,
+             show_progress: bool = True) -> dict[str, Any]:
+    """Run the three experiments; returns the JSON-ready figures."""
+    from ..fmg.classifier import AGGREGATIONS, LABELS
+    from .fmg_trials import PAYLOADS, rescore, run_trial
+
+    params = {"k": k, "aggregation": aggregation, "undecided": undecided, "gain_per_v": gain}
+    # 1. task identification
+    ident, compare, nu = [], {a: [] for a in AGGREGATIONS}, {"SBw": [], "SBe": []}  # type: ignore[var-annotated]
+    for i in progress(range(subjects), subjects, "identification", enabled=show_progress):
+        trial = run_trial(seed, i, "identification", repetitions=repetitions, params=params)
+        ident.append(rescore(trial, aggregation, undecided))
+        for a in AGGREGATIONS:
+            compare[a].append(rescore(trial, a, undecided))
+        cal = trial.session.calibration
+        assert cal is not None
+        for band, res in cal.results.items():
+            nu[band].append({"before": res.resolution_before, "after": res.resolution_after, "excitation_v": res.excitation_v,
+                             "steps": res.steps, "reached": res.reached})
+    identification = _summary(ident, LABELS)
+    identification["per_subject"] = [{"subject": f"S{i + 1}", **_slim(s, LABELS)} for i, s in enumerate(ident)]
+    identification["paper"] = PAPER["identification"]
+    aggregation_table = {a: _summary(v, LABELS) for a, v in compare.items()}
+    best = max(AGGREGATIONS, key=lambda a: aggregation_table[a]["macro"]["f1"] if np.isfinite(aggregation_table[a]["macro"]["f1"]) else -1)
+    # 2. placement
+    placement: dict[str, Any] = {}
+    for place in progress(("A", "B", "C"), 3, "placement", enabled=show_progress):
+        runs = [rescore(run_trial(seed, i, "placement", placement=place, repetitions=placement_repetitions, params=params),
+                        aggregation, undecided) for i in range(subjects)]
+        summary = _summary(runs, LABELS)
+        placement[place] = {"accuracy": summary["accuracy"], "overall_accuracy": summary["overall_accuracy"],
+                            "per_class": {c: {m: summary["per_class"][c][m] for m in METRICS} for c in LABELS}}
+    placement["per_class_accuracy_over_placements"] = {
+        c: float(np.mean([placement[p]["per_class"][c]["accuracy"] for p in "ABC"])) for c in LABELS}
+    placement["paper_per_class_accuracy"] = PAPER["placement_per_class_accuracy"]
+    # 3. assistance
+    assistance = _assistance(seed, subjects, params, show_progress)
+    return {
+        "seed": seed, "subjects": subjects, "repetitions": repetitions,
+        "classifier": {"aggregation": aggregation, "undecided": undecided, "k": k},
+        "identification": identification,
+        "aggregation": {"chosen": aggregation, "best_by_macro_f1": best,
+                        "comparison": {a: {"accuracy": v["accuracy"], "macro": v["macro"],
+                                           "recall": {c: v["per_class"][c]["recall"] for c in LABELS},
+                                           "precision": {c: v["per_class"][c]["precision"] for c in LABELS}}
+                                       for a, v in aggregation_table.items()}},
+        "calibration": {band: {"resolution_before": float(np.mean([r["before"] for r in rows])),
+                               "resolution_after": float(np.mean([r["after"] for r in rows])),
+                               "excitation_v_mean": float(np.mean([r["excitation_v"] for r in rows])),
+                               "all_reached": all(r["reached"] for r in rows),
+                               "paper": PAPER["calibration_resolution"][band]} for band, rows in nu.items()},
+        "placement": placement,
+        "assistance": assistance,
+        "payloads": list(PAYLOADS),
+    }
+
+
+def _holding(trial: Any, payload: str) -> np.ndarray:
+    """Windows in which the subject steadily holds ``payload`` (grip up, label rest)."""
+    from ..sim.forearm import OBJECTS, REST
+
+    kin = trial.forearm.script.evaluate(np.asarray(trial.log.t))
+    mass = OBJECTS[payload].mass_kg
+    return np.asarray((kin["grip"] > 0.5 * trial.forearm.subject.grip_effort(mass)) & (kin["label"] == REST)
+                      & (np.abs(kin["mass_kg"] - mass) < 1e-9))
+
+
+def _assistance(seed: int, subjects: int, params: dict[str, Any], show_progress: bool) -> dict[str, Any]:
+    from .fmg_trials import PAYLOADS, run_trial
+
+    rows: dict[str, dict[str, list[float]]] = {p: {"assisted_n": [], "unassisted_n": [], "level": [], "sbe_rise_v": [],
+                                                   "thumb_n": [], "index_n": [], "middle_n": []} for p in PAYLOADS}
+    saturated = 0
+    windows = 0
+    grasps_detected, grasps = 0, 0
+    for i in progress(range(subjects), subjects, "assistance", enabled=show_progress):
+        assisted = run_trial(seed, i, "assistance", repetitions=3, params=params, glove="assist")
+        passive = run_trial(seed, i, "assistance", repetitions=3, params=params, glove="passive")
+        arr = assisted.log.arrays()
+        t = arr["t"]
+        kin = assisted.forearm.script.evaluate(t)
+        saturated += sum(1 for s in assisted.log.assist if s.saturated)
+        windows += len(assisted.log.assist)
+        sbe = arr["rms"][:, list(assisted.session.classifier.elbow_channels)].sum(axis=1)
+        open_hand = (kin["label"] == 0) & (kin["grip"] == 0) & (kin["flexion"] < 0.05)
+        for p in PAYLOADS:
+            holding = _holding(assisted, p)
+            if not holding.any():
+                continue
+            force = arr["force_n"][holding]
+            rows[p]["assisted_n"].append(float(force.sum(axis=1).mean()))
+            for j, d in enumerate(("thumb", "index", "middle")):
+                rows[p][f"{d}_n"].append(float(force[:, j].mean()))
+            rows[p]["level"].append(float(arr["level"][holding].mean()))
+            rows[p]["sbe_rise_v"].append(float(sbe[holding].mean() - np.median(sbe[open_hand])))
+            if passive.glove_force_n is not None:
+                rows[p]["unassisted_n"].append(float(passive.glove_force_n[_holding(passive, p)].sum(axis=1).mean()))
+        # Was each grasp detected (assist mode entered during the isometric rise or hold)?
+        grasp_starts = [s for s, lab in zip(assisted.forearm.script.starts, assisted.forearm.script.label) if lab == 3]
+        modes = np.array([s.mode == "assist" for s in assisted.log.assist])
+        for s0 in grasp_starts:
+            grasps += 1
+            sel = (t >= s0) & (t <= s0 + 2.0)
+            grasps_detected += int(modes[sel].any())
+    payloads = {p: {m: float(np.mean(v)) if v else float("nan") for m, v in r.items()} for p, r in rows.items()}
+    force = [payloads[p]["assisted_n"] for p in PAYLOADS]
+    level = [payloads[p]["level"] for p in PAYLOADS]
+    return {
+        "payloads": payloads,
+        "force_rises_with_payload": bool(np.all(np.diff(force) > 0)),
+        "level_rises_with_payload": bool(np.all(np.diff(level) > 0)),
+        "assist_adds_force": bool(all(payloads[p]["assisted_n"] > payloads[p]["unassisted_n"] for p in PAYLOADS)),
+        "grasps": grasps, "grasps_detected": grasps_detected,
+        "saturated_windows": saturated, "assist_windows": windows, "gain_per_v": params["gain_per_v"],
+    }
+
+
+def _text(r: dict[str, Any]) -> str:
+    idn = r["identification"]
+    lines = [f"FMG evaluation, {r['subjects']} simulated subjects, seed {r['seed']}, aggregation {r['classifier']['aggregation']}, "
+             f"k {r['classifier']['k']}, undecided {r['classifier']['undecided']}",
+             f"task identification: accuracy {idn['accuracy']:.3f} (paper 0.98), macro P/R/F1 "
+             f"{idn['macro']['precision']:.3f}/{idn['macro']['recall']:.3f}/{idn['macro']['f1']:.3f} (paper 0.97/0.97/0.97)"]
+    for c, v in idn["per_class"].items():
+        lines.append(f"  {c:<6} P {v['precision']:.3f}  R {v['recall']:.3f}  F1 {v['f1']:.3f}  acc {v['accuracy']:.3f}")
+    for s in idn["per_subject"]:
+        m = s["macro"]
+        lines.append(f"  {s['subject']}: P {m['precision']:.3f} R {m['recall']:.3f} F1 {m['f1']:.3f} acc {m['accuracy']:.3f}")
+    lines.append("aggregation of per-sensor comparisons (accuracy, macro F1):")
+    for a, v in r["aggregation"]["comparison"].items():
+        lines.append(f"  {a:<8} {v['accuracy']:.3f}  {v['macro']['f1']:.3f}")
+    pl = r["placement"]
+    lines.append("placement accuracy: " + ", ".join(f"{p} {pl[p]['accuracy']:.3f}" for p in "ABC"))
+    lines.append("  per class over placements: " + ", ".join(
+        f"{c} {v:.3f} (paper {r['placement']['paper_per_class_accuracy'][c]:.3f})"
+        for c, v in pl["per_class_accuracy_over_placements"].items()))
+    for band, v in r["calibration"].items():
+        lines.append(f"calibration {band}: resolution {v['resolution_before']:.1f} -> {v['resolution_after']:.1f} "
+                     f"(paper {v['paper']['before']} -> {v['paper']['after']}), Vin {v['excitation_v_mean']:.3f} V")
+    a = r["assistance"]
+    lines.append(f"assistance: grasps detected {a['grasps_detected']}/{a['grasps']}, force rises with payload: "
+                 f"{a['force_rises_with_payload']}")
+    for p, v in a["payloads"].items():
+        lines.append(f"  {p}: fingertip force {v['assisted_n']:.1f} N (unassisted {v['unassisted_n']:.1f} N), "
+                     f"level {v['level']:.2f}, SBe rise {v['sbe_rise_v']:.2f} V")
+    return "\n".join(lines)
+
+
+def _main(args: argparse.Namespace) -> int:
+    result = evaluate(args.seed, args.subjects, args.repetitions, args.placement_repetitions, args.aggregation,
+                      args.undecided, args.k, args.gain)
+    emit(args, result, _text)
+    return 0

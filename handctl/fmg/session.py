@@ -1,0 +1,220 @@
+"""A whole FMG session: calibrate, record rest, classify live, assist the grasp.
+
+The protocol is the paper's (sections 3.1, 3.4, 4.1): the subject is cued through a fixed
+sequence of postures; calibration and the rest recording happen during them; then every
+100 ms window is classified and, with a glove attached, drives the grasp assistance.
+It talks to devices only through :class:`~handctl.interfaces.FSRBand` and
+:class:`~handctl.interfaces.Hand`, so the same code runs on fakes and on real bands.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ConfigError
+from ..interfaces import FSRBand, Hand
+from .assistance import AssistStep, GraspAssistant
+from .calibration import BandCalibration, FMGCalibration, band_channels, calibrate_band, record, resolution
+from .classifier import REST, ThresholdClassifier
+from .features import FeatureStream, WindowSpec
+
+__all__ = ["CueTiming", "calibration_cues", "FMGSession", "SessionLog"]
+
+log = logging.getLogger(__name__)
+Cue = Callable[[str, float], None]
+
+
+@dataclass(frozen=True)
+class CueTiming:
+    """How long each cued posture lasts, s.
+
+    :ivar settle_s: from a cue to the start of a measurement (reaction + movement).
+    :ivar measure_s: resolution (Eq. 2) measurement per posture.
+    :ivar calibrate_s: a posture held while a band's Vin is stepped.
+    :ivar rest_s: the rest recording for the thresholds (paper: 5 s).
+    """
+
+    settle_s: float = 1.5
+    measure_s: float = 1.0
+    calibrate_s: float = 4.0
+    rest_s: float = 5.0
+
+
+def calibration_cues(timing: CueTiming) -> list[tuple[str, str, float]]:
+    """The cue sequence ``(step, posture, duration_s)`` the session follows (and a simulated subject too)."""
+    m = timing.settle_s + timing.measure_s
+    return [("nu_before_open", "open", m), ("nu_before_close", "close", m),
+            ("calibrate_SBw", "open", timing.calibrate_s), ("calibrate_SBe", "close", timing.calibrate_s),
+            ("nu_after_open", "open", m), ("nu_after_close", "close", m),
+            ("rest", "rest", timing.settle_s + timing.rest_s)]
+
+
+@dataclass
+class SessionLog:
+    """Every classified window: ``t`` (m,) window end time s, ``label`` (m,), ``slope`` and
+    ``rms`` (m, C), and with a glove ``assist`` steps, ``force_n`` (m, 3) and ``level`` (m,)."""
+
+    t: list[float] = field(default_factory=list)
+    label: list[int] = field(default_factory=list)
+    slope: list[NDArray[np.float64]] = field(default_factory=list)
+    rms: list[NDArray[np.float64]] = field(default_factory=list)
+    assist: list[AssistStep] = field(default_factory=list)
+    force_n: list[NDArray[np.float64]] = field(default_factory=list)
+    level: list[float] = field(default_factory=list)
+
+    def arrays(self) -> dict[str, NDArray[np.float64]]:
+        out = {"t": np.asarray(self.t), "label": np.asarray(self.label, dtype=np.int64),
+               "slope": np.asarray(self.slope), "rms": np.asarray(self.rms)}
+        if self.force_n:
+            out["force_n"] = np.asarray(self.force_n)
+            out["level"] = np.asarray(self.level)
+        return out
+
+
+class FMGSession:
+    """Calibration, thresholds and live classification (+ assistance) on real or fake devices.
+
+    :param fsr: the open sensor bands. :param hand: an open, enabled assist-force hand, or ``None``.
+    :param cue: called with ``(posture, duration_s)`` at each cue (print it for a person).
+    :param k: / :param aggregation: / :param undecided: classifier parameters.
+    :param gain_per_v: assistance gain K, level per V of net SBe RMS.
+    :param calibrate_kw: passed to :func:`~handctl.fmg.calibration.calibrate_band`.
+    """
+
+    def __init__(self, fsr: FSRBand, hand: Hand | None = None, *, timing: CueTiming | None = None, cue: Cue | None = None,
+                 k: float = 1.5, aggregation: Literal["all", "any", "majority", "mean"] = "mean",
+                 undecided: Literal["hold", "rest"] = "hold", gain_per_v: float = 0.1,
+                 out_of_range: Literal["saturate", "refuse"] = "saturate",
+                 calibrate_kw: dict[str, float] | None = None) -> None:
+        self.fsr, self.hand = fsr, hand
+        self.timing = timing or CueTiming()
+        self.cue = cue or (lambda posture, duration: None)
+        info = fsr.info
+        if not info.sample_rate_hz:
+            raise ConfigError(f"{info.backend} does not report sample_rate_hz; features need it")
+        self.spec = WindowSpec(sample_rate_hz=float(info.sample_rate_hz))
+        self.bands = list(info.extra["bands"])
+        self.band_of_channel = [int(b) for b in info.extra["band_of_channel"]]
+        self.classifier = ThresholdClassifier.for_bands(self.band_of_channel, self.bands, k=k, aggregation=aggregation,
+                                                        undecided=undecided)
+        self.gain_per_v, self.out_of_range = gain_per_v, out_of_range
+        self.calibrate_kw = dict(calibrate_kw or {})
+        self.calibration: FMGCalibration | None = None
+        self._last_t = -np.inf
+
+    # -- the cued protocol -----------------------------------------------------------------
+    def _phase(self, posture: str, duration_s: float) -> float:
+        """Cue a posture; returns the device time at which it ends."""
+        frame = self.fsr.read(timeout=1.0)
+        self.cue(posture, duration_s)
+        return float(frame.timestamp) + duration_s
+
+    def _until(self, end_s: float) -> None:
+        frame = self.fsr.read(timeout=1.0)
+        while frame.timestamp < end_s - 1e-9:
+            frame = self.fsr.read(timeout=1.0)
+
+    def _measure(self, posture: str, duration_s: float) -> np.ndarray:
+        end = self._phase(posture, duration_s)
+        self._until(end - self.timing.measure_s)
+        _, volts = record(self.fsr, self.timing.measure_s - 2.0 / self.spec.sample_rate_hz)
+        self._until(end)
+        return volts
+
+    def calibrate(self) -> FMGCalibration:
+        """Run the cued calibration and rest recording; fits the classifier.
+
+        :returns: the calibration (save it with ``.save(path)``).
+        """
+        cues = {step: (posture, d) for step, posture, d in calibration_cues(self.timing)}
+        info = self.fsr.info
+        cols = {b: band_channels(self.band_of_channel, self.bands, b) for b in self.bands}
+        before_o = self._measure(*cues["nu_before_open"])
+        before_c = self._measure(*cues["nu_before_close"])
+        results: dict[str, BandCalibration] = {}
+        for step, band in (("calibrate_SBw", "SBw"), ("calibrate_SBe", "SBe")):
+            posture, d = cues[step]
+            end = self._phase(posture, d)
+            self._until(end - d + self.timing.settle_s)
+            results[band] = calibrate_band(self.fsr, band, posture=posture, **self.calibrate_kw)  # type: ignore[arg-type]
+            if not results[band].reached:
+                log.warning("band %s: only %d sensors reached the target at the maximum excitation",
+                            band, results[band].sensors_at_target)
+            self._until(end)
+        after_o = self._measure(*cues["nu_after_open"])
+        after_c = self._measure(*cues["nu_after_close"])
+        for band, res in results.items():
+            c = cols[band]
+            res.resolution_before = resolution(before_o[:, c], before_c[:, c])
+            res.resolution_after = resolution(after_o[:, c], after_c[:, c])
+        # Rest (Figure 4C) for the thresholds, Eq. 4-6.
+        posture, d = cues["rest"]
+        end = self._phase(posture, d)
+        self._until(end - self.timing.rest_s)
+        _, volts = record(self.fsr, self.timing.rest_s - 2.0 / self.spec.sample_rate_hz)
+        stream = FeatureStream(volts.shape[1], self.spec)
+        self.classifier.fit(stream.push(volts).slope)
+        self._until(end)
+        kw = self.calibrate_kw
+        self.calibration = FMGCalibration(
+            backend=info.backend, channels=list(info.channels), bands=self.bands, band_of_channel=self.band_of_channel,
+            target_v=float(kw.get("target_v", 1.5)), min_sensors=int(kw.get("min_sensors", 3)), results=results,
+            xi_max=self.classifier.xi_max_.tolist(), xi_min=self.classifier.xi_min_.tolist(),
+            classifier={k: (list(v) if isinstance(v, tuple) else v) for k, v in self.classifier.get_params().items()})
+        return self.calibration
+
+    # -- live -------------------------------------------------------------------------------
+    def run(self, duration_s: float, *, on_window: Callable[[float, int], None] | None = None) -> SessionLog:
+        """Classify (and assist) for ``duration_s`` of device time.
+
+        :raises ConfigError: before :meth:`calibrate`.
+        """
+        if not hasattr(self.classifier, "xi_max_"):
+            raise ConfigError("calibrate() first: the classifier has no rest thresholds")
+        n_ch = len(self.band_of_channel)
+        stream = FeatureStream(n_ch, self.spec)
+        elbow = band_channels(self.band_of_channel, self.bands, "SBe")
+        assistant = None
+        if self.hand is not None:
+            assistant = GraspAssistant(self.hand, elbow_channels=elbow, gain_per_v=self.gain_per_v,
+                                       out_of_range=self.out_of_range)
+        out = SessionLog()
+        chunk = self.spec.block  # windows end on block boundaries: no added latency
+        previous = REST
+        first = self.fsr.read(timeout=1.0)
+        stamps, rows = [first.timestamp], [first.voltage_v]
+        end = first.timestamp + duration_s
+        while True:
+            while len(rows) < chunk:
+                frame = self.fsr.read(timeout=1.0)
+                stamps.append(frame.timestamp)
+                rows.append(frame.voltage_v)
+            base = stream.samples_seen
+            feats = stream.push(np.vstack(rows))
+            for j in range(len(feats)):
+                t = float(stamps[int(feats.end_sample[j]) - 1 - base])
+                label = int(self.classifier.predict(feats.slope[j], previous=previous)[0])
+                previous = label
+                out.t.append(t)
+                out.label.append(label)
+                out.slope.append(feats.slope[j])
+                out.rms.append(feats.rms[j])
+                if assistant is not None and self.hand is not None:
+                    out.assist.append(assistant.update(feats.rms[j], label, t))
+                    state = self.hand.read()
+                    out.force_n.append(np.asarray(state.force_n if state.force_n is not None else np.full(3, np.nan)))
+                    out.level.append(float(state.assist_level if state.assist_level is not None else np.nan))
+                if on_window is not None:
+                    on_window(t, label)
+            if stamps[-1] >= end:
+                break
+            stamps, rows = [], []
+        if assistant is not None and self.hand is not None:
+            self.hand.set_assist_level(assistant.low)
+        return out
