@@ -28,10 +28,12 @@ COMMANDS: tuple[str, ...] = (
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
     "handctl.cli.demo_controller",
+    "handctl.cli.demo_fmg",
 )
 #: ``handctl bench NAME``: module names, each with register(bench_subparsers)
 BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_core",
+    "handctl.cli.bench_fmg",
 )
 
 

@@ -42,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--aggregation", choices=("all", "any", "majority", "mean"), default="mean",
                    help="how per-sensor comparisons combine in the rules (default mean)")
     p.add_argument("--undecided", choices=("hold", "rest"), default="hold", help="output when no rule holds")
-    p.add_argument("--k", type=float, default=1.5, help="threshold gain k of Eq. 7-10 (default 1.5)")
+    p.add_argument("--k", type=float, default=1.0, help="threshold gain k of Eq. 7-10 (default 1.0, chosen on development seed 99)")
     p.add_argument("--gain", type=float, default=0.1, help="assistance gain K, level per V of net SBe RMS")
     p.set_defaults(func=_main)
 
@@ -72,7 +72,7 @@ def _slim(s: dict[str, Any], labels: tuple[str, ...]) -> dict[str, Any]:
 
 
 def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repetitions: int = 10,
-             aggregation: str = "mean", undecided: str = "hold", k: float = 1.5, gain: float = 0.1,
+             aggregation: str = "mean", undecided: str = "hold", k: float = 1.0, gain: float = 0.1,
              show_progress: bool = True) -> dict[str, Any]:
     """Run the three experiments; returns the JSON-ready figures."""
     from ..fmg.classifier import AGGREGATIONS, LABELS

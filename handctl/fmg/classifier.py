@@ -63,7 +63,7 @@ class ThresholdClassifier:
     """
 
     def __init__(self, *, wrist_channels: Sequence[int] = (8, 9, 10, 11), elbow_channels: Sequence[int] = tuple(range(8)),
-                 k: float = 1.5, aggregation: Aggregation = "majority", undecided: Literal["hold", "rest"] = "hold",
+                 k: float = 1.0, aggregation: Aggregation = "mean", undecided: Literal["hold", "rest"] = "hold",
                  priority: Sequence[str] = ("grasp", "open", "close", "rest")) -> None:
         self.wrist_channels = wrist_channels
         self.elbow_channels = elbow_channels

@@ -88,7 +88,7 @@ class FMGSession:
     """
 
     def __init__(self, fsr: FSRBand, hand: Hand | None = None, *, timing: CueTiming | None = None, cue: Cue | None = None,
-                 k: float = 1.5, aggregation: Literal["all", "any", "majority", "mean"] = "mean",
+                 k: float = 1.0, aggregation: Literal["all", "any", "majority", "mean"] = "mean",
                  undecided: Literal["hold", "rest"] = "hold", gain_per_v: float = 0.1,
                  out_of_range: Literal["saturate", "refuse"] = "saturate",
                  calibrate_kw: dict[str, float] | None = None) -> None:

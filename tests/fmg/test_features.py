@@ -1,0 +1,63 @@
+"""RMS / slope features: the streaming path equals the batch path bit for bit."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from handctl.errors import ConfigError
+from handctl.fmg.features import FeatureBlock, FeatureStream, WindowSpec, extract
+
+
+def _stream(data: np.ndarray, cuts: list[int], spec: WindowSpec) -> FeatureBlock:
+    s = FeatureStream(data.shape[1], spec)
+    edges = [0, *sorted(set(min(c, len(data)) for c in cuts)), len(data)]
+    return FeatureBlock.concat([s.push(data[a:b]) for a, b in zip(edges, edges[1:])], data.shape[1])
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(0, 900), channels=st.integers(1, 12), cuts=st.lists(st.integers(0, 900), max_size=25),
+       seed=st.integers(0, 2**31), geometry=st.sampled_from([(0.150, 0.100), (0.150, 0.150), (0.020, 0.007), (0.010, 0.001)]))
+def test_any_chunking_gives_the_batch_features_exactly(n: int, channels: int, cuts: list[int], seed: int,
+                                                       geometry: tuple[float, float]) -> None:
+    spec = WindowSpec(1000.0, *geometry)
+    data = np.random.default_rng(seed).normal(1.0, 0.5, (n, channels))
+    batch, streamed = extract(data, spec), _stream(data, cuts, spec)
+    assert np.array_equal(batch.index, streamed.index)
+    assert np.array_equal(batch.end_sample, streamed.end_sample)
+    assert np.array_equal(batch.rms, streamed.rms)
+    assert np.array_equal(batch.slope, streamed.slope, equal_nan=True)
+
+
+def test_sample_by_sample_equals_batch() -> None:
+    data = np.random.default_rng(1).random((1000, 12))
+    s = FeatureStream(12)
+    streamed = FeatureBlock.concat([s.push(row) for row in data], 12)
+    batch = extract(data)
+    assert len(batch) == 9 and np.array_equal(batch.rms, streamed.rms)
+    assert np.array_equal(batch.slope, streamed.slope, equal_nan=True)
+
+
+def test_window_geometry_and_values_follow_the_paper() -> None:
+    # 1 V for 300 samples then 2 V: windows of 150 samples every 100 samples at 1 kHz.
+    data = np.concatenate([np.ones(300), 2 * np.ones(300)])[:, None]
+    f = extract(data)
+    assert list(f.end_sample) == [150, 250, 350, 450, 550]
+    assert np.isnan(f.slope[0, 0])
+    # Window 2 covers samples 200..349: 100 at 1 V and 50 at 2 V.
+    assert f.rms[2, 0] == pytest.approx(np.sqrt((100 * 1 + 50 * 4) / 150))
+    assert f.slope[2, 0] == pytest.approx((f.rms[2, 0] - 1.0) / 0.150)  # Eq. 3 with t_ws = 150 ms
+    assert f.slope[4, 0] == 0.0
+
+
+def test_bad_input_is_refused_and_nothing_is_consumed() -> None:
+    s = FeatureStream(2)
+    with pytest.raises(ConfigError, match="channels"):
+        s.push(np.zeros((10, 3)))
+    with pytest.raises(ConfigError, match="nan"):
+        s.push(np.array([[1.0, np.nan]]))
+    assert s.samples_seen == 0
+    with pytest.raises(ConfigError, match="whole number"):
+        WindowSpec(1000.0, 0.1505, 0.1)
+    with pytest.raises(ConfigError, match="must not exceed"):
+        WindowSpec(1000.0, 0.1, 0.15)
