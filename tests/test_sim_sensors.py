@@ -88,12 +88,16 @@ def test_proximity_reports_no_target_beyond_range() -> None:
     assert not frame.valid.any() and np.isnan(frame.distance_mm).all() and (frame.status == 7).all()
 
 
-def test_fsr_voltage_rises_with_contraction_and_excitation() -> None:
+def test_fsr_voltage_rises_with_grip_and_excitation() -> None:
+    from handctl.sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript
+
     world = SimWorld(seed=4)
-    world.subject = SimSubject(world.rng("s"), contractions=[Contraction(0.5, 5.0, 1.0)])
+    subject, obj = ForearmSubject(), OBJECTS["3.4kg"]
+    script = TaskScript().hold(0.5).move(obj.closure, 0.4).grasp(obj, subject.grip_effort(obj.mass_kg), 0.5).hold(5.0)
+    world.extensions["forearm"] = Forearm(subject, script, world.rng("donning"))
     fsr = handctl.open_fsr("sim://fsr?excitation_v=0.05", world=world)
     rest = fsr.read().voltage_v
-    world.advance(1.0)
+    world.advance(1.5)  # the isometric grip presses on every sensor of both bands
     active = fsr.read().voltage_v
     assert np.all(active > rest)
     fsr.set_excitation("SBe", 0.1)

@@ -65,6 +65,7 @@ def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None
              gain: float = 0.1) -> dict[str, Any]:
     """Run the session; returns the JSON-ready summary."""
     import handctl
+
     from ..fmg.session import CueTiming, FMGSession, calibration_cues
 
     timing = CueTiming()

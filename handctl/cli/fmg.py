@@ -23,7 +23,7 @@ from .common import add_common, emit, progress
 __all__ = ["register", "evaluate"]
 
 METRICS = ("precision", "recall", "f1", "accuracy")
-PAPER = {
+PAPER: dict[str, Any] = {
     "identification": {"precision": 0.97, "recall": 0.97, "f1": 0.97, "accuracy": 0.98,
                        "per_class": {"rest": {"precision": 0.96, "recall": 0.98}, "grasp": {"precision": 0.97, "recall": 0.94}}},
     "placement_per_class_accuracy": {"rest": 0.9815, "open": 0.9924, "close": 1.0, "grasp": 0.9816},

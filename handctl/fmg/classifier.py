@@ -128,9 +128,9 @@ class ThresholdClassifier:
     def _band(self, passed: NDArray[np.bool_], slopes: NDArray[np.float64], limit: NDArray[np.float64],
               cols: list[int], op: str) -> NDArray[np.bool_]:
         if self.aggregation == "all":
-            return passed[:, cols].all(axis=1)
+            return np.asarray(passed[:, cols].all(axis=1), dtype=bool)
         if self.aggregation == "any":
-            return passed[:, cols].any(axis=1)
+            return np.asarray(passed[:, cols].any(axis=1), dtype=bool)
         if self.aggregation == "majority":
             return passed[:, cols].sum(axis=1) * 2 > len(cols)
         m, lim = slopes[:, cols].mean(axis=1), limit[cols].mean()

@@ -11,6 +11,7 @@ value where P and R exist and 0 for a class that occurs but is never hit.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -52,7 +53,7 @@ def class_scores(cm: np.ndarray, c: int) -> dict[str, float]:
             "support": tp + fn, "tp": tp, "fp": fp, "fn": fn, "tn": tn}
 
 
-def scores(truth: ArrayLike, predicted: ArrayLike, labels: Sequence[str]) -> dict[str, object]:
+def scores(truth: ArrayLike, predicted: ArrayLike, labels: Sequence[str]) -> dict[str, Any]:
     """Per-class figures plus their means and the overall fraction of correct windows.
 
     ``accuracy`` is the mean of the per-class one-vs-rest accuracies (how the paper's

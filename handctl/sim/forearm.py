@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -229,11 +230,11 @@ class TaskScript:
         return float(rng.uniform(0.5, 0.8) / subject.speed)
 
     # -- evaluation ------------------------------------------------------------------------
-    def _arrays(self) -> dict[str, FloatArray]:
+    def _arrays(self) -> dict[str, NDArray[Any]]:
         return {k: np.asarray(getattr(self, k), dtype=np.float64)
                 for k in ("starts", "ends", "f0", "f1", "g0", "g1", "label", "tone", "mass_kg")}
 
-    def evaluate(self, t: ArrayLike) -> dict[str, FloatArray]:
+    def evaluate(self, t: ArrayLike) -> dict[str, NDArray[Any]]:
         """Flexion, grip, label, tone and mass at times ``t`` (s), vectorised."""
         times = np.atleast_1d(np.asarray(t, dtype=np.float64))
         if not self.starts:
@@ -323,7 +324,7 @@ class Forearm:
             self._fidgets_end = end
         return self._fidgets
 
-    def kinematics(self, t: ArrayLike) -> dict[str, FloatArray]:
+    def kinematics(self, t: ArrayLike) -> dict[str, NDArray[Any]]:
         """The script at ``t`` plus fidgets: flexion, grip, label, tone, mass_kg."""
         times = np.atleast_1d(np.asarray(t, dtype=np.float64))
         k = self.script.evaluate(times)
@@ -333,7 +334,7 @@ class Forearm:
             near = (table[:, 0] < times[-1] + 1.0) & (table[:, 0] + table[:, 1] > times[0] - 1.0)
             for onset, dur, amp in table[near]:
                 tau = np.clip((times - onset) / dur, 0.0, 1.0)
-                flexion += amp * 0.5 * (1.0 - np.cos(2 * np.pi * tau)) * ~k["moving"]
+                flexion += amp * 0.5 * (1.0 - np.cos(2 * np.pi * tau)) * np.logical_not(k["moving"])
         k["flexion"] = np.clip(flexion, 0.0, 1.0)
         return k
 
@@ -352,7 +353,7 @@ class Forearm:
 
     def labels(self, t: ArrayLike) -> NDArray[np.int64]:
         """Ground-truth label code (index into :data:`LABELS`) at ``t``."""
-        return self.script.evaluate(t)["label"]
+        return np.asarray(self.script.evaluate(t)["label"], dtype=np.int64)
 
     def grasped(self, t: float) -> tuple[bool, float]:
         """(object held, its mass kg) at ``t``: for a glove fake sharing the world."""

@@ -1,0 +1,81 @@
+"""The whole session on fakes, the demo / evaluate / bench commands and the example."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import handctl
+from handctl.cli import main
+from handctl.cli.bench_fmg import run_bench
+from handctl.cli.fmg_trials import run_trial
+from handctl.errors import ConfigError
+from handctl.fmg import FMGCalibration, FMGSession
+from handctl.sim import SimWorld
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_live_decisions_equal_offline_classification_of_the_logged_slopes(tmp_path: Path) -> None:
+    trial = run_trial(5, 0, "placement", repetitions=2)
+    live = np.asarray(trial.log.label)
+    assert np.array_equal(live, trial.session.classifier.predict(np.asarray(trial.log.slope)))
+    assert set(live.tolist()) == {0, 1, 2, 3}  # every motion was seen at least once
+    cal = trial.session.calibration
+    assert cal is not None and cal.xi_max is not None
+    back = FMGCalibration.load(cal.save(tmp_path / "cal.json"))
+    assert back.xi_max == cal.xi_max and back.classifier == cal.classifier
+    assert all(r.reached for r in back.results.values())
+
+
+def test_run_before_calibrate_is_refused() -> None:
+    with handctl.open_fsr("sim://fsr", world=SimWorld(seed=0)) as fsr, pytest.raises(ConfigError, match="calibrate"):
+        FMGSession(fsr).run(1.0)
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "handctl", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_demo_is_byte_identical_for_a_seed_and_assists_the_grasps() -> None:
+    from handctl.cli.demo_fmg import run_demo
+
+    a, b = run("demo", "fmg", "--seed", "2", "--json"), run("demo", "fmg", "--seed", "2", "--json")
+    assert a.returncode == b.returncode == 0, a.stderr
+    assert a.stdout == b.stdout and a.stdout.count("\n") == 1
+    r = json.loads(a.stdout)
+    other = run_demo(3, duration_s=5.0)
+    assert other["calibration"] != r["calibration"]  # another seed, another subject
+    assert r["identification"]["accuracy"] > 0.9
+    assert r["assistance"]["episodes"] >= 4  # six payload grasps in the script
+    assert 0 < r["assistance"]["peak_level"] <= 1.0
+
+
+def test_evaluate_prints_the_contract_keys(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["fmg", "evaluate", "--subjects", "1", "--repetitions", "2", "--placement-repetitions", "2", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    ident = r["identification"]
+    assert 0 < ident["accuracy"] <= 1
+    for c in ("rest", "open", "close", "grasp"):
+        assert set(ident["per_class"][c]) >= {"precision", "recall", "f1", "accuracy"}
+    assert all(0 < r["placement"][p]["accuracy"] <= 1 for p in "ABC")
+    a = r["assistance"]
+    assert a["force_rises_with_payload"] and a["grasps_detected"] > 0
+    assert r["aggregation"]["chosen"] == "mean" and set(r["aggregation"]["comparison"]) == {"all", "any", "majority", "mean"}
+    assert len(ident["per_subject"]) == 1
+
+
+def test_bench_checks_identity_and_counts_windows() -> None:
+    r = run_bench(0, seconds=5.0, repeats=1)
+    assert r["identical_to_batch"] and r["windows"] == (5000 - 150) // 100 + 1
+    assert r["windows_per_s"] > 0 and r["baseline_batch_windows_per_s"] > 0
+
+
+def test_example_runs_on_fakes() -> None:
+    out = subprocess.run([sys.executable, str(ROOT / "examples" / "fmg_glove_session.py"), "--seed", "1"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "SBw: Vin" in out.stdout and "grasp" in out.stdout and "peak assistance level" in out.stdout
