@@ -44,6 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--undecided", choices=("hold", "rest"), default="hold", help="output when no rule holds")
     p.add_argument("--k", type=float, default=1.0, help="threshold gain k of Eq. 7-10 (default 1.0, chosen on development seed 99)")
     p.add_argument("--gain", type=float, default=0.1, help="assistance gain K, level per V of net SBe RMS")
+    p.add_argument("--electrical-noise-v", type=float, default=0.003,
+                   help="amplifier/ADC noise of the simulated bands, V RMS (default 0.003)")
     p.set_defaults(func=_main)
 
 
@@ -73,16 +75,17 @@ def _slim(s: dict[str, Any], labels: tuple[str, ...]) -> dict[str, Any]:
 
 def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repetitions: int = 10,
              aggregation: str = "mean", undecided: str = "hold", k: float = 1.0, gain: float = 0.1,
-             show_progress: bool = True) -> dict[str, Any]:
+             electrical_noise_v: float = 0.003, show_progress: bool = True) -> dict[str, Any]:
     """Run the three experiments; returns the JSON-ready figures."""
     from ..fmg.classifier import AGGREGATIONS, LABELS
     from .fmg_trials import PAYLOADS, rescore, run_trial
 
     params = {"k": k, "aggregation": aggregation, "undecided": undecided, "gain_per_v": gain}
+    fsr = {"electrical_noise_v": electrical_noise_v}
     # 1. task identification
     ident, compare, nu = [], {a: [] for a in AGGREGATIONS}, {"SBw": [], "SBe": []}  # type: ignore[var-annotated]
     for i in progress(range(subjects), subjects, "identification", enabled=show_progress):
-        trial = run_trial(seed, i, "identification", repetitions=repetitions, params=params)
+        trial = run_trial(seed, i, "identification", repetitions=repetitions, params=params, fsr_options=fsr)
         ident.append(rescore(trial, aggregation, undecided))
         for a in AGGREGATIONS:
             compare[a].append(rescore(trial, a, undecided))
@@ -99,8 +102,8 @@ def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repet
     # 2. placement
     placement: dict[str, Any] = {}
     for place in progress(("A", "B", "C"), 3, "placement", enabled=show_progress):
-        runs = [rescore(run_trial(seed, i, "placement", placement=place, repetitions=placement_repetitions, params=params),
-                        aggregation, undecided) for i in range(subjects)]
+        runs = [rescore(run_trial(seed, i, "placement", placement=place, repetitions=placement_repetitions, params=params,
+                                  fsr_options=fsr), aggregation, undecided) for i in range(subjects)]
         summary = _summary(runs, LABELS)
         placement[place] = {"accuracy": summary["accuracy"], "overall_accuracy": summary["overall_accuracy"],
                             "per_class": {c: {m: summary["per_class"][c][m] for m in METRICS} for c in LABELS}}
@@ -108,10 +111,11 @@ def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repet
         c: float(np.mean([placement[p]["per_class"][c]["accuracy"] for p in "ABC"])) for c in LABELS}
     placement["paper_per_class_accuracy"] = PAPER["placement_per_class_accuracy"]
     # 3. assistance
-    assistance = _assistance(seed, subjects, params, show_progress)
+    assistance = _assistance(seed, subjects, params, fsr, show_progress)
     return {
         "seed": seed, "subjects": subjects, "repetitions": repetitions,
         "classifier": {"aggregation": aggregation, "undecided": undecided, "k": k},
+        "electrical_noise_v": electrical_noise_v,
         "identification": identification,
         "aggregation": {"chosen": aggregation, "best_by_macro_f1": best,
                         "comparison": {a: {"accuracy": v["accuracy"], "macro": v["macro"],
@@ -139,7 +143,7 @@ def _holding(trial: Any, payload: str) -> np.ndarray:
                       & (np.abs(kin["mass_kg"] - mass) < 1e-9))
 
 
-def _assistance(seed: int, subjects: int, params: dict[str, Any], show_progress: bool) -> dict[str, Any]:
+def _assistance(seed: int, subjects: int, params: dict[str, Any], fsr: dict[str, Any], show_progress: bool) -> dict[str, Any]:
     from .fmg_trials import PAYLOADS, run_trial
 
     rows: dict[str, dict[str, list[float]]] = {p: {"assisted_n": [], "unassisted_n": [], "level": [], "sbe_rise_v": [],
@@ -148,8 +152,8 @@ def _assistance(seed: int, subjects: int, params: dict[str, Any], show_progress:
     windows = 0
     grasps_detected, grasps = 0, 0
     for i in progress(range(subjects), subjects, "assistance", enabled=show_progress):
-        assisted = run_trial(seed, i, "assistance", repetitions=3, params=params, glove="assist")
-        passive = run_trial(seed, i, "assistance", repetitions=3, params=params, glove="passive")
+        assisted = run_trial(seed, i, "assistance", repetitions=3, params=params, glove="assist", fsr_options=fsr)
+        passive = run_trial(seed, i, "assistance", repetitions=3, params=params, glove="passive", fsr_options=fsr)
         arr = assisted.log.arrays()
         t = arr["t"]
         kin = assisted.forearm.script.evaluate(t)
@@ -222,6 +226,6 @@ def _text(r: dict[str, Any]) -> str:
 
 def _main(args: argparse.Namespace) -> int:
     result = evaluate(args.seed, args.subjects, args.repetitions, args.placement_repetitions, args.aggregation,
-                      args.undecided, args.k, args.gain)
+                      args.undecided, args.k, args.gain, args.electrical_noise_v)
     emit(args, result, _text)
     return 0

@@ -67,11 +67,13 @@ def _script(subject: ForearmSubject, timing: CueTiming, rng: np.random.Generator
 
 
 def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", repetitions: int = 6,
-              params: dict[str, Any] | None = None, glove: str | None = None) -> TrialResult:
+              params: dict[str, Any] | None = None, glove: str | None = None,
+              fsr_options: dict[str, Any] | None = None) -> TrialResult:
     """Run one simulated session.
 
     :param glove: ``"assist"`` drives ``sim://semglove`` from the session; ``"passive"`` wears
         it unassisted (the control condition); ``None`` no glove.
+    :param fsr_options: extra ``sim://fsr`` options (e.g. ``electrical_noise_v``).
     """
     params = dict(params or {})
     timing = CueTiming()
@@ -81,7 +83,7 @@ def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", r
     script = _script(subject, timing, world.rng(tag + "/script"), experiment, repetitions)
     forearm = Forearm(subject, script, world.rng(tag + "/donning"), placement=placement)
     world.extensions["forearm"] = forearm
-    fsr = SimFSRBand(world=world, seed=index)
+    fsr = SimFSRBand(world=world, seed=index, **(fsr_options or {}))
     hand = SimSEMGlove(world=world, seed=index) if glove else None
     forces: list[np.ndarray] = []
     with fsr:

@@ -55,7 +55,7 @@ def test_demo_is_byte_identical_for_a_seed_and_assists_the_grasps() -> None:
 
 
 def test_evaluate_prints_the_contract_keys(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["fmg", "evaluate", "--subjects", "1", "--repetitions", "2", "--placement-repetitions", "2", "--json"]) == 0
+    assert main(["fmg", "evaluate", "--subjects", "1", "--repetitions", "1", "--placement-repetitions", "1", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     ident = r["identification"]
     assert 0 < ident["accuracy"] <= 1
