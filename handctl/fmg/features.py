@@ -7,10 +7,10 @@ window ``i`` is ``kappa_i = (R_i - R_{i-1}) / t_ws`` with ``t_ws`` the window ti
 
 Two paths give **bit-identical** results: :func:`extract` (a whole recording at once) and
 :class:`FeatureStream` (samples pushed one at a time or in chunks of any size). Both split
-the signal into blocks of ``g = gcd(window, step)`` samples, sum the squares of each
-block sequentially, and sum ``window / g`` consecutive block sums sequentially; every
-operation is element-wise and vectorised over blocks and channels, so the arithmetic of
-a window never depends on how the samples arrived.
+the signal into blocks of ``g = gcd(window, step)`` samples, reduce the squares of each
+block on its own, and add ``window / g`` consecutive block sums in a fixed order; every
+operation is vectorised over blocks and channels, and the arithmetic of a window never
+depends on how the samples arrived.
 """
 
 from __future__ import annotations
@@ -94,20 +94,25 @@ class FeatureBlock:
     def concat(blocks: list[FeatureBlock], n_channels: int) -> FeatureBlock:
         """Join blocks in order (an empty list gives an empty block of ``n_channels``)."""
         if not blocks:
-            empty = np.zeros((0, n_channels))
-            return FeatureBlock(np.zeros(0, np.int64), np.zeros(0, np.int64), empty, empty.copy())
+            idx, end = np.zeros(0, np.int64), np.zeros(0, np.int64)
+            rms, slope = np.zeros((0, n_channels)), np.zeros((0, n_channels))
+            for a in (idx, end, rms, slope):
+                a.flags.writeable = False  # empty blocks are shared by FeatureStream
+            return FeatureBlock(idx, end, rms, slope)
         return FeatureBlock(np.concatenate([b.index for b in blocks]), np.concatenate([b.end_sample for b in blocks]),
                             np.concatenate([b.rms for b in blocks]), np.concatenate([b.slope for b in blocks]))
 
 
 def _block_sums(squares: FloatArray, g: int) -> FloatArray:
-    """(n // g, C) sums of ``g`` consecutive rows, added in order (bit-stable)."""
+    """(n // g, C) sums of ``g`` consecutive rows.
+
+    Each block is reduced on its own along the same C-contiguous (g, C) layout, so numpy
+    adds its values in the same order whether the block sits in a long recording or
+    arrived alone: the result is bit-identical across chunkings (property-tested).
+    """
     nb = squares.shape[0] // g
-    view = squares[: nb * g].reshape(nb, g, squares.shape[1])
-    acc = view[:, 0, :].copy()
-    for j in range(1, g):
-        acc += view[:, j, :]
-    return acc
+    view = np.ascontiguousarray(squares[: nb * g]).reshape(nb, g, squares.shape[1])
+    return np.add.reduce(view, axis=1)
 
 
 def _window_rms(block_sums: FloatArray, per_window: int, per_step: int, window: int) -> FloatArray:
@@ -165,11 +170,16 @@ class FeatureStream:
             raise ConfigError(f"n_channels must be >= 1, got {n_channels}")
         self.n_channels = int(n_channels)
         self.spec = spec or WindowSpec()
+        sp = self.spec
+        self._g, self._window = sp.block, sp.window
+        self._per_window, self._per_step = sp.window // sp.block, sp.step // sp.block
+        self._empty = FeatureBlock.concat([], self.n_channels)
         self.reset()
 
     def reset(self) -> None:
         """Forget every sample (the next one starts window 0)."""
-        self._pending = np.zeros((0, self.n_channels))  # samples not yet forming a whole block
+        self._pending = np.zeros((self._g, self.n_channels))  # samples not yet forming a whole block
+        self._n_pending = 0
         self._sums = np.zeros((0, self.n_channels))  # block sums still needed by future windows
         self._first_block = 0  # stream block number of self._sums[0]
         self._next_window = 0
@@ -183,27 +193,32 @@ class FeatureStream:
         """
         x = np.asarray(samples, dtype=np.float64)
         x = _as_samples(x[None, :] if x.ndim == 1 else x, self.n_channels)
-        spec, g = self.spec, self.spec.block
-        self.samples_seen += x.shape[0]
-        buf = np.concatenate([self._pending, x]) if self._pending.shape[0] else x
+        g, n = self._g, x.shape[0]
+        self.samples_seen += n
+        if self._n_pending + n < g:  # fast path: the block is still incomplete
+            self._pending[self._n_pending:self._n_pending + n] = x
+            self._n_pending += n
+            return self._empty
+        buf = np.concatenate([self._pending[: self._n_pending], x]) if self._n_pending else x
         nb = buf.shape[0] // g
-        self._pending = buf[nb * g:].copy()
-        if nb == 0:
-            return FeatureBlock.concat([], self.n_channels)
-        self._sums = np.concatenate([self._sums, _block_sums(buf[: nb * g] * buf[: nb * g], g)])
-        per_window, per_step = spec.window // g, spec.step // g
+        rest = buf.shape[0] - nb * g
+        self._pending[:rest] = buf[nb * g:]
+        self._n_pending = rest
+        whole = buf[: nb * g]
+        self._sums = np.concatenate([self._sums, _block_sums(whole * whole, g)])
+        per_window, per_step = self._per_window, self._per_step
         # Window w covers stream blocks [w * per_step, w * per_step + per_window).
         offset = self._next_window * per_step - self._first_block
-        rms = _window_rms(self._sums[offset:], per_window, per_step, spec.window)
+        rms = _window_rms(self._sums[offset:], per_window, per_step, self._window)
         m = rms.shape[0]
         if m == 0:
-            return FeatureBlock.concat([], self.n_channels)
+            return self._empty
         prev = np.full((1, self.n_channels), np.nan) if self._last_rms is None else self._last_rms[None, :]
-        slope = (rms - np.concatenate([prev, rms[:-1]])) / spec.window_s
+        slope = (rms - np.concatenate([prev, rms[:-1]])) / self.spec.window_s
         idx = np.arange(self._next_window, self._next_window + m, dtype=np.int64)
         self._next_window += m
         self._last_rms = rms[-1].copy()
         drop = self._next_window * per_step - self._first_block
         self._sums = self._sums[drop:]
         self._first_block += drop
-        return FeatureBlock(idx, np.asarray(spec.window_end(idx), dtype=np.int64), rms, slope)
+        return FeatureBlock(idx, self._window + idx * self.spec.step, rms, slope)

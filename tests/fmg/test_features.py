@@ -15,7 +15,7 @@ def _stream(data: np.ndarray, cuts: list[int], spec: WindowSpec) -> FeatureBlock
     return FeatureBlock.concat([s.push(data[a:b]) for a, b in zip(edges, edges[1:])], data.shape[1])
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(n=st.integers(0, 900), channels=st.integers(1, 12), cuts=st.lists(st.integers(0, 900), max_size=25),
        seed=st.integers(0, 2**31), geometry=st.sampled_from([(0.150, 0.100), (0.150, 0.150), (0.020, 0.007), (0.010, 0.001)]))
 def test_any_chunking_gives_the_batch_features_exactly(n: int, channels: int, cuts: list[int], seed: int,
