@@ -2,6 +2,9 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from handctl.errors import ConfigError
 from handctl.fmg.classifier import CLOSE, GRASP, OPEN, REST, UNDECIDED, ThresholdClassifier
@@ -87,3 +90,11 @@ def test_misuse_raises_config_errors() -> None:
 def test_for_bands_reads_a_device_layout() -> None:
     clf = ThresholdClassifier.for_bands([0, 0, 1, 0, 1], ("SBe", "SBw"), k=1.2)
     assert tuple(clf.elbow_channels) == (0, 1, 3) and tuple(clf.wrist_channels) == (2, 4) and clf.k == 1.2
+
+
+@settings(max_examples=200, deadline=None)
+@given(rest=arrays(np.float64, (5, 6), elements=st.floats(-2, 2)), live=arrays(np.float64, (8, 6), elements=st.floats(-3, 3)),
+       k=st.floats(0.1, 3.0), aggregation=st.sampled_from(["all", "majority", "mean"]))
+def test_rules_are_mutually_exclusive_unless_any(rest: np.ndarray, live: np.ndarray, k: float, aggregation: str) -> None:
+    clf = ThresholdClassifier(wrist_channels=W, elbow_channels=E, k=k, aggregation=aggregation).fit(rest)  # type: ignore[arg-type]
+    assert np.all(clf.rules(live).sum(axis=1) <= 1)

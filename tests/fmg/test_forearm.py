@@ -88,3 +88,10 @@ def test_sensor_counts_must_match_the_worlds_forearm() -> None:
     world.extensions["forearm"] = forearm(TaskScript().hold(1.0))
     with pytest.raises(ConfigError, match="wears 8\\+4"):
         handctl.open_fsr("sim://fsr?elbow_sensors=6", world=world)
+
+
+def test_the_original_url_form_still_opens() -> None:
+    url = "sim://fsr?sample_rate_hz=1000&excitation_v=0.1&seed=0"
+    with handctl.open_fsr(url, world=SimWorld(seed=0)) as fsr:
+        frame = fsr.read()
+    assert frame.voltage_v.shape == (12,) and np.all(frame.excitation_v == 0.1)
