@@ -75,3 +75,17 @@ def test_calibration_file_round_trips_and_bad_files_name_the_field(tmp_path) -> 
     path.write_text(json.dumps(raw))
     with pytest.raises(DataFileError, match="schema_version"):
         FMGCalibration.load(path)
+
+
+def test_calibration_compensates_strap_tightness() -> None:
+    """A looser strap presses less: calibration answers with a higher Vin (paper, section 5)."""
+    chosen = {}
+    for tightness in (0.7, 1.3):
+        world = SimWorld(seed=5)
+        subject = ForearmSubject()
+        world.extensions["forearm"] = Forearm(subject, TaskScript().cue("close", 30.0, subject),
+                                              np.random.default_rng(5), tightness=tightness)
+        with handctl.open_fsr("sim://fsr", world=world) as fsr:
+            record(fsr, 1.5)
+            chosen[tightness] = calibrate_band(fsr, "SBe", posture="close").excitation_v
+    assert chosen[0.7] > chosen[1.3]

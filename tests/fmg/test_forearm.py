@@ -95,3 +95,29 @@ def test_the_original_url_form_still_opens() -> None:
     with handctl.open_fsr(url, world=SimWorld(seed=0)) as fsr:
         frame = fsr.read()
     assert frame.voltage_v.shape == (12,) and np.all(frame.excitation_v == 0.1)
+
+
+def test_slow_motions_are_missed_more_often_as_the_paper_warns() -> None:
+    from dataclasses import replace
+
+    from handctl.fmg import ThresholdClassifier, extract
+
+    def motion_recall(speed: float) -> float:
+        world = SimWorld(seed=8)
+        subject = replace(SUBJECT, speed=speed)
+        script = TaskScript().cue("rest", 7.0, subject, tone=1.0).cue("open", 2.0, subject)
+        script.open_close_trials(4, subject, np.random.default_rng(8))
+        fa = Forearm(subject, script, np.random.default_rng(8))
+        world.extensions["forearm"] = fa
+        with handctl.open_fsr("sim://fsr?excitation_v=0.1", world=world) as fsr:
+            volts = np.array([fsr.read().voltage_v for _ in range(int(script.end_s * 1000) - 10)])
+        f = extract(volts)
+        t = (f.end_sample - 125) / 1000.0
+        rest = (f.end_sample > 2000) & (f.end_sample <= 7000)
+        clf = ThresholdClassifier().fit(f.slope[rest])
+        live = f.end_sample > 7500
+        truth, pred = fa.labels(t[live]), clf.predict(f.slope[live])
+        moving = truth != REST
+        return float(np.mean(pred[moving] == truth[moving]))
+
+    assert motion_recall(0.45) < motion_recall(1.5) - 0.15
