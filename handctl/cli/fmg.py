@@ -63,6 +63,7 @@ def _class_means(per_subject: list[dict[str, Any]], labels: tuple[str, ...]) -> 
 def _summary(per_subject: list[dict[str, Any]], labels: tuple[str, ...]) -> dict[str, Any]:
     per_class = _class_means(per_subject, labels)
     macro = {m: float(np.nanmean([s["macro"][m] for s in per_subject])) for m in METRICS}
+    macro.update({m + "_std": float(np.nanstd([s["macro"][m] for s in per_subject])) for m in METRICS})
     return {"accuracy": macro["accuracy"], "macro": macro, "per_class": per_class,
             "overall_accuracy": float(np.mean([s["overall_accuracy"] for s in per_subject]))}
 
