@@ -20,6 +20,22 @@ def _sim(url: str) -> Callable[[int], Any]:
     return lambda seed: handctl.open(url, world=SimWorld(seed=seed), do_not_open=True)
 
 
+def _fsrband_on_emulator(seed: int) -> Any:
+    from handctl.drivers.fsrband import FSRBandSerial
+    from handctl.sim.fsrband_emulator import make_fsrband_port
+
+    world = SimWorld(seed=seed)
+    return FSRBandSerial(port=make_fsrband_port(world, seed=seed), clock=world.clock)
+
+
+def _semglove_on_emulator(seed: int) -> Any:
+    from handctl.drivers.semglove import SEMGloveSerial
+    from handctl.sim.semglove_emulator import make_semglove_port
+
+    world = SimWorld(seed=seed)
+    return SEMGloveSerial(port=make_semglove_port(world, seed=seed), clock=world.clock)
+
+
 FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://hand": _sim("sim://hand"),
     "sim://emg": _sim("sim://emg?channels=2"),
@@ -27,6 +43,10 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://proximity": _sim("sim://proximity"),
     "sim://pose": _sim("sim://pose"),
     "sim://camera": _sim("sim://camera?width=64&height=48"),
+    "sim://fsrband": _sim("sim://fsrband"),
+    "sim://semglove": _sim("sim://semglove"),
+    "fsrband+serial": lambda seed: _fsrband_on_emulator(seed),
+    "semglove+serial": lambda seed: _semglove_on_emulator(seed),
 }
 #: backends that run on threads (real bus drivers on emulators) and cannot be bit-identical
 NOT_DETERMINISTIC: set[str] = set()
