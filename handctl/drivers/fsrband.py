@@ -235,18 +235,21 @@ class FSRBandSerial(SensorBase[FSRFrame]):
             return
         lsb = lay.adc_full_scale_mv / 1000 / ((1 << lay.adc_bits) - 1)
         band_of = np.asarray(self._info.extra["band_of_channel"])
+        decoded, arrivals = [], []
         for frame, arrived in frames:
             if frame.type != self.protocol.SAMPLES:
                 continue
             try:
-                s = self.protocol.decode_samples(frame.payload, lay)
+                decoded.append(self.protocol.decode_samples(frame.payload, lay))
             except ProtocolError:
                 self.link.counters.bad_payloads += 1
                 continue
+            arrivals.append(arrived)
+        stamps = ticks.to_host([s.tick for s in decoded], arrivals)
+        for s, t in zip(decoded, stamps):
             if len(self._queue) == self._queue.maxlen:
                 self.dropped_by_reader += 1
-            self._queue.append(FSRFrame(timestamp=ticks.to_host(s.tick, arrived), voltage_v=s.counts * lsb,
-                                        excitation_v=(s.vin_mv / 1000.0)[band_of]))
+            self._queue.append(FSRFrame(timestamp=t, voltage_v=(s.counts * lsb).astype(np.float64), excitation_v=(s.vin_mv / 1000.0)[band_of]))
 
     # -- diagnostics -------------------------------------------------------------------------
     def take_faults(self) -> list[HandFault]:

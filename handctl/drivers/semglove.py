@@ -32,7 +32,15 @@ from pydantic import Field
 
 from ..clock import Clock
 from ..config import BackendConfig
-from ..errors import CommandRangeError, ConfigError, DeviceError, DeviceTimeoutError, NotEnabledError, ProtocolError, SafetyFaultError
+from ..errors import (
+    CommandRangeError,
+    ConfigError,
+    DeviceError,
+    DeviceTimeoutError,
+    NotEnabledError,
+    ProtocolError,
+    SafetyFaultError,
+)
 from ..lifecycle import HandBase
 from ..registry import BackendURL, config_from_url
 from ..types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandFault, HandState
@@ -246,15 +254,17 @@ class SEMGloveSerial(HandBase):
     def _ingest(self, frames: list[Any]) -> None:
         if self._ticks is None:
             return
+        decoded, arrivals = [], []
         for frame, arrived in frames:
             if frame.type != self.protocol.STATE:
                 continue
             try:
-                s = self.protocol.decode_state(frame.payload, self._layout)
+                decoded.append(self.protocol.decode_state(frame.payload, self._layout))
             except ProtocolError:
                 self.link.counters.bad_payloads += 1
                 continue
-            t = self._ticks.to_host(s.tick, arrived)
+            arrivals.append(arrived)
+        for s, t in zip(decoded, self._ticks.to_host([s.tick for s in decoded], arrivals)):
             self._previous_applied = self._state.applied_permille if self._state is not None else s.applied_permille
             self._state, self._state_t = s, t
             if s.watchdog_tripped and not self._tripped:

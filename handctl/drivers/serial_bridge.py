@@ -72,22 +72,34 @@ class TickMapper:
         self._last_host = -math.inf
         self._last_t = -math.inf
 
-    def to_host(self, tick: int, host_now: float) -> float:
-        """Host time (s) of device ``tick``, given that it was received at ``host_now``."""
-        if self._last_tick is not None:
-            self._ticks += (tick - self._last_tick) % self._modulus
-        else:
-            self._ticks = tick
-        self._last_tick = tick
-        device_s = self._ticks / self.tick_hz
-        candidate = host_now - device_s
+    def to_host(self, ticks: list[int], arrivals: list[float]) -> list[float]:
+        """Host times (s) of consecutive device ``ticks`` received at ``arrivals`` (s).
+
+        A batch is mapped with the offset its newest frame gives (the one that waited
+        least), so frames that queued up while the reader was busy keep their spacing.
+        """
+        extended = []
+        for tick in ticks:
+            if self._last_tick is not None:
+                self._ticks += (tick - self._last_tick) % self._modulus
+            else:
+                self._ticks = tick
+            self._last_tick = tick
+            extended.append(self._ticks / self.tick_hz)
+        if not extended:
+            return []
+        candidate = min(a - d for a, d in zip(arrivals, extended))
+        host_now = max(arrivals)
         if self._offset is None:
             self._offset = candidate
         else:
             self._offset = min(self._offset + self._drift * max(0.0, host_now - self._last_host), candidate)
         self._last_host = host_now
-        self._last_t = max(self._last_t, self._offset + device_s)
-        return self._last_t
+        out = []
+        for device_s in extended:
+            self._last_t = max(self._last_t, self._offset + device_s)
+            out.append(self._last_t)
+        return out
 
 
 @dataclass
@@ -326,7 +338,7 @@ class BridgeLink:
             return
         try:
             port.close()
-        except Exception:  # noqa: BLE001 - a vanished device may fail to close; it is gone either way
+        except Exception:  # a vanished device may fail to close; it is gone either way
             pass
 
     def stats(self) -> dict[str, Any]:

@@ -75,7 +75,7 @@ class SentFrame:
     :ivar damaged: a byte was replaced or dropped. :ivar clean_start: the bytes before it
         on the wire ended with an intact delimiter (else it merges with junk).
     :ivar overflow: dropped because the host's receive buffer was full.
-    :ivar repeat: the second copy of a duplicated frame.
+    :ivar repeat: a second copy of a frame whose first copy got through (a receiver skips it).
     """
 
     t: float
@@ -103,6 +103,8 @@ class EmulatedSerial(SerialBase):  # type: ignore[misc]
         serial buffer overflows when nobody reads).
     :param name: the port name shown in errors.
     """
+
+    is_open: bool
 
     def __init__(self, firmware: Firmware, clock: Clock, *, faults: WireFaults | None = None, seed: int = 0,
                  rx_buffer_bytes: int = 1 << 16, name: str = "emulated", **kwargs: Any) -> None:
@@ -134,7 +136,8 @@ class EmulatedSerial(SerialBase):  # type: ignore[misc]
         copies = [bytes(wire)]
         if f.duplicate_p and self._rng.random() < f.duplicate_p:
             copies.append(bytes(wire))
-        for n, data in enumerate(copies):
+        delivered = False
+        for data in copies:
             damaged = False
             buf = bytearray(data)
             if f.corrupt_p and self._rng.random() < f.corrupt_p:
@@ -145,7 +148,10 @@ class EmulatedSerial(SerialBase):  # type: ignore[misc]
                 del buf[int(self._rng.integers(len(buf)))]
                 damaged = True
             overflow = len(self._rx) + len(buf) > self.rx_buffer_bytes
-            self.log.append(SentFrame(t, frame_type, seq, bytes(payload), damaged, self._clean, overflow, n > 0))
+            # a copy is a repeat (to be skipped) only when an earlier copy got through
+            entry = SentFrame(t, frame_type, seq, bytes(payload), damaged, self._clean, overflow, delivered)
+            delivered = delivered or entry.deliverable
+            self.log.append(entry)
             if overflow:
                 continue
             self._rx += buf
