@@ -175,6 +175,9 @@ class SEMGloveSerial(HandBase):
             raise DeviceError(f"{self._backend}: the serial port is not connected")
         payload = self.protocol.encode_enable(round(self.config.watchdog_s * 1000), max(1, round(1000 / self.config.ramp_down_s)))
         self._check_ack(self.link.request(self.protocol.ENABLE, payload), "ENABLE")
+        # states sent before the ACK still say "disabled" (or "tripped"): take them in now,
+        # while the hand is not yet enabled, so they cannot disable it afterwards
+        self._ingest(self.link.receive(0.0))
         self._tripped = False
 
     def _disable(self) -> None:
@@ -243,6 +246,9 @@ class SEMGloveSerial(HandBase):
                 if self._is_enabled:
                     self._fault(FaultKind.BUS_ERROR, "bridge rebooted: hand disabled, call enable()")
                 self._is_enabled = False
+                # the state before the reboot says nothing about the glove now
+                self._state, self._state_t, self._previous_applied = None, -math.inf, None
+                self._tripped = self._feedback_lost = False
             try:
                 assert self.link.hello is not None
                 self._adopt(self.link.hello.layout)
