@@ -98,7 +98,9 @@ class EmulatedSerial(SerialBase):  # type: ignore[misc]
 
     :param firmware: the emulated bridge.
     :param clock: shared with the firmware and the driver.
-    :param faults: wire damage to inject. :param seed: seed of the damage stream.
+    :param faults: device-to-host damage to inject. :param host_faults: host-to-device
+        damage, applied to each ``write()`` (the drivers write one frame per call).
+    :param seed: seed of the damage streams.
     :param rx_buffer_bytes: host receive buffer; frames that do not fit are lost (as an OS
         serial buffer overflows when nobody reads).
     :param name: the port name shown in errors.
@@ -106,11 +108,14 @@ class EmulatedSerial(SerialBase):  # type: ignore[misc]
 
     is_open: bool
 
-    def __init__(self, firmware: Firmware, clock: Clock, *, faults: WireFaults | None = None, seed: int = 0,
+    def __init__(self, firmware: Firmware, clock: Clock, *, faults: WireFaults | None = None,
+                 host_faults: WireFaults | None = None, seed: int = 0,
                  rx_buffer_bytes: int = 1 << 16, name: str = "emulated", **kwargs: Any) -> None:
         self.firmware = firmware
         self.clock = clock
         self.faults = faults or WireFaults()
+        self.host_faults = host_faults or WireFaults()
+        self.host_damaged = 0
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5E71A1]))
         self.rx_buffer_bytes = rx_buffer_bytes
         self._rx = bytearray()
@@ -232,8 +237,20 @@ class EmulatedSerial(SerialBase):  # type: ignore[misc]
         self._check()
         data = serial.to_bytes(data)
         self.host_written += data
+        n = len(data)
+        f = self.host_faults
+        if data and (f.corrupt_p or f.drop_p):
+            buf = bytearray(data)
+            if f.corrupt_p and self._rng.random() < f.corrupt_p:
+                i = int(self._rng.integers(len(buf)))
+                buf[i] = (buf[i] + int(self._rng.integers(1, 256))) % 256
+                self.host_damaged += 1
+            if f.drop_p and self._rng.random() < f.drop_p:
+                del buf[int(self._rng.integers(len(buf)))]
+                self.host_damaged += 1
+            data = bytes(buf)
         self.firmware.receive(data, self.clock.now())
-        return len(data)
+        return n
 
     def reset_input_buffer(self) -> None:
         self._check()

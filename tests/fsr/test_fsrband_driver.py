@@ -191,3 +191,25 @@ def test_sim_url_runs_the_real_driver() -> None:
         frames = [bands.read(timeout=1) for _ in range(100)]
         assert all(f.voltage_v.shape == (12,) for f in frames)
         assert bands.link_stats()["crc_errors"] + bands.link_stats()["malformed"] > 0
+
+
+def test_damaged_commands_are_never_applied_and_are_retried() -> None:
+    world = SimWorld(seed=4)
+    port = make_fsrband_port(world, seed=4)
+    port.host_faults = WireFaults(corrupt_p=0.4, drop_p=0.2)
+    requested = {0.1}
+    outcomes = {"acked": 0, "timeout": 0}
+    with FSRBandSerial(port=port, clock=world.clock, ack_timeout_s=0.01, connect_timeout_s=5.0) as bands:
+        for i in range(60):
+            volts = round(0.2 + 0.01 * i, 3)
+            requested.add(volts)
+            try:
+                bands.set_excitation("SBe", volts)
+                outcomes["acked"] += 1
+                assert port.firmware.vin_v[0] == pytest.approx(volts, abs=DAC_LSB_V)
+            except DeviceTimeoutError:
+                outcomes["timeout"] += 1
+            applied = round(float(port.firmware.vin_v[0]), 3)
+            assert min(abs(applied - r) for r in requested) <= DAC_LSB_V  # only ever a value someone asked for
+        assert bands.link_stats()["retries"] > 10
+    assert port.host_damaged > 20 and outcomes["acked"] > 40
