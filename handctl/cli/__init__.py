@@ -32,6 +32,7 @@ DEMOS: tuple[str, ...] = (
 #: ``handctl bench NAME``: module names, each with register(bench_subparsers)
 BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_core",
+    "handctl.cli.bench_serial",
 )
 
 
