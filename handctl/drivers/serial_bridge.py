@@ -181,7 +181,7 @@ class BridgeLink:
             if self.hello is not None:
                 break
             if self.clock.now() >= deadline:
-                self.connected = False
+                self.disconnect()
                 raise DeviceTimeoutError(f"{self.name}: no HELLO within {timeout:g} s (is this a handctl bridge?)")
         hello = self.hello
         if hello.device_kind != self.protocol.DEVICE_KIND:

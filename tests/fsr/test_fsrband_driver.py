@@ -213,3 +213,16 @@ def test_damaged_commands_are_never_applied_and_are_retried() -> None:
             assert min(abs(applied - r) for r in requested) <= DAC_LSB_V  # only ever a value someone asked for
         assert bands.link_stats()["retries"] > 10
     assert port.host_damaged > 20 and outcomes["acked"] > 40
+
+
+def test_a_silent_port_times_out_on_open_and_is_released() -> None:
+    world = SimWorld(seed=0)
+    port = make_fsrband_port(world)
+    port.firmware.stall()
+    bands = FSRBandSerial(port=port, clock=world.clock, connect_timeout_s=0.5)
+    with pytest.raises(DeviceTimeoutError, match="HELLO"):
+        bands.open()
+    assert not bands.is_open and not port.is_open
+    port.firmware.stall(False, world.clock.now())
+    with bands:  # a later open works
+        assert bands.read(timeout=1).voltage_v.shape == (12,)
