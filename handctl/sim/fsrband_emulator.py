@@ -125,8 +125,14 @@ class FSRBandFirmware(BridgeFirmware):
 def make_fsrband_port(world: SimWorld, *, sensors: tuple[int, ...] = (8, 4), force_source: ForceSource | None = None,
                       faults: WireFaults | None = None, seed: int = 0, rx_buffer_bytes: int = 1 << 16,
                       **firmware_options: Any) -> EmulatedSerial:
-    """An emulated port with an FSR band bridge behind it, on ``world``'s clock."""
-    source = force_source if force_source is not None else SubjectForceSource(world, int(sum(sensors)), f"fsrband/{seed}")
+    """An emulated port with an FSR band bridge behind it, on ``world``'s clock.
+
+    The force source is, in order: ``force_source``; ``world.extensions["fsr_force_source"]``
+    (where a forearm model registers itself); a :class:`SubjectForceSource`.
+    """
+    source = force_source if force_source is not None else world.extensions.get("fsr_force_source")
+    if source is None:
+        source = SubjectForceSource(world, int(sum(sensors)), f"fsrband/{seed}")
     firmware = FSRBandFirmware(source, sensors=sensors, serial_number=f"FSR{seed:05d}", **firmware_options)
     return EmulatedSerial(firmware, world.clock, faults=faults, seed=seed, rx_buffer_bytes=rx_buffer_bytes,
                           name=f"emulated-fsrband-{seed}")

@@ -153,8 +153,15 @@ class SEMGloveFirmware(BridgeFirmware):
 
 def make_semglove_port(world: SimWorld, *, force_source: FingertipForceSource | None = None, faults: WireFaults | None = None,
                        seed: int = 0, rx_buffer_bytes: int = 1 << 16, **firmware_options: Any) -> EmulatedSerial:
-    """An emulated port with a SEM Glove bridge behind it, on ``world``'s clock."""
-    source = force_source if force_source is not None else GraspForceSource(world, f"semglove/{seed}")
+    """An emulated port with a SEM Glove bridge behind it, on ``world``'s clock.
+
+    The fingertip force source is, in order: ``force_source``;
+    ``world.extensions["semglove_force_source"]`` (where a grasp model registers itself);
+    a :class:`GraspForceSource`.
+    """
+    source = force_source if force_source is not None else world.extensions.get("semglove_force_source")
+    if source is None:
+        source = GraspForceSource(world, f"semglove/{seed}")
     firmware = SEMGloveFirmware(source, serial_number=f"SEM{seed:05d}", **firmware_options)
     return EmulatedSerial(firmware, world.clock, faults=faults, seed=seed, rx_buffer_bytes=rx_buffer_bytes,
                           name=f"emulated-semglove-{seed}")

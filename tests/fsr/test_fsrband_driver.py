@@ -226,3 +226,11 @@ def test_a_silent_port_times_out_on_open_and_is_released() -> None:
     port.firmware.stall(False, world.clock.now())
     with bands:  # a later open works
         assert bands.read(timeout=1).voltage_v.shape == (12,)
+
+
+def test_a_force_model_registered_on_the_world_drives_sim_fsrband() -> None:
+    world = SimWorld(seed=0)
+    world.extensions["fsr_force_source"] = lambda t: np.full(12, 1.0)  # 10 kOhm on every sensor
+    with handctl.open_fsr("sim://fsrband?excitation_v=0.2", world=world) as bands:
+        f = bands.read(timeout=1)
+    assert f.voltage_v == pytest.approx(np.full(12, 11 * 0.2), abs=LSB_V + 11 * DAC_LSB_V / 2)

@@ -223,3 +223,14 @@ def test_sim_url_runs_the_real_driver() -> None:
         glove.clock.sleep(0.3)
         s = glove.read()
         assert s.assist_level == pytest.approx(0.5) and s.force_n is not None and s.force_n.min() > 1.0
+
+
+def test_a_grasp_model_registered_on_the_world_drives_sim_semglove() -> None:
+    world = SimWorld(seed=0)
+    world.extensions["semglove_force_source"] = lambda t, level: np.array([2.0, 1.0, 0.5]) + 10.0 * level
+    with handctl.open_hand("sim://semglove", world=world) as glove:
+        glove.enable()
+        glove.set_assist_level(0.25)
+        world.advance(0.2)
+        s = glove.read()
+    assert s.force_n == pytest.approx([4.5, 3.5, 3.0], abs=1e-3)
