@@ -176,10 +176,12 @@ class BridgeLink:
         while True:
             self.send(self.protocol.IDENTIFY)
             until = min(deadline, self.clock.now() + max(self.ack_timeout_s, self.poll_s))
-            while self.hello is None and self.clock.now() < until:
+            while self.hello is None and self.connected and self.clock.now() < until:
                 self._pump(until - self.clock.now())
             if self.hello is not None:
                 break
+            if not self.connected:
+                raise DeviceError(f"{self.name}: the serial port was lost while connecting")
             if self.clock.now() >= deadline:
                 self.disconnect()
                 raise DeviceTimeoutError(f"{self.name}: no HELLO within {timeout:g} s (is this a handctl bridge?)")
@@ -253,6 +255,8 @@ class BridgeLink:
                         if ack.command_seq == seq:
                             del self._pending[i]
                             return ack
+                if not self.connected:
+                    raise DeviceError(f"{self.name}: the serial port was lost waiting for an ACK (unplugged?)")
                 remaining = deadline - self.clock.now()
                 if remaining <= 0:
                     break

@@ -234,3 +234,16 @@ def test_a_grasp_model_registered_on_the_world_drives_sim_semglove() -> None:
         world.advance(0.2)
         s = glove.read()
     assert s.force_n == pytest.approx([4.5, 3.5, 3.0], abs=1e-3)
+
+
+def test_unplug_while_waiting_for_an_ack_raises_instead_of_hanging() -> None:
+    glove, port, world = _glove()
+    with glove:
+        glove.enable()
+        world.advance(0.05)
+        glove.read()
+        port.firmware.stall()  # the ACK will not come...
+        world.clock.call_later(0.05, port.unplug)  # ...and the cable goes while we wait
+        with pytest.raises(DeviceError, match="lost"):
+            glove.set_assist_level(0.5)
+        assert FaultKind.BUS_ERROR in _kinds(glove.read())
