@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import handctl
 from handctl.drivers.fsrband import FSRBandConfig, FSRBandSerial
@@ -234,3 +236,17 @@ def test_a_force_model_registered_on_the_world_drives_sim_fsrband() -> None:
     with handctl.open_fsr("sim://fsrband?excitation_v=0.2", world=world) as bands:
         f = bands.read(timeout=1)
     assert f.voltage_v == pytest.approx(np.full(12, 11 * 0.2), abs=LSB_V + 11 * DAC_LSB_V / 2)
+
+
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**16), corrupt=st.floats(0, 0.4), drop=st.floats(0, 0.3), dup=st.floats(0, 0.3))
+def test_property_delivered_frames_are_exactly_the_deliverable_ones(seed: int, corrupt: float, drop: float, dup: float) -> None:
+    world = SimWorld(seed=seed)
+    port = make_fsrband_port(world, faults=WireFaults(corrupt, drop, dup), seed=seed)
+    with FSRBandSerial(port=port, clock=world.clock, connect_timeout_s=5.0, sample_rate_hz=500) as bands:
+        got = [bands.read(timeout=2.0) for _ in range(120)]
+    sent = [s for s in port.deliverable(PROTO.SAMPLES) if s.t <= got[-1].timestamp + 1e-9]
+    assert [round(f.timestamp, 6) for f in got] == [round(s.t, 6) for s in sent]
+    layout = port.firmware.layout
+    for frame, s in zip(got, sent):
+        assert np.array_equal(np.rint(frame.voltage_v / LSB_V), PROTO.decode_samples(s.payload, layout).counts)
