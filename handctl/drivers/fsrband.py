@@ -162,10 +162,11 @@ class FSRBandSerial(SensorBase[FSRFrame]):
     def _configure(self) -> None:
         """Apply both bands' Vin and start the stream (at open and after every reboot)."""
         generation = self.link.generation
+        patience = self.config.connect_timeout_s
         for band in range(len(BAND_NAMES)):
-            self._send_excitation(band, self._vin_v[band])
+            self._send_excitation(band, self._vin_v[band], patience)
         ack = self.link.request(self.protocol.START_STREAM,
-                                self.protocol.encode_start_stream(round(1e6 / self.config.sample_rate_hz)))
+                                self.protocol.encode_start_stream(round(1e6 / self.config.sample_rate_hz)), patience_s=patience)
         if ack.status is not AckStatus.OK:
             raise DeviceError(f"{self._backend}: the bridge refused {self.config.sample_rate_hz:g} Hz ({ack.status.name})")
         assert self.link.hello is not None
@@ -193,8 +194,9 @@ class FSRBandSerial(SensorBase[FSRFrame]):
         self._send_excitation(index, v)
         self._vin_v[index] = v
 
-    def _send_excitation(self, band: int, volts: float) -> None:
-        ack = self.link.request(self.protocol.SET_EXCITATION, self.protocol.encode_set_excitation(band, round(volts * 1000)))
+    def _send_excitation(self, band: int, volts: float, patience_s: float = 0.0) -> None:
+        ack = self.link.request(self.protocol.SET_EXCITATION, self.protocol.encode_set_excitation(band, round(volts * 1000)),
+                                patience_s=patience_s)
         if ack.status is AckStatus.OUT_OF_RANGE:
             raise CommandRangeError(f"the bridge refused Vin {volts:g} V for band {BAND_NAMES[band]}")
         if ack.status is not AckStatus.OK:

@@ -163,7 +163,8 @@ class SEMGloveSerial(HandBase):
     def _configure(self) -> None:
         generation = self.link.generation
         ack = self.link.request(self.protocol.START_STREAM,
-                                self.protocol.encode_start_stream(round(1e6 / self.config.state_rate_hz)))
+                                self.protocol.encode_start_stream(round(1e6 / self.config.state_rate_hz)),
+                                patience_s=self.config.connect_timeout_s)
         if ack.status is not AckStatus.OK:
             raise DeviceError(f"{self._backend}: the bridge refused {self.config.state_rate_hz:g} Hz ({ack.status.name})")
         assert self.link.hello is not None

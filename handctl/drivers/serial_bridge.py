@@ -233,14 +233,17 @@ class BridgeLink:
         self._write(encode_frame(frame_type, seq, payload))
         return seq
 
-    def request(self, frame_type: int, payload: bytes = b"") -> Ack:
+    def request(self, frame_type: int, payload: bytes = b"", *, patience_s: float = 0.0) -> Ack:
         """Send a command and wait for its ACK, resending ``retries`` times (commands are
         idempotent: each resend carries the same value under a new sequence number).
 
+        :param patience_s: keep resending for at least this long (s); configuration at
+            connect time uses the connect timeout, so a lossy link still comes up.
         :raises DeviceTimeoutError: when no ACK arrives.
         :raises DeviceError: when the port is gone.
         """
-        for attempt in range(self.retries + 1):
+        tries = max(self.retries + 1, math.ceil(patience_s / self.ack_timeout_s))
+        for attempt in range(tries):
             if attempt:
                 self.counters.retries += 1
             seq = self.send(frame_type, payload)
@@ -262,7 +265,7 @@ class BridgeLink:
                     break
                 self._pump(remaining)
         self.counters.ack_timeouts += 1
-        raise DeviceTimeoutError(f"{self.name}: no ACK for frame type 0x{frame_type:02X} after {self.retries + 1} tries")
+        raise DeviceTimeoutError(f"{self.name}: no ACK for frame type 0x{frame_type:02X} after {tries} tries")
 
     # -- receiving -------------------------------------------------------------------------
     def receive(self, timeout: float) -> list[tuple[Frame, float]]:
