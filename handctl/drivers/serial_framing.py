@@ -251,12 +251,14 @@ class FrameDecoder:
         self._buffer = bytearray()
         self._discarding = False
         self._last_seq: int | None = None
+        self._last_frame: Frame | None = None
 
     def reset(self) -> None:
         """Forget buffered bytes and the sequence state (e.g. after reopening a port)."""
         self._buffer.clear()
         self._discarding = False
         self._last_seq = None
+        self._last_frame = None
 
     def feed(self, data: bytes) -> list[Frame]:
         """Consume ``data`` and return the frames it completed, in order."""
@@ -302,6 +304,11 @@ class FrameDecoder:
             self._reject(exc)
             return None
         last = self._last_seq
+        if frame == self._last_frame:
+            # an exact repeat of the previous frame, reset frames included (a repeated
+            # HELLO must not look like a second reboot)
+            self.stats.duplicates += 1
+            return None
         if frame.type in self.reset_types or last is None:
             if last is not None:
                 self.stats.restarts += 1
@@ -315,5 +322,6 @@ class FrameDecoder:
             else:
                 self.stats.restarts += 1  # far behind: the sender started over
         self._last_seq = frame.seq
+        self._last_frame = frame
         self.stats.frames += 1
         return frame

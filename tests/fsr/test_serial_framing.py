@@ -191,3 +191,11 @@ def test_unknown_version_is_rejected() -> None:
     wire = encode_frame(1, 0, b"", version=2)
     with pytest.raises(ProtocolError, match="version"):
         decode_frame(wire[:-1])
+
+
+def test_a_repeated_reset_frame_is_a_duplicate_not_a_second_restart() -> None:
+    dec = FrameDecoder(reset_types=frozenset({2}))
+    hello = encode_frame(2, 0, b"hello")
+    got = dec.feed(encode_frame(1, 40, b"") + hello + hello + encode_frame(1, 1, b""))
+    assert [f.seq for f in got] == [40, 0, 1]
+    assert dec.stats.duplicates == 1 and dec.stats.restarts == 1

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import handctl
 from handctl.drivers.semglove import SEMGloveSerial
@@ -247,3 +249,25 @@ def test_unplug_while_waiting_for_an_ack_raises_instead_of_hanging() -> None:
         with pytest.raises(DeviceError, match="lost"):
             glove.set_assist_level(0.5)
         assert FaultKind.BUS_ERROR in _kinds(glove.read())
+
+
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 2**16), corrupt=st.floats(0, 0.3), drop=st.floats(0, 0.2), dup=st.floats(0, 0.2))
+def test_property_a_lossy_link_only_ever_shows_states_the_bridge_sent(seed: int, corrupt: float, drop: float, dup: float) -> None:
+    world = SimWorld(seed=seed)
+    port = make_semglove_port(world, faults=WireFaults(corrupt, drop, dup), seed=seed)
+    with SEMGloveSerial(port=port, clock=world.clock, connect_timeout_s=5.0, ack_timeout_s=0.02) as glove:
+        sent_levels = set()
+        for i in range(60):
+            world.advance(0.01)
+            try:
+                if not glove.is_enabled:
+                    glove.enable()
+                glove.set_assist_level(0.1 * (i % 7))
+            except (DeviceTimeoutError, NotEnabledError):
+                pass  # typed errors only; the loop carries on
+            s = glove.read()
+            sent_levels |= {PROTO.decode_state(x.payload, GloveLayout()).applied_permille
+                            for x in port.deliverable(PROTO.STATE)}
+            assert round(s.assist_level * 1000) in sent_levels
+        assert glove.link.decoder.stats.frames == len(port.deliverable())
