@@ -223,12 +223,16 @@ class SEMGloveSerial(HandBase):
     # -- state -------------------------------------------------------------------------------
     def _read(self, timeout: float | None) -> HandState:
         deadline = math.inf if timeout is None else self.clock.now() + timeout
+        rechecked = False
         while True:
             connected = self._ensure_link()
             if connected:
                 # block only until the first state after open(); afterwards report the newest
                 wait = 0.0 if self._state is not None else max(0.0, min(deadline - self.clock.now(), 3600.0))
                 self._ingest(self.link.receive(wait))
+                if self._configured != self.link.generation and not rechecked:
+                    rechecked = True  # a HELLO in this batch: the bridge rebooted; handle it now
+                    continue
             if self._state is not None:
                 break
             if self.clock.now() >= deadline:

@@ -275,7 +275,9 @@ class BridgeLink:
         :raises DeviceError: when the port is gone.
         """
         deadline = self.clock.now() + timeout
-        while not self._has_data() and self.connected:
+        generation = self.generation
+        # stop waiting early when the bridge rebooted: the driver must configure it again
+        while not self._has_data() and self.connected and self.generation == generation:
             remaining = deadline - self.clock.now()
             if remaining <= 0:
                 break

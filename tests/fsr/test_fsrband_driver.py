@@ -250,3 +250,15 @@ def test_property_delivered_frames_are_exactly_the_deliverable_ones(seed: int, c
     layout = port.firmware.layout
     for frame, s in zip(got, sent):
         assert np.array_equal(np.rint(frame.voltage_v / LSB_V), PROTO.decode_samples(s.payload, layout).counts)
+
+
+def test_a_bridge_that_reboots_by_itself_is_configured_again() -> None:
+    bands, port, world = _bands()
+    with bands:
+        bands.set_excitation("SBw", 0.9)
+        bands.read(timeout=1)
+        port.firmware.boot(world.clock.now())  # brown-out: HELLO, Vin back to 0, no stream
+        f = bands.read(timeout=1)
+        assert f.excitation_v[-1] == pytest.approx(0.9, abs=1e-3)
+        assert any("rebooted" in fault.detail for fault in bands.take_faults())
+        assert bands.link_stats()["restarts"] == 1 and bands.link_stats()["sequence_gaps"] == 0

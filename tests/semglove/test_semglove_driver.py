@@ -271,3 +271,40 @@ def test_property_a_lossy_link_only_ever_shows_states_the_bridge_sent(seed: int,
                             for x in port.deliverable(PROTO.STATE)}
             assert round(s.assist_level * 1000) in sent_levels
         assert glove.link.decoder.stats.frames == len(port.deliverable())
+
+
+def test_stop_releases_and_disable_ramps_down_and_unpowers() -> None:
+    glove, port, world = _glove(ramp_down_s=0.5)
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.8)
+        world.advance(0.3)
+        glove.stop(["index"])  # one actuator: any finger's stop releases the glove
+        world.advance(0.3)
+        assert glove.read().assist_level == 0.0 and glove.is_enabled
+        glove.set_assist_level(0.8)
+        world.advance(0.3)
+        glove.disable()
+        with pytest.raises(NotEnabledError):
+            glove.set_assist_level(0.5)
+        world.advance(0.2)
+        s = glove.read()
+        assert s.assist_level == pytest.approx(0.4, abs=0.011) and not s.enabled  # 2 / s release
+        world.advance(0.3)
+        assert glove.read().assist_level == 0.0 and not port.firmware.enabled
+
+
+def test_a_bridge_that_reboots_by_itself_leaves_the_hand_disabled() -> None:
+    glove, port, world = _glove()
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.5)
+        world.advance(0.2)
+        glove.read()
+        port.firmware.boot(world.clock.now())
+        world.advance(0.05)
+        s = glove.read()
+        assert not s.enabled and not glove.is_enabled and s.assist_level == 0.0
+        assert FaultKind.BUS_ERROR in _kinds(s)
+        with pytest.raises(NotEnabledError):
+            glove.set_assist_level(0.5)
