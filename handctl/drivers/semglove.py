@@ -100,6 +100,7 @@ class SEMGloveSerial(HandBase):
         self._faults: list[HandFault] = []
         self._feedback_lost = False
         self._tripped = False
+        self._sensor_fault = False
         self._corrupt_seen = 0
         self._info = self._make_info(None)
 
@@ -242,18 +243,17 @@ class SEMGloveSerial(HandBase):
         return self._compose()
 
     def _ensure_link(self) -> bool:
-        was = self.link.generation
         if not self.link.maintain(self.config.connect_timeout_s):
             return False
         if self._configured != self.link.generation:
-            if was != self.link.generation or self._configured >= 0:
-                # a rebooted or replugged bridge has its actuator off: so must we
-                if self._is_enabled:
-                    self._fault(FaultKind.BUS_ERROR, "bridge rebooted: hand disabled, call enable()")
-                self._is_enabled = False
-                # the state before the reboot says nothing about the glove now
-                self._state, self._state_t, self._previous_applied = None, -math.inf, None
-                self._tripped = self._feedback_lost = False
+            # open() configured the first connection, so this one is a reboot or a replug:
+            # the bridge's actuator is off, and so must the hand be
+            if self._is_enabled:
+                self._fault(FaultKind.BUS_ERROR, "bridge rebooted: hand disabled, call enable()")
+            self._is_enabled = False
+            # the state before the reboot says nothing about the glove now
+            self._state, self._state_t, self._previous_applied = None, -math.inf, None
+            self._tripped = self._feedback_lost = self._sensor_fault = False
             try:
                 assert self.link.hello is not None
                 self._adopt(self.link.hello.layout)
@@ -281,8 +281,9 @@ class SEMGloveSerial(HandBase):
             if s.watchdog_tripped and not self._tripped:
                 self._tripped = True
                 self._fault(FaultKind.WATCHDOG, "no command within the watchdog: the bridge ramped assistance to zero", t)
-            if s.sensor_fault:
+            if s.sensor_fault and not self._sensor_fault:
                 self._fault(FaultKind.SENSOR, "fingertip sensor fault reported by the bridge", t)
+            self._sensor_fault = s.sensor_fault
             if self._is_enabled and (s.watchdog_tripped or not s.enabled):
                 self._is_enabled = False
 

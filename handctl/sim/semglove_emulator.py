@@ -85,6 +85,8 @@ class SEMGloveFirmware(BridgeFirmware):
         self.last_command_t = now
         self._model_t = now
         self.trips: list[float] = []
+        #: fault injection: the fingertip sensor electronics report a fault
+        self.sensor_fault = False
 
     def _layout(self) -> bytes:
         return self.glove_protocol.encode_layout(self.glove)
@@ -117,7 +119,7 @@ class SEMGloveFirmware(BridgeFirmware):
         self._advance(t)
         force = np.asarray(self.force_source(t, self.applied), dtype=np.float64)
         mn = np.clip(np.rint(force * 1000), 0, self.glove.force_full_scale_mn).astype(np.int64)
-        state = GloveState(self.tick(t), self.enabled, self.tripped, False, round(self.commanded * 1000),
+        state = GloveState(self.tick(t), self.enabled, self.tripped, self.sensor_fault, round(self.commanded * 1000),
                            round(self.applied * 1000), mn)
         return self.glove_protocol.encode_state(state)
 

@@ -12,7 +12,14 @@ from hypothesis import strategies as st
 import handctl
 from handctl.drivers.semglove import SEMGloveSerial
 from handctl.drivers.semglove_protocol import GloveLayout, SEMGloveProtocol
-from handctl.errors import CommandRangeError, DeviceError, DeviceTimeoutError, NotEnabledError, UnsupportedCommandError
+from handctl.errors import (
+    CommandRangeError,
+    DeviceError,
+    DeviceTimeoutError,
+    NotEnabledError,
+    SafetyFaultError,
+    UnsupportedCommandError,
+)
 from handctl.sim import SimWorld
 from handctl.sim.semglove_emulator import make_semglove_port
 from handctl.sim.serial_port import EmulatedSerial, WireFaults
@@ -308,3 +315,27 @@ def test_a_bridge_that_reboots_by_itself_leaves_the_hand_disabled() -> None:
         assert FaultKind.BUS_ERROR in _kinds(s)
         with pytest.raises(NotEnabledError):
             glove.set_assist_level(0.5)
+
+
+def test_a_command_after_an_unseen_trip_is_a_safety_fault() -> None:
+    glove, port, world = _glove(watchdog_s=0.2)
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.5)
+        world.advance(0.5)  # the bridge trips; the driver has not read a state since
+        with pytest.raises(SafetyFaultError, match="watchdog"):
+            glove.set_assist_level(0.5)
+        assert not glove.is_enabled
+        s = glove.read()
+        assert FaultKind.WATCHDOG in _kinds(s)
+
+
+def test_a_sensor_fault_is_reported_once_while_it_lasts() -> None:
+    glove, port, world = _glove()
+    with glove:
+        port.firmware.sensor_fault = True
+        seen = []
+        for _ in range(20):
+            world.advance(0.01)
+            seen += _kinds(glove.read())
+        assert seen.count(FaultKind.SENSOR) == 1
