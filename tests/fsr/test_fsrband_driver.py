@@ -262,3 +262,11 @@ def test_a_bridge_that_reboots_by_itself_is_configured_again() -> None:
         assert f.excitation_v[-1] == pytest.approx(0.9, abs=1e-3)
         assert any("rebooted" in fault.detail for fault in bands.take_faults())
         assert bands.link_stats()["restarts"] == 1 and bands.link_stats()["sequence_gaps"] == 0
+
+
+def test_a_saturated_sensor_reads_exactly_the_voltage_limit() -> None:
+    bands, _, _ = _bands(lambda t: np.full(12, 10.0))
+    with bands:
+        bands.set_excitation("SBe", 1.0)
+        f = bands.read(timeout=1)
+        assert np.all(f.voltage_v[:8] == bands.info.limits["voltage_v"][1])
