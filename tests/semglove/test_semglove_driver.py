@@ -339,3 +339,23 @@ def test_a_sensor_fault_is_reported_once_while_it_lasts() -> None:
             world.advance(0.01)
             seen += _kinds(glove.read())
         assert seen.count(FaultKind.SENSOR) == 1
+
+
+def test_damaged_commands_never_set_a_level_nobody_asked_for() -> None:
+    glove, port, world = _glove(ack_timeout_s=0.01)
+    port.host_faults = WireFaults(corrupt_p=0.4, drop_p=0.2)
+    asked = {0.0}
+    with glove:
+        glove.enable()
+        for i in range(80):
+            level = round(0.05 * (i % 15), 2)
+            asked.add(level)
+            try:
+                glove.set_assist_level(level)
+            except (DeviceTimeoutError, NotEnabledError):
+                if not glove.is_enabled:
+                    glove.enable()
+            assert round(port.firmware.commanded, 3) in asked
+            world.advance(0.01)
+            glove.read()
+    assert port.host_damaged > 20
