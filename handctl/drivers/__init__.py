@@ -1,0 +1,1 @@
+"""Drivers for real hardware. Each imports its optional dependency lazily, when opened."""

@@ -1,0 +1,66 @@
+"""TCA9548A I2C multiplexer: one control byte, bit i connects downstream channel i.
+
+:class:`ChannelSelector` remembers what every multiplexer on the bus has connected and
+writes a control byte only when the selection must change, so a group of reads on one
+channel costs one select, not two extra transactions per register access (the pattern
+of per-access select/deselect wrappers).
+"""
+
+from __future__ import annotations
+
+from .i2c import I2CBus
+
+__all__ = ["ChannelSelector"]
+
+
+class ChannelSelector:
+    """Selects ``(mux address, channel)`` on one bus, with at most one channel connected
+    across all multiplexers (sensors behind them may share an address).
+
+    :param bus: the bus the multiplexers sit on.
+    :param muxes: their addresses (0x70..0x77).
+    """
+
+    def __init__(self, bus: I2CBus, muxes: tuple[int, ...] = ()) -> None:
+        for m in muxes:
+            if not 0x70 <= m <= 0x77:
+                raise ValueError(f"a TCA9548A sits at 0x70..0x77, got {m:#x}")
+        self.bus = bus
+        self.muxes = tuple(muxes)
+        # None = unknown (after a bus error or at start): the next select writes.
+        self._state: dict[int, int | None] = {m: None for m in self.muxes}
+        self.writes = 0
+
+    def select(self, mux: int, channel: int) -> None:
+        """Connect ``channel`` (0..7) of ``mux`` and disconnect everything else.
+
+        :raises OSError: when a multiplexer does not acknowledge (state is then forgotten).
+        """
+        if mux not in self._state:
+            raise ValueError(f"multiplexer {mux:#x} is not one of {[hex(m) for m in self.muxes]}")
+        if not 0 <= channel <= 7:
+            raise ValueError(f"TCA9548A channels are 0..7, got {channel}")
+        for other in self.muxes:
+            if other != mux and self._state[other] != 0:
+                self._write(other, 0)
+        if self._state[mux] != 1 << channel:
+            self._write(mux, 1 << channel)
+
+    def release(self) -> None:
+        """Disconnect every channel of every multiplexer (errors ignored: used on close)."""
+        for m in self.muxes:
+            try:
+                self._write(m, 0)
+            except OSError:
+                pass
+
+    def forget(self) -> None:
+        """Assume nothing about the multiplexers (after an error or a reset)."""
+        for m in self.muxes:
+            self._state[m] = None
+
+    def _write(self, mux: int, value: int) -> None:
+        self._state[mux] = None
+        self.bus.write(mux, bytes([value]))
+        self.writes += 1
+        self._state[mux] = value

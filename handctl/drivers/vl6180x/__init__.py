@@ -1,0 +1,15 @@
+"""ST VL6180X time-of-flight proximity sensors over I2C.
+
+* :mod:`.registers`: the register map as data, ST's settings, the pure result codec;
+* :mod:`.sensor`: :class:`VL6180X`, one sensor (init, ranging, calibration, addressing);
+* :mod:`.layout`: :class:`VL6180XLayout`, where each sensor of an array sits;
+* :mod:`.array`: :class:`VL6180XArray`, the ``vl6180x+i2c`` ProximityArray backend;
+* :mod:`.buscost`: bus cost of reading an array (the ``bench proximity`` figures).
+"""
+
+from .array import VL6180XArray, VL6180XArrayConfig
+from .layout import SensorSlot, VL6180XLayout
+from .registers import RangeReading, RangeStatus
+from .sensor import VL6180X
+
+__all__ = ["VL6180X", "VL6180XArray", "VL6180XArrayConfig", "VL6180XLayout", "SensorSlot", "RangeReading", "RangeStatus"]

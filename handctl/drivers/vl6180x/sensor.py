@@ -1,0 +1,245 @@
+"""One VL6180X: identification, ST initialisation, ranging, calibration, addressing.
+
+All register traffic goes through an :class:`~handctl.drivers.i2c.I2CBus`; reads are one
+combined write-then-read transaction (repeated START). When the sensor sits behind a
+TCA9548A, the caller selects its channel (see :class:`VL6180X.select`) once per group of
+accesses; the driver never wraps each register access in a select/deselect pair.
+"""
+
+from __future__ import annotations
+
+from ...clock import Clock
+from ...errors import ConfigError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError
+from ..i2c import I2CBus, check_address
+from ..tca9548a import ChannelSelector
+from .registers import (
+    DEFAULT_ADDRESS,
+    MODEL_ID_VALUE,
+    PRIVATE_SETTINGS,
+    PUBLIC_SETTINGS,
+    SCALER_VALUES,
+    R,
+    RangeReading,
+    RangeStatus,
+    StatusBlock,
+    decode_reading,
+    decode_status_block,
+    encode_write,
+    group_settings,
+    index_bytes,
+    offset_register,
+    period_register,
+)
+
+__all__ = ["VL6180X"]
+
+_POLL_S = 1e-3
+# A measurement never takes less than pre-calibration + readout averaging (~7.6 ms at the
+# recommended averaging period), so a single shot sleeps that long before polling.
+_MIN_MEASUREMENT_S = 3.2e-3 + 1.3e-3 + 64.5e-6 * 48
+
+
+class VL6180X:
+    """Driver for one sensor. Constructing does no I/O.
+
+    :param bus: the I2C bus.
+    :param address: 7-bit address the sensor answers at now (0x29 out of reset).
+    :param clock: time source for polling and timeouts.
+    :param selector: multiplexer selector when the sensor is behind a TCA9548A.
+    :param mux: ``(mux address, channel)`` of the sensor, with ``selector``.
+    """
+
+    def __init__(self, bus: I2CBus, address: int = DEFAULT_ADDRESS, *, clock: Clock,
+                 selector: ChannelSelector | None = None, mux: tuple[int, int] | None = None) -> None:
+        self.bus = bus
+        self.address = check_address(address)
+        self.clock = clock
+        self.selector = selector
+        self.mux = mux
+        if (mux is None) != (selector is None):
+            raise ConfigError("pass both selector= and mux=(address, channel) for a sensor behind a multiplexer")
+        self.scale = 1
+        self.offset_mm = 0.0
+        self.continuous = False
+
+    # -- register access ---------------------------------------------------------------
+    def select(self) -> None:
+        """Connect this sensor's multiplexer channel (no transaction when already connected)."""
+        if self.selector is not None and self.mux is not None:
+            self.selector.select(*self.mux)
+
+    def read(self, register: int, n: int = 1) -> bytes:
+        """Read ``n`` bytes from ``register`` (one repeated-START transaction)."""
+        data = self.bus.write_read(self.address, index_bytes(register), n)
+        if len(data) != n:
+            raise ProtocolError(f"asked {n} bytes from {register:#05x}, got {len(data)}")
+        return data
+
+    def write(self, register: int, data: bytes | list[int]) -> None:
+        """Write bytes from ``register`` on (auto-increment)."""
+        self.bus.write(self.address, encode_write(register, data))
+
+    # -- bring-up ----------------------------------------------------------------------
+    def identify(self) -> None:
+        """Check the model id.
+
+        :raises DeviceNotFoundError: when another chip answers.
+        :raises OSError: when nothing answers (``EREMOTEIO``).
+        """
+        self.select()
+        model = self.read(R.MODEL_ID)[0]
+        if model != MODEL_ID_VALUE:
+            raise DeviceNotFoundError(
+                f"device at {self.address:#04x} has model id {model:#04x}, not a VL6180X ({MODEL_ID_VALUE:#04x})")
+
+    def fresh_out_of_reset(self) -> bool:
+        self.select()
+        return bool(self.read(R.FRESH_OUT_OF_RESET)[0] & 0x01)
+
+    def initialize(self, settings: str = "st-api", *, force: bool = False) -> bool:
+        """Identify, then load ST's private and public settings if the chip is fresh out
+        of reset (or ``force``), and mark it initialised. Returns True when it loaded them.
+
+        :param settings: ``"st-api"`` (ST's API / Adafruit values) or ``"an4545-rev2"`` (Pololu).
+        """
+        if settings not in PRIVATE_SETTINGS:
+            raise ConfigError(f"settings must be one of {sorted(PRIVATE_SETTINGS)}, got {settings!r}")
+        self.identify()
+        if not (force or self.fresh_out_of_reset()):
+            self.stop_continuous()
+            return False
+        for addr, data in group_settings(PRIVATE_SETTINGS[settings]) + group_settings(PUBLIC_SETTINGS):
+            self.write(addr, data)
+        self.write(R.FRESH_OUT_OF_RESET, [0x00])
+        self.scale = 1
+        self.continuous = False
+        return True
+
+    def set_address(self, new_address: int) -> None:
+        """Move the sensor to ``new_address`` (kept until CE goes low or power is lost).
+
+        :raises DeviceError: when the sensor does not answer at the new address.
+        """
+        check_address(new_address)
+        self.select()
+        self.write(R.DEVICE_ADDRESS, [new_address])
+        self.address = new_address
+        got = self.read(R.DEVICE_ADDRESS)[0]
+        if got != new_address:
+            raise ProtocolError(f"sensor reports address {got:#04x} after being set to {new_address:#04x}")
+
+    def set_offset(self, offset_mm: float) -> None:
+        """Write the part-to-part offset (mm, at 1x) for the current scaling."""
+        self.select()
+        self.write(R.PART_TO_PART_RANGE_OFFSET, [offset_register(offset_mm, self.scale)])
+        self.offset_mm = float(offset_mm)
+
+    def set_scaling(self, scale: int) -> None:
+        """Range scaling 1x (0..255 mm), 2x (to ~510 mm), 3x (to ~765 mm), with 1/scale
+        resolution. Rewrites the offset and crosstalk height in scaled units and enables
+        the early-convergence check only at 1x (as ST's API does)."""
+        if scale not in SCALER_VALUES:
+            raise ConfigError(f"range scaling is 1, 2 or 3, got {scale!r}")
+        self.select()
+        value = SCALER_VALUES[scale]
+        self.write(R.RANGE_SCALER, [value >> 8, value & 0xFF])
+        self.scale = scale
+        self.write(R.PART_TO_PART_RANGE_OFFSET, [offset_register(self.offset_mm, scale)])
+        self.write(R.CROSSTALK_VALID_HEIGHT, [20 // scale])
+        checks = self.read(R.RANGE_CHECK_ENABLES)[0]
+        self.write(R.RANGE_CHECK_ENABLES, [(checks & 0xFE) | (1 if scale == 1 else 0)])
+
+    # -- ranging -----------------------------------------------------------------------
+    def start_continuous(self, period_ms: int = 20) -> None:
+        """Range every ``period_ms`` (10..2560, steps of 10; must exceed the measurement
+        time, ~8-12 ms with a target, ~57 ms without, or samples come a period later)."""
+        reg = period_register(period_ms)
+        self.select()
+        if self.continuous:
+            self.stop_continuous()
+        self.write(R.INTERMEASUREMENT_PERIOD, [reg])
+        self.write(R.INTERRUPT_CLEAR, [0x07])
+        self.write(R.START, [0x03])
+        self.continuous = True
+
+    def stop_continuous(self) -> None:
+        """Stop continuous ranging (0x01 to SYSRANGE__START) and clear the interrupts."""
+        self.select()
+        if self.read(R.START)[0] & 0x03 == 0x03:
+            self.write(R.START, [0x01])
+        self.write(R.INTERRUPT_CLEAR, [0x07])
+        self.continuous = False
+
+    def status(self) -> StatusBlock:
+        """0x04D..0x04F in one transaction."""
+        return decode_status_block(self.read(R.RANGE_STATUS, 3))
+
+    def poll(self) -> RangeReading | None:
+        """The new sample if one is ready (then cleared), else ``None``.
+
+        Costs one transaction when nothing is ready and three when a sample is: status
+        block, range value, interrupt clear.
+        """
+        self.select()
+        block = self.status()
+        if not (block.sample_ready or block.error_interrupt):
+            return None
+        value = self.read(R.RANGE_VAL)[0]
+        self.write(R.INTERRUPT_CLEAR, [0x07])
+        return decode_reading(block.status, value, self.scale, self.clock.now())
+
+    def range_single(self, timeout: float = 0.1) -> RangeReading:
+        """One single-shot measurement: wait ready, start, wait, poll, read, clear.
+
+        :raises DeviceTimeoutError: when no result arrives within ``timeout`` s.
+        """
+        if self.continuous:
+            raise ConfigError("the sensor is in continuous mode: use poll(), or stop_continuous() first")
+        self.select()
+        deadline = self.clock.now() + timeout
+        while not self.status().device_ready:
+            self._wait(deadline)
+        self.write(R.START, [0x01])
+        self.clock.sleep(_MIN_MEASUREMENT_S)
+        while True:
+            reading = self.poll()
+            if reading is not None:
+                return reading
+            self._wait(deadline)
+
+    def calibrate_offset(self, target_mm: float = 50.0, samples: int = 10, timeout: float = 0.2) -> float:
+        """ST's offset calibration: with a white target at ``target_mm`` (50 mm in AN4545),
+        zero the offset, average ``samples`` single shots at 1x and store
+        ``target - mean``. Returns the offset in mm.
+
+        :raises DeviceError: when a calibration measurement is not valid.
+        """
+        scale = self.scale
+        if scale != 1:
+            self.set_scaling(1)
+        self.offset_mm = 0.0
+        self.set_offset(0.0)
+        values = []
+        for _ in range(samples):
+            r = self.range_single(timeout)
+            if not r.valid:
+                from ...errors import DeviceError
+
+                raise DeviceError(f"offset calibration measurement failed: {r.status.name}; is the target at {target_mm} mm?")
+            values.append(r.distance_mm)
+        offset = target_mm - sum(values) / len(values)
+        self.set_offset(offset)
+        if scale != 1:
+            self.set_scaling(scale)
+        return offset
+
+    def _wait(self, deadline: float) -> None:
+        now = self.clock.now()
+        if now >= deadline:
+            raise DeviceTimeoutError(f"VL6180X at {self.address:#04x}: no result before the timeout")
+        self.clock.sleep(min(_POLL_S, max(deadline - now, 0.0)) or _POLL_S)
+
+    def __repr__(self) -> str:
+        where = f" on mux {self.mux[0]:#04x} ch {self.mux[1]}" if self.mux else ""
+        return f"VL6180X({self.address:#04x}{where})"
+
