@@ -147,6 +147,14 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
     BackendSpec("sim://camera", "Camera", "handctl.sim.camera:SimCamera",
                 "sim://camera?width=320&height=240&fps=30&seed=0",
                 "fake camera rendering the SimWorld's camera scene"),
+    BackendSpec("vl6180x+i2c", "ProximityArray", "handctl.drivers.vl6180x.array:VL6180XArray",
+                "vl6180x+i2c:///dev/i2c-1?sensors=16&first_address=0x30&period_ms=20",
+                "VL6180X time-of-flight sensors on Linux i2c-dev (CE-pin addressing, TCA9548A or a layout file)",
+                requires=("smbus2",), extra="i2c"),
+    BackendSpec("t265", "PoseTracker", "handctl.drivers.t265:T265PoseTracker",
+                "t265://[SERIAL]?min_confidence=2",
+                "Intel RealSense T265 pose tracker (pyrealsense2 <= 2.53.1)",
+                requires=("pyrealsense2",), extra="realsense"),
 )
 
 

@@ -20,7 +20,7 @@ from typing import Any, Protocol, runtime_checkable
 
 from ..errors import BackendUnavailableError, ConfigError
 
-__all__ = ["I2CBus", "SMBus2Bus", "is_nack", "check_address"]
+__all__ = ["I2CBus", "SMBus2Bus", "is_nack", "check_address", "transaction_clocks"]
 
 
 @runtime_checkable
@@ -40,6 +40,23 @@ class I2CBus(Protocol):
         :raises OSError: ``errno.EREMOTEIO`` when the device does not acknowledge.
         """
         ...
+
+
+def transaction_clocks(n_written: int, n_read: int | None = None, *, read_only: bool = False) -> int:
+    """SCL clocks of one transaction (a floor: bus idle time is not counted).
+
+    START, repeated START and STOP take one clock each, every byte nine (eight bits and
+    the acknowledge), the address byte included. ``write(a, n_written bytes)``, or with
+    ``n_read`` a combined ``write_read``; ``read_only`` is a plain read of ``n_read`` bytes.
+    """
+    if read_only:
+        if n_read is None:
+            raise ValueError("a read-only transaction needs n_read")
+        return 1 + 9 * (1 + n_read) + 1
+    clocks = 1 + 9 * (1 + n_written) + 1  # START, address + data, STOP
+    if n_read is not None:
+        clocks += 1 + 9 * (1 + n_read)  # Sr, address + data
+    return clocks
 
 
 def is_nack(exc: BaseException) -> bool:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 from ..clock import Clock
+from ..drivers.i2c import transaction_clocks
 
 __all__ = ["SimI2CBus", "I2CTransaction", "RegisterModel", "ByteDevice", "wire_clocks"]
 
@@ -50,15 +51,8 @@ class ByteDevice(Protocol):
 
 
 def wire_clocks(n_written: int, n_read: int | None = None) -> int:
-    """SCL clocks of one transaction: ``n_written`` bytes after the address, then (when
-    ``n_read`` is given) a repeated START, the address again and ``n_read`` bytes.
-
-    Bus idle time between transactions is not counted (the figures are floors).
-    """
-    clocks = 1 + 9 * (1 + n_written) + 1  # START, address + data, STOP
-    if n_read is not None:
-        clocks += 1 + 9 * (1 + n_read)  # Sr, address + data
-    return clocks
+    """SCL clocks of one transaction (see :func:`handctl.drivers.i2c.transaction_clocks`)."""
+    return transaction_clocks(n_written, n_read)
 
 
 @dataclass(frozen=True)
@@ -175,7 +169,7 @@ class SimI2CBus:
             dev.receive(data)
         result = bytearray(b"\xff" * n)
         for dev in targets:  # open-drain: devices answering together give the wired AND
-            result = bytearray(a & b for a, b in zip(result, dev.transmit(n)))
+            result = bytearray(a & b for a, b in zip(result, dev.transmit(n), strict=True))
         out = bytes(result)
         self._record("write_read", address, data, out, True, wire_clocks(len(data), n))
         return out

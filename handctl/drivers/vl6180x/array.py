@@ -52,7 +52,7 @@ class VL6180XArrayConfig(BackendConfig):
 
     bus: str = "/dev/i2c-1"
     layout: str | None = None
-    sensors: int | None = Field(None, ge=1, le=64)
+    sensors: int | None = Field(default=None, ge=1, le=64)
     first_address: Address = 0x30
     mux: str | None = None
     period_ms: int = Field(20, ge=10, le=2560, multiple_of=10, description="inter-measurement period, ms")

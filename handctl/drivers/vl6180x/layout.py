@@ -43,12 +43,12 @@ class SensorSlot(BaseModel):
     name: str = Field(min_length=1)
     address: Address = 0x29
     mux: Annotated[int, BeforeValidator(parse_int), Field(ge=0x70, le=0x77)] | None = None
-    channel: int | None = Field(None, ge=0, le=7)
-    ce_pin: int | None = Field(None, ge=0)
+    channel: int | None = Field(default=None, ge=0, le=7)
+    ce_pin: int | None = Field(default=None, ge=0)
     link: str = "palm"
     position_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     orientation_xyzw: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
-    offset_mm: float | None = Field(None, ge=-128, le=127)
+    offset_mm: float | None = Field(default=None, ge=-128, le=127)
 
     @model_validator(mode="after")
     def _mux_pair(self) -> SensorSlot:

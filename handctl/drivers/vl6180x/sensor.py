@@ -20,7 +20,6 @@ from .registers import (
     SCALER_VALUES,
     R,
     RangeReading,
-    RangeStatus,
     StatusBlock,
     decode_reading,
     decode_status_block,
