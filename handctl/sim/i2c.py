@@ -59,7 +59,7 @@ def wire_clocks(n_written: int, n_read: int | None = None) -> int:
 class I2CTransaction:
     """One logged bus transaction.
 
-    :ivar kind: ``"write"`` or ``"write_read"``.
+    :ivar kind: ``"write"``, ``"write_read"`` or ``"read"``.
     :ivar address: 7-bit target address.
     :ivar written: bytes after the address byte of the write phase.
     :ivar read: bytes read (empty for a write or a NACK).
@@ -173,6 +173,21 @@ class SimI2CBus:
         out = bytes(result)
         self._record("write_read", address, data, out, True, wire_clocks(len(data), n))
         return out
+
+    def read(self, address: int, n: int) -> bytes:
+        """A plain read transaction ``[S] addr+R n bytes [P]`` (not part of
+        :class:`I2CBus`; for drivers that write the index and read in two transactions)."""
+        if n < 1:
+            raise ValueError(f"read length must be >= 1, got {n}")
+        targets = self._targets(address)
+        if not targets:
+            self._record("read", address, b"", b"", False, wire_clocks(0))
+            raise OSError(errno.EREMOTEIO, os.strerror(errno.EREMOTEIO))
+        result = bytearray(b"\xff" * n)
+        for dev in targets:
+            result = bytearray(a & b for a, b in zip(result, dev.transmit(n), strict=True))
+        self._record("read", address, b"", bytes(result), True, transaction_clocks(0, n, read_only=True))
+        return bytes(result)
 
     def _record(self, kind: str, address: int, data: bytes, read: bytes, acked: bool, clocks: int) -> None:
         start = self.clock.now() if self.clock is not None else 0.0

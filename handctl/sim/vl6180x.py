@@ -120,12 +120,10 @@ class SimVL6180X:
         self.fault: int | None = None
         self.measurements = 0  # completed measurements (counter of the noise stream)
         self.dropped = 0  # results not latched because the range interrupt was pending
-        self._ce = False
-        self._booted_at = math.inf
+        self._ce = bool(ce_high)
+        self._powered = True
+        self._booted_at = clock.now() if ce_high else math.inf
         self._reset_registers()
-        if ce_high:
-            self._ce = True
-            self._booted_at = clock.now()
 
     # -- physical inputs ---------------------------------------------------------------
     @property
@@ -139,13 +137,22 @@ class SimVL6180X:
 
     def set_ce(self, high: bool) -> None:
         """Drive GPIO0/CE. Low: standby, registers lost. High: boot, fresh out of reset."""
+        self._set_enable(bool(high), self._powered)
+
+    def set_power(self, on: bool) -> None:
+        """Connect or cut the supply (an unplugged sensor): off, it answers nothing
+        whatever its CE pin does; back on (with CE high) it boots fresh out of reset."""
+        self._set_enable(self._ce, bool(on))
+
+    def _set_enable(self, ce: bool, powered: bool) -> None:
         self._update()
-        if high and not self._ce:
-            self._ce = True
+        was = self._ce and self._powered
+        self._ce, self._powered = ce, powered
+        now = ce and powered
+        if now and not was:
             self._booted_at = self.clock.now() + self.boot_s
             self._reset_registers()
-        elif not high and self._ce:
-            self._ce = False
+        elif was and not now:
             self._booted_at = math.inf
             self._reset_registers()
 
@@ -153,10 +160,14 @@ class SimVL6180X:
     def ce_high(self) -> bool:
         return self._ce
 
+    @property
+    def powered(self) -> bool:
+        return self._powered
+
     def power_cycle(self) -> None:
-        """Lose power and get it back (as CE low then high)."""
-        self.set_ce(False)
-        self.set_ce(True)
+        """Lose power and get it back (a brown-out): back at 0x29, fresh out of reset."""
+        self.set_power(False)
+        self.set_power(True)
 
     def inject_fault(self, code: int | None) -> None:
         """Make every following measurement fail with system error ``code`` (1..5:
@@ -171,7 +182,7 @@ class SimVL6180X:
     def acks(self, address: int) -> bool:
         """Whether the chip acknowledges ``address`` now (powered, booted, its address)."""
         self._update()
-        return self._ce and self.clock.now() >= self._booted_at and address == (self._reg[DEVICE_ADDRESS] & 0x7F)
+        return self._ce and self._powered and self.clock.now() >= self._booted_at and address == (self._reg[DEVICE_ADDRESS] & 0x7F)
 
     def read(self, register: int, n: int) -> bytes:
         self._update()

@@ -1,0 +1,103 @@
+"""SimI2CBus routing, NACKs, auto-increment, logging, and the TCA9548A model."""
+
+from __future__ import annotations
+
+import errno
+
+import pytest
+
+from handctl.drivers.i2c import I2CBus
+from handctl.sim.i2c import SimI2CBus
+from handctl.sim.tca9548a import SimTCA9548A
+
+
+class Regs:
+    def __init__(self):
+        self.mem = bytearray(0x10000)
+        self.writes = []
+
+    def read(self, register, n):
+        return bytes(self.mem[register:register + n])
+
+    def write(self, register, data):
+        self.writes.append((register, bytes(data)))
+        self.mem[register:register + len(data)] = data
+
+
+def test_is_an_i2cbus_and_routes_by_address():
+    bus = SimI2CBus()
+    assert isinstance(bus, I2CBus)
+    a, b = Regs(), Regs()
+    bus.attach(a, 0x29)
+    bus.attach(b, 0x30)
+    bus.write(0x30, b"\x02\x12\xAB\xCD")
+    assert b.writes == [(0x212, b"\xAB\xCD")] and a.writes == []
+    assert bus.write_read(0x30, b"\x02\x12", 2) == b"\xAB\xCD"
+
+
+def test_nack_is_eremoteio_and_logged():
+    bus = SimI2CBus()
+    with pytest.raises(OSError) as err:
+        bus.write_read(0x29, b"\x00\x00", 1)
+    assert err.value.errno == errno.EREMOTEIO
+    assert [(t.acked, t.clocks) for t in bus.log] == [(False, 11)]
+
+
+def test_pointer_kept_between_transactions_and_auto_increments():
+    bus = SimI2CBus()
+    r = Regs()
+    r.mem[0x100:0x104] = b"\x01\x02\x03\x04"
+    bus.attach(r, 0x29)
+    bus.write(0x29, b"\x01\x00")  # index only
+    assert bus.read(0x29, 2) == b"\x01\x02"
+    assert bus.read(0x29, 2) == b"\x03\x04"
+
+
+@pytest.mark.parametrize("hz", [100_000, 400_000, 1_000_000])
+def test_wire_clocks_and_time(hz):
+    bus = SimI2CBus(hz)
+    bus.attach(Regs(), 0x29)
+    bus.write(0x29, b"\x00\x15\x07")  # S + 4 bytes + P = 38 clocks
+    bus.write_read(0x29, b"\x00\x62", 1)  # S + 3 bytes + Sr + 2 bytes + P = 48
+    assert [t.clocks for t in bus.log] == [38, 48]
+    assert bus.wire_us() == pytest.approx(86 / hz * 1e6)
+    assert bus.log[1].read == b"\x00" and bus.log[1].kind == "write_read"
+
+
+def test_wire_time_passes_on_the_clock(clock):
+    bus = SimI2CBus(400_000, clock=clock)
+    bus.attach(Regs(), 0x29)
+    bus.write(0x29, b"\x00\x15\x07")
+    assert clock.now() == pytest.approx(38 / 400_000)
+    assert bus.log[0].start_s == 0.0
+
+
+def test_two_devices_on_one_address_give_the_wired_and():
+    bus = SimI2CBus()
+    a, b = Regs(), Regs()
+    a.mem[0] = 0b1100
+    b.mem[0] = 0b1010
+    bus.attach(a, 0x29)
+    bus.attach(b, 0x29)
+    assert bus.write_read(0x29, b"\x00\x00", 1) == bytes([0b1000])
+
+
+def test_mux_connects_only_selected_channels():
+    bus = SimI2CBus()
+    mux = bus.attach_device(SimTCA9548A(0x70))
+    a, b = Regs(), Regs()
+    a.mem[0], b.mem[0] = 0xAA, 0xBB
+    mux.attach(0, a)
+    mux.attach(5, b)
+    with pytest.raises(OSError):
+        bus.write_read(0x29, b"\x00\x00", 1)  # nothing connected at power-up
+    bus.write(0x70, bytes([1 << 5]))
+    assert bus.write_read(0x29, b"\x00\x00", 1) == b"\xBB"
+    assert bus.write_read(0x70, b"", 1) == bytes([1 << 5])
+    bus.write(0x70, bytes([1]))
+    assert bus.write_read(0x29, b"\x00\x00", 1) == b"\xAA"
+    mux.reset()
+    with pytest.raises(OSError):
+        bus.write_read(0x29, b"\x00\x00", 1)
+    with pytest.raises(ValueError):
+        SimTCA9548A(0x60)
