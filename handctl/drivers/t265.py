@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import importlib.metadata
 import re
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from pydantic import Field
+from pydantic import BeforeValidator, Field
 from scipy.spatial.transform import Rotation
 
 from ..clock import Clock, WallClock
@@ -77,10 +77,24 @@ def check_pyrealsense2_version(rs: Any) -> str:
     return str(version)
 
 
+def _floats(value: Any) -> Any:
+    """``"0,0,0.05"`` (a query string) -> a tuple of floats; other values unchanged."""
+    if isinstance(value, str):
+        try:
+            return tuple(float(v) for v in value.split(","))
+        except ValueError:
+            return value
+    return value
+
+
 class T265Config(BackendConfig):
     serial: str | None = Field(default=None, description="serial number; None takes the first T265")
     min_confidence: int = Field(2, ge=0, le=3, description="tracker confidence below this flags a pose not confident")
     frame_timeout_s: float = Field(1.0, gt=0, le=60, description="one wait_for_frames call, s")
+    mount_position_m: Annotated[tuple[float, float, float], BeforeValidator(_floats)] | None = Field(
+        default=None, description="palm origin in the device body frame (handctl axes), m")
+    mount_orientation_xyzw: Annotated[tuple[float, float, float, float], BeforeValidator(_floats)] | None = Field(
+        default=None, description="palm orientation in the device body frame")
 
 
 class T265PoseTracker(SensorBase[Pose]):
@@ -97,6 +111,13 @@ class T265PoseTracker(SensorBase[Pose]):
     def __init__(self, config: T265Config | None = None, *, clock: Clock | None = None, **options: Any) -> None:
         super().__init__(clock=clock if clock is not None else WallClock())
         self.config = config if config is not None else T265Config(**options)
+        c = self.config
+        self._mount: tuple[NDArray[np.float64], Rotation] | None = None
+        if c.mount_position_m is not None or c.mount_orientation_xyzw is not None:
+            q = c.mount_orientation_xyzw or (0.0, 0.0, 0.0, 1.0)
+            if not np.linalg.norm(q) > 1e-9:
+                raise ConfigError("mount_orientation_xyzw must be a non-zero quaternion (x, y, z, w)")
+            self._mount = (np.asarray(c.mount_position_m or (0.0, 0.0, 0.0)), Rotation.from_quat(q))
         self._pipe: Any = None
         self._info = self._make_info(None)
 
@@ -178,6 +199,15 @@ class T265PoseTracker(SensorBase[Pose]):
         r = data.rotation
         w = data.angular_velocity
         pos, quat, vel, ang = t265_to_world((t.x, t.y, t.z), (r.x, r.y, r.z, r.w), (v.x, v.y, v.z), (w.x, w.y, w.z))
+        if self._mount is not None:
+            # Report the palm: rigidly attached, so it moves with v + omega x (R p_mount).
+            p_mount, r_mount = self._mount
+            body = Rotation.from_quat(quat)
+            lever = body.apply(p_mount)
+            pos, vel = pos + lever, vel + np.cross(ang, lever)
+            quat = (body * r_mount).as_quat()
+            if quat[3] < 0:
+                quat = -quat
         tracker = int(data.tracker_confidence)
         return Pose(timestamp=self.clock.now(), position_m=pos, orientation_xyzw=quat, velocity_m_s=vel,
                     angular_velocity_rad_s=ang, tracker_confidence=tracker,

@@ -215,3 +215,9 @@ def test_offsets_from_the_layout_are_written(clock, bus):
         f = arr.read()
     assert f.distance_mm[0] == 80.0
     assert arr.info.extra["mounts"][0]["name"] == "s"
+
+
+def test_beam_direction_from_the_mount_orientation():
+    assert SensorSlot(name="a").beam_direction == (0.0, 0.0, 1.0)
+    tilted = SensorSlot(name="b", orientation_xyzw=(0.0, 0.7071067811865476, 0.0, 0.7071067811865476))
+    assert np.allclose(tilted.beam_direction, (1.0, 0.0, 0.0))  # +90 deg about y: beam along +x

@@ -50,6 +50,14 @@ class SensorSlot(BaseModel):
     orientation_xyzw: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     offset_mm: float | None = Field(default=None, ge=-128, le=127)
 
+    @property
+    def beam_direction(self) -> tuple[float, float, float]:
+        """Unit beam direction (sensor +z) in the link frame."""
+        x, y, z, w = self.orientation_xyzw
+        n = (x * x + y * y + z * z + w * w) ** 0.5 or 1.0
+        x, y, z, w = x / n, y / n, z / n, w / n
+        return (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+
     @model_validator(mode="after")
     def _mux_pair(self) -> SensorSlot:
         if (self.mux is None) != (self.channel is None):
