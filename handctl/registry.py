@@ -55,7 +55,8 @@ class BackendSpec:
     """One row of the backend table.
 
     :ivar key: ``"sim://emg"`` or ``"robolimb+can"``.
-    :ivar interface: name of the interface the backend implements.
+    :ivar interface: name of the interface the backend implements (``"*"``: decided by
+        what it opens, e.g. a replayed recording).
     :ivar target: ``"module:Class"``, imported only when the backend is opened.
     :ivar url_form: the URL with its options, quoted in errors and ``handctl devices``.
     :ivar requires: import names of optional dependencies (checked without importing).
@@ -136,7 +137,7 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
                 "sim://emg?channels=1&sample_rate_hz=1000&seed=0",
                 "fake surface EMG driven by the SimWorld subject's contractions"),
     BackendSpec("sim://fsr", "FSRBand", "handctl.sim.fsr:SimFSRBand",
-                "sim://fsr?sample_rate_hz=1000&seed=0",
+                "sim://fsr?sample_rate_hz=1000&excitation_v=0.1&seed=0",
                 "fake FSR bands (8 near the elbow, 4 near the wrist) driven by the SimWorld subject"),
     BackendSpec("sim://proximity", "ProximityArray", "handctl.sim.proximity:SimProximityArray",
                 "sim://proximity?sensors=16&period_s=0.01&seed=0",
@@ -155,6 +156,9 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
                 "t265://[SERIAL]?min_confidence=2",
                 "Intel RealSense T265 pose tracker (pyrealsense2 <= 2.53.1)",
                 requires=("pyrealsense2",), extra="realsense"),
+    BackendSpec("replay", "*", "handctl.recording.replay:ReplaySensor",
+                "replay:///path/to/file.hrec?speed=1&loop=false",
+                "play a handctl recording back through the interface it was recorded from"),
 )
 
 
@@ -167,7 +171,7 @@ def _entry_point_specs() -> list[BackendSpec]:
             cls = ep.load()
             specs.append(BackendSpec(ep.name, str(cls.interface), ep.value, str(cls.url_form),
                                      str(getattr(cls, "description", "")), source=ep.dist.name if ep.dist else "entry point"))
-        except Exception as exc:  # noqa: BLE001 - report, do not crash the listing
+        except Exception as exc:
             specs.append(BackendSpec(ep.name, "?", ep.value, ep.name + "://", f"failed to load: {exc}", source="entry point"))
     return specs
 
@@ -219,12 +223,14 @@ def open_device(url: str, *, interface: str | None = None, do_not_open: bool = F
     """
     parsed = parse_url(url)
     spec = find_backend(parsed)
-    if interface is not None and spec.interface != interface:
-        raise ConfigError(f"{parsed.raw!r} is a {spec.interface} backend, not a {interface}")
     if interface is not None and interface not in INTERFACES:
         raise ConfigError(f"unknown interface {interface!r}; expected one of {sorted(INTERFACES)}")
-    cls = spec.load()
+    if interface is not None and spec.interface not in (interface, "*"):
+        raise ConfigError(f"{parsed.raw!r} is a {spec.interface} backend, not a {interface}")
+    cls: Any = spec.load()
     device = cls.from_url(parsed, **kwargs)
+    if interface is not None and device.info.interface != interface:
+        raise ConfigError(f"{parsed.raw!r} opens a {device.info.interface}, not a {interface}")
     if not do_not_open:
         device.open()
     return device
