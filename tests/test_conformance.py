@@ -20,6 +20,13 @@ def _sim(url: str) -> Callable[[int], Any]:
     return lambda seed: handctl.open(url, world=SimWorld(seed=seed), do_not_open=True)
 
 
+def _vl6180x_array(mux: bool) -> Callable[[int], Any]:
+    """The real VL6180X driver on SimI2CBus + register models (CE pins, or TCA9548As)."""
+    from handctl.cli.vl6180x_wire import build_sim_array
+
+    return lambda seed: build_sim_array(16, seed=seed, mux=mux)[0]
+
+
 FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://hand": _sim("sim://hand"),
     "sim://emg": _sim("sim://emg?channels=2"),
@@ -27,6 +34,8 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://proximity": _sim("sim://proximity"),
     "sim://pose": _sim("sim://pose"),
     "sim://camera": _sim("sim://camera?width=64&height=48"),
+    "vl6180x+i2c (CE pins)": _vl6180x_array(mux=False),
+    "vl6180x+i2c (mux)": _vl6180x_array(mux=True),
 }
 #: backends that run on threads (real bus drivers on emulators) and cannot be bit-identical
 NOT_DETERMINISTIC: set[str] = set()
