@@ -15,10 +15,9 @@ Two operations cover what register-based sensors need:
 from __future__ import annotations
 
 import errno
-import os
 from typing import Any, Protocol, runtime_checkable
 
-from ..errors import BackendUnavailableError, ConfigError
+from ..errors import BackendUnavailableError, ConfigError, DeviceError, DeviceNotFoundError
 
 __all__ = ["I2CBus", "SMBus2Bus", "is_nack", "check_address", "transaction_clocks"]
 
@@ -102,11 +101,12 @@ class SMBus2Bus:
                     "the I2C transport needs smbus2, which is not installed: pip install 'handctl[i2c]'",
                     extra="i2c", name="smbus2") from exc
             path = f"/dev/i2c-{self.bus_number}"
-            if not os.path.exists(path):
-                from ..errors import DeviceNotFoundError
-
-                raise DeviceNotFoundError(f"{path} does not exist (is the I2C interface enabled, is i2c-dev loaded?)")
-            self._smbus = smbus2.SMBus(self.bus_number)
+            try:
+                self._smbus = smbus2.SMBus(self.bus_number)
+            except FileNotFoundError as exc:
+                raise DeviceNotFoundError(f"{path} does not exist (is I2C enabled and the i2c-dev module loaded?)") from exc
+            except PermissionError as exc:
+                raise DeviceError(f"no permission to open {path} (add the user to the 'i2c' group)") from exc
             self._msg = smbus2.i2c_msg
         return self._smbus
 

@@ -13,14 +13,14 @@ from dataclasses import dataclass
 
 
 @dataclass
-class vector:  # noqa: N801 - librealsense's class names
+class vector:
     x: float = 0.0
     y: float = 0.0
     z: float = 0.0
 
 
 @dataclass
-class quaternion:  # noqa: N801
+class quaternion:
     x: float = 0.0
     y: float = 0.0
     z: float = 0.0
@@ -28,7 +28,7 @@ class quaternion:  # noqa: N801
 
 
 @dataclass
-class pose:  # noqa: N801
+class pose:
     translation: vector
     velocity: vector
     acceleration: vector
@@ -47,26 +47,26 @@ def make_fake_rs(clock, trajectory, *, version="2.53.1", devices=(("Intel RealSe
     rs.__version__ = version
     rs.stopped = []
 
-    class stream:  # noqa: N801
+    class stream:
         pose = "stream.pose"
         fisheye = "stream.fisheye"
 
-    class camera_info:  # noqa: N801
+    class camera_info:
         name = "camera_info.name"
         serial_number = "camera_info.serial_number"
 
-    class device:  # noqa: N801
+    class device:
         def __init__(self, name, serial):
             self._info = {camera_info.name: name, camera_info.serial_number: serial}
 
         def get_info(self, info):
             return self._info[info]
 
-    class context:  # noqa: N801
+    class context:
         def query_devices(self):
             return [device(n, s) for n, s in devices]
 
-    class config:  # noqa: N801
+    class config:
         def __init__(self):
             self.streams, self.serial = [], None
 
@@ -76,7 +76,7 @@ def make_fake_rs(clock, trajectory, *, version="2.53.1", devices=(("Intel RealSe
         def enable_device(self, serial):
             self.serial = serial
 
-    class pose_frame:  # noqa: N801
+    class pose_frame:
         def __init__(self, data):
             self._data = data
 
@@ -86,14 +86,14 @@ def make_fake_rs(clock, trajectory, *, version="2.53.1", devices=(("Intel RealSe
         def __bool__(self):
             return True
 
-    class composite_frame:  # noqa: N801
+    class composite_frame:
         def __init__(self, data):
             self._data = data
 
         def get_pose_frame(self):
             return pose_frame(self._data)
 
-    class pipeline:  # noqa: N801
+    class pipeline:
         def __init__(self, ctx=None):
             self.started = None
 
