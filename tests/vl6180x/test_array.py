@@ -221,3 +221,22 @@ def test_beam_direction_from_the_mount_orientation():
     assert SensorSlot(name="a").beam_direction == (0.0, 0.0, 1.0)
     tilted = SensorSlot(name="b", orientation_xyzw=(0.0, 0.7071067811865476, 0.0, 0.7071067811865476))
     assert np.allclose(tilted.beam_direction, (1.0, 0.0, 0.0))  # +90 deg about y: beam along +x
+
+
+def test_two_sensors_per_mux_channel_addressed_over_ce(clock, bus):
+    from handctl.sim.tca9548a import SimTCA9548A
+    from handctl.sim.vl6180x import SimCEPin, SimVL6180X
+
+    mux = bus.attach_device(SimTCA9548A(0x70))
+    models = [SimVL6180X(clock, seed=i, distance_mm=30.0 + 5 * i) for i in range(16)]
+    for i, m in enumerate(models):
+        mux.attach(i // 2, m)
+    layout = VL6180XLayout(sensors=[SensorSlot(name=f"s{i}", mux=0x70, channel=i // 2, address=0x30 + i % 2, ce_pin=i)
+                                    for i in range(16)])
+    with VL6180XArray(bus=bus, clock=clock, pins=[SimCEPin(m) for m in models], layout=layout) as arr:
+        arr.read()
+        n = mux.selects
+        f = arr.read()
+        assert mux.selects - n == 8  # one select per channel, two sensors read on each
+    assert f.valid.all() and np.abs(f.distance_mm - [30.0 + 5 * i for i in range(16)]).max() < 5
+    assert [m.address for m in models] == [0x30 + i % 2 for i in range(16)]

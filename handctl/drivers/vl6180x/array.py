@@ -61,7 +61,7 @@ class VL6180XArrayConfig(BackendConfig):
     readout: Literal["split", "block"] = "split"
     backoff_s: float = Field(0.02, gt=0, description="first retry delay after a failure, s (doubles)")
     max_backoff_s: float = Field(1.0, gt=0)
-    stale_s: float = Field(0.25, gt=0, description="no new sample for this long -> invalid + reset check")
+    stale_s: float = Field(0.25, gt=0, description="no new sample for this long (at least 3 periods) -> invalid + reset check")
 
     def build_layout(self) -> VL6180XLayout:
         if self.layout is not None:
@@ -123,6 +123,8 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         self._given_bus = bus
         self.bus: I2CBus | None = bus
         self.period_s = self.config.period_ms / 1000.0
+        # Without a target a sample takes ~57 ms, so "stale" must allow a few of those.
+        self._stale_s = max(self.config.stale_s, 3 * max(self.period_s, 0.06))
         c = self.config
         self._info = DeviceInfo(
             interface="ProximityArray", backend=f"vl6180x+i2c://{c.bus}", model="ST VL6180X",
@@ -295,7 +297,7 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                 reading = self._poll(slot)
                 if reading is not None:
                     slot.last, slot.last_new_s = reading, t
-                elif t - slot.last_new_s > self.config.stale_s:
+                elif t - slot.last_new_s > self._stale_s:
                     slot.last = None
                     if slot.driver.fresh_out_of_reset():  # silently reset: configure it again
                         slot.recoveries += 1
