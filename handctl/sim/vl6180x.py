@@ -8,7 +8,10 @@ driver, so any VL6180X driver can run against it through
   = 1, default I2C address 0x29, max convergence 49 ms, averaging period 48...), 16-bit
   big-endian indices and auto-increment (the bus does the index, this class the bytes);
 * GPIO0/CE: low = hardware standby (no acknowledge, registers lost); raising it boots the
-  chip in ``boot_s`` and it comes back fresh out of reset at 0x29;
+  chip in ``boot_s`` and it comes back fresh out of reset at 0x29. While booting it either
+  does not acknowledge, or (``boot_acks=True``) acknowledges but reads 0 everywhere, so
+  ``SYSTEM__FRESH_OUT_OF_RESET`` only "starts reading 1 when the device is ready", as ST's
+  API puts it (drivers should poll it rather than wait a fixed time);
 * ``I2C_SLAVE__DEVICE_ADDRESS`` (0x212): the chip answers at the new address from the
   next transaction on;
 * single-shot and continuous ranging (``SYSRANGE__START``), the inter-measurement period
@@ -100,12 +103,13 @@ class SimVL6180X:
     :param nvm_offset: the factory ``PART_TO_PART_RANGE_OFFSET`` loaded at boot (signed).
     :param ce_high: initial level of GPIO0/CE (True: powered and booted at t = 0).
     :param boot_s: firmware boot time after CE rises, s.
+    :param boot_acks: acknowledge (reading zeros, ignoring writes) while booting.
     :param target: optional ``t -> distance_mm or None``, overriding ``distance_mm``.
     """
 
     def __init__(self, clock: Clock, *, seed: int = 0, distance_mm: float | None = None, reflectance: float = 0.17,
                  ambient_mcps: float = 0.0, noise_mm: float = 1.0, bias_mm: float = 0.0, nvm_offset: int = 0,
-                 ce_high: bool = True, boot_s: float = 1e-3,
+                 ce_high: bool = True, boot_s: float = 1e-3, boot_acks: bool = False,
                  target: Callable[[float], float | None] | None = None) -> None:
         self.clock = clock
         self._key = (seed * 0x9E3779B97F4A7C15 + 0x6C8E9CF570932BD5) % 2**63
@@ -116,6 +120,7 @@ class SimVL6180X:
         self.bias_mm = bias_mm
         self.nvm_offset = nvm_offset
         self.boot_s = boot_s
+        self.boot_acks = boot_acks
         self.target = target
         self.fault: int | None = None
         self.measurements = 0  # completed measurements (counter of the noise stream)
@@ -182,14 +187,25 @@ class SimVL6180X:
     def acks(self, address: int) -> bool:
         """Whether the chip acknowledges ``address`` now (powered, booted, its address)."""
         self._update()
-        return self._ce and self._powered and self.clock.now() >= self._booted_at and address == (self._reg[DEVICE_ADDRESS] & 0x7F)
+        if not (self._ce and self._powered):
+            return False
+        if self.clock.now() < self._booted_at and not self.boot_acks:
+            return False
+        return address == (self._reg[DEVICE_ADDRESS] & 0x7F)
+
+    def _booting(self) -> bool:
+        return self.clock.now() < self._booted_at
 
     def read(self, register: int, n: int) -> bytes:
         self._update()
+        if self._booting():
+            return bytes(n)
         return bytes(self._reg[(register + i) & 0x3FF] if register + i < 0x400 else 0 for i in range(n))
 
     def write(self, register: int, data: bytes) -> None:
         self._update()
+        if self._booting():
+            return  # the firmware is not listening yet
         for i, value in enumerate(data):
             self._write_byte(register + i, value)
 

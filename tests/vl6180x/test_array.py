@@ -67,6 +67,7 @@ def test_one_sensor_unplugged_mid_run_others_keep_delivering(caplog):
         for _ in range(3):
             array.read()
         models[5].set_power(False)  # unplugged: no answer at all, whatever CE does
+        unplugged_at = len(bus.log)
         frames = []
         for k in range(20):
             for i, m in enumerate(models):
@@ -84,8 +85,8 @@ def test_one_sensor_unplugged_mid_run_others_keep_delivering(caplog):
             # status read and the clear (it is then not latched: one period of lag)
             assert np.abs(f.distance_mm[others] - want).max() < 8
         # retries back off: far fewer attempts than frames
-        attempts = [t for t in bus.log if not t.acked]
-        assert 3 <= len(attempts) <= 3 * 12
+        retries = [t.start_s for t in bus.log[unplugged_at:] if not t.acked and t.written == b"\x00\x00" and t.address == 0x35]
+        assert 3 <= len(retries) <= 8  # one identify per retry: 20, 40, 80... ms apart over 1.2 s
         assert array.health()["p5"]["up"] is False
         # plugged back in: it boots at 0x29 and is re-addressed to 0x35
         models[5].set_power(True)
@@ -240,3 +241,15 @@ def test_two_sensors_per_mux_channel_addressed_over_ce(clock, bus):
         assert mux.selects - n == 8  # one select per channel, two sensors read on each
     assert f.valid.all() and np.abs(f.distance_mm - [30.0 + 5 * i for i in range(16)]).max() < 5
     assert [m.address for m in models] == [0x30 + i % 2 for i in range(16)]
+
+
+@pytest.mark.parametrize("boot_acks", [False, True])
+def test_ce_addressing_polls_fresh_out_of_reset_during_boot(clock, bus, boot_acks):
+    from handctl.sim.vl6180x import SimCEPin, SimVL6180X
+
+    models = [bus.attach(SimVL6180X(clock, seed=i, distance_mm=60.0, boot_acks=boot_acks, boot_s=2e-3)) for i in range(4)]
+    with VL6180XArray(bus=bus, clock=clock, pins=[SimCEPin(m) for m in models], sensors=4) as arr:
+        arr.read()
+        f = arr.read()
+    assert f.valid.all() and [m.address for m in models] == [0x30, 0x31, 0x32, 0x33]
+    assert all(m.private_settings_mismatch() == [] for m in models)  # no write was lost to the boot

@@ -39,7 +39,7 @@ __all__ = ["VL6180XArray", "VL6180XArrayConfig"]
 
 log = logging.getLogger(__name__)
 NO_ANSWER = int(RangeStatus.NO_ANSWER)
-_BOOT_WAIT_S = 1.5e-3  # AN4545: at least 1 ms from CE high to the first access
+_CE_LOW_S = 1e-3  # CE held low this long puts every sensor in standby
 
 
 class VL6180XArrayConfig(BackendConfig):
@@ -164,7 +164,7 @@ class VL6180XArray(SensorBase[ProximityFrame]):
             for slot in self._slots:  # every CE low: all sensors off the bus
                 if slot.ce_pin is not None:
                     slot.ce_pin.set(False)
-            self.clock.sleep(_BOOT_WAIT_S)
+            self.clock.sleep(_CE_LOW_S)
         for i in order:
             slot = self._slots[i]
             try:
@@ -199,10 +199,10 @@ class VL6180XArray(SensorBase[ProximityFrame]):
     def _bring_up(self, slot: _Slot, *, raise_ce: bool) -> None:
         drv, c = slot.driver, self.config
         if slot.ce_pin is not None:
+            drv.address = DEFAULT_ADDRESS
             if raise_ce:
                 slot.ce_pin.set(True)
-                self.clock.sleep(_BOOT_WAIT_S)
-            drv.address = DEFAULT_ADDRESS
+                drv.wait_booted()
             drv.initialize(c.settings)
             if slot.target_address != DEFAULT_ADDRESS:
                 drv.set_address(slot.target_address)
@@ -251,7 +251,7 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                 raise_ce = False
             except OSError:
                 slot.ce_pin.set(False)
-                self.clock.sleep(_BOOT_WAIT_S)
+                self.clock.sleep(_CE_LOW_S)
                 raise_ce = True
         slot.recoveries += 1
         self._bring_up(slot, raise_ce=raise_ce)

@@ -33,6 +33,7 @@ from .registers import (
 __all__ = ["VL6180X"]
 
 _POLL_S = 1e-3
+_BOOT_POLL_S = 2.5e-4
 # A measurement never takes less than pre-calibration + readout averaging (~7.6 ms at the
 # recommended averaging period), so a single shot sleeps that long before polling.
 _MIN_MEASUREMENT_S = 3.2e-3 + 1.3e-3 + 64.5e-6 * 48
@@ -90,6 +91,23 @@ class VL6180X:
         if model != MODEL_ID_VALUE:
             raise DeviceNotFoundError(
                 f"device at {self.address:#04x} has model id {model:#04x}, not a VL6180X ({MODEL_ID_VALUE:#04x})")
+
+    def wait_booted(self, timeout: float = 0.005) -> None:
+        """After raising CE: poll ``SYSTEM__FRESH_OUT_OF_RESET`` until it reads 1 (a booting
+        chip may not acknowledge yet, or acknowledge and read 0), as ST's API does.
+
+        :raises DeviceTimeoutError: when it does not read 1 within ``timeout`` s.
+        """
+        deadline = self.clock.now() + timeout
+        while True:
+            try:
+                if self.fresh_out_of_reset():
+                    return
+            except OSError:
+                pass
+            if self.clock.now() >= deadline:
+                raise DeviceTimeoutError(f"VL6180X at {self.address:#04x} did not boot within {timeout} s of CE high")
+            self.clock.sleep(_BOOT_POLL_S)
 
     def fresh_out_of_reset(self) -> bool:
         self.select()
