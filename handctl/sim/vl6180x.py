@@ -28,7 +28,12 @@ driver, so any VL6180X driver can run against it through
 * the range scaler (``RANGE_SCALER`` 253/127/84 -> 1x/2x/3x), the part-to-part offset, the
   range history buffer and the GPIO1 interrupt output pin.
 
-Not modelled: ambient light (ALS) measurements, crosstalk, VHV temperature drift.
+* single-shot ambient light (ALS) measurements: ``SYSALS__START`` = 0x01, integration
+  ``SYSALS__INTEGRATION_PERIOD`` + 1 ms, ``RESULT__ALS_VAL`` counts for ``ambient_lux`` at
+  the gain of ``SYSALS__ANALOGUE_GAIN`` (0.32 lux/count at gain 1 over 100 ms), the ALS
+  interrupt bits 5:3 (mode 4, new sample) and their clear bit.
+
+Not modelled: continuous or interleaved ALS, crosstalk, VHV temperature drift.
 
 Timing is lazy: every access first brings the chip up to ``clock.now()``, completing the
 measurements that ended in between in order, so it works on any :class:`Clock`.
@@ -54,13 +59,16 @@ RANGE_IGNORE_THRESHOLD, MAX_AMBIENT_LEVEL_MULT, RANGE_CHECK_ENABLES = 0x026, 0x0
 RANGE_STATUS, INTERRUPT_STATUS, HISTORY_BUFFER, RANGE_VAL = 0x04D, 0x04F, 0x052, 0x062
 RANGE_RAW, RETURN_RATE = 0x064, 0x066
 RANGE_SCALER, AVERAGING_PERIOD, DEVICE_ADDRESS = 0x096, 0x10A, 0x212
+ALS_START, ALS_GAIN, ALS_INTEGRATION, ALS_STATUS, ALS_VAL = 0x038, 0x03F, 0x040, 0x04E, 0x050
+# SYSALS__ANALOGUE_GAIN bits 2:0 -> gain (datasheet table)
+_ALS_GAINS = (20.0, 10.32, 5.21, 2.60, 1.72, 1.28, 1.01, 40.0)
 
 _RESET_IMAGE: dict[int, int] = {
     MODEL_ID: 0xB4, 0x001: 0x01, 0x002: 0x03, 0x003: 0x01, 0x004: 0x02,
     MODE_GPIO0: 0x60, MODE_GPIO1: 0x20, FRESH_OUT_OF_RESET: 0x01,
     THRESH_HIGH: 0xFF, INTERMEASUREMENT: 0xFF, MAX_CONVERGENCE: 0x31, 0x021: 0x14,
     MAX_AMBIENT_LEVEL_MULT: 0xA0, RANGE_CHECK_ENABLES: 0x11,
-    RANGE_STATUS: 0x01, RANGE_SCALER: 0x00, RANGE_SCALER + 1: 0xFD,
+    RANGE_STATUS: 0x01, ALS_STATUS: 0x01, ALS_GAIN: 0x06, RANGE_SCALER: 0x00, RANGE_SCALER + 1: 0xFD,
     AVERAGING_PERIOD: 0x30, DEVICE_ADDRESS: 0x29,
 }
 _READ_ONLY = frozenset([MODEL_ID, 0x001, 0x002, 0x003, 0x004, *range(RANGE_STATUS, 0x070)])
@@ -98,6 +106,7 @@ class SimVL6180X:
     :param distance_mm: true distance to the target, mm (``None``: nothing in the field).
     :param reflectance: target reflectance 0..1 (0.17 grey card, 0.88 white).
     :param ambient_mcps: ambient light seen by the ranging SPAD, Mcps (sunlight ~ 1).
+    :param ambient_lux: illuminance the ALS measures, lux.
     :param noise_mm: standard deviation of the ranging noise, mm.
     :param bias_mm: the part's uncorrected ranging error (e.g. a cover glass), mm.
     :param nvm_offset: the factory ``PART_TO_PART_RANGE_OFFSET`` loaded at boot (signed).
@@ -108,7 +117,7 @@ class SimVL6180X:
     """
 
     def __init__(self, clock: Clock, *, seed: int = 0, distance_mm: float | None = None, reflectance: float = 0.17,
-                 ambient_mcps: float = 0.0, noise_mm: float = 1.0, bias_mm: float = 0.0, nvm_offset: int = 0,
+                 ambient_mcps: float = 0.0, ambient_lux: float = 100.0, noise_mm: float = 1.0, bias_mm: float = 0.0, nvm_offset: int = 0,
                  ce_high: bool = True, boot_s: float = 1e-3, boot_acks: bool = False,
                  target: Callable[[float], float | None] | None = None) -> None:
         self.clock = clock
@@ -116,6 +125,7 @@ class SimVL6180X:
         self._distance_mm = distance_mm
         self.reflectance = reflectance
         self.ambient_mcps = ambient_mcps
+        self.ambient_lux = ambient_lux
         self.noise_mm = noise_mm
         self.bias_mm = bias_mm
         self.nvm_offset = nvm_offset
@@ -244,6 +254,7 @@ class SimVL6180X:
         self._end_s = 0.0
         self._pending: tuple[int, int, int, int] | None = None
         self._mode_bit = 0
+        self._als_end: float | None = None
 
     def _write_byte(self, addr: int, value: int) -> None:
         if addr >= 0x400 or addr in _READ_ONLY:
@@ -259,6 +270,11 @@ class SimVL6180X:
             if value & 0x04:
                 status &= ~0xC0
             self._reg[INTERRUPT_STATUS] = status & 0xFF
+        elif addr == ALS_START:
+            if value & 0x01 and self._als_end is None:
+                period_ms = ((self._reg[ALS_INTEGRATION] << 8) | self._reg[ALS_INTEGRATION + 1]) + 1
+                self._als_end = self.clock.now() + period_ms * 1e-3
+                self._reg[ALS_STATUS] &= 0xFE
         elif addr == HISTORY_CTRL:
             if value & 0x04:  # clear bit: empties the buffer, does not stick
                 for i in range(16):
@@ -369,8 +385,21 @@ class SimVL6180X:
         if fired:
             self._reg[INTERRUPT_STATUS] = (self._reg[INTERRUPT_STATUS] & ~0x07) | mode
 
+    def _complete_als(self) -> None:
+        self._als_end = None
+        period_ms = ((self._reg[ALS_INTEGRATION] << 8) | self._reg[ALS_INTEGRATION + 1]) + 1
+        gain = _ALS_GAINS[self._reg[ALS_GAIN] & 0x07]
+        count = min(int(self.ambient_lux * gain * period_ms / (0.32 * 100.0)), 0xFFFF)
+        self._reg[ALS_STATUS] = 0x01
+        if not self._reg[INTERRUPT_STATUS] & 0x38:
+            self._reg[ALS_VAL], self._reg[ALS_VAL + 1] = count >> 8, count & 0xFF
+        if (self._reg[INTERRUPT_CONFIG] >> 3) & 0x07 == 4:
+            self._reg[INTERRUPT_STATUS] = (self._reg[INTERRUPT_STATUS] & ~0x38) | (4 << 3)
+
     def _update(self) -> None:
         now = self.clock.now()
+        if self._als_end is not None and self._als_end <= now:
+            self._complete_als()
         while self._measuring and self._end_s <= now:
             end, start = self._end_s, self._start_s
             self._complete()

@@ -193,3 +193,13 @@ def test_scaling_register(clock, bus, model):
     r.write8(0x097, 127)  # 2x
     value = r.range
     assert r.range_status == 0 and abs(value * 2 - 300) <= 4
+
+
+@pytest.mark.parametrize("lux,gain_code", [(100.0, 0x06), (30.0, 0x01), (2000.0, 0x06)])
+def test_ambient_light_single_shot(clock, bus, model, lux, gain_code):
+    r = reader(bus, clock)
+    model.ambient_lux = lux
+    t0 = clock.now()
+    got = r.read_lux(gain_code)
+    assert abs(got - lux) <= max(0.02 * lux, 0.5)
+    assert clock.now() - t0 >= 0.101  # integration period (100 + 1) ms

@@ -87,3 +87,18 @@ class ThirdPartyVL6180X:
     @property
     def continuous_mode_enabled(self):
         return self.read8(0x018) & 0x03 == 0x03
+
+    def read_lux(self, gain_code=0x06):
+        """Single-shot ALS at 100 ms integration; lux (0.32 lux/count at gain 1.01)."""
+        gains = {0x06: 1.01, 0x05: 1.28, 0x04: 1.72, 0x03: 2.60, 0x02: 5.21, 0x01: 10.32, 0x00: 20.0, 0x07: 40.0}
+        self.write8(0x03F, 0x40 | gain_code)
+        self.write8(0x040, 0x00)
+        self.write8(0x041, 100)
+        self.write8(0x038, 0x01)
+        while (self.read8(0x04F) >> 3) & 0x07 != 4:
+            self.sleep(0.001)
+        self.dev.write(bytes([0x00, 0x50]))
+        raw = bytearray(2)
+        self.dev.readinto(raw)
+        self.write8(0x015, 0x07)
+        return ((raw[0] << 8) | raw[1]) * 0.32 * 100 / (gains[gain_code] * 100)
