@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["measure_wire_cost", "build_sim_array"]
+__all__ = ["measure_wire_cost", "wire_bench_figures", "build_sim_array"]
 
 
 def build_sim_array(sensors: int = 16, *, seed: int = 0, bus_hz: float = 400_000.0, mux: bool = False,
@@ -105,4 +105,29 @@ def measure_wire_cost(seed: int = 0, sensors: int = 16, bus_hz: float = 400_000.
         "wire_us_per_frame_mux": muxed["wire_us"],
         "transactions_per_frame_mux": muxed["transactions"],
         "floor_wire_us_per_frame": {name: frame_cost(name, sensors, bus_hz)["wire_us"] for name in PATTERNS},
+    }
+
+
+def wire_bench_figures(seed: int = 0) -> dict[str, float]:
+    """The ``handctl bench proximity`` keys for the driver: 16 sensors at 400 kHz.
+
+    Merge into the bench's result with ``result.update(wire_bench_figures(seed))``; every
+    key is distinct from the scene's (``sensors``, ``frames`` are not repeated).
+
+    :returns: ``wire_us_per_frame``, ``wire_us_per_frame_single_shot``,
+        ``transactions_per_frame``, ``transactions_per_frame_single_shot``,
+        ``wire_frame_period_ms``, ``wire_frame_period_ms_single_shot``,
+        ``wire_us_per_frame_mux``, ``wire_us_per_frame_floor_adafruit``, ``wire_bus_hz``.
+    """
+    r = measure_wire_cost(seed=seed, sensors=16, bus_hz=400_000.0)
+    return {
+        "wire_us_per_frame": r["wire_us_per_frame"],
+        "wire_us_per_frame_single_shot": r["wire_us_per_frame_single_shot"],
+        "transactions_per_frame": r["transactions_per_frame"],
+        "transactions_per_frame_single_shot": r["transactions_per_frame_single_shot"],
+        "wire_frame_period_ms": r["frame_period_ms"],
+        "wire_frame_period_ms_single_shot": r["frame_period_ms_single_shot"],
+        "wire_us_per_frame_mux": r["wire_us_per_frame_mux"],
+        "wire_us_per_frame_floor_adafruit": r["floor_wire_us_per_frame"]["adafruit_single_shot"],
+        "wire_bus_hz": r["bus_hz"],
     }

@@ -81,9 +81,7 @@ def test_one_sensor_unplugged_mid_run_others_keep_delivering(caplog):
             assert not f.valid[5] and f.status[5] == 255 and np.isnan(f.distance_mm[5])
             assert f.valid[others].all()
             want = np.array([40.0 + 2 * k + i for i in others])
-            # within noise, or one 2 mm step behind when a sample completed between the
-            # status read and the clear (it is then not latched: one period of lag)
-            assert np.abs(f.distance_mm[others] - want).max() < 8
+            assert np.abs(f.distance_mm[others] - want).max() < 5
         # retries back off: far fewer attempts than frames
         retries = [t.start_s for t in bus.log[unplugged_at:] if not t.acked and t.written == b"\x00\x00" and t.address == 0x35]
         assert 3 <= len(retries) <= 8  # one identify per retry: 20, 40, 80... ms apart over 1.2 s
@@ -236,9 +234,14 @@ def test_two_sensors_per_mux_channel_addressed_over_ce(clock, bus):
                                     for i in range(16)])
     with VL6180XArray(bus=bus, clock=clock, pins=[SimCEPin(m) for m in models], layout=layout) as arr:
         arr.read()
-        n = mux.selects
-        f = arr.read()
-        assert mux.selects - n == 8  # one select per channel, two sensors read on each
+        selects = []
+        for _ in range(10):
+            n = mux.selects
+            f = arr.read()
+            selects.append(mux.selects - n)
+    # one select per channel with two sensors read on each, plus one per late sensor's
+    # second look; a select/deselect per register access would be ~96
+    assert 8 <= min(selects) and max(selects) <= 12
     assert f.valid.all() and np.abs(f.distance_mm - [30.0 + 5 * i for i in range(16)]).max() < 5
     assert [m.address for m in models] == [0x30 + i % 2 for i in range(16)]
 
@@ -253,3 +256,19 @@ def test_ce_addressing_polls_fresh_out_of_reset_during_boot(clock, bus, boot_ack
         f = arr.read()
     assert f.valid.all() and [m.address for m in models] == [0x30, 0x31, 0x32, 0x33]
     assert all(m.private_settings_mismatch() == [] for m in models)  # no write was lost to the boot
+
+
+@pytest.mark.parametrize("mux", [False, True])
+@pytest.mark.parametrize("seed", [0, 1, 7])
+def test_no_sample_is_lost_in_steady_state(mux, seed):
+    """Every measurement a sensor completes reaches a frame: none is overwritten or left
+    unlatched because the driver cleared too late (the sim counts those as dropped)."""
+    array, bus, models, clock = build_sim_array(16, seed=seed, mux=mux)
+    with array:
+        for _ in range(3):
+            array.read()
+        before = [(m.dropped, m.measurements) for m in models]
+        for _ in range(40):
+            array.read()
+    assert [m.dropped - d for m, (d, _) in zip(models, before, strict=True)] == [0] * 16
+    assert all(m.measurements - k in (39, 40, 41) for m, (_, k) in zip(models, before, strict=True))

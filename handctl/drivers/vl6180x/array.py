@@ -216,10 +216,12 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         drv.start_continuous(c.period_ms)
         slot.up = True
         slot.failures = 0
+        slot.last = None
         slot.last_new_s = self.clock.now()
 
     def _fail(self, slot: _Slot, exc: BaseException) -> None:
         slot.up = False
+        slot.last = None
         slot.failures += 1
         delay = min(self.config.backoff_s * 2 ** (slot.failures - 1), self.config.max_backoff_s)
         slot.retry_at = self.clock.now() + delay
@@ -281,36 +283,46 @@ class VL6180XArray(SensorBase[ProximityFrame]):
             # A slow reader skips frames rather than queueing them (registers hold the newest).
             self._k = int((now - self._t0) / self.period_s + 1e-9) - 1
         self._k += 1
+        late = [i for i in self._order if self._visit(self._slots[i])]
+        # A sensor with nothing new is asked once more at the end of the frame. Frame and
+        # sensor periods are equal, so a sensor whose sample completes just after its turn
+        # would otherwise be read one frame late, inside the next sample's completion, and
+        # that sample would be lost (not latched while the previous one is pending).
+        for i in late:
+            self._visit(self._slots[i], again=True)
         n = len(self._slots)
         distance = np.full(n, np.nan)
         valid = np.zeros(n, dtype=bool)
         status = np.full(n, NO_ANSWER, dtype=np.uint8)
-        for i in self._order:
-            slot = self._slots[i]
-            t = self.clock.now()
-            try:
-                if not slot.up:
-                    if t < slot.retry_at:
-                        continue
-                    self._recover(slot)
-                    continue
-                reading = self._poll(slot)
-                if reading is not None:
-                    slot.last, slot.last_new_s = reading, t
-                elif t - slot.last_new_s > self._stale_s:
-                    slot.last = None
-                    if slot.driver.fresh_out_of_reset():  # silently reset: configure it again
-                        slot.recoveries += 1
-                        self._bring_up(slot, raise_ce=False)
-                    continue
-            except (OSError, ProtocolError) as exc:
-                self._fail(slot, exc)
-                continue
-            if slot.last is not None:
+        for i, slot in enumerate(self._slots):
+            if slot.up and slot.last is not None:
                 status[i] = int(slot.last.status)
                 valid[i] = slot.last.valid
                 distance[i] = slot.last.distance_mm if slot.last.valid else np.nan
         return ProximityFrame(timestamp=self.clock.now(), distance_mm=distance, valid=valid, status=status)
+
+    def _visit(self, slot: _Slot, again: bool = False) -> bool:
+        """Poll (or retry) one sensor; True when it had no new sample (ask again later)."""
+        t = self.clock.now()
+        try:
+            if not slot.up:
+                if t >= slot.retry_at and not again:
+                    self._recover(slot)
+                return False
+            reading = self._poll(slot)
+            if reading is not None:
+                slot.last, slot.last_new_s = reading, t
+                return False
+            if t - slot.last_new_s > self._stale_s:
+                slot.last = None
+                if slot.driver.fresh_out_of_reset():  # silently reset: configure it again
+                    slot.recoveries += 1
+                    self._bring_up(slot, raise_ce=False)
+                return False
+            return not again
+        except (OSError, ProtocolError) as exc:
+            self._fail(slot, exc)
+            return False
 
     def health(self) -> dict[str, dict[str, Any]]:
         """Per sensor: up, consecutive failures, recoveries, current address."""
