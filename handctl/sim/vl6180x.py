@@ -46,6 +46,7 @@ from collections.abc import Callable
 
 from ..clock import Clock
 from .base import counter_rng
+from .vl6180x_ranging import range_measurement
 
 __all__ = ["SimVL6180X", "SimCEPin", "ST_PRIVATE_SETTINGS"]
 
@@ -84,18 +85,7 @@ ST_PRIVATE_SETTINGS: dict[int, int] = {
 }
 _ALTERNATIVES = {0x0E3: (0x00, 0x01), 0x0E4: (0x04, 0x03)}
 
-PRECAL_S = 3.2e-3
-# Return signal rate (Mcps) = _RATE_K x reflectance x (50 mm / d)^2, and convergence needs
-# _CONV_COUNTS / rate ms: 4.35 ms for a 3 % target at 50 mm, as the datasheet's example.
-_RATE_K = 40.0
-_CONV_MS_MCPS = 4.35 * _RATE_K * 0.03
-EARLY_ESTIMATE_S = 0.5e-3
 SYSTEM_FAULTS = (1, 2, 3, 4, 5)
-
-
-def _fix97(value: int) -> float:
-    """A 9.7 fixed-point Mcps register value."""
-    return value / 128.0
 
 
 class SimVL6180X:
@@ -311,45 +301,19 @@ class SimVL6180X:
 
     def _begin(self, t: float) -> None:
         """Start a measurement at ``t``: sample the target, fix its result and duration."""
-        k = self.measurements
         d = self.target(t) if self.target is not None else self._distance_mm
-        averaging_s = 1.3e-3 + 64.5e-6 * self._reg[AVERAGING_PERIOD]
-        max_conv_s = self._reg[MAX_CONVERGENCE] * 1e-3
-        rate = 0.0 if d is None or not math.isfinite(d) else _RATE_K * self.reflectance * (50.0 / max(d, 1.0)) ** 2
-        conv_s = math.inf if rate <= 0 else _CONV_MS_MCPS / rate * 1e-3
-        checks = self._reg[RANGE_CHECK_ENABLES]
-        early = (self._reg[EARLY_CONVERGENCE_ESTIMATE] << 8) | self._reg[EARLY_CONVERGENCE_ESTIMATE + 1]
-        ignore = (self._reg[RANGE_IGNORE_THRESHOLD] << 8) | self._reg[RANGE_IGNORE_THRESHOLD + 1]
-        mult = self._reg[MAX_AMBIENT_LEVEL_MULT] / 16.0  # 4.4 fixed point
-        raw_val, value, rate_reg = 255, 255, min(int(rate * 128), 0xFFFF)
-        duration = PRECAL_S + min(conv_s, max_conv_s) + averaging_s
-        if self.fault is not None:
-            code = self.fault
-        elif checks & 0x01 and early and rate < _fix97(early):
-            code, duration = 6, PRECAL_S + EARLY_ESTIMATE_S
-        elif conv_s > max_conv_s:
-            code = 7
-        elif checks & 0x02 and rate < _fix97(ignore):
-            code = 8
-        elif checks & 0x10 and self.ambient_mcps * mult > rate:
-            code = 11
-        else:
-            assert d is not None
-            scale = self._scale()
-            noise = float(counter_rng(self._key, k).normal(0.0, self.noise_mm)) if self.noise_mm > 0 else 0.0
-            raw = round((d + self.bias_mm + noise) / scale)
-            offset = self._reg[PART_TO_PART_OFFSET]
-            final = raw + (offset - 256 if offset > 127 else offset)
-            if raw < 0:
-                code, raw_val, value = 12, 0, 0
-            elif raw > 255:
-                code = 13
-            elif final < 0:
-                code, raw_val, value = 14, raw, 0
-            elif final > 255:
-                code, raw_val = 15, raw
-            else:
-                code, raw_val, value = 0, raw, final
+        noise = 0.0
+        if self.noise_mm > 0:
+            noise = float(counter_rng(self._key, self.measurements).normal(0.0, self.noise_mm))
+        reg = self._reg
+        offset = reg[PART_TO_PART_OFFSET]
+        code, value, raw_val, rate_reg, duration = range_measurement(
+            d, self.reflectance, self.ambient_mcps, bias_mm=self.bias_mm + noise, fault=self.fault,
+            scale=self._scale(), offset=offset - 256 if offset > 127 else offset,
+            max_convergence_ms=reg[MAX_CONVERGENCE], averaging_period=reg[AVERAGING_PERIOD],
+            checks=reg[RANGE_CHECK_ENABLES], early_threshold=(reg[EARLY_CONVERGENCE_ESTIMATE] << 8) | reg[EARLY_CONVERGENCE_ESTIMATE + 1],
+            ignore_threshold=(reg[RANGE_IGNORE_THRESHOLD] << 8) | reg[RANGE_IGNORE_THRESHOLD + 1],
+            ambient_mult=reg[MAX_AMBIENT_LEVEL_MULT])
         self._pending = (code, value, raw_val, rate_reg)
         self._measuring = True
         self._start_s, self._end_s = t, t + duration
