@@ -272,3 +272,17 @@ def test_no_sample_is_lost_in_steady_state(mux, seed):
             array.read()
     assert [m.dropped - d for m, (d, _) in zip(models, before, strict=True)] == [0] * 16
     assert all(m.measurements - k in (39, 40, 41) for m, (_, k) in zip(models, before, strict=True))
+
+
+def test_a_sensor_that_stopped_ranging_is_restarted():
+    array, bus, models, clock = build_sim_array(4, seed=9)
+    with array:
+        array.read()
+        models[1].write(0x018, b"\x01")  # something stopped its continuous mode
+        invalid = 0
+        for _ in range(30):
+            f = array.read()
+            invalid += int(not f.valid[1])
+        assert f.valid.all() and 1 <= invalid <= 20
+        assert array.health()["p1"]["recoveries"] == 1
+        assert models[1].read(0x018, 1)[0] & 0x03 == 0x03

@@ -196,9 +196,11 @@ class VL6180XArray(SensorBase[ProximityFrame]):
             self.bus = None
 
     # -- bring-up and recovery --------------------------------------------------------
-    def _bring_up(self, slot: _Slot, *, raise_ce: bool) -> None:
+    def _bring_up(self, slot: _Slot, *, raise_ce: bool, at_target: bool = False) -> None:
+        """Configure a sensor and start it ranging. With a CE pin and not ``at_target``, it
+        is expected at 0x29 (CE raised first when ``raise_ce``) and moved to its address."""
         drv, c = slot.driver, self.config
-        if slot.ce_pin is not None:
+        if slot.ce_pin is not None and not at_target:
             drv.address = DEFAULT_ADDRESS
             if raise_ce:
                 slot.ce_pin.set(True)
@@ -234,11 +236,9 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         drv.address = slot.target_address
         try:
             drv.identify()
-            if not drv.fresh_out_of_reset():
-                drv.continuous = True  # still configured and ranging: a transient error
-                slot.up, slot.failures, slot.last_new_s = True, 0, self.clock.now()
-                return
-            raise_ce = False
+            slot.recoveries += 1
+            self._resume(slot)
+            return
         except OSError:
             if slot.ce_pin is None:
                 raise
@@ -257,6 +257,16 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                 raise_ce = True
         slot.recoveries += 1
         self._bring_up(slot, raise_ce=raise_ce)
+
+    def _resume(self, slot: _Slot) -> None:
+        """A sensor answering at its address: carry on if it is still ranging, else
+        configure it again (fresh out of reset) or just restart continuous mode."""
+        drv = slot.driver
+        if not drv.fresh_out_of_reset() and drv.read(R.START)[0] & 0x03 == 0x03:
+            drv.continuous = True  # still configured and ranging: the error was transient
+            slot.up, slot.failures, slot.last_new_s = True, 0, self.clock.now()
+            return
+        self._bring_up(slot, raise_ce=False, at_target=True)
 
     # -- frames -------------------------------------------------------------------------
     def _poll(self, slot: _Slot) -> RangeReading | None:
@@ -314,10 +324,13 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                 slot.last, slot.last_new_s = reading, t
                 return False
             if t - slot.last_new_s > self._stale_s:
+                # Answers but reports nothing: silently reset, or stopped ranging.
                 slot.last = None
-                if slot.driver.fresh_out_of_reset():  # silently reset: configure it again
+                if slot.driver.fresh_out_of_reset() or not slot.driver.read(R.START)[0] & 0x01:
                     slot.recoveries += 1
-                    self._bring_up(slot, raise_ce=False)
+                    self._bring_up(slot, raise_ce=False, at_target=True)
+                else:
+                    slot.last_new_s = t  # ranging but slow (e.g. no target): look again later
                 return False
             return not again
         except (OSError, ProtocolError) as exc:
