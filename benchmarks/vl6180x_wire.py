@@ -32,6 +32,8 @@ def main() -> None:
         ("continuous, CE addressing (split readout)", r["wire_us_per_frame"], r["transactions_per_frame"], r["frame_period_ms"]),
         ("continuous, block readout 0x04D..0x062", r["wire_us_per_frame_block_readout"], r["transactions_per_frame_block_readout"], None),
         ("continuous, behind TCA9548As", r["wire_us_per_frame_mux"], r["transactions_per_frame_mux"], None),
+        ("continuous, lean readout", r["wire_us_per_frame_lean"], r["transactions_per_frame_lean"], None),
+        ("continuous, lean + GPIO1 interrupt lines", r["wire_us_per_frame_irq_lean"], r["transactions_per_frame_irq_lean"], None),
         ("single shot, one sensor after another", r["wire_us_per_frame_single_shot"], r["transactions_per_frame_single_shot"],
          r["frame_period_ms_single_shot"]),
     ]

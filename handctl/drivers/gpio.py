@@ -1,4 +1,4 @@
-"""A minimal GPIO output-pin interface for chip-enable lines.
+"""Minimal GPIO pin interfaces: outputs for chip-enable lines, inputs for interrupt lines.
 
 handctl does not pick a GPIO library. Wire a pin of yours (gpiozero, libgpiod, RPi.GPIO,
 a microcontroller bridge) to anything with ``set(high: bool)``, e.g. with gpiozero::
@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
-__all__ = ["OutputPin", "FunctionPin"]
+__all__ = ["OutputPin", "InputPin", "FunctionPin", "FunctionInputPin"]
 
 
 @runtime_checkable
@@ -27,6 +27,15 @@ class OutputPin(Protocol):
         ...
 
 
+@runtime_checkable
+class InputPin(Protocol):
+    """A digital input (e.g. a sensor's interrupt line)."""
+
+    def is_high(self) -> bool:
+        """The pin's level now."""
+        ...
+
+
 class FunctionPin:
     """An :class:`OutputPin` calling ``fn(high)``."""
 
@@ -35,3 +44,13 @@ class FunctionPin:
 
     def set(self, high: bool) -> None:
         self._fn(bool(high))
+
+
+class FunctionInputPin:
+    """An :class:`InputPin` reading ``fn() -> bool``."""
+
+    def __init__(self, fn: Callable[[], object]) -> None:
+        self._fn = fn
+
+    def is_high(self) -> bool:
+        return bool(self._fn())

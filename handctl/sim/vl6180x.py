@@ -48,7 +48,7 @@ from ..clock import Clock
 from .base import counter_rng
 from .vl6180x_ranging import range_measurement
 
-__all__ = ["SimVL6180X", "SimCEPin", "ST_PRIVATE_SETTINGS"]
+__all__ = ["SimVL6180X", "SimCEPin", "SimInterruptPin", "ST_PRIVATE_SETTINGS"]
 
 # Register addresses used below (datasheet names).
 MODEL_ID = 0x000
@@ -388,3 +388,14 @@ class SimCEPin:
 
     def __repr__(self) -> str:
         return f"SimCEPin(ce={'high' if self.sensor.ce_high else 'low'})"
+
+
+class SimInterruptPin:
+    """A GPIO input wired to a :class:`SimVL6180X`'s GPIO1 (implements the driver's
+    ``InputPin`` protocol)."""
+
+    def __init__(self, sensor: SimVL6180X) -> None:
+        self.sensor = sensor
+
+    def is_high(self) -> bool:
+        return self.sensor.gpio1_high

@@ -28,7 +28,7 @@ from ...errors import ConfigError, DeviceNotFoundError, DeviceTimeoutError, Prot
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url
 from ...types import DeviceInfo, ProximityFrame
-from ..gpio import OutputPin
+from ..gpio import InputPin, OutputPin
 from ..i2c import I2CBus, SMBus2Bus
 from ..tca9548a import ChannelSelector
 from .layout import Address, SensorSlot, VL6180XLayout, parse_int
@@ -58,7 +58,7 @@ class VL6180XArrayConfig(BackendConfig):
     period_ms: int = Field(20, ge=10, le=2560, multiple_of=10, description="inter-measurement period, ms")
     scaling: Literal[1, 2, 3] = 1
     settings: Literal["st-api", "an4545-rev2"] = "st-api"
-    readout: Literal["split", "block"] = "split"
+    readout: Literal["split", "block", "lean"] = "split"
     backoff_s: float = Field(0.02, gt=0, description="first retry delay after a failure, s (doubles)")
     max_backoff_s: float = Field(1.0, gt=0)
     stale_s: float = Field(0.25, gt=0, description="no new sample for this long (at least 3 periods) -> invalid + reset check")
@@ -87,6 +87,7 @@ class _Slot:
     target_address: int
     ce_pin: OutputPin | None
     offset_mm: float | None
+    irq: InputPin | None = None
     up: bool = False
     failures: int = 0
     retry_at: float = -math.inf
@@ -102,6 +103,9 @@ class VL6180XArray(SensorBase[ProximityFrame]):
     :param bus: an :class:`~handctl.drivers.i2c.I2CBus` to use instead of opening
         ``config.bus`` (e.g. a :class:`~handctl.sim.i2c.SimI2CBus` in tests).
     :param pins: CE pins (``set(high)``), indexed by each slot's ``ce_pin``.
+    :param irq_pins: GPIO1 interrupt inputs (``is_high()``), indexed by each slot's
+        ``irq_pin``, or one per sensor in order; a sensor whose line is high (idle, the
+        line is active low) costs no transaction in a frame.
     :param layout: a layout object instead of ``config.layout`` / generated ones.
     :param clock: time source (``WallClock`` by default).
     """
@@ -111,7 +115,8 @@ class VL6180XArray(SensorBase[ProximityFrame]):
     description: ClassVar[str] = "VL6180X time-of-flight sensors over Linux i2c-dev (CE addressing or TCA9548A)"
 
     def __init__(self, config: VL6180XArrayConfig | None = None, *, bus: I2CBus | None = None,
-                 pins: Sequence[OutputPin] | None = None, layout: VL6180XLayout | None = None,
+                 pins: Sequence[OutputPin] | None = None, irq_pins: Sequence[InputPin] | None = None,
+                 layout: VL6180XLayout | None = None,
                  clock: Clock | None = None, **options: Any) -> None:
         super().__init__(clock=clock if clock is not None else WallClock())
         self.config = config if config is not None else VL6180XArrayConfig(**options)
@@ -120,6 +125,15 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         for s in self.layout.sensors:
             if s.ce_pin is not None and s.ce_pin >= len(self.pins):
                 raise ConfigError(f"sensor {s.name} uses CE pin {s.ce_pin} but only {len(self.pins)} pins= were given")
+        self.irq_pins = tuple(irq_pins or ())
+        positional = len(self.irq_pins) == len(self.layout.sensors)
+        if self.irq_pins and not positional and any(s.irq_pin is None for s in self.layout.sensors):
+            raise ConfigError(f"give one irq_pins= entry per sensor ({len(self.layout.sensors)}) or an irq_pin index in the layout")
+        for s in self.layout.sensors:
+            if s.irq_pin is not None and s.irq_pin >= len(self.irq_pins):
+                raise ConfigError(f"sensor {s.name} uses interrupt pin {s.irq_pin} but only {len(self.irq_pins)} irq_pins= were given")
+        self._irq_for = [self.irq_pins[s.irq_pin] if s.irq_pin is not None else (self.irq_pins[i] if positional else None)
+                         for i, s in enumerate(self.layout.sensors)]
         self._given_bus = bus
         self.bus: I2CBus | None = bus
         self.period_s = self.config.period_ms / 1000.0
@@ -154,12 +168,12 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                        key=lambda i: (self.layout.sensors[i].mux or 0, self.layout.sensors[i].channel or 0))
         self._order = order
         self._slots = []
-        for s in self.layout.sensors:
+        for k, s in enumerate(self.layout.sensors):
             mux = (s.mux, s.channel) if s.mux is not None and s.channel is not None else None
             start_addr = DEFAULT_ADDRESS if s.ce_pin is not None else s.address
             drv = VL6180X(bus, start_addr, clock=self.clock, selector=self.selector if mux else None, mux=mux)
             pin = self.pins[s.ce_pin] if s.ce_pin is not None else None
-            self._slots.append(_Slot(s.name, drv, s.address, pin, s.offset_mm))
+            self._slots.append(_Slot(s.name, drv, s.address, pin, s.offset_mm, self._irq_for[k]))
         if any(slot.ce_pin is not None for slot in self._slots):
             for slot in self._slots:  # every CE low: all sensors off the bus
                 if slot.ce_pin is not None:
@@ -271,6 +285,13 @@ class VL6180XArray(SensorBase[ProximityFrame]):
     # -- frames -------------------------------------------------------------------------
     def _poll(self, slot: _Slot) -> RangeReading | None:
         drv = slot.driver
+        ready = None
+        if slot.irq is not None:
+            ready = not slot.irq.is_high()  # GPIO1 is configured active low
+            if not ready:
+                return None
+        if self.config.readout == "lean":
+            return drv.poll_lean(ready)
         if self.config.readout == "split":
             return drv.poll()
         drv.select()

@@ -27,6 +27,10 @@ PATTERNS: dict[str, tuple[Transaction, ...]] = {
     "interrupt_pin_range_clear": (("wr", 2, 1), ("w", 3, 0)),
     # handctl "split" readout: 0x04D..0x04F (error code + interrupt) in one read, range, clear
     "handctl_split": (("wr", 2, 3), ("wr", 2, 1), ("w", 3, 0)),
+    # handctl "lean" readout: interrupt status, range, clear (error code only for 0 / 255)
+    "handctl_lean": (("wr", 2, 1), ("wr", 2, 1), ("w", 3, 0)),
+    # handctl "lean" with GPIO1 lines: range, clear
+    "handctl_irq_lean": (("wr", 2, 1), ("w", 3, 0)),
     # handctl "block" readout: 0x04D..0x062 in one read, clear (fewest transactions, more bytes)
     "handctl_block": (("wr", 2, 22), ("w", 3, 0)),
 }

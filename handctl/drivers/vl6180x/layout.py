@@ -32,6 +32,8 @@ class SensorSlot(BaseModel):
     :ivar address: 7-bit address it is read at (0x29 unless reassigned over its CE pin).
     :ivar mux: TCA9548A address when it sits behind one, with ``channel`` 0..7.
     :ivar ce_pin: index into the ``pins=`` sequence for the GPIO driving its GPIO0/CE.
+    :ivar irq_pin: index into the ``irq_pins=`` sequence for the GPIO reading its GPIO1
+        interrupt line (active low); a sensor whose line is high is not polled.
     :ivar link: the hand link it is mounted on (e.g. ``"index_2"``, ``"palm"``).
     :ivar position_mm: sensor origin in the link frame, mm.
     :ivar orientation_xyzw: sensor frame in the link frame (scalar last); the beam is +z.
@@ -45,6 +47,7 @@ class SensorSlot(BaseModel):
     mux: Annotated[int, BeforeValidator(parse_int), Field(ge=0x70, le=0x77)] | None = None
     channel: int | None = Field(default=None, ge=0, le=7)
     ce_pin: int | None = Field(default=None, ge=0)
+    irq_pin: int | None = Field(default=None, ge=0)
     link: str = "palm"
     position_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     orientation_xyzw: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)

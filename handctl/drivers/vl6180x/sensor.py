@@ -20,6 +20,7 @@ from .registers import (
     SCALER_VALUES,
     R,
     RangeReading,
+    RangeStatus,
     StatusBlock,
     decode_reading,
     decode_status_block,
@@ -204,6 +205,29 @@ class VL6180X:
         value = self.read(R.RANGE_VAL)[0]
         self.write(R.INTERRUPT_CLEAR, [0x07])
         return decode_reading(block.status, value, self.scale, self.clock.now())
+
+    def poll_lean(self, ready: bool | None = None) -> RangeReading | None:
+        """Like :meth:`poll` with fewer bytes: ``RESULT__INTERRUPT_STATUS_GPIO`` alone (or
+        nothing when ``ready`` comes from the GPIO1 interrupt line), the range, and the
+        error code only when the range reads 0 or 255.
+
+        Relies on the datasheet's rule that a failed measurement reads 255, or 0 for the
+        underflows (12, 14): any other value is a valid range.
+        """
+        self.select()
+        errors = 0
+        if ready is None:
+            status = self.read(R.INTERRUPT_STATUS_GPIO)[0]
+            errors = status >> 6
+            ready = bool(status & 0x07 or errors)
+        if not ready:
+            return None
+        value = self.read(R.RANGE_VAL)[0]
+        code = RangeStatus.VALID
+        if value in (0, 255) or errors:
+            code = RangeStatus(self.read(R.RANGE_STATUS)[0] >> 4)
+        self.write(R.INTERRUPT_CLEAR, [0x07])
+        return decode_reading(code, value, self.scale, self.clock.now())
 
     def range_single(self, timeout: float = 0.1) -> RangeReading:
         """One single-shot measurement: wait ready, start, wait, poll, read, clear.
