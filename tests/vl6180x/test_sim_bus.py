@@ -5,6 +5,8 @@ from __future__ import annotations
 import errno
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from handctl.drivers.i2c import I2CBus
 from handctl.sim.i2c import SimI2CBus
@@ -101,3 +103,19 @@ def test_mux_connects_only_selected_channels():
         bus.write_read(0x29, b"\x00\x00", 1)
     with pytest.raises(ValueError):
         SimTCA9548A(0x60)
+
+
+@given(st.lists(st.tuples(st.integers(0, 0xFFF0), st.binary(min_size=0, max_size=12)), max_size=20),
+       st.integers(0, 0xFFF0), st.integers(1, 12))
+def test_register_port_matches_a_flat_memory(writes, at, n):
+    """Any sequence of index(+data) writes, then a combined read, sees exactly what a flat
+    byte array with big-endian 16-bit indices and auto-increment would hold."""
+    bus = SimI2CBus()
+    regs = Regs()
+    bus.attach(regs, 0x29)
+    ref = bytearray(0x10000)
+    for index, data in writes:
+        bus.write(0x29, index.to_bytes(2, "big") + data)
+        ref[index:index + len(data)] = data
+    assert bus.write_read(0x29, at.to_bytes(2, "big"), n) == bytes(ref[at:at + n])
+    assert bus.read(0x29, 2) == bytes(ref[at + n:at + n + 2])  # the pointer moved on by n
