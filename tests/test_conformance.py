@@ -37,6 +37,13 @@ def _semglove_on_emulator(seed: int) -> Any:
     return SEMGloveSerial(port=make_semglove_port(world, seed=seed), clock=world.clock)
 
 
+def _vl6180x_array(mux: bool) -> Callable[[int], Any]:
+    """The real VL6180X driver on SimI2CBus + register models (CE pins, or TCA9548As)."""
+    from handctl.cli.vl6180x_wire import build_sim_array
+
+    return lambda seed: build_sim_array(16, seed=seed, mux=mux)[0]
+
+
 FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://hand": _sim("sim://hand"),
     "sim://emg": _sim("sim://emg?channels=2"),
@@ -48,6 +55,8 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://semglove": _sim("sim://semglove"),
     "fsrband+serial": lambda seed: _fsrband_on_emulator(seed),
     "semglove+serial": lambda seed: _semglove_on_emulator(seed),
+    "vl6180x+i2c (CE pins)": _vl6180x_array(mux=False),
+    "vl6180x+i2c (mux)": _vl6180x_array(mux=True),
 }
 #: backends that run on threads (real bus drivers on emulators) and cannot be bit-identical
 NOT_DETERMINISTIC: set[str] = set()
