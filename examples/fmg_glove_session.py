@@ -21,9 +21,9 @@ from handctl.fmg.classifier import LABELS
 
 
 def simulated_devices(seed: int, timing: CueTiming) -> tuple[handctl.FSRBand, handctl.Hand, float]:
-    """sim://fsr and sim://semglove on a simulated subject who follows the session's cues."""
+    """sim://fsr and sim://glove on a simulated subject who follows the session's cues."""
     from handctl.sim import SimWorld
-    from handctl.sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript
+    from handctl.sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach
 
     world = SimWorld(seed=seed)
     subject = ForearmSubject.draw(world.rng("subject"))
@@ -33,9 +33,9 @@ def simulated_devices(seed: int, timing: CueTiming) -> tuple[handctl.FSRBand, ha
     script.cue("open", 1.5, subject)
     script.open_close_trials(2, subject, world.rng("script"))
     script.grasp_trials(OBJECTS["2.3kg"], 2, subject, world.rng("script"))
-    world.extensions["forearm"] = Forearm(subject, script, world.rng("donning"))
+    attach(world, Forearm(subject, script, world.rng("donning")))  # every fake and emulator reads it
     fsr = handctl.open_fsr("sim://fsr", world=world)
-    glove = handctl.open_hand("sim://semglove", world=world)
+    glove = handctl.open_hand("sim://glove", world=world)
     return fsr, glove, script.end_s - 0.2 - world.now()
 
 

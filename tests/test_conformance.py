@@ -48,7 +48,7 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://hand": _sim("sim://hand"),
     "sim://emg": _sim("sim://emg?channels=2"),
     "sim://fsr": _sim("sim://fsr"),
-    "sim://semglove": _sim("sim://semglove"),
+    "sim://glove": _sim("sim://glove"),
     "sim://proximity": _sim("sim://proximity"),
     "sim://pose": _sim("sim://pose"),
     "sim://camera": _sim("sim://camera?width=64&height=48"),

@@ -5,7 +5,7 @@
 2. Sensor placement (section 4.2): the bands rotated to placements A, B and C; open/close
    and grasps of object C, 10 each; accuracy per class and placement.
 3. Grasp assistance (section 4.3): 1.2, 2.3 and 3.4 kg payloads grasped three times each
-   with ``sim://semglove`` driven by the session; fingertip force with and without it.
+   with ``sim://glove`` driven by the session; fingertip force with and without it.
 
 Per-class figures are averaged over subjects (as the paper's Table 2 and Figure 12); an
 ``accuracy`` is the mean of the one-vs-rest class accuracies, as fractions 0..1.

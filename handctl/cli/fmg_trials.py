@@ -1,7 +1,7 @@
 """The SEM Glove paper's three experiments on simulated subjects (used by ``handctl fmg evaluate``).
 
 Each trial builds a fresh :class:`~handctl.sim.SimWorld`, straps a seeded subject's forearm
-into ``sim://fsr`` (and, for assistance, puts on ``sim://semglove``), runs the real
+into ``sim://fsr`` (and, for assistance, puts on ``sim://glove``), runs the real
 :class:`~handctl.fmg.session.FMGSession` through the device interfaces (cued calibration,
 5 s rest, live classification) and scores the decisions against the simulator's ground
 truth. A window's truth is the task at the midpoint of the interval its slope spans
@@ -20,7 +20,7 @@ from ..fmg.classifier import LABELS, ThresholdClassifier
 from ..fmg.metrics import scores
 from ..fmg.session import CueTiming, FMGSession, SessionLog, calibration_cues
 from ..sim import SimWorld
-from ..sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript
+from ..sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach
 from ..sim.fsr import SimFSRBand
 from ..sim.semglove import SimSEMGlove
 
@@ -71,7 +71,7 @@ def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", r
               fsr_options: dict[str, Any] | None = None) -> TrialResult:
     """Run one simulated session.
 
-    :param glove: ``"assist"`` drives ``sim://semglove`` from the session; ``"passive"`` wears
+    :param glove: ``"assist"`` drives ``sim://glove`` from the session; ``"passive"`` wears
         it unassisted (the control condition); ``None`` no glove.
     :param fsr_options: extra ``sim://fsr`` options (e.g. ``electrical_noise_v``).
     """
@@ -81,8 +81,7 @@ def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", r
     world = SimWorld(seed=seed)
     tag = f"fmg/{index}/{experiment}/{placement}"
     script = _script(subject, timing, world.rng(tag + "/script"), experiment, repetitions)
-    forearm = Forearm(subject, script, world.rng(tag + "/donning"), placement=placement)
-    world.extensions["forearm"] = forearm
+    forearm = attach(world, Forearm(subject, script, world.rng(tag + "/donning"), placement=placement))
     fsr = SimFSRBand(world=world, seed=index, **(fsr_options or {}))
     hand = SimSEMGlove(world=world, seed=index) if glove else None
     forces: list[np.ndarray] = []

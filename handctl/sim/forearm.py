@@ -32,7 +32,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["LABELS", "GraspObject", "OBJECTS", "PLACEMENTS", "ForearmSubject", "TaskScript", "Forearm", "forearm_of"]
+__all__ = ["LABELS", "GraspObject", "OBJECTS", "PLACEMENTS", "ForearmSubject", "TaskScript", "Forearm", "forearm_of",
+           "attach", "fingertip_force_n", "FINGER_SHARE"]
 
 FloatArray = NDArray[np.float64]
 #: ground-truth labels, index = label code
@@ -366,3 +367,35 @@ def forearm_of(world: object) -> Forearm | None:
     ext = getattr(world, "extensions", {})
     fa = ext.get("forearm")
     return fa if isinstance(fa, Forearm) else None
+
+
+#: how a held object's squeeze splits over thumb, index and middle fingertips (the thumb
+#: opposes the two fingers)
+FINGER_SHARE = np.array([0.45, 0.30, 0.25])
+
+
+def fingertip_force_n(held: bool, mass_kg: float, level: float, assist_n: float = 20.0) -> FloatArray:
+    """(3,) thumb / index / middle fingertip force on a held object, N.
+
+    The person squeezes enough for two-sided friction 0.7 with a 1.5 safety margin; a glove
+    at assistance ``level`` (0..1) adds ``assist_n * level`` in total. Nothing held: zero.
+    """
+    if not held:
+        return np.zeros(3)
+    human_n = mass_kg * _G * 1.5 / (2 * 0.7)
+    return FINGER_SHARE * (human_n + assist_n * level)
+
+
+def attach(world: object, forearm: Forearm) -> Forearm:
+    """Put ``forearm`` on ``world`` for every fake that reads it.
+
+    ``sim://fsr`` and ``sim://glove`` read ``extensions["forearm"]``; the serial-bridge
+    emulators behind ``sim://fsrband`` / ``fsrband+serial`` and ``sim://semglove`` read the
+    ``fsr_force_source`` (``t -> (n,) N``) and ``semglove_force_source``
+    (``(t, level) -> (3,) N``) hooks, set here from the same forearm.
+    """
+    ext = world.extensions  # type: ignore[attr-defined]
+    ext["forearm"] = forearm
+    ext["fsr_force_source"] = lambda t: forearm.force_n([t])[0]
+    ext["semglove_force_source"] = lambda t, level: fingertip_force_n(*forearm.grasped(t), level)
+    return forearm

@@ -26,7 +26,7 @@ from ..clock import Clock
 from ..errors import CommandRangeError, ConfigError
 from ..types import DeviceInfo, FSRFrame
 from .base import SampledSensor, SimBackend, SimConfig, counter_rng
-from .forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, forearm_of
+from .forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach, forearm_of
 from .fsr_physics import Amplifier, fsr402_resistance_ohm
 from .world import SimWorld
 
@@ -100,8 +100,7 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
         fa = forearm_of(self.world)
         c = self.config
         if fa is None:
-            fa = default_forearm(self.world, c.elbow_sensors, c.wrist_sensors)
-            self.world.extensions["forearm"] = fa
+            fa = attach(self.world, default_forearm(self.world, c.elbow_sensors, c.wrist_sensors))
         if (fa.n_elbow, fa.n_wrist) != (c.elbow_sensors, c.wrist_sensors):
             raise ConfigError(f"sim://fsr has {c.elbow_sensors}+{c.wrist_sensors} sensors but the world's forearm "
                               f"wears {fa.n_elbow}+{fa.n_wrist}; pass elbow_sensors/wrist_sensors to match")

@@ -1,4 +1,4 @@
-"""``sim://semglove``: a fake SEM Glove, an assist-force soft exoskeleton.
+"""``sim://glove``: a fake SEM Glove, an assist-force soft exoskeleton.
 
 Three fingers with fingertip force sensors (thumb, index, middle), commanded in
 :attr:`~handctl.types.CommandMode.ASSIST_FORCE` mode with an assistance level 0..1. The
@@ -28,13 +28,12 @@ from ..clock import Clock
 from ..lifecycle import HandBase
 from ..types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandFault, HandState
 from .base import SimBackend, SimConfig, counter_rng
-from .forearm import forearm_of
+from .forearm import fingertip_force_n, forearm_of
 from .world import SimWorld
 
 __all__ = ["SimSEMGlove", "SimSEMGloveConfig", "GLOVE_DIGITS"]
 
 GLOVE_DIGITS = ("thumb", "index", "middle")
-_SHARE = np.array([0.45, 0.30, 0.25])  # thumb opposes the two fingers
 FEEDBACK_PERIOD_S = 0.01
 
 
@@ -51,7 +50,7 @@ class SimSEMGlove(SimBackend, HandBase):
     """Fake SEM Glove; see the module docstring."""
 
     interface: ClassVar[str] = "Hand"
-    url_form: ClassVar[str] = "sim://semglove?seed=0&watchdog_s=0.5&ramp_per_s=1"
+    url_form: ClassVar[str] = "sim://glove?seed=0&watchdog_s=0.5&ramp_per_s=1"
     description: ClassVar[str] = "fake SEM Glove (assist-force mode, fingertip forces)"
     Config = SimSEMGloveConfig
 
@@ -62,13 +61,13 @@ class SimSEMGlove(SimBackend, HandBase):
         super().__init__(clock=self.world.clock)
         c = self.config
         self._info = DeviceInfo(
-            interface="Hand", backend="sim://semglove", model="simulated SEM Glove",
+            interface="Hand", backend="sim://glove", model="simulated SEM Glove",
             channels=GLOVE_DIGITS, units="N", sample_rate_hz=1 / FEEDBACK_PERIOD_S, digits=GLOVE_DIGITS,
             command_modes=frozenset({CommandMode.ASSIST_FORCE}),
             limits={"assist_level": (0.0, 1.0), "force_n": (0.0, 60.0)},
             extra={"watchdog_s": c.watchdog_s, "ramp_per_s": c.ramp_per_s, "tau_s": c.tau_s, "assist_n": c.assist_n},
         )
-        self._key = int(self.world.rng(f"sim://semglove/{c.name}/{c.seed}").integers(2**63))
+        self._key = int(self.world.rng(f"sim://glove/{c.name}/{c.seed}").integers(2**63))
         self._target = 0.0
         self._level = 0.0
         self._synced_s = 0.0
@@ -141,10 +140,8 @@ class SimSEMGlove(SimBackend, HandBase):
         now = self.clock.now()
         k = int(math.floor(now / FEEDBACK_PERIOD_S + 1e-9))
         held, mass = self._held(now)
-        # Human share: enough squeeze for two-sided friction 0.7 with a 1.5 safety margin.
-        human_n = mass * 9.81 * 1.5 / (2 * 0.7) if held else 0.0
-        total = human_n + (self.config.assist_n * self._level if held else 0.0)
-        force = _SHARE * total + counter_rng(self._key, k).normal(0.0, self.config.noise_n, 3)
+        force = fingertip_force_n(held, mass, self._level, self.config.assist_n) \
+            + counter_rng(self._key, k).normal(0.0, self.config.noise_n, 3)
         faults, self._faults = tuple(self._faults), []
         moving = abs(self._target - self._level) > 1e-3
         status = DigitStatus.CLOSING if moving and self._target > self._level else (

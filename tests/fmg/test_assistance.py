@@ -16,7 +16,7 @@ ELBOW = [0, 1]
 
 def glove():  # type: ignore[no-untyped-def]
     world = SimWorld(seed=0)
-    hand = handctl.open_hand("sim://semglove", world=world)
+    hand = handctl.open_hand("sim://glove", world=world)
     hand.enable()
     return world, hand
 

@@ -1,4 +1,4 @@
-"""sim://semglove: fingertip force with assistance and payload, the ramping watchdog."""
+"""sim://glove: fingertip force with assistance and payload, the ramping watchdog."""
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ from handctl.types import FaultKind
 def glove_holding(mass_kg: float, seed: int = 0):  # type: ignore[no-untyped-def]
     world = SimWorld(seed=seed)
     world.extensions["grasp_object"] = lambda t: (True, mass_kg)
-    glove = handctl.open_hand("sim://semglove?watchdog_s=0.5&ramp_per_s=1", world=world)
+    glove = handctl.open_hand("sim://glove?watchdog_s=0.5&ramp_per_s=1", world=world)
     glove.enable()
     return world, glove
 
@@ -64,7 +64,7 @@ def test_out_of_range_and_wrong_mode_commands_raise() -> None:
 
 def test_no_object_no_force() -> None:
     world = SimWorld(seed=1)
-    glove = handctl.open_hand("sim://semglove", world=world)
+    glove = handctl.open_hand("sim://glove", world=world)
     glove.enable()
     glove.set_assist_level(1.0)
     world.advance(0.3)
