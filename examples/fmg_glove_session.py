@@ -64,10 +64,10 @@ def main(argv: list[str] | None = None) -> int:
 
     with fsr:
         try:
-            if glove is not None:
-                glove.enable()
             session = FMGSession(fsr, glove, timing=timing, cue=cue, gain_per_v=args.gain)
             cal = session.calibrate()
+            if glove is not None:
+                glove.enable()  # only now: nothing refreshes the glove's watchdog during calibration
             for band, res in cal.results.items():
                 print(f"{band}: Vin {res.excitation_v:.3f} V, resolution {res.resolution_before:.1f} -> "
                       f"{res.resolution_after:.1f}")

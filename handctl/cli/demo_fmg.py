@@ -100,10 +100,10 @@ def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None
             print(f"cue: {posture} hand for {d:.1f} s", file=sys.stderr, flush=True)
 
     try:
-        if glove is not None:
-            glove.enable()
         session = FMGSession(fsr, glove, timing=timing, cue=cue, gain_per_v=gain)
         session.calibrate()
+        if glove is not None:
+            glove.enable()  # only now: nothing refreshes a glove's watchdog during calibration
         log = session.run(live_s)
         faults = [f.kind.value for f in glove.read().faults] if glove is not None else []
     finally:

@@ -88,9 +88,10 @@ def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", r
     with fsr:
         if hand is not None:
             hand.open()
-            hand.enable()
         session = FMGSession(fsr, hand if glove == "assist" else None, timing=timing, **params)
         session.calibrate()
+        if hand is not None:
+            hand.enable()
         on_window = None
         if glove == "passive" and hand is not None:
             glove_hand = hand

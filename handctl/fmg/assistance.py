@@ -37,7 +37,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import CommandRangeError, ConfigError, UnsupportedCommandError
+from ..errors import CommandRangeError, ConfigError, NotEnabledError, UnsupportedCommandError
 from ..interfaces import Hand
 from ..types import CommandMode
 from .classifier import GRASP, OPEN
@@ -69,6 +69,8 @@ class GraspAssistant:
     """Drives ``hand`` from classifier labels and elbow-band RMS rows.
 
     :param hand: an open, enabled :class:`Hand` with :attr:`CommandMode.ASSIST_FORCE`.
+    :raises UnsupportedCommandError: the hand has no assist-force mode.
+    :raises NotEnabledError: the hand is not enabled.
     :param elbow_channels: columns of the SBe sensors in the RMS rows.
     :param gain_per_v: K of Eq. 11, assistance level per volt of net SBe RMS (> 0).
     :param out_of_range: ``"saturate"`` or ``"refuse"`` (module docstring).
@@ -79,6 +81,8 @@ class GraspAssistant:
         if CommandMode.ASSIST_FORCE not in hand.info.command_modes:
             raise UnsupportedCommandError(f"{hand.info.backend} has no assist-force mode; it supports "
                                           f"{sorted(m.value for m in hand.info.command_modes)}")
+        if not hand.is_enabled:
+            raise NotEnabledError(f"{hand.info.backend} is not enabled: enable() it before assisting")
         if not (math.isfinite(gain_per_v) and gain_per_v > 0):
             raise ConfigError(f"gain_per_v must be a positive number, got {gain_per_v!r}")
         if out_of_range not in ("saturate", "refuse"):

@@ -70,6 +70,14 @@ def test_a_broken_sensor_never_reaches_the_glove() -> None:
         a.update(np.array([np.inf, 1.0, 1.0]), REST, 0.1)
 
 
+def test_a_disabled_glove_is_refused_before_the_loop_starts() -> None:
+    from handctl.errors import NotEnabledError
+
+    hand = handctl.open_hand("sim://glove", world=SimWorld(seed=0))
+    with pytest.raises(NotEnabledError):
+        GraspAssistant(hand, elbow_channels=ELBOW)
+
+
 def test_a_hand_without_assist_force_is_refused() -> None:
     hand = handctl.open_hand("sim://hand", world=SimWorld(seed=0))
     with pytest.raises(UnsupportedCommandError, match="assist-force"):
