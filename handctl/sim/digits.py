@@ -25,6 +25,8 @@ class DigitKinematics:
     :ivar v_max: the velocity command that gives those times.
     :ivar closure: current closure 0..1.
     :ivar obstacle: closure at which an obstacle blocks closing (``None``: free).
+    :ivar obstacle_give: closure span a compliant obstacle yields after contact (0: hard).
+    :ivar give_rate: speed while pressing into a compliant obstacle, fraction of free speed.
     """
 
     close_s: float
@@ -38,6 +40,10 @@ class DigitKinematics:
     #: time the current motion started (s) and the closure then, for current models
     motion_start_s: float = 0.0
     stalled_since_s: float | None = None
+    obstacle_give: float = 0.0
+    give_rate: float = 0.25
+    #: time the closing digit met the obstacle in its current motion (``None``: no contact)
+    contact_s: float | None = None
 
     def rate(self) -> float:
         """Signed closure rate, 1/s (positive while closing)."""
@@ -52,20 +58,28 @@ class DigitKinematics:
         if motion == DigitMotion.STOP:
             self.motion, self.velocity, self.status = DigitMotion.STOP, 0.0, DigitStatus.STOPPED
             self.stalled_since_s = None
+            self.contact_s = None
             return
         if motion == self.motion and self.status in (DigitStatus.CLOSING, DigitStatus.OPENING):
             self.velocity = velocity
             return
         self.motion, self.velocity = motion, velocity
-        self.motion_start_s, self.stalled_since_s = now, None
+        self.motion_start_s, self.stalled_since_s, self.contact_s = now, None, None
+        if self.in_contact():
+            self.contact_s = now
         self.status = DigitStatus.CLOSING if motion == DigitMotion.CLOSE else DigitStatus.OPENING
         # Commanding into a stop the digit already rests against stalls at once.
         self._check_limits(now)
 
     def _limit(self) -> float:
         if self.motion == DigitMotion.CLOSE:
-            return min(1.0, self.obstacle) if self.obstacle is not None else 1.0
+            return min(1.0, self.obstacle + self.obstacle_give) if self.obstacle is not None else 1.0
         return 0.0
+
+    def in_contact(self) -> bool:
+        """True while a closing command presses the digit against its obstacle."""
+        return (self.motion == DigitMotion.CLOSE and self.obstacle is not None
+                and self.obstacle < 1.0 and self.closure >= self.obstacle - 1e-12)
 
     def _check_limits(self, now: float) -> None:
         if self.motion == DigitMotion.CLOSE and self.closure >= self._limit() - 1e-12:
@@ -81,6 +95,10 @@ class DigitKinematics:
         r = self.rate()
         if r == 0:
             return math.inf
+        if r > 0 and self.obstacle is not None and self.obstacle_give > 0 and self.obstacle < 1.0:
+            free = max(0.0, self.obstacle - self.closure) / r
+            start = max(self.closure, self.obstacle)
+            return free + max(0.0, self._limit() - start) / (r * self.give_rate)
         return max(0.0, (self._limit() - self.closure) / r)
 
     def advance(self, t0: float, t1: float) -> None:
@@ -88,10 +106,37 @@ class DigitKinematics:
         dt = t1 - t0
         if dt <= 0 or self.status not in (DigitStatus.CLOSING, DigitStatus.OPENING):
             return
+        if self.obstacle is not None and self.obstacle_give > 0 and self.motion == DigitMotion.CLOSE:
+            self._advance_compliant(t0, t1)
+            return
         hit = self.time_to_stall()
+        if self.motion == DigitMotion.CLOSE and self.obstacle is not None and self.obstacle < 1.0 and hit <= dt:
+            self.contact_s = t0 + hit if self.contact_s is None else self.contact_s
         if hit <= dt:
             self.closure = self._limit()
             self.status = DigitStatus.STALLED_CLOSED if self.motion == DigitMotion.CLOSE else DigitStatus.STALLED_OPEN
             self.stalled_since_s = t0 + hit
         else:
             self.closure = min(1.0, max(0.0, self.closure + self.rate() * dt))
+
+    def _advance_compliant(self, t0: float, t1: float) -> None:
+        """Closing toward a compliant obstacle: free motion, then slowed motion over the give."""
+        assert self.obstacle is not None
+        r = self.rate()
+        t = t0
+        if self.closure < self.obstacle:
+            to_contact = (self.obstacle - self.closure) / r
+            if t + to_contact > t1:
+                self.closure += r * (t1 - t)
+                return
+            t += to_contact
+            self.closure = self.obstacle
+            self.contact_s = t
+        limit = self._limit()
+        slow = r * self.give_rate
+        to_stall = max(0.0, limit - self.closure) / slow
+        if t + to_stall > t1:
+            self.closure = min(limit, self.closure + slow * (t1 - t))
+            return
+        self.closure = limit
+        self.status, self.stalled_since_s = DigitStatus.STALLED_CLOSED, t + to_stall

@@ -24,7 +24,7 @@ from .base import SimBackend, SimConfig, counter_rng
 from .digits import DigitKinematics
 from .world import SimWorld
 
-__all__ = ["SimHand", "SimHandConfig", "ROBOLIMB_DIGITS", "ROBOLIMB_TRAVEL_S"]
+__all__ = ["SimHand", "SimHandConfig", "ROBOLIMB_DIGITS", "ROBOLIMB_TRAVEL_S", "ROBOLIMB_RANGE_DEG"]
 
 ROBOLIMB_DIGITS = ("thumb", "index", "middle", "ring", "little", "rotator")
 #: (open_s, close_s) full travel at velocity 297, thesis Table 3.2
@@ -36,6 +36,8 @@ ROBOLIMB_TRAVEL_S = {
     "little": (0.90, 0.92),
     "rotator": (1.08, 1.08),
 }
+#: range of motion from fully open to fully closed, degrees, thesis Table 3.2
+ROBOLIMB_RANGE_DEG = {"thumb": 77.0, "index": 75.0, "middle": 76.0, "ring": 74.0, "little": 70.0, "rotator": 100.0}
 V_MIN, V_MAX = 10.0, 297.0
 FEEDBACK_PERIOD_S = 0.02
 
