@@ -25,7 +25,8 @@ class DigitKinematics:
     :ivar v_max: the velocity command that gives those times.
     :ivar closure: current closure 0..1.
     :ivar obstacle: closure at which an obstacle blocks closing (``None``: free).
-    :ivar obstacle_give: closure span a compliant obstacle yields after contact (0: hard).
+    :ivar obstacle_give: closure span a compliant obstacle yields after contact (0: hard);
+        the digit then stalls at ``obstacle + obstacle_give``.
     :ivar give_rate: speed while pressing into a compliant obstacle, fraction of free speed.
     """
 
@@ -37,12 +38,16 @@ class DigitKinematics:
     motion: DigitMotion = DigitMotion.STOP
     velocity: float = 0.0
     status: DigitStatus = DigitStatus.STOPPED
-    #: time the current motion started (s) and the closure then, for current models
+    #: time the current motion started (s), for current models
     motion_start_s: float = 0.0
     stalled_since_s: float | None = None
+    #: closure and time the current constant-rate segment started from; closure is always
+    #: computed from these, so the result is the same however often it is queried
+    segment_closure: float = 0.0
+    segment_start_s: float = 0.0
     obstacle_give: float = 0.0
     give_rate: float = 0.25
-    #: time the closing digit met the obstacle in its current motion (``None``: no contact)
+    #: time the closing digit met its obstacle in the current motion (``None``: no contact)
     contact_s: float | None = None
 
     def rate(self) -> float:
@@ -60,13 +65,13 @@ class DigitKinematics:
             self.stalled_since_s = None
             self.contact_s = None
             return
+        self.segment_closure, self.segment_start_s = self.closure, now
         if motion == self.motion and self.status in (DigitStatus.CLOSING, DigitStatus.OPENING):
             self.velocity = velocity
             return
         self.motion, self.velocity = motion, velocity
-        self.motion_start_s, self.stalled_since_s, self.contact_s = now, None, None
-        if self.in_contact():
-            self.contact_s = now
+        self.motion_start_s, self.stalled_since_s = now, None
+        self.contact_s = now if self.in_contact() else None
         self.status = DigitStatus.CLOSING if motion == DigitMotion.CLOSE else DigitStatus.OPENING
         # Commanding into a stop the digit already rests against stalls at once.
         self._check_limits(now)
@@ -81,6 +86,15 @@ class DigitKinematics:
         return (self.motion == DigitMotion.CLOSE and self.obstacle is not None
                 and self.obstacle < 1.0 and self.closure >= self.obstacle - 1e-12)
 
+    def _compliant(self) -> bool:
+        return (self.motion == DigitMotion.CLOSE and self.obstacle is not None
+                and self.obstacle < 1.0 and self.obstacle_give > 0)
+
+    def _free_time(self) -> float:
+        """Seconds from the segment start to contact with a compliant obstacle."""
+        assert self.obstacle is not None
+        return max(0.0, self.obstacle - self.segment_closure) / self.rate()
+
     def _check_limits(self, now: float) -> None:
         if self.motion == DigitMotion.CLOSE and self.closure >= self._limit() - 1e-12:
             self.status, self.stalled_since_s = DigitStatus.STALLED_CLOSED, now
@@ -89,54 +103,42 @@ class DigitKinematics:
             self.status, self.stalled_since_s = DigitStatus.STALLED_OPEN, now
 
     def time_to_stall(self) -> float:
-        """Seconds until the moving digit meets its limit (``inf`` if it is not moving freely)."""
+        """Seconds from the segment start until the moving digit meets its limit
+        (``inf`` if it is not moving freely)."""
         if self.status not in (DigitStatus.CLOSING, DigitStatus.OPENING):
             return math.inf
         r = self.rate()
         if r == 0:
             return math.inf
-        if r > 0 and self.obstacle is not None and self.obstacle_give > 0 and self.obstacle < 1.0:
-            free = max(0.0, self.obstacle - self.closure) / r
-            start = max(self.closure, self.obstacle)
-            return free + max(0.0, self._limit() - start) / (r * self.give_rate)
-        return max(0.0, (self._limit() - self.closure) / r)
+        if self._compliant():
+            assert self.obstacle is not None
+            start = max(self.segment_closure, self.obstacle)
+            return self._free_time() + max(0.0, self._limit() - start) / (r * self.give_rate)
+        return max(0.0, (self._limit() - self.segment_closure) / r)
 
     def advance(self, t0: float, t1: float) -> None:
-        """Integrate from ``t0`` to ``t1`` (s), stalling at the limit."""
-        dt = t1 - t0
-        if dt <= 0 or self.status not in (DigitStatus.CLOSING, DigitStatus.OPENING):
-            return
-        if self.obstacle is not None and self.obstacle_give > 0 and self.motion == DigitMotion.CLOSE:
-            self._advance_compliant(t0, t1)
+        """Bring the digit to time ``t1`` (s), stalling at the limit. ``t0`` is the time it
+        was last brought to; closure is computed from the segment start, not accumulated."""
+        if t1 <= t0 or self.status not in (DigitStatus.CLOSING, DigitStatus.OPENING):
             return
         hit = self.time_to_stall()
-        if self.motion == DigitMotion.CLOSE and self.obstacle is not None and self.obstacle < 1.0 and hit <= dt:
-            self.contact_s = t0 + hit if self.contact_s is None else self.contact_s
-        if hit <= dt:
+        elapsed = t1 - self.segment_start_s
+        if self.motion == DigitMotion.CLOSE and self.obstacle is not None and self.obstacle < 1.0 and self.contact_s is None:
+            to_contact = self._free_time() if self._compliant() else hit
+            if to_contact <= elapsed:
+                self.contact_s = self.segment_start_s + to_contact
+        if hit <= elapsed:
             self.closure = self._limit()
             self.status = DigitStatus.STALLED_CLOSED if self.motion == DigitMotion.CLOSE else DigitStatus.STALLED_OPEN
-            self.stalled_since_s = t0 + hit
+            self.stalled_since_s = self.segment_start_s + hit
+        elif self._compliant():
+            assert self.obstacle is not None
+            free = self._free_time()
+            r = self.rate()
+            if elapsed <= free:
+                self.closure = self.segment_closure + r * elapsed
+            else:
+                start = max(self.segment_closure, self.obstacle)
+                self.closure = min(self._limit(), start + r * self.give_rate * (elapsed - free))
         else:
-            self.closure = min(1.0, max(0.0, self.closure + self.rate() * dt))
-
-    def _advance_compliant(self, t0: float, t1: float) -> None:
-        """Closing toward a compliant obstacle: free motion, then slowed motion over the give."""
-        assert self.obstacle is not None
-        r = self.rate()
-        t = t0
-        if self.closure < self.obstacle:
-            to_contact = (self.obstacle - self.closure) / r
-            if t + to_contact > t1:
-                self.closure += r * (t1 - t)
-                return
-            t += to_contact
-            self.closure = self.obstacle
-            self.contact_s = t
-        limit = self._limit()
-        slow = r * self.give_rate
-        to_stall = max(0.0, limit - self.closure) / slow
-        if t + to_stall > t1:
-            self.closure = min(limit, self.closure + slow * (t1 - t))
-            return
-        self.closure = limit
-        self.status, self.stalled_since_s = DigitStatus.STALLED_CLOSED, t + to_stall
+            self.closure = min(1.0, max(0.0, self.segment_closure + self.rate() * elapsed))
