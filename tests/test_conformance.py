@@ -20,8 +20,19 @@ def _sim(url: str) -> Callable[[int], Any]:
     return lambda seed: handctl.open(url, world=SimWorld(seed=seed), do_not_open=True)
 
 
+def _robolimb_can(seed: int) -> Any:
+    from handctl.clock import SimClock
+    from handctl.sim.robolimb.bus import RoboLimbEmulator
+
+    clock = SimClock()
+    emulator = RoboLimbEmulator(clock, seed=seed).start()
+    return handctl.open(f"robolimb+can://virtual/{emulator.channel}", clock=clock, do_not_open=True)
+
+
 FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://hand": _sim("sim://hand"),
+    "sim://robolimb": _sim("sim://robolimb"),
+    "robolimb+can": _robolimb_can,
     "sim://emg": _sim("sim://emg?channels=2"),
     "sim://fsr": _sim("sim://fsr"),
     "sim://proximity": _sim("sim://proximity"),
