@@ -103,6 +103,7 @@ class RoboLimbHand(HandBase):
         self._notifier: Any = None
         self._scheduler: Scheduler | None = None
         self._service_timer: Timer | None = None
+        self._running = False
         self._lock = threading.RLock()
         self._digits = {d: _Digit() for d in DIGIT_NAMES}
         self._faults: collections.deque[HandFault] = collections.deque(maxlen=256)
@@ -158,6 +159,7 @@ class RoboLimbHand(HandBase):
             for st in self._digits.values():
                 st.feedback, st.feedback_t, st.lost, st.commanded, st.stall_block = None, now, False, DigitMotion.STOP, None
         self._scheduler = scheduler_for(self.clock)
+        self._running = True  # before the first service tick, which may run inside open()
         if not self._poll_mode():
             self._notifier = can.Notifier(self._bus, [self.on_message], timeout=0.05)
         self._service_timer = self._scheduler.call_at(now + self.config.service_period_s, self._service)
@@ -175,6 +177,7 @@ class RoboLimbHand(HandBase):
             DeviceBase.close(self)  # the stops are sent: skip HandBase.disable's second round
 
     def _close(self) -> None:
+        self._running = False
         if self._service_timer is not None:
             self._service_timer.cancel()
         with self._lock:
@@ -253,7 +256,7 @@ class RoboLimbHand(HandBase):
 
     # -- safety service ------------------------------------------------------------------------
     def _service(self) -> None:
-        if not self._is_open or self._scheduler is None:
+        if not self._running or self._scheduler is None:
             return
         now = self.clock.now()
         self._service_timer = self._scheduler.call_at(now + self.config.service_period_s, self._service)
@@ -294,7 +297,9 @@ class RoboLimbHand(HandBase):
     def _fault(self, kind: FaultKind, digit: str | None, detail: str) -> None:
         with self._lock:
             self._faults.append(HandFault(kind, self.clock.now(), digit, detail))
-        log.warning("robolimb %s%s: %s", kind.value, f" ({digit})" if digit else "", detail)
+        # corrupt frames can come by the hundred on a noisy bus: keep them out of the warning log
+        level = logging.DEBUG if kind == FaultKind.CORRUPT_FRAME else logging.WARNING
+        log.log(level, "robolimb %s%s: %s", kind.value, f" ({digit})" if digit else "", detail)
 
     # -- send path -----------------------------------------------------------------------------
     def _send(self, frame: tuple[int, bytes]) -> None:
