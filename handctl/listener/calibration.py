@@ -14,6 +14,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from ..clock import Clock
@@ -52,12 +53,12 @@ class ListenerCalibration(VersionedModel):
     SCHEMA = "robolimb-listener-calibration"
     SCHEMA_VERSION = 1
 
-    velocity: int = Field(297, ge=10, le=297, description="command velocity the times hold for")
-    activity_threshold_a: float = Field(0.002, gt=0, description="current above this: motor driven, A")
-    contact_threshold_a: float = Field(0.11, gt=0, description="current above this: digit blocked, A")
-    rest_s: float = Field(0.06, gt=0, le=1.0, description="zero current this long ends a motion, s")
+    velocity: int = Field(default=297, ge=10, le=297, description="command velocity the times hold for")
+    activity_threshold_a: float = Field(default=0.002, gt=0, description="current above this: motor driven, A")
+    contact_threshold_a: float = Field(default=0.11, gt=0, description="current above this: digit blocked, A")
+    rest_s: float = Field(default=0.06, gt=0, le=1.0, description="zero current this long ends a motion, s")
     digits: dict[str, DigitTiming]
-    source: str = Field("thesis Table 3.2 (nominal)", description="how the times were obtained")
+    source: str = Field(default="thesis Table 3.2 (nominal)", description="how the times were obtained")
 
     @classmethod
     def nominal(cls) -> ListenerCalibration:
@@ -92,30 +93,36 @@ def _sample_stream(hand: Hand, clock: Clock, digit: str, until_s: float, period_
 
 def calibrate_hand(hand: Hand, *, clock: Clock | None = None, digits: Sequence[str] | None = None,
                    nominal: ListenerCalibration | None = None, factor: float = 1.5, rest_s: float = 0.6,
-                   poll_s: float = 0.01) -> ListenerCalibration:
+                   poll_s: float = 0.01, repeats: int = 1) -> ListenerCalibration:
     """Measure each digit's full open and close times on an enabled hand (thesis section 3.4.3).
 
     Per digit: open for ``factor`` x the nominal open time (to start from the end stop),
     then close and open again for ``factor`` x the nominal times, each followed by
     ``rest_s`` of rest; the unobstructed time of each motion is the full-travel time.
+    With ``repeats`` > 1 the close/open pair is repeated and the median time kept.
     The digit ends fully open. Needs ``state.current_a`` and ``feedback_age_s`` from the hand.
 
     :param clock: the hand's clock (``hand.clock`` when ``None``); a SimClock is advanced.
     :raises DeviceTimeoutError: when a motion shows no current (no feedback, or the digit did not move).
     """
     base = nominal if nominal is not None else ListenerCalibration.nominal()
-    clk: Any = clock if clock is not None else getattr(hand, "clock")
+    clk: Any = clock if clock is not None else getattr(hand, "clock", None)
+    if clk is None:
+        raise TypeError("calibrate_hand needs clock= for a hand without a .clock attribute")
     names = list(digits) if digits is not None else [d for d in hand.info.digits if d in base.digits]
     measured = dict(base.digits)
     for digit in names:
         nom = base.digits[digit]
-        times: dict[DigitMotion, float] = {}
-        for motion, full in ((DigitMotion.OPEN, nom.open_s), (DigitMotion.CLOSE, nom.close_s), (DigitMotion.OPEN, nom.open_s)):
+        times: dict[DigitMotion, list[float]] = {DigitMotion.OPEN: [], DigitMotion.CLOSE: []}
+        plan = [(DigitMotion.OPEN, nom.open_s)] + [(DigitMotion.CLOSE, nom.close_s), (DigitMotion.OPEN, nom.open_s)] * repeats
+        for k, (motion, full) in enumerate(plan):
             hand.move_digit(digit, motion, base.velocity, factor * full)
             segments = _sample_stream(hand, clk, digit, clk.now() + factor * full + rest_s, poll_s)
             moves = [s for s in segments if s.command_s > 0.1 * full]
             if not moves:
                 raise DeviceTimeoutError(f"calibration: no current seen while {digit} was commanded to {motion.name.lower()}")
-            times[motion] = moves[-1].unobstructed_s
-        measured[digit] = DigitTiming(open_s=times[DigitMotion.OPEN], close_s=times[DigitMotion.CLOSE], range_deg=nom.range_deg)
-    return base.model_copy(update={"digits": measured, "source": f"measured with {factor:g}x commands"})
+            if k > 0:  # the first open only brings the digit to its end stop
+                times[motion].append(moves[-1].unobstructed_s)
+        measured[digit] = DigitTiming(open_s=float(np.median(times[DigitMotion.OPEN])),
+                                      close_s=float(np.median(times[DigitMotion.CLOSE])), range_deg=nom.range_deg)
+    return base.model_copy(update={"digits": measured, "source": f"measured with {factor:g}x commands, {repeats} repeat(s)"})

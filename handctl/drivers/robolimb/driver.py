@@ -52,21 +52,21 @@ _STALL_OF = {DigitStatus.STALLED_CLOSED: DigitMotion.CLOSE, DigitStatus.STALLED_
 class RoboLimbConfig(BackendConfig):
     """Options of ``robolimb+can://<interface>/<channel>?...``."""
 
-    interface: str = Field("pcan", min_length=1, description="python-can interface name")
-    channel: str = Field("PCAN_USBBUS1", min_length=1, description="adapter channel")
-    bitrate: int = Field(1_000_000, gt=0, description="bit/s; the hand runs at 1 Mbit/s")
-    watchdog_s: float = Field(0.5, gt=0, le=10, description="stop every digit after this long without a command, s")
-    feedback_timeout_s: float = Field(0.1, gt=0, le=5, description="a digit without feedback this long is lost, s")
-    service_period_s: float = Field(0.005, gt=0, le=0.1, description="period of the watchdog/feedback checks, s")
-    send_retries: int = Field(2, ge=0, le=10, description="extra attempts after a failed send")
-    send_timeout_s: float = Field(0.01, gt=0, le=1, description="timeout of one send, s")
-    current_alignment: Literal["right", "left"] = Field("right", description="12-bit current position in its field")
+    interface: str = Field(default="pcan", min_length=1, description="python-can interface name")
+    channel: str = Field(default="PCAN_USBBUS1", min_length=1, description="adapter channel")
+    bitrate: int = Field(default=1_000_000, gt=0, description="bit/s; the hand runs at 1 Mbit/s")
+    watchdog_s: float = Field(default=0.5, gt=0, le=10, description="stop every digit after this long without a command, s")
+    feedback_timeout_s: float = Field(default=0.1, gt=0, le=5, description="a digit without feedback this long is lost, s")
+    service_period_s: float = Field(default=0.005, gt=0, le=0.1, description="period of the watchdog/feedback checks, s")
+    send_retries: int = Field(default=2, ge=0, le=10, description="extra attempts after a failed send")
+    send_timeout_s: float = Field(default=0.01, gt=0, le=1, description="timeout of one send, s")
+    current_alignment: Literal["right", "left"] = Field(default="right", description="12-bit current position in its field")
     receive: Literal["auto", "notifier", "poll"] = Field(
-        "auto", description="notifier thread, or drain the bus on each service tick (auto: poll on a SimClock)")
-    rotator_delay_s: float = Field(0.3, ge=0, le=5, description="gap between thumb and rotator in open_all/close_all, s")
-    stop_on_feedback_loss: bool = Field(True, description="stop a digit whose feedback is lost")
-    serial_timeout_s: float = Field(0.05, ge=0, le=5, description="wait this long for the serial number at open, s")
-    calibration: str | None = Field(None, description="path of a listener calibration JSON")
+        default="auto", description="notifier thread, or drain the bus on each service tick (auto: poll on a SimClock)")
+    rotator_delay_s: float = Field(default=0.3, ge=0, le=5, description="gap between thumb and rotator in open_all/close_all, s")
+    stop_on_feedback_loss: bool = Field(default=True, description="stop a digit whose feedback is lost")
+    serial_timeout_s: float = Field(default=0.05, ge=0, le=5, description="wait this long for the serial number at open, s")
+    calibration: str | None = Field(default=None, description="path of a listener calibration JSON")
 
 
 @dataclasses.dataclass
@@ -192,7 +192,7 @@ class RoboLimbHand(HandBase):
         if self._bus is not None and self._given_bus is None:
             try:
                 self._bus.shutdown()
-            except Exception as exc:  # noqa: BLE001 - a vanished adapter must not make close() raise
+            except Exception as exc:
                 log.warning("CAN shutdown failed: %s", exc)
         self._bus = None
 
@@ -201,7 +201,7 @@ class RoboLimbHand(HandBase):
         """Handle one received ``can.Message`` (the Notifier's callback). Never raises."""
         try:
             self._handle(msg)
-        except Exception as exc:  # noqa: BLE001 - nothing a frame carries may kill the receive thread
+        except Exception as exc:
             self._fault(FaultKind.CORRUPT_FRAME, None, f"frame handling failed: {type(exc).__name__}: {exc}")
 
     def _handle(self, msg: Any) -> None:
@@ -285,7 +285,7 @@ class RoboLimbHand(HandBase):
         while bus is not None:
             try:
                 msg = bus.recv(timeout=0)
-            except Exception as exc:  # noqa: BLE001 - a failing adapter is a fault, not a crash
+            except Exception as exc:
                 self._fault(FaultKind.BUS_ERROR, None, f"receive failed: {exc}")
                 break
             if msg is None:
@@ -297,8 +297,9 @@ class RoboLimbHand(HandBase):
     def _fault(self, kind: FaultKind, digit: str | None, detail: str) -> None:
         with self._lock:
             self._faults.append(HandFault(kind, self.clock.now(), digit, detail))
-        # corrupt frames can come by the hundred on a noisy bus: keep them out of the warning log
-        level = logging.DEBUG if kind == FaultKind.CORRUPT_FRAME else logging.WARNING
+        # stalls happen on every grasp and corrupt frames can come by the hundred on a noisy
+        # bus: both are in HandState.faults; only the safety stops go to the warning log
+        level = {FaultKind.CORRUPT_FRAME: logging.DEBUG, FaultKind.STALL: logging.INFO}.get(kind, logging.WARNING)
         log.log(level, "robolimb %s%s: %s", kind.value, f" ({digit})" if digit else "", detail)
 
     # -- send path -----------------------------------------------------------------------------

@@ -223,7 +223,12 @@ class RoboLimbFirmware:
             # alternate the two ways frames get mangled: a bad status byte, a short frame
             frame = (frame_id, data[:1] + b"\xee" + data[2:]) if self._fault_rng.random() < 0.5 else (frame_id, data[:3])
         if f.delay_s > 0:
-            self.clock.call_later(f.delay_s, lambda fr=frame: self._send(fr))
+            delayed = frame
+
+            def send_late() -> None:
+                self._send(delayed)
+
+            self.clock.call_later(f.delay_s, send_late)
         else:
             self._send(frame)
 

@@ -25,12 +25,12 @@ __all__ = ["SimRoboLimb", "SimRoboLimbConfig"]
 
 
 class SimRoboLimbConfig(SimConfig):
-    watchdog_s: float = Field(0.5, gt=0, le=10, description="driver watchdog, s")
-    feedback_timeout_s: float = Field(0.1, gt=0, le=5, description="driver feedback-loss bound, s")
-    unit_variation: float = Field(0.0, ge=0, le=0.2, description="relative s.d. of this unit's travel times")
-    speed_jitter: float = Field(0.0, ge=0, le=0.2, description="relative s.d. of each motion's speed")
-    alignment: str = Field("right", pattern="^(right|left)$", description="current bit alignment on the wire")
-    calibration: str | None = Field(None, description="path of a listener calibration JSON")
+    watchdog_s: float = Field(default=0.5, gt=0, le=10, description="driver watchdog, s")
+    feedback_timeout_s: float = Field(default=0.1, gt=0, le=5, description="driver feedback-loss bound, s")
+    unit_variation: float = Field(default=0.0, ge=0, le=0.2, description="relative s.d. of this unit's travel times")
+    speed_jitter: float = Field(default=0.0, ge=0, le=0.2, description="relative s.d. of each motion's speed")
+    alignment: str = Field(default="right", pattern="^(right|left)$", description="current bit alignment on the wire")
+    calibration: str | None = Field(default=None, description="path of a listener calibration JSON")
 
 
 class SimRoboLimb(RoboLimbHand):

@@ -1,0 +1,72 @@
+"""``handctl robolimb ...``: the current-listener evaluation and calibration."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from .common import add_common, emit
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    parser = sub.add_parser("robolimb", help="Robo-Limb current listener: evaluate (thesis Experiment I) and calibrate")
+    cmds = parser.add_subparsers(dest="robolimb_command", metavar="COMMAND", required=True)
+
+    p = cmds.add_parser("evaluate-listener", help="estimated vs true digit angles over random pre-shapes, in emulation")
+    add_common(p)
+    p.add_argument("--trials", type=int, default=450, help="number of random pre-shapes (thesis: 450)")
+    p.add_argument("--obstacle", choices=["index"], default=None, help="put a compliant object in this digit's path")
+    p.add_argument("--unit-variation", type=float, default=0.03, help="relative s.d. of the unit's travel times")
+    p.add_argument("--speed-jitter", type=float, default=0.02, help="relative s.d. of each motion's speed")
+    p.add_argument("--no-calibrate", action="store_true", help="use Table 3.2 times instead of calibrating first")
+    p.set_defaults(func=_evaluate)
+
+    p = cmds.add_parser("calibrate", help="measure full open/close times with 1.5x commands and save the calibration")
+    add_common(p)
+    p.add_argument("--url", default="sim://robolimb?unit_variation=0.03", help="hand to calibrate (default: the emulator)")
+    p.add_argument("--out", required=True, help="JSON file to write")
+    p.add_argument("--repeats", type=int, default=1, help="close/open pairs per digit (median kept)")
+    p.set_defaults(func=_calibrate)
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from ..sim.robolimb.experiment import run_listener_experiment
+
+    if args.trials <= 0:
+        raise SystemExit("handctl: error: --trials must be positive")
+    result = run_listener_experiment(args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation,
+                                     speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate)
+    emit(args, result, _text)
+    return 0
+
+
+def _text(r: dict[str, Any]) -> str:
+    ob = r["obstacle"] or "none"
+    lines = [f"current listener, {r['trials']} random pre-shapes, seed {r['seed']}, obstacle: {ob}",
+             f"{'digit':<8} {'moves':>6} {'MAE deg':>8} {'within 5 deg':>13} {'thesis':>7}"]
+    thesis = r.get("thesis_within_5deg", {})
+    for d, v in r["digits"].items():
+        ref = f"{100 * thesis[d]:.1f} %" if d in thesis else "-"
+        mae = "-" if v["mae_deg"] is None else f"{v['mae_deg']:.2f}"
+        within = "-" if v["within_5deg"] is None else f"{100 * v['within_5deg']:.1f} %"
+        lines.append(f"{d:<8} {v['moves']:>6} {mae:>8} {within:>13} {ref:>7}")
+    return "\n".join(lines)
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    import handctl
+    from handctl.listener import calibrate_hand
+
+    url = args.url
+    if url.startswith("sim://") and "seed=" not in url:
+        url += ("&" if "?" in url else "?") + f"seed={args.seed}"
+    with handctl.open_hand(url) as hand:
+        hand.enable()
+        calibration = calibrate_hand(hand, repeats=args.repeats)
+    calibration.save(args.out)
+    emit(args, {"url": url, "out": args.out, "source": calibration.source,
+                "digits": {d: {"open_s": t.open_s, "close_s": t.close_s, "range_deg": t.range_deg}
+                           for d, t in calibration.digits.items()}})
+    return 0

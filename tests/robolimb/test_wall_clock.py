@@ -1,0 +1,60 @@
+"""The hardware path: a WallClock driver with its Notifier and timer threads on a virtual bus.
+
+A test bus end plays the hand by hand-written frames. Nothing here asserts how long
+anything took; waits are bounded generously and only order and content are checked.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+
+import can
+
+import handctl
+from handctl.drivers.robolimb import codec
+from handctl.types import DigitMotion, DigitStatus, FaultKind
+
+_n = itertools.count()
+
+
+def _wait(cond: object, limit_s: float = 5.0) -> bool:
+    end = time.monotonic() + limit_s
+    while time.monotonic() < end:
+        if cond():  # type: ignore[operator]
+            return True
+        time.sleep(0.005)
+    return False
+
+
+def test_notifier_receives_and_watchdog_thread_stops() -> None:
+    channel = f"wall-{next(_n)}"
+    peer = can.Bus(interface="virtual", channel=channel)
+    hand = handctl.open_hand(f"robolimb+can://virtual/{channel}?watchdog_s=0.1&feedback_timeout_s=5&serial_timeout_s=0")
+    try:
+        assert hand._notifier is not None  # real clock: one Notifier thread receives
+        frame_id, data = codec.encode_feedback(2, DigitStatus.CLOSING, 0x12C)
+        peer.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+        assert _wait(lambda: hand.read().status[1] == DigitStatus.CLOSING)
+        assert abs(hand.read().current_a[1] - 0x12C / 21825) < 1e-9
+        hand.enable()
+        hand.move_digit("index", DigitMotion.CLOSE)  # and then the loop never refreshes it
+        seen: list[tuple[int, bytes]] = []
+
+        def got_stop() -> bool:
+            msg = peer.recv(timeout=0.01)
+            if msg is not None:
+                seen.append((msg.arbitration_id, bytes(msg.data)))
+            return (0x102, bytes(4)) in seen
+
+        assert _wait(got_stop)
+        assert seen[0] == (0x102, bytes.fromhex("00 01 01 29")) and not msg_is_extended(seen)
+        assert FaultKind.WATCHDOG in {f.kind for f in hand.read().faults}
+    finally:
+        hand.close()
+        peer.shutdown()
+    assert not hand.is_open
+
+
+def msg_is_extended(frames: list[tuple[int, bytes]]) -> bool:
+    return any(i > 0x7FF for i, _ in frames)
