@@ -118,11 +118,12 @@ def calibrate_hand(hand: Hand, *, clock: Clock | None = None, digits: Sequence[s
         for k, (motion, full) in enumerate(plan):
             hand.move_digit(digit, motion, base.velocity, factor * full)
             segments = _sample_stream(hand, clk, digit, clk.now() + factor * full + rest_s, poll_s)
+            if k == 0:
+                continue  # the first open only brings the digit to its end stop (it may be there already)
             moves = [s for s in segments if s.command_s > 0.1 * full]
             if not moves:
                 raise DeviceTimeoutError(f"calibration: no current seen while {digit} was commanded to {motion.name.lower()}")
-            if k > 0:  # the first open only brings the digit to its end stop
-                times[motion].append(moves[-1].unobstructed_s)
+            times[motion].append(moves[-1].unobstructed_s)
         measured[digit] = DigitTiming(open_s=float(np.median(times[DigitMotion.OPEN])),
                                       close_s=float(np.median(times[DigitMotion.CLOSE])), range_deg=nom.range_deg)
     return base.model_copy(update={"digits": measured, "source": f"measured with {factor:g}x commands, {repeats} repeat(s)"})

@@ -117,6 +117,7 @@ class RoboLimbFirmware:
         self._locked: frozenset[str] = frozenset()
         self._synced_s = clock.now()
         self._timer: TimerHandle | None = None
+        self._tick_k = 0
         self.rx_errors = 0
         self.frames_sent = 0
 
@@ -124,8 +125,9 @@ class RoboLimbFirmware:
     def start(self) -> None:
         """Begin sending feedback, on the next multiple of the feedback period."""
         if self._timer is None:
-            now = self.clock.now()
-            self._timer = self.clock.call_at(math.floor(now / self.period_s + 1e-9) * self.period_s + self.period_s, self._tick)
+            # tick k is at exactly k * period (no accumulated rounding)
+            self._tick_k = math.floor(self.clock.now() / self.period_s + 1e-9) + 1
+            self._timer = self.clock.call_at(self._tick_k * self.period_s, self._tick)
 
     def stop(self) -> None:
         if self._timer is not None:
@@ -200,7 +202,8 @@ class RoboLimbFirmware:
 
     def _tick(self) -> None:
         t = self.clock.now()
-        self._timer = self.clock.call_at(t + self.period_s, self._tick)
+        self._tick_k += 1
+        self._timer = self.clock.call_at(self._tick_k * self.period_s, self._tick)
         self._sync(t)
         if self.faults.silent:
             return
