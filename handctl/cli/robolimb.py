@@ -21,6 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--unit-variation", type=float, default=0.03, help="relative s.d. of the unit's travel times")
     p.add_argument("--speed-jitter", type=float, default=0.02, help="relative s.d. of each motion's speed")
     p.add_argument("--no-calibrate", action="store_true", help="use Table 3.2 times instead of calibrating first")
+    p.add_argument("--spurious", action="append", default=[], metavar="DIGIT",
+                   help="inject sporadic current bursts at rest on this digit (repeatable)")
     p.set_defaults(func=_evaluate)
 
     p = cmds.add_parser("calibrate", help="measure full open/close times with 1.5x commands and save the calibration")
@@ -37,7 +39,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.trials <= 0:
         raise SystemExit("handctl: error: --trials must be positive")
     result = run_listener_experiment(args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation,
-                                     speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate)
+                                     speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate,
+                                     spurious=args.spurious)
     emit(args, result, _text)
     return 0
 

@@ -262,3 +262,17 @@ def test_same_seed_same_session() -> None:
 
     assert session(3) == session(3)
     assert session(3) != session(4)
+
+
+def test_urls_pick_interface_channel_and_options() -> None:
+    import handctl
+    from handctl.errors import ConfigError
+
+    hand = handctl.open_hand("robolimb+can://slcan/%2Fdev%2FttyACM0?watchdog_s=0.2", do_not_open=True)
+    assert (hand.config.interface, hand.config.channel, hand.config.bitrate) == ("slcan", "/dev/ttyACM0", 1_000_000)
+    assert hand.config.watchdog_s == 0.2 and hand.info.backend == "robolimb+can://slcan//dev/ttyACM0"
+    pcan = handctl.open_hand("robolimb+can://pcan/PCAN_USBBUS1", do_not_open=True)
+    assert pcan.config.channel == "PCAN_USBBUS1" and not pcan.is_open
+    for bad in ("robolimb+can://pcan/PCAN_USBBUS1?watchdog=1", "robolimb+can://pcan", "robolimb+can://pcan/X?bitrate=-1"):
+        with pytest.raises(ConfigError):
+            handctl.open_hand(bad, do_not_open=True)

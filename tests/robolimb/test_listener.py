@@ -139,3 +139,28 @@ def test_uncalibrated_listener_is_worse_on_a_unit_that_differs_from_table_3_2() 
     nominal = run_listener_experiment(60, seed=3, unit_variation=0.08, calibrate=False)
     mae = [np.mean([r["digits"][d]["mae_deg"] for d in r["digits"]]) for r in (cal, nominal)]
     assert mae[0] < mae[1]
+
+
+def test_current_bursts_at_rest_do_not_move_the_estimate() -> None:
+    from handctl.clock import SimClock
+    from handctl.drivers.robolimb import codec
+    from handctl.sim.robolimb.firmware import RoboLimbFirmware
+
+    clock = SimClock()
+    listener = CurrentListener()
+    seen: list[float] = []
+
+    def transmit(frame_id: int, data: bytes) -> None:
+        fb = codec.decode_feedback(frame_id, data)
+        if fb.name == "thumb":
+            seen.append(fb.current_a)
+        listener.update(fb.name, clock.now(), int(fb.status), fb.current_a)
+
+    fw = RoboLimbFirmware(clock, transmit, seed=1)
+    fw.faults.spurious_digits.add("thumb")
+    fw.faults.spurious_rate_hz = 1.0
+    fw.start()
+    clock.advance(20.0)
+    assert sum(c > 0 for c in seen) > 50  # the bursts were there...
+    assert listener.closure("thumb") == 0.0  # ...but status said "stopped", so nothing moved
+    assert fw.closure("thumb") == 0.0

@@ -117,7 +117,7 @@ class RoboLimbHand(HandBase):
 
     @classmethod
     def from_url(cls, url: BackendURL, **kwargs: Any) -> RoboLimbHand:
-        path = url.path.strip("/")
+        path = url.path[1:] if url.path.startswith("/") else url.path  # keep a channel's own leading "/"
         if not url.host or not path:
             from ...errors import ConfigError
 

@@ -16,6 +16,9 @@ the longest plus 0.6 s of rest, and scores each digit that moved. With ``obstacl
 a compliant object (contact closure 0.35..0.75, give 0..0.1 closure at 30 % speed) stands
 in the index's path; it is moved to a new random place only while the index is open.
 
+With ``spurious`` digits the firmware also shows the thesis's "sporadic failure": bursts
+of current while the digit rests and reports status 0.
+
 The host talks to the firmware in-process through the codec (no bus): the driver over a
 virtual bus gives the same frames but is slower to simulate.
 """
@@ -90,7 +93,7 @@ class _FirmwareHost:
 
 def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | None = None, *,
                             unit_variation: float = 0.03, speed_jitter: float = 0.02, calibrate: bool = True,
-                            calibration_repeats: int = 3,
+                            calibration_repeats: int = 3, spurious: Sequence[str] = (), spurious_rate_hz: float = 0.5,
                             digits: Sequence[str] = DIGITS) -> dict[str, Any]:
     """Run Experiment I; returns per-digit ``mae_deg`` and ``within_5deg`` (see the module docstring).
 
@@ -110,6 +113,8 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     firmware = RoboLimbFirmware(clock, transmit, seed=seed, unit_variation=unit_variation, speed_jitter=speed_jitter)
     host = _FirmwareHost(clock, firmware)
     firmware.start()
+    firmware.faults.spurious_digits = set(spurious)
+    firmware.faults.spurious_rate_hz = spurious_rate_hz if spurious else 0.0
     calibration = calibrate_hand(host, clock=clock, repeats=calibration_repeats) if calibrate else ListenerCalibration.nominal()  # type: ignore[arg-type]
     listener = CurrentListener(calibration)  # calibration leaves every digit fully open
     host.listener = listener
@@ -133,7 +138,8 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
             if d in errors:
                 errors[d].append(abs(listener.angle_deg(d) - firmware.angle_deg(d)))
     firmware.stop()
-    result: dict[str, Any] = {"trials": trials, "seed": seed, "obstacle": obstacle, "digits": {}}
+    result: dict[str, Any] = {"trials": trials, "seed": seed, "obstacle": obstacle, "digits": {},
+                              "spurious": sorted(spurious)}
     for d, errs in errors.items():
         e = np.array(errs)
         result["digits"][d] = {"mae_deg": float(e.mean()) if e.size else None,

@@ -73,6 +73,9 @@ class FirmwareFaults:
     :ivar delay_s: extra latency of every feedback frame, s.
     :ivar corrupt_rate: probability that a feedback frame is sent malformed.
     :ivar silent: stop responding altogether (no feedback, commands ignored).
+    :ivar spurious_rate_hz: rate of current bursts on resting ``spurious_digits`` (the
+        "sporadic failure" the thesis saw on the thumb: current oscillating while the digit
+        stands still and its status says stopped).
     """
 
     drop_rate: float = 0.0
@@ -80,6 +83,8 @@ class FirmwareFaults:
     delay_s: float = 0.0
     corrupt_rate: float = 0.0
     silent: bool = False
+    spurious_rate_hz: float = 0.0
+    spurious_digits: set[str] = field(default_factory=set)
 
 
 class RoboLimbFirmware:
@@ -118,6 +123,7 @@ class RoboLimbFirmware:
         self._synced_s = clock.now()
         self._timer: TimerHandle | None = None
         self._tick_k = 0
+        self._burst_until: dict[str, float] = {}
         self.rx_errors = 0
         self.frames_sent = 0
 
@@ -212,10 +218,23 @@ class RoboLimbFirmware:
         for number, name in codec.DIGITS.items():
             kin = self.digits[name]
             mean = self.currents.mean_current(kin, t)
+            if mean == 0.0 and name in self.faults.spurious_digits:
+                mean = self._spurious(name, t)
             current = max(0.0, mean + self.currents.noise_a * float(self._noise_rng.standard_normal())) if mean > 0 else 0.0
             frame = codec.encode_feedback(number, kin.status, codec.current_to_raw(current),
                                           edge and name == "rotator", self.alignment)
             self._emit(name, frame)
+
+    def _spurious(self, name: str, t: float) -> float:
+        """Current of a spurious burst on a resting digit (0 outside bursts)."""
+        until = self._burst_until.get(name, -math.inf)
+        if t >= until and self._fault_rng.random() < self.faults.spurious_rate_hz * self.period_s:
+            until = t + float(self._fault_rng.uniform(0.1, 0.4))
+            self._burst_until[name] = until
+        if t >= until:
+            return 0.0
+        c = self.currents
+        return c.running_a + c.ripple_a * math.sin(2 * math.pi * c.ripple_hz * t)
 
     def _emit(self, name: str, frame: tuple[int, bytes]) -> None:
         f = self.faults
