@@ -276,3 +276,12 @@ def test_urls_pick_interface_channel_and_options() -> None:
     for bad in ("robolimb+can://pcan/PCAN_USBBUS1?watchdog=1", "robolimb+can://pcan", "robolimb+can://pcan/X?bitrate=-1"):
         with pytest.raises(ConfigError):
             handctl.open_hand(bad, do_not_open=True)
+
+
+def test_watchdog_also_covers_a_quick_grip_in_motion(rig: Rig) -> None:
+    rig.hand.quick_grip(codec.QuickGrip.LATERAL)
+    rig.run(rig.hand.config.watchdog_s + 0.1, heartbeat=False)
+    state = rig.hand.read()
+    assert kinds(state, FaultKind.WATCHDOG) == [None]
+    assert 0 < rig.firmware.closure("index") < 1  # stopped before the grip completed
+    assert rig.firmware.digits["index"].motion == DigitMotion.STOP

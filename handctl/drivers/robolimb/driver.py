@@ -46,6 +46,8 @@ __all__ = ["RoboLimbHand", "RoboLimbConfig"]
 
 log = logging.getLogger(__name__)
 DIGIT_NAMES = tuple(codec.DIGITS.values())
+#: how long a quick grip may keep digits moving (the slowest digit's full travel, with margin), s
+QUICK_GRIP_MOTION_S = 2.0
 _STALL_OF = {DigitStatus.STALLED_CLOSED: DigitMotion.CLOSE, DigitStatus.STALLED_OPEN: DigitMotion.OPEN}
 
 
@@ -105,6 +107,10 @@ class RoboLimbHand(HandBase):
         self._service_timer: Timer | None = None
         self._running = False
         self._lock = threading.RLock()
+        # python-can buses are not all thread-safe; sends come from the caller, the Notifier
+        # (stall stops) and the timer thread (watchdog, timed stops)
+        self._send_lock = threading.Lock()
+        self._grip_until = -math.inf
         self._digits = {d: _Digit() for d in DIGIT_NAMES}
         self._faults: collections.deque[HandFault] = collections.deque(maxlen=256)
         self._replies: dict[int, Any] = {}
@@ -270,7 +276,7 @@ class RoboLimbHand(HandBase):
                     self._fault(FaultKind.FEEDBACK_LOST, name, f"no feedback from {name} for {now - st.feedback_t:.3f} s")
                     if self.config.stop_on_feedback_loss and st.commanded != DigitMotion.STOP:
                         lost.append(name)
-            moving = any(st.commanded != DigitMotion.STOP or st.timers for st in self._digits.values())
+            moving = now < self._grip_until or any(st.commanded != DigitMotion.STOP or st.timers for st in self._digits.values())
             expired = self._is_enabled and moving and now - self._last_command_s > self.config.watchdog_s
         if lost:
             self._send_stops(tuple(lost), raise_errors=False)
@@ -313,7 +319,8 @@ class RoboLimbHand(HandBase):
         last: Exception | None = None
         for _ in range(1 + self.config.send_retries):
             try:
-                bus.send(msg, timeout=self.config.send_timeout_s)
+                with self._send_lock:
+                    bus.send(msg, timeout=self.config.send_timeout_s)
                 return
             except (can.CanError, OSError) as exc:
                 last = exc
@@ -322,6 +329,8 @@ class RoboLimbHand(HandBase):
 
     def _send_stops(self, digits: Sequence[str], *, raise_errors: bool) -> None:
         """Send stop to every digit in ``digits`` (all are tried even if one fails)."""
+        if tuple(digits) == DIGIT_NAMES:
+            self._grip_until = -math.inf
         first: DeviceError | None = None
         for name in digits:
             with self._lock:
@@ -441,6 +450,8 @@ class RoboLimbHand(HandBase):
         frame = codec.encode_quick_grip(grip)
         self._touch()
         self._send(frame)
+        # the firmware moves the digits itself; keep the watchdog armed while it may
+        self._grip_until = self.clock.now() + QUICK_GRIP_MOTION_S
 
     def request_grip(self, timeout: float = 0.1) -> codec.QuickGrip:
         """Ask the hand which grip is active. :raises DeviceTimeoutError: no reply in time."""

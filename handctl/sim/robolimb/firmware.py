@@ -174,7 +174,8 @@ class RoboLimbFirmware:
         try:
             if codec.COMMAND_BASE_ID < arbitration_id <= codec.COMMAND_BASE_ID + 6:
                 cmd = codec.decode_digit_command(arbitration_id, data, is_extended_id)
-                if cmd.name not in self._locked:
+                # a digit locked by a quick grip ignores moves; a stop is assumed to be obeyed
+                if cmd.name not in self._locked or cmd.motion == DigitMotion.STOP:
                     self._command(cmd.name, cmd.motion, cmd.velocity, now)
             elif arbitration_id == codec.QUICK_GRIP_ID:
                 self._quick_grip(codec.decode_quick_grip(arbitration_id, data, is_extended_id), now)
