@@ -23,6 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--no-calibrate", action="store_true", help="use Table 3.2 times instead of calibrating first")
     p.add_argument("--spurious", action="append", default=[], metavar="DIGIT",
                    help="inject sporadic current bursts at rest on this digit (repeatable)")
+    p.add_argument("--via-driver", action="store_true",
+                   help="run through sim://robolimb (the real driver on a virtual bus) and score HandState.closure")
     p.set_defaults(func=_evaluate)
 
     p = cmds.add_parser("calibrate", help="measure full open/close times with 1.5x commands and save the calibration")
@@ -40,14 +42,15 @@ def _evaluate(args: argparse.Namespace) -> int:
         raise SystemExit("handctl: error: --trials must be positive")
     result = run_listener_experiment(args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation,
                                      speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate,
-                                     spurious=args.spurious)
+                                     spurious=args.spurious, via_driver=args.via_driver)
     emit(args, result, _text)
     return 0
 
 
 def _text(r: dict[str, Any]) -> str:
     ob = r["obstacle"] or "none"
-    lines = [f"current listener, {r['trials']} random pre-shapes, seed {r['seed']}, obstacle: {ob}",
+    path = "through the driver on a virtual bus" if r.get("via_driver") else "in-process"
+    lines = [f"current listener, {r['trials']} random pre-shapes, seed {r['seed']}, obstacle: {ob}, {path}",
              f"{'digit':<8} {'moves':>6} {'MAE deg':>8} {'within 5 deg':>13} {'thesis':>7}"]
     thesis = r.get("thesis_within_5deg", {})
     for d, v in r["digits"].items():

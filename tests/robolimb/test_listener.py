@@ -164,3 +164,10 @@ def test_current_bursts_at_rest_do_not_move_the_estimate() -> None:
     assert sum(c > 0 for c in seen) > 50  # the bursts were there...
     assert listener.closure("thumb") == 0.0  # ...but status said "stopped", so nothing moved
     assert fw.closure("thumb") == 0.0
+
+
+def test_experiment_through_the_real_driver_scores_handstate() -> None:
+    r = run_listener_experiment(15, seed=2, via_driver=True, calibration_repeats=1, digits=("index", "thumb"))
+    assert r["via_driver"] and set(r["digits"]) == {"index", "thumb"}
+    for v in r["digits"].values():
+        assert v["moves"] + v["refused"] > 5 and v["mae_deg"] < 3.0

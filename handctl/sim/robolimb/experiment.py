@@ -33,6 +33,7 @@ import numpy as np
 
 from ...clock import SimClock
 from ...drivers.robolimb import codec
+from ...errors import SafetyFaultError
 from ...listener import CurrentListener, ListenerCalibration, calibrate_hand
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, HandState
 from .firmware import Obstacle, RoboLimbFirmware
@@ -91,18 +92,8 @@ class _FirmwareHost:
             feedback_age_s=np.array([now - r[0] if r else math.nan for r in rows]))
 
 
-def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | None = None, *,
-                            unit_variation: float = 0.03, speed_jitter: float = 0.02, calibrate: bool = True,
-                            calibration_repeats: int = 3, spurious: Sequence[str] = (), spurious_rate_hz: float = 0.5,
-                            digits: Sequence[str] = DIGITS) -> dict[str, Any]:
-    """Run Experiment I; returns per-digit ``mae_deg`` and ``within_5deg`` (see the module docstring).
-
-    :raises ValueError: for an unknown obstacle digit or a non-positive trial count.
-    """
-    if trials <= 0:
-        raise ValueError(f"trials must be positive, got {trials}")
-    if obstacle is not None and obstacle not in DIGITS:
-        raise ValueError(f"obstacle must be one of {DIGITS} or None, got {obstacle!r}")
+def _in_process(seed: int, unit_variation: float, speed_jitter: float) -> tuple[Any, RoboLimbFirmware, SimClock, Any]:
+    """Host and firmware linked through the codec, no bus; the host owns a listener."""
     clock = SimClock()
     host: _FirmwareHost | None = None
 
@@ -113,38 +104,86 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     firmware = RoboLimbFirmware(clock, transmit, seed=seed, unit_variation=unit_variation, speed_jitter=speed_jitter)
     host = _FirmwareHost(clock, firmware)
     firmware.start()
+    return host, firmware, clock, None
+
+
+def _through_driver(seed: int, unit_variation: float, speed_jitter: float) -> tuple[Any, RoboLimbFirmware, SimClock, Any]:
+    """The real driver on the emulator over a virtual bus (``sim://robolimb``)."""
+    from ..world import SimWorld
+    from .hand import SimRoboLimb
+
+    world = SimWorld(seed=seed)
+    hand = SimRoboLimb(world=world, unit_variation=unit_variation, speed_jitter=speed_jitter, watchdog_s=1.0)
+    hand.open()
+    hand.enable()
+    assert isinstance(world.clock, SimClock)
+    return hand, hand.emulator.firmware, world.clock, hand
+
+
+def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | None = None, *,
+                            unit_variation: float = 0.03, speed_jitter: float = 0.02, calibrate: bool = True,
+                            calibration_repeats: int = 3, spurious: Sequence[str] = (), spurious_rate_hz: float = 0.5,
+                            via_driver: bool = False, digits: Sequence[str] = DIGITS) -> dict[str, Any]:
+    """Run Experiment I; returns per-digit ``mae_deg`` and ``within_5deg`` (see the module docstring).
+
+    :param via_driver: run through ``sim://robolimb`` (the real driver over a virtual bus,
+        scoring ``HandState.closure``); the driver stops stalled digits and refuses to drive
+        them further into a stall, and such refused commands are counted per digit.
+    :raises ValueError: for an unknown obstacle digit or a non-positive trial count.
+    """
+    if trials <= 0:
+        raise ValueError(f"trials must be positive, got {trials}")
+    if obstacle is not None and obstacle not in DIGITS:
+        raise ValueError(f"obstacle must be one of {DIGITS} or None, got {obstacle!r}")
+    make = _through_driver if via_driver else _in_process
+    host, firmware, clock, driver = make(seed, unit_variation, speed_jitter)
     firmware.faults.spurious_digits = set(spurious)
     firmware.faults.spurious_rate_hz = spurious_rate_hz if spurious else 0.0
-    calibration = calibrate_hand(host, clock=clock, repeats=calibration_repeats) if calibrate else ListenerCalibration.nominal()  # type: ignore[arg-type]
+    calibration = calibrate_hand(host, clock=clock, repeats=calibration_repeats) if calibrate else ListenerCalibration.nominal()
     listener = CurrentListener(calibration)  # calibration leaves every digit fully open
     host.listener = listener
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xE1]))
     errors: dict[str, list[float]] = {d: [] for d in digits}
-    for _ in range(trials):
-        if obstacle is not None and firmware.closure(obstacle) < 0.3:
-            firmware.set_obstacle(obstacle, Obstacle(float(rng.uniform(0.35, 0.75)), give=float(rng.uniform(0.0, 0.1)),
-                                                     give_rate=0.3))
-        moved: list[str] = []
-        longest = 0.0
-        for d in DIGITS:
-            go, close, duration = rng.random() < 0.75, rng.random() < 0.5, float(rng.uniform(0.1, 1.5))
-            if not go:
-                continue
-            host.move_digit(d, DigitMotion.CLOSE if close else DigitMotion.OPEN, 297, duration)
-            moved.append(d)
-            longest = max(longest, duration)
-        clock.advance(longest + 0.6)
-        for d in moved:
-            if d in errors:
-                errors[d].append(abs(listener.angle_deg(d) - firmware.angle_deg(d)))
-    firmware.stop()
+    refused: dict[str, int] = {d: 0 for d in digits}
+    try:
+        for _ in range(trials):
+            if obstacle is not None and firmware.closure(obstacle) < 0.3:
+                firmware.set_obstacle(obstacle, Obstacle(float(rng.uniform(0.35, 0.75)), give=float(rng.uniform(0.0, 0.1)),
+                                                         give_rate=0.3))
+            moved: list[str] = []
+            longest = 0.0
+            for d in DIGITS:
+                go, close, duration = rng.random() < 0.75, rng.random() < 0.5, float(rng.uniform(0.1, 1.5))
+                if not go:
+                    continue
+                try:
+                    host.move_digit(d, DigitMotion.CLOSE if close else DigitMotion.OPEN, 297, duration)
+                except SafetyFaultError:
+                    refused[d] = refused.get(d, 0) + 1
+                    continue
+                moved.append(d)
+                longest = max(longest, duration)
+            end = clock.now() + longest + 0.6
+            while clock.now() < end - 1e-9:  # a 50 Hz loop that keeps the driver's watchdog fed
+                clock.advance(min(0.02, end - clock.now()))
+                host.heartbeat()
+            now = clock.now()
+            for d in moved:
+                if d in errors:
+                    errors[d].append(abs(listener.angle_deg(d, now) - firmware.angle_deg(d)))
+    finally:
+        if driver is not None:
+            driver.close()
+        firmware.stop()
     result: dict[str, Any] = {"trials": trials, "seed": seed, "obstacle": obstacle, "digits": {},
-                              "spurious": sorted(spurious)}
+                              "spurious": sorted(spurious), "via_driver": via_driver}
     for d, errs in errors.items():
         e = np.array(errs)
         result["digits"][d] = {"mae_deg": float(e.mean()) if e.size else None,
                                "within_5deg": float(np.mean(e <= 5.0)) if e.size else None, "moves": int(e.size)}
-    result["thesis_within_5deg"] = THESIS_WITHIN_5DEG[obstacle if obstacle == "index" else None] if obstacle in (None, "index") else {}
+        if via_driver:
+            result["digits"][d]["refused"] = refused[d]
+    result["thesis_within_5deg"] = THESIS_WITHIN_5DEG.get(obstacle, {})
     result["calibration"] = {d: {"open_s": t.open_s, "close_s": t.close_s} for d, t in calibration.digits.items()}
     result["true_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in firmware.travel_s.items()}
     return result
