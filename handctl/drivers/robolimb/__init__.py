@@ -6,5 +6,6 @@ backend :class:`RoboLimbHand`, which imports python-can only when it is opened.
 """
 
 from .codec import DIGITS, DigitCommand, DigitFeedback, QuickGrip
+from .driver import RoboLimbConfig, RoboLimbHand
 
-__all__ = ["DIGITS", "DigitCommand", "DigitFeedback", "QuickGrip"]
+__all__ = ["DIGITS", "DigitCommand", "DigitFeedback", "QuickGrip", "RoboLimbConfig", "RoboLimbHand"]
