@@ -54,19 +54,44 @@ def test_commands_refused_until_enabled() -> None:
 def test_watchdog_stops_every_digit_when_the_loop_dies(rig: Rig) -> None:
     rig.hand.close_all()
     rig.run(0.1)  # the controlling loop runs...
-    killed_at = rig.clock.now()
-    rig.run(1.0, heartbeat=False)  # ...and dies: no commands, no heartbeats
-    bound = rig.hand.config.watchdog_s + rig.hand.config.service_period_s
-    # every digit got a stop frame within the watchdog bound, and the firmware stopped them
+    killed_at = rig.clock.now()  # ...and dies here: no commands, no heartbeats from now on
+    watchdog_s = rig.hand.config.watchdog_s
+    bound = watchdog_s + rig.hand.config.service_period_s
+    rig.clock.advance_to(killed_at + watchdog_s - 0.01)
+    assert all(rig.firmware.digits[d].motion == DigitMotion.CLOSE for d in DIGITS)  # not before its time
+    rig.clock.advance_to(killed_at + bound + rig.emulator.poll_period_s)  # + the emulator's 1 ms poll
+    assert all(rig.firmware.digits[d].motion == DigitMotion.STOP for d in DIGITS)
     state = rig.hand.read()
     watchdog = [f for f in state.faults if f.kind == FaultKind.WATCHDOG]
-    assert len(watchdog) == 1 and killed_at < watchdog[0].timestamp <= killed_at + bound + 1e-9
-    assert all(rig.firmware.digits[d].motion == DigitMotion.STOP for d in DIGITS)
-    assert all(s in (DigitStatus.STOPPED,) for s in state.status)
+    assert len(watchdog) == 1 and killed_at + watchdog_s < watchdog[0].timestamp <= killed_at + bound + 1e-9
     closures = {d: rig.firmware.closure(d) for d in DIGITS}
     assert all(0 < c < 1 for c in closures.values())  # stopped mid-travel, not at the end stops
     rig.run(0.5, heartbeat=False)
     assert {d: rig.firmware.closure(d) for d in DIGITS} == closures
+    assert all(s == DigitStatus.STOPPED for s in rig.hand.read().status)
+
+
+def test_watchdog_after_a_crashed_controller_thread(rig: Rig) -> None:
+    import threading
+
+    died: list[BaseException] = []
+
+    def controller() -> None:
+        try:
+            rig.hand.move_digit("ring", DigitMotion.CLOSE, 100)
+            rig.hand.heartbeat()
+            raise RuntimeError("controller bug")  # the loop dies with the digit moving
+        except RuntimeError as exc:
+            died.append(exc)
+
+    worker = threading.Thread(target=controller)
+    worker.start()
+    worker.join()
+    assert died
+    assert rig.firmware.closure("ring") == 0.0
+    rig.clock.advance(rig.hand.config.watchdog_s + 0.01)
+    assert rig.firmware.digits["ring"].motion == DigitMotion.STOP
+    assert 0 < rig.firmware.closure("ring") < 0.5 * 297 / 100
 
 
 def test_heartbeat_keeps_a_long_motion_alive(rig: Rig) -> None:

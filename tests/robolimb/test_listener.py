@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import handctl
 from handctl.errors import DataFileError
@@ -171,3 +173,33 @@ def test_experiment_through_the_real_driver_scores_handstate() -> None:
     assert r["via_driver"] and set(r["digits"]) == {"index", "thumb"}
     for v in r["digits"].values():
         assert v["moves"] + v["refused"] > 5 and v["mae_deg"] < 3.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from(["thumb", "index", "ring", "rotator"]), st.floats(0.05, 1.5), st.floats(0.05, 1.5),
+       st.floats(0.0, 0.019), st.integers(0, 2**16))
+def test_estimate_within_two_feedback_periods(digit: str, close_s: float, open_s: float, phase: float, seed: int) -> None:
+    """Property: on a hand that matches its calibration, any close-then-open pair is estimated
+    to within two feedback periods of travel (the 20 ms sampling of start and end)."""
+    from handctl.clock import SimClock
+    from handctl.drivers.robolimb import codec
+    from handctl.sim.robolimb.firmware import RoboLimbFirmware
+
+    clock = SimClock()
+    listener = CurrentListener()
+
+    def transmit(frame_id: int, data: bytes) -> None:
+        fb = codec.decode_feedback(frame_id, data)
+        listener.update(fb.name, clock.now(), int(fb.status), fb.current_a)
+
+    fw = RoboLimbFirmware(clock, transmit, seed=seed)
+    fw.start()
+    number = codec.DIGIT_NUMBERS[digit]
+    full = max(listener.calibration.digits[digit].open_s, listener.calibration.digits[digit].close_s)
+    clock.advance(0.5 + phase)
+    for motion, duration in ((DigitMotion.CLOSE, close_s), (DigitMotion.OPEN, open_s)):
+        fw.receive(*codec.encode_digit_command(number, motion, 297))
+        clock.advance(duration)
+        fw.receive(*codec.encode_digit_command(number, DigitMotion.STOP, 0))
+        clock.advance(0.6)
+        assert abs(listener.closure(digit) - fw.closure(digit)) <= 2 * 0.02 / full + 1e-9
