@@ -177,10 +177,12 @@ def test_experiment_through_the_real_driver_scores_handstate() -> None:
 
 @settings(max_examples=40, deadline=None)
 @given(st.sampled_from(["thumb", "index", "ring", "rotator"]), st.floats(0.05, 1.5), st.floats(0.05, 1.5),
-       st.floats(0.0, 0.019), st.integers(0, 2**16))
-def test_estimate_within_two_feedback_periods(digit: str, close_s: float, open_s: float, phase: float, seed: int) -> None:
-    """Property: on a hand that matches its calibration, any close-then-open pair is estimated
-    to within two feedback periods of travel (the 20 ms sampling of start and end)."""
+       st.floats(0.0, 0.019), st.integers(0, 2**16), st.one_of(st.none(), st.floats(0.2, 0.9)))
+def test_estimate_within_two_feedback_periods(digit: str, close_s: float, open_s: float, phase: float, seed: int,
+                                              obstacle: float | None) -> None:
+    """Property: on a hand that matches its calibration, any close-then-open pair, with or
+    without a hard obstacle in the way, is estimated to within two feedback periods of
+    travel (the 20 ms sampling of start and end) plus the current's rise time at contact."""
     from handctl.clock import SimClock
     from handctl.drivers.robolimb import codec
     from handctl.sim.robolimb.firmware import RoboLimbFirmware
@@ -194,6 +196,7 @@ def test_estimate_within_two_feedback_periods(digit: str, close_s: float, open_s
 
     fw = RoboLimbFirmware(clock, transmit, seed=seed)
     fw.start()
+    fw.set_obstacle(digit, obstacle)
     number = codec.DIGIT_NUMBERS[digit]
     full = max(listener.calibration.digits[digit].open_s, listener.calibration.digits[digit].close_s)
     clock.advance(0.5 + phase)
@@ -202,4 +205,4 @@ def test_estimate_within_two_feedback_periods(digit: str, close_s: float, open_s
         clock.advance(duration)
         fw.receive(*codec.encode_digit_command(number, DigitMotion.STOP, 0))
         clock.advance(0.6)
-        assert abs(listener.closure(digit) - fw.closure(digit)) <= 2 * 0.02 / full + 1e-9
+        assert abs(listener.closure(digit) - fw.closure(digit)) <= (2 * 0.02 + 0.015) / full

@@ -29,7 +29,7 @@ import enum
 from dataclasses import dataclass
 from typing import Literal
 
-from ...errors import CommandRangeError, ProtocolError
+from ...errors import CommandRangeError, ConfigError, ProtocolError
 from ...types import DigitMotion, DigitStatus
 
 __all__ = [
@@ -170,10 +170,9 @@ def _check_digit(digit: int) -> int:
     return digit
 
 
-def _check_byte_code(value: int, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 0xFF:
-        raise CommandRangeError(f"{name} must be an integer 0..255, got {value!r}")
-    return value
+def _check_alignment(alignment: str) -> None:
+    if alignment not in ("right", "left"):
+        raise ConfigError(f"current alignment must be 'right' or 'left', got {alignment!r}")
 
 
 # -- digit command 0x101..0x106 ---------------------------------------------------------
@@ -231,6 +230,7 @@ def encode_feedback(digit: int, status: DigitStatus | int, current_raw: int, rot
         raise CommandRangeError("status UNKNOWN is host-side only and has no wire code")
     if isinstance(current_raw, bool) or not isinstance(current_raw, int) or not 0 <= current_raw <= CURRENT_RAW_MAX:
         raise CommandRangeError(f"current_raw must be 0..{CURRENT_RAW_MAX}, got {current_raw!r}")
+    _check_alignment(alignment)
     word = current_raw << 4 if alignment == "left" else current_raw
     return FEEDBACK_BASE_ID + digit, bytes((1 if rotator_edge else 0, int(s), word >> 8, word & 0xFF))
 
@@ -243,7 +243,10 @@ def decode_feedback(arbitration_id: int, data: bytes | bytearray, is_extended_id
         be zero; ``"left"``: the current is bits 15..4 and bits 3..0 are ignored.
     :raises ProtocolError: wrong id or length, edge byte not 0/1, status not 0..4, or
         current bits outside the 12-bit field.
+    :raises ConfigError: for an ``alignment`` other than ``"right"``/``"left"`` (a caller bug,
+        not a bad frame).
     """
+    _check_alignment(alignment)
     payload = _check_frame(arbitration_id, data, is_extended_id, "feedback")
     digit = _digit_from_id(arbitration_id, FEEDBACK_BASE_ID, "feedback")
     if payload[0] > 1:
