@@ -132,9 +132,17 @@ def test_stall_is_reported_stopped_and_not_driven_further(rig: Rig) -> None:
     assert rig.firmware.closure("index") == pytest.approx(0.4)
     with pytest.raises(SafetyFaultError, match="stalled"):
         rig.hand.move_digit("index", DigitMotion.CLOSE)
+    assert rig.hand.stalled() == {"index": DigitMotion.CLOSE}
     rig.hand.move_digit("index", DigitMotion.OPEN, duration_s=0.1)  # away from the stall is fine
     rig.run(0.3)
-    rig.hand.move_digit("index", DigitMotion.CLOSE, duration_s=0.05)
+    rig.hand.move_digit("index", DigitMotion.CLOSE, duration_s=0.3)
+    rig.run(0.5)
+    assert rig.hand.stalled() == {"index": DigitMotion.CLOSE}  # pressed against the obstacle again
+    rig.firmware.set_obstacle("index", None)  # the object is taken away...
+    rig.hand.clear_stall(["index"])  # ...and the user says so
+    rig.hand.move_digit("index", DigitMotion.CLOSE, duration_s=0.2)
+    rig.run(0.4)
+    assert rig.firmware.closure("index") > 0.5
 
 
 def test_send_errors_are_retried_then_raised(rig: Rig) -> None:

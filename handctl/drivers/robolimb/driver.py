@@ -436,6 +436,20 @@ class RoboLimbHand(HandBase):
                          enabled=self._is_enabled, faults=faults)
 
     # -- extras ----------------------------------------------------------------------------------
+    def stalled(self) -> dict[str, DigitMotion]:
+        """Digits refused further motion into a stall, and the refused direction."""
+        with self._lock:
+            return {d: st.stall_block for d, st in self._digits.items() if st.stall_block is not None}
+
+    def clear_stall(self, digits: Sequence[str] | None = None) -> None:
+        """Acknowledge stalls (e.g. the object was taken away) so ``digits`` (all when
+        ``None``) may be driven that way again. :raises CommandRangeError: unknown digit."""
+        self._require_open()
+        names = self._info.digits if digits is None else tuple(self._check_digit(d) for d in digits)
+        with self._lock:
+            for d in names:
+                self._digits[d].stall_block = None
+
     @property
     def rotator_edge(self) -> bool:
         """True when the last rotator feedback said it is fully palmar or lateral."""
