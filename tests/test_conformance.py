@@ -6,6 +6,7 @@ returns a fresh, unopened device for a seed.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -26,7 +27,9 @@ def _robolimb_can(seed: int) -> Any:
 
     clock = SimClock()
     emulator = RoboLimbEmulator(clock, seed=seed).start()
-    return handctl.open(f"robolimb+can://virtual/{emulator.channel}", clock=clock, do_not_open=True)
+    device = handctl.open(f"robolimb+can://virtual/{emulator.channel}", clock=clock, do_not_open=True)
+    weakref.finalize(device, emulator.stop)  # the emulator lives as long as the device under test
+    return device
 
 
 FACTORIES: dict[str, Callable[[int], Any]] = {

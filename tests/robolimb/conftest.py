@@ -24,6 +24,12 @@ class Rig:
     def firmware(self) -> RoboLimbFirmware:
         return self.emulator.firmware
 
+    def stop(self) -> None:
+        """Close the hand and release both bus ends."""
+        self.hand.close()
+        self.bus.shutdown()
+        self.emulator.stop()
+
     def run(self, seconds: float, *, heartbeat: bool = True, step: float = 0.02) -> None:
         """Let simulated time pass like a control loop at 50 Hz (optionally refreshing the watchdog)."""
         end = self.clock.now() + seconds
@@ -48,6 +54,4 @@ def rig() -> Iterator[Rig]:
     r.hand.open()
     r.hand.enable()
     yield r
-    r.hand.close()
-    r.bus.shutdown()
-    r.emulator.stop()
+    r.stop()

@@ -48,7 +48,7 @@ def test_commands_refused_until_enabled() -> None:
         with pytest.raises(NotEnabledError):
             r.hand.quick_grip(codec.QuickGrip.LATERAL)
         r.hand.stop()  # always accepted while open
-    r.emulator.stop()
+    r.stop()
 
 
 def test_watchdog_stops_every_digit_when_the_loop_dies(rig: Rig) -> None:
@@ -171,7 +171,7 @@ def test_bus_off_surfaces_as_faults_and_errors_and_close_still_works() -> None:
     assert all(s == DigitStatus.UNKNOWN for s in state.status)
     r.hand.close()  # tries to stop everything, reports, does not raise
     assert not r.hand.is_open
-    r.emulator.stop()
+    r.stop()
 
 
 def test_close_stops_every_digit_even_when_not_enabled() -> None:
@@ -186,7 +186,7 @@ def test_close_stops_every_digit_even_when_not_enabled() -> None:
     assert {i for i, _ in stops} == set(range(0x101, 0x107))
     r.clock.advance(0.01)
     assert all(r.firmware.digits[d].motion == DigitMotion.STOP for d in DIGITS)
-    r.emulator.stop()
+    r.stop()
 
 
 def test_corrupt_feedback_is_a_fault_not_a_crash(rig: Rig) -> None:
@@ -263,9 +263,10 @@ def test_left_aligned_current_option() -> None:
 
     clock = SimClock()
     emu = RoboLimbEmulator(clock, alignment="left").start()
-    right = RoboLimbHand(RoboLimbConfig(interface="virtual", channel=emu.channel), bus=emu.host_bus(), clock=clock)
+    buses = [emu.host_bus(), emu.host_bus()]
+    right = RoboLimbHand(RoboLimbConfig(interface="virtual", channel=emu.channel), bus=buses[0], clock=clock)
     left = RoboLimbHand(RoboLimbConfig(interface="virtual", channel=emu.channel, current_alignment="left"),
-                        bus=emu.host_bus(), clock=clock)
+                        bus=buses[1], clock=clock)
     with right, left:
         left.enable()
         left.move_digit("index", DigitMotion.CLOSE, duration_s=0.3)
@@ -275,6 +276,8 @@ def test_left_aligned_current_option() -> None:
     assert 0.02 < good.current_a[1] < 0.12
     # read with the wrong alignment, the shifted word overflows 12 bits: reported, not misread
     assert np.isnan(bad.current_a[1]) or kinds(bad, FaultKind.CORRUPT_FRAME)
+    for bus in buses:
+        bus.shutdown()
     emu.stop()
 
 
@@ -290,7 +293,7 @@ def test_same_seed_same_session() -> None:
                 r.run(0.02)
                 s = r.hand.read()
                 out.append(s.current_a.tobytes() + s.closure.tobytes())
-        r.emulator.stop()
+        r.stop()
         return out
 
     assert session(3) == session(3)

@@ -27,19 +27,18 @@ import logging
 import math
 import threading
 from collections.abc import Sequence
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar
 
 import numpy as np
-from pydantic import Field
 
 from ...clock import Clock
-from ...config import BackendConfig
 from ...errors import DeviceError, DeviceTimeoutError, ProtocolError, SafetyFaultError
 from ...lifecycle import DeviceBase, HandBase
 from ...listener import CurrentListener, ListenerCalibration
 from ...registry import BackendURL, config_from_url
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, FaultKind, HandFault, HandState
 from . import codec
+from .config import RoboLimbConfig
 from .timing import Scheduler, Timer, scheduler_for
 
 __all__ = ["RoboLimbHand", "RoboLimbConfig"]
@@ -49,26 +48,6 @@ DIGIT_NAMES = tuple(codec.DIGITS.values())
 #: how long a quick grip may keep digits moving (the slowest digit's full travel, with margin), s
 QUICK_GRIP_MOTION_S = 2.0
 _STALL_OF = {DigitStatus.STALLED_CLOSED: DigitMotion.CLOSE, DigitStatus.STALLED_OPEN: DigitMotion.OPEN}
-
-
-class RoboLimbConfig(BackendConfig):
-    """Options of ``robolimb+can://<interface>/<channel>?...``."""
-
-    interface: str = Field(default="pcan", min_length=1, description="python-can interface name")
-    channel: str = Field(default="PCAN_USBBUS1", min_length=1, description="adapter channel")
-    bitrate: int = Field(default=1_000_000, gt=0, description="bit/s; the hand runs at 1 Mbit/s")
-    watchdog_s: float = Field(default=0.5, gt=0, le=10, description="stop every digit after this long without a command, s")
-    feedback_timeout_s: float = Field(default=0.1, gt=0, le=5, description="a digit without feedback this long is lost, s")
-    service_period_s: float = Field(default=0.005, gt=0, le=0.1, description="period of the watchdog/feedback checks, s")
-    send_retries: int = Field(default=2, ge=0, le=10, description="extra attempts after a failed send")
-    send_timeout_s: float = Field(default=0.01, gt=0, le=1, description="timeout of one send, s")
-    current_alignment: Literal["right", "left"] = Field(default="right", description="12-bit current position in its field")
-    receive: Literal["auto", "notifier", "poll"] = Field(
-        default="auto", description="notifier thread, or drain the bus on each service tick (auto: poll on a SimClock)")
-    rotator_delay_s: float = Field(default=0.3, ge=0, le=5, description="gap between thumb and rotator in open_all/close_all, s")
-    stop_on_feedback_loss: bool = Field(default=True, description="stop a digit whose feedback is lost")
-    serial_timeout_s: float = Field(default=0.05, ge=0, le=5, description="wait this long for the serial number at open, s")
-    calibration: str | None = Field(default=None, description="path of a listener calibration JSON")
 
 
 @dataclasses.dataclass
