@@ -1,2 +1,1 @@
-"""Real-hardware backends. Each subpackage imports its own hardware library lazily,
-so importing this package (or :mod:`handctl`) loads none of them."""
+"""Drivers for real hardware. Each imports its optional dependency lazily, when opened."""
