@@ -91,6 +91,31 @@ def bench_roundtrip(n: int) -> list[float]:
     return times
 
 
+def bench_emulated_roundtrip(n: int, seed: int) -> list[float]:
+    """Simulated ms from ``move_digit`` to a ``read()`` that shows the digit moving, through
+    the driver, the virtual bus and the firmware emulator (its 20 ms feedback grid included),
+    for commands at random phases of that grid."""
+    import handctl
+    from handctl.sim import SimWorld
+    from handctl.types import DigitMotion, DigitStatus
+
+    rng = np.random.default_rng(seed)
+    world = SimWorld(seed=seed)
+    out = []
+    with handctl.open_hand("sim://robolimb?watchdog_s=5", world=world) as hand:
+        hand.enable()
+        for i in range(n):
+            world.advance(0.3 + float(rng.uniform(0, 0.02)))
+            motion = DigitMotion.CLOSE if i % 2 == 0 else DigitMotion.OPEN
+            want = DigitStatus.CLOSING if motion == DigitMotion.CLOSE else DigitStatus.OPENING
+            t0 = world.now()
+            hand.move_digit("index", motion, duration_s=0.1)
+            while hand.read().status[1] != want and world.now() - t0 < 0.2:
+                world.advance(0.0005)
+            out.append((world.now() - t0) * 1000)
+    return out
+
+
 def bench_cpu(sim_s: float, seed: int) -> float:
     """CPU seconds the driver spends per second of operation: receive path, safety service
     and a 50 Hz ``read()`` loop, six digits streaming feedback at 50 Hz (on the emulator)."""
@@ -127,6 +152,7 @@ def bench_cpu(sim_s: float, seed: int) -> float:
 def run_bench(seed: int, frames: int, roundtrips: int, sim_s: float) -> dict[str, Any]:
     codec_fps = bench_codec(frames, seed)
     rt = np.array(bench_roundtrip(roundtrips))
+    emulated = np.array(bench_emulated_roundtrip(min(roundtrips, 100), seed))
     cpu = bench_cpu(sim_s, seed)
     nominal = BITRATE / FRAME_BITS
     worst = BITRATE / (FRAME_BITS + WORST_STUFF_BITS)
@@ -139,6 +165,8 @@ def run_bench(seed: int, frames: int, roundtrips: int, sim_s: float) -> dict[str
         "hand_feedback_frames_per_s": 6 * 50,
         "roundtrip_ms_p50": float(np.percentile(rt, 50)),
         "roundtrip_ms_p95": float(np.percentile(rt, 95)),
+        "emulated_roundtrip_ms_p50": float(np.percentile(emulated, 50)),
+        "emulated_roundtrip_ms_max": float(emulated.max()),
         "driver_cpu_fraction": cpu,
     }
 
@@ -149,7 +177,9 @@ def _text(r: dict[str, Any]) -> str:
         f"{r['bus_limit_frames_per_s']:,.0f}..{r['bus_limit_frames_per_s_unstuffed']:,.0f} frames/s "
         f"({r['codec_vs_bus_limit']:.1f}x headroom); the hand sends {r['hand_feedback_frames_per_s']} frames/s",
         f"command -> feedback round trip on the virtual bus: p50 {r['roundtrip_ms_p50']:.3f} ms, "
-        f"p95 {r['roundtrip_ms_p95']:.3f} ms (a real hand adds up to 20 ms of feedback period)",
+        f"p95 {r['roundtrip_ms_p95']:.3f} ms (software path only)",
+        f"with the emulated hand's 20 ms feedback grid (simulated time): p50 {r['emulated_roundtrip_ms_p50']:.1f} ms, "
+        f"max {r['emulated_roundtrip_ms_max']:.1f} ms",
         f"driver CPU for 6 digits at 50 Hz: {100 * r['driver_cpu_fraction']:.2f} % of one core",
     ])
 

@@ -38,6 +38,9 @@ def test_calibrate_writes_a_loadable_file(tmp_path: Path) -> None:
 
 def test_bench_reports_the_figures_by_name() -> None:
     r = json.loads(run("bench", "robolimb", "--frames", "2000", "--roundtrips", "5", "--sim-s", "1", "--json"))
-    for key in ("codec_frames_per_s", "roundtrip_ms_p50", "driver_cpu_fraction", "bus_limit_frames_per_s"):
+    for key in ("codec_frames_per_s", "roundtrip_ms_p50", "driver_cpu_fraction", "bus_limit_frames_per_s",
+                "emulated_roundtrip_ms_p50"):
         assert r[key] > 0, key
     assert 10_000 < r["bus_limit_frames_per_s"] < 13_000  # 4-byte standard frames at 1 Mbit/s
+    # simulated time: bounded by one feedback period plus the 1 ms emulator poll and 0.5 ms steps
+    assert r["emulated_roundtrip_ms_max"] <= 22.0
