@@ -1,7 +1,9 @@
 """Cutting one digit's motor-current stream into motions (thesis section 3.4.3).
 
 A digit at rest draws exactly zero current, and two motions of one digit are at least
-~500 ms apart, so a motion is the stretch between two runs of zero current. Within a
+~500 ms apart, so a motion is the stretch between two runs of zero current (a reversal of
+the status byte from closing to opening or back also ends one, for hosts that reverse a
+digit without a pause). Within a
 motion, current above a contact threshold means the digit pushes against something (an
 obstacle or its end stop); that time is subtracted from the motion time to give the time
 the digit actually moved.
@@ -94,6 +96,14 @@ class MotionSegmenter:
             if not moving:
                 return None
             self._start = t
+        elif moving and self._reverses(status):
+            # reversed without a rest (the thesis assumed >= 500 ms between motions): the
+            # motion so far ends here and the new one starts at this sample
+            self._end_contact(t)
+            self._rest_since = t
+            done = self._finish()
+            self.update(t, status, current_a)
+            return done
         if status in _CLOSING:
             self._votes += 1
         elif status in _OPENING:
@@ -114,6 +124,9 @@ class MotionSegmenter:
         else:
             self._end_contact(t)
         return None
+
+    def _reverses(self, status: int) -> bool:
+        return (self._votes > 0 and status in _OPENING) or (self._votes < 0 and status in _CLOSING)
 
     def _end_contact(self, t: float) -> None:
         if self._contact_since is not None:

@@ -206,3 +206,14 @@ def test_estimate_within_two_feedback_periods(digit: str, close_s: float, open_s
         fw.receive(*codec.encode_digit_command(number, DigitMotion.STOP, 0))
         clock.advance(0.6)
         assert abs(listener.closure(digit) - fw.closure(digit)) <= (2 * 0.02 + 0.015) / full
+
+
+def test_a_reversal_without_rest_is_two_motions() -> None:
+    samples = [(1, 0.03)] * 15 + [(2, 0.03)] * 10 + [(0, 0.0)] * 4
+    segs = feed(MotionSegmenter("index"), samples)
+    assert [(s.direction, round(s.command_s, 6)) for s in segs] == [  # type: ignore[attr-defined]
+        (DigitMotion.CLOSE, round(15 * P, 6)), (DigitMotion.OPEN, round(10 * P, 6))]
+    listener = CurrentListener()
+    for k, (s, c) in enumerate(samples):
+        listener.update("index", k * P, s, c)
+    assert listener.closure("index") == pytest.approx(15 * P / 1.02 - 10 * P / 1.00)
