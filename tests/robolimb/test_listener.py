@@ -217,3 +217,16 @@ def test_a_reversal_without_rest_is_two_motions() -> None:
     for k, (s, c) in enumerate(samples):
         listener.update("index", k * P, s, c)
     assert listener.closure("index") == pytest.approx(15 * P / 1.02 - 10 * P / 1.00)
+
+
+def test_sim_robolimb_joins_the_world_like_sim_hand() -> None:
+    world = SimWorld(seed=0)
+    with handctl.open_hand("sim://robolimb", world=world) as hand:
+        assert world.hand is hand
+        hand.enable()
+        hand.move_digit("index", DigitMotion.CLOSE, duration_s=0.3)
+        world.advance(0.5)
+        assert world.hand.closure()["index"] == pytest.approx(0.3 / 1.02, abs=0.01)
+        with pytest.raises(handctl.ConfigError, match="already has a hand"):
+            handctl.open_hand("sim://robolimb", world=world)
+    assert world.hand is None

@@ -31,6 +31,7 @@ class SimRoboLimbConfig(SimConfig):
     speed_jitter: float = Field(default=0.0, ge=0, le=0.2, description="relative s.d. of each motion's speed")
     alignment: str = Field(default="right", pattern="^(right|left)$", description="current bit alignment on the wire")
     calibration: str | None = Field(default=None, description="path of a listener calibration JSON")
+    name: str = Field(default="robolimb", min_length=1, description="key of this hand in world.hands")
 
 
 class SimRoboLimb(RoboLimbHand):
@@ -72,7 +73,15 @@ class SimRoboLimb(RoboLimbHand):
         info = super()._make_info(serial)
         return dataclasses.replace(info, backend="sim://robolimb", model="Robo-Limb firmware emulator")
 
+    def closure(self) -> dict[str, float]:
+        """True closure per digit now (ground truth, as ``SimHand.closure``), so the other fakes
+        of the world (e.g. ``sim://proximity``) see this hand close."""
+        fw = self.emulator.firmware
+        return {d: fw.closure(d) for d in fw.digits}
+
     def _open(self) -> None:
+        if self.sim_config.name in self.world.hands:
+            raise ConfigError(f"the world already has a hand named {self.sim_config.name!r}; pass name=...")
         self.emulator.start()
         for digit, closure in self.world.obstacles.items():
             if digit in self.emulator.firmware.digits:
@@ -83,8 +92,11 @@ class SimRoboLimb(RoboLimbHand):
         except BaseException:
             self.emulator.stop()
             raise
+        # world.hands is typed for SimHand; this hand offers the same closure() view
+        self.world.hands[self.sim_config.name] = self  # type: ignore[assignment]
 
     def _close(self) -> None:
+        self.world.hands.pop(self.sim_config.name, None)
         try:
             super()._close()
         finally:
