@@ -138,3 +138,14 @@ def test_same_seed_same_currents() -> None:
         return rec.digit(1)[1]
 
     assert np.array_equal(currents(7), currents(7)) and not np.array_equal(currents(7), currents(8))
+
+
+def test_obstacle_placed_while_moving_acts_from_then_on() -> None:
+    clock, fw, _ = rig()
+    send(fw, 2, DigitMotion.CLOSE)
+    clock.advance(0.3)
+    before = fw.closure("index")
+    fw.set_obstacle("index", 0.5)
+    assert fw.closure("index") == before  # no jump
+    clock.advance(1.0)
+    assert fw.closure("index") == pytest.approx(0.5) and fw.digits["index"].status == DigitStatus.STALLED_CLOSED

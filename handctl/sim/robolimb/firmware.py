@@ -152,13 +152,20 @@ class RoboLimbFirmware:
 
     def set_closure(self, digit: str, closure: float) -> None:
         """Place a resting digit (test set-up)."""
-        self._sync(self.clock.now())
-        self.digits[digit].closure = min(1.0, max(0.0, float(closure)))
+        now = self.clock.now()
+        self._sync(now)
+        kin = self.digits[digit]
+        kin.closure = min(1.0, max(0.0, float(closure)))
+        kin.segment_closure, kin.segment_start_s = kin.closure, now  # a moving digit continues from here
 
     def set_obstacle(self, digit: str, obstacle: Obstacle | float | None) -> None:
         """Put an obstacle in ``digit``'s closing path (``None`` removes it)."""
-        self._sync(self.clock.now())
+        now = self.clock.now()
+        self._sync(now)
         kin = self.digits[digit]
+        # closure is integrated from the segment start: restart the segment so a change
+        # while the digit moves takes effect from now, not retroactively
+        kin.segment_closure, kin.segment_start_s = kin.closure, now
         ob = Obstacle(float(obstacle)) if isinstance(obstacle, (int, float)) else obstacle
         kin.obstacle = None if ob is None else ob.closure
         kin.obstacle_give = 0.0 if ob is None else ob.give
