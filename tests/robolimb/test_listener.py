@@ -230,3 +230,12 @@ def test_sim_robolimb_joins_the_world_like_sim_hand() -> None:
         with pytest.raises(handctl.ConfigError, match="already has a hand"):
             handctl.open_hand("sim://robolimb", world=world)
     assert world.hand is None
+
+
+def test_nominal_calibration_and_emulator_share_table_3_2() -> None:
+    # the listener may not import sim, so Table 3.2 is written twice; keep the copies equal
+    from handctl.listener import NOMINAL_TIMING
+    from handctl.sim.hand import ROBOLIMB_RANGE_DEG, ROBOLIMB_TRAVEL_S
+
+    assert {d: (o, c) for d, (o, c, _) in NOMINAL_TIMING.items()} == ROBOLIMB_TRAVEL_S
+    assert {d: r for d, (_, _, r) in NOMINAL_TIMING.items()} == ROBOLIMB_RANGE_DEG
