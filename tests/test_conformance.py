@@ -23,7 +23,6 @@ def _sim(url: str) -> Callable[[int], Any]:
 
 
 def _robolimb_can(seed: int) -> Any:
-    from handctl.clock import SimClock
     from handctl.sim.robolimb.bus import RoboLimbEmulator
 
     clock = SimClock()
@@ -31,6 +30,29 @@ def _robolimb_can(seed: int) -> Any:
     device = handctl.open(f"robolimb+can://virtual/{emulator.channel}", clock=clock, do_not_open=True)
     weakref.finalize(device, emulator.stop)  # the emulator lives as long as the device under test
     return device
+
+
+def _fsrband_on_emulator(seed: int) -> Any:
+    from handctl.drivers.fsrband import FSRBandSerial
+    from handctl.sim.fsrband_emulator import make_fsrband_port
+
+    world = SimWorld(seed=seed)
+    return FSRBandSerial(port=make_fsrband_port(world, seed=seed), clock=world.clock)
+
+
+def _semglove_on_emulator(seed: int) -> Any:
+    from handctl.drivers.semglove import SEMGloveSerial
+    from handctl.sim.semglove_emulator import make_semglove_port
+
+    world = SimWorld(seed=seed)
+    return SEMGloveSerial(port=make_semglove_port(world, seed=seed), clock=world.clock)
+
+
+def _vl6180x_array(mux: bool) -> Callable[[int], Any]:
+    """The real VL6180X driver on SimI2CBus + register models (CE pins, or TCA9548As)."""
+    from handctl.cli.vl6180x_wire import build_sim_array
+
+    return lambda seed: build_sim_array(16, seed=seed, mux=mux)[0]
 
 
 FACTORIES: dict[str, Callable[[int], Any]] = {
@@ -42,6 +64,12 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://proximity": _sim("sim://proximity"),
     "sim://pose": _sim("sim://pose"),
     "sim://camera": _sim("sim://camera?width=64&height=48"),
+    "sim://fsrband": _sim("sim://fsrband"),
+    "sim://semglove": _sim("sim://semglove"),
+    "fsrband+serial": lambda seed: _fsrband_on_emulator(seed),
+    "semglove+serial": lambda seed: _semglove_on_emulator(seed),
+    "vl6180x+i2c (CE pins)": _vl6180x_array(mux=False),
+    "vl6180x+i2c (mux)": _vl6180x_array(mux=True),
 }
 #: backends that run on threads (real bus drivers on emulators) and cannot be bit-identical
 NOT_DETERMINISTIC: set[str] = set()

@@ -34,6 +34,7 @@ DEMOS: tuple[str, ...] = (
 BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_core",
     "handctl.cli.bench_robolimb",
+    "handctl.cli.bench_serial",
 )
 
 
