@@ -6,6 +6,7 @@ returns a fresh, unopened device for a seed.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -19,6 +20,16 @@ from handctl.testing import check_backend
 
 def _sim(url: str) -> Callable[[int], Any]:
     return lambda seed: handctl.open(url, world=SimWorld(seed=seed), do_not_open=True)
+
+
+def _robolimb_can(seed: int) -> Any:
+    from handctl.sim.robolimb.bus import RoboLimbEmulator
+
+    clock = SimClock()
+    emulator = RoboLimbEmulator(clock, seed=seed).start()
+    device = handctl.open(f"robolimb+can://virtual/{emulator.channel}", clock=clock, do_not_open=True)
+    weakref.finalize(device, emulator.stop)  # the emulator lives as long as the device under test
+    return device
 
 
 def _fsrband_on_emulator(seed: int) -> Any:
@@ -46,6 +57,8 @@ def _vl6180x_array(mux: bool) -> Callable[[int], Any]:
 
 FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://hand": _sim("sim://hand"),
+    "sim://robolimb": _sim("sim://robolimb"),
+    "robolimb+can": _robolimb_can,
     "sim://emg": _sim("sim://emg?channels=2"),
     "sim://fsr": _sim("sim://fsr"),
     "sim://glove": _sim("sim://glove"),
