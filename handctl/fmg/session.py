@@ -173,7 +173,11 @@ class FMGSession:
     def run(self, duration_s: float, *, on_window: Callable[[float, int], None] | None = None) -> SessionLog:
         """Classify (and assist) for ``duration_s`` of device time.
 
+        The assistance is released when the run ends; if anything stops it early (a band
+        timing out, a refused command), the hand is stopped before the error propagates.
+
         :raises ConfigError: before :meth:`calibrate`.
+        :raises DeviceTimeoutError: when the bands stop delivering frames.
         """
         if not hasattr(self.classifier, "xi_max_"):
             raise ConfigError("calibrate() first: the classifier has no rest thresholds")
@@ -185,6 +189,23 @@ class FMGSession:
             assistant = GraspAssistant(self.hand, elbow_channels=elbow, gain_per_v=self.gain_per_v,
                                        out_of_range=self.out_of_range)
         out = SessionLog()
+        try:
+            self._loop(duration_s, stream, assistant, out, on_window)
+        except BaseException:
+            # Whatever stopped the loop (a lost band, a refused command, Ctrl-C), the
+            # glove must not keep squeezing: stop it, then let the error through.
+            if self.hand is not None:
+                try:
+                    self.hand.stop()
+                except Exception:  # the original error matters more
+                    log.exception("could not stop %s after the session failed", self.hand.info.backend)
+            raise
+        if assistant is not None and self.hand is not None:
+            self.hand.set_assist_level(assistant.low)
+        return out
+
+    def _loop(self, duration_s: float, stream: FeatureStream, assistant: GraspAssistant | None, out: SessionLog,
+              on_window: Callable[[float, int], None] | None) -> None:
         chunk = self.spec.block  # windows end on block boundaries: no added latency
         previous = REST
         first = self.fsr.read(timeout=1.0)
@@ -213,8 +234,5 @@ class FMGSession:
                 if on_window is not None:
                     on_window(t, label)
             if stamps[-1] >= end:
-                break
+                return
             stamps, rows = [], []
-        if assistant is not None and self.hand is not None:
-            self.hand.set_assist_level(assistant.low)
-        return out

@@ -79,3 +79,48 @@ def test_example_runs_on_fakes() -> None:
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert "SBw: Vin" in out.stdout and "grasp" in out.stdout and "peak assistance level" in out.stdout
+
+
+class _Unplugging:
+    """An FSRBand that stops delivering frames after ``fail_s`` of device time (a cable pulled)."""
+
+    def __init__(self, fsr: handctl.FSRBand, fail_s: float) -> None:
+        self._fsr, self._fail_s = fsr, fail_s
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._fsr, name)
+
+    def read(self, timeout: float | None = None) -> handctl.FSRFrame:
+        from handctl.errors import DeviceTimeoutError
+
+        frame = self._fsr.read(timeout)
+        if frame.timestamp >= self._fail_s:
+            raise DeviceTimeoutError("bands unplugged")
+        return frame
+
+
+def test_a_band_lost_mid_grasp_stops_the_glove_before_the_error_propagates() -> None:
+    from handctl.errors import DeviceTimeoutError
+    from handctl.fmg import CueTiming, calibration_cues
+    from handctl.sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach
+
+    world, subject = SimWorld(seed=3), ForearmSubject()
+    script = TaskScript()
+    for _, posture, d in calibration_cues(CueTiming()):
+        script.cue(posture, d, subject, tone=1.0 if posture == "rest" else 1.4)
+    script.cue("open", 1.5, subject)
+    start = script.end_s
+    obj = OBJECTS["3.4kg"]
+    script.hold(1.0).move(obj.closure, 0.5).grasp(obj, subject.grip_effort(obj.mass_kg), 0.6).hold(5.0)
+    attach(world, Forearm(subject, script, world.rng("donning")))
+    fsr = handctl.open_fsr("sim://fsr", world=world)
+    glove = handctl.open_hand("sim://glove", world=world)
+    session = FMGSession(_Unplugging(fsr, start + 3.5), glove)  # type: ignore[arg-type]
+    session.calibrate()
+    glove.enable()
+    levels: list[float] = []
+    with pytest.raises(DeviceTimeoutError, match="unplugged"):
+        session.run(10.0, on_window=lambda t, label: levels.append(float(glove.read().assist_level or 0.0)))
+    assert levels[-1] > 0.2  # the grasp was being assisted when the band went away
+    world.advance(0.4)  # before the glove's own 0.5 s watchdog could act
+    assert glove.read().assist_level < 0.1 * levels[-1]
