@@ -24,6 +24,8 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.devices",
     "handctl.cli.groups",  # the demo and bench groups
     "handctl.cli.record",
+    "handctl.cli.robolimb",
+    "handctl.cli.fmg",
     "handctl.cli.grips",
     "handctl.cli.preshape",
     "handctl.cli.vision",
@@ -31,11 +33,15 @@ COMMANDS: tuple[str, ...] = (
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
     "handctl.cli.demo_controller",
+    "handctl.cli.demo_fmg",
     "handctl.cli.demo_preshape",
 )
 #: ``handctl bench NAME``: module names, each with register(bench_subparsers)
 BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_core",
+    "handctl.cli.bench_robolimb",
+    "handctl.cli.bench_serial",
+    "handctl.cli.bench_fmg",
 )
 
 
