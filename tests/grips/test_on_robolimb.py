@@ -1,0 +1,46 @@
+"""The grips on the Robo-Limb firmware emulator through the real robolimb+can driver."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import handctl
+from handctl.grips import GripCategory, GripExecutor, load_library
+from handctl.grips.evaluation import open_hand_fully
+from handctl.sim import SimWorld
+
+LIB = load_library()
+
+
+@pytest.mark.parametrize("name", list(LIB))
+def test_every_grip_runs_on_the_robolimb_emulator_to_the_closures_its_files_describe(name):
+    grip = LIB[name]
+    world = SimWorld(seed=0)
+    with handctl.open_hand("sim://robolimb", world=world) as hand:
+        hand.enable()
+        firmware = hand.emulator.firmware
+        open_hand_fully(hand, world.clock)
+        executor = GripExecutor(hand, world.clock)
+        described = grip.described_closures()
+        steps = ["preshape"] if grip.category == GripCategory.PASSIVE else \
+            ["preshape", "close", *(["click"] if grip.click is not None else []), "open"]
+        for step in steps:
+            hand.clear_stall()  # the driver latches stalls at the end stops the steps drive into
+            assert executor.run(grip.steps()[step]).state.value == "done"
+            world.advance(0.6)
+            hand.heartbeat()
+            for digit, closure in described[step].items():
+                assert firmware.closure(digit) == pytest.approx(closure, abs=1e-4), (step, digit)
+
+
+def test_closed_loop_transitions_on_the_robolimb_use_the_listener_estimate(capsys):
+    from handctl.cli import main
+
+    args = ["preshape", "evaluate-transitions", "--hand", "sim://robolimb", "--strategy", "closed_loop",
+            "--transitions", "27", "--seed", "2", "--grasping", "--json"]
+    assert main(args) == 0
+    result = json.loads(capsys.readouterr().out)["strategies"]["closed_loop"]
+    assert result["correct_fraction"] == 1.0
+    assert 0 < result["estimate_error_max"] < 0.1  # a real estimate: not exact, not far off
