@@ -26,6 +26,9 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://fsr": _sim("sim://fsr"),
     "sim://proximity": _sim("sim://proximity"),
     "sim://pose": _sim("sim://pose"),
+    "sim://pose?model=t265": _sim("sim://pose?model=t265"),
+    "sim://allegro": _sim("sim://allegro"),
+    "sim://proximity?model=scene": _sim("sim://proximity?model=scene"),
     "sim://camera": _sim("sim://camera?width=64&height=48"),
 }
 #: backends that run on threads (real bus drivers on emulators) and cannot be bit-identical

@@ -1,0 +1,153 @@
+"""Forward kinematics of the right Allegro hand, vectorised over a batch of joint vectors.
+
+The chain data come from ``data/allegro_right.json`` (the public URDF; see its ``source``).
+Palm frame: origin on the knuckle line, fingers along +z, palmar side +x, +y toward the
+index finger. Joint vector order is the hardware's: index 0-3, middle 4-7, ring 8-11,
+thumb 12-15, radians.
+
+Per finger there are five frames, in the palm frame: ``0`` after joint 0 (abduction or
+thumb rotation), ``1``-``3`` after joints 1-3 (the proximal, medial and distal links start
+there) and ``4`` the fingertip centre (a 12 mm sphere). A link's palmar face is at
+``x = +9.8 mm`` in its own frame.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ...errors import CommandRangeError
+from .frames import rot_rpy
+
+__all__ = ["AllegroKinematics", "HandFrames", "FINGERS", "load_allegro_data"]
+
+FINGERS = ("index", "middle", "ring", "thumb")
+N_FRAMES = 5  # frames per finger: after joints 0..3, then the fingertip centre
+
+
+@lru_cache(maxsize=1)
+def load_allegro_data() -> dict[str, Any]:
+    """The packaged Allegro description (parsed once)."""
+    text = resources.files("handctl.sim.scene").joinpath("data/allegro_right.json").read_text(encoding="utf-8")
+    return dict(json.loads(text))
+
+
+@dataclass(frozen=True, eq=False)
+class HandFrames:
+    """Frames of every finger for a batch of ``B`` joint vectors, in the palm frame.
+
+    :ivar rot: (B, 4, 5, 3, 3) rotation of each frame (columns: the frame's axes).
+    :ivar pos: (B, 4, 5, 3) origin of each frame, m.
+    """
+
+    rot: NDArray[np.float64]
+    pos: NDArray[np.float64]
+
+
+class AllegroKinematics:
+    """The 16-joint chain, limits and batch forward kinematics.
+
+    :param data: the parsed description; the packaged file by default.
+    """
+
+    def __init__(self, data: dict[str, Any] | None = None) -> None:
+        d = load_allegro_data() if data is None else data
+        fingers = [d["fingers"][f] for f in FINGERS]
+        self.joint_names: tuple[str, ...] = tuple(j["name"] for f in fingers for j in f["joints"])
+        self.lower = np.array([j["lower"] for f in fingers for j in f["joints"]], dtype=np.float64)
+        self.upper = np.array([j["upper"] for f in fingers for j in f["joints"]], dtype=np.float64)
+        self.base_rot = np.stack([rot_rpy(*f["base_rpy"]) for f in fingers])  # (4, 3, 3)
+        self.base_pos = np.array([f["base_xyz"] for f in fingers], dtype=np.float64)  # (4, 3)
+        # joint 0's origin is the base transform (the JSON lists it as zero)
+        self.origins = np.array([[j["origin_xyz"] for j in f["joints"]] for f in fingers], dtype=np.float64)  # (4,4,3)
+        axes = np.array([[j["axis"] for j in f["joints"]] for f in fingers], dtype=np.float64)
+        self.axes = axes / np.linalg.norm(axes, axis=-1, keepdims=True)  # (4, 4, 3)
+        self.tip_offset = np.array([f["tip_offset_xyz"] for f in fingers], dtype=np.float64)  # (4, 3)
+        self.tip_radius_m = float(d["fingertip"]["radius"])
+        self.link_half_thickness_m = 0.5 * float(d["link_cross_section_xy"][0])
+        self.palm_size_m = np.array(d["palm"]["size_xyz"], dtype=np.float64)
+        self.palm_center_m = np.array(d["palm"]["center_xyz"], dtype=np.float64)
+        # Link lengths along z of each link frame 1..3 (to the next joint, or to the tip centre).
+        self.link_lengths = np.concatenate([self.origins[:, 2:, 2], self.tip_offset[:, 2:3]], axis=1)  # (4, 3)
+        # Skew matrices and outer products of the axes, for Rodrigues' formula in batch.
+        a = self.axes
+        z = np.zeros(a.shape[:-1])
+        self._k = np.stack([np.stack([z, -a[..., 2], a[..., 1]], -1),
+                            np.stack([a[..., 2], z, -a[..., 0]], -1),
+                            np.stack([-a[..., 1], a[..., 0], z], -1)], -2)  # (4, 4, 3, 3)
+        self._kk = self._k @ self._k
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    def limits(self) -> dict[str, tuple[float, float]]:
+        """Joint name -> ``(lower, upper)`` rad, for ``DeviceInfo.limits``."""
+        return {n: (float(lo), float(hi)) for n, lo, hi in zip(self.joint_names, self.lower, self.upper)}
+
+    def clamp(self, q: ArrayLike) -> NDArray[np.float64]:
+        """``q`` clipped into the joint limits (for poses defined outside them, such as the
+        URDF zero pose whose thumb rotation lies below its lower limit; never for commands)."""
+        return np.clip(np.asarray(q, dtype=np.float64), self.lower, self.upper)
+
+    def zero_pose(self) -> NDArray[np.float64]:
+        """The URDF zero pose made feasible: thumb rotation raised to its lower limit."""
+        return self.clamp(np.zeros(self.n_joints))
+
+    def check(self, q: ArrayLike) -> NDArray[np.float64]:
+        """``q`` as a (16,) array when every joint is within its limits.
+
+        :raises CommandRangeError: naming the first joint outside its range.
+        """
+        v = np.asarray(q, dtype=np.float64)
+        if v.shape != (self.n_joints,):
+            raise CommandRangeError(f"expected {self.n_joints} joint angles, got shape {v.shape}")
+        bad = np.flatnonzero(~((v >= self.lower - 1e-12) & (v <= self.upper + 1e-12)))
+        if bad.size:
+            i = int(bad[0])
+            raise CommandRangeError(f"joint {self.joint_names[i]} = {v[i]:.4f} rad is outside "
+                                    f"[{self.lower[i]:.4f}, {self.upper[i]:.4f}] rad")
+        return v
+
+    def forward(self, q: ArrayLike) -> HandFrames:
+        """Frames of every finger for joint vectors ``q`` ((16,) or (B, 16), rad).
+
+        Joint values are used as given (limits are the caller's business, see
+        :meth:`check`), so the reference can be evaluated anywhere.
+        """
+        qa = np.asarray(q, dtype=np.float64)
+        qb = qa.reshape(-1, 4, 4)  # (B, finger, joint)
+        bsz = qb.shape[0]
+        c = np.cos(qb)[..., None, None]
+        s = np.sin(qb)[..., None, None]
+        # Rodrigues: R = I + sin q K + (1 - cos q) K^2, for all joints at once
+        rj = np.eye(3) + s * self._k + (1.0 - c) * self._kk  # (B, 4, 4, 3, 3)
+        rot = np.empty((bsz, 4, N_FRAMES, 3, 3))
+        pos = np.empty((bsz, 4, N_FRAMES, 3))
+        r_acc = np.broadcast_to(self.base_rot, (bsz, 4, 3, 3))
+        p_acc = np.broadcast_to(self.base_pos, (bsz, 4, 3))
+        for j in range(4):
+            if j > 0:
+                p_acc = p_acc + np.einsum("bfij,fj->bfi", r_acc, self.origins[:, j])
+            r_acc = r_acc @ rj[:, :, j]
+            rot[:, :, j] = r_acc
+            pos[:, :, j] = p_acc
+        rot[:, :, 4] = r_acc
+        pos[:, :, 4] = p_acc + np.einsum("bfij,fj->bfi", r_acc, self.tip_offset)
+        return HandFrames(rot=rot, pos=pos)
+
+    def fingertips(self, q: ArrayLike) -> NDArray[np.float64]:
+        """(B, 4, 3) fingertip sphere centres in the palm frame, m."""
+        return self.forward(q).pos[:, :, 4]
+
+
+@lru_cache(maxsize=1)
+def default_kinematics() -> AllegroKinematics:
+    """A shared instance built from the packaged data."""
+    return AllegroKinematics()

@@ -1,0 +1,192 @@
+"""The hand-object scene shared by the scene-backed fakes of one :class:`~handctl.sim.SimWorld`.
+
+World frame: x forward (away from the subject), y left, z up; the table is the solid below
+``z = table_z``. The hand (palm) frame is placed in the world by ``world.wrist_path(t)``
+(position, quaternion ``xyzw``), the joints come from the attached ``sim://allegro`` hand,
+else from a scripted trajectory (a reach-to-grasp trial), else a fixed posture. Every
+sensor is a cone of rays (a central ray and a ring at half the cone angle); its distance
+is the nearest hit over the cone, measured from the sensor face.
+
+Attach a scene with :meth:`Scene.attach` (``world.extensions["scene"]``); the fakes
+fetch it with :func:`scene_of`, which attaches :func:`default_scene` when none is there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .catalogue import parse_object
+from .frames import matrix_from_quat
+from .kinematics import AllegroKinematics, default_kinematics
+from .layout import SensorMount, cone_directions, p2gi_layout
+from .raycast import ray_halfspace_z
+from .shapes import SceneObject
+
+if TYPE_CHECKING:
+    from ..world import SimWorld
+
+__all__ = ["Scene", "SensorRays", "scene_of", "default_scene", "EXTENSION_KEY"]
+
+EXTENSION_KEY = "scene"
+F = NDArray[np.float64]
+JointSource = Callable[[float], ArrayLike]
+
+
+class SensorRays:
+    """Rays of every sensor cone for a batch of hand poses: arrays of shape (B, S, C)
+    (batch, sensor, cone ray) for the origin and direction components, m."""
+
+    def __init__(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F) -> None:
+        self.ox, self.oy, self.oz, self.dx, self.dy, self.dz = ox, oy, oz, dx, dy, dz
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(self.dx.shape)
+
+    def flat(self) -> tuple[F, F, F, F, F, F]:
+        return tuple(np.ascontiguousarray(a).reshape(-1) for a in  # type: ignore[return-value]
+                     (self.ox, self.oy, self.oz, self.dx, self.dy, self.dz))
+
+
+class Scene:
+    """Objects on a table, the Allegro hand with its 16 sensors, and how to cast them.
+
+    :param objects: the objects (see :func:`~handctl.sim.scene.catalogue.parse_object`).
+    :param table_z: height of the table top in the world, m.
+    :param cone_angle_deg: full angle of each sensor's field-of-view cone (the VL6180X's is
+        not in its datasheet; 25 degrees is a sibling part's figure).
+    :param cone_rays: rays on the cone's ring besides the central ray (0: one ray).
+    :param posture: joint angles used when no hand and no script drive the joints (rad);
+        the flat open hand (URDF zero pose, thumb rotation clamped to its limit) by default.
+    """
+
+    def __init__(self, objects: Sequence[SceneObject] = (), *, table_z: float = 0.0,
+                 cone_angle_deg: float = 25.0, cone_rays: int = 6,
+                 kinematics: AllegroKinematics | None = None, layout: Sequence[SensorMount] | None = None,
+                 posture: ArrayLike | None = None) -> None:
+        if not 0.0 <= cone_angle_deg < 180.0:
+            raise ValueError(f"cone_angle_deg must be in [0, 180), got {cone_angle_deg!r}")
+        if cone_rays < 0:
+            raise ValueError(f"cone_rays must be >= 0, got {cone_rays!r}")
+        self.objects: list[SceneObject] = list(objects)
+        self.table_z = float(table_z)
+        self.kinematics = kinematics if kinematics is not None else default_kinematics()
+        self.mounts: tuple[SensorMount, ...] = tuple(layout) if layout is not None else p2gi_layout(self.kinematics)
+        self.cone_angle_deg = float(cone_angle_deg)
+        self.cone_rays = int(cone_rays)
+        self.posture = (self.kinematics.zero_pose() if posture is None
+                        else self.kinematics.check(np.asarray(posture, dtype=np.float64)))
+        #: the ``sim://allegro`` hand driving the joints while it is open (set by the hand)
+        self.hand: Any = None
+        #: a scripted joint trajectory ``t -> q`` used when no hand is attached
+        self.script: JointSource | None = None
+        self.world: SimWorld | None = None
+        m = self.mounts
+        self._finger = np.array([s.finger for s in m])
+        self._frame = np.array([s.frame for s in m])
+        self._mpos = np.array([s.position for s in m], dtype=np.float64)  # (S, 3) in link frames
+        cones = np.stack([cone_directions(np.array(s.direction), self.cone_angle_deg, self.cone_rays) for s in m])
+        self._cone = cones  # (S, C, 3) in link frames
+
+    # -- wiring -------------------------------------------------------------------------
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.mounts)
+
+    def attach(self, world: SimWorld) -> Scene:
+        """Make this the scene of ``world`` (``world.extensions["scene"]``); returns self."""
+        world.extensions[EXTENSION_KEY] = self
+        self.world = world
+        return self
+
+    def hand_pose(self, t: float) -> tuple[F, F]:
+        """``(R (3, 3), p (3,))`` of the palm frame in the world at time ``t`` s (the world's
+        wrist path; identity at the origin when the scene has no world)."""
+        if self.world is None:
+            return np.eye(3), np.zeros(3)
+        pos, quat = self.world.wrist_path(t)
+        return matrix_from_quat(quat), np.asarray(pos, dtype=np.float64)
+
+    def joint_angles(self, t: float) -> F:
+        """(16,) joint angles at ``t`` s: the attached hand's, else the script's, else the posture."""
+        if self.hand is not None:
+            return np.asarray(self.hand.joint_angles_at(t), dtype=np.float64)
+        if self.script is not None:
+            return np.asarray(self.script(t), dtype=np.float64)
+        return self.posture.copy()
+
+    # -- geometry -----------------------------------------------------------------------
+    def sensor_rays(self, rot: ArrayLike, pos: ArrayLike, q: ArrayLike) -> SensorRays:
+        """Cone rays of every sensor for hand poses ``rot`` ((3, 3) or (B, 3, 3)), ``pos``
+        ((3,) or (B, 3), m) and joints ``q`` ((16,) or (B, 16), rad)."""
+        r_wh = np.asarray(rot, dtype=np.float64).reshape(-1, 3, 3)
+        p_wh = np.asarray(pos, dtype=np.float64).reshape(-1, 3)
+        frames = self.kinematics.forward(q)
+        r_l = frames.rot[:, self._finger, self._frame]  # (B, S, 3, 3) link in palm
+        p_l = frames.pos[:, self._finger, self._frame]  # (B, S, 3)
+        m = np.einsum("bij,bsjk->bsik", r_wh, r_l)  # link in world
+        org = np.einsum("bsij,sj->bsi", m, self._mpos) + np.einsum("bij,bsj->bsi", r_wh, p_l) + p_wh[:, None, :]
+        cx, cy, cz = self._cone[None, :, :, 0], self._cone[None, :, :, 1], self._cone[None, :, :, 2]
+        mm = m[:, :, :, :, None]  # (B, S, 3, 3, 1) broadcast over cone rays
+        dx = mm[:, :, 0, 0] * cx + mm[:, :, 0, 1] * cy + mm[:, :, 0, 2] * cz
+        dy = mm[:, :, 1, 0] * cx + mm[:, :, 1, 1] * cy + mm[:, :, 1, 2] * cz
+        dz = mm[:, :, 2, 0] * cx + mm[:, :, 2, 1] * cy + mm[:, :, 2, 2] * cz
+        shape = dx.shape
+        ox = np.broadcast_to(org[:, :, None, 0], shape)
+        oy = np.broadcast_to(org[:, :, None, 1], shape)
+        oz = np.broadcast_to(org[:, :, None, 2], shape)
+        return SensorRays(ox, oy, oz, dx, dy, dz)
+
+    def cast(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F) -> F:
+        """Nearest hit over the table and every object per ray, m (``inf``: nothing)."""
+        t = ray_halfspace_z(oz, dz, self.table_z)
+        for obj in self.objects:
+            t = np.minimum(t, obj.cast(ox, oy, oz, dx, dy, dz))
+        return t
+
+    def cast_sensors(self, rays: SensorRays) -> tuple[F, F]:
+        """``(distance (B, S), per-ray t (B, S, C))`` in m: each sensor's nearest cone hit."""
+        t = self.cast(*rays.flat()).reshape(rays.shape)
+        return t.min(axis=-1), t
+
+    def true_distances(self, t: float) -> F:
+        """(S,) noise-free distance of every sensor at time ``t`` s, m (``inf``: no target)."""
+        rot, pos = self.hand_pose(t)
+        d, _ = self.cast_sensors(self.sensor_rays(rot, pos, self.joint_angles(t)))
+        return d[0]
+
+    def sdf(self, points: ArrayLike) -> F:
+        """Signed distance of world points to the objects (not the table), m."""
+        p = np.asarray(points, dtype=np.float64)
+        out = np.full(p.shape[:-1], np.inf)
+        for obj in self.objects:
+            out = np.minimum(out, obj.sdf(p))
+        return out
+
+
+def default_scene() -> Scene:
+    """A 50 x 250 mm cylinder (a bottle) standing on a table in front of the world's default reach.
+
+    The default wrist path (:class:`~handctl.sim.SimWorld`) carries the palm 0.3 m along
+    +x with the palmar side forward and the fingers up; the cylinder's near side is then
+    10 mm from the flat open hand's palmar face at the end of the reach, and the table top
+    is 5 mm below the palm.
+    """
+    table_z = -0.10
+    obj = parse_object("cylinder:d=50,h=250,px=346,py=0", table_z=table_z)
+    return Scene([obj], table_z=table_z)
+
+
+def scene_of(world: SimWorld, *, create: bool = True) -> Scene | None:
+    """The scene attached to ``world``; attaches :func:`default_scene` first when there is
+    none and ``create`` is true."""
+    scene = world.extensions.get(EXTENSION_KEY)
+    if scene is None and create:
+        scene = default_scene().attach(world)
+    if scene is not None and not isinstance(scene, Scene):
+        raise TypeError(f"world.extensions[{EXTENSION_KEY!r}] holds {type(scene).__name__}, not a Scene")
+    return scene
