@@ -24,6 +24,7 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.devices",
     "handctl.cli.demo",
     "handctl.cli.bench",
+    "handctl.cli.plot",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
@@ -32,6 +33,7 @@ DEMOS: tuple[str, ...] = (
 #: ``handctl bench NAME``: module names, each with register(bench_subparsers)
 BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_core",
+    "handctl.cli.bench_proximity",
 )
 
 

@@ -1,0 +1,23 @@
+"""The simulated hand-object scene of P2GI (seed 000): the Allegro hand with 16 proximity
+sensors, objects on a table, exact ray casting, and reach-to-grasp trials.
+
+See ``docs/scene.md`` for the frames, the sensor layout and the reach generator.
+"""
+
+from .catalogue import NAMED_OBJECTS, TEST_OBJECTS, TRAINING_OBJECTS, parse_object
+from .contact import Contact, close_fingers
+from .kinematics import FINGERS, AllegroKinematics, HandFrames, default_kinematics
+from .layout import SensorMount, cone_directions, p2gi_layout
+from .reach import P2GI_TASKS, GraspPosture, ReachTrial, SubjectStyle, minimum_jerk, plan_reach
+from .scene import Scene, SensorRays, default_scene, scene_of
+from .shapes import Box, Cylinder, Primitive, SceneObject, Sphere
+
+__all__ = [
+    "AllegroKinematics", "HandFrames", "FINGERS", "default_kinematics",
+    "SensorMount", "p2gi_layout", "cone_directions",
+    "Primitive", "Sphere", "Cylinder", "Box", "SceneObject",
+    "parse_object", "TRAINING_OBJECTS", "TEST_OBJECTS", "NAMED_OBJECTS",
+    "Scene", "SensorRays", "scene_of", "default_scene",
+    "Contact", "close_fingers",
+    "GraspPosture", "SubjectStyle", "ReachTrial", "plan_reach", "minimum_jerk", "P2GI_TASKS",
+]

@@ -3,6 +3,7 @@
 Sizes in a spec are millimetres, angles degrees::
 
     sphere:d=50                       cylinder:d=50,h=120          box:l=57,w=57,h=57
+    sphere:d=20,stand=60              (resting on a 60 mm post, as the training spheres do)
     plate:t=10,w=80,h=120             (a plate stands with its thin side along world y)
     cylinder:d=20,h=120,lying=1       (axis horizontal, along world y)
 
@@ -26,7 +27,7 @@ __all__ = ["parse_object", "TRAINING_OBJECTS", "TEST_OBJECTS", "NAMED_OBJECTS"]
 
 #: seed 000, Fig. 4: the seven training objects
 TRAINING_OBJECTS: dict[str, str] = {
-    "SS": "sphere:d=20", "MS": "sphere:d=50", "LS": "sphere:d=80",
+    "SS": "sphere:d=20,stand=60", "MS": "sphere:d=50,stand=60", "LS": "sphere:d=80,stand=60",
     "SC": "cylinder:d=20,h=120", "MC": "cylinder:d=50,h=120", "LC": "cylinder:d=80,h=120",
     "PL": "plate:t=10,w=80,h=120",
 }
@@ -35,7 +36,7 @@ TEST_OBJECTS: tuple[str, ...] = ("can", "jar", "rubiks", "pencil", "card", "file
 NAMED_OBJECTS = tuple(TRAINING_OBJECTS) + TEST_OBJECTS
 
 _KEYS = {
-    "sphere": {"d"},
+    "sphere": {"d", "stand"},
     "cylinder": {"d", "h", "lying"},
     "box": {"l", "w", "h"},
     "plate": {"t", "w", "h"},
@@ -100,7 +101,10 @@ def parse_object(spec: str, *, table_z: float = 0.0) -> SceneObject:
             raise ConfigError(f"object {spec!r}: sizes must be positive millimetres")
         if kind == "sphere":
             size = values.get("d", 50.0) * mm
-            parts = [Sphere(radius=size / 2)]
+            stand = values.get("stand", 0.0) * mm
+            parts = [Sphere(radius=size / 2, pos=np.array([0.0, 0.0, stand]))]
+            if stand > 0:  # a post under the sphere (the grasp still aims at the sphere)
+                parts.append(Cylinder(radius=min(0.006, size / 4), height=stand + size / 4))
         elif kind == "cylinder":
             size = values.get("d", 50.0) * mm
             h = values.get("h", 120.0) * mm

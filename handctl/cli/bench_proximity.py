@@ -1,0 +1,102 @@
+"""``handctl bench proximity``: speed of the simulated proximity scene.
+
+``raycast_frames_per_s`` is the rate of complete 16-sensor frames (forward kinematics,
+hand pose, every cone ray of every sensor cast against the table and the object, the
+minimum per sensor) computed one frame per call along a reach, as the ``sim://proximity``
+fake does. ``fk_frames_per_s`` is single-call forward kinematics of the 16 joints. The
+``*_batched`` figures compute many frames per call, as offline data generation can.
+The VL6180X wire figures (``wire_us_per_frame`` ...) come from the I2C driver's bench.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+import numpy as np
+
+from .common import add_common, emit
+
+__all__ = ["register", "run_bench"]
+
+
+def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = benches.add_parser("proximity", help="ray-cast and forward-kinematics frames per second of the scene")
+    add_common(p)
+    p.add_argument("--frames", type=int, default=3000, help="frames timed per figure (default 3000)")
+    p.set_defaults(func=_main)
+
+
+def _rate(fn: Any, n: int) -> float:
+    fn(0)  # warm-up
+    best = 0.0
+    for _ in range(3):  # best of three: the machine is shared
+        start = time.perf_counter()
+        for i in range(n):
+            fn(i)
+        wall = time.perf_counter() - start
+        best = max(best, n / wall if wall > 0 else float("inf"))
+    return best
+
+
+def run_bench(seed: int, frames: int) -> dict[str, Any]:
+    from ..sim import SimWorld
+    from ..sim.scene import GraspPosture, Scene, SubjectStyle, parse_object, plan_reach
+
+    obj = parse_object("MC")
+    scene = Scene([obj], table_z=0.0).attach(SimWorld(seed=seed))
+    trial = plan_reach(obj, GraspPosture.POWER, style=SubjectStyle.draw(0, 0, seed=seed))
+    trial.play(scene)
+    times = np.linspace(trial.t0, trial.close_start_s + trial.close_s, frames)
+
+    def one_frame(i: int) -> None:
+        scene.true_distances(float(times[i % frames]))
+
+    raycast = _rate(one_frame, frames)
+    kin = scene.kinematics
+    qs = np.array([trial.joints(float(t)) for t in times])
+    fk = _rate(lambda i: kin.forward(qs[i % frames]), frames)
+
+    batch = 256
+    poses = [scene.hand_pose(float(t)) for t in times[:batch]]
+    rot = np.stack([p[0] for p in poses])
+    pos = np.stack([p[1] for p in poses])
+
+    def batched(_: int) -> None:
+        scene.cast_sensors(scene.sensor_rays(rot, pos, qs[:batch]))
+
+    n_batches = max(3, frames // batch)
+    raycast_batched = _rate(batched, n_batches) * batch
+    fk_batched = _rate(lambda _: kin.forward(qs[:batch]), n_batches) * batch
+    return {
+        "bench": "proximity",
+        "seed": seed,
+        "frames": frames,
+        "sensors": len(scene.mounts),
+        "rays_per_sensor": 1 + scene.cone_rays,
+        "cone_angle_deg": scene.cone_angle_deg,
+        "raycast_frames_per_s": raycast,
+        "raycast_us_per_frame": 1e6 / raycast,
+        "fk_frames_per_s": fk,
+        "raycast_frames_per_s_batched": raycast_batched,
+        "fk_frames_per_s_batched": fk_batched,
+        "batch": batch,
+        "baseline_raycast_frames_per_s": 1000.0,  # the issue's floor: well above 1,000 frames/s
+    }
+
+
+def _text(r: dict[str, Any]) -> str:
+    return "\n".join([
+        f"scene ray casting: {r['sensors']} sensors x {r['rays_per_sensor']} rays ({r['cone_angle_deg']:g} deg cones)",
+        f"  one frame per call : {r['raycast_frames_per_s']:10.0f} frames/s ({r['raycast_us_per_frame']:.0f} us/frame; "
+        f"target > {r['baseline_raycast_frames_per_s']:.0f})",
+        f"  batched ({r['batch']})    : {r['raycast_frames_per_s_batched']:10.0f} frames/s",
+        f"forward kinematics : {r['fk_frames_per_s']:10.0f} frames/s one per call, "
+        f"{r['fk_frames_per_s_batched']:.0f} batched",
+    ])
+
+
+def _main(args: argparse.Namespace) -> int:
+    emit(args, run_bench(args.seed, args.frames), _text)
+    return 0

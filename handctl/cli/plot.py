@@ -1,0 +1,107 @@
+"""``handctl plot scene``: look at a reach-to-grasp in the simulated scene (needs ``handctl[plot]``)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from ..errors import BackendUnavailableError, ConfigError
+
+__all__ = ["register", "build_trial"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    parser = sub.add_parser("plot", help="draw figures (needs the plot extra)")
+    plots = parser.add_subparsers(dest="plot", metavar="NAME", required=True)
+    p = plots.add_parser("scene", help="hand, sensor rays and hits, and the object at instants of a reach")
+    p.add_argument("--object", default="cylinder:d=50,h=120", help="object spec, e.g. sphere:d=50 or MC or jar")
+    p.add_argument("--posture", default="power", choices=["power", "precision", "lateral"])
+    p.add_argument("--seed", type=int, default=0, help="random seed of the subjects (default 0)")
+    p.add_argument("--subject", type=int, default=0, help="which simulated subject reaches (default 0)")
+    p.add_argument("--trial", type=int, default=0, help="trial number of that subject (default 0)")
+    p.add_argument("--out", default="scene.png", help="output image (PNG, PDF or SVG by suffix)")
+    p.add_argument("--json", action="store_true", help="print one JSON object describing the figure")
+    p.set_defaults(func=_scene)
+
+
+def build_trial(spec: str, posture: str, seed: int, subject: int = 0, trial: int = 0) -> tuple[Any, Any]:
+    """A scene holding ``spec`` on a table at z = 0 and a planned trial playing in it."""
+    from ..sim import SimWorld
+    from ..sim.scene import GraspPosture, Scene, SubjectStyle, parse_object, plan_reach
+
+    obj = parse_object(spec)
+    scene = Scene([obj], table_z=0.0).attach(SimWorld(seed=seed))
+    tr = plan_reach(obj, GraspPosture(posture), style=SubjectStyle.draw(subject, trial, seed=seed))
+    tr.play(scene)
+    return scene, tr
+
+
+def _scene(args: argparse.Namespace) -> int:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise BackendUnavailableError("handctl plot needs matplotlib: pip install 'handctl[plot]'",
+                                      extra="plot", name="matplotlib") from exc
+    from ..sim.scene.draw import draw_scene_3d
+    from .common import emit
+
+    try:
+        scene, tr = build_trial(args.object, args.posture, args.seed, args.subject, args.trial)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
+    end = tr.close_start_s + tr.close_s
+    instants = [(tr.t0 + 0.35 * tr.reach_s, "35 % of reach"), (tr.t0 + tr.reach_s * 2 / 3, "2/3: max aperture"),
+                (tr.close_start_s + 0.4 * tr.close_s, "closing"), (end, "grasp")]
+    fig = plt.figure(figsize=(16, 8.4))
+    grid = fig.add_gridspec(2, 4, height_ratios=[1.5, 1.0], hspace=0.08, wspace=0.0)
+    obj_pts = np.vstack([scene.objects[0].grasp_center[None, :]] +
+                        [np.vstack([p.center, p.pos]) for p in scene.objects[0].parts])
+    for i, (t, label) in enumerate(instants):
+        ax = fig.add_subplot(grid[0, i], projection="3d")
+        hand = draw_scene_3d(ax, scene, t, title=f"t = {t:.2f} s ({label})")
+        # each panel frames the hand and the object at that instant
+        allp = np.vstack([hand, obj_pts])
+        lo, hi = allp.min(0) - 0.02, allp.max(0) + 0.02
+        span = float(max((hi - lo).max(), 0.15))
+        mid = (lo + hi) / 2
+        ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
+        ax.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
+        ax.set_zlim(max(scene.table_z, mid[2] - span / 2), max(scene.table_z, mid[2] - span / 2) + span)
+        ax.set_box_aspect((1, 1, 1))
+        ax.view_init(elev=24, azim=-60)
+        ax.set_xlabel("x (m)", fontsize=7)
+        ax.set_ylabel("y (m)", fontsize=7)
+        ax.set_zlabel("z (m)", fontsize=7)
+        ax.tick_params(labelsize=6)
+        xx, yy = np.meshgrid([mid[0] - span / 2, mid[0] + span / 2], [mid[1] - span / 2, mid[1] + span / 2])
+        ax.plot_surface(xx, yy, np.full_like(xx, scene.table_z), color="0.85", alpha=0.3, linewidth=0)
+    times = np.linspace(tr.t0, end + tr.hold_s, 240)
+    dist = np.array([scene.true_distances(t) for t in times]) * 1e3
+    ax2 = fig.add_subplot(grid[1, :])
+    names = scene.sensor_names
+    cmap = plt.get_cmap("tab20")
+    for s in range(dist.shape[1]):
+        shown = np.where(dist[:, s] <= 100.0, dist[:, s], np.nan)
+        ax2.plot(times, shown, color=cmap(s % 20), lw=1.3, label=names[s])
+    for t, _ in instants:
+        ax2.axvline(t, color="0.5", lw=0.8, ls="--")
+    ax2.axvspan(tr.close_start_s, end, color="0.9", zorder=0)
+    ax2.set_xlim(times[0], times[-1])
+    ax2.set_ylim(0, 105)
+    ax2.set_xlabel("time (s); shaded: fingers closing")
+    ax2.set_ylabel("true distance (mm)\nwithin 100 mm range")
+    ax2.legend(ncol=8, fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.28), frameon=False)
+    fig.suptitle(f"{args.posture} grasp of {args.object}  (seed {args.seed}, subject {args.subject}, trial "
+                 f"{args.trial}): {len(tr.contacts)} contacts; red = sensor ray hitting within 100 mm", fontsize=11)
+    fig.savefig(args.out, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    emit(args, {"out": args.out, "object": args.object, "posture": args.posture, "seed": args.seed,
+                "contacts": [{"finger": c.finger, "frame": c.frame, "point_m": c.point_m} for c in tr.contacts],
+                "instants_s": [t for t, _ in instants]},
+         lambda r: f"wrote {r['out']} ({len(r['contacts'])} contacts)")
+    return 0

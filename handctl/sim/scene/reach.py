@@ -1,0 +1,323 @@
+"""Reach-to-grasp trials: minimum-jerk wrist paths with aperture pre-shaping and a grasp.
+
+A trial carries the palm from a start pose to a grasp pose along a straight line with the
+minimum-jerk profile ``s = 10 tau^3 - 15 tau^4 + 6 tau^5`` (Flash & Hogan 1985). The hand
+opens to its maximum aperture at about two thirds of the reach (Hu et al. 2005), and the
+fingers start closing with the low-velocity phase at about 75 % of the movement time
+(Jeannerod 1984), ending on the contacts found by :func:`~.contact.close_fingers`.
+
+The three postures differ in the hand-object relation that the P2GI decoder learns
+(seed 000): a **power** grasp brings the palm almost onto the object (palm leads, the
+object ends against the palm and the fingers wrap it); a **precision** pinch leads with
+the fingertips, the palm stays back and the thumb opposes the index; a **lateral** pinch
+turns the palm down and presents the radial side of the curled index, onto which the thumb
+pad closes. A subject (seeded) has a style: approach azimuth and elevation offsets, reach
+speed, final palm gap, grasp-site offsets and aperture overshoot; each trial varies it a
+little.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .contact import Contact, close_fingers, probe_points
+from .frames import quat_from_matrix, rot_axis_angle
+from .kinematics import AllegroKinematics, default_kinematics
+from .shapes import SceneObject
+
+if TYPE_CHECKING:
+    from .scene import Scene
+
+__all__ = ["GraspPosture", "SubjectStyle", "ReachTrial", "plan_reach", "minimum_jerk", "P2GI_TASKS"]
+
+F = NDArray[np.float64]
+_UP = np.array([0.0, 0.0, 1.0])
+
+
+class GraspPosture(str, enum.Enum):
+    """The three primary grasp postures of seed 000."""
+
+    POWER = "power"
+    PRECISION = "precision"
+    LATERAL = "lateral"
+
+
+#: (object, posture) of the 16 training tasks: every posture on the cylinders and the plate
+#: except lateral on the thick cylinder and precision on it; power and precision on spheres
+#: (our reading of seed 000's Fig. 4, whose text names only the thick-cylinder exclusion).
+P2GI_TASKS: tuple[tuple[str, GraspPosture], ...] = tuple(
+    [(o, GraspPosture.POWER) for o in ("SS", "MS", "LS", "SC", "MC", "LC", "PL")]
+    + [(o, GraspPosture.PRECISION) for o in ("SS", "MS", "LS", "SC", "MC", "PL")]
+    + [(o, GraspPosture.LATERAL) for o in ("SC", "MC", "PL")])
+
+
+def minimum_jerk(tau: F | float) -> F:
+    """Minimum-jerk progress 0..1 for normalised time ``tau`` (clipped to 0..1)."""
+    x = np.clip(np.asarray(tau, dtype=np.float64), 0.0, 1.0)
+    return np.asarray(x**3 * (10.0 - 15.0 * x + 6.0 * x * x))
+
+
+def _q(rows: list[list[float]]) -> F:
+    return np.array(rows, dtype=np.float64).ravel()
+
+
+# Joint-space pre-shapes per posture: rest, widest pre-shape and the closing target.
+# Fingers [abd, mcp, pip, dip]; thumb [rotation, abd, mcp, ip] (rad, within limits).
+_REST = _q([[0, 0.5, 0.5, 0.4]] * 3 + [[0.5, 0.3, 0.3, 0.3]])
+_SHAPES: dict[GraspPosture, tuple[F, F]] = {
+    GraspPosture.POWER: (_q([[0, 0.05, 0.1, 0.05]] * 3 + [[1.35, 0.0, 0.0, 0.0]]),
+                         _q([[0, 1.61, 1.709, 1.618]] * 3 + [[1.35, 1.0, 1.644, 1.719]])),
+    GraspPosture.PRECISION: (_q([[0, 0.9, -0.174, -0.2], [0, 1.2, 1.2, 1.0], [0, 1.3, 1.3, 1.1],
+                                 [1.396, -0.025, 0.45, -0.162]]),
+                             _q([[0, 1.61, 0.35, 0.2], [0, 1.2, 1.2, 1.0], [0, 1.3, 1.3, 1.1],
+                                 [1.396, -0.025, 1.0, 0.2]])),
+    GraspPosture.LATERAL: (_q([[0, 1.525, 1.134, 1.0], [0, 1.4, 1.4, 1.2], [0, 1.4, 1.4, 1.2], [0.263, 0.2, 0.2, -0.1]]),
+                           _q([[0, 1.525, 1.134, 1.0], [0, 1.4, 1.4, 1.2], [0, 1.4, 1.4, 1.2], [0.263, 1.163, 1.644, 0.5]])),
+}
+# Posture geometry: default azimuth of the approach (deg from world +x), palm pitch (deg,
+# palm normal tilted down) and the hand-frame direction the hand travels along.
+_AZIMUTH = {GraspPosture.POWER: 45.0, GraspPosture.PRECISION: 10.0, GraspPosture.LATERAL: 0.0}
+_PITCH = {GraspPosture.POWER: 0.0, GraspPosture.PRECISION: 30.0, GraspPosture.LATERAL: 0.0}
+
+
+@dataclass(frozen=True)
+class SubjectStyle:
+    """How one (simulated) subject reaches; :meth:`draw` makes one from a seed.
+
+    :ivar azimuth_deg: offset of the approach azimuth, deg.
+    :ivar elevation_deg: how steeply the approach line descends onto the object (its magnitude is used), deg.
+    :ivar pitch_deg: extra palm pitch, deg.
+    :ivar reach_s: reach duration (wrist movement time), s.
+    :ivar palm_gap_m: power grasp: final gap between palm and object, m.
+    :ivar site_offset_m: (3,) offset of the grasp site on the object (world), m.
+    :ivar depth_m: precision/lateral: how deep the object sits between the digits, m.
+    :ivar aperture: 0..1, how far toward the widest pre-shape the hand opens.
+    :ivar distance_m: length of the reach, m.
+    """
+
+    azimuth_deg: float = 0.0
+    elevation_deg: float = 0.0
+    pitch_deg: float = 0.0
+    reach_s: float = 1.6
+    palm_gap_m: float = 0.008
+    site_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    depth_m: float = 0.0
+    aperture: float = 0.85
+    distance_m: float = 0.3
+
+    @classmethod
+    def draw(cls, subject: int, trial: int = 0, *, seed: int = 0) -> SubjectStyle:
+        """Subject ``subject``'s style (fixed by ``seed`` and ``subject``) plus trial ``trial``'s
+        small variation around it."""
+        base = np.random.default_rng(np.random.SeedSequence([seed, 0x5B, subject]))
+        jit = np.random.default_rng(np.random.SeedSequence([seed, 0x7A, subject, trial]))
+        mean = [base.normal(0, 10), base.normal(0, 6), base.normal(0, 6), base.uniform(1.3, 1.9),
+                base.uniform(0.004, 0.015), base.normal(0, 0.006, 3), base.normal(0, 0.004),
+                base.uniform(0.7, 1.0), base.uniform(0.25, 0.35)]
+        return cls(
+            azimuth_deg=float(mean[0] + jit.normal(0, 4)),
+            elevation_deg=float(mean[1] + jit.normal(0, 3)),
+            pitch_deg=float(mean[2] + jit.normal(0, 3)),
+            reach_s=float(np.clip(mean[3] * jit.normal(1, 0.06), 1.0, 2.4)),
+            palm_gap_m=float(np.clip(mean[4] + jit.normal(0, 0.002), 0.002, 0.02)),
+            site_offset_m=tuple(float(v) for v in mean[5] + jit.normal(0, 0.003, 3)),  # type: ignore[arg-type]
+            depth_m=float(mean[6] + jit.normal(0, 0.002)),
+            aperture=float(np.clip(mean[7] + jit.normal(0, 0.05), 0.5, 1.0)),
+            distance_m=float(mean[8] + jit.normal(0, 0.02)),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class ReachTrial:
+    """One reach-to-grasp: call :meth:`wrist_path` and :meth:`joints` with a time in s.
+
+    :ivar t0: s, when the reach starts. :ivar reach_s: wrist movement time, s.
+    :ivar close_s: finger closing time from the start of closure, s.
+    """
+
+    posture: GraspPosture
+    obj: SceneObject
+    style: SubjectStyle
+    rot: F  # (3, 3) palm orientation (constant through the reach)
+    start_m: F
+    grasp_m: F
+    q_rest: F
+    q_aperture: F
+    q_grasp: F
+    contacts: tuple[Contact, ...]
+    t0: float = 0.0
+    reach_s: float = 1.6
+    close_s: float = 0.5
+    hold_s: float = 0.4
+    table_clear: bool = True
+    _quat: F = field(default_factory=lambda: np.zeros(4))
+
+    @property
+    def duration_s(self) -> float:
+        """Start of the reach to the end of the hold, s."""
+        return self.reach_s * 0.75 + self.close_s + self.hold_s
+
+    @property
+    def close_start_s(self) -> float:
+        return self.t0 + 0.75 * self.reach_s
+
+    def wrist_path(self, t: float) -> tuple[F, F]:
+        """``(position_m, orientation_xyzw)`` of the palm frame at ``t`` s (world)."""
+        s = float(minimum_jerk((t - self.t0) / self.reach_s))
+        return self.start_m + s * (self.grasp_m - self.start_m), self._quat
+
+    def grasp_phase(self, t: float) -> float:
+        """0 fully open .. 1 closed on the object (the P2GI grasp phase variable)."""
+        return float(minimum_jerk((t - self.close_start_s) / self.close_s))
+
+    def joints(self, t: float) -> F:
+        """(16,) joint angles at ``t`` s: rest -> max aperture at 2/3 of the reach, held,
+        then closing onto the contacts from 75 % of the reach."""
+        u = (t - self.t0) / self.reach_s
+        if t < self.close_start_s:
+            a = float(minimum_jerk(u / (2.0 / 3.0)))
+            return np.asarray(self.q_rest + a * (self.q_aperture - self.q_rest))
+        c = self.grasp_phase(t)
+        return np.asarray(self.q_aperture + c * (self.q_grasp - self.q_aperture))
+
+    def play(self, scene: Scene) -> None:
+        """Drive ``scene`` (and its world's wrist path) with this trial."""
+        if scene.world is not None:
+            scene.world.wrist_path = self.wrist_path
+        scene.script = self.joints
+
+
+def _orientation(posture: GraspPosture, azimuth_deg: float, pitch_deg: float) -> F:
+    a = math.radians(azimuth_deg)
+    ahead = np.array([math.cos(a), math.sin(a), 0.0])
+    if posture is GraspPosture.LATERAL:
+        # palm down, fingers along the approach, radial side (+y) to the left of it
+        z = ahead
+        y = np.cross(_UP, ahead)
+        x = np.cross(y, z)
+        r = np.column_stack([x, y, z])
+        return np.asarray(rot_axis_angle(y, math.radians(pitch_deg)) @ r)
+    x, y = ahead, _UP
+    r = np.column_stack([x, y, np.cross(x, y)])
+    # pitching the palm normal down: rotation about the finger direction
+    return np.asarray(rot_axis_angle(r[:, 2], -math.radians(pitch_deg)) @ r)
+
+
+def _depth(obj: SceneObject, centre: F, direction: F) -> float:
+    """Distance from ``centre`` to the object's surface against ``direction`` (m)."""
+    far = 1.0
+    o = centre - far * direction
+    ox, oy, oz = (np.array([v]) for v in o)
+    dx, dy, dz = (np.array([v]) for v in direction)
+    t = float(obj.cast(ox, oy, oz, dx, dy, dz)[0])
+    return far - t if math.isfinite(t) else 0.0
+
+
+def _site(posture: GraspPosture, kin: AllegroKinematics, rot: F, centre: F, obj: SceneObject,
+          style: SubjectStyle, q_to: F) -> F:
+    """Palm position that puts the grasp site of ``posture`` on the object."""
+    if posture is GraspPosture.POWER:
+        n = rot[:, 0]
+        depth = _depth(obj, centre, n)
+        # the object sits between the middle and ring fingers (the index may wrap over the
+        # top of a short object), against the palm below the knuckles by half its depth
+        face = np.array([kin.palm_center_m[0] + kin.palm_size_m[0] / 2, -0.02, -float(np.clip(depth / 2, 0.0, 0.03))])
+        return np.asarray(centre - n * (depth + style.palm_gap_m) - rot @ face)
+    fr = kin.forward(q_to)
+    if posture is GraspPosture.PRECISION:
+        pinch = 0.5 * (fr.pos[0, 0, 4] + fr.pos[0, 3, 4])  # between index and thumb tips
+        return np.asarray(centre - rot @ pinch - rot[:, 0] * style.depth_m)
+    # lateral: the radial face of the index's medial link, object just beside it
+    r2 = fr.rot[0, 0, 2]
+    face = fr.pos[0, 0, 2] + r2 @ np.array([0.0, 0.5 * 0.0275, 0.5 * float(kin.link_lengths[0, 1])])
+    n = rot[:, 1]
+    depth = _depth(obj, centre, -n)
+    return np.asarray(centre - n * (depth + 0.0005) - rot @ face + rot[:, 2] * style.depth_m)
+
+
+def _lowest_point(kin: AllegroKinematics, rot: F, pos: F, qs: list[F]) -> float:
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * kin.palm_size_m / 2
+    z = float(np.min((corners + kin.palm_center_m) @ rot.T @ _UP + pos[2]))
+    for q in qs:
+        for f in range(4):
+            c, r, _ = probe_points(kin, rot, pos, q[None, :], f)
+            z = min(z, float(np.min(c[0, :, 2] - r)))
+    return z
+
+
+def plan_reach(obj: SceneObject, posture: GraspPosture | str, *, style: SubjectStyle | None = None,
+               table_z: float = 0.0, others: tuple[SceneObject, ...] = (), t0: float = 0.0,
+               kinematics: AllegroKinematics | None = None) -> ReachTrial:
+    """Plan a reach to ``obj`` with ``posture`` in the subject's ``style``.
+
+    The palm pitch is raised in 10 degree steps (up to a top grasp) until the hand clears
+    the table; ``ReachTrial.table_clear`` says whether it did.
+    """
+    kin = kinematics if kinematics is not None else default_kinematics()
+    p = GraspPosture(posture)
+    st = style if style is not None else SubjectStyle()
+    q_wide, q_to = _SHAPES[p]
+    centre = obj.grasp_center + np.asarray(st.site_offset_m)
+    bodies = (obj,) + tuple(others)
+
+    def sdf_all(x: F) -> F:
+        d = np.asarray(x[..., 2] - table_z)
+        for b in bodies:
+            d = np.minimum(d, b.sdf(x))
+        return d
+
+    clear = False
+    for extra in range(0, 100, 10):
+        rot = _orientation(p, _AZIMUTH[p] + st.azimuth_deg, _PITCH[p] + st.pitch_deg + extra)
+        grasp = _site(p, kin, rot, centre, obj, st, q_to)
+        start_free = _open_until_free(kin, rot, grasp, q_wide, sdf_all)
+        q_grasp, contacts = close_fingers(kin, rot, grasp, start_free, q_to, sdf_all, obj.sdf,
+                                          touch_m=0.005 if p is GraspPosture.LATERAL else 0.0)
+        if _lowest_point(kin, rot, grasp, [start_free, q_grasp]) >= table_z - 1e-4:
+            clear = True
+            break
+    travel = _travel_direction(p, rot, st)
+    start = grasp - st.distance_m * travel
+    q_ap = q_grasp + st.aperture * (start_free - q_grasp)
+    trial = ReachTrial(p, obj, st, rot, start, grasp, _REST.copy(), q_ap, q_grasp, tuple(contacts),
+                       t0=t0, reach_s=st.reach_s, close_s=0.35 * st.reach_s, table_clear=clear)
+    object.__setattr__(trial, "_quat", quat_from_matrix(rot))
+    return trial
+
+
+def _travel_direction(p: GraspPosture, rot: F, st: SubjectStyle) -> F:
+    """Unit world direction the palm travels in during the reach."""
+    if p is GraspPosture.POWER:
+        d = rot[:, 0]  # palm leads
+    elif p is GraspPosture.PRECISION:
+        d = rot[:, 0]  # the pinching fingertips point along the palm normal and lead
+    else:
+        d = 0.85 * rot[:, 2] + 0.5 * rot[:, 0]  # forward along the fingers and down onto the object
+    side = np.cross(d, _UP)
+    if np.linalg.norm(side) > 1e-9:
+        # the hand never comes up from below the table: the approach line descends by
+        # 3 deg plus the subject's elevation offset
+        d = rot_axis_angle(side, math.radians(3.0 + abs(st.elevation_deg))) @ d
+    return np.asarray(d / np.linalg.norm(d))
+
+
+def _open_until_free(kin: AllegroKinematics, rot: F, pos: F, q: F, sdf: object) -> F:
+    """``q`` with any finger that penetrates the object opened toward flat until free."""
+    out = q.copy()
+    flat = kin.zero_pose()
+    for f in range(4):
+        sl = slice(4 * f, 4 * f + 4)
+        for c in np.linspace(0.0, 1.0, 11):
+            trial = out.copy()
+            trial[sl] = q[sl] + c * (flat[sl] - q[sl])
+            centres, radii, _ = probe_points(kin, rot, pos, trial[None, :], f)
+            if np.all(sdf(centres[0]) - radii > 0.0):  # type: ignore[operator]
+                out = trial
+                break
+    return out

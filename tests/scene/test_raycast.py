@@ -1,0 +1,125 @@
+"""Exact ray casting against an independent reference: sphere tracing of signed distance
+functions written here from the shapes' parameters (not the library's SDFs)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from handctl.sim.scene import Box, Cylinder, SceneObject, Sphere
+from handctl.sim.scene.raycast import ray_halfspace_z
+
+
+def _sdf_sphere(c: np.ndarray, r: float):
+    return lambda p: np.linalg.norm(p - c, axis=-1) - r
+
+
+def _sdf_cylinder(rot: np.ndarray, pos: np.ndarray, r: float, h: float):
+    def f(p: np.ndarray) -> np.ndarray:
+        loc = (p - pos) @ rot  # world -> local
+        radial = np.sqrt(loc[:, 0] ** 2 + loc[:, 1] ** 2) - r
+        axial = np.maximum(-loc[:, 2], loc[:, 2] - h)
+        out = np.sqrt(np.maximum(radial, 0) ** 2 + np.maximum(axial, 0) ** 2)
+        return out + np.minimum(np.maximum(radial, axial), 0)
+    return f
+
+
+def _sdf_box(rot: np.ndarray, pos: np.ndarray, size: tuple[float, float, float]):
+    def f(p: np.ndarray) -> np.ndarray:
+        loc = (p - pos) @ rot
+        half = np.array(size) / 2
+        q = np.abs(loc - np.array([0, 0, half[2]])) - half
+        return np.linalg.norm(np.maximum(q, 0), axis=1) + np.minimum(q.max(axis=1), 0)
+    return f
+
+
+def _sphere_trace(sdf, o: np.ndarray, d: np.ndarray, t_max: float = 1.0, eps: float = 1e-7) -> np.ndarray:
+    t = np.zeros(len(o))
+    done = np.zeros(len(o), dtype=bool)
+    hit = np.zeros(len(o), dtype=bool)
+    for _ in range(3000):
+        dist = sdf(o + t[:, None] * d)
+        newly = ~done & (dist < eps)
+        hit |= newly
+        done |= newly | (t > t_max)
+        if done.all():
+            break
+        t = np.where(done, t, t + np.maximum(dist, 0.0))
+    return np.where(hit, t, np.inf)
+
+
+def _rays(rng: np.random.Generator, n: int, centre: np.ndarray, spread: float) -> tuple[np.ndarray, np.ndarray]:
+    o = centre + rng.uniform(-spread, spread, (n, 3))
+    aim = centre + rng.normal(0, 0.03, (n, 3))  # most rays point near the object, some miss
+    d = aim - o
+    d[: n // 10] = rng.normal(size=(n // 10, 3))  # arbitrary directions, incl. ones leaving
+    d[n // 10: n // 10 + 20] = np.array([0.0, 0.0, 1.0])  # parallel to an axis / slab
+    d[n // 10 + 20: n // 10 + 40] = np.array([1.0, 0.0, 0.0])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return o, d
+
+
+def _check(obj: SceneObject, sdf, seed: int, n: int = 3000) -> None:
+    rng = np.random.default_rng(seed)
+    o, d = _rays(rng, n, obj.grasp_center, 0.12)
+    start_inside = sdf(o) < 0
+    got = obj.cast(o[:, 0], o[:, 1], o[:, 2], d[:, 0], d[:, 1], d[:, 2])
+    ref = _sphere_trace(sdf, o, d)
+    ref[start_inside] = 0.0
+    hit = np.isfinite(ref)
+    assert 0.2 * n < hit.sum() < 0.95 * n  # the ray set exercises both hits and misses
+    # grazing rays can be missed by sphere tracing: compare where the reference is decisive
+    assert np.all(np.isfinite(got[hit]))
+    np.testing.assert_allclose(got[hit], ref[hit], atol=1e-5)  # 10 um; tracing stalls near grazing
+    miss = ~hit
+    wrong = np.isfinite(got[miss])
+    # a ray the reference misses but the exact caster hits must be a grazing one
+    if wrong.any():
+        p = o[miss][wrong] + got[miss][wrong, None] * d[miss][wrong]
+        assert np.all(np.abs(sdf(p)) < 1e-6)
+        assert wrong.sum() < 0.01 * n
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_sphere_matches_sphere_tracing(seed: int) -> None:
+    s = Sphere(radius=0.03, pos=np.array([0.3, 0.05, 0.02]))
+    _check(SceneObject("s", (s,)), _sdf_sphere(s.center, 0.03), seed)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_oriented_cylinder_matches_sphere_tracing(seed: int) -> None:
+    rot = Rotation.from_euler("xyz", [0.4, -0.7, 1.1]).as_matrix()
+    pos = np.array([0.35, -0.02, 0.05])
+    c = Cylinder(radius=0.025, height=0.12, rot=rot, pos=pos)
+    _check(SceneObject("c", (c,)), _sdf_cylinder(rot, pos, 0.025, 0.12), seed)
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_oriented_box_matches_sphere_tracing(seed: int) -> None:
+    rot = Rotation.from_euler("zyx", [0.9, 0.3, -0.5]).as_matrix()
+    pos = np.array([0.3, 0.0, 0.0])
+    b = Box(size=(0.08, 0.01, 0.12), rot=rot, pos=pos)
+    _check(SceneObject("b", (b,)), _sdf_box(rot, pos, (0.08, 0.01, 0.12)), seed)
+
+
+def test_composite_matches_the_union_of_its_parts() -> None:
+    rot = Rotation.from_euler("x", 0.2).as_matrix()
+    pos = np.array([0.3, 0.0, 0.0])
+    parts = (Cylinder(radius=0.036, height=0.095, pos=pos), Cylinder(radius=0.004, height=0.17, rot=rot, pos=pos))
+    sdfs = [_sdf_cylinder(np.eye(3), pos, 0.036, 0.095), _sdf_cylinder(rot, pos, 0.004, 0.17)]
+    _check(SceneObject("pencil", parts), lambda p: np.minimum(sdfs[0](p), sdfs[1](p)), 7)
+
+
+def test_axis_parallel_rays_inside_and_outside_a_cylinder() -> None:
+    c = Cylinder(radius=0.02, height=0.1)
+    o = np.array([[0.0, 0.0, -0.05], [0.03, 0.0, -0.05], [0.0, 0.0, 0.05], [0.0, 0.0, 0.2]])
+    d = np.tile([0.0, 0.0, 1.0], (4, 1))
+    t = c.cast(*o.T, *d.T)
+    np.testing.assert_allclose(t, [0.05, np.inf, 0.0, np.inf])
+
+
+def test_table_is_a_solid_half_space() -> None:
+    oz = np.array([0.1, 0.1, -0.01, 0.1])
+    dz = np.array([-1.0, -0.5, -1.0, 0.5])
+    np.testing.assert_allclose(ray_halfspace_z(oz, dz, 0.0), [0.1, 0.2, 0.0, np.inf])

@@ -1,0 +1,87 @@
+"""Reach-to-grasp trials: contacts on the surface, posture relations, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handctl.sim import SimWorld
+from handctl.sim.scene import P2GI_TASKS, GraspPosture, Scene, SubjectStyle, minimum_jerk, parse_object, plan_reach
+
+#: known gaps (docs/scene.md): lateral pinches of very thin or thin round objects where one
+#: side of the pinch does not reach the object for some subjects
+ONE_SIDED = {("card", "lateral"), ("SC", "lateral")}
+ADL = [("can", "power"), ("jar", "power"), ("rubiks", "precision"), ("pencil", "precision"),
+       ("card", "lateral"), ("file", "lateral")]
+
+
+@pytest.mark.parametrize(("name", "posture"), [(o, p.value) for o, p in P2GI_TASKS] + ADL)
+def test_grasp_contacts_lie_on_the_object_and_oppose(name: str, posture: str) -> None:
+    obj = parse_object(name)
+    for subject in (0, 3):
+        tr = plan_reach(obj, posture, style=SubjectStyle.draw(subject, 1, seed=2))
+        assert tr.table_clear
+        fingers = {c.finger for c in tr.contacts}
+        if (name, posture) in ONE_SIDED:
+            assert fingers, f"{name} {posture}: no contact"
+        elif posture == "power":  # the thumb may pass a thin object; the fingers wrap it
+            assert len(fingers) >= 2, f"{name} {posture}: contacts {fingers}"
+        else:  # pinches oppose the thumb to a finger
+            assert "thumb" in fingers and len(fingers) >= 2, f"{name} {posture}: contacts {fingers}"
+        for c in tr.contacts:
+            assert abs(float(obj.sdf(c.point_m[None, :])[0])) < 1e-4  # on the surface, 0.1 mm
+        q = tr.joints(tr.close_start_s + tr.close_s)
+        np.testing.assert_allclose(q, tr.q_grasp)
+        assert np.all(q >= tr.q_grasp * 0 + np.array(_limits()[0]) - 1e-9)
+        assert np.all(q <= np.array(_limits()[1]) + 1e-9)
+
+
+def _limits() -> tuple[np.ndarray, np.ndarray]:
+    from handctl.sim.scene import default_kinematics
+
+    k = default_kinematics()
+    return k.lower, k.upper
+
+
+def _palm_gap(tr) -> float:  # noqa: ANN001
+    from handctl.sim.scene import default_kinematics
+
+    k = default_kinematics()
+    face = np.array([k.palm_center_m[0] + k.palm_size_m[0] / 2, 0.0, -0.03])
+    return float(tr.obj.sdf((tr.rot @ face + tr.grasp_m)[None, :])[0])
+
+
+def test_power_grasps_bring_the_palm_close_and_precision_keeps_it_back() -> None:
+    for name in ("MS", "MC", "SC"):
+        obj = parse_object(name)
+        for subject in range(4):
+            style = SubjectStyle.draw(subject, 0, seed=5)
+            power = _palm_gap(plan_reach(obj, GraspPosture.POWER, style=style))
+            precision = _palm_gap(plan_reach(obj, GraspPosture.PRECISION, style=style))
+            assert power < 0.025 and precision > 0.04, (name, subject, power, precision)
+
+
+def test_aperture_peaks_near_two_thirds_and_closure_starts_at_75_percent() -> None:
+    tr = plan_reach(parse_object("MC"), "power", style=SubjectStyle.draw(1, 0, seed=0))
+    t = np.linspace(tr.t0, tr.close_start_s + tr.close_s, 400)
+    mcp = np.array([tr.joints(x)[1] for x in t])  # index MCP flexion: low = open
+    opened = t[np.argmin(mcp)]
+    assert 0.6 * tr.reach_s <= opened - tr.t0 <= 0.76 * tr.reach_s
+    before = [tr.joints(x) for x in t if x < tr.close_start_s - 1e-9]
+    np.testing.assert_allclose(before[-1], tr.q_aperture, atol=1e-9)
+    # the wrist follows the minimum-jerk profile: bell-shaped speed peaking mid-reach
+    pos = np.array([tr.wrist_path(x)[0] for x in t])
+    speed = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+    peak = t[np.argmax(speed)] - tr.t0
+    assert abs(peak - tr.reach_s / 2) < 0.02 * tr.reach_s
+    assert float(minimum_jerk(0.5)) == pytest.approx(0.5)
+
+
+def test_subjects_differ_and_a_seed_repeats() -> None:
+    a = SubjectStyle.draw(0, 0, seed=1)
+    assert a == SubjectStyle.draw(0, 0, seed=1)
+    assert a != SubjectStyle.draw(1, 0, seed=1) and a != SubjectStyle.draw(0, 1, seed=1)
+    obj = parse_object("MS")
+    t1, t2 = plan_reach(obj, "precision", style=a), plan_reach(obj, "precision", style=a)
+    np.testing.assert_array_equal(t1.q_grasp, t2.q_grasp)
+    np.testing.assert_array_equal(t1.grasp_m, t2.grasp_m)
