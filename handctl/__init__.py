@@ -61,7 +61,7 @@ __all__ = [
 ]
 
 
-def open(url: str, *, do_not_open: bool = False, **kwargs: Any) -> Any:  # noqa: A001 - mirrors builtins.open on purpose
+def open(url: str, *, do_not_open: bool = False, **kwargs: Any) -> Any:
     """Open any device from its URL (see ``handctl devices`` for the forms).
 
     :param do_not_open: construct only; call ``open()`` (or use ``with``) later.

@@ -162,7 +162,7 @@ def _entry_point_specs() -> list[BackendSpec]:
             cls = ep.load()
             specs.append(BackendSpec(ep.name, str(cls.interface), ep.value, str(cls.url_form),
                                      str(getattr(cls, "description", "")), source=ep.dist.name if ep.dist else "entry point"))
-        except Exception as exc:  # noqa: BLE001 - report, do not crash the listing
+        except Exception as exc:
             specs.append(BackendSpec(ep.name, "?", ep.value, ep.name + "://", f"failed to load: {exc}", source="entry point"))
     return specs
 

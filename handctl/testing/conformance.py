@@ -79,7 +79,7 @@ def _expect(exc: type[BaseException], what: str, fn: Callable[[], Any]) -> None:
         fn()
     except exc:
         return
-    except Exception as other:  # noqa: BLE001 - report the wrong type precisely
+    except Exception as other:
         raise AssertionError(f"{what}: expected {exc.__name__}, got {type(other).__name__}: {other}") from other
     raise AssertionError(f"{what}: expected {exc.__name__}, nothing was raised")
 

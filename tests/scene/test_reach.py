@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handctl.sim import SimWorld
-from handctl.sim.scene import P2GI_TASKS, GraspPosture, Scene, SubjectStyle, minimum_jerk, parse_object, plan_reach
+from handctl.sim.scene import P2GI_TASKS, GraspPosture, SubjectStyle, minimum_jerk, parse_object, plan_reach
 
 #: known gaps (docs/scene.md): lateral pinches of very thin or thin round objects where one
 #: side of the pinch does not reach the object for some subjects
@@ -43,7 +42,7 @@ def _limits() -> tuple[np.ndarray, np.ndarray]:
     return k.lower, k.upper
 
 
-def _palm_gap(tr) -> float:  # noqa: ANN001
+def _palm_gap(tr) -> float:
     from handctl.sim.scene import default_kinematics
 
     k = default_kinematics()

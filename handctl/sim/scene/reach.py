@@ -117,19 +117,21 @@ class SubjectStyle:
         small variation around it."""
         base = np.random.default_rng(np.random.SeedSequence([seed, 0x5B, subject]))
         jit = np.random.default_rng(np.random.SeedSequence([seed, 0x7A, subject, trial]))
-        mean = [base.normal(0, 10), base.normal(0, 6), base.normal(0, 6), base.uniform(1.3, 1.9),
-                base.uniform(0.004, 0.015), base.normal(0, 0.006, 3), base.normal(0, 0.004),
-                base.uniform(0.7, 1.0), base.uniform(0.25, 0.35)]
+        azimuth, elevation, pitch = (float(base.normal(0, 10)), float(base.normal(0, 6)), float(base.normal(0, 6)))
+        reach, gap = float(base.uniform(1.3, 1.9)), float(base.uniform(0.004, 0.015))
+        site = base.normal(0, 0.006, 3)
+        depth, aperture, distance = float(base.normal(0, 0.004)), float(base.uniform(0.7, 1.0)), float(base.uniform(0.25, 0.35))
+        site_t = site + jit.normal(0, 0.003, 3)
         return cls(
-            azimuth_deg=float(mean[0] + jit.normal(0, 4)),
-            elevation_deg=float(mean[1] + jit.normal(0, 3)),
-            pitch_deg=float(mean[2] + jit.normal(0, 3)),
-            reach_s=float(np.clip(mean[3] * jit.normal(1, 0.06), 1.0, 2.4)),
-            palm_gap_m=float(np.clip(mean[4] + jit.normal(0, 0.002), 0.002, 0.02)),
-            site_offset_m=tuple(float(v) for v in mean[5] + jit.normal(0, 0.003, 3)),  # type: ignore[arg-type]
-            depth_m=float(mean[6] + jit.normal(0, 0.002)),
-            aperture=float(np.clip(mean[7] + jit.normal(0, 0.05), 0.5, 1.0)),
-            distance_m=float(mean[8] + jit.normal(0, 0.02)),
+            azimuth_deg=azimuth + float(jit.normal(0, 4)),
+            elevation_deg=elevation + float(jit.normal(0, 3)),
+            pitch_deg=pitch + float(jit.normal(0, 3)),
+            reach_s=float(np.clip(reach * jit.normal(1, 0.06), 1.0, 2.4)),
+            palm_gap_m=float(np.clip(gap + jit.normal(0, 0.002), 0.002, 0.02)),
+            site_offset_m=(float(site_t[0]), float(site_t[1]), float(site_t[2])),
+            depth_m=depth + float(jit.normal(0, 0.002)),
+            aperture=float(np.clip(aperture + jit.normal(0, 0.05), 0.5, 1.0)),
+            distance_m=distance + float(jit.normal(0, 0.02)),
         )
 
 
