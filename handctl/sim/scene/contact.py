@@ -98,7 +98,7 @@ def close_fingers(kin: AllegroKinematics, rot: F, pos: F, q_from: F, q_to: F, sd
             if not np.any(delta):
                 break
 
-            def pen(c: F, start: F = start, delta: F = delta) -> tuple[F, F, NDArray[np.int64]]:
+            def pen(c: F, start: F = start, delta: F = delta, sl: slice = sl, f: int = f) -> tuple[F, F, NDArray[np.int64]]:
                 qb = np.repeat(q[None, :], len(c), axis=0)
                 qb[:, sl] = start + c[:, None] * delta
                 centres, radii, frames = probe_points(kin, rot, pos, qb, f)
