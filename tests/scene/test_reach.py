@@ -9,7 +9,7 @@ from handctl.sim.scene import P2GI_TASKS, GraspPosture, SubjectStyle, minimum_je
 
 #: known gaps (docs/scene.md): lateral pinches of very thin or thin round objects where one
 #: side of the pinch does not reach the object for some subjects
-ONE_SIDED = {("card", "lateral"), ("SC", "lateral")}
+ONE_SIDED = {("SC", "lateral")}
 ADL = [("can", "power"), ("jar", "power"), ("rubiks", "precision"), ("pencil", "precision"),
        ("card", "lateral"), ("file", "lateral")]
 
@@ -84,3 +84,17 @@ def test_subjects_differ_and_a_seed_repeats() -> None:
     t1, t2 = plan_reach(obj, "precision", style=a), plan_reach(obj, "precision", style=a)
     np.testing.assert_array_equal(t1.q_grasp, t2.q_grasp)
     np.testing.assert_array_equal(t1.grasp_m, t2.grasp_m)
+
+
+def test_lateral_pinch_approaches_the_object_from_the_radial_side() -> None:
+    from handctl.sim import SimWorld
+    from handctl.sim.scene import Scene
+
+    obj = parse_object("PL")
+    scene = Scene([obj]).attach(SimWorld(seed=0))
+    tr = plan_reach(obj, "lateral", style=SubjectStyle.draw(0, 0, seed=0))
+    tr.play(scene)
+    i = scene.sensor_names.index("index_lateral")
+    times = np.linspace(tr.t0 + 0.5 * tr.reach_s, tr.close_start_s, 30)
+    seen = np.array([scene.true_distances(t)[i] for t in times])
+    assert seen[0] > 0.1 and seen.min() < 0.03  # far at first, then the plate comes up to it

@@ -235,12 +235,17 @@ def _site(posture: GraspPosture, kin: AllegroKinematics, rot: F, centre: F, obj:
     if posture is GraspPosture.PRECISION:
         pinch = 0.5 * (fr.pos[0, 0, 4] + fr.pos[0, 3, 4])  # between index and thumb tips
         return np.asarray(centre - rot @ pinch - rot[:, 0] * style.depth_m)
-    # lateral: the radial face of the index's medial link, object just beside it
+    # lateral: the radial face of the index's medial link (the most radial part of the
+    # curled index), the object just beside it; pinched up to 45 mm inside its edge toward
+    # the wrist, so the lateral sensor on the distal link (28 mm further back) still faces
+    # it, and 20 mm below its top, so the palm stays clear above it
     r2 = fr.rot[0, 0, 2]
     face = fr.pos[0, 0, 2] + r2 @ np.array([0.0, 0.5 * 0.0275, 0.5 * float(kin.link_lengths[0, 1])])
-    n = rot[:, 1]
-    depth = _depth(obj, centre, -n)
-    return np.asarray(centre - n * (depth + 0.0005) - rot @ face + rot[:, 2] * style.depth_m)
+    n, down, along = rot[:, 1], rot[:, 0], rot[:, 2]
+    pinch = (centre - along * max(0.0, _depth(obj, centre, along) - 0.045 - style.depth_m)
+             - down * max(0.0, _depth(obj, centre, down) - 0.02))
+    depth = _depth(obj, pinch, n)
+    return np.asarray(pinch - n * (depth + 0.0005) - rot @ face)
 
 
 def _lowest_point(kin: AllegroKinematics, rot: F, pos: F, qs: list[F]) -> float:
@@ -300,7 +305,8 @@ def _travel_direction(p: GraspPosture, rot: F, st: SubjectStyle) -> F:
     elif p is GraspPosture.PRECISION:
         d = rot[:, 0]  # the pinching fingertips point along the palm normal and lead
     else:
-        d = 0.85 * rot[:, 2] + 0.5 * rot[:, 0]  # forward along the fingers and down onto the object
+        # from the side: the radial side of the index leads, forward along the fingers and down
+        d = 0.5 * rot[:, 2] + 0.3 * rot[:, 0] + 0.8 * rot[:, 1]
     side = np.cross(d, _UP)
     if np.linalg.norm(side) > 1e-9:
         # the hand never comes up from below the table: the approach line descends by
