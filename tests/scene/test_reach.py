@@ -98,3 +98,31 @@ def test_lateral_pinch_approaches_the_object_from_the_radial_side() -> None:
     times = np.linspace(tr.t0 + 0.5 * tr.reach_s, tr.close_start_s, 30)
     seen = np.array([scene.true_distances(t)[i] for t in times])
     assert seen[0] > 0.1 and seen.min() < 0.03  # far at first, then the plate comes up to it
+
+
+def test_postures_are_told_apart_from_the_sensors_on_unseen_subjects() -> None:
+    """The hand-object relation differs by posture (seed 000): a linear read-out of the 16
+    distances and the grasp phase late in the reach, fitted on six subjects, classifies the
+    posture of four others far above the majority class (7/16)."""
+    from handctl.sim import SimWorld
+    from handctl.sim.scene import Scene
+
+    postures = list(GraspPosture)
+    rows, labels, subjects = [], [], []
+    for subject in range(10):
+        for name, posture in P2GI_TASKS:
+            obj = parse_object(name)
+            scene = Scene([obj]).attach(SimWorld(seed=0))
+            tr = plan_reach(obj, posture, style=SubjectStyle.draw(subject, 0, seed=11))
+            tr.play(scene)
+            for u in (0.7, 0.8, 0.9):
+                t = tr.t0 + u * tr.reach_s
+                d = 1e3 * scene.true_distances(t)
+                rows.append(np.r_[np.where(d <= 100.0, d, 120.0), 100.0 * tr.grasp_phase(t), 1.0])
+                labels.append(postures.index(posture))
+                subjects.append(subject)
+    x, y, s = np.array(rows), np.array(labels), np.array(subjects)
+    fit = s < 6
+    w = np.linalg.lstsq(x[fit], np.eye(3)[y[fit]], rcond=None)[0]
+    accuracy = float(np.mean(np.argmax(x[~fit] @ w, axis=1) == y[~fit]))
+    assert accuracy > 0.75

@@ -5,8 +5,8 @@ their palmar side is the link's palmar face) and the fingertip by its 12 mm sphe
 finger closes along the straight joint-space line from ``q_from`` to ``q_to``; when a
 link touches, the joints proximal to it lock and the distal joints keep closing (the
 finger wraps), until the fingertip touches or the target is reached. Contact instants are
-found on a grid and refined by bisection on the signed distance, so a reported contact
-lies on the surface to well under 0.1 mm.
+found on a grid and refined on ever finer grids bracketing the first touch, so a reported
+contact lies on the surface to well under 0.1 mm.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ __all__ = ["Contact", "close_fingers", "probe_points"]
 F = NDArray[np.float64]
 SDF = Callable[[F], F]
 _GRID = 33
-_BISECT = 30
+_REFINE = 4  # grid rounds: the contact instant to (1/32)^5 of the closing path
 
 
 @dataclass(frozen=True)
@@ -43,8 +43,11 @@ class Contact:
     normal: F
 
 
-def _probes(kin: AllegroKinematics) -> list[list[tuple[int, float, float]]]:
-    """Per finger: (frame, offset along the link's z, radius) of each probe sphere."""
+def _probes(kin: AllegroKinematics) -> list[tuple[NDArray[np.int64], F, F]]:
+    """Per finger: frames, offsets along the links' z (m) and radii (m) of the probe spheres."""
+    cached = _PROBE_CACHE.get(id(kin))
+    if cached is not None and cached[0] is kin:
+        return cached[1]
     out = []
     r_link, r_tip = kin.link_half_thickness_m, kin.tip_radius_m
     for f in range(4):
@@ -54,18 +57,20 @@ def _probes(kin: AllegroKinematics) -> list[list[tuple[int, float, float]]]:
             fracs = (0.3,) if frame == 3 else (0.25, 0.5, 0.75, 1.0)
             probes += [(frame, fr * length, r_link) for fr in fracs]
         probes.append((4, 0.0, r_tip))
-        out.append(probes)
+        out.append((np.array([p[0] for p in probes]), np.array([p[1] for p in probes]),
+                    np.array([p[2] for p in probes])))
+    _PROBE_CACHE[id(kin)] = (kin, out)
     return out
+
+
+_PROBE_CACHE: dict[int, tuple[AllegroKinematics, list[tuple[NDArray[np.int64], F, F]]]] = {}
 
 
 def probe_points(kin: AllegroKinematics, rot: F, pos: F, q: F, finger: int) -> tuple[F, F, NDArray[np.int64]]:
     """World centres (B, P, 3), radii (P,) and frames (P,) of a finger's probe spheres for
     joint vectors ``q`` (B, 16) and a hand pose ``(rot, pos)``."""
-    probes = _probes(kin)[finger]
+    frames, offs, radii = _probes(kin)[finger]
     fr = kin.forward(q)
-    frames = np.array([p[0] for p in probes])
-    offs = np.array([p[1] for p in probes])
-    radii = np.array([p[2] for p in probes])
     r = fr.rot[:, finger, frames]  # (B, P, 3, 3)
     c_palm = fr.pos[:, finger, frames] + r[..., :, 2] * offs[None, :, None]
     return c_palm @ rot.T + pos, radii, frames
@@ -112,12 +117,12 @@ def close_fingers(kin: AllegroKinematics, rot: F, pos: F, q_from: F, q_to: F, sd
                 break
             i = int(hit[0])
             lo, hi = (grid[i - 1], grid[i]) if i > 0 else (0.0, 0.0)
-            for _ in range(_BISECT if i > 0 else 0):
-                mid = 0.5 * (lo + hi)
-                if (pen(np.array([mid]))[0][0, moving] <= 0.0).any():
-                    hi = mid
-                else:
-                    lo = mid
+            for _ in range(_REFINE if i > 0 else 0):
+                # a finer grid inside the bracketing interval: 32x narrower per round
+                sub = np.linspace(lo, hi, _GRID)
+                ps = pen(sub)[0]
+                k = int(np.flatnonzero((ps[:, moving] <= 0.0).any(axis=1))[0])
+                lo, hi = (sub[k - 1], sub[k]) if k > 0 else (lo, sub[0])
             pc, centres, _ = pen(np.array([hi]))
             q[sl] = start + hi * delta
             j = int(np.flatnonzero(moving)[np.argmin(pc[0, moving])])
