@@ -129,3 +129,28 @@ def test_t265_model_error_below_5_percent_and_drift_below_1_percent() -> None:
     for _ in range(799):
         last = pose.read()
     assert np.linalg.norm(last.position_m - first) < 0.01 * 0.6  # 1 % of the 0.6 m travelled
+
+
+def test_proximity_models_and_options() -> None:
+    from handctl.errors import ConfigError
+
+    world = SimWorld(seed=0)
+    with pytest.raises(ConfigError, match="16 sensors"):
+        handctl.open_proximity("sim://proximity?sensors=17&model=scene", world=world)
+    four = handctl.open_proximity("sim://proximity?sensors=4", world=world)
+    assert four.model == "scene" and four.info.channels == ("index_proximal", "index_medial", "index_tip", "index_tip45")
+    assert isinstance(world.extensions["scene"], Scene)  # the default scene was attached
+    assert len(four.read()) == 4
+    legacy = SimWorld(seed=0)
+    handctl.open_hand("sim://hand", world=legacy)
+    assert handctl.open_proximity("sim://proximity", world=legacy).model == "simple"
+    assert "scene" not in legacy.extensions
+    with pytest.raises(ConfigError):
+        handctl.open_proximity("sim://proximity?model=raytrace", world=legacy)
+
+
+def test_one_scene_drives_only_one_allegro_hand() -> None:
+    world = SimWorld(seed=0)
+    handctl.open_hand("sim://allegro", world=world)
+    with pytest.raises(ValueError, match="already"):
+        handctl.open_hand("sim://allegro?name=second", world=world)

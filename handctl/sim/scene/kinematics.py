@@ -134,12 +134,12 @@ class AllegroKinematics:
         p_acc = np.broadcast_to(self.base_pos, (bsz, 4, 3))
         for j in range(4):
             if j > 0:
-                p_acc = p_acc + np.einsum("bfij,fj->bfi", r_acc, self.origins[:, j])
+                p_acc = p_acc + (r_acc @ self.origins[:, j, :, None])[..., 0]
             r_acc = r_acc @ rj[:, :, j]
             rot[:, :, j] = r_acc
             pos[:, :, j] = p_acc
         rot[:, :, 4] = r_acc
-        pos[:, :, 4] = p_acc + np.einsum("bfij,fj->bfi", r_acc, self.tip_offset)
+        pos[:, :, 4] = p_acc + (r_acc @ self.tip_offset[:, :, None])[..., 0]
         return HandFrames(rot=rot, pos=pos)
 
     def fingertips(self, q: ArrayLike) -> NDArray[np.float64]:

@@ -248,6 +248,21 @@ def _site(posture: GraspPosture, kin: AllegroKinematics, rot: F, centre: F, obj:
     return np.asarray(pinch - n * (depth + 0.0005) - rot @ face)
 
 
+def _palm_points(kin: AllegroKinematics, n: int = 6) -> F:
+    """Points on the palm box's faces (palm frame), m."""
+    u = np.linspace(-0.5, 0.5, n)
+    a, b = np.meshgrid(u, u)
+    pts = []
+    for axis in range(3):
+        for side in (-0.5, 0.5):
+            p = np.zeros((n * n, 3))
+            others = [i for i in range(3) if i != axis]
+            p[:, axis] = side
+            p[:, others[0]], p[:, others[1]] = a.ravel(), b.ravel()
+            pts.append(p)
+    return np.asarray(np.vstack(pts) * kin.palm_size_m + kin.palm_center_m)
+
+
 def _lowest_point(kin: AllegroKinematics, rot: F, pos: F, qs: list[F]) -> float:
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * kin.palm_size_m / 2
     z = float(np.min((corners + kin.palm_center_m) @ rot.T @ _UP + pos[2]))
@@ -264,7 +279,7 @@ def plan_reach(obj: SceneObject, posture: GraspPosture | str, *, style: SubjectS
     """Plan a reach to ``obj`` with ``posture`` in the subject's ``style``.
 
     The palm pitch is raised in 10 degree steps (up to a top grasp) until the hand clears
-    the table; ``ReachTrial.table_clear`` says whether it did.
+    the table and the palm clears every body; ``ReachTrial.table_clear`` says whether it did.
     """
     kin = kinematics if kinematics is not None else default_kinematics()
     p = GraspPosture(posture)
@@ -286,7 +301,9 @@ def plan_reach(obj: SceneObject, posture: GraspPosture | str, *, style: SubjectS
         start_free = _open_until_free(kin, rot, grasp, q_wide, sdf_all)
         q_grasp, contacts = close_fingers(kin, rot, grasp, start_free, q_to, sdf_all, obj.sdf,
                                           touch_m=0.005 if p is GraspPosture.LATERAL else 0.0)
-        if _lowest_point(kin, rot, grasp, [start_free, q_grasp]) >= table_z - 1e-4:
+        palm = _palm_points(kin) @ rot.T + grasp
+        palm_clear = bool(np.all(sdf_all(palm) > -1e-4))
+        if palm_clear and _lowest_point(kin, rot, grasp, [start_free, q_grasp]) >= table_z - 1e-4:
             clear = True
             break
     travel = _travel_direction(p, rot, st)

@@ -91,6 +91,7 @@ class Scene:
         self._mpos = np.array([s.position for s in m], dtype=np.float64)  # (S, 3) in link frames
         cones = np.stack([cone_directions(np.array(s.direction), self.cone_angle_deg, self.cone_rays) for s in m])
         self._cone = cones  # (S, C, 3) in link frames
+        self._cone_t = np.ascontiguousarray(cones.transpose(0, 2, 1))  # (S, 3, C)
 
     # -- wiring -------------------------------------------------------------------------
     @property
@@ -128,17 +129,14 @@ class Scene:
         frames = self.kinematics.forward(q)
         r_l = frames.rot[:, self._finger, self._frame]  # (B, S, 3, 3) link in palm
         p_l = frames.pos[:, self._finger, self._frame]  # (B, S, 3)
-        m = np.einsum("bij,bsjk->bsik", r_wh, r_l)  # link in world
-        org = np.einsum("bsij,sj->bsi", m, self._mpos) + np.einsum("bij,bsj->bsi", r_wh, p_l) + p_wh[:, None, :]
-        cx, cy, cz = self._cone[None, :, :, 0], self._cone[None, :, :, 1], self._cone[None, :, :, 2]
-        mm = m[:, :, :, :, None]  # (B, S, 3, 3, 1) broadcast over cone rays
-        dx = mm[:, :, 0, 0] * cx + mm[:, :, 0, 1] * cy + mm[:, :, 0, 2] * cz
-        dy = mm[:, :, 1, 0] * cx + mm[:, :, 1, 1] * cy + mm[:, :, 1, 2] * cz
-        dz = mm[:, :, 2, 0] * cx + mm[:, :, 2, 1] * cy + mm[:, :, 2, 2] * cz
+        m = r_wh[:, None] @ r_l  # (B, S, 3, 3) link in world
+        org = (m @ self._mpos[:, :, None])[..., 0] + (r_wh[:, None] @ p_l[..., None])[..., 0] + p_wh[:, None, :]
+        d = m @ self._cone_t  # (B, S, 3, C): every cone ray of every sensor in one product
+        dx, dy, dz = d[:, :, 0], d[:, :, 1], d[:, :, 2]
         shape = dx.shape
-        ox = np.broadcast_to(org[:, :, None, 0], shape)
-        oy = np.broadcast_to(org[:, :, None, 1], shape)
-        oz = np.broadcast_to(org[:, :, None, 2], shape)
+        ox = np.broadcast_to(org[:, :, 0, None], shape)
+        oy = np.broadcast_to(org[:, :, 1, None], shape)
+        oz = np.broadcast_to(org[:, :, 2, None], shape)
         return SensorRays(ox, oy, oz, dx, dy, dz)
 
     def cast(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F) -> F:
