@@ -9,7 +9,7 @@ from handctl.sim.scene import P2GI_TASKS, GraspPosture, SubjectStyle, minimum_je
 
 #: known gaps (docs/scene.md): lateral pinches of very thin or thin round objects where one
 #: side of the pinch does not reach the object for some subjects
-ONE_SIDED = {("SC", "lateral")}
+ONE_SIDED: set[tuple[str, str]] = set()
 ADL = [("can", "power"), ("jar", "power"), ("rubiks", "precision"), ("pencil", "precision"),
        ("card", "lateral"), ("file", "lateral")]
 
@@ -95,9 +95,10 @@ def test_lateral_pinch_approaches_the_object_from_the_radial_side() -> None:
     tr = plan_reach(obj, "lateral", style=SubjectStyle.draw(0, 0, seed=0))
     tr.play(scene)
     i = scene.sensor_names.index("index_lateral")
-    times = np.linspace(tr.t0 + 0.5 * tr.reach_s, tr.close_start_s, 30)
+    times = np.linspace(tr.t0 + 0.5 * tr.reach_s, tr.t0 + tr.reach_s, 30)
     seen = np.array([scene.true_distances(t)[i] for t in times])
-    assert seen[0] > 0.1 and seen.min() < 0.03  # far at first, then the plate comes up to it
+    assert seen[0] > 0.1 and seen[-1] < 0.01  # far at first, then the plate comes up to it
+    assert np.all(np.diff(seen) < 0)  # seen all the way in: the object approaches from the side
 
 
 def test_postures_are_told_apart_from_the_sensors_on_unseen_subjects() -> None:

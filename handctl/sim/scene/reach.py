@@ -227,25 +227,44 @@ def _site(posture: GraspPosture, kin: AllegroKinematics, rot: F, centre: F, obj:
     if posture is GraspPosture.POWER:
         n = rot[:, 0]
         depth = _depth(obj, centre, n)
-        # the object sits between the middle and ring fingers (the index may wrap over the
-        # top of a short object), against the palm below the knuckles by half its depth
-        face = np.array([kin.palm_center_m[0] + kin.palm_size_m[0] / 2, -0.02, -float(np.clip(depth / 2, 0.0, 0.03))])
+        # a large object sits between the middle and ring fingers (the index may wrap over
+        # the top of a short one), a small one on the middle finger; against the palm below
+        # the knuckles by half its depth
+        lateral = -0.02 * float(np.clip((2 * depth - 0.02) / 0.03, 0.0, 1.0))
+        face = np.array([kin.palm_center_m[0] + kin.palm_size_m[0] / 2, lateral, -float(np.clip(depth / 2, 0.0, 0.03))])
         return np.asarray(centre - n * (depth + style.palm_gap_m) - rot @ face)
     fr = kin.forward(q_to)
     if posture is GraspPosture.PRECISION:
         pinch = 0.5 * (fr.pos[0, 0, 4] + fr.pos[0, 3, 4])  # between index and thumb tips
         return np.asarray(centre - rot @ pinch - rot[:, 0] * style.depth_m)
-    # lateral: the radial face of the index's medial link (the most radial part of the
-    # curled index), the object just beside it; pinched up to 45 mm inside its edge toward
-    # the wrist, so the lateral sensor on the distal link (28 mm further back) still faces
-    # it, and 20 mm below its top, so the palm stays clear above it
-    r2 = fr.rot[0, 0, 2]
-    face = fr.pos[0, 0, 2] + r2 @ np.array([0.0, 0.5 * 0.0275, 0.5 * float(kin.link_lengths[0, 1])])
+    # lateral: beside the index's distal link, where the thumb pad closes and the lateral
+    # sensor sits, as far out radially as the medial link (the most radial part of the
+    # curled index); pinched 15 mm inside the object's edge toward the wrist and 20 mm
+    # below its top, so the palm stays clear above it
+    half = 0.5 * 0.0275
+    r2, r3 = fr.rot[0, 0, 2], fr.rot[0, 0, 3]
+    face2 = fr.pos[0, 0, 2] + r2 @ np.array([0.0, half, 0.5 * float(kin.link_lengths[0, 1])])
+    face = fr.pos[0, 0, 3] + r3 @ np.array([0.0, half, 0.5 * float(kin.link_lengths[0, 2])])
+    face[1] = max(face[1], face2[1])
     n, down, along = rot[:, 1], rot[:, 0], rot[:, 2]
-    pinch = (centre - along * max(0.0, _depth(obj, centre, along) - 0.045 - style.depth_m)
+    pinch = (centre - along * max(0.0, _depth(obj, centre, along) - 0.015 - style.depth_m)
              - down * max(0.0, _depth(obj, centre, down) - 0.02))
     depth = _depth(obj, pinch, n)
     return np.asarray(pinch - n * (depth + 0.0005) - rot @ face)
+
+
+def _snug_index(kin: AllegroKinematics, rot: F, pos: F, q: F, obj: SceneObject) -> F:
+    """Slide the hand along its radial axis until the curled index's box face (4 mm beyond
+    its probe spheres) rests on the object (lateral pinch)."""
+    out = pos.copy()
+    for _ in range(3):
+        centres, radii, _ = probe_points(kin, rot, out, q[None, :], 0)
+        gap = float(np.min(obj.sdf(centres[0]) - radii))
+        out = out + rot[:, 1] * (gap - _INDEX_FACE_M)
+    return out
+
+
+_INDEX_FACE_M = 0.5 * 0.0275 - 0.0098 + 0.0002  # box face beyond the probe spheres, plus 0.2 mm
 
 
 def _palm_points(kin: AllegroKinematics, n: int = 6) -> F:
@@ -278,14 +297,21 @@ def plan_reach(obj: SceneObject, posture: GraspPosture | str, *, style: SubjectS
                kinematics: AllegroKinematics | None = None) -> ReachTrial:
     """Plan a reach to ``obj`` with ``posture`` in the subject's ``style``.
 
-    The palm pitch is raised in 10 degree steps (up to a top grasp) until the hand clears
-    the table and the palm clears every body; ``ReachTrial.table_clear`` says whether it did.
+    The approach azimuth is turned (up to +-45 degrees) and the palm pitch raised in 10
+    degree steps (up to a top grasp) until the hand clears the table and the palm clears
+    every body; ``ReachTrial.table_clear`` says whether it did.
     """
     kin = kinematics if kinematics is not None else default_kinematics()
     p = GraspPosture(posture)
     st = style if style is not None else SubjectStyle()
     q_wide, q_to = _SHAPES[p]
-    centre = obj.grasp_center + np.asarray(st.site_offset_m)
+    # the subject's grasp-site offset, at most a quarter of the object's size
+    offset = np.asarray(st.site_offset_m, dtype=np.float64)
+    size = obj.size_m if math.isfinite(obj.size_m) else 0.05
+    norm = float(np.linalg.norm(offset))
+    if norm > 0.25 * size:
+        offset = offset * (0.25 * size / norm)
+    centre = obj.grasp_center + offset
     bodies = (obj,) + tuple(others)
 
     def sdf_all(x: F) -> F:
@@ -295,9 +321,12 @@ def plan_reach(obj: SceneObject, posture: GraspPosture | str, *, style: SubjectS
         return d
 
     clear = False
-    for extra in range(0, 100, 10):
-        rot = _orientation(p, _AZIMUTH[p] + st.azimuth_deg, _PITCH[p] + st.pitch_deg + extra)
+    tries = [(pitch, yaw) for pitch in range(0, 100, 10) for yaw in (0, 15, -15, 30, -30, 45, -45)]
+    for extra, yaw in tries:
+        rot = _orientation(p, _AZIMUTH[p] + st.azimuth_deg + yaw, _PITCH[p] + st.pitch_deg + extra)
         grasp = _site(p, kin, rot, centre, obj, st, q_to)
+        if p is GraspPosture.LATERAL:
+            grasp = _snug_index(kin, rot, grasp, q_to, obj)
         start_free = _open_until_free(kin, rot, grasp, q_wide, sdf_all)
         q_grasp, contacts = close_fingers(kin, rot, grasp, start_free, q_to, sdf_all, obj.sdf,
                                           touch_m=0.005 if p is GraspPosture.LATERAL else 0.0)
@@ -322,8 +351,8 @@ def _travel_direction(p: GraspPosture, rot: F, st: SubjectStyle) -> F:
     elif p is GraspPosture.PRECISION:
         d = rot[:, 0]  # the pinching fingertips point along the palm normal and lead
     else:
-        # from the side: the radial side of the index leads, forward along the fingers and down
-        d = 0.5 * rot[:, 2] + 0.3 * rot[:, 0] + 0.8 * rot[:, 1]
+        # from the side: the radial side of the index leads, a little forward and down
+        d = 0.2 * rot[:, 2] + 0.15 * rot[:, 0] + 0.97 * rot[:, 1]
     side = np.cross(d, _UP)
     if np.linalg.norm(side) > 1e-9:
         # the hand never comes up from below the table: the approach line descends by
