@@ -127,3 +127,14 @@ def test_postures_are_told_apart_from_the_sensors_on_unseen_subjects() -> None:
     w = np.linalg.lstsq(x[fit], np.eye(3)[y[fit]], rcond=None)[0]
     accuracy = float(np.mean(np.argmax(x[~fit] @ w, axis=1) == y[~fit]))
     assert accuracy > 0.75
+
+
+@pytest.mark.parametrize(("name", "posture"), [(o, p.value) for o, p in P2GI_TASKS] + ADL)
+def test_fingers_do_not_cut_through_the_object_on_the_way(name: str, posture: str) -> None:
+    from handctl.sim.scene import approach_penetration
+
+    obj = parse_object(name)
+    for subject in (1, 2):
+        tr = plan_reach(obj, posture, style=SubjectStyle.draw(subject, 0, seed=4))
+        end = tr.close_start_s + tr.close_s
+        assert approach_penetration(tr, obj.sdf, samples=60, until=end) < 0.002  # 2 mm of skin

@@ -55,8 +55,8 @@ def _named(name: str) -> tuple[list[Primitive], int, float]:
         return [Box(size=(57 * mm, 57 * mm, 57 * mm))], 0, 57 * mm
     if name == "pencil":  # pencil standing in a pen holder, leaning 5 degrees
         lean = rot_x(math.radians(5.0))
-        return [Cylinder(radius=3.5 * mm, height=175 * mm, rot=lean, pos=np.array([0.0, 0.0, 5 * mm])),
-                Cylinder(radius=36 * mm, height=95 * mm)], 0, 7 * mm
+        return [Cylinder(radius=3.5 * mm, height=190 * mm, rot=lean, pos=np.array([0.0, 0.0, 5 * mm])),
+                Cylinder(radius=36 * mm, height=60 * mm)], 0, 7 * mm
     if name == "card":  # business card standing in a holder (thin side along y)
         return [Box(size=(90 * mm, 1.0 * mm, 55 * mm), pos=np.array([0.0, 0.0, 20 * mm])),
                 Box(size=(60 * mm, 30 * mm, 22 * mm))], 0, 1.0 * mm

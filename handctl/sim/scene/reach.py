@@ -34,7 +34,7 @@ from .shapes import SceneObject
 if TYPE_CHECKING:
     from .scene import Scene
 
-__all__ = ["GraspPosture", "SubjectStyle", "ReachTrial", "plan_reach", "minimum_jerk", "P2GI_TASKS"]
+__all__ = ["GraspPosture", "SubjectStyle", "ReachTrial", "plan_reach", "minimum_jerk", "P2GI_TASKS", "approach_penetration"]
 
 F = NDArray[np.float64]
 _UP = np.array([0.0, 0.0, 1.0])
@@ -74,7 +74,7 @@ _SHAPES: dict[GraspPosture, tuple[F, F]] = {
     GraspPosture.POWER: (_q([[0, 0.05, 0.1, 0.05]] * 3 + [[1.35, 0.0, 0.0, 0.0]]),
                          _q([[0, 1.61, 1.709, 1.618]] * 3 + [[1.35, 1.0, 1.644, 1.719]])),
     GraspPosture.PRECISION: (_q([[0, 0.9, -0.174, -0.2], [0, 1.2, 1.2, 1.0], [0, 1.3, 1.3, 1.1],
-                                 [1.396, -0.025, 0.45, -0.162]]),
+                                 [1.396, -0.025, -0.1, -0.162]]),
                              _q([[0, 1.61, 0.35, 0.2], [0, 1.2, 1.2, 1.0], [0, 1.3, 1.3, 1.1],
                                  [1.396, -0.025, 1.0, 0.2]])),
     GraspPosture.LATERAL: (_q([[0, 1.525, 1.134, 1.0], [0, 1.4, 1.4, 1.2], [0, 1.4, 1.4, 1.2], [0.263, 0.2, 0.2, -0.1]]),
@@ -83,6 +83,7 @@ _SHAPES: dict[GraspPosture, tuple[F, F]] = {
 # Posture geometry: default azimuth of the approach (deg from world +x), palm pitch (deg,
 # palm normal tilted down) and the hand-frame direction the hand travels along.
 _AZIMUTH = {GraspPosture.POWER: 45.0, GraspPosture.PRECISION: 10.0, GraspPosture.LATERAL: 0.0}
+PINCH_DEPTH = 1.0  # precision: object centre beyond the pinch point, in units of its depth
 _PITCH = {GraspPosture.POWER: 0.0, GraspPosture.PRECISION: 30.0, GraspPosture.LATERAL: 0.0}
 
 
@@ -159,6 +160,7 @@ class ReachTrial:
     hold_s: float = 0.4
     table_clear: bool = True
     _quat: F = field(default_factory=lambda: np.zeros(4))
+    _closing: tuple[F, F] | None = None
 
     @property
     def duration_s(self) -> float:
@@ -186,7 +188,15 @@ class ReachTrial:
             a = float(minimum_jerk(u / (2.0 / 3.0)))
             return np.asarray(self.q_rest + a * (self.q_aperture - self.q_rest))
         c = self.grasp_phase(t)
-        return np.asarray(self.q_aperture + c * (self.q_grasp - self.q_aperture))
+        if self._closing is not None and c < 1.0:
+            # per-finger progress held back while the still-moving hand would push a
+            # closing finger into the object (see _schedule_closure)
+            times, prog = self._closing
+            cf = np.array([np.interp(t, times, prog[:, f]) for f in range(4)])
+            c_j = np.repeat(np.minimum(cf, c), 4)
+        else:
+            c_j = np.full(16, c)
+        return np.asarray(self.q_aperture + c_j * (self.q_grasp - self.q_aperture))
 
     def play(self, scene: Scene) -> None:
         """Drive ``scene`` (and its world's wrist path) with this trial."""
@@ -235,8 +245,14 @@ def _site(posture: GraspPosture, kin: AllegroKinematics, rot: F, centre: F, obj:
         return np.asarray(centre - n * (depth + style.palm_gap_m) - rot @ face)
     fr = kin.forward(q_to)
     if posture is GraspPosture.PRECISION:
-        pinch = 0.5 * (fr.pos[0, 0, 4] + fr.pos[0, 3, 4])  # between index and thumb tips
-        return np.asarray(centre - rot @ pinch - rot[:, 0] * style.depth_m)
+        # between the index and thumb tips, pushed out (away from the index knuckle) by
+        # most of the object's depth so that the fingertip pads, not the medial links, close on it
+        pinch = 0.5 * (fr.pos[0, 0, 4] + fr.pos[0, 3, 4])
+        out = pinch - fr.pos[0, 0, 1]
+        out = out / np.linalg.norm(out)
+        depth = _depth(obj, centre, -(rot @ out))
+        jitter = style.depth_m * min(1.0, 2.0 * depth / 0.02)  # a thin object leaves little room
+        return np.asarray(centre - rot @ (pinch + out * (PINCH_DEPTH * depth)) - rot[:, 0] * jitter)
     # lateral: beside the index's distal link, where the thumb pad closes and the lateral
     # sensor sits, as far out radially as the medial link (the most radial part of the
     # curled index); pinched 15 mm inside the object's edge toward the wrist and 20 mm
@@ -337,11 +353,66 @@ def plan_reach(obj: SceneObject, posture: GraspPosture | str, *, style: SubjectS
             break
     travel = _travel_direction(p, rot, st)
     start = grasp - st.distance_m * travel
-    q_ap = q_grasp + st.aperture * (start_free - q_grasp)
-    trial = ReachTrial(p, obj, st, rot, start, grasp, _REST.copy(), q_ap, q_grasp, tuple(contacts),
-                       t0=t0, reach_s=st.reach_s, close_s=0.35 * st.reach_s, table_clear=clear)
-    object.__setattr__(trial, "_quat", quat_from_matrix(rot))
+    rest = _REST.copy()
+    rest[12] = q_wide[12]  # the thumb is rotated into place from the start
+    # open wider than the subject's habit when the hand would brush the object on the way in
+    trial = None
+    for aperture in [*np.arange(st.aperture, 1.0, 0.1), 1.0]:
+        q_ap = q_grasp + aperture * (start_free - q_grasp)
+        trial = ReachTrial(p, obj, st, rot, start, grasp, rest, q_ap, q_grasp, tuple(contacts),
+                           t0=t0, reach_s=st.reach_s, close_s=0.35 * st.reach_s, table_clear=clear)
+        object.__setattr__(trial, "_quat", quat_from_matrix(rot))
+        if approach_penetration(trial, sdf_all, kin) < 5e-4:
+            break
+    assert trial is not None
+    object.__setattr__(trial, "_closing", _schedule_closure(trial, sdf_all, kin))
     return trial
+
+
+def _schedule_closure(trial: ReachTrial, sdf: object, kin: AllegroKinematics, samples: int = 24) -> tuple[F, F]:
+    """Per-finger closure progress on a time grid over the closing phase: each finger
+    follows the grasp phase but never closes into the object at the hand's current pose
+    (progress only grows; at the end every finger reaches its contact)."""
+    end = trial.close_start_s + trial.close_s
+    times = np.linspace(trial.close_start_s, end, samples)
+    prog = np.zeros((samples, 4))
+    cands = np.linspace(0.0, 1.0, 41)
+    for k, t in enumerate(times):
+        c = trial.grasp_phase(float(t))
+        pos = trial.wrist_path(float(t))[0]
+        for f in range(4):
+            lo = prog[k - 1, f] if k else 0.0
+            if k == samples - 1:
+                prog[k, f] = 1.0
+                continue
+            options = cands[(cands >= lo) & (cands <= c)]
+            options = np.r_[options, c] if options.size == 0 or options[-1] < c else options
+            qb = np.repeat(trial.q_aperture[None, :], len(options), axis=0)
+            sl = slice(4 * f, 4 * f + 4)
+            qb[:, sl] = trial.q_aperture[sl] + options[:, None] * (trial.q_grasp[sl] - trial.q_aperture[sl])
+            centres, radii, _ = probe_points(kin, trial.rot, pos, qb, f)
+            ok = (sdf(centres) - radii).min(axis=1) > 0.0  # type: ignore[operator]
+            free = np.flatnonzero(~ok)
+            best = options[-1] if free.size == 0 else options[max(int(free[0]) - 1, 0)]
+            prog[k, f] = max(lo, float(best))
+    return times, prog
+
+
+def approach_penetration(trial: ReachTrial, sdf: object, kin: AllegroKinematics | None = None,
+                         samples: int = 40, until: float | None = None) -> float:
+    """Deepest penetration (m, >= 0) of the fingers' probe spheres into ``sdf`` (a signed
+    distance function of world points) from the start of the trial until ``until`` s
+    (default: when closure starts)."""
+    k = kin if kin is not None else default_kinematics()
+    times = np.linspace(trial.t0, trial.close_start_s if until is None else until, samples)
+    qs = np.array([trial.joints(float(t)) for t in times])
+    deepest = 0.0
+    for f in range(4):
+        centres, radii, _ = probe_points(k, trial.rot, np.zeros(3), qs, f)  # palm-frame-rotated
+        pos = np.array([trial.wrist_path(float(t))[0] for t in times])
+        gap = sdf(centres + pos[:, None, :]) - radii  # type: ignore[operator]
+        deepest = max(deepest, float(-np.min(gap)))
+    return deepest
 
 
 def _travel_direction(p: GraspPosture, rot: F, st: SubjectStyle) -> F:
@@ -354,7 +425,9 @@ def _travel_direction(p: GraspPosture, rot: F, st: SubjectStyle) -> F:
         # from the side: the radial side of the index leads, a little forward and down
         d = 0.2 * rot[:, 2] + 0.15 * rot[:, 0] + 0.97 * rot[:, 1]
     side = np.cross(d, _UP)
-    if np.linalg.norm(side) > 1e-9:
+    # a pinch approach runs along the hand's own axes (its pitch already descends); tilting
+    # it would sweep the leading thumb across the object
+    if p is GraspPosture.POWER and np.linalg.norm(side) > 1e-9:
         # the hand never comes up from below the table: the approach line descends by
         # 3 deg plus the subject's elevation offset
         d = rot_axis_angle(side, math.radians(3.0 + abs(st.elevation_deg))) @ d
