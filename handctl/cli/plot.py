@@ -64,6 +64,16 @@ def _scene(args: argparse.Namespace) -> int:
     for i, (t, label) in enumerate(instants):
         ax = fig.add_subplot(grid[0, i], projection="3d")
         hand = draw_scene_3d(ax, scene, t, title=f"t = {t:.2f} s ({label})")
+        if i == 0:
+            from matplotlib.lines import Line2D
+
+            from ..sim.scene.draw import FINGER_COLORS
+
+            handles = [Line2D([], [], color=c, lw=3, label=n) for n, c in FINGER_COLORS.items()]
+            handles += [Line2D([], [], color="0.3", lw=1.2, label="palm"),
+                        Line2D([], [], color="red", lw=1, label="ray to a hit"),
+                        Line2D([], [], color="0.65", lw=0.6, ls=":", label="ray, nothing in range")]
+            ax.legend(handles=handles, fontsize=7, loc="upper left", frameon=False)
         # each panel frames the hand and the object at that instant
         allp = np.vstack([hand, obj_pts])
         lo, hi = allp.min(0) - 0.02, allp.max(0) + 0.02

@@ -137,4 +137,9 @@ def test_fingers_do_not_cut_through_the_object_on_the_way(name: str, posture: st
     for subject in (1, 2):
         tr = plan_reach(obj, posture, style=SubjectStyle.draw(subject, 0, seed=4))
         end = tr.close_start_s + tr.close_s
-        assert approach_penetration(tr, obj.sdf, samples=60, until=end) < 0.002  # 2 mm of skin
+        def bodies(x: np.ndarray) -> np.ndarray:
+            return np.minimum(obj.sdf(x), x[..., 2])  # the object and the table (z = 0)
+
+        assert approach_penetration(tr, bodies, samples=60, until=end) < 0.002  # 2 mm of skin
+        start = tr.wrist_path(tr.t0)[0]
+        assert start[2] >= tr.grasp_m[2] - 1e-9  # the hand comes down onto the object, never up

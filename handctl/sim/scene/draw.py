@@ -10,10 +10,10 @@ from numpy.typing import NDArray
 from .scene import Scene
 from .shapes import Box, Cylinder, Primitive, Sphere
 
-__all__ = ["draw_scene_3d", "palm_corners"]
+__all__ = ["draw_scene_3d", "palm_corners", "FINGER_COLORS"]
 
 F = NDArray[np.float64]
-_COLORS = {"index": "#1f77b4", "middle": "#2ca02c", "ring": "#9467bd", "thumb": "#d62728"}
+FINGER_COLORS = {"index": "#1f77b4", "middle": "#2ca02c", "ring": "#9467bd", "thumb": "#d62728"}
 
 
 def palm_corners(scene: Scene, rot: F, pos: F) -> F:
@@ -60,10 +60,10 @@ def draw_scene_3d(ax: Any, scene: Scene, t: float, *, max_range_m: float = 0.1, 
         for prim in obj.parts:
             _surface(ax, prim, "#ff9f1c")
     pts = [pos]
-    for f, name in enumerate(_COLORS):
+    for f, name in enumerate(FINGER_COLORS):
         chain = frames.pos[0, f] @ rot.T + pos
-        ax.plot(chain[:, 0], chain[:, 1], chain[:, 2], color=_COLORS[name], lw=3.0, solid_capstyle="round")
-        ax.scatter(*chain[-1], color=_COLORS[name], s=40)
+        ax.plot(chain[:, 0], chain[:, 1], chain[:, 2], color=FINGER_COLORS[name], lw=3.0, solid_capstyle="round")
+        ax.scatter(*chain[-1], color=FINGER_COLORS[name], s=40)
         pts.append(chain)
     c = palm_corners(scene, rot, pos)
     for i in range(8):

@@ -430,7 +430,7 @@ def _travel_direction(p: GraspPosture, rot: F, st: SubjectStyle) -> F:
     if p is GraspPosture.POWER and np.linalg.norm(side) > 1e-9:
         # the hand never comes up from below the table: the approach line descends by
         # 3 deg plus the subject's elevation offset
-        d = rot_axis_angle(side, math.radians(3.0 + abs(st.elevation_deg))) @ d
+        d = rot_axis_angle(side, -math.radians(3.0 + abs(st.elevation_deg))) @ d  # negative: downward
     return np.asarray(d / np.linalg.norm(d))
 
 
