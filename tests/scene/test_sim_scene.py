@@ -81,10 +81,11 @@ def test_commanding_the_allegro_joints_moves_the_sensors() -> None:
     world.advance(0.3)
     after = prox.read()
     idx = [i for i, n in enumerate(prox.info.channels) if n.startswith("index")]
-    others = [i for i, n in enumerate(prox.info.channels) if not n.startswith("index")]
+    # the middle and ring fingers' sensors look away from the index (the thumb may see it)
+    others = [i for i, n in enumerate(prox.info.channels) if n.startswith(("middle", "ring"))]
     changed = ~np.isclose(np.nan_to_num(before.distance_mm, nan=-1), np.nan_to_num(after.distance_mm, nan=-1))
     assert changed[idx].any()
-    # the wrist holds still, so the other fingers' sensors keep their readings
+    # the wrist holds still, so those sensors keep their readings
     np.testing.assert_array_equal(np.nan_to_num(before.distance_mm[others], nan=-1),
                                   np.nan_to_num(after.distance_mm[others], nan=-1))
     with pytest.raises(CommandRangeError):

@@ -21,8 +21,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .catalogue import parse_object
 from .frames import matrix_from_quat
-from .kinematics import AllegroKinematics, default_kinematics
+from .kinematics import AllegroKinematics, HandFrames, default_kinematics
 from .layout import SensorMount, cone_directions, p2gi_layout
+from .occlusion import HandOccluders
 from .raycast import ray_halfspace_z
 from .shapes import SceneObject
 
@@ -40,8 +41,11 @@ class SensorRays:
     """Rays of every sensor cone for a batch of hand poses: arrays of shape (B, S, C)
     (batch, sensor, cone ray) for the origin and direction components, m."""
 
-    def __init__(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F) -> None:
+    def __init__(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F, *, frames: HandFrames | None = None,
+                 rot: F | None = None, pos: F | None = None) -> None:
         self.ox, self.oy, self.oz, self.dx, self.dy, self.dz = ox, oy, oz, dx, dy, dz
+        #: the hand's link frames and pose these rays came from (for self-occlusion)
+        self.frames, self.rot, self.pos = frames, rot, pos
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -60,14 +64,17 @@ class Scene:
     :param cone_angle_deg: full angle of each sensor's field-of-view cone (the VL6180X's is
         not in its datasheet; 25 degrees is a sibling part's figure).
     :param cone_rays: rays on the cone's ring besides the central ray (0: one ray).
+    :param self_occlusion: the hand's own links and fingertips block (and are seen by) the
+        sensors, as on the real hand; turn off for object-only distances.
     :param posture: joint angles used when no hand and no script drive the joints (rad);
-        the flat open hand (URDF zero pose, thumb rotation clamped to its limit) by default.
+        the flat open hand by default (URDF zero pose, thumb rotation clamped to its limit,
+        thumb spread 0.3 rad so that no sensor sees the hand itself within 100 mm).
     """
 
     def __init__(self, objects: Sequence[SceneObject] = (), *, table_z: float = 0.0,
                  cone_angle_deg: float = 25.0, cone_rays: int = 6,
                  kinematics: AllegroKinematics | None = None, layout: Sequence[SensorMount] | None = None,
-                 posture: ArrayLike | None = None) -> None:
+                 posture: ArrayLike | None = None, self_occlusion: bool = True) -> None:
         if not 0.0 <= cone_angle_deg < 180.0:
             raise ValueError(f"cone_angle_deg must be in [0, 180), got {cone_angle_deg!r}")
         if cone_rays < 0:
@@ -78,8 +85,12 @@ class Scene:
         self.mounts: tuple[SensorMount, ...] = tuple(layout) if layout is not None else p2gi_layout(self.kinematics)
         self.cone_angle_deg = float(cone_angle_deg)
         self.cone_rays = int(cone_rays)
-        self.posture = (self.kinematics.zero_pose() if posture is None
-                        else self.kinematics.check(np.asarray(posture, dtype=np.float64)))
+        if posture is None:
+            flat = self.kinematics.zero_pose()
+            flat[13] = 0.3  # thumb spread: in the zero pose its palmar face looks at the index base
+            self.posture = flat
+        else:
+            self.posture = self.kinematics.check(np.asarray(posture, dtype=np.float64))
         #: the ``sim://allegro`` hand driving the joints while it is open (set by the hand)
         self.hand: Any = None
         #: a scripted joint trajectory ``t -> q`` used when no hand is attached
@@ -92,6 +103,8 @@ class Scene:
         cones = np.stack([cone_directions(np.array(s.direction), self.cone_angle_deg, self.cone_rays) for s in m])
         self._cone = cones  # (S, C, 3) in link frames
         self._cone_t = np.ascontiguousarray(cones.transpose(0, 2, 1))  # (S, 3, C)
+        self.self_occlusion = bool(self_occlusion)
+        self._occluders = HandOccluders(self.kinematics, self.mounts, 1 + self.cone_rays)
 
     # -- wiring -------------------------------------------------------------------------
     @property
@@ -137,7 +150,7 @@ class Scene:
         ox = np.broadcast_to(org[:, :, 0, None], shape)
         oy = np.broadcast_to(org[:, :, 1, None], shape)
         oz = np.broadcast_to(org[:, :, 2, None], shape)
-        return SensorRays(ox, oy, oz, dx, dy, dz)
+        return SensorRays(ox, oy, oz, dx, dy, dz, frames=frames, rot=r_wh, pos=p_wh)
 
     def cast(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F) -> F:
         """Nearest hit over the table and every object per ray, m (``inf``: nothing)."""
@@ -148,7 +161,12 @@ class Scene:
 
     def cast_sensors(self, rays: SensorRays) -> tuple[F, F]:
         """``(distance (B, S), per-ray t (B, S, C))`` in m: each sensor's nearest cone hit."""
-        t = self.cast(*rays.flat()).reshape(rays.shape)
+        flat = rays.flat()
+        t = self.cast(*flat).reshape(rays.shape)
+        if self.self_occlusion and rays.frames is not None and rays.rot is not None and rays.pos is not None:
+            b = rays.shape[0]
+            t_hand = self._occluders.cast(rays.frames, rays.rot, rays.pos, *(a.reshape(b, -1) for a in flat))
+            t = np.minimum(t, t_hand.reshape(rays.shape))
         return t.min(axis=-1), t
 
     def true_distances(self, t: float) -> F:
