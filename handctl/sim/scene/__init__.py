@@ -8,7 +8,8 @@ from .catalogue import NAMED_OBJECTS, TEST_OBJECTS, TRAINING_OBJECTS, parse_obje
 from .contact import Contact, close_fingers
 from .kinematics import FINGERS, AllegroKinematics, HandFrames, default_kinematics
 from .layout import SensorMount, cone_directions, p2gi_layout
-from .reach import P2GI_TASKS, GraspPosture, ReachTrial, SubjectStyle, approach_penetration, minimum_jerk, plan_reach
+from .planner import approach_penetration, plan_reach
+from .reach import P2GI_TASKS, GraspPosture, ReachTrial, SubjectStyle, minimum_jerk
 from .scene import Scene, SensorRays, default_scene, scene_of
 from .shapes import Box, Cylinder, Primitive, SceneObject, Sphere
 
