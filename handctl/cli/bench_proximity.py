@@ -1,10 +1,9 @@
 """``handctl bench proximity``: speed of the simulated proximity scene.
 
 ``raycast_frames_per_s`` is the rate of complete 16-sensor frames (forward kinematics,
-hand pose, every cone ray of every sensor cast against the table, the object and the
-hand's own 17 link boxes and 4 fingertips, the minimum per sensor) computed one frame per
-call along a reach, as the ``sim://proximity`` fake does; ``..._objects_only`` skips the
-hand's self-occlusion. ``fk_frames_per_s`` is single-call forward kinematics of the 16 joints. The
+hand pose, every cone ray of every sensor cast against the table and the object, the
+minimum per sensor) computed one frame per call along a reach, as the ``sim://proximity``
+fake does; ``..._self_occlusion`` adds the hand's own 17 boxes and 4 fingertips. ``fk_frames_per_s`` is single-call forward kinematics of the 16 joints. The
 ``*_batched`` figures compute many frames per call, as offline data generation can.
 The VL6180X wire figures (``wire_us_per_frame`` ...) come from the I2C driver's bench.
 """
@@ -54,10 +53,10 @@ def run_bench(seed: int, frames: int) -> dict[str, Any]:
     def one_frame(i: int) -> None:
         scene.true_distances(float(times[i % frames]))
 
-    raycast = _rate(one_frame, frames)
-    scene.self_occlusion = False
-    objects_only = _rate(one_frame, frames)
+    raycast = _rate(one_frame, frames)  # the default model: objects and table
     scene.self_occlusion = True
+    with_hand = _rate(one_frame, frames)
+    scene.self_occlusion = False
     kin = scene.kinematics
     qs = np.array([trial.joints(float(t)) for t in times])
     fk = _rate(lambda i: kin.forward(qs[i % frames]), frames)
@@ -82,8 +81,7 @@ def run_bench(seed: int, frames: int) -> dict[str, Any]:
         "cone_angle_deg": scene.cone_angle_deg,
         "raycast_frames_per_s": raycast,
         "raycast_us_per_frame": 1e6 / raycast,
-        "raycast_frames_per_s_objects_only": objects_only,
-        "self_occlusion": True,
+        "raycast_frames_per_s_self_occlusion": with_hand,
         "fk_frames_per_s": fk,
         "raycast_frames_per_s_batched": raycast_batched,
         "fk_frames_per_s_batched": fk_batched,
@@ -97,7 +95,7 @@ def _text(r: dict[str, Any]) -> str:
         f"scene ray casting: {r['sensors']} sensors x {r['rays_per_sensor']} rays ({r['cone_angle_deg']:g} deg cones)",
         f"  one frame per call : {r['raycast_frames_per_s']:10.0f} frames/s ({r['raycast_us_per_frame']:.0f} us/frame; "
         f"target > {r['baseline_raycast_frames_per_s']:.0f})",
-        f"  without the hand   : {r['raycast_frames_per_s_objects_only']:10.0f} frames/s (objects and table only)",
+        f"  + hand occluding   : {r['raycast_frames_per_s_self_occlusion']:10.0f} frames/s (Scene(self_occlusion=True))",
         f"  batched ({r['batch']})    : {r['raycast_frames_per_s_batched']:10.0f} frames/s",
         f"forward kinematics : {r['fk_frames_per_s']:10.0f} frames/s one per call, "
         f"{r['fk_frames_per_s_batched']:.0f} batched",

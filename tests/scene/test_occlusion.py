@@ -13,7 +13,7 @@ def _distances(scene: Scene, q: np.ndarray) -> np.ndarray:
 
 
 def test_flat_open_hand_sees_only_its_thumb_side_and_never_its_own_links() -> None:
-    scene = Scene([], table_z=-10.0)  # the table is far away: anything near is the hand
+    scene = Scene([], table_z=-10.0, self_occlusion=True)  # the table is far away: anything near is the hand
     d = _distances(scene, default_kinematics().zero_pose())
     near = [n for n, x in zip(scene.sensor_names, d) if x < 0.2]
     # the flat thumb lies beside the palm with its palmar face toward the index base; every
@@ -27,8 +27,8 @@ def test_a_thumb_across_the_palm_is_seen_by_the_finger_sensors() -> None:
     q = k.zero_pose()
     q[1:4] = [0.9, 0.9, 0.6]  # index curls over the palm
     q[12:16] = [1.396, 0.6, 0.6, 0.6]  # thumb opposed, in front of the palm
-    seen = _distances(Scene([], table_z=-10.0), q)
-    blind = _distances(Scene([], table_z=-10.0, self_occlusion=False), q)
+    seen = _distances(Scene([], table_z=-10.0, self_occlusion=True), q)
+    blind = _distances(Scene([], table_z=-10.0), q)  # the default: objects and table only
     assert np.all(blind > 1.0)
     hits = seen < 0.2
     assert hits.sum() >= 3 and np.all(seen[hits] > 0.0)
@@ -42,7 +42,7 @@ def test_hand_occluder_casting_matches_the_tested_primitives() -> None:
     from handctl.sim.scene import Box, Sphere
 
     k = default_kinematics()
-    scene = Scene([], table_z=-10.0)
+    scene = Scene([], table_z=-10.0, self_occlusion=True)
     occ = scene._occluders
     rng = np.random.default_rng(3)
     for _ in range(3):

@@ -65,7 +65,9 @@ class Scene:
         not in its datasheet; 25 degrees is a sibling part's figure).
     :param cone_rays: rays on the cone's ring besides the central ray (0: one ray).
     :param self_occlusion: the hand's own links and fingertips block (and are seen by) the
-        sensors, as on the real hand; turn off for object-only distances.
+        sensors, as on the real hand. Off by default: with scripted reaches the hand's
+        pre-shape is the posture label, and sensors that see their own fingers would leak
+        it to a posture decoder trained on the data (see ``docs/scene.md``).
     :param posture: joint angles used when no hand and no script drive the joints (rad);
         the flat open hand by default (URDF zero pose, thumb rotation clamped to its limit,
         thumb spread 0.3 rad so that no sensor sees the hand itself within 100 mm).
@@ -74,7 +76,7 @@ class Scene:
     def __init__(self, objects: Sequence[SceneObject] = (), *, table_z: float = 0.0,
                  cone_angle_deg: float = 25.0, cone_rays: int = 6,
                  kinematics: AllegroKinematics | None = None, layout: Sequence[SensorMount] | None = None,
-                 posture: ArrayLike | None = None, self_occlusion: bool = True) -> None:
+                 posture: ArrayLike | None = None, self_occlusion: bool = False) -> None:
         if not 0.0 <= cone_angle_deg < 180.0:
             raise ValueError(f"cone_angle_deg must be in [0, 180), got {cone_angle_deg!r}")
         if cone_rays < 0:
