@@ -28,6 +28,7 @@ __all__ = ["plan_reach", "approach_penetration", "PINCH_DEPTH"]
 F = NDArray[np.float64]
 _UP = np.array([0.0, 0.0, 1.0])
 
+
 def _q(rows: list[list[float]]) -> F:
     return np.array(rows, dtype=np.float64).ravel()
 
@@ -45,8 +46,8 @@ _SHAPES: dict[GraspPosture, tuple[F, F]] = {
     GraspPosture.LATERAL: (_q([[0, 1.525, 1.134, 1.0], [0, 1.4, 1.4, 1.2], [0, 1.4, 1.4, 1.2], [0.263, 0.2, 0.2, -0.1]]),
                            _q([[0, 1.525, 1.134, 1.0], [0, 1.4, 1.4, 1.2], [0, 1.4, 1.4, 1.2], [0.263, 1.163, 1.644, 0.5]])),
 }
-# Posture geometry: default azimuth of the approach (deg from world +x), palm pitch (deg,
-# palm normal tilted down) and the hand-frame direction the hand travels along.
+# Posture geometry: default azimuth of the approach (deg from world +x) and palm pitch
+# (deg, palm normal tilted down); subjects add their own offsets.
 _AZIMUTH = {GraspPosture.POWER: 45.0, GraspPosture.PRECISION: 10.0, GraspPosture.LATERAL: 0.0}
 PINCH_DEPTH = 1.0  # precision: object centre beyond the pinch point, in units of its depth
 _PITCH = {GraspPosture.POWER: 0.0, GraspPosture.PRECISION: 30.0, GraspPosture.LATERAL: 0.0}
