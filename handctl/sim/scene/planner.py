@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .contact import close_fingers, probe_points
-from .frames import quat_from_matrix, rot_axis_angle
+from .frames import rot_axis_angle
 from .kinematics import AllegroKinematics, default_kinematics
 from .reach import GraspPosture, ReachTrial, SubjectStyle
 from .shapes import SceneObject
@@ -209,7 +209,6 @@ def plan_reach(obj: SceneObject, posture: GraspPosture | str, *, style: SubjectS
         q_ap = q_grasp + aperture * (start_free - q_grasp)
         trial = ReachTrial(p, obj, st, rot, start, grasp, rest, q_ap, q_grasp, tuple(contacts),
                            t0=t0, reach_s=st.reach_s, close_s=0.35 * st.reach_s, table_clear=clear)
-        object.__setattr__(trial, "_quat", quat_from_matrix(rot))
         if approach_penetration(trial, sdf_all, kin) < 5e-4:
             break
     assert trial is not None

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .contact import Contact
+from .frames import quat_from_matrix
 from .shapes import SceneObject
 
 if TYPE_CHECKING:
@@ -65,7 +66,8 @@ class SubjectStyle:
     """How one (simulated) subject reaches; :meth:`draw` makes one from a seed.
 
     :ivar azimuth_deg: offset of the approach azimuth, deg.
-    :ivar elevation_deg: how steeply the approach line descends onto the object (its magnitude is used), deg.
+    :ivar elevation_deg: power grasps: how steeply the approach line descends onto the
+        object beyond 3 deg (its magnitude is used), deg.
     :ivar pitch_deg: extra palm pitch, deg.
     :ivar reach_s: reach duration (wrist movement time), s.
     :ivar palm_gap_m: power grasp: final gap between palm and object, m.
@@ -132,8 +134,11 @@ class ReachTrial:
     close_s: float = 0.5
     hold_s: float = 0.4
     table_clear: bool = True
-    _quat: F = field(default_factory=lambda: np.zeros(4))
+    _quat: F = field(default_factory=lambda: np.zeros(4))  # set from rot after construction
     _closing: tuple[F, F] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_quat", quat_from_matrix(self.rot))
 
     @property
     def duration_s(self) -> float:
