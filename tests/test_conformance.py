@@ -6,12 +6,14 @@ returns a fresh, unopened device for a seed.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 from typing import Any
 
 import pytest
 
 import handctl
+from handctl.clock import SimClock
 from handctl.sim import SimWorld
 from handctl.testing import check_backend
 
@@ -20,8 +22,43 @@ def _sim(url: str) -> Callable[[int], Any]:
     return lambda seed: handctl.open(url, world=SimWorld(seed=seed), do_not_open=True)
 
 
+def _robolimb_can(seed: int) -> Any:
+    from handctl.sim.robolimb.bus import RoboLimbEmulator
+
+    clock = SimClock()
+    emulator = RoboLimbEmulator(clock, seed=seed).start()
+    device = handctl.open(f"robolimb+can://virtual/{emulator.channel}", clock=clock, do_not_open=True)
+    weakref.finalize(device, emulator.stop)  # the emulator lives as long as the device under test
+    return device
+
+
+def _fsrband_on_emulator(seed: int) -> Any:
+    from handctl.drivers.fsrband import FSRBandSerial
+    from handctl.sim.fsrband_emulator import make_fsrband_port
+
+    world = SimWorld(seed=seed)
+    return FSRBandSerial(port=make_fsrband_port(world, seed=seed), clock=world.clock)
+
+
+def _semglove_on_emulator(seed: int) -> Any:
+    from handctl.drivers.semglove import SEMGloveSerial
+    from handctl.sim.semglove_emulator import make_semglove_port
+
+    world = SimWorld(seed=seed)
+    return SEMGloveSerial(port=make_semglove_port(world, seed=seed), clock=world.clock)
+
+
+def _vl6180x_array(mux: bool) -> Callable[[int], Any]:
+    """The real VL6180X driver on SimI2CBus + register models (CE pins, or TCA9548As)."""
+    from handctl.cli.vl6180x_wire import build_sim_array
+
+    return lambda seed: build_sim_array(16, seed=seed, mux=mux)[0]
+
+
 FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://hand": _sim("sim://hand"),
+    "sim://robolimb": _sim("sim://robolimb"),
+    "robolimb+can": _robolimb_can,
     "sim://emg": _sim("sim://emg?channels=2"),
     "sim://fsr": _sim("sim://fsr"),
     "sim://proximity": _sim("sim://proximity"),
@@ -30,14 +67,35 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://allegro": _sim("sim://allegro"),
     "sim://proximity?model=scene": _sim("sim://proximity?model=scene"),
     "sim://camera": _sim("sim://camera?width=64&height=48"),
+    "sim://fsrband": _sim("sim://fsrband"),
+    "sim://semglove": _sim("sim://semglove"),
+    "fsrband+serial": lambda seed: _fsrband_on_emulator(seed),
+    "semglove+serial": lambda seed: _semglove_on_emulator(seed),
+    "vl6180x+i2c (CE pins)": _vl6180x_array(mux=False),
+    "vl6180x+i2c (mux)": _vl6180x_array(mux=True),
 }
 #: backends that run on threads (real bus drivers on emulators) and cannot be bit-identical
 NOT_DETERMINISTIC: set[str] = set()
+#: backends whose factory needs per-test setup (a fake library in sys.modules): name -> setup returning the factory
+SETUP: dict[str, Callable[[pytest.MonkeyPatch], Callable[[int], Any]]] = {}
 
 
-@pytest.mark.parametrize("name", sorted(FACTORIES))
-def test_backend_conforms(name: str) -> None:
-    report = check_backend(FACTORIES[name], deterministic=name not in NOT_DETERMINISTIC)
+def _lsl(monkeypatch: pytest.MonkeyPatch) -> Callable[[int], Any]:
+    from lsl.fake_pylsl import FakeNetwork, install  # tests/lsl: a fake pylsl, no network traffic
+
+    net = install(monkeypatch, FakeNetwork(SimClock()))
+    net.add_sender("MyoEMG", source_id="myo-1234")
+    return lambda seed: handctl.open("lsl://MyoEMG?source_id=myo-1234&channels=2", clock=net.clock, do_not_open=True)
+
+
+SETUP["lsl"] = _lsl
+NOT_DETERMINISTIC.add("lsl")  # stands for a real network driver
+
+
+@pytest.mark.parametrize("name", sorted([*FACTORIES, *SETUP]))
+def test_backend_conforms(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    make = SETUP[name](monkeypatch) if name in SETUP else FACTORIES[name]
+    report = check_backend(make, deterministic=name not in NOT_DETERMINISTIC)
     assert not report.skipped or name in NOT_DETERMINISTIC
 
 

@@ -24,6 +24,7 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.devices",
     "handctl.cli.groups",  # the demo and bench groups
     "handctl.cli.record",
+    "handctl.cli.robolimb",
     "handctl.cli.plot",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
@@ -33,6 +34,8 @@ DEMOS: tuple[str, ...] = (
 #: ``handctl bench NAME``: module names, each with register(bench_subparsers)
 BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_core",
+    "handctl.cli.bench_robolimb",
+    "handctl.cli.bench_serial",
     "handctl.cli.bench_proximity",
 )
 
