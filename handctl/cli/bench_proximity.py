@@ -5,7 +5,9 @@ hand pose, every cone ray of every sensor cast against the table and the object,
 minimum per sensor) computed one frame per call along a reach, as the ``sim://proximity``
 fake does; ``..._self_occlusion`` adds the hand's own 17 boxes and 4 fingertips. ``fk_frames_per_s`` is single-call forward kinematics of the 16 joints. The
 ``*_batched`` figures compute many frames per call, as offline data generation can.
-The VL6180X wire figures (``wire_us_per_frame`` ...) come from the I2C driver's bench.
+The VL6180X wire figures (``wire_us_per_frame``, ``wire_us_per_frame_single_shot``,
+``transactions_per_frame`` ...) are the driver's, measured on the simulated I2C bus by
+:func:`handctl.cli.vl6180x_wire.wire_bench_figures`.
 """
 
 from __future__ import annotations
@@ -72,7 +74,7 @@ def run_bench(seed: int, frames: int) -> dict[str, Any]:
     n_batches = max(3, frames // batch)
     raycast_batched = _rate(batched, n_batches) * batch
     fk_batched = _rate(lambda _: kin.forward(qs[:batch]), n_batches) * batch
-    return {
+    result = {
         "bench": "proximity",
         "seed": seed,
         "frames": frames,
@@ -88,6 +90,12 @@ def run_bench(seed: int, frames: int) -> dict[str, Any]:
         "batch": batch,
         "baseline_raycast_frames_per_s": 1000.0,  # the issue's floor: well above 1,000 frames/s
     }
+    # the VL6180X driver's bus cost on the simulated I2C bus (its own module, shared with
+    # the driver's docs): wire_us_per_frame, wire_us_per_frame_single_shot, transactions...
+    from .vl6180x_wire import wire_bench_figures
+
+    result.update(wire_bench_figures(seed))
+    return result
 
 
 def _text(r: dict[str, Any]) -> str:
@@ -99,6 +107,10 @@ def _text(r: dict[str, Any]) -> str:
         f"  batched ({r['batch']})    : {r['raycast_frames_per_s_batched']:10.0f} frames/s",
         f"forward kinematics : {r['fk_frames_per_s']:10.0f} frames/s one per call, "
         f"{r['fk_frames_per_s_batched']:.0f} batched",
+        f"VL6180X x16 on the simulated I2C bus at {r['wire_bus_hz'] / 1e3:.0f} kHz:",
+        f"  continuous mode    : {r['wire_us_per_frame']:10.0f} us of wire, {r['transactions_per_frame']:.0f} transactions per frame",
+        f"  single shot, 1 by 1: {r['wire_us_per_frame_single_shot']:10.0f} us of wire, "
+        f"{r['transactions_per_frame_single_shot']:.0f} transactions per frame",
     ])
 
 

@@ -24,6 +24,9 @@ def test_bench_proximity_prints_its_figures(capsys: pytest.CaptureFixture[str]) 
     assert main(["bench", "proximity", "--frames", "30", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["raycast_frames_per_s"] > 0 and r["fk_frames_per_s"] > 0 and r["sensors"] == 16
+    # the driver's bus cost sits beside the scene's figures: continuous beats single shot
+    assert 0 < r["wire_us_per_frame"] < r["wire_us_per_frame_single_shot"]
+    assert 0 < r["transactions_per_frame"] < r["transactions_per_frame_single_shot"]
 
 
 def test_bad_object_spec_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
