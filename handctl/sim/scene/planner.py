@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .contact import close_fingers, probe_points
+from .contact import Contact, close_fingers, probe_points
 from .frames import rot_axis_angle
 from .kinematics import AllegroKinematics, default_kinematics
 from .reach import GraspPosture, ReachTrial, SubjectStyle
@@ -162,8 +162,10 @@ def plan_reach(obj: SceneObject, posture: GraspPosture | str, *, style: SubjectS
     """Plan a reach to ``obj`` with ``posture`` in the subject's ``style``.
 
     The approach azimuth is turned (up to +-45 degrees) and the palm pitch raised in 10
-    degree steps (up to a top grasp) until the hand clears the table and the palm clears
-    every body; ``ReachTrial.table_clear`` says whether it did.
+    degree steps (up to a top grasp) until the hand clears the table, the palm clears
+    every body and the thumb and a finger touch the object; failing that, the clear
+    candidate with the most touching digits is kept. ``ReachTrial.table_clear`` says
+    whether the hand cleared.
     """
     kin = kinematics if kinematics is not None else default_kinematics()
     p = GraspPosture(posture)
@@ -184,7 +186,7 @@ def plan_reach(obj: SceneObject, posture: GraspPosture | str, *, style: SubjectS
             d = np.minimum(d, b.sdf(x))
         return d
 
-    clear = False
+    best: tuple[tuple[int, int], tuple[F, F, F, F, list[Contact]]] | None = None
     tries = [(pitch, yaw) for pitch in range(0, 100, 10) for yaw in (0, 15, -15, 30, -30, 45, -45)]
     for extra, yaw in tries:
         rot = _orientation(p, _AZIMUTH[p] + st.azimuth_deg + yaw, _PITCH[p] + st.pitch_deg + extra)
@@ -196,9 +198,17 @@ def plan_reach(obj: SceneObject, posture: GraspPosture | str, *, style: SubjectS
                                           touch_m=0.005 if p is GraspPosture.LATERAL else 0.0)
         palm = _palm_points(kin) @ rot.T + grasp
         palm_clear = bool(np.all(sdf_all(palm) > -1e-4))
-        if palm_clear and _lowest_point(kin, rot, grasp, [start_free, q_grasp]) >= table_z - 1e-4:
-            clear = True
+        clear = palm_clear and _lowest_point(kin, rot, grasp, [start_free, q_grasp]) >= table_z - 1e-4
+        fingers = {c.finger for c in contacts}
+        # a good grasp clears the table and opposes the thumb to at least one finger
+        score = (int(clear), (len(fingers) if "thumb" in fingers else len(fingers) - 1) if fingers else -1)
+        if best is None or score > best[0]:
+            best = (score, (rot, grasp, start_free, q_grasp, contacts))
+        if clear and "thumb" in fingers and len(fingers) >= 2:
             break
+    assert best is not None
+    clear = bool(best[0][0])
+    rot, grasp, start_free, q_grasp, contacts = best[1]
     travel = _travel_direction(p, rot, st)
     start = grasp - st.distance_m * travel
     rest = _REST.copy()
