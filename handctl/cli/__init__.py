@@ -26,6 +26,7 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.record",
     "handctl.cli.robolimb",
     "handctl.cli.fmg",
+    "handctl.cli.plot",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
@@ -38,6 +39,7 @@ BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_robolimb",
     "handctl.cli.bench_serial",
     "handctl.cli.bench_fmg",
+    "handctl.cli.bench_proximity",
 )
 
 
