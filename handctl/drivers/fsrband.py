@@ -29,7 +29,7 @@ from ..registry import BackendURL, config_from_url
 from ..types import DeviceInfo, FSRFrame, HandFault
 from .bridge_protocol import AckStatus
 from .fsrband_protocol import FSRBandLayout, FSRBandProtocol
-from .serial_bridge import BridgeLink, SerialPort, TickMapper, serial_port_factory
+from .serial_bridge import BridgeLink, SerialPort, TickMapper
 
 __all__ = ["FSRBandSerial", "FSRBandConfig", "BAND_NAMES"]
 
@@ -72,15 +72,10 @@ class FSRBandSerial(SensorBase[FSRFrame]):
                  protocol: FSRBandProtocol | None = None, backend: str = "fsrband+serial", **options: Any) -> None:
         super().__init__(clock=clock)
         self.config = c = config if config is not None else FSRBandConfig(**options)
-        if port is None and not c.port:
-            raise ConfigError(f"no serial port given; expected {URL_FORM}")
         self.protocol = protocol or FSRBandProtocol()
+        self.link = BridgeLink.for_config(c, port, self.protocol, self.clock, backend=backend, url_form=URL_FORM)
         self._sensors = (c.elbow_sensors, c.wrist_sensors)
         self._check_bandwidth()
-        make_port = (lambda: port) if port is not None else serial_port_factory(c.port, c.baud, c.poll_s)
-        self.link = BridgeLink(make_port, self.protocol, self.clock, name=f"{backend} {c.port or 'port'}",  # type: ignore[arg-type, return-value]
-                               poll_s=c.poll_s, ack_timeout_s=c.ack_timeout_s,
-                               reconnect_interval_s=c.reconnect_interval_s)
         self._backend = backend
         self._layout = FSRBandLayout(self._sensors)
         self._vin_v = [c.excitation_v, c.excitation_v]

@@ -46,7 +46,7 @@ from ..registry import BackendURL, config_from_url
 from ..types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandFault, HandState
 from .bridge_protocol import Ack, AckStatus
 from .semglove_protocol import FINGERS, GloveLayout, GloveState, SEMGloveProtocol
-from .serial_bridge import BridgeLink, SerialPort, TickMapper, serial_port_factory
+from .serial_bridge import BridgeLink, SerialPort, TickMapper
 
 __all__ = ["SEMGloveSerial", "SEMGloveConfig"]
 
@@ -84,12 +84,8 @@ class SEMGloveSerial(HandBase):
                  protocol: SEMGloveProtocol | None = None, backend: str = "semglove+serial", **options: Any) -> None:
         super().__init__(clock=clock)
         self.config = c = config if config is not None else SEMGloveConfig(**options)
-        if port is None and not c.port:
-            raise ConfigError(f"no serial port given; expected {URL_FORM}")
         self.protocol = protocol or SEMGloveProtocol()
-        make_port = (lambda: port) if port is not None else serial_port_factory(c.port, c.baud, c.poll_s)
-        self.link = BridgeLink(make_port, self.protocol, self.clock, name=f"{backend} {c.port or 'port'}",  # type: ignore[arg-type, return-value]
-                               poll_s=c.poll_s, ack_timeout_s=c.ack_timeout_s, reconnect_interval_s=c.reconnect_interval_s)
+        self.link = BridgeLink.for_config(c, port, self.protocol, self.clock, backend=backend, url_form=URL_FORM)
         self._backend = backend
         self._layout = GloveLayout()
         self._configured = -1

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from ..clock import Clock
-from ..errors import DeviceError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError
+from ..errors import ConfigError, DeviceError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError
 from ..types import FaultKind, HandFault
 from .bridge_protocol import Ack, BridgeProtocol, Hello
 from .serial_framing import Frame, FrameDecoder, encode_frame
@@ -147,6 +147,22 @@ class BridgeLink:
         self._faults: list[HandFault] = []
         self._next_attempt = -math.inf
         self._port_timeout: float | None = None
+
+    @classmethod
+    def for_config(cls, config: Any, port: SerialPort | None, protocol: BridgeProtocol, clock: Clock, *,
+                   backend: str, url_form: str) -> BridgeLink:
+        """The link a bridge driver needs: on ``port`` when given, else on ``config.port``
+        opened with pyserial (``config`` has ``port``, ``baud``, ``poll_s``, ``ack_timeout_s``
+        and ``reconnect_interval_s``).
+
+        :raises ConfigError: when neither names a port.
+        """
+        if port is None and not config.port:
+            raise ConfigError(f"no serial port given; expected {url_form}")
+        make_port = (lambda: port) if port is not None else serial_port_factory(config.port, config.baud, config.poll_s)
+        return cls(make_port, protocol, clock, name=f"{backend} {config.port or 'port'}",  # type: ignore[arg-type, return-value]
+                   poll_s=config.poll_s, ack_timeout_s=config.ack_timeout_s,
+                   reconnect_interval_s=config.reconnect_interval_s)
 
     # -- connection ------------------------------------------------------------------------
     def connect(self, timeout: float) -> Hello:
