@@ -26,6 +26,7 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.record",
     "handctl.cli.robolimb",
     "handctl.cli.fmg",
+    "handctl.cli.plot",
     "handctl.cli.grips",
     "handctl.cli.preshape",
     "handctl.cli.vision",
@@ -42,6 +43,7 @@ BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_robolimb",
     "handctl.cli.bench_serial",
     "handctl.cli.bench_fmg",
+    "handctl.cli.bench_proximity",
 )
 
 

@@ -1,0 +1,210 @@
+"""The hand-object scene shared by the scene-backed fakes of one :class:`~handctl.sim.SimWorld`.
+
+World frame: x forward (away from the subject), y left, z up; the table is the solid below
+``z = table_z``. The hand (palm) frame is placed in the world by ``world.wrist_path(t)``
+(position, quaternion ``xyzw``), the joints come from the attached ``sim://allegro`` hand,
+else from a scripted trajectory (a reach-to-grasp trial), else a fixed posture. Every
+sensor is a cone of rays (a central ray and a ring at half the cone angle); its distance
+is the nearest hit over the cone, measured from the sensor face.
+
+Attach a scene with :meth:`Scene.attach` (``world.extensions["scene"]``); the fakes
+fetch it with :func:`scene_of`, which attaches :func:`default_scene` when none is there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .catalogue import parse_object
+from .frames import matrix_from_quat
+from .kinematics import AllegroKinematics, HandFrames, default_kinematics
+from .layout import SensorMount, cone_directions, p2gi_layout
+from .occlusion import HandOccluders
+from .raycast import ray_halfspace_z
+from .shapes import SceneObject
+
+if TYPE_CHECKING:
+    from ..world import SimWorld
+
+__all__ = ["Scene", "SensorRays", "scene_of", "default_scene", "EXTENSION_KEY"]
+
+EXTENSION_KEY = "scene"
+F = NDArray[np.float64]
+JointSource = Callable[[float], ArrayLike]
+
+
+class SensorRays:
+    """Rays of every sensor cone for a batch of hand poses: arrays of shape (B, S, C)
+    (batch, sensor, cone ray) for the origin and direction components, m."""
+
+    def __init__(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F, *, frames: HandFrames | None = None,
+                 rot: F | None = None, pos: F | None = None) -> None:
+        self.ox, self.oy, self.oz, self.dx, self.dy, self.dz = ox, oy, oz, dx, dy, dz
+        #: the hand's link frames and pose these rays came from (for self-occlusion)
+        self.frames, self.rot, self.pos = frames, rot, pos
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(self.dx.shape)
+
+    def flat(self) -> tuple[F, F, F, F, F, F]:
+        return tuple(np.ascontiguousarray(a).reshape(-1) for a in  # type: ignore[return-value]
+                     (self.ox, self.oy, self.oz, self.dx, self.dy, self.dz))
+
+
+class Scene:
+    """Objects on a table, the Allegro hand with its 16 sensors, and how to cast them.
+
+    :param objects: the objects (see :func:`~handctl.sim.scene.catalogue.parse_object`).
+    :param table_z: height of the table top in the world, m.
+    :param cone_angle_deg: full angle of each sensor's field-of-view cone (the VL6180X's is
+        not in its datasheet; 25 degrees is a sibling part's figure).
+    :param cone_rays: rays on the cone's ring besides the central ray (0: one ray).
+    :param self_occlusion: the hand's own links and fingertips block (and are seen by) the
+        sensors, as on the real hand. Off by default: with scripted reaches the hand's
+        pre-shape is the posture label, and sensors that see their own fingers would leak
+        it to a posture decoder trained on the data (see ``docs/scene.md``).
+    :param posture: joint angles used when no hand and no script drive the joints (rad);
+        the flat open hand by default (URDF zero pose, thumb rotation clamped to its limit,
+        thumb spread 0.3 rad so that no sensor sees the hand itself within 100 mm).
+    """
+
+    def __init__(self, objects: Sequence[SceneObject] = (), *, table_z: float = 0.0,
+                 cone_angle_deg: float = 25.0, cone_rays: int = 6,
+                 kinematics: AllegroKinematics | None = None, layout: Sequence[SensorMount] | None = None,
+                 posture: ArrayLike | None = None, self_occlusion: bool = False) -> None:
+        if not 0.0 <= cone_angle_deg < 180.0:
+            raise ValueError(f"cone_angle_deg must be in [0, 180), got {cone_angle_deg!r}")
+        if cone_rays < 0:
+            raise ValueError(f"cone_rays must be >= 0, got {cone_rays!r}")
+        self.objects: list[SceneObject] = list(objects)
+        self.table_z = float(table_z)
+        self.kinematics = kinematics if kinematics is not None else default_kinematics()
+        self.mounts: tuple[SensorMount, ...] = tuple(layout) if layout is not None else p2gi_layout(self.kinematics)
+        self.cone_angle_deg = float(cone_angle_deg)
+        self.cone_rays = int(cone_rays)
+        if posture is None:
+            flat = self.kinematics.zero_pose()
+            flat[13] = 0.3  # thumb spread: in the zero pose its palmar face looks at the index base
+            self.posture = flat
+        else:
+            self.posture = self.kinematics.check(np.asarray(posture, dtype=np.float64))
+        #: the ``sim://allegro`` hand driving the joints while it is open (set by the hand)
+        self.hand: Any = None
+        #: a scripted joint trajectory ``t -> q`` used when no hand is attached
+        self.script: JointSource | None = None
+        self.world: SimWorld | None = None
+        m = self.mounts
+        self._finger = np.array([s.finger for s in m])
+        self._frame = np.array([s.frame for s in m])
+        self._mpos = np.array([s.position for s in m], dtype=np.float64)  # (S, 3) in link frames
+        cones = np.stack([cone_directions(np.array(s.direction), self.cone_angle_deg, self.cone_rays) for s in m])
+        self._cone = cones  # (S, C, 3) in link frames
+        self._cone_t = np.ascontiguousarray(cones.transpose(0, 2, 1))  # (S, 3, C)
+        self.self_occlusion = bool(self_occlusion)
+        self._occluders = HandOccluders(self.kinematics, self.mounts, 1 + self.cone_rays)
+
+    # -- wiring -------------------------------------------------------------------------
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.mounts)
+
+    def attach(self, world: SimWorld) -> Scene:
+        """Make this the scene of ``world`` (``world.extensions["scene"]``); returns self."""
+        world.extensions[EXTENSION_KEY] = self
+        self.world = world
+        return self
+
+    def hand_pose(self, t: float) -> tuple[F, F]:
+        """``(R (3, 3), p (3,))`` of the palm frame in the world at time ``t`` s (the world's
+        wrist path; identity at the origin when the scene has no world)."""
+        if self.world is None:
+            return np.eye(3), np.zeros(3)
+        pos, quat = self.world.wrist_path(t)
+        return matrix_from_quat(quat), np.asarray(pos, dtype=np.float64)
+
+    def joint_angles(self, t: float) -> F:
+        """(16,) joint angles at ``t`` s: the attached hand's, else the script's, else the posture."""
+        if self.hand is not None:
+            return np.asarray(self.hand.joint_angles_at(t), dtype=np.float64)
+        if self.script is not None:
+            return np.asarray(self.script(t), dtype=np.float64)
+        return self.posture.copy()
+
+    # -- geometry -----------------------------------------------------------------------
+    def sensor_rays(self, rot: ArrayLike, pos: ArrayLike, q: ArrayLike) -> SensorRays:
+        """Cone rays of every sensor for hand poses ``rot`` ((3, 3) or (B, 3, 3)), ``pos``
+        ((3,) or (B, 3), m) and joints ``q`` ((16,) or (B, 16), rad)."""
+        r_wh = np.asarray(rot, dtype=np.float64).reshape(-1, 3, 3)
+        p_wh = np.asarray(pos, dtype=np.float64).reshape(-1, 3)
+        frames = self.kinematics.forward(q)
+        r_l = frames.rot[:, self._finger, self._frame]  # (B, S, 3, 3) link in palm
+        p_l = frames.pos[:, self._finger, self._frame]  # (B, S, 3)
+        m = r_wh[:, None] @ r_l  # (B, S, 3, 3) link in world
+        org = (m @ self._mpos[:, :, None])[..., 0] + (r_wh[:, None] @ p_l[..., None])[..., 0] + p_wh[:, None, :]
+        d = m @ self._cone_t  # (B, S, 3, C): every cone ray of every sensor in one product
+        dx, dy, dz = d[:, :, 0], d[:, :, 1], d[:, :, 2]
+        shape = dx.shape
+        ox = np.broadcast_to(org[:, :, 0, None], shape)
+        oy = np.broadcast_to(org[:, :, 1, None], shape)
+        oz = np.broadcast_to(org[:, :, 2, None], shape)
+        return SensorRays(ox, oy, oz, dx, dy, dz, frames=frames, rot=r_wh, pos=p_wh)
+
+    def cast(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F) -> F:
+        """Nearest hit over the table and every object per ray, m (``inf``: nothing)."""
+        t = ray_halfspace_z(oz, dz, self.table_z)
+        for obj in self.objects:
+            t = np.minimum(t, obj.cast(ox, oy, oz, dx, dy, dz))
+        return t
+
+    def cast_sensors(self, rays: SensorRays) -> tuple[F, F]:
+        """``(distance (B, S), per-ray t (B, S, C))`` in m: each sensor's nearest cone hit."""
+        flat = rays.flat()
+        t = self.cast(*flat).reshape(rays.shape)
+        if self.self_occlusion and rays.frames is not None and rays.rot is not None and rays.pos is not None:
+            b = rays.shape[0]
+            t_hand = self._occluders.cast(rays.frames, rays.rot, rays.pos, *(a.reshape(b, -1) for a in flat))
+            t = np.minimum(t, t_hand.reshape(rays.shape))
+        return t.min(axis=-1), t
+
+    def true_distances(self, t: float) -> F:
+        """(S,) noise-free distance of every sensor at time ``t`` s, m (``inf``: no target)."""
+        rot, pos = self.hand_pose(t)
+        d, _ = self.cast_sensors(self.sensor_rays(rot, pos, self.joint_angles(t)))
+        return d[0]
+
+    def sdf(self, points: ArrayLike) -> F:
+        """Signed distance of world points to the objects (not the table), m."""
+        p = np.asarray(points, dtype=np.float64)
+        out = np.full(p.shape[:-1], np.inf)
+        for obj in self.objects:
+            out = np.minimum(out, obj.sdf(p))
+        return out
+
+
+def default_scene() -> Scene:
+    """A 50 x 250 mm cylinder (a bottle) standing on a table in front of the world's default reach.
+
+    The default wrist path (:class:`~handctl.sim.SimWorld`) carries the palm 0.3 m along
+    +x with the palmar side forward and the fingers up; the cylinder's near side is then
+    10 mm from the flat open hand's palmar face at the end of the reach, and the table top
+    is 5 mm below the palm.
+    """
+    table_z = -0.10
+    obj = parse_object("cylinder:d=50,h=250,px=346,py=0", table_z=table_z)
+    return Scene([obj], table_z=table_z)
+
+
+def scene_of(world: SimWorld, *, create: bool = True) -> Scene | None:
+    """The scene attached to ``world``; attaches :func:`default_scene` first when there is
+    none and ``create`` is true."""
+    scene = world.extensions.get(EXTENSION_KEY)
+    if scene is None and create:
+        scene = default_scene().attach(world)
+    if scene is not None and not isinstance(scene, Scene):
+        raise TypeError(f"world.extensions[{EXTENSION_KEY!r}] holds {type(scene).__name__}, not a Scene")
+    return scene
