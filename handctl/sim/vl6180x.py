@@ -324,7 +324,9 @@ class SimVL6180X:
         code, value, raw_val, rate_reg = self._pending
         self.measurements += 1
         self._measuring = False
-        self._reg[RANGE_STATUS] = 0x01
+        # Ready again; the error code stays that of the latched result until a new one is
+        # latched (it belongs with RESULT__RANGE_VAL, which a dropped sample leaves alone).
+        self._reg[RANGE_STATUS] |= 0x01
         status = self._reg[INTERRUPT_STATUS]
         if status & 0x07:
             self.dropped += 1  # previous result not yet cleared: this one is not reported

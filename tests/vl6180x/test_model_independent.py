@@ -203,3 +203,18 @@ def test_ambient_light_single_shot(clock, bus, model, lux, gain_code):
     got = r.read_lux(gain_code)
     assert abs(got - lux) <= max(0.02 * lux, 0.5)
     assert clock.now() - t0 >= 0.101  # integration period (100 + 1) ms
+
+
+def test_dropped_sample_keeps_the_latched_error_code(clock, bus, model):
+    """A result not latched (interrupt still pending) must not rewrite the status of the
+    one that is: a no-target 255 would otherwise read as a valid 255 mm range."""
+    r = reader(bus, clock)
+    model.distance_mm = None
+    r.start_continuous(100)
+    while not r.read8(0x04F) & 0x04:
+        clock.sleep(0.001)
+    assert r.range_status == 7
+    clock.sleep(0.3)  # three more measurements, none cleared
+    assert r.read8(0x062) == 255
+    assert r.range_status == 7
+    assert model.dropped >= 2  # (the model counts lazily, on the reads above)
