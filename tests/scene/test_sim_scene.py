@@ -107,6 +107,28 @@ def test_allegro_watchdog_holds_the_joints_where_they_are() -> None:
     assert hand.read().joint_angles_rad[5] == pytest.approx(0.2) and not hand.read().faults
 
 
+@pytest.mark.parametrize("late_call", ["heartbeat", "command"])
+def test_allegro_watchdog_expiry_survives_a_late_heartbeat_or_command(late_call: str) -> None:
+    """Nobody reads during the stall: the next heartbeat or command must not rewrite the
+    past as if the watchdog had been refreshed in time."""
+    world = SimWorld(seed=0)
+    hand = handctl.open_hand("sim://allegro?watchdog_s=0.2&max_velocity_rad_s=1", world=world)
+    hand.enable()
+    q = hand.read().joint_angles_rad.copy()
+    q[5] = 1.5
+    hand.set_joint_positions(q)
+    world.advance(1.0)
+    if late_call == "heartbeat":
+        hand.heartbeat()
+    else:
+        q[5] = 0.2
+        hand.set_joint_positions(q)  # (no read in between: the command is the first call)
+    assert hand.joint_angles_at(0.9)[5] == pytest.approx(0.2)
+    state = hand.read()
+    assert state.joint_angles_rad[5] == pytest.approx(0.2)
+    assert [f.kind for f in state.faults] == [FaultKind.WATCHDOG]
+
+
 def test_t265_model_error_below_5_percent_and_drift_below_1_percent() -> None:
     for seed in range(3):
         world, _ = _world(seed)
