@@ -92,6 +92,10 @@ class SimPoseTracker(SimBackend, SampledSensor[Pose]):
     def _open(self) -> None:
         super()._open()
         self._origin = np.asarray(self.world.wrist_path(self._t0)[0], dtype=np.float64)
+        # Sample numbers restart at open(), so the drift walk restarts with them; kept, it
+        # would stay frozen at the last session's value until k caught up with the old count.
+        self._drift = np.zeros(3)
+        self._drift_k = 0
 
     def _frame(self, k: int, t: float) -> Pose:
         c = self.config

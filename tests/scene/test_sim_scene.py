@@ -177,3 +177,27 @@ def test_one_scene_drives_only_one_allegro_hand() -> None:
     handctl.open_hand("sim://allegro", world=world)
     with pytest.raises(ValueError, match="already"):
         handctl.open_hand("sim://allegro?name=second", world=world)
+
+
+def test_pose_drift_walks_again_after_reopen() -> None:
+    """The drift random walk restarts with the sample numbers at open(): a reopened
+    tracker's error evolves as a fresh one's does, not frozen at the last session's drift."""
+
+    def errors(reopen: bool) -> np.ndarray:
+        world = SimWorld(seed=3)
+        pose = handctl.open_pose("sim://pose?model=simple&noise_m=0&drift_m_per_sqrt_s=0.01", world=world)
+        if reopen:
+            for _ in range(200):
+                pose.read()
+            pose.close()
+            pose.open()
+        out = []
+        for _ in range(50):
+            p = pose.read()
+            out.append(p.position_m - np.asarray(world.wrist_path(p.timestamp)[0]))
+        pose.close()
+        return np.array(out)
+
+    fresh, reopened = errors(False), errors(True)
+    assert np.ptp(reopened, axis=0).max() > 1e-4  # it moves
+    np.testing.assert_allclose(reopened, fresh, atol=1e-12)
