@@ -8,7 +8,7 @@ of per-access select/deselect wrappers).
 
 from __future__ import annotations
 
-from .i2c import I2CBus
+from .i2c import I2CBus, is_nack
 
 __all__ = ["ChannelSelector"]
 
@@ -34,7 +34,8 @@ class ChannelSelector:
     def select(self, mux: int, channel: int) -> None:
         """Connect ``channel`` (0..7) of ``mux`` and disconnect everything else.
 
-        :raises OSError: when a multiplexer does not acknowledge (state is then forgotten).
+        :raises OSError: when ``mux`` does not acknowledge (its state is then forgotten); a
+            NACK from another multiplexer while disconnecting it is not an error.
         """
         if mux not in self._state:
             raise ValueError(f"multiplexer {mux:#x} is not one of {[hex(m) for m in self.muxes]}")
@@ -42,7 +43,14 @@ class ChannelSelector:
             raise ValueError(f"TCA9548A channels are 0..7, got {channel}")
         for other in self.muxes:
             if other != mux and self._state[other] != 0:
-                self._write(other, 0)
+                try:
+                    self._write(other, 0)
+                except OSError as exc:
+                    # A TCA9548A that does not acknowledge is unpowered or held in reset, and
+                    # then connects none of its channels: it must not blind the sensors
+                    # behind the other multiplexers. (Its state stays unknown: retried next time.)
+                    if not is_nack(exc):
+                        raise
         if self._state[mux] != 1 << channel:
             self._write(mux, 1 << channel)
 

@@ -95,6 +95,29 @@ def test_one_sensor_unplugged_mid_run_others_keep_delivering(caplog):
     assert "p5 failed" in caplog.text
 
 
+def test_an_unplugged_multiplexer_does_not_blind_the_sensors_behind_the_other():
+    """Selecting a channel of mux 0x70 first disconnects 0x71; when 0x71 does not answer
+    (unpowered: it connects nothing), that NACK must not fail the 0x70 sensors too."""
+    from handctl.sim.tca9548a import SimTCA9548A
+
+    array, bus, models, clock = build_sim_array(16, mux=True, seed=2)
+    second = next(d for d in bus._devices if isinstance(d, SimTCA9548A) and d.address == 0x71)
+    with array:
+        for _ in range(3):
+            array.read()
+        second.powered = False
+        for _ in range(10):
+            frame = array.read()
+        assert frame.valid[:8].all() and (frame.status[:8] == 0).all()
+        assert np.abs(frame.distance_mm[:8] - true_distances(models[:8])).max() < 5
+        assert not frame.valid[8:].any() and (frame.status[8:] == 255).all()
+        assert all(array.health()[f"p{i}"]["up"] for i in range(8))
+        second.powered = True  # plugged back in: its sensors are found again
+        for _ in range(80):
+            frame = array.read()
+        assert frame.valid.all()
+
+
 def test_power_glitch_two_sensors_fall_back_to_0x29_and_are_readdressed():
     array, bus, models, clock = build_sim_array(16, seed=6)
     with array:
