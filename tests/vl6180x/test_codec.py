@@ -115,6 +115,12 @@ def test_offset_register_is_signed_scaled(offset, scale):
             offset_register(offset, scale)
 
 
+@given(st.sampled_from([math.nan, math.inf, -math.inf]), st.sampled_from([1, 2, 3]))
+def test_offset_register_refuses_a_non_finite_offset(offset, scale):
+    with pytest.raises(ProtocolError):
+        offset_register(offset, scale)
+
+
 def test_register_map_names_and_addresses_are_unique():
     assert len({r.address for r in REGISTERS}) == len(REGISTERS)
     assert (R.RANGE_STATUS, R.INTERRUPT_STATUS_GPIO, R.RANGE_VAL, R.DEVICE_ADDRESS) == (0x04D, 0x04F, 0x062, 0x212)

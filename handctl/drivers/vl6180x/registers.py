@@ -256,8 +256,10 @@ def period_register(period_ms: int) -> int:
 def offset_register(offset_mm: float, scale: int = 1) -> int:
     """``SYSRANGE__PART_TO_PART_RANGE_OFFSET`` byte for ``offset_mm`` at ``scale``.
 
-    :raises ProtocolError: when the offset does not fit a signed byte.
+    :raises ProtocolError: when the offset does not fit a signed byte (or is not finite).
     """
+    if not math.isfinite(offset_mm):
+        raise ProtocolError(f"offset must be a finite number of mm, got {offset_mm!r}")
     value = round(offset_mm / scale)
     if not -128 <= value <= 127:
         raise ProtocolError(f"offset {offset_mm} mm at {scale}x does not fit the signed offset register")
