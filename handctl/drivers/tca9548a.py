@@ -43,16 +43,23 @@ class ChannelSelector:
             raise ValueError(f"TCA9548A channels are 0..7, got {channel}")
         for other in self.muxes:
             if other != mux and self._state[other] != 0:
-                try:
-                    self._write(other, 0)
-                except OSError as exc:
-                    # A TCA9548A that does not acknowledge is unpowered or held in reset, and
-                    # then connects none of its channels: it must not blind the sensors
-                    # behind the other multiplexers. (Its state stays unknown: retried next time.)
-                    if not is_nack(exc):
-                        raise
+                self._disconnect(other)
         if self._state[mux] != 1 << channel:
             self._write(mux, 1 << channel)
+
+    def _disconnect(self, mux: int) -> None:
+        # A TCA9548A that does not acknowledge is unpowered or held in reset, and then
+        # connects none of its channels: it must not blind the sensors behind the other
+        # multiplexers. One NACK may also be a glitch on a live one that still connects a
+        # channel, so it is asked twice before being taken as off (its state stays
+        # unknown, so the next select asks again).
+        for _ in range(2):
+            try:
+                self._write(mux, 0)
+                return
+            except OSError as exc:
+                if not is_nack(exc):
+                    raise
 
     def release(self) -> None:
         """Disconnect every channel of every multiplexer (errors ignored: used on close)."""

@@ -119,3 +119,34 @@ def test_register_port_matches_a_flat_memory(writes, at, n):
         ref[index:index + len(data)] = data
     assert bus.write_read(0x29, at.to_bytes(2, "big"), n) == bytes(ref[at:at + n])
     assert bus.read(0x29, 2) == bytes(ref[at + n:at + n + 2])  # the pointer moved on by n
+
+
+class _GlitchyMux(SimTCA9548A):
+    """A live TCA9548A whose address byte is lost to noise ``glitches`` times."""
+
+    glitches = 0
+
+    def acks(self, address: int) -> bool:
+        if address == self.address and self.glitches:
+            self.glitches -= 1
+            return False
+        return super().acks(address)
+
+
+@pytest.mark.parametrize("glitches, connected_after", [(0, 0x00), (1, 0x00), (2, 0x08)])
+def test_selector_disconnects_the_other_multiplexer_despite_one_glitch(glitches, connected_after):
+    """Selecting on mux 0x70 must disconnect 0x71 first: a single NACK from a live 0x71 is
+    retried (else both channels would share 0x29); one that keeps silent is taken as off
+    and does not fail the selection."""
+    from handctl.drivers.tca9548a import ChannelSelector
+
+    bus = SimI2CBus()
+    first = bus.attach_device(SimTCA9548A(0x70))
+    second = bus.attach_device(_GlitchyMux(0x71))
+    selector = ChannelSelector(bus, (0x70, 0x71))
+    selector.select(0x71, 3)
+    selector.forget()  # as after a sensor failure: nothing known about either mux
+    second.glitches = glitches
+    selector.select(0x70, 0)
+    assert first.control == 0x01
+    assert second.control == connected_after
