@@ -171,7 +171,15 @@ class HandBase(DeviceBase):
 
     def heartbeat(self) -> None:
         self._require_open()
+        self._catch_up()
         self._last_command_s = self.clock.now()
+
+    def _catch_up(self) -> None:
+        """Bring a lazily simulated hand up to now before the watchdog is refreshed (hook).
+
+        Simulations that integrate on demand override this, so a watchdog expiry that
+        already happened is applied before a heartbeat or command could erase it.
+        """
 
     # -- commands ------------------------------------------------------------------------
     def stop(self, digits: Sequence[str] | None = None) -> None:
@@ -252,6 +260,7 @@ class HandBase(DeviceBase):
 
     # -- helpers -------------------------------------------------------------------------
     def _touch(self) -> None:
+        self._catch_up()
         self._last_command_s = self.clock.now()
 
     def _require_command(self, mode: CommandMode) -> None:

@@ -138,3 +138,21 @@ def test_query_pattern_does_not_change_the_result() -> None:
         results.append(hand.read().closure)
     np.testing.assert_array_equal(results[0], results[1])
     assert not math.isnan(results[0][0])
+
+
+@pytest.mark.parametrize("late_call", ["heartbeat", "command", "stop"])
+def test_watchdog_expiry_survives_a_late_heartbeat_or_command(world: SimWorld, late_call: str) -> None:
+    """Nobody reads during the stall: the next call must not rewrite the past as if the
+    watchdog had been refreshed in time."""
+    hand = _hand(world, watchdog_s=0.3)
+    hand.move_digit("index", DigitMotion.CLOSE, 297)
+    world.advance(1.0)
+    if late_call == "heartbeat":
+        hand.heartbeat()
+    elif late_call == "command":
+        hand.move_digit("middle", DigitMotion.CLOSE, 297)
+    else:
+        hand.stop(["middle"])
+    state = hand.read()
+    assert state.closure[state.digit("index")] == pytest.approx(0.3 / 1.02)
+    assert [f.kind for f in state.faults] == [FaultKind.WATCHDOG]

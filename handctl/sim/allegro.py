@@ -118,14 +118,8 @@ class SimAllegroHand(SimBackend, HandBase):
 
     # A command or heartbeat refreshes the watchdog; an expiry that already happened must
     # be applied first, or the refresh would erase it from the (lazily built) history.
-    def heartbeat(self) -> None:
-        if self.is_open:
-            self._sync()
-        super().heartbeat()
-
-    def _touch(self) -> None:
+    def _catch_up(self) -> None:
         self._sync()
-        super()._touch()
 
     # -- truth, for the scene and tests ------------------------------------------------------
     def joint_angles_at(self, t: float) -> F:

@@ -92,6 +92,11 @@ class SimHand(SimBackend, HandBase):
         return {d: k.closure for d, k in self._digits.items()}
 
     # -- hooks -----------------------------------------------------------------------------
+    def _catch_up(self) -> None:
+        # Apply a watchdog expiry (or timed stop) that is already due before a heartbeat
+        # or command refreshes the watchdog.
+        self._sync()
+
     def _move_digit(self, digit: str, motion: DigitMotion, velocity: float, duration_s: float | None) -> None:
         self._sync()
         now = self.clock.now()
