@@ -16,7 +16,8 @@ it for ``watchdog_s``; a digit without feedback for ``feedback_timeout_s`` is re
 (``FEEDBACK_LOST``, status UNKNOWN) and stopped; a stall is reported, the digit is sent a
 stop, and further commands into the stall are refused until it is moved the other way;
 send failures are retried ``send_retries`` times and then raised as
-:class:`~handctl.errors.DeviceError`; ``close()`` always tries to stop every digit first.
+:class:`~handctl.errors.DeviceError`, and a stop that still failed is sent again on every
+service tick until the bus takes it; ``close()`` always tries to stop every digit first.
 """
 
 from __future__ import annotations
@@ -59,6 +60,8 @@ class _Digit:
     lost: bool = False
     commanded: DigitMotion = DigitMotion.STOP
     stall_block: DigitMotion | None = None
+    #: a stop the driver sent on its own (timed, stall, watchdog...) failed: retried every service tick
+    stop_pending: bool = False
     timers: list[Timer] = dataclasses.field(default_factory=list)
 
 
@@ -143,6 +146,7 @@ class RoboLimbHand(HandBase):
         with self._lock:
             for st in self._digits.values():
                 st.feedback, st.feedback_t, st.lost, st.commanded, st.stall_block = None, now, False, DigitMotion.STOP, None
+                st.stop_pending = False
         self._scheduler = scheduler_for(self.clock)
         self._running = True  # before the first service tick, which may run inside open()
         if not self._poll_mode():
@@ -249,6 +253,9 @@ class RoboLimbHand(HandBase):
             self.drain()
         lost: list[str] = []
         with self._lock:
+            # a stop that could not be sent leaves the digit running while the driver thinks
+            # it stopped (commanded STOP, no timers): keep trying until the bus takes it
+            retry = [name for name, st in self._digits.items() if st.stop_pending]
             for name, st in self._digits.items():
                 if not st.lost and now - st.feedback_t > self.config.feedback_timeout_s:
                     st.lost = True
@@ -257,6 +264,8 @@ class RoboLimbHand(HandBase):
                         lost.append(name)
             moving = now < self._grip_until or any(st.commanded != DigitMotion.STOP or st.timers for st in self._digits.values())
             expired = self._is_enabled and moving and now - self._last_command_s > self.config.watchdog_s
+        if retry:
+            self._send_stops(tuple(retry), raise_errors=False)
         if lost:
             self._send_stops(tuple(lost), raise_errors=False)
         if expired:
@@ -320,6 +329,11 @@ class RoboLimbHand(HandBase):
                 self._send(codec.encode_digit_command(codec.DIGIT_NUMBERS[name], DigitMotion.STOP, 0))
             except DeviceError as exc:
                 first = first or exc
+                with self._lock:
+                    st.stop_pending = True
+            else:
+                with self._lock:
+                    st.stop_pending = False
         if first is not None and raise_errors:
             raise first
 
@@ -352,7 +366,7 @@ class RoboLimbHand(HandBase):
         self._send(codec.encode_digit_command(codec.DIGIT_NUMBERS[digit], motion, v))
         with self._lock:
             st = self._digits[digit]
-            st.commanded = motion
+            st.commanded, st.stop_pending = motion, False  # sent: it supersedes a failed stop
             if motion != DigitMotion.STOP:
                 st.stall_block = None if st.stall_block != motion else st.stall_block
 
