@@ -3,10 +3,12 @@ driven by a sequence, a delayed sequence command overtaken by a stop."""
 
 from __future__ import annotations
 
+import pytest
+
+from handctl.errors import SafetyFaultError
 from handctl.types import DigitMotion, FaultKind
 
 from .conftest import Rig
-
 
 
 def test_a_timed_stop_that_fails_to_send_is_retried(rig: Rig) -> None:
@@ -28,3 +30,15 @@ def test_a_stall_stop_that_fails_to_send_is_retried(rig: Rig) -> None:
     rig.bus.fail_sends = 0  # ...until the adapter recovers
     rig.run(0.05)
     assert rig.firmware.digits["ring"].motion == DigitMotion.STOP
+
+
+def test_close_all_refuses_a_digit_whose_feedback_is_lost(rig: Rig) -> None:
+    rig.firmware.faults.mute_digits.add("middle")
+    rig.run(0.2)
+    assert rig.hand.read().status[2] == 255
+    with pytest.raises(SafetyFaultError, match="middle"):
+        rig.hand.close_all()
+    rig.run(0.05)
+    assert all(rig.firmware.digits[d].motion == DigitMotion.STOP for d in rig.firmware.digits)
+    with pytest.raises(SafetyFaultError, match="middle"):
+        rig.hand.open_all()

@@ -391,10 +391,14 @@ class RoboLimbHand(HandBase):
 
     def _sequence(self, first: Sequence[str], later: Sequence[str], motion: DigitMotion, velocity: float) -> None:
         now = self.clock.now()
-        for d in tuple(first) + tuple(later):
-            with self._lock:
-                st = self._digits[d]
-                self._cancel_timers(st)
+        with self._lock:
+            # as move_digit: a digit without feedback is not driven (checked before any is)
+            lost = [d for d in tuple(first) + tuple(later) if self._digits[d].lost]
+            if lost:
+                raise SafetyFaultError(f"{', '.join(lost)} has no feedback (lost for > {self.config.feedback_timeout_s:g} s):"
+                                       " refusing to move the hand")
+            for d in tuple(first) + tuple(later):
+                self._cancel_timers(self._digits[d])
         for d in first:
             if self._digits[d].stall_block != motion:  # already against that stop: nothing to do
                 self._command(d, motion, velocity)
