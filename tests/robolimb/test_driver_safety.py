@@ -3,6 +3,9 @@ driven by a sequence, a delayed sequence command overtaken by a stop."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import pytest
 
 from handctl.errors import SafetyFaultError
@@ -42,3 +45,38 @@ def test_close_all_refuses_a_digit_whose_feedback_is_lost(rig: Rig) -> None:
     assert all(rig.firmware.digits[d].motion == DigitMotion.STOP for d in rig.firmware.digits)
     with pytest.raises(SafetyFaultError, match="middle"):
         rig.hand.open_all()
+
+
+class _LateScheduler:
+    """Wraps the driver's scheduler so a caller's action lands between the moment a timer
+    is picked to run and its body: what a real timer thread allows when another thread calls
+    ``stop()`` just as the timer comes due."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.between: Callable[[], None] | None = None
+
+    def call_at(self, when: float, callback: Callable[[], None]) -> Any:
+        def picked() -> None:
+            hook, self.between = self.between, None
+            if hook is not None and callback.__name__ == "fire":
+                hook()
+            elif hook is not None:
+                self.between = hook
+            callback()
+
+        return self.inner.call_at(when, picked)
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+def test_a_delayed_sequence_command_picked_as_stop_arrives_does_not_restart_the_digit(rig: Rig) -> None:
+    late = _LateScheduler(rig.hand._scheduler)
+    rig.hand._scheduler = late
+    rig.hand.close_all()  # the thumb closes after the rotator delay, from a timer
+    rig.run(0.05)
+    late.between = rig.hand.stop  # the user stops the hand just as that timer comes due
+    rig.run(rig.hand.config.rotator_delay_s + 0.1)
+    assert all(rig.firmware.digits[d].motion == DigitMotion.STOP for d in rig.firmware.digits)
+    assert rig.firmware.closure("thumb") == 0.0

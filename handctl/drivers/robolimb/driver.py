@@ -63,6 +63,9 @@ class _Digit:
     #: a stop the driver sent on its own (timed, stall, watchdog...) failed: retried every service tick
     stop_pending: bool = False
     timers: list[Timer] = dataclasses.field(default_factory=list)
+    #: held while deciding and sending one command to this digit, so a timer that is already
+    #: running cannot send its motion after a stop from another thread (taken before ``_lock``)
+    command_lock: threading.RLock = dataclasses.field(default_factory=threading.RLock)
 
 
 class RoboLimbHand(HandBase):
@@ -321,19 +324,20 @@ class RoboLimbHand(HandBase):
             self._grip_until = -math.inf
         first: DeviceError | None = None
         for name in digits:
-            with self._lock:
-                st = self._digits[name]
-                self._cancel_timers(st)
-                st.commanded = DigitMotion.STOP
-            try:
-                self._send(codec.encode_digit_command(codec.DIGIT_NUMBERS[name], DigitMotion.STOP, 0))
-            except DeviceError as exc:
-                first = first or exc
+            st = self._digits[name]
+            with st.command_lock:
                 with self._lock:
-                    st.stop_pending = True
-            else:
-                with self._lock:
-                    st.stop_pending = False
+                    self._cancel_timers(st)
+                    st.commanded = DigitMotion.STOP
+                try:
+                    self._send(codec.encode_digit_command(codec.DIGIT_NUMBERS[name], DigitMotion.STOP, 0))
+                except DeviceError as exc:
+                    first = first or exc
+                    with self._lock:
+                        st.stop_pending = True
+                else:
+                    with self._lock:
+                        st.stop_pending = False
         if first is not None and raise_errors:
             raise first
 
@@ -348,18 +352,19 @@ class RoboLimbHand(HandBase):
         self._send_stops(digits, raise_errors=True)
 
     def _move_digit(self, digit: str, motion: DigitMotion, velocity: float, duration_s: float | None) -> None:
-        with self._lock:
-            st = self._digits[digit]
-            if motion != DigitMotion.STOP:
-                if st.lost:
-                    raise SafetyFaultError(f"{digit} has no feedback (lost for > {self.config.feedback_timeout_s:g} s): refusing to move it")
-                if st.stall_block == motion:
-                    raise SafetyFaultError(f"{digit} stalled while {'closing' if motion == DigitMotion.CLOSE else 'opening'};"
-                                           " move it the other way before driving it that way again")
-            self._cancel_timers(st)
-        self._command(digit, motion, velocity)
-        if duration_s is not None and motion != DigitMotion.STOP:
-            self._schedule(digit, self.clock.now() + duration_s, DigitMotion.STOP, 0)
+        st = self._digits[digit]
+        with st.command_lock:
+            with self._lock:
+                if motion != DigitMotion.STOP:
+                    if st.lost:
+                        raise SafetyFaultError(f"{digit} has no feedback (lost for > {self.config.feedback_timeout_s:g} s): refusing to move it")
+                    if st.stall_block == motion:
+                        raise SafetyFaultError(f"{digit} stalled while {'closing' if motion == DigitMotion.CLOSE else 'opening'};"
+                                               " move it the other way before driving it that way again")
+                self._cancel_timers(st)
+            self._command(digit, motion, velocity)
+            if duration_s is not None and motion != DigitMotion.STOP:
+                self._schedule(digit, self.clock.now() + duration_s, DigitMotion.STOP, 0)
 
     def _command(self, digit: str, motion: DigitMotion, velocity: float) -> None:
         v = int(round(velocity)) if motion != DigitMotion.STOP else 0
@@ -374,15 +379,18 @@ class RoboLimbHand(HandBase):
         assert self._scheduler is not None
 
         def fire() -> None:
-            with self._lock:
-                st.timers = [t for t in st.timers if t is not timer]
-            try:
-                if motion == DigitMotion.STOP:
-                    self._send_stops((digit,), raise_errors=False)
-                elif self._is_enabled and st.stall_block != motion and not st.lost:
-                    self._command(digit, motion, velocity)
-            except DeviceError:
-                pass  # already recorded as a BUS_ERROR fault
+            with st.command_lock:
+                with self._lock:
+                    if not any(t is timer for t in st.timers):
+                        return  # cancelled by a command or stop after the scheduler picked it
+                    st.timers = [t for t in st.timers if t is not timer]
+                try:
+                    if motion == DigitMotion.STOP:
+                        self._send_stops((digit,), raise_errors=False)
+                    elif self._is_enabled and st.stall_block != motion and not st.lost:
+                        self._command(digit, motion, velocity)
+                except DeviceError:
+                    pass  # already recorded as a BUS_ERROR fault
 
         st = self._digits[digit]
         timer = self._scheduler.call_at(when, fire)
@@ -400,11 +408,13 @@ class RoboLimbHand(HandBase):
             for d in tuple(first) + tuple(later):
                 self._cancel_timers(self._digits[d])
         for d in first:
-            if self._digits[d].stall_block != motion:  # already against that stop: nothing to do
-                self._command(d, motion, velocity)
+            with self._digits[d].command_lock:
+                if self._digits[d].stall_block != motion:  # already against that stop: nothing to do
+                    self._command(d, motion, velocity)
         for d in later:
-            if self._digits[d].stall_block != motion:
-                self._schedule(d, now + self.config.rotator_delay_s, motion, velocity)
+            with self._digits[d].command_lock:
+                if self._digits[d].stall_block != motion:
+                    self._schedule(d, now + self.config.rotator_delay_s, motion, velocity)
 
     def _open_all(self, velocity: float) -> None:
         # Flex the thumb open before swinging the rotator so it clears the index finger.
