@@ -58,3 +58,52 @@ def test_notifier_receives_and_watchdog_thread_stops() -> None:
 
 def msg_is_extended(frames: list[tuple[int, bytes]]) -> bool:
     return any(i > 0x7FF for i, _ in frames)
+
+
+class _FlakyBus(can.BusABC):
+    """A virtual bus end whose first receive fails, as an adapter does on a transient error."""
+
+    def __init__(self, channel: str) -> None:
+        self._inner = can.Bus(interface="virtual", channel=channel)
+        self.failures = 1
+        super().__init__(channel=channel)
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self._inner.send(msg, timeout)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        if self.failures > 0:
+            self.failures -= 1
+            raise can.CanOperationError("receive failed (injected)")
+        return self._inner.recv(timeout), False
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        self._inner.shutdown()
+
+
+def test_a_receive_error_does_not_end_the_notifier_thread() -> None:
+    from handctl.drivers.robolimb.driver import RoboLimbHand
+
+    channel = f"wall-{next(_n)}"
+    peer = can.Bus(interface="virtual", channel=channel)
+    flaky = _FlakyBus(channel)
+    hand = RoboLimbHand(interface="virtual", channel=channel, feedback_timeout_s=5, serial_timeout_s=0, bus=flaky)
+    hand.open()
+    try:
+        assert _wait(lambda: flaky.failures == 0)
+        frame_id, data = codec.encode_feedback(3, DigitStatus.OPENING, 0x100)
+        faults: list[FaultKind] = []
+
+        def fed() -> bool:
+            peer.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+            state = hand.read()
+            faults.extend(f.kind for f in state.faults)
+            return bool(state.status[2] == DigitStatus.OPENING)
+
+        assert _wait(fed)  # frames after the error still arrive
+        assert FaultKind.BUS_ERROR in faults
+    finally:
+        hand.close()
+        flaky.shutdown()
+        peer.shutdown()

@@ -68,6 +68,26 @@ class _Digit:
     command_lock: threading.RLock = dataclasses.field(default_factory=threading.RLock)
 
 
+class _NotifierListener:
+    """What the driver gives ``can.Notifier``: its frames go to ``on_message``; an error from
+    ``bus.recv`` is recorded and the receive thread carries on (a plain callback has no
+    ``on_error``, and python-can then lets the error end the thread: feedback would be lost
+    for good after one transient adapter error)."""
+
+    #: pause after a receive error so a dead adapter does not spin the thread, s
+    ERROR_BACKOFF_S = 0.01
+
+    def __init__(self, hand: RoboLimbHand) -> None:
+        self._hand = hand
+
+    def __call__(self, msg: Any) -> None:
+        self._hand.on_message(msg)
+
+    def on_error(self, exc: Exception) -> None:
+        self._hand._fault(FaultKind.BUS_ERROR, None, f"receive failed: {type(exc).__name__}: {exc}")
+        self._hand.clock.sleep(self.ERROR_BACKOFF_S)
+
+
 class RoboLimbHand(HandBase):
     """The Robo-Limb over CAN. See the module docstring.
 
@@ -153,7 +173,7 @@ class RoboLimbHand(HandBase):
         self._scheduler = scheduler_for(self.clock)
         self._running = True  # before the first service tick, which may run inside open()
         if not self._poll_mode():
-            self._notifier = can.Notifier(self._bus, [self.on_message], timeout=0.05)
+            self._notifier = can.Notifier(self._bus, [_NotifierListener(self)], timeout=0.05)
         self._service_timer = self._scheduler.call_at(now + self.config.service_period_s, self._service)
         serial = self._fetch_serial()
         self._info = self._make_info(serial)
