@@ -138,3 +138,18 @@ def test_query_pattern_does_not_change_the_result() -> None:
         results.append(hand.read().closure)
     np.testing.assert_array_equal(results[0], results[1])
     assert not math.isnan(results[0][0])
+
+
+@pytest.mark.parametrize("late", ["heartbeat", "command"])
+def test_a_late_heartbeat_or_command_does_not_undo_a_watchdog_lapse(world: SimWorld, late: str) -> None:
+    hand = _hand(world, watchdog_s=0.3)
+    hand.move_digit("index", DigitMotion.CLOSE, 297)
+    world.advance(1.0)  # the loop hung for 1 s with nothing reading the hand...
+    if late == "heartbeat":  # ...then comes back
+        hand.heartbeat()
+    else:
+        hand.move_digit("ring", DigitMotion.OPEN, 297)
+    state = hand.read()
+    assert [f.kind for f in state.faults] == [FaultKind.WATCHDOG]
+    assert state.faults[0].timestamp == pytest.approx(0.3)
+    assert state.closure[state.digit("index")] == pytest.approx(0.3 / 1.02)

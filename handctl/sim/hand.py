@@ -91,6 +91,19 @@ class SimHand(SimBackend, HandBase):
         self._sync()
         return {d: k.closure for d, k in self._digits.items()}
 
+    # -- watchdog refresh ---------------------------------------------------------------------
+    # Integrate up to now before the deadline moves: the dynamics run lazily (on read and
+    # command), so a heartbeat or command after a hang would otherwise erase the lapse and
+    # the digits would have run through the moment the watchdog should have stopped them.
+    def heartbeat(self) -> None:
+        self._require_open()
+        self._sync()
+        super().heartbeat()
+
+    def _touch(self) -> None:
+        self._sync()
+        super()._touch()
+
     # -- hooks -----------------------------------------------------------------------------
     def _move_digit(self, digit: str, motion: DigitMotion, velocity: float, duration_s: float | None) -> None:
         self._sync()
