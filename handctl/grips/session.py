@@ -113,12 +113,18 @@ class PreshapeSession:
 
     def step(self) -> SessionState:
         """One turn of the loop: advance running motions, then look at the camera (hand
-        empty) and the trigger. Never blocks. :raises Exception: a hand error, after the
-        executor stopped every digit (the session is then FAILED)."""
+        empty) and the trigger. Never blocks. :raises Exception: any error (hand, camera,
+        trigger), after every digit of a running plan was stopped (the session is then FAILED)."""
         try:
             return self._step()
         except Exception as exc:
             self.state = SessionState.FAILED
+            # the error may come from the trigger, camera or planner while a plan runs:
+            # stop the hand here too (a no-op when the executor already failed and stopped it)
+            try:
+                self.executor.cancel()
+            except Exception as stop_exc:
+                log.error("could not stop the hand after %s: %s", exc, stop_exc)
             self._emit("failed", f"{type(exc).__name__}: {exc}")
             raise
 

@@ -118,3 +118,31 @@ def test_example_session_runs_on_fakes():
     assert events[:4] == [("recognised", "standard_pinch_opened"), ("preshaped", "standard_pinch_opened"),
                           ("recognised", "cylindrical"), ("preshaped", "cylindrical")]
     assert ("closed", "cylindrical") in events and ("released", "cylindrical") in events
+
+
+class _BrokenTrigger:
+    """A trigger whose device fails (an EMG amplifier unplugged mid-grasp)."""
+
+    def poll(self):
+        from handctl.errors import DeviceError
+
+        raise DeviceError("EMG amplifier disconnected")
+
+
+def test_an_error_outside_the_executor_still_stops_every_digit(rig):
+    from handctl.errors import DeviceError
+
+    world, hand, keys, session, shown = rig
+    shown["payload"] = "4"
+    session.run_for(2.0)
+    assert session.state == SessionState.READY
+    keys.press("s")
+    session.run_for(0.1)
+    assert session.state == SessionState.CLOSING
+    session.trigger = _BrokenTrigger()
+    with pytest.raises(DeviceError):
+        session.step()
+    assert session.state == SessionState.FAILED
+    frozen = _closures(hand)
+    world.advance(1.0)
+    assert _closures(hand) == frozen  # nothing kept moving after the failure
