@@ -107,3 +107,24 @@ def test_a_receive_error_does_not_end_the_notifier_thread() -> None:
         hand.close()
         flaky.shutdown()
         peer.shutdown()
+
+
+def test_close_with_a_timed_stop_pending_stops_the_digit_and_leaves_no_thread() -> None:
+    import threading
+
+    channel = f"wall-{next(_n)}"
+    peer = can.Bus(interface="virtual", channel=channel)
+    before = set(threading.enumerate())
+    hand = handctl.open_hand(f"robolimb+can://virtual/{channel}?feedback_timeout_s=5&serial_timeout_s=0")
+    hand.enable()
+    hand.move_digit("ring", DigitMotion.CLOSE, duration_s=5.0)  # its stop is minutes away in test terms
+    hand.close()
+    frames = []
+    while (msg := peer.recv(timeout=0.05)) is not None:
+        frames.append((msg.arbitration_id, bytes(msg.data)))
+    peer.shutdown()
+    assert frames[0] == (0x104, bytes.fromhex("00 01 01 29"))
+    assert (0x104, bytes(4)) in frames[1:]  # close() stopped it before the timer could
+    assert all(data[1] == 0 for _, data in frames[1:])  # and nothing moved after
+    left = [t for t in set(threading.enumerate()) - before if t.is_alive()]
+    assert not left, left
