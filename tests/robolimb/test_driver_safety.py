@@ -80,3 +80,14 @@ def test_a_delayed_sequence_command_picked_as_stop_arrives_does_not_restart_the_
     rig.run(rig.hand.config.rotator_delay_s + 0.1)
     assert all(rig.firmware.digits[d].motion == DigitMotion.STOP for d in rig.firmware.digits)
     assert rig.firmware.closure("thumb") == 0.0
+
+
+def test_a_dead_adapter_is_retried_once_per_feedback_period_not_per_service_tick(rig: Rig) -> None:
+    rig.hand.move_digit("index", DigitMotion.CLOSE, 297, duration_s=0.1)
+    rig.bus.fail_sends = 10**6
+    rig.run(0.3)  # the timed stop fails at 0.1 s; 0.2 s of retries follow
+    errors = [f for f in rig.hand.read().faults if f.kind == FaultKind.BUS_ERROR]
+    assert 5 <= len(errors) <= 0.2 / 0.02 + 2  # retried, at the 20 ms pace, not 200 times a second
+    rig.bus.fail_sends = 0
+    rig.run(0.05)
+    assert rig.firmware.digits["index"].motion == DigitMotion.STOP

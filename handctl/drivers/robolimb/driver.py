@@ -16,8 +16,8 @@ it for ``watchdog_s``; a digit without feedback for ``feedback_timeout_s`` is re
 (``FEEDBACK_LOST``, status UNKNOWN) and stopped; a stall is reported, the digit is sent a
 stop, and further commands into the stall are refused until it is moved the other way;
 send failures are retried ``send_retries`` times and then raised as
-:class:`~handctl.errors.DeviceError`, and a stop that still failed is sent again on every
-service tick until the bus takes it; ``close()`` always tries to stop every digit first.
+:class:`~handctl.errors.DeviceError`, and a stop that still failed is sent again every
+``STOP_RETRY_S`` until the bus takes it; ``close()`` always tries to stop every digit first.
 """
 
 from __future__ import annotations
@@ -48,6 +48,9 @@ log = logging.getLogger(__name__)
 DIGIT_NAMES = tuple(codec.DIGITS.values())
 #: how long a quick grip may keep digits moving (the slowest digit's full travel, with margin), s
 QUICK_GRIP_MOTION_S = 2.0
+#: how often a stop that failed to send is tried again (one feedback period: a dead adapter
+#: is not hammered, and its BUS_ERROR faults do not flood the log at the service rate), s
+STOP_RETRY_S = 0.02
 _STALL_OF = {DigitStatus.STALLED_CLOSED: DigitMotion.CLOSE, DigitStatus.STALLED_OPEN: DigitMotion.OPEN}
 
 
@@ -60,7 +63,7 @@ class _Digit:
     lost: bool = False
     commanded: DigitMotion = DigitMotion.STOP
     stall_block: DigitMotion | None = None
-    #: a stop the driver sent on its own (timed, stall, watchdog...) failed: retried every service tick
+    #: a stop (timed, stall, watchdog, stop()...) failed to send: retried every STOP_RETRY_S
     stop_pending: bool = False
     timers: list[Timer] = dataclasses.field(default_factory=list)
     #: held while deciding and sending one command to this digit, so a timer that is already
@@ -116,6 +119,7 @@ class RoboLimbHand(HandBase):
         # (stall stops) and the timer thread (watchdog, timed stops)
         self._send_lock = threading.Lock()
         self._grip_until = -math.inf
+        self._next_stop_retry = -math.inf
         self._digits = {d: _Digit() for d in DIGIT_NAMES}
         self._faults: collections.deque[HandFault] = collections.deque(maxlen=256)
         self._replies: dict[int, Any] = {}
@@ -278,7 +282,9 @@ class RoboLimbHand(HandBase):
         with self._lock:
             # a stop that could not be sent leaves the digit running while the driver thinks
             # it stopped (commanded STOP, no timers): keep trying until the bus takes it
-            retry = [name for name, st in self._digits.items() if st.stop_pending]
+            retry = [name for name, st in self._digits.items() if st.stop_pending] if now >= self._next_stop_retry else []
+            if retry:
+                self._next_stop_retry = now + STOP_RETRY_S
             for name, st in self._digits.items():
                 if not st.lost and now - st.feedback_t > self.config.feedback_timeout_s:
                     st.lost = True
