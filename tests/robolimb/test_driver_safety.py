@@ -91,3 +91,16 @@ def test_a_dead_adapter_is_retried_once_per_feedback_period_not_per_service_tick
     rig.bus.fail_sends = 0
     rig.run(0.05)
     assert rig.firmware.digits["index"].motion == DigitMotion.STOP
+
+
+def test_a_quick_grip_is_refused_while_a_digit_is_lost(rig: Rig) -> None:
+    from handctl.drivers.robolimb import codec
+
+    rig.firmware.faults.mute_digits.add("ring")
+    rig.run(0.2)
+    with pytest.raises(SafetyFaultError, match="ring"):
+        rig.hand.quick_grip(codec.QuickGrip.LATERAL)  # the lateral grip closes the ring
+    rig.run(0.1)
+    assert rig.firmware.grip == codec.QuickGrip.NORMAL
+    assert all(rig.firmware.digits[d].motion == DigitMotion.STOP for d in rig.firmware.digits)
+    rig.hand.quick_grip(codec.QuickGrip.NORMAL)  # giving control back moves nothing: allowed

@@ -492,9 +492,17 @@ class RoboLimbHand(HandBase):
         """Select a firmware quick grip (``QuickGrip.NORMAL`` gives digit control back).
 
         :raises CommandRangeError: unknown code. :raises NotEnabledError: not enabled.
+        :raises SafetyFaultError: a digit's feedback is lost (the firmware, not the driver,
+            picks which digits a grip moves, so any lost digit refuses every moving grip).
         """
         self._require_command(CommandMode.DIGIT_VELOCITY)
         frame = codec.encode_quick_grip(grip)
+        if frame[1][3] != codec.QuickGrip.NORMAL:
+            with self._lock:
+                lost = [d for d, st in self._digits.items() if st.lost]
+            if lost:
+                raise SafetyFaultError(f"{', '.join(lost)} has no feedback (lost for > {self.config.feedback_timeout_s:g} s):"
+                                       " refusing a quick grip that may move it")
         self._touch()
         self._send(frame)
         # the firmware moves the digits itself; keep the watchdog armed while it may
