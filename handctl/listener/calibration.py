@@ -115,6 +115,12 @@ def calibrate_hand(hand: Hand, *, clock: Clock | None = None, digits: Sequence[s
         nom = base.digits[digit]
         times: dict[DigitMotion, list[float]] = {DigitMotion.OPEN: [], DigitMotion.CLOSE: []}
         plan = [(DigitMotion.OPEN, nom.open_s)] + [(DigitMotion.CLOSE, nom.close_s), (DigitMotion.OPEN, nom.open_s)] * repeats
+        # The first open drives the digit into its open stop on purpose, and after open_all()
+        # it already rests there: a driver that latches stalls (the Robo-Limb's clear_stall(),
+        # not part of the Hand interface) would refuse it. Only this digit is acknowledged.
+        clear = getattr(hand, "clear_stall", None)
+        if callable(clear):
+            clear([digit])
         for k, (motion, full) in enumerate(plan):
             hand.move_digit(digit, motion, base.velocity, factor * full)
             segments = _sample_stream(hand, clk, digit, clk.now() + factor * full + rest_s, poll_s)

@@ -111,6 +111,22 @@ def test_calibration_routine_recovers_this_units_travel_times(tmp_path: Path) ->
         assert hand.listener.calibration.digits["index"] == cal.digits["index"]  # type: ignore[attr-defined]
 
 
+def test_calibration_runs_after_open_all_as_the_docs_advise() -> None:
+    world = SimWorld(seed=5)
+    with handctl.open_hand("sim://robolimb?unit_variation=0.05", world=world) as hand:
+        hand.enable()
+        hand.open_all()  # every digit ends against its open stop: the driver latches those stalls
+        for _ in range(100):
+            world.advance(0.02)
+            hand.heartbeat()
+        cal = calibrate_hand(hand, digits=["index"])
+        truth = hand.emulator.firmware.travel_s  # type: ignore[attr-defined]
+        # the other digits' stalls are left alone
+        assert set(hand.stalled()) >= {"thumb", "middle"}  # type: ignore[attr-defined]
+    assert cal.digits["index"].open_s == pytest.approx(truth["index"][0], abs=0.04)
+    assert cal.digits["index"].close_s == pytest.approx(truth["index"][1], abs=0.04)
+
+
 def test_driver_state_carries_the_estimate_through_an_obstacle() -> None:
     world = SimWorld(seed=2)
     world.obstacles["index"] = 0.5
