@@ -5,7 +5,7 @@ from __future__ import annotations
 import can
 import numpy as np
 
-from handctl.types import DigitMotion, FaultKind
+from handctl.types import DigitMotion, FaultKind, HandFault
 
 from .conftest import Rig
 
@@ -37,7 +37,12 @@ def test_random_frames_never_escape_and_touch_only_their_digit(rig: Rig) -> None
     payloads[:, 1] = np.where(rng.random(n) < 0.7, payloads[:, 1] % 5, payloads[:, 1])
     payloads[:, 2] = np.where(rng.random(n) < 0.7, payloads[:, 2] % 16, payloads[:, 2])
     accepted = 0
+    # HandState.faults keeps only the last 256 events: collect them as we go (each frame
+    # adds at most one), or an early escaped exception would be pushed out unseen
+    faults: list[HandFault] = []
     for i in range(n):
+        if i % 200 == 0:
+            faults += rig.hand.read().faults
         frame_id = int(ids[i]) if extended[i] else int(ids[i]) & 0x7FF
         msg = can.Message(arbitration_id=frame_id, is_extended_id=bool(extended[i]),
                           data=payloads[i, : lengths[i]].tobytes(), check=False)
@@ -50,7 +55,7 @@ def test_random_frames_never_escape_and_touch_only_their_digit(rig: Rig) -> None
                 assert after[k] == before[k], f"frame {i} (0x{frame_id:X}) changed digit {DIGITS[k]}"
         if own is not None and after[own][0] != before[own][0]:
             accepted += 1
-    faults = rig.hand.read().faults
-    assert not [f for f in faults if "handling failed" in f.detail], "an exception escaped the decoder"
+    faults += rig.hand.read().faults
+    assert not [f for f in faults if "handling failed" in f.detail]  # type: ignore[attr-defined], "an exception escaped the decoder"
     assert accepted > 2_000  # a good share really went through the decoder and was applied
     assert any(f.kind == FaultKind.CORRUPT_FRAME for f in faults)
