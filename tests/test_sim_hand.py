@@ -156,3 +156,18 @@ def test_watchdog_expiry_survives_a_late_heartbeat_or_command(world: SimWorld, l
     state = hand.read()
     assert state.closure[state.digit("index")] == pytest.approx(0.3 / 1.02)
     assert [f.kind for f in state.faults] == [FaultKind.WATCHDOG]
+
+
+@pytest.mark.parametrize("late", ["heartbeat", "command"])
+def test_a_late_heartbeat_or_command_does_not_undo_a_watchdog_lapse(world: SimWorld, late: str) -> None:
+    hand = _hand(world, watchdog_s=0.3)
+    hand.move_digit("index", DigitMotion.CLOSE, 297)
+    world.advance(1.0)  # the loop hung for 1 s with nothing reading the hand...
+    if late == "heartbeat":  # ...then comes back
+        hand.heartbeat()
+    else:
+        hand.move_digit("ring", DigitMotion.OPEN, 297)
+    state = hand.read()
+    assert [f.kind for f in state.faults] == [FaultKind.WATCHDOG]
+    assert state.faults[0].timestamp == pytest.approx(0.3)
+    assert state.closure[state.digit("index")] == pytest.approx(0.3 / 1.02)

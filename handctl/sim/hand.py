@@ -93,8 +93,9 @@ class SimHand(SimBackend, HandBase):
 
     # -- hooks -----------------------------------------------------------------------------
     def _catch_up(self) -> None:
-        # Apply a watchdog expiry (or timed stop) that is already due before a heartbeat
-        # or command refreshes the watchdog.
+        # The dynamics run lazily (on read and command): integrate up to now before a
+        # heartbeat or command moves the watchdog deadline, or a hang followed by a late
+        # call would erase the lapse and the digits would have run through it.
         self._sync()
 
     def _move_digit(self, digit: str, motion: DigitMotion, velocity: float, duration_s: float | None) -> None:

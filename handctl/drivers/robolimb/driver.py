@@ -16,7 +16,8 @@ it for ``watchdog_s``; a digit without feedback for ``feedback_timeout_s`` is re
 (``FEEDBACK_LOST``, status UNKNOWN) and stopped; a stall is reported, the digit is sent a
 stop, and further commands into the stall are refused until it is moved the other way;
 send failures are retried ``send_retries`` times and then raised as
-:class:`~handctl.errors.DeviceError`; ``close()`` always tries to stop every digit first.
+:class:`~handctl.errors.DeviceError`, and a stop that still failed is sent again every
+``STOP_RETRY_S`` until the bus takes it; ``close()`` always tries to stop every digit first.
 """
 
 from __future__ import annotations
@@ -47,6 +48,9 @@ log = logging.getLogger(__name__)
 DIGIT_NAMES = tuple(codec.DIGITS.values())
 #: how long a quick grip may keep digits moving (the slowest digit's full travel, with margin), s
 QUICK_GRIP_MOTION_S = 2.0
+#: how often a stop that failed to send is tried again (one feedback period: a dead adapter
+#: is not hammered, and its BUS_ERROR faults do not flood the log at the service rate), s
+STOP_RETRY_S = 0.02
 _STALL_OF = {DigitStatus.STALLED_CLOSED: DigitMotion.CLOSE, DigitStatus.STALLED_OPEN: DigitMotion.OPEN}
 
 
@@ -59,7 +63,32 @@ class _Digit:
     lost: bool = False
     commanded: DigitMotion = DigitMotion.STOP
     stall_block: DigitMotion | None = None
+    #: a stop (timed, stall, watchdog, stop()...) failed to send: retried every STOP_RETRY_S
+    stop_pending: bool = False
     timers: list[Timer] = dataclasses.field(default_factory=list)
+    #: held while deciding and sending one command to this digit, so a timer that is already
+    #: running cannot send its motion after a stop from another thread (taken before ``_lock``)
+    command_lock: threading.RLock = dataclasses.field(default_factory=threading.RLock)
+
+
+class _NotifierListener:
+    """What the driver gives ``can.Notifier``: its frames go to ``on_message``; an error from
+    ``bus.recv`` is recorded and the receive thread carries on (a plain callback has no
+    ``on_error``, and python-can then lets the error end the thread: feedback would be lost
+    for good after one transient adapter error)."""
+
+    #: pause after a receive error so a dead adapter does not spin the thread, s
+    ERROR_BACKOFF_S = 0.01
+
+    def __init__(self, hand: RoboLimbHand) -> None:
+        self._hand = hand
+
+    def __call__(self, msg: Any) -> None:
+        self._hand.on_message(msg)
+
+    def on_error(self, exc: Exception) -> None:
+        self._hand._fault(FaultKind.BUS_ERROR, None, f"receive failed: {type(exc).__name__}: {exc}")
+        self._hand.clock.sleep(self.ERROR_BACKOFF_S)
 
 
 class RoboLimbHand(HandBase):
@@ -90,6 +119,7 @@ class RoboLimbHand(HandBase):
         # (stall stops) and the timer thread (watchdog, timed stops)
         self._send_lock = threading.Lock()
         self._grip_until = -math.inf
+        self._next_stop_retry = -math.inf
         self._digits = {d: _Digit() for d in DIGIT_NAMES}
         self._faults: collections.deque[HandFault] = collections.deque(maxlen=256)
         self._replies: dict[int, Any] = {}
@@ -143,10 +173,11 @@ class RoboLimbHand(HandBase):
         with self._lock:
             for st in self._digits.values():
                 st.feedback, st.feedback_t, st.lost, st.commanded, st.stall_block = None, now, False, DigitMotion.STOP, None
+                st.stop_pending = False
         self._scheduler = scheduler_for(self.clock)
         self._running = True  # before the first service tick, which may run inside open()
         if not self._poll_mode():
-            self._notifier = can.Notifier(self._bus, [self.on_message], timeout=0.05)
+            self._notifier = can.Notifier(self._bus, [_NotifierListener(self)], timeout=0.05)
         self._service_timer = self._scheduler.call_at(now + self.config.service_period_s, self._service)
         serial = self._fetch_serial()
         self._info = self._make_info(serial)
@@ -249,6 +280,11 @@ class RoboLimbHand(HandBase):
             self.drain()
         lost: list[str] = []
         with self._lock:
+            # a stop that could not be sent leaves the digit running while the driver thinks
+            # it stopped (commanded STOP, no timers): keep trying until the bus takes it
+            retry = [name for name, st in self._digits.items() if st.stop_pending] if now >= self._next_stop_retry else []
+            if retry:
+                self._next_stop_retry = now + STOP_RETRY_S
             for name, st in self._digits.items():
                 if not st.lost and now - st.feedback_t > self.config.feedback_timeout_s:
                     st.lost = True
@@ -257,6 +293,8 @@ class RoboLimbHand(HandBase):
                         lost.append(name)
             moving = now < self._grip_until or any(st.commanded != DigitMotion.STOP or st.timers for st in self._digits.values())
             expired = self._is_enabled and moving and now - self._last_command_s > self.config.watchdog_s
+        if retry:
+            self._send_stops(tuple(retry), raise_errors=False)
         if lost:
             self._send_stops(tuple(lost), raise_errors=False)
         if expired:
@@ -312,14 +350,20 @@ class RoboLimbHand(HandBase):
             self._grip_until = -math.inf
         first: DeviceError | None = None
         for name in digits:
-            with self._lock:
-                st = self._digits[name]
-                self._cancel_timers(st)
-                st.commanded = DigitMotion.STOP
-            try:
-                self._send(codec.encode_digit_command(codec.DIGIT_NUMBERS[name], DigitMotion.STOP, 0))
-            except DeviceError as exc:
-                first = first or exc
+            st = self._digits[name]
+            with st.command_lock:
+                with self._lock:
+                    self._cancel_timers(st)
+                    st.commanded = DigitMotion.STOP
+                try:
+                    self._send(codec.encode_digit_command(codec.DIGIT_NUMBERS[name], DigitMotion.STOP, 0))
+                except DeviceError as exc:
+                    first = first or exc
+                    with self._lock:
+                        st.stop_pending = True
+                else:
+                    with self._lock:
+                        st.stop_pending = False
         if first is not None and raise_errors:
             raise first
 
@@ -334,25 +378,26 @@ class RoboLimbHand(HandBase):
         self._send_stops(digits, raise_errors=True)
 
     def _move_digit(self, digit: str, motion: DigitMotion, velocity: float, duration_s: float | None) -> None:
-        with self._lock:
-            st = self._digits[digit]
-            if motion != DigitMotion.STOP:
-                if st.lost:
-                    raise SafetyFaultError(f"{digit} has no feedback (lost for > {self.config.feedback_timeout_s:g} s): refusing to move it")
-                if st.stall_block == motion:
-                    raise SafetyFaultError(f"{digit} stalled while {'closing' if motion == DigitMotion.CLOSE else 'opening'};"
-                                           " move it the other way before driving it that way again")
-            self._cancel_timers(st)
-        self._command(digit, motion, velocity)
-        if duration_s is not None and motion != DigitMotion.STOP:
-            self._schedule(digit, self.clock.now() + duration_s, DigitMotion.STOP, 0)
+        st = self._digits[digit]
+        with st.command_lock:
+            with self._lock:
+                if motion != DigitMotion.STOP:
+                    if st.lost:
+                        raise SafetyFaultError(f"{digit} has no feedback (lost for > {self.config.feedback_timeout_s:g} s): refusing to move it")
+                    if st.stall_block == motion:
+                        raise SafetyFaultError(f"{digit} stalled while {'closing' if motion == DigitMotion.CLOSE else 'opening'};"
+                                               " move it the other way before driving it that way again")
+                self._cancel_timers(st)
+            self._command(digit, motion, velocity)
+            if duration_s is not None and motion != DigitMotion.STOP:
+                self._schedule(digit, self.clock.now() + duration_s, DigitMotion.STOP, 0)
 
     def _command(self, digit: str, motion: DigitMotion, velocity: float) -> None:
         v = int(round(velocity)) if motion != DigitMotion.STOP else 0
         self._send(codec.encode_digit_command(codec.DIGIT_NUMBERS[digit], motion, v))
         with self._lock:
             st = self._digits[digit]
-            st.commanded = motion
+            st.commanded, st.stop_pending = motion, False  # sent: it supersedes a failed stop
             if motion != DigitMotion.STOP:
                 st.stall_block = None if st.stall_block != motion else st.stall_block
 
@@ -360,15 +405,18 @@ class RoboLimbHand(HandBase):
         assert self._scheduler is not None
 
         def fire() -> None:
-            with self._lock:
-                st.timers = [t for t in st.timers if t is not timer]
-            try:
-                if motion == DigitMotion.STOP:
-                    self._send_stops((digit,), raise_errors=False)
-                elif self._is_enabled and st.stall_block != motion and not st.lost:
-                    self._command(digit, motion, velocity)
-            except DeviceError:
-                pass  # already recorded as a BUS_ERROR fault
+            with st.command_lock:
+                with self._lock:
+                    if not any(t is timer for t in st.timers):
+                        return  # cancelled by a command or stop after the scheduler picked it
+                    st.timers = [t for t in st.timers if t is not timer]
+                try:
+                    if motion == DigitMotion.STOP:
+                        self._send_stops((digit,), raise_errors=False)
+                    elif self._is_enabled and st.stall_block != motion and not st.lost:
+                        self._command(digit, motion, velocity)
+                except DeviceError:
+                    pass  # already recorded as a BUS_ERROR fault
 
         st = self._digits[digit]
         timer = self._scheduler.call_at(when, fire)
@@ -377,16 +425,22 @@ class RoboLimbHand(HandBase):
 
     def _sequence(self, first: Sequence[str], later: Sequence[str], motion: DigitMotion, velocity: float) -> None:
         now = self.clock.now()
-        for d in tuple(first) + tuple(later):
-            with self._lock:
-                st = self._digits[d]
-                self._cancel_timers(st)
+        with self._lock:
+            # as move_digit: a digit without feedback is not driven (checked before any is)
+            lost = [d for d in tuple(first) + tuple(later) if self._digits[d].lost]
+            if lost:
+                raise SafetyFaultError(f"{', '.join(lost)} has no feedback (lost for > {self.config.feedback_timeout_s:g} s):"
+                                       " refusing to move the hand")
+            for d in tuple(first) + tuple(later):
+                self._cancel_timers(self._digits[d])
         for d in first:
-            if self._digits[d].stall_block != motion:  # already against that stop: nothing to do
-                self._command(d, motion, velocity)
+            with self._digits[d].command_lock:
+                if self._digits[d].stall_block != motion:  # already against that stop: nothing to do
+                    self._command(d, motion, velocity)
         for d in later:
-            if self._digits[d].stall_block != motion:
-                self._schedule(d, now + self.config.rotator_delay_s, motion, velocity)
+            with self._digits[d].command_lock:
+                if self._digits[d].stall_block != motion:
+                    self._schedule(d, now + self.config.rotator_delay_s, motion, velocity)
 
     def _open_all(self, velocity: float) -> None:
         # Flex the thumb open before swinging the rotator so it clears the index finger.
@@ -438,9 +492,17 @@ class RoboLimbHand(HandBase):
         """Select a firmware quick grip (``QuickGrip.NORMAL`` gives digit control back).
 
         :raises CommandRangeError: unknown code. :raises NotEnabledError: not enabled.
+        :raises SafetyFaultError: a digit's feedback is lost (the firmware, not the driver,
+            picks which digits a grip moves, so any lost digit refuses every moving grip).
         """
         self._require_command(CommandMode.DIGIT_VELOCITY)
         frame = codec.encode_quick_grip(grip)
+        if frame[1][3] != codec.QuickGrip.NORMAL:
+            with self._lock:
+                lost = [d for d, st in self._digits.items() if st.lost]
+            if lost:
+                raise SafetyFaultError(f"{', '.join(lost)} has no feedback (lost for > {self.config.feedback_timeout_s:g} s):"
+                                       " refusing a quick grip that may move it")
         self._touch()
         self._send(frame)
         # the firmware moves the digits itself; keep the watchdog armed while it may
