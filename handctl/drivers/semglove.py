@@ -18,7 +18,8 @@ Safety, in two layers:
   still assists (a bridge whose watchdog failed) it sends DISABLE itself.
 
 A level outside ``info.limits["assist_level"]`` raises ``CommandRangeError``; levels are
-sent in permille (the device's resolution).
+sent in permille (the device's resolution). A bridge that acknowledges a level other than
+the one sent (ACK value) raises ``CommandRangeError`` too: a clamp is never silent.
 """
 
 from __future__ import annotations
@@ -197,7 +198,13 @@ class SEMGloveSerial(HandBase):
         if not self.link.connected:
             raise DeviceError(f"{self._backend}: the serial port is lost (unplugged?); reconnecting on read()")
         permille = round(level * 1000)
-        self._check_ack(self.link.request(self.protocol.SET_ASSIST, self.protocol.encode_set_assist(permille)), "SET_ASSIST")
+        ack = self.link.request(self.protocol.SET_ASSIST, self.protocol.encode_set_assist(permille))
+        self._check_ack(ack, "SET_ASSIST")
+        if ack.value != permille:
+            # the bridge applied another level than asked (a firmware clamping on its own):
+            # never let that pass silently
+            raise CommandRangeError(f"{self._backend}: asked for assist level {permille} permille, the bridge "
+                                    f"applied {ack.value} permille")
 
     def heartbeat(self) -> None:
         """Feed the bridge's watchdog without changing the level."""

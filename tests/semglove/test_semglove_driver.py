@@ -87,6 +87,25 @@ def test_device_range_comes_from_the_bridge_and_its_refusal_raises() -> None:
         assert port.firmware.commanded == 0.0
 
 
+def test_a_bridge_that_clamps_the_level_on_its_own_is_not_silent() -> None:
+    glove, port, world = _glove()
+    firmware = port.firmware
+    original = firmware._command
+
+    def clamping(frame, now):
+        # a firmware that caps the level at 400 permille yet acknowledges OK
+        if frame.type == PROTO.SET_ASSIST and PROTO.decode_set_assist(frame.payload) > 400:
+            frame = type(frame)(frame.type, frame.seq, PROTO.encode_set_assist(400))
+        return original(frame, now)
+
+    firmware._command = clamping
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.3)
+        with pytest.raises(CommandRangeError, match="applied 400"):
+            glove.set_assist_level(0.7)
+
+
 def test_watchdog_ramps_assistance_to_zero_when_commands_stop() -> None:
     glove, port, world = _glove(watchdog_s=0.5, ramp_down_s=0.5)
     with glove:
