@@ -207,10 +207,18 @@ class SEMGloveSerial(HandBase):
                                     f"applied {ack.value} permille")
 
     def heartbeat(self) -> None:
-        """Feed the bridge's watchdog without changing the level."""
+        """Feed the bridge's watchdog without changing the level.
+
+        :raises DeviceError: when the hand is enabled and the port is lost: the watchdog
+            is not being fed, and a loop relying on it must know (as for any command).
+        """
         super().heartbeat()
-        if self._is_enabled and self.link.connected:
-            self._check_ack(self.link.request(self.protocol.HEARTBEAT), "HEARTBEAT")
+        if not self._is_enabled:
+            return
+        if not self.link.connected:
+            raise DeviceError(f"{self._backend}: the serial port is lost (unplugged?); the heartbeat did not reach "
+                              "the bridge")
+        self._check_ack(self.link.request(self.protocol.HEARTBEAT), "HEARTBEAT")
 
     def _check_ack(self, ack: Ack, what: str) -> None:
         if ack.status is AckStatus.OK:

@@ -124,3 +124,40 @@ def test_a_band_lost_mid_grasp_stops_the_glove_before_the_error_propagates() -> 
     assert levels[-1] > 0.2  # the grasp was being assisted when the band went away
     world.advance(0.4)  # before the glove's own 0.5 s watchdog could act
     assert glove.read().assist_level < 0.1 * levels[-1]
+
+
+def test_a_glove_unplugged_while_classifying_stops_the_session() -> None:
+    # the real driver on its emulated bridge: a heartbeat into a lost port must not pass
+    from handctl.drivers.semglove import SEMGloveSerial
+    from handctl.errors import DeviceError
+    from handctl.fmg import CueTiming, calibration_cues
+    from handctl.sim.forearm import Forearm, ForearmSubject, TaskScript, attach
+    from handctl.sim.semglove_emulator import make_semglove_port
+
+    world, subject = SimWorld(seed=4), ForearmSubject()
+    script = TaskScript()
+    for _, posture, d in calibration_cues(CueTiming()):
+        script.cue(posture, d, subject, tone=1.0 if posture == "rest" else 1.4)
+    script.cue("open", 1.5, subject).hold(10.0)
+    start = script.end_s - 10.0
+    attach(world, Forearm(subject, script, world.rng("donning")))
+    fsr = handctl.open_fsr("sim://fsr", world=world)
+    port = make_semglove_port(world, seed=4)
+    glove = SEMGloveSerial(port=port, clock=world.clock)
+    glove.open()
+    session = FMGSession(fsr, glove)
+    session.calibrate()
+    glove.enable()
+    windows: list[float] = []
+
+    def on_window(t: float, label: int) -> None:
+        windows.append(t)
+        if t >= start + 1.0 and port.plugged:
+            port.unplug()
+            glove.read()  # a display loop reading the state: the driver sees the port lost first
+
+    with pytest.raises(DeviceError):
+        session.run(8.0, on_window=on_window)
+    assert windows[-1] < start + 1.5  # it stopped at once, not after the whole run
+    glove.close()
+    fsr.close()

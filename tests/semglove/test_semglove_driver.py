@@ -204,6 +204,8 @@ def test_unplug_disables_and_replug_needs_a_fresh_enable() -> None:
         assert FaultKind.BUS_ERROR in _kinds(s)
         with pytest.raises(DeviceError):
             glove.set_assist_level(0.6)
+        with pytest.raises(DeviceError, match="heartbeat"):
+            glove.heartbeat()  # a loop that only holds the level must learn it too
         world.advance(0.2)
         s = glove.read()
         assert s.status.tolist() == [DigitStatus.UNKNOWN] * 3
