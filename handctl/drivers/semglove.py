@@ -37,6 +37,7 @@ from ..errors import (
     CommandRangeError,
     ConfigError,
     DeviceError,
+    DeviceStateError,
     DeviceTimeoutError,
     NotEnabledError,
     ProtocolError,
@@ -313,7 +314,8 @@ class SEMGloveSerial(HandBase):
             self._fault(FaultKind.WATCHDOG, "host watchdog: no command in time and the bridge still assists; disabling")
             try:
                 self.disable()
-            except DeviceError as exc:
+            except (DeviceError, DeviceStateError, CommandRangeError) as exc:
+                # read() is a monitoring loop's call: report, never raise from here
                 self._fault(FaultKind.BUS_ERROR, f"host watchdog could not disable the glove: {exc}")
         decoded = self.link.decoder.stats.rejected
         if decoded > self._corrupt_seen:

@@ -168,6 +168,27 @@ def test_host_watchdog_releases_a_bridge_whose_own_watchdog_failed() -> None:
         assert glove.read().assist_level == 0.0
 
 
+def test_host_watchdog_never_lets_a_refused_release_escape_read() -> None:
+    from handctl.drivers.bridge_protocol import AckStatus
+
+    glove, port, world = _glove(watchdog_s=0.2)
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.5)
+        firmware = port.firmware
+        firmware.watchdog_s = math.inf  # its watchdog never fires...
+        original = firmware._command
+        # ...and it answers the release with NOT_ENABLED (a confused firmware)
+        firmware._command = lambda frame, now: ((AckStatus.NOT_ENABLED, 0) if frame.type == PROTO.SET_ASSIST
+                                                else original(frame, now))
+        seen = []
+        for _ in range(100):
+            world.advance(0.01)
+            seen += _kinds(glove.read())  # must not raise out of the host watchdog
+        assert FaultKind.WATCHDOG in seen and not glove.is_enabled
+        assert any(f.type == PROTO.DISABLE for f in firmware.commands)
+
+
 def test_corrupt_bytes_are_skipped_reported_and_every_good_frame_is_used() -> None:
     glove, port, world = _glove(faults=WireFaults(corrupt_p=0.2, drop_p=0.1, duplicate_p=0.05), ack_timeout_s=0.02)
     with glove:
