@@ -46,7 +46,10 @@ def _summary(session: Any, log: Any, truth: np.ndarray | None) -> dict[str, Any]
     }
     if truth is not None:
         s = scores(truth, arr["label"], LABELS)
+        from .fmg import METRIC_DEFINITIONS
+
         out["identification"] = {"accuracy": s["accuracy"], "overall_accuracy": s["overall_accuracy"],
+                                 "metric_definitions": {k: METRIC_DEFINITIONS[k] for k in ("accuracy", "overall_accuracy")},
                                  "per_class": {c: {m: s["per_class"][c][m] for m in ("precision", "recall", "f1", "accuracy")}
                                                for c in LABELS}}
     if log.assist:
@@ -128,7 +131,8 @@ def _text(r: dict[str, Any]) -> str:
     lines.append("  decisions: " + ", ".join(f"{k} {v}" for k, v in r["decisions"].items()))
     if "identification" in r:
         i = r["identification"]
-        lines.append(f"  against the simulator's truth: accuracy {i['accuracy']:.3f} (overall {i['overall_accuracy']:.3f})")
+        lines.append(f"  against the simulator's truth: accuracy {i['accuracy']:.3f} (mean one-vs-rest), "
+                     f"multi-class {i['overall_accuracy']:.3f}")
     if "assistance" in r:
         a = r["assistance"]
         lines.append(f"  assistance: {a['episodes']} episodes, peak level {a['peak_level']:.2f}, "

@@ -8,7 +8,10 @@
    with ``sim://glove`` driven by the session; fingertip force with and without it.
 
 Per-class figures are averaged over subjects (as the paper's Table 2 and Figure 12); an
-``accuracy`` is the mean of the one-vs-rest class accuracies, as fractions 0..1.
+``accuracy`` is the mean of the one-vs-rest class accuracies (Eq. 16 per class, then the
+mean over the four classes, as the paper's Table 2 reports it), as fractions 0..1. It is
+higher than the plain multi-class accuracy (the fraction of windows labelled right), which
+is reported next to it as ``overall_accuracy``; the JSON says so in ``metric_definitions``.
 """
 
 from __future__ import annotations
@@ -23,6 +26,13 @@ from .common import add_common, emit, progress
 __all__ = ["register", "evaluate"]
 
 METRICS = ("precision", "recall", "f1", "accuracy")
+#: what the accuracy figures mean (printed in the JSON so nobody reads one for the other)
+METRIC_DEFINITIONS = {
+    "accuracy": "mean over the classes rest/open/close/grasp of the one-vs-rest accuracy (TP + TN) / all "
+                "(Eq. 16), as the paper's Table 2 reports it; not the multi-class accuracy",
+    "overall_accuracy": "plain multi-class accuracy: the fraction of windows whose label is right",
+    "macro": "mean over the four classes of each per-class figure",
+}
 PAPER: dict[str, Any] = {
     "identification": {"precision": 0.97, "recall": 0.97, "f1": 0.97, "accuracy": 0.98,
                        "per_class": {"rest": {"precision": 0.96, "recall": 0.98}, "grasp": {"precision": 0.97, "recall": 0.94}}},
@@ -119,7 +129,8 @@ def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repet
         "electrical_noise_v": electrical_noise_v,
         "identification": identification,
         "aggregation": {"chosen": aggregation, "best_by_macro_f1": best,
-                        "comparison": {a: {"accuracy": v["accuracy"], "macro": v["macro"],
+                        "comparison": {a: {"accuracy": v["accuracy"], "overall_accuracy": v["overall_accuracy"],
+                                           "macro": v["macro"],
                                            "recall": {c: v["per_class"][c]["recall"] for c in LABELS},
                                            "precision": {c: v["per_class"][c]["precision"] for c in LABELS}}
                                        for a, v in aggregation_table.items()}},
@@ -131,6 +142,7 @@ def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repet
         "placement": placement,
         "assistance": assistance,
         "payloads": list(PAYLOADS),
+        "metric_definitions": METRIC_DEFINITIONS,
     }
 
 
@@ -198,18 +210,20 @@ def _text(r: dict[str, Any]) -> str:
     idn = r["identification"]
     lines = [f"FMG evaluation, {r['subjects']} simulated subjects, seed {r['seed']}, aggregation {r['classifier']['aggregation']}, "
              f"k {r['classifier']['k']}, undecided {r['classifier']['undecided']}",
-             f"task identification: accuracy {idn['accuracy']:.3f} (paper 0.98), macro P/R/F1 "
+             f"task identification: accuracy {idn['accuracy']:.3f} (mean one-vs-rest, as the paper's 0.98; "
+             f"multi-class {idn['overall_accuracy']:.3f}), macro P/R/F1 "
              f"{idn['macro']['precision']:.3f}/{idn['macro']['recall']:.3f}/{idn['macro']['f1']:.3f} (paper 0.97/0.97/0.97)"]
     for c, v in idn["per_class"].items():
         lines.append(f"  {c:<6} P {v['precision']:.3f}  R {v['recall']:.3f}  F1 {v['f1']:.3f}  acc {v['accuracy']:.3f}")
     for s in idn["per_subject"]:
         m = s["macro"]
         lines.append(f"  {s['subject']}: P {m['precision']:.3f} R {m['recall']:.3f} F1 {m['f1']:.3f} acc {m['accuracy']:.3f}")
-    lines.append("aggregation of per-sensor comparisons (accuracy, macro F1):")
+    lines.append("aggregation of per-sensor comparisons (accuracy mean one-vs-rest, multi-class, macro F1):")
     for a, v in r["aggregation"]["comparison"].items():
-        lines.append(f"  {a:<8} {v['accuracy']:.3f}  {v['macro']['f1']:.3f}")
+        lines.append(f"  {a:<8} {v['accuracy']:.3f}  {v['overall_accuracy']:.3f}  {v['macro']['f1']:.3f}")
     pl = r["placement"]
-    lines.append("placement accuracy: " + ", ".join(f"{p} {pl[p]['accuracy']:.3f}" for p in "ABC"))
+    lines.append("placement accuracy (mean one-vs-rest; multi-class): " + ", ".join(
+        f"{p} {pl[p]['accuracy']:.3f}; {pl[p]['overall_accuracy']:.3f}" for p in "ABC"))
     lines.append("  per class over placements: " + ", ".join(
         f"{c} {v:.3f} (paper {r['placement']['paper_per_class_accuracy'][c]:.3f})"
         for c, v in pl["per_class_accuracy_over_placements"].items()))

@@ -58,6 +58,8 @@ def scores(truth: ArrayLike, predicted: ArrayLike, labels: Sequence[str]) -> dic
 
     ``accuracy`` is the mean of the per-class one-vs-rest accuracies (how the paper's
     Table 2 reports it); ``overall_accuracy`` is the plain fraction of correct windows.
+    A wrong window is an error in two one-vs-rest problems, so for ``K`` classes
+    ``accuracy = 1 - 2 * (1 - overall_accuracy) / K`` (with 4 classes, ``1 - error / 2``).
     """
     cm = confusion(truth, predicted, len(labels))
     per = {name: class_scores(cm, i) for i, name in enumerate(labels)}

@@ -34,3 +34,14 @@ def test_bad_codes_are_refused() -> None:
         confusion([0, 4], [0, 1], 4)
     with pytest.raises(ConfigError):
         confusion([0, 1], [0], 4)
+
+
+def test_mean_one_vs_rest_accuracy_is_one_minus_half_the_error_for_four_classes() -> None:
+    # why the docs warn that the paper's 'accuracy' is not the multi-class one
+    rng = np.random.default_rng(7)
+    truth = rng.integers(0, 4, 500)
+    predicted = np.where(rng.random(500) < 0.8, truth, rng.integers(0, 4, 500))
+    s = scores(truth, predicted, ("rest", "open", "close", "grasp"))
+    error = 1 - s["overall_accuracy"]
+    assert 0.1 < error < 0.3
+    assert s["accuracy"] == pytest.approx(1 - error / 2)

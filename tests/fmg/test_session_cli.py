@@ -50,6 +50,8 @@ def test_demo_is_byte_identical_for_a_seed_and_assists_the_grasps() -> None:
     other = run_demo(3, duration_s=5.0)
     assert other["calibration"] != r["calibration"]  # another seed, another subject
     assert r["identification"]["accuracy"] > 0.9
+    assert "one-vs-rest" in r["identification"]["metric_definitions"]["accuracy"]
+    assert 0 < r["identification"]["overall_accuracy"] <= r["identification"]["accuracy"]
     assert r["assistance"]["episodes"] >= 4  # six payload grasps in the script
     assert 0 < r["assistance"]["peak_level"] <= 1.0
 
@@ -66,6 +68,10 @@ def test_evaluate_prints_the_contract_keys(capsys: pytest.CaptureFixture[str]) -
     assert a["force_rises_with_payload"] and a["grasps_detected"] > 0
     assert r["aggregation"]["chosen"] == "mean" and set(r["aggregation"]["comparison"]) == {"all", "any", "majority", "mean"}
     assert len(ident["per_subject"]) == 1
+    # 'accuracy' is the paper's mean of one-vs-rest accuracies; the plain one sits next to it
+    assert "one-vs-rest" in r["metric_definitions"]["accuracy"] and "multi-class" in r["metric_definitions"]["overall_accuracy"]
+    assert 0 < ident["overall_accuracy"] <= ident["accuracy"]
+    assert all(0 < v["overall_accuracy"] <= v["accuracy"] for v in r["aggregation"]["comparison"].values())
 
 
 def test_bench_checks_identity_and_counts_windows() -> None:
