@@ -31,7 +31,16 @@ from typing import ClassVar
 
 from ..errors import ProtocolError
 
-__all__ = ["AckStatus", "Ack", "Hello", "BridgeProtocol", "unpack"]
+__all__ = ["AckStatus", "Ack", "Hello", "BridgeProtocol", "pack", "unpack"]
+
+
+def pack(fmt: str, *values: int, what: str) -> bytes:
+    """``struct.pack`` that raises :class:`ProtocolError` naming ``what`` for a value that
+    does not fit its field (a codec raises nothing else for bad input)."""
+    try:
+        return struct.pack(fmt, *values)
+    except struct.error as exc:
+        raise ProtocolError(f"{what}: a value does not fit its field ({exc}): {values!r}") from None
 
 
 def unpack(fmt: str, payload: bytes, what: str) -> tuple[int, ...]:
@@ -100,7 +109,7 @@ class BridgeProtocol:
     # -- HELLO ---------------------------------------------------------------------------
     def encode_hello(self, hello: Hello) -> bytes:
         serial = hello.serial_number.encode("ascii")[:8].ljust(8, b"\x00")
-        return struct.pack("<BBBI", hello.device_kind, *hello.firmware, hello.tick_hz) + serial + hello.layout
+        return pack("<BBBI", hello.device_kind, *hello.firmware, hello.tick_hz, what="HELLO") + serial + hello.layout
 
     def decode_hello(self, payload: bytes) -> Hello:
         """:raises ProtocolError: for a short payload or a non-ASCII serial number."""
@@ -117,7 +126,7 @@ class BridgeProtocol:
 
     # -- ACK -----------------------------------------------------------------------------
     def encode_ack(self, ack: Ack) -> bytes:
-        return struct.pack("<HBH", ack.command_seq, int(ack.status), ack.value)
+        return pack("<HBH", ack.command_seq, int(ack.status), ack.value, what="ACK")
 
     def decode_ack(self, payload: bytes) -> Ack:
         seq, status, value = unpack("<HBH", payload, "ACK")
@@ -128,7 +137,7 @@ class BridgeProtocol:
 
     # -- streaming -----------------------------------------------------------------------
     def encode_start_stream(self, period_us: int) -> bytes:
-        return struct.pack("<I", period_us)
+        return pack("<I", period_us, what="START_STREAM")
 
     def decode_start_stream(self, payload: bytes) -> int:
         (period,) = unpack("<I", payload, "START_STREAM")

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ProtocolError
-from .bridge_protocol import BridgeProtocol, unpack
+from .bridge_protocol import BridgeProtocol, pack, unpack
 
 __all__ = ["FSRBandLayout", "FSRSamples", "FSRBandProtocol"]
 
@@ -71,9 +71,9 @@ class FSRBandProtocol(BridgeProtocol):
     SET_EXCITATION: ClassVar[int] = 0x21
 
     def encode_layout(self, layout: FSRBandLayout) -> bytes:
-        return (struct.pack("<B", len(layout.sensors)) + bytes(layout.sensors)
-                + struct.pack("<BHBHI", layout.adc_bits, layout.adc_full_scale_mv, layout.dac_bits,
-                              layout.dac_full_scale_mv, layout.r_ref_ohm))
+        return (pack("<B", len(layout.sensors), what="FSR band layout") + bytes(layout.sensors)
+                + pack("<BHBHI", layout.adc_bits, layout.adc_full_scale_mv, layout.dac_bits,
+                       layout.dac_full_scale_mv, layout.r_ref_ohm, what="FSR band layout"))
 
     def decode_layout(self, data: bytes) -> FSRBandLayout:
         """:raises ProtocolError: for a malformed layout."""
@@ -90,7 +90,7 @@ class FSRBandProtocol(BridgeProtocol):
         return FSRBandLayout(sensors, adc_bits, adc_mv, dac_bits, dac_mv, r_ref)
 
     def encode_samples(self, tick: int, vin_mv: NDArray[np.int64], counts: NDArray[np.int64]) -> bytes:
-        return struct.pack("<I", tick) + np.asarray(vin_mv, "<u2").tobytes() + np.asarray(counts, "<u2").tobytes()
+        return pack("<I", tick, what="SAMPLES") + np.asarray(vin_mv, "<u2").tobytes() + np.asarray(counts, "<u2").tobytes()
 
     def decode_samples(self, payload: bytes, layout: FSRBandLayout) -> FSRSamples:
         """:raises ProtocolError: for a payload that does not fit ``layout``."""
@@ -106,7 +106,7 @@ class FSRBandProtocol(BridgeProtocol):
         return FSRSamples(int(tick), words[:bands], counts)
 
     def encode_set_excitation(self, band: int, vin_mv: int) -> bytes:
-        return struct.pack("<BH", band, vin_mv)
+        return pack("<BH", band, vin_mv, what="SET_EXCITATION")
 
     def decode_set_excitation(self, payload: bytes) -> tuple[int, int]:
         band, mv = unpack("<BH", payload, "SET_EXCITATION")

@@ -62,7 +62,8 @@ class SEMGloveConfig(BackendConfig):
     baud: int = Field(115200, gt=0)
     state_rate_hz: float = Field(100.0, gt=0, le=1000)
     watchdog_s: float = Field(0.5, gt=0, le=5.0, description="bridge ramps assistance to zero after this long without a command")
-    ramp_down_s: float = Field(0.5, gt=0, le=10.0, description="time the ramp to zero takes from full assistance, s")
+    # the ramp travels to the bridge as permille/s in a u16: 1000 / 65535 s is the fastest
+    ramp_down_s: float = Field(0.5, ge=0.02, le=10.0, description="time the ramp to zero takes from full assistance, s")
     feedback_timeout_s: float = Field(0.1, gt=0, description="state older than this is reported as lost")
     connect_timeout_s: float = Field(2.0, gt=0)
     ack_timeout_s: float = Field(0.1, gt=0)

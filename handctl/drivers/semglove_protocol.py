@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ProtocolError
-from .bridge_protocol import BridgeProtocol, unpack
+from .bridge_protocol import BridgeProtocol, pack, unpack
 
 __all__ = ["GloveLayout", "GloveState", "SEMGloveProtocol", "FINGERS"]
 
@@ -78,8 +78,8 @@ class SEMGloveProtocol(BridgeProtocol):
     SET_ASSIST: ClassVar[int] = 0x43
 
     def encode_layout(self, layout: GloveLayout) -> bytes:
-        return struct.pack("<BHHH", layout.fingers, layout.max_level_permille, layout.force_full_scale_mn,
-                           layout.watchdog_max_ms)
+        return pack("<BHHH", layout.fingers, layout.max_level_permille, layout.force_full_scale_mn,
+                    layout.watchdog_max_ms, what="SEM Glove layout")
 
     def decode_layout(self, data: bytes) -> GloveLayout:
         fingers, max_level, full_scale, wd_max = unpack("<BHHH", data, "SEM Glove layout")
@@ -90,7 +90,7 @@ class SEMGloveProtocol(BridgeProtocol):
 
     def encode_state(self, state: GloveState) -> bytes:
         flags = (FLAG_ENABLED * state.enabled) | (FLAG_WATCHDOG * state.watchdog_tripped) | (FLAG_SENSOR_FAULT * state.sensor_fault)
-        return (struct.pack("<IBHH", state.tick, flags, state.commanded_permille, state.applied_permille)
+        return (pack("<IBHH", state.tick, flags, state.commanded_permille, state.applied_permille, what="STATE")
                 + np.asarray(state.force_mn, "<u2").tobytes())
 
     def decode_state(self, payload: bytes, layout: GloveLayout) -> GloveState:
@@ -106,14 +106,14 @@ class SEMGloveProtocol(BridgeProtocol):
                           bool(flags & FLAG_SENSOR_FAULT), int(commanded), int(applied), force)
 
     def encode_enable(self, watchdog_ms: int, ramp_permille_per_s: int) -> bytes:
-        return struct.pack("<HH", watchdog_ms, ramp_permille_per_s)
+        return pack("<HH", watchdog_ms, ramp_permille_per_s, what="ENABLE")
 
     def decode_enable(self, payload: bytes) -> tuple[int, int]:
         wd, ramp = unpack("<HH", payload, "ENABLE")
         return int(wd), int(ramp)
 
     def encode_set_assist(self, level_permille: int) -> bytes:
-        return struct.pack("<H", level_permille)
+        return pack("<H", level_permille, what="SET_ASSIST")
 
     def decode_set_assist(self, payload: bytes) -> int:
         (level,) = unpack("<H", payload, "SET_ASSIST")

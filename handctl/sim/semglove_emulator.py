@@ -172,7 +172,7 @@ def make_semglove_port(world: SimWorld, *, force_source: FingertipForceSource | 
 class SimSEMGloveBridgeConfig(SimConfig):
     state_rate_hz: float = Field(100.0, gt=0, le=1000)
     watchdog_s: float = Field(0.5, gt=0, le=5.0)
-    ramp_down_s: float = Field(0.5, gt=0, le=10.0)
+    ramp_down_s: float = Field(0.5, ge=0.02, le=10.0)
     corrupt_p: float = Field(0.0, ge=0, le=1)
     drop_p: float = Field(0.0, ge=0, le=1)
 

@@ -48,6 +48,19 @@ def test_payload_decoders_raise_only_protocol_errors(payload: bytes) -> None:
             pass
 
 
+@given(st.integers(-(2**40), 2**40))
+def test_payload_encoders_raise_only_protocol_errors(value: int) -> None:
+    # a value that does not fit its wire field is a ProtocolError, never struct.error
+    encoders = [GLOVE.encode_set_assist, lambda v: GLOVE.encode_enable(500, v), lambda v: GLOVE.encode_enable(v, 100),
+                FSR.encode_start_stream, lambda v: FSR.encode_set_excitation(0, v),
+                lambda v: FSR.encode_ack(Ack(v, AckStatus.OK, 0))]
+    for encode in encoders:
+        try:
+            encode(value)
+        except ProtocolError:
+            pass
+
+
 def test_counts_beyond_the_adc_are_refused() -> None:
     with pytest.raises(ProtocolError, match="12-bit"):
         FSR.decode_samples(FSR.encode_samples(0, np.array([0, 0]), np.full(12, 4096)), LAYOUT)

@@ -14,6 +14,7 @@ from handctl.drivers.semglove import SEMGloveSerial
 from handctl.drivers.semglove_protocol import GloveLayout, SEMGloveProtocol
 from handctl.errors import (
     CommandRangeError,
+    ConfigError,
     DeviceError,
     DeviceTimeoutError,
     NotEnabledError,
@@ -104,6 +105,14 @@ def test_a_bridge_that_clamps_the_level_on_its_own_is_not_silent() -> None:
         glove.set_assist_level(0.3)
         with pytest.raises(CommandRangeError, match="applied 400"):
             glove.set_assist_level(0.7)
+
+
+def test_a_ramp_too_fast_for_the_wire_is_a_config_error() -> None:
+    # 1000 / ramp_down_s permille/s travels in a u16: 0.01 s would not fit at enable()
+    with pytest.raises(ConfigError):
+        handctl.open_hand("sim://semglove?ramp_down_s=0.01")
+    with pytest.raises(ValueError, match="ramp_down_s"):
+        SEMGloveSerial(port=make_semglove_port(SimWorld(seed=0)), ramp_down_s=0.01)
 
 
 def test_watchdog_ramps_assistance_to_zero_when_commands_stop() -> None:
