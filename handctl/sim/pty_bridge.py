@@ -35,6 +35,9 @@ class PtyBridge:
         self._master, self._slave = os.openpty()
         # raw from the start: no echo or line editing before the host sets its own mode
         tty.setraw(self._slave)
+        # a host that stops reading fills the pty: drop bytes then (a UART overrun) rather
+        # than block the serving thread inside its lock, where stop() could not end it
+        os.set_blocking(self._master, False)
         self.path = os.ttyname(self._slave)
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -70,7 +73,7 @@ class PtyBridge:
         try:
             os.write(self._master, wire)
         except OSError:
-            pass  # the host side is closed; bytes are lost as on a real wire
+            pass  # the host side is closed or not reading (buffer full); bytes are lost as on a real wire
 
     def _serve(self) -> None:
         while not self._stop.is_set():
@@ -82,6 +85,8 @@ class PtyBridge:
             try:
                 ready, _, _ = select.select([self._master], [], [], wait)
                 data = os.read(self._master, 4096) if ready else b""
+            except BlockingIOError:
+                continue  # nothing after all (the master is non-blocking)
             except OSError:
                 return  # closed
             if data:

@@ -45,3 +45,41 @@ def test_semglove_driver_on_a_pty_through_its_url() -> None:
             state = glove.read(timeout=1.0)
     assert state.enabled and state.assist_level == pytest.approx(0.5)
     assert state.force_n is not None and state.force_n[0] == pytest.approx(5.0, abs=0.01)
+
+
+class _Chatty:
+    """A firmware that floods the wire and a host that never reads it."""
+
+    def __init__(self) -> None:
+        self.port = None
+
+    def attach(self, port) -> None:  # type: ignore[no-untyped-def]
+        self.port = port
+
+    def boot(self, now: float) -> None:
+        pass
+
+    def power_off(self) -> None:
+        pass
+
+    def service(self, now: float) -> None:
+        self.port.transmit(b"\x55" * 4096, 0, 0, b"")  # type: ignore[union-attr]
+
+    def next_output_time(self) -> float | None:
+        return 0.0
+
+    def receive(self, data: bytes, now: float) -> None:
+        pass
+
+
+def test_a_pty_bridge_nobody_reads_still_stops() -> None:
+    # a full pty buffer must drop bytes (as a UART overrun does), not block the serving
+    # thread inside its lock, where stop() could not end it
+    import time
+
+    from handctl.sim.pty_bridge import PtyBridge
+
+    bridge = PtyBridge(_Chatty()).start()  # type: ignore[arg-type]
+    time.sleep(0.3)  # long enough to fill any pty buffer
+    bridge.stop()
+    assert not bridge._thread.is_alive()
