@@ -44,7 +44,9 @@ class BridgeFirmware:
         self.stalled = False
         self.boots = 0
         self.commands: list[Frame] = []
-        self._decoder = FrameDecoder()
+        # IDENTIFY is what a (re)started host sends first; its sequence starts afresh, so
+        # it must not be taken for a repeat of the previous host's last frames
+        self._decoder = FrameDecoder(reset_types=frozenset({protocol.IDENTIFY}))
         self._seq = 0
         self._boot_t = 0.0
         self._period_s: float | None = None

@@ -115,6 +115,21 @@ def test_a_ramp_too_fast_for_the_wire_is_a_config_error() -> None:
         SEMGloveSerial(port=make_semglove_port(SimWorld(seed=0)), ramp_down_s=0.01)
 
 
+def test_a_second_driver_on_a_bridge_that_did_not_reboot_connects_at_once() -> None:
+    # a new host process starts its sequence at 0 again: the bridge must not drop its
+    # first frames as repeats of the previous host's last ones
+    world = SimWorld(seed=0)
+    port = make_semglove_port(world)
+    with SEMGloveSerial(port=port, clock=world.clock) as first:
+        first.enable()
+    start = world.now()
+    with SEMGloveSerial(port=port, clock=world.clock) as second:
+        assert world.now() - start < 0.1  # one IDENTIFY answered, not six resent
+        second.enable()
+        second.set_assist_level(0.3)
+    assert port.firmware._decoder.stats.duplicates == 0
+
+
 def test_watchdog_ramps_assistance_to_zero_when_commands_stop() -> None:
     glove, port, world = _glove(watchdog_s=0.5, ramp_down_s=0.5)
     with glove:
