@@ -108,7 +108,8 @@ def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None
         if glove is not None:
             glove.enable()  # only now: nothing refreshes a glove's watchdog during calibration
         log = session.run(live_s)
-        faults = [f.kind.value for f in glove.read().faults] if glove is not None else []
+        # the session's reads took the faults of the run; the last read has the rest
+        faults = [f.kind.value for f in (*log.faults, *glove.read().faults)] if glove is not None else []
     finally:
         if glove is not None:
             glove.close()

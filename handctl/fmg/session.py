@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from ..errors import ConfigError
 from ..interfaces import FSRBand, Hand
+from ..types import HandFault
 from .assistance import AssistStep, GraspAssistant
 from .calibration import BandCalibration, FMGCalibration, band_channels, calibrate_band, record, resolution
 from .classifier import REST, ThresholdClassifier
@@ -58,7 +59,9 @@ def calibration_cues(timing: CueTiming) -> list[tuple[str, str, float]]:
 @dataclass
 class SessionLog:
     """Every classified window: ``t`` (m,) window end time s, ``label`` (m,), ``slope`` and
-    ``rms`` (m, C), and with a glove ``assist`` steps, ``force_n`` (m, 3) and ``level`` (m,)."""
+    ``rms`` (m, C), and with a glove ``assist`` steps, ``force_n`` (m, 3), ``level`` (m,)
+    and ``faults``, every fault the glove's states reported during the run (each state
+    carries only the faults since the previous read, so they are kept here)."""
 
     t: list[float] = field(default_factory=list)
     label: list[int] = field(default_factory=list)
@@ -67,6 +70,7 @@ class SessionLog:
     assist: list[AssistStep] = field(default_factory=list)
     force_n: list[NDArray[np.float64]] = field(default_factory=list)
     level: list[float] = field(default_factory=list)
+    faults: list[HandFault] = field(default_factory=list)
 
     def arrays(self) -> dict[str, NDArray[np.float64]]:
         out = {"t": np.asarray(self.t), "label": np.asarray(self.label, dtype=np.int64),
@@ -229,6 +233,7 @@ class FMGSession:
                 if assistant is not None and self.hand is not None:
                     out.assist.append(assistant.update(feats.rms[j], label, t))
                     state = self.hand.read()
+                    out.faults.extend(state.faults)
                     out.force_n.append(np.asarray(state.force_n if state.force_n is not None else np.full(3, np.nan)))
                     out.level.append(float(state.assist_level if state.assist_level is not None else np.nan))
                 if on_window is not None:

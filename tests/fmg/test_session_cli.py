@@ -167,3 +167,39 @@ def test_a_glove_unplugged_while_classifying_stops_the_session() -> None:
     assert windows[-1] < start + 1.5  # it stopped at once, not after the whole run
     glove.close()
     fsr.close()
+
+
+class _FaultOnce:
+    """A hand whose 5th state reports a watchdog fault (as a tripped bridge would)."""
+
+    def __init__(self, hand: handctl.Hand) -> None:
+        self._hand, self._reads = hand, 0
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._hand, name)
+
+    def read(self, timeout: float | None = None) -> handctl.HandState:
+        import dataclasses
+
+        from handctl.types import FaultKind, HandFault
+
+        state = self._hand.read(timeout)
+        self._reads += 1
+        if self._reads == 5:
+            state = dataclasses.replace(state, faults=(HandFault(FaultKind.WATCHDOG, state.timestamp, None, "tripped"),))
+        return state
+
+
+def test_the_session_log_keeps_every_fault_the_glove_reported() -> None:
+    from handctl.types import FaultKind
+
+    world = SimWorld(seed=6)
+    fsr = handctl.open_fsr("sim://fsr", world=world)
+    glove = handctl.open_hand("sim://glove", world=world)
+    session = FMGSession(fsr, _FaultOnce(glove))  # type: ignore[arg-type]
+    session.calibrate()
+    glove.enable()
+    log = session.run(2.0)
+    assert [f.kind for f in log.faults] == [FaultKind.WATCHDOG]
+    glove.close()
+    fsr.close()
