@@ -125,6 +125,9 @@ class GraspAssistant:
         u = (sbe - self.baseline_v) * self.gain_per_v
         if not math.isfinite(u):
             self._release()
+            # back to classification, as a refused u: a new grasp takes a fresh baseline
+            # rather than every later window failing on a broken one
+            self.mode, self.baseline_v = "classify", math.nan
             raise CommandRangeError(f"assistance u = {u!r} is not finite (SBe {sbe!r} V): released the assistance")
         level, saturated = u, False
         if not (self.low <= u <= self.high):

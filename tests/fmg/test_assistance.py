@@ -68,6 +68,14 @@ def test_a_broken_sensor_never_reaches_the_glove() -> None:
     a.update(rms(1.0), GRASP, 0.0)
     with pytest.raises(CommandRangeError, match="not finite"):
         a.update(np.array([np.inf, 1.0, 1.0]), REST, 0.1)
+    assert a.mode == "classify"  # released, like a refused u
+    # a glitch at the very grasp detection must not poison every later window either
+    a.update(np.array([np.nan, 1.0, 1.0]), CLOSE, 0.2)
+    with pytest.raises(CommandRangeError, match="not finite"):
+        a.update(np.array([np.nan, 1.0, 1.0]), GRASP, 0.3)
+    a.update(rms(1.0), CLOSE, 0.4)
+    step = a.update(rms(1.2), GRASP, 0.5)
+    assert a.mode == "assist" and step.baseline_v == pytest.approx(1.1) and step.commanded is not None
 
 
 def test_a_disabled_glove_is_refused_before_the_loop_starts() -> None:
