@@ -326,8 +326,12 @@ class BridgeLink:
         if not data:
             return
         now = self.clock.now()
-        for frame in self.decoder.feed(data):
+        restarts = self.decoder.stats.restarts
+        frames = self.decoder.feed(data)
+        hello_seen = False
+        for frame in frames:
             if frame.type == self.protocol.HELLO:
+                hello_seen = True
                 try:
                     self.hello = self.protocol.decode_hello(frame.payload)
                 except ProtocolError:
@@ -339,6 +343,12 @@ class BridgeLink:
                     self.fault(FaultKind.BUS_ERROR, "bridge rebooted (unexpected HELLO)")
                 continue
             self._pending.append((frame, now))
+        if self._ready and not hello_seen and self.decoder.stats.restarts > restarts:
+            # the bridge's sequence started over but its HELLO was lost on the wire: it
+            # rebooted all the same, and a driver that waited for the HELLO would go on
+            # with an unconfigured bridge (no stream, actuator off) forever
+            self.generation += 1
+            self.fault(FaultKind.BUS_ERROR, "bridge rebooted (its frame sequence restarted; the HELLO was lost)")
 
     def _write(self, data: bytes) -> None:
         if self._port is None or not self.connected:

@@ -383,6 +383,31 @@ def test_a_bridge_that_reboots_by_itself_leaves_the_hand_disabled() -> None:
             glove.set_assist_level(0.5)
 
 
+def test_a_reboot_whose_hello_was_lost_is_still_noticed() -> None:
+    glove, port, world = _glove()
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.5)
+        world.advance(0.2)
+        glove.read()
+        firmware = port.firmware
+        firmware.port = None  # the HELLO after this boot never reaches the host
+        firmware.boot(world.now())
+        firmware.port = port
+        with pytest.raises(NotEnabledError):
+            glove.set_assist_level(0.5)  # its ACK carries the bridge's new sequence
+        world.advance(0.05)
+        s = glove.read()
+        assert FaultKind.BUS_ERROR in _kinds(s)
+        assert not s.enabled and s.assist_level == 0.0
+        assert s.feedback_age_s is not None and s.feedback_age_s.max() < 0.05  # streaming again
+        glove.enable()
+        glove.set_assist_level(0.5)
+        world.advance(0.3)
+        s = glove.read()
+        assert s.assist_level == pytest.approx(0.5) and s.feedback_age_s.max() < 0.05
+
+
 def test_a_command_after_an_unseen_trip_is_a_safety_fault() -> None:
     glove, port, world = _glove(watchdog_s=0.2)
     with glove:
