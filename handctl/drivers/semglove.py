@@ -15,7 +15,8 @@ Safety, in two layers:
   be enabled again. This works even if the host process dies.
 * the driver reports the trip as a ``FaultKind.WATCHDOG`` fault, refuses commands until
   ``enable()`` (``NotEnabledError``), and if it sees its own loop overdue while the bridge
-  still assists (a bridge whose watchdog failed) it sends DISABLE itself.
+  still assists, or has stopped reporting (a bridge whose watchdog failed), it sends
+  DISABLE itself.
 
 A level outside ``info.limits["assist_level"]`` raises ``CommandRangeError``; levels are
 sent in permille (the device's resolution). A bridge that acknowledges a level other than
@@ -310,8 +311,9 @@ class SEMGloveSerial(HandBase):
             self._fault(FaultKind.FEEDBACK_LOST, f"no glove state for {age:.3f} s")
         self._feedback_lost = lost
         overdue = now - self._last_command_s > self.config.watchdog_s + self.config.feedback_timeout_s
-        if self._is_enabled and overdue and not lost and s.applied_permille > 0:
-            # the bridge should have tripped by now: release it from here as well
+        if self._is_enabled and overdue and (lost or s.applied_permille > 0):
+            # the bridge should have tripped by now: release it from here as well (also
+            # when its states stopped arriving: it may still be assisting, unheard)
             self._fault(FaultKind.WATCHDOG, "host watchdog: no command in time and the bridge still assists; disabling")
             try:
                 self.disable()

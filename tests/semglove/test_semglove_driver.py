@@ -192,6 +192,28 @@ def test_host_watchdog_releases_a_bridge_whose_own_watchdog_failed() -> None:
         assert glove.read().assist_level == 0.0
 
 
+def test_host_watchdog_releases_a_bridge_it_no_longer_hears() -> None:
+    # the bridge's transmit path died (no states, no ACKs) and its watchdog failed; the
+    # host cannot see it assist, but its own loop is overdue: it must still send DISABLE
+    glove, port, world = _glove(watchdog_s=0.2)
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.5)
+        world.advance(0.1)
+        glove.read()
+        port.firmware.watchdog_s = math.inf
+        port.faults = WireFaults(drop_p=1.0)  # every device-to-host frame is damaged
+        seen = []
+        for _ in range(60):
+            world.advance(0.01)
+            seen += _kinds(glove.read())
+        assert FaultKind.WATCHDOG in seen and not glove.is_enabled
+        assert any(f.type == PROTO.DISABLE for f in port.firmware.commands)
+        world.advance(0.5)
+        port.firmware.service(world.now())
+        assert port.firmware.applied == 0.0 and not port.firmware.enabled
+
+
 def test_host_watchdog_never_lets_a_refused_release_escape_read() -> None:
     from handctl.drivers.bridge_protocol import AckStatus
 
