@@ -204,7 +204,9 @@ class FMGSession:
                 except Exception:  # the original error matters more
                     log.exception("could not stop %s after the session failed", self.hand.info.backend)
             raise
-        if assistant is not None and self.hand is not None:
+        if assistant is not None and self.hand is not None and self.hand.is_enabled:
+            # a hand disabled meanwhile (its bridge rebooted, a watchdog trip) assists no
+            # more and would refuse the command: the run's log must not be lost to that
             self.hand.set_assist_level(assistant.low)
         return out
 

@@ -203,3 +203,25 @@ def test_the_session_log_keeps_every_fault_the_glove_reported() -> None:
     assert [f.kind for f in log.faults] == [FaultKind.WATCHDOG]
     glove.close()
     fsr.close()
+
+
+def test_a_run_whose_glove_was_disabled_meanwhile_still_returns_its_log() -> None:
+    from handctl.fmg import CueTiming, calibration_cues
+    from handctl.sim.forearm import Forearm, ForearmSubject, TaskScript, attach
+
+    world, subject = SimWorld(seed=8), ForearmSubject()
+    script = TaskScript()
+    for _, posture, d in calibration_cues(CueTiming()):
+        script.cue(posture, d, subject, tone=1.0 if posture == "rest" else 1.4)
+    script.cue("open", 1.5, subject).hold(5.0)
+    attach(world, Forearm(subject, script, world.rng("donning")))
+    fsr = handctl.open_fsr("sim://fsr", world=world)
+    glove = handctl.open_hand("sim://glove", world=world)
+    session = FMGSession(fsr, glove)
+    session.calibrate()
+    glove.enable()
+    # e.g. a bridge that rebooted: the hand is disabled under the session's feet
+    log = session.run(2.0, on_window=lambda t, label: glove.disable())
+    assert len(log.t) > 10 and not glove.is_enabled
+    glove.close()
+    fsr.close()
