@@ -15,10 +15,12 @@ Safety, in two layers:
   be enabled again. This works even if the host process dies.
 * the driver reports the trip as a ``FaultKind.WATCHDOG`` fault, refuses commands until
   ``enable()`` (``NotEnabledError``), and if it sees its own loop overdue while the bridge
-  still assists (a bridge whose watchdog failed) it sends DISABLE itself.
+  still assists, or has stopped reporting (a bridge whose watchdog failed), it sends
+  DISABLE itself.
 
 A level outside ``info.limits["assist_level"]`` raises ``CommandRangeError``; levels are
-sent in permille (the device's resolution).
+sent in permille (the device's resolution). A bridge that acknowledges a level other than
+the one sent (ACK value) raises ``CommandRangeError`` too: a clamp is never silent.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from ..errors import (
     CommandRangeError,
     ConfigError,
     DeviceError,
+    DeviceStateError,
     DeviceTimeoutError,
     NotEnabledError,
     ProtocolError,
@@ -60,7 +63,8 @@ class SEMGloveConfig(BackendConfig):
     baud: int = Field(115200, gt=0)
     state_rate_hz: float = Field(100.0, gt=0, le=1000)
     watchdog_s: float = Field(0.5, gt=0, le=5.0, description="bridge ramps assistance to zero after this long without a command")
-    ramp_down_s: float = Field(0.5, gt=0, le=10.0, description="time the ramp to zero takes from full assistance, s")
+    # the ramp travels to the bridge as permille/s in a u16: 1000 / 65535 s is the fastest
+    ramp_down_s: float = Field(0.5, ge=0.02, le=10.0, description="time the ramp to zero takes from full assistance, s")
     feedback_timeout_s: float = Field(0.1, gt=0, description="state older than this is reported as lost")
     connect_timeout_s: float = Field(2.0, gt=0)
     ack_timeout_s: float = Field(0.1, gt=0)
@@ -197,13 +201,27 @@ class SEMGloveSerial(HandBase):
         if not self.link.connected:
             raise DeviceError(f"{self._backend}: the serial port is lost (unplugged?); reconnecting on read()")
         permille = round(level * 1000)
-        self._check_ack(self.link.request(self.protocol.SET_ASSIST, self.protocol.encode_set_assist(permille)), "SET_ASSIST")
+        ack = self.link.request(self.protocol.SET_ASSIST, self.protocol.encode_set_assist(permille))
+        self._check_ack(ack, "SET_ASSIST")
+        if ack.value != permille:
+            # the bridge applied another level than asked (a firmware clamping on its own):
+            # never let that pass silently
+            raise CommandRangeError(f"{self._backend}: asked for assist level {permille} permille, the bridge "
+                                    f"applied {ack.value} permille")
 
     def heartbeat(self) -> None:
-        """Feed the bridge's watchdog without changing the level."""
+        """Feed the bridge's watchdog without changing the level.
+
+        :raises DeviceError: when the hand is enabled and the port is lost: the watchdog
+            is not being fed, and a loop relying on it must know (as for any command).
+        """
         super().heartbeat()
-        if self._is_enabled and self.link.connected:
-            self._check_ack(self.link.request(self.protocol.HEARTBEAT), "HEARTBEAT")
+        if not self._is_enabled:
+            return
+        if not self.link.connected:
+            raise DeviceError(f"{self._backend}: the serial port is lost (unplugged?); the heartbeat did not reach "
+                              "the bridge")
+        self._check_ack(self.link.request(self.protocol.HEARTBEAT), "HEARTBEAT")
 
     def _check_ack(self, ack: Ack, what: str) -> None:
         if ack.status is AckStatus.OK:
@@ -293,12 +311,14 @@ class SEMGloveSerial(HandBase):
             self._fault(FaultKind.FEEDBACK_LOST, f"no glove state for {age:.3f} s")
         self._feedback_lost = lost
         overdue = now - self._last_command_s > self.config.watchdog_s + self.config.feedback_timeout_s
-        if self._is_enabled and overdue and not lost and s.applied_permille > 0:
-            # the bridge should have tripped by now: release it from here as well
+        if self._is_enabled and overdue and (lost or s.applied_permille > 0):
+            # the bridge should have tripped by now: release it from here as well (also
+            # when its states stopped arriving: it may still be assisting, unheard)
             self._fault(FaultKind.WATCHDOG, "host watchdog: no command in time and the bridge still assists; disabling")
             try:
                 self.disable()
-            except DeviceError as exc:
+            except (DeviceError, DeviceStateError, CommandRangeError) as exc:
+                # read() is a monitoring loop's call: report, never raise from here
                 self._fault(FaultKind.BUS_ERROR, f"host watchdog could not disable the glove: {exc}")
         decoded = self.link.decoder.stats.rejected
         if decoded > self._corrupt_seen:

@@ -50,6 +50,8 @@ def test_demo_is_byte_identical_for_a_seed_and_assists_the_grasps() -> None:
     other = run_demo(3, duration_s=5.0)
     assert other["calibration"] != r["calibration"]  # another seed, another subject
     assert r["identification"]["accuracy"] > 0.9
+    assert "one-vs-rest" in r["identification"]["metric_definitions"]["accuracy"]
+    assert 0 < r["identification"]["overall_accuracy"] <= r["identification"]["accuracy"]
     assert r["assistance"]["episodes"] >= 4  # six payload grasps in the script
     assert 0 < r["assistance"]["peak_level"] <= 1.0
 
@@ -66,6 +68,10 @@ def test_evaluate_prints_the_contract_keys(capsys: pytest.CaptureFixture[str]) -
     assert a["force_rises_with_payload"] and a["grasps_detected"] > 0
     assert r["aggregation"]["chosen"] == "mean" and set(r["aggregation"]["comparison"]) == {"all", "any", "majority", "mean"}
     assert len(ident["per_subject"]) == 1
+    # 'accuracy' is the paper's mean of one-vs-rest accuracies; the plain one sits next to it
+    assert "one-vs-rest" in r["metric_definitions"]["accuracy"] and "multi-class" in r["metric_definitions"]["overall_accuracy"]
+    assert 0 < ident["overall_accuracy"] <= ident["accuracy"]
+    assert all(0 < v["overall_accuracy"] <= v["accuracy"] for v in r["aggregation"]["comparison"].values())
 
 
 def test_bench_checks_identity_and_counts_windows() -> None:
@@ -124,3 +130,98 @@ def test_a_band_lost_mid_grasp_stops_the_glove_before_the_error_propagates() -> 
     assert levels[-1] > 0.2  # the grasp was being assisted when the band went away
     world.advance(0.4)  # before the glove's own 0.5 s watchdog could act
     assert glove.read().assist_level < 0.1 * levels[-1]
+
+
+def test_a_glove_unplugged_while_classifying_stops_the_session() -> None:
+    # the real driver on its emulated bridge: a heartbeat into a lost port must not pass
+    from handctl.drivers.semglove import SEMGloveSerial
+    from handctl.errors import DeviceError
+    from handctl.fmg import CueTiming, calibration_cues
+    from handctl.sim.forearm import Forearm, ForearmSubject, TaskScript, attach
+    from handctl.sim.semglove_emulator import make_semglove_port
+
+    world, subject = SimWorld(seed=4), ForearmSubject()
+    script = TaskScript()
+    for _, posture, d in calibration_cues(CueTiming()):
+        script.cue(posture, d, subject, tone=1.0 if posture == "rest" else 1.4)
+    script.cue("open", 1.5, subject).hold(10.0)
+    start = script.end_s - 10.0
+    attach(world, Forearm(subject, script, world.rng("donning")))
+    fsr = handctl.open_fsr("sim://fsr", world=world)
+    port = make_semglove_port(world, seed=4)
+    glove = SEMGloveSerial(port=port, clock=world.clock)
+    glove.open()
+    session = FMGSession(fsr, glove)
+    session.calibrate()
+    glove.enable()
+    windows: list[float] = []
+
+    def on_window(t: float, label: int) -> None:
+        windows.append(t)
+        if t >= start + 1.0 and port.plugged:
+            port.unplug()
+            glove.read()  # a display loop reading the state: the driver sees the port lost first
+
+    with pytest.raises(DeviceError):
+        session.run(8.0, on_window=on_window)
+    assert windows[-1] < start + 1.5  # it stopped at once, not after the whole run
+    glove.close()
+    fsr.close()
+
+
+class _FaultOnce:
+    """A hand whose 5th state reports a watchdog fault (as a tripped bridge would)."""
+
+    def __init__(self, hand: handctl.Hand) -> None:
+        self._hand, self._reads = hand, 0
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._hand, name)
+
+    def read(self, timeout: float | None = None) -> handctl.HandState:
+        import dataclasses
+
+        from handctl.types import FaultKind, HandFault
+
+        state = self._hand.read(timeout)
+        self._reads += 1
+        if self._reads == 5:
+            state = dataclasses.replace(state, faults=(HandFault(FaultKind.WATCHDOG, state.timestamp, None, "tripped"),))
+        return state
+
+
+def test_the_session_log_keeps_every_fault_the_glove_reported() -> None:
+    from handctl.types import FaultKind
+
+    world = SimWorld(seed=6)
+    fsr = handctl.open_fsr("sim://fsr", world=world)
+    glove = handctl.open_hand("sim://glove", world=world)
+    session = FMGSession(fsr, _FaultOnce(glove))  # type: ignore[arg-type]
+    session.calibrate()
+    glove.enable()
+    log = session.run(2.0)
+    assert [f.kind for f in log.faults] == [FaultKind.WATCHDOG]
+    glove.close()
+    fsr.close()
+
+
+def test_a_run_whose_glove_was_disabled_meanwhile_still_returns_its_log() -> None:
+    from handctl.fmg import CueTiming, calibration_cues
+    from handctl.sim.forearm import Forearm, ForearmSubject, TaskScript, attach
+
+    world, subject = SimWorld(seed=8), ForearmSubject()
+    script = TaskScript()
+    for _, posture, d in calibration_cues(CueTiming()):
+        script.cue(posture, d, subject, tone=1.0 if posture == "rest" else 1.4)
+    script.cue("open", 1.5, subject).hold(5.0)
+    attach(world, Forearm(subject, script, world.rng("donning")))
+    fsr = handctl.open_fsr("sim://fsr", world=world)
+    glove = handctl.open_hand("sim://glove", world=world)
+    session = FMGSession(fsr, glove)
+    session.calibrate()
+    glove.enable()
+    # e.g. a bridge that rebooted: the hand is disabled under the session's feet
+    log = session.run(2.0, on_window=lambda t, label: glove.disable())
+    assert len(log.t) > 10 and not glove.is_enabled
+    glove.close()
+    fsr.close()

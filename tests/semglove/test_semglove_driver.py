@@ -14,6 +14,7 @@ from handctl.drivers.semglove import SEMGloveSerial
 from handctl.drivers.semglove_protocol import GloveLayout, SEMGloveProtocol
 from handctl.errors import (
     CommandRangeError,
+    ConfigError,
     DeviceError,
     DeviceTimeoutError,
     NotEnabledError,
@@ -87,6 +88,48 @@ def test_device_range_comes_from_the_bridge_and_its_refusal_raises() -> None:
         assert port.firmware.commanded == 0.0
 
 
+def test_a_bridge_that_clamps_the_level_on_its_own_is_not_silent() -> None:
+    glove, port, world = _glove()
+    firmware = port.firmware
+    original = firmware._command
+
+    def clamping(frame, now):
+        # a firmware that caps the level at 400 permille yet acknowledges OK
+        if frame.type == PROTO.SET_ASSIST and PROTO.decode_set_assist(frame.payload) > 400:
+            frame = type(frame)(frame.type, frame.seq, PROTO.encode_set_assist(400))
+        return original(frame, now)
+
+    firmware._command = clamping
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.3)
+        with pytest.raises(CommandRangeError, match="applied 400"):
+            glove.set_assist_level(0.7)
+
+
+def test_a_ramp_too_fast_for_the_wire_is_a_config_error() -> None:
+    # 1000 / ramp_down_s permille/s travels in a u16: 0.01 s would not fit at enable()
+    with pytest.raises(ConfigError):
+        handctl.open_hand("sim://semglove?ramp_down_s=0.01")
+    with pytest.raises(ValueError, match="ramp_down_s"):
+        SEMGloveSerial(port=make_semglove_port(SimWorld(seed=0)), ramp_down_s=0.01)
+
+
+def test_a_second_driver_on_a_bridge_that_did_not_reboot_connects_at_once() -> None:
+    # a new host process starts its sequence at 0 again: the bridge must not drop its
+    # first frames as repeats of the previous host's last ones
+    world = SimWorld(seed=0)
+    port = make_semglove_port(world)
+    with SEMGloveSerial(port=port, clock=world.clock) as first:
+        first.enable()
+    start = world.now()
+    with SEMGloveSerial(port=port, clock=world.clock) as second:
+        assert world.now() - start < 0.1  # one IDENTIFY answered, not six resent
+        second.enable()
+        second.set_assist_level(0.3)
+    assert port.firmware._decoder.stats.duplicates == 0
+
+
 def test_watchdog_ramps_assistance_to_zero_when_commands_stop() -> None:
     glove, port, world = _glove(watchdog_s=0.5, ramp_down_s=0.5)
     with glove:
@@ -149,6 +192,49 @@ def test_host_watchdog_releases_a_bridge_whose_own_watchdog_failed() -> None:
         assert glove.read().assist_level == 0.0
 
 
+def test_host_watchdog_releases_a_bridge_it_no_longer_hears() -> None:
+    # the bridge's transmit path died (no states, no ACKs) and its watchdog failed; the
+    # host cannot see it assist, but its own loop is overdue: it must still send DISABLE
+    glove, port, world = _glove(watchdog_s=0.2)
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.5)
+        world.advance(0.1)
+        glove.read()
+        port.firmware.watchdog_s = math.inf
+        port.faults = WireFaults(drop_p=1.0)  # every device-to-host frame is damaged
+        seen = []
+        for _ in range(60):
+            world.advance(0.01)
+            seen += _kinds(glove.read())
+        assert FaultKind.WATCHDOG in seen and not glove.is_enabled
+        assert any(f.type == PROTO.DISABLE for f in port.firmware.commands)
+        world.advance(0.5)
+        port.firmware.service(world.now())
+        assert port.firmware.applied == 0.0 and not port.firmware.enabled
+
+
+def test_host_watchdog_never_lets_a_refused_release_escape_read() -> None:
+    from handctl.drivers.bridge_protocol import AckStatus
+
+    glove, port, world = _glove(watchdog_s=0.2)
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.5)
+        firmware = port.firmware
+        firmware.watchdog_s = math.inf  # its watchdog never fires...
+        original = firmware._command
+        # ...and it answers the release with NOT_ENABLED (a confused firmware)
+        firmware._command = lambda frame, now: ((AckStatus.NOT_ENABLED, 0) if frame.type == PROTO.SET_ASSIST
+                                                else original(frame, now))
+        seen = []
+        for _ in range(100):
+            world.advance(0.01)
+            seen += _kinds(glove.read())  # must not raise out of the host watchdog
+        assert FaultKind.WATCHDOG in seen and not glove.is_enabled
+        assert any(f.type == PROTO.DISABLE for f in firmware.commands)
+
+
 def test_corrupt_bytes_are_skipped_reported_and_every_good_frame_is_used() -> None:
     glove, port, world = _glove(faults=WireFaults(corrupt_p=0.2, drop_p=0.1, duplicate_p=0.05), ack_timeout_s=0.02)
     with glove:
@@ -185,6 +271,8 @@ def test_unplug_disables_and_replug_needs_a_fresh_enable() -> None:
         assert FaultKind.BUS_ERROR in _kinds(s)
         with pytest.raises(DeviceError):
             glove.set_assist_level(0.6)
+        with pytest.raises(DeviceError, match="heartbeat"):
+            glove.heartbeat()  # a loop that only holds the level must learn it too
         world.advance(0.2)
         s = glove.read()
         assert s.status.tolist() == [DigitStatus.UNKNOWN] * 3
@@ -315,6 +403,31 @@ def test_a_bridge_that_reboots_by_itself_leaves_the_hand_disabled() -> None:
         assert FaultKind.BUS_ERROR in _kinds(s)
         with pytest.raises(NotEnabledError):
             glove.set_assist_level(0.5)
+
+
+def test_a_reboot_whose_hello_was_lost_is_still_noticed() -> None:
+    glove, port, world = _glove()
+    with glove:
+        glove.enable()
+        glove.set_assist_level(0.5)
+        world.advance(0.2)
+        glove.read()
+        firmware = port.firmware
+        firmware.port = None  # the HELLO after this boot never reaches the host
+        firmware.boot(world.now())
+        firmware.port = port
+        with pytest.raises(NotEnabledError):
+            glove.set_assist_level(0.5)  # its ACK carries the bridge's new sequence
+        world.advance(0.05)
+        s = glove.read()
+        assert FaultKind.BUS_ERROR in _kinds(s)
+        assert not s.enabled and s.assist_level == 0.0
+        assert s.feedback_age_s is not None and s.feedback_age_s.max() < 0.05  # streaming again
+        glove.enable()
+        glove.set_assist_level(0.5)
+        world.advance(0.3)
+        s = glove.read()
+        assert s.assist_level == pytest.approx(0.5) and s.feedback_age_s.max() < 0.05
 
 
 def test_a_command_after_an_unseen_trip_is_a_safety_fault() -> None:
