@@ -64,15 +64,64 @@ def test_no_pickle_in_library_code() -> None:
     assert not bad, "\n".join(bad)
 
 
+WALL_CLOCK = {"time", "time_ns", "monotonic", "monotonic_ns", "perf_counter", "perf_counter_ns", "process_time",
+              "process_time_ns", "now", "utcnow", "today"}
+# numpy.random names that build an explicit generator; every other attribute is the global state
+SEEDED_NP = {"default_rng", "Generator", "SeedSequence", "Philox", "PCG64", "PCG64DXSM", "MT19937", "SFC64", "BitGenerator"}
+
+
+def _clock_and_random_misuse(tree: ast.AST) -> list[str]:
+    """Names a module uses to read real time or global random state, found in the syntax tree."""
+    bad: list[str] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            bad += [f"import {a.name}" for a in node.names if a.name == "random"]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names = {a.name for a in node.names}
+            if node.module == "random":
+                bad.append("from random import ...")
+            elif node.module == "time" and names & WALL_CLOCK:
+                bad.append(f"from time import {sorted(names & WALL_CLOCK)}")
+            elif node.module == "datetime" and names & {"datetime", "date"}:
+                bad.append("from datetime import ...")
+            elif node.module == "numpy.random" and names - SEEDED_NP:
+                bad.append(f"from numpy.random import {sorted(names - SEEDED_NP)}")
+        elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name):
+            if node.value.id == "time" and node.attr in WALL_CLOCK:
+                bad.append(f"time.{node.attr}")
+            elif node.value.id in {"datetime", "date"} and node.attr in {"now", "utcnow", "today"}:
+                bad.append(f"{node.value.id}.{node.attr}")
+        elif (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Attribute)
+              and isinstance(node.value.value, ast.Name) and node.value.value.id in {"np", "numpy"}
+              and node.value.attr == "random" and node.attr not in SEEDED_NP):
+            bad.append(f"np.random.{node.attr}")
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "default_rng"
+                and (not node.args or (isinstance(node.args[0], ast.Constant) and node.args[0].value is None))):
+            bad.append("default_rng() without a seed")
+    return bad
+
+
+def test_clock_and_random_scan_catches_the_usual_spellings() -> None:
+    samples = ["from time import monotonic", "import random", "from random import uniform", "x = time.time_ns()",
+               "rng = np.random.default_rng()", "rng = np.random.default_rng(None)", "np.random.choice(3)",
+               "from numpy.random import rand", "t = datetime.now()", "t = time.perf_counter()"]
+    for sample in samples:
+        assert _clock_and_random_misuse(ast.parse(sample)), sample
+    for fine in ["rng = np.random.default_rng(seed)", "np.random.Generator(np.random.Philox(key=1))",
+                 "from time import sleep", "clock.time()"]:
+        assert not _clock_and_random_misuse(ast.parse(fine)), fine
+
+
 def test_library_never_reads_the_wall_clock_or_global_random_state() -> None:
+    # clock.py is the one place real time is read; cli/ benchmarks measure wall time on purpose
     allowed = {PKG / "clock.py"}
     bad = []
     for path in PKG.rglob("*.py"):
-        if path in allowed or "cli" in path.relative_to(PKG).parts or path.name.startswith("bench"):
+        if path in allowed:
             continue
-        text = path.read_text(encoding="utf-8")
-        for needle in ("time.time(", "time.monotonic(", "time.perf_counter(", "np.random.seed(", "np.random.rand",
-                       "np.random.normal(", "random.random("):
-            if needle in text:
-                bad.append(f"{path.relative_to(PKG)} uses {needle}")
+        in_cli = "cli" in path.relative_to(PKG).parts
+        for use in _clock_and_random_misuse(ast.parse(path.read_text(encoding="utf-8"))):
+            if in_cli and use.startswith(("time.", "from time")):
+                continue  # demo/evaluate output must still be seed-determined, so only wall time is allowed here
+            bad.append(f"{path.relative_to(PKG)} uses {use}")
     assert not bad, "library code must take a clock and a seeded Generator:\n" + "\n".join(bad)
