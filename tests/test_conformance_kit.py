@@ -1,14 +1,19 @@
 """The conformance kit itself catches broken backends (it must be able to fail)."""
 
+import dataclasses
 from typing import Any
 
+import numpy as np
 import pytest
 
 from handctl.sim import SimWorld
+from handctl.sim.allegro import SimAllegroHand
 from handctl.sim.emg import SimEMG
+from handctl.sim.fsr import SimFSRBand
 from handctl.sim.hand import SimHand
+from handctl.sim.semglove import SimSEMGlove
 from handctl.testing import check_backend
-from handctl.types import DigitMotion
+from handctl.types import DigitMotion, HandState
 
 
 class ClampingHand(SimHand):
@@ -42,7 +47,57 @@ class EnabledByOpenHand(SimHand):
 class MoveWhenDisabledHand(SimHand):
     def move_digit(self, digit: str, motion: DigitMotion, velocity: float | None = None,
                    duration_s: float | None = None) -> None:
+        self._require_open()
         self._move_digit(digit, DigitMotion(motion), velocity or 297.0, duration_s)
+
+
+class MoveWhenClosedHand(SimHand):
+    """Checks enable state but not open state: a command on a closed hand goes nowhere silently."""
+
+    def move_digit(self, digit: str, motion: DigitMotion, velocity: float | None = None,
+                   duration_s: float | None = None) -> None:
+        if self.is_open:
+            super().move_digit(digit, motion, velocity, duration_s)
+
+
+class StaysEnabledOnCloseHand(SimHand):
+    """close() forgets to disable: the hand is still marked commandable after the script ends."""
+
+    def close(self) -> None:
+        enabled = self._is_enabled
+        super().close()
+        self._is_enabled = enabled
+
+
+class ReportsEnabledHand(SimHand):
+    """HandState.enabled is stuck at True."""
+
+    def _read(self, timeout: float | None) -> HandState:
+        state = super()._read(timeout)
+        return dataclasses.replace(state, enabled=True)
+
+
+class LowerClampingAllegro(SimAllegroHand):
+    """Checks only the upper joint limit; a target below the lower limit is clamped silently."""
+
+    def set_joint_positions(self, positions_rad: Any) -> None:
+        q = np.asarray(positions_rad, dtype=np.float64)
+        lows = np.array([self.info.limits[j][0] for j in self.info.joints])
+        super().set_joint_positions(np.maximum(q, lows) if q.shape == lows.shape else q)
+
+
+class LowerClampingGlove(SimSEMGlove):
+    """A negative assist level is clamped to the minimum instead of refused."""
+
+    def set_assist_level(self, level: float) -> None:
+        super().set_assist_level(max(float(level), self.info.limit("assist_level")[0]))
+
+
+class LowerClampingFSR(SimFSRBand):
+    """A negative excitation is taken as its magnitude instead of refused."""
+
+    def set_excitation(self, band: str, volts: float) -> None:
+        super().set_excitation(band, abs(float(volts)))
 
 
 @pytest.mark.parametrize(("cls", "message"), [
@@ -51,6 +106,12 @@ class MoveWhenDisabledHand(SimHand):
     (UnseededEMG, "same seed"),
     (EnabledByOpenHand, "must not be enabled"),
     (MoveWhenDisabledHand, "NotEnabledError"),
+    (MoveWhenClosedHand, "before open"),
+    (StaysEnabledOnCloseHand, "must disable it"),
+    (ReportsEnabledHand, "enabled must be False after disable"),
+    (LowerClampingAllegro, "below its limit"),
+    (LowerClampingGlove, "below the minimum"),
+    (LowerClampingFSR, "below the limit"),
 ])
 def test_kit_rejects_broken_backends(cls: type, message: str) -> None:
     with pytest.raises(AssertionError, match=message):

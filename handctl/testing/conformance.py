@@ -166,11 +166,17 @@ def _out_of_range(info: DeviceInfo) -> list[tuple[str, Callable[[Any], Any]]]:
         cases.append(("negative duration", lambda d: d.move_digit(info.digits[0], DigitMotion.CLOSE, hi, -1.0)))
     if CommandMode.JOINT_POSITION in info.command_modes:
         over = np.array([info.limits[j][1] + 0.5 for j in info.joints])
+        under = np.array([info.limits[j][0] - 0.5 for j in info.joints])
+        nan = np.array([(info.limits[j][0] + info.limits[j][1]) / 2 for j in info.joints])
+        nan[-1] = np.nan
         cases.append(("joint beyond its limit", lambda d: d.set_joint_positions(over)))
+        cases.append(("joint below its limit", lambda d: d.set_joint_positions(under)))
+        cases.append(("joint target NaN", lambda d: d.set_joint_positions(nan)))
         cases.append(("wrong number of joints", lambda d: d.set_joint_positions(np.zeros(len(info.joints) + 1))))
     if CommandMode.ASSIST_FORCE in info.command_modes:
         lo, hi = info.limit("assist_level")
         cases.append(("assist level above the maximum", lambda d: d.set_assist_level(hi + 0.1)))
+        cases.append(("assist level below the minimum", lambda d: d.set_assist_level(lo - 0.1)))
         cases.append(("assist level NaN", lambda d: d.set_assist_level(float("nan"))))
     return cases
 
@@ -216,6 +222,8 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
     is_hand = info.interface == "Hand"
     if is_hand:
         _expect(NotOpenError, "enable() before open()", device.enable)  # type: ignore[attr-defined]
+        for mode, command in _valid_commands(info).items():
+            _expect(NotOpenError, f"{mode.value} command before open()", command, device)
     report.passed.append("NotOpenError before open()")
 
     device.open()
@@ -242,6 +250,10 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
                 band = info.extra["bands"][0]
                 _expect(CommandRangeError, "set_excitation above the limit",
                         lambda: device.set_excitation(band, hi + 1.0))  # type: ignore[attr-defined]
+                _expect(CommandRangeError, "set_excitation below the limit",
+                        lambda: device.set_excitation(band, lo - 1.0))  # type: ignore[attr-defined]
+                _expect(CommandRangeError, "set_excitation NaN",
+                        lambda: device.set_excitation(band, float("nan")))  # type: ignore[attr-defined]
                 _expect(CommandRangeError, "set_excitation to an unknown band",
                         lambda: device.set_excitation("no-such-band", lo))  # type: ignore[attr-defined]
                 report.passed.append("set_excitation refuses out-of-range requests")
@@ -250,11 +262,22 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
     device.close()
     assert not device.is_open, "is_open must be False after close()"
     _expect(NotOpenError, "read() after close()", lambda: device.read(timeout=timeout))
+    if is_hand:
+        assert not device.is_enabled, "is_enabled must be False after close()"
+        for mode, command in _valid_commands(info).items():
+            _expect(NotOpenError, f"{mode.value} command after close()", command, device)
     report.passed.append("close() is idempotent; NotOpenError after close()")
 
     with make(seed) as fresh:
         assert fresh.is_open, "`with` must open the device"
+        if is_hand:
+            # leaving the block while enabled and moving must disable the hand (a crashed script)
+            fresh.enable()
+            for command in _valid_commands(info).values():
+                command(fresh)
     assert not fresh.is_open, "leaving `with` must close the device"
+    if is_hand:
+        assert not fresh.is_enabled, "closing an enabled hand must disable it"
     report.passed.append("context manager opens and closes")
 
     if deterministic:
@@ -298,9 +321,10 @@ def _check_hand(device: Any, info: DeviceInfo, report: ConformanceReport, timeou
     assert all(b >= a for a, b in zip(stamps, stamps[1:])), f"state timestamps went backwards: {stamps}"
     assert state.enabled, "HandState.enabled must be True while enabled"
     report.passed.append("accepted commands; states match info")
-    device.stop()
-    device.disable()
+    device.disable()  # no stop() first: disable() itself must stop the digits
     assert not device.is_enabled, "is_enabled must be False after disable()"
+    _let_time_pass(device, 0.02)
+    assert not device.read(timeout=timeout).enabled, "HandState.enabled must be False after disable()"
     for mode, command in commands.items():
         _expect(NotEnabledError, f"{mode.value} command after disable()", command, device)
     report.passed.append("disable() stops and refuses commands")
