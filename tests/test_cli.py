@@ -53,3 +53,18 @@ def test_bad_url_exits_2_with_the_reason(capsys: pytest.CaptureFixture[str]) -> 
 def test_devices_text_mentions_the_extra_for_missing_backends(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["devices"]) == 0
     assert "sim://hand" in capsys.readouterr().out
+
+
+def test_vision_without_segno_exits_2_naming_the_extra(monkeypatch: pytest.MonkeyPatch,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    from handctl.sim import qr_scene
+
+    monkeypatch.setitem(sys.modules, "segno", None)  # import segno now raises ImportError
+    qr_scene.qr_modules.cache_clear()
+    try:
+        assert main(["vision", "evaluate", "--frames", "1", "--json"]) == 2
+    finally:
+        qr_scene.qr_modules.cache_clear()
+    out = capsys.readouterr()
+    assert out.out == ""
+    assert "handctl[vision]" in out.err and len(out.err.strip().splitlines()) == 1

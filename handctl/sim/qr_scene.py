@@ -24,6 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from ..errors import BackendUnavailableError
+
 __all__ = ["ViewConditions", "QRScene", "render_label", "qr_modules"]
 
 QUIET_MODULES = 4
@@ -65,9 +67,13 @@ def qr_modules(payload: str) -> NDArray[np.uint8]:
     """The module matrix (1 = dark) of ``payload`` with its quiet zone, via segno; error
     correction level H (about 30 % of the codewords may be lost).
 
-    :raises ImportError: when segno (``handctl[vision]``) is not installed.
+    :raises BackendUnavailableError: (an ImportError) when segno (``handctl[vision]``) is not installed.
     """
-    import segno
+    try:
+        import segno
+    except ImportError as exc:  # typed, so the CLI prints one line naming the extra, not a traceback
+        raise BackendUnavailableError(f"drawing QR labels needs segno ({exc}): pip install 'handctl[vision]'",
+                                      extra="vision", name="segno") from exc
 
     qr = segno.make_qr(payload, error="h", boost_error=False)
     core = np.array([list(row) for row in qr.matrix], dtype=np.uint8)
