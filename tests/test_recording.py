@@ -174,3 +174,22 @@ def test_record_command_writes_a_replayable_file(tmp_path: Path) -> None:
     assert main(["record", "sim://pose", "--out", str(out), "--seconds", "0.5"]) == 0
     assert len(read_recording(out).frames) == 100  # 200 Hz for 0.5 s
     assert os.path.getsize(out) > 0
+
+
+def test_appending_frames_of_a_different_device_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "emg.hrec"
+    _record(path, n=3)
+    world = SimWorld(seed=2)
+    other = handctl.open_emg("sim://emg?channels=3", world=world)
+    with pytest.raises(DataFileError, match=r"emg\.hrec.*channels"):
+        Recorder(path, other.info, clock=world.clock, fsync=False).open()
+    recording = read_recording(path)
+    assert len(recording.frames) == 3 and len(recording.header.info["channels"]) == 1
+
+
+def test_unwritable_path_is_a_data_file_error_naming_it(tmp_path: Path) -> None:
+    world = SimWorld(seed=2)
+    emg = handctl.open_emg("sim://emg", world=world)
+    path = tmp_path / "missing-dir" / "emg.hrec"
+    with pytest.raises(DataFileError, match="missing-dir"):
+        Recorder(path, emg.info, clock=world.clock).open()

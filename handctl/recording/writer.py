@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 from types import TracebackType
@@ -48,16 +49,27 @@ class Recorder:
     def open(self) -> None:
         if self._file is not None:
             return
-        if self.path.exists() and self.path.stat().st_size > 0:
-            existing = read_recording(self.path)
-            if existing.header.interface != self.info.interface:
-                raise DataFileError(f"{self.path}: holds a {existing.header.interface} recording, not {self.info.interface}")
-            self._frame_type = existing.header.frame_type
-            self._file = open(self.path, "ab")
-            self._file.truncate(existing.valid_bytes)  # drop a torn tail before appending
-        else:
-            self._file = open(self.path, "wb")
-            self._file.write(MAGIC)
+        try:
+            if self.path.exists() and self.path.stat().st_size > 0:
+                existing = read_recording(self.path)
+                if existing.header.interface != self.info.interface:
+                    raise DataFileError(f"{self.path}: holds a {existing.header.interface} recording, not {self.info.interface}")
+                # the one header describes every frame: appending another device's frames (other
+                # channels, rate, units) would make replay announce a layout its frames do not have
+                ours = json.loads(json.dumps(self.info.to_dict(), sort_keys=True))
+                if existing.header.info != ours:
+                    changed = sorted(k for k in set(ours) | set(existing.header.info)
+                                     if ours.get(k) != existing.header.info.get(k))
+                    raise DataFileError(f"{self.path}: recorded from a device with other capabilities "
+                                        f"({', '.join(changed)} differ); record to a new file")
+                self._frame_type = existing.header.frame_type
+                self._file = open(self.path, "ab")
+                self._file.truncate(existing.valid_bytes)  # drop a torn tail before appending
+            else:
+                self._file = open(self.path, "wb")
+                self._file.write(MAGIC)
+        except OSError as exc:
+            raise DataFileError(f"{self.path}: cannot write ({exc.strerror or exc})") from exc
         self._last_flush = self.clock.now()
 
     def write(self, frame: Any) -> None:
