@@ -93,11 +93,17 @@ class VersionedModel(BaseModel):
             raise DataFileError(f"{source}: {format_validation_error(exc)}") from exc
 
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write atomically (temporary file + rename), so a crash never leaves half a file."""
+        """Write atomically (temporary file + rename), so a crash never leaves half a file.
+
+        :raises DataFileError: naming the file when it cannot be written.
+        """
         target = Path(path)
         tmp = target.with_name(target.name + ".tmp")
-        tmp.write_text(self.to_json(), encoding="utf-8")
-        os.replace(tmp, target)
+        try:
+            tmp.write_text(self.to_json(), encoding="utf-8")
+            os.replace(tmp, target)
+        except OSError as exc:
+            raise DataFileError(f"{target}: cannot write ({exc.strerror or exc})") from exc
         return target
 
     @classmethod
