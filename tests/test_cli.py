@@ -68,3 +68,26 @@ def test_vision_without_segno_exits_2_naming_the_extra(monkeypatch: pytest.Monke
     out = capsys.readouterr()
     assert out.out == ""
     assert "handctl[vision]" in out.err and len(out.err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("argv", [
+    ["demo", "controller", "--duration", "-5"],
+    ["demo", "controller", "--duration", "nan"],
+    ["bench", "core", "--frames", "0"],
+    ["fmg", "evaluate", "--subjects", "0"],
+    ["vision", "evaluate", "--frames", "0"],
+    ["record", "sim://emg", "--out", "x.hrec", "--seconds", "-1"],
+    ["preshape", "evaluate-transitions", "--transitions", "0"],
+    ["demo", "preshape", "--camera", "10"],
+    ["record", "sim://emg", "--out", "/nonexistent-dir/x.hrec", "--seconds", "0.1"],
+    ["plot", "scene", "--out", "scene.unknown"],
+])
+def test_bad_arguments_exit_2_with_one_error_line(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse refuses the value itself
+        code = exc.code
+    out = capsys.readouterr()
+    assert code == 2 and out.out == ""
+    errors = [line for line in out.err.splitlines() if "error" in line]
+    assert len(errors) == 1 and "Traceback" not in out.err, out.err

@@ -6,7 +6,7 @@ import argparse
 import time
 from typing import Any
 
-from .common import add_common, emit
+from .common import add_common, emit, positive_int
 
 __all__ = ["register"]
 
@@ -14,7 +14,7 @@ __all__ = ["register"]
 def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = benches.add_parser("core", help="frames per second of every fake and the demo's real-time factor")
     add_common(p)
-    p.add_argument("--frames", type=int, default=2000, help="frames read per fake")
+    p.add_argument("--frames", type=positive_int, default=2000, help="frames read per fake")
     p.set_defaults(func=_main)
 
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit
+from .common import add_common, emit, positive_float, positive_int
 
 __all__ = ["register", "run_bench"]
 
@@ -23,8 +23,8 @@ __all__ = ["register", "run_bench"]
 def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = benches.add_parser("fmg", help="FMG feature extraction windows per second (streaming vs batch)")
     add_common(p)
-    p.add_argument("--seconds", type=float, default=60.0, help="recording length at 1 kHz (default 60)")
-    p.add_argument("--repeats", type=int, default=5, help="timed repeats; the best is reported (default 5)")
+    p.add_argument("--seconds", type=positive_float, default=60.0, help="recording length at 1 kHz (default 60)")
+    p.add_argument("--repeats", type=positive_int, default=5, help="timed repeats; the best is reported (default 5)")
     p.set_defaults(func=_main)
 
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit
+from .common import add_common, emit, positive_int
 
 __all__ = ["register", "run_bench"]
 
@@ -26,7 +26,7 @@ __all__ = ["register", "run_bench"]
 def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = benches.add_parser("proximity", help="ray-cast and forward-kinematics frames per second of the scene")
     add_common(p)
-    p.add_argument("--frames", type=int, default=3000, help="frames timed per figure (default 3000)")
+    p.add_argument("--frames", type=positive_int, default=3000, help="frames timed per figure (default 3000)")
     p.set_defaults(func=_main)
 
 

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit
+from .common import add_common, emit, positive_float, positive_int
 
 __all__ = ["register", "run_bench"]
 
@@ -26,9 +26,9 @@ _channels = itertools.count()
 def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = benches.add_parser("robolimb", help="Robo-Limb codec, virtual-bus round trip and driver CPU cost")
     add_common(p)
-    p.add_argument("--frames", type=int, default=100_000, help="frames encoded and decoded")
-    p.add_argument("--roundtrips", type=int, default=200, help="command-to-feedback round trips")
-    p.add_argument("--sim-s", type=float, default=20.0, help="simulated seconds for the CPU measurement")
+    p.add_argument("--frames", type=positive_int, default=100_000, help="frames encoded and decoded")
+    p.add_argument("--roundtrips", type=positive_int, default=200, help="command-to-feedback round trips")
+    p.add_argument("--sim-s", type=positive_float, default=20.0, help="simulated seconds for the CPU measurement")
     p.set_defaults(func=_main)
 
 

@@ -13,7 +13,7 @@ import argparse
 import time
 from typing import Any
 
-from .common import add_common, emit
+from .common import add_common, emit, positive_int
 
 __all__ = ["register", "run_bench"]
 
@@ -21,7 +21,7 @@ __all__ = ["register", "run_bench"]
 def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = benches.add_parser("serial", help="serial bridge framing and drivers: frames/s, fault recovery, glove watchdog")
     add_common(p)
-    p.add_argument("--frames", type=int, default=5000, help="FSR frames per measurement")
+    p.add_argument("--frames", type=positive_int, default=5000, help="FSR frames per measurement")
     p.add_argument("--corrupt-p", type=float, default=0.1, help="per-frame probability of a damaged byte")
     p.set_defaults(func=_main)
 

@@ -11,7 +11,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-__all__ = ["add_common", "emit", "to_jsonable", "progress"]
+__all__ = ["add_common", "emit", "to_jsonable", "progress", "positive_int", "positive_float", "non_negative_float"]
 
 T = TypeVar("T")
 
@@ -20,6 +20,26 @@ def add_common(parser: argparse.ArgumentParser, *, seed: int = 0) -> None:
     """Add ``--seed`` and ``--json`` (required on every demo, evaluate and bench command)."""
     parser.add_argument("--seed", type=int, default=seed, help=f"random seed (default {seed})")
     parser.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+
+
+def _number(kind: Callable[[str], Any], test: Callable[[Any], bool], what: str) -> Callable[[str], Any]:
+    def parse(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if not (math.isfinite(value) and test(value)):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return value
+
+    parse.__name__ = what  # argparse names the type in its message
+    return parse
+
+
+#: argparse types for counts and durations: a zero or negative value is an error, not an empty run
+positive_int = _number(int, lambda v: v >= 1, "an integer >= 1")
+positive_float = _number(float, lambda v: v > 0, "a number > 0")
+non_negative_float = _number(float, lambda v: v >= 0, "a number >= 0")
 
 
 def to_jsonable(value: Any) -> Any:

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit
+from .common import add_common, emit, positive_float
 
 __all__ = ["register", "run_demo"]
 
@@ -20,7 +20,7 @@ __all__ = ["register", "run_demo"]
 def register(demos: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = demos.add_parser("controller", help="EMG envelope closes and opens a fake hand")
     add_common(p, seed=1)
-    p.add_argument("--duration", type=float, default=20.0, help="simulated seconds (default 20)")
+    p.add_argument("--duration", type=positive_float, default=20.0, help="simulated seconds (default 20)")
     p.set_defaults(func=_main)
 
 

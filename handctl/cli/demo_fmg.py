@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit
+from .common import add_common, emit, positive_float
 
 __all__ = ["register", "run_demo"]
 
@@ -25,7 +25,7 @@ def register(demos: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     add_common(p)
     p.add_argument("--fsr", default=None, help="FSR band URL (default: sim://fsr on a simulated forearm)")
     p.add_argument("--glove", default=None, help="assist-force hand URL (default: sim://glove; 'none' for no glove)")
-    p.add_argument("--duration", type=float, default=None, help="live seconds (default: the simulated task script)")
+    p.add_argument("--duration", type=positive_float, default=None, help="live seconds (default: the simulated task script)")
     p.add_argument("--gain", type=float, default=0.1, help="assistance gain K, level per V of net SBe RMS")
     p.set_defaults(func=_main)
 

@@ -18,8 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..sim.objects import CONTACT
-from .common import add_common, emit
+from .common import add_common, emit, positive_int
 from .preshape import _set_obstacles, _truth
 
 __all__ = ["register", "run_demo"]
@@ -29,7 +30,7 @@ def register(demos: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     add_common(p, seed=0)
     p.add_argument("--strategy", default="closed_loop", choices=["open_first", "preprocessed", "closed_loop"])
     p.add_argument("--decoder", default="auto", choices=["auto", "pyzbar", "opencv"])
-    p.add_argument("--rounds", type=int, default=1, help="times through the nine objects (default 1)")
+    p.add_argument("--rounds", type=positive_int, default=1, help="times through the nine objects (default 1)")
     p.add_argument("--tolerance", type=float, default=0.05)
     p.add_argument("--camera", default="640x480", help="simulated camera WIDTHxHEIGHT (default 640x480)")
     p.add_argument("--hand", default="sim://hand", help="fake hand URL (default sim://hand; or sim://robolimb)")
@@ -56,7 +57,7 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
     try:
         width, height = (int(v) for v in camera.lower().split("x"))
     except ValueError:
-        raise SystemExit(f"--camera must be WIDTHxHEIGHT, got {camera!r}") from None
+        raise ConfigError(f"--camera must be WIDTHxHEIGHT, got {camera!r}") from None
     world = SimWorld(seed=seed)
     clock = world.clock
     lib = load_library()
@@ -67,13 +68,13 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
     dec = make_decoder(decoder)
     trials: list[dict[str, Any]] = []
     if not hand_url.startswith("sim://"):
-        raise SystemExit("demo preshape runs on fakes: --hand must be a sim:// URL (sim://hand, sim://robolimb)")
+        raise ConfigError("demo preshape runs on fakes: --hand must be a sim:// URL (sim://hand, sim://robolimb)")
     with handctl.open_hand(hand_url, world=world) as hand, \
             handctl.open_camera(f"sim://camera?width={width}&height={height}&fps=15", world=world) as cam:
         hand.enable()
         truth = _truth(hand)  # the fake's ground truth, for judging only
         if truth is None:
-            raise SystemExit(f"{hand_url} does not expose its true closures; use sim://hand or sim://robolimb")
+            raise ConfigError(f"{hand_url} does not expose its true closures; use sim://hand or sim://robolimb")
         open_hand_fully(hand, clock)
         keys = KeyboardEMGSimulator(clock)
         session = PreshapeSession(hand, PregraspSelector(cam, dec, mapping), keys, lib, clock, strategy=strategy)

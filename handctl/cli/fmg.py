@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit, progress
+from .common import add_common, emit, positive_int, progress
 
 __all__ = ["register", "evaluate"]
 
@@ -36,9 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     inner = parser.add_subparsers(dest="fmg", metavar="ACTION", required=True)
     p = inner.add_parser("evaluate", help="the paper's three experiments on simulated subjects")
     add_common(p)
-    p.add_argument("--subjects", type=int, default=6, help="simulated subjects (default 6, as the paper)")
-    p.add_argument("--repetitions", type=int, default=6, help="open/close cycles and grasps per object (default 6)")
-    p.add_argument("--placement-repetitions", type=int, default=10, help="repetitions per placement (paper: 10)")
+    p.add_argument("--subjects", type=positive_int, default=6, help="simulated subjects (default 6, as the paper)")
+    p.add_argument("--repetitions", type=positive_int, default=6, help="open/close cycles and grasps per object (default 6)")
+    p.add_argument("--placement-repetitions", type=positive_int, default=10, help="repetitions per placement (paper: 10)")
     p.add_argument("--aggregation", choices=("all", "any", "majority", "mean"), default="mean",
                    help="how per-sensor comparisons combine in the rules (default mean)")
     p.add_argument("--undecided", choices=("hold", "rest"), default="hold", help="output when no rule holds")

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import BackendUnavailableError, ConfigError
+from ..errors import BackendUnavailableError, ConfigError, DataFileError
 
 __all__ = ["register", "build_trial"]
 
@@ -50,6 +51,9 @@ def _scene(args: argparse.Namespace) -> int:
     from ..sim.scene.draw import draw_scene_3d
     from .common import emit
 
+    suffix = Path(args.out).suffix.lower()
+    if suffix not in {".png", ".pdf", ".svg"}:  # refuse before minutes of drawing, not inside savefig
+        raise ConfigError(f"--out {args.out!r}: the suffix picks the format; use .png, .pdf or .svg")
     try:
         scene, tr = build_trial(args.object, args.posture, args.seed, args.subject, args.trial)
     except ValueError as exc:
@@ -108,8 +112,12 @@ def _scene(args: argparse.Namespace) -> int:
     ax2.legend(ncol=8, fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.28), frameon=False)
     fig.suptitle(f"{args.posture} grasp of {args.object}  (seed {args.seed}, subject {args.subject}, trial "
                  f"{args.trial}): {len(tr.contacts)} contacts; red = sensor ray hitting within 100 mm", fontsize=11)
-    fig.savefig(args.out, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        fig.savefig(args.out, dpi=110, bbox_inches="tight")
+    except OSError as exc:
+        raise DataFileError(f"{args.out}: cannot write ({exc.strerror or exc})") from exc
+    finally:
+        plt.close(fig)
     emit(args, {"out": args.out, "object": args.object, "posture": args.posture, "seed": args.seed,
                 "contacts": [{"finger": c.finger, "frame": c.frame, "point_m": c.point_m} for c in tr.contacts],
                 "instants_s": [t for t, _ in instants]},

@@ -12,7 +12,8 @@ import argparse
 import logging
 from typing import Any
 
-from .common import add_common, emit
+from ..errors import ConfigError
+from .common import add_common, emit, positive_int
 
 __all__ = ["register", "evaluate"]
 
@@ -26,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     e = cmds.add_parser("evaluate-transitions", help="Experiment III: time and accuracy of the three strategies")
     add_common(e, seed=0)
     e.add_argument("--strategy", default="all", choices=["all", "open_first", "preprocessed", "closed_loop"])
-    e.add_argument("--transitions", type=int, default=900, help="transitions per strategy (default 900)")
+    e.add_argument("--transitions", type=positive_int, default=900, help="transitions per strategy (default 900)")
     e.add_argument("--tolerance", type=float, default=0.05, help="closure error of a correct transition (default 0.05)")
     e.add_argument("--hand", default="sim://hand", help="hand URL (default sim://hand)")
     e.add_argument("--grasping", action="store_true",
@@ -111,7 +112,7 @@ def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance
     from handctl.grips.transitions import STRATEGIES, make_strategy
 
     if transitions < 1:
-        raise SystemExit("--transitions must be >= 1")
+        raise ConfigError("--transitions must be >= 1")
     grips = load_library().with_objects()
     sequence = grip_sequence(grips, transitions, seed)
     names = list(STRATEGIES) if strategy == "all" else [strategy]
@@ -121,7 +122,7 @@ def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance
         hand, clock, world = _open(hand_url, seed)
         try:
             if grasping and world is None:
-                raise SystemExit("--grasping needs a sim:// hand (the object is simulated)")
+                raise ConfigError("--grasping needs a sim:// hand (the object is simulated)")
             hand.enable()
             truth = _truth(hand)
             truth_source = "simulated truth" if truth is not None else "reported closure"

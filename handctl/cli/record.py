@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import emit
+from .common import emit, non_negative_float, positive_float
 
 __all__ = ["register"]
 
@@ -14,8 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("record", help="record a sensor to an .hrec file (replay it with replay:///path)")
     p.add_argument("url", help="sensor URL, e.g. sim://emg or a hardware URL")
     p.add_argument("--out", required=True, help="file to write (appended to when it exists)")
-    p.add_argument("--seconds", type=float, default=10.0, help="how long to record, in the device's time")
-    p.add_argument("--flush-interval", type=float, default=1.0, help="longest time frames stay unwritten, s")
+    p.add_argument("--seconds", type=positive_float, default=10.0, help="how long to record, in the device's time")
+    p.add_argument("--flush-interval", type=non_negative_float, default=1.0, help="longest time frames stay unwritten, s")
     p.add_argument("--json", action="store_true", help="print one JSON summary object")
     p.set_defaults(func=_main)
 

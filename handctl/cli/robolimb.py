@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import add_common, emit
+from ..errors import ConfigError
+from .common import add_common, emit, positive_int
 
 __all__ = ["register"]
 
@@ -16,7 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
     p = cmds.add_parser("evaluate-listener", help="estimated vs true digit angles over random pre-shapes, in emulation")
     add_common(p)
-    p.add_argument("--trials", type=int, default=450, help="number of random pre-shapes (thesis: 450)")
+    p.add_argument("--trials", type=positive_int, default=450, help="number of random pre-shapes (thesis: 450)")
     p.add_argument("--obstacle", choices=["index"], default=None, help="put a compliant object in this digit's path")
     p.add_argument("--unit-variation", type=float, default=0.03, help="relative s.d. of the unit's travel times")
     p.add_argument("--speed-jitter", type=float, default=0.02, help="relative s.d. of each motion's speed")
@@ -31,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_common(p)
     p.add_argument("--url", default="sim://robolimb?unit_variation=0.03", help="hand to calibrate (default: the emulator)")
     p.add_argument("--out", required=True, help="JSON file to write")
-    p.add_argument("--repeats", type=int, default=1, help="close/open pairs per digit (median kept)")
+    p.add_argument("--repeats", type=positive_int, default=1, help="close/open pairs per digit (median kept)")
     p.set_defaults(func=_calibrate)
 
 
@@ -39,7 +40,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from ..sim.robolimb.experiment import run_listener_experiment
 
     if args.trials <= 0:
-        raise SystemExit("handctl: error: --trials must be positive")
+        raise ConfigError("--trials must be positive")
     result = run_listener_experiment(args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation,
                                      speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate,
                                      spurious=args.spurious, via_driver=args.via_driver)

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit, progress
+from .common import add_common, emit, positive_int, progress
 
 __all__ = ["register", "evaluate"]
 
@@ -36,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     cmds = p.add_subparsers(dest="vision_command", metavar="COMMAND", required=True)
     e = cmds.add_parser("evaluate", help="decode rate and latency per decoder over distance, blur, damage, light")
     add_common(e, seed=0)
-    e.add_argument("--frames", type=int, default=12, help="frames per condition (default 12)")
+    e.add_argument("--frames", type=positive_int, default=12, help="frames per condition (default 12)")
     e.add_argument("--decoder", action="append", choices=["pyzbar", "opencv"], help="only these decoders")
     e.set_defaults(func=_main)
 
