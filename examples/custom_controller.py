@@ -62,6 +62,24 @@ class ProportionalGrip:
         return chunk.duration_s
 
 
+def release(hand: handctl.Hand, emg: handctl.EMGChannel, timeout_s: float = 3.0) -> handctl.HandState:
+    """Open the hand and wait until the digits are open (leaving the ``with`` block right
+    after ``open_all()`` would disable the hand, which stops the digits before they open).
+
+    Waiting reads the EMG, so time passes on fakes exactly as it does on hardware.
+    """
+    hand.open_all()
+    waited = 0.0
+    state = hand.read()
+    while waited < timeout_s:
+        state = hand.read()
+        if all(s == DigitStatus.STALLED_OPEN for d, s in zip(state.digits, state.status) if d != "rotator"):
+            break
+        waited += emg.read(timeout=1.0).duration_s
+        hand.heartbeat()  # still in control: keep the watchdog from stopping the release
+    return state
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hand", default="sim://hand", help="Hand URL (default: the fake hand)")
@@ -91,8 +109,9 @@ def main(argv: list[str] | None = None) -> int:
         while processed < args.seconds:
             processed += grip.step()
         final = hand.read()
-        hand.open_all()  # release
-    json.dump({"events": grip.log, "final_closure": [round(float(c), 3) for c in final.closure]}, sys.stdout)
+        released = release(hand, emg)
+    json.dump({"events": grip.log, "final_closure": [round(float(c), 3) for c in final.closure],
+               "released_closure": [round(float(c), 3) for c in released.closure]}, sys.stdout)
     sys.stdout.write("\n")
     return 0
 

@@ -15,3 +15,4 @@ def test_custom_controller_runs_on_fakes_and_grasps() -> None:
     result = json.loads(out.stdout)
     assert [e["event"] for e in result["events"]][:2] == ["close", "hold"]
     assert max(result["final_closure"][:5]) > 0.3  # the fingers closed on the contraction
+    assert max(result["released_closure"]) < 0.05  # and the release at the end really opened them
