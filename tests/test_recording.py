@@ -193,3 +193,16 @@ def test_unwritable_path_is_a_data_file_error_naming_it(tmp_path: Path) -> None:
     path = tmp_path / "missing-dir" / "emg.hrec"
     with pytest.raises(DataFileError, match="missing-dir"):
         Recorder(path, emg.info, clock=world.clock).open()
+
+
+def test_replay_of_an_appended_file_keeps_timestamps_increasing(tmp_path: Path) -> None:
+    from handctl.cli import main
+
+    out = tmp_path / "twice.hrec"
+    for _ in range(2):  # a second session appends, its clock starting at 0 again
+        assert main(["record", "sim://pose", "--out", str(out), "--seconds", "0.05"]) == 0
+    with handctl.open(f"replay://{out}") as replay:
+        stamps = [replay.read(timeout=1.0).timestamp for _ in range(replay.info.extra["frames"])]
+    steps = np.diff(stamps)
+    assert len(stamps) == 20 and np.all(steps > 0)
+    assert np.allclose(steps, 0.005)  # the 200 Hz spacing carries across the join

@@ -54,6 +54,7 @@ class ReplaySensor(SensorBase[Any]):
         )
         if not self._recording.frames:
             raise ConfigError(f"{config.path}: the recording holds no frames")
+        self._schedule_s = _schedule([f.timestamp for f in self._recording.frames])
 
     @classmethod
     def from_url(cls, url: BackendURL, **kwargs: Any) -> ReplaySensor:
@@ -68,8 +69,7 @@ class ReplaySensor(SensorBase[Any]):
         self._lap_offset = 0.0
 
     def _due(self, i: int) -> float:
-        frames = self._recording.frames
-        return self._t_open + (self._lap_offset + frames[i].timestamp - frames[0].timestamp) / self.config.speed
+        return self._t_open + (self._lap_offset + self._schedule_s[i]) / self.config.speed
 
     def _read(self, timeout: float | None) -> Any:
         frames = self._recording.frames
@@ -77,7 +77,7 @@ class ReplaySensor(SensorBase[Any]):
             if not self.config.loop:
                 raise DeviceTimeoutError(f"{self._info.backend}: the recording has ended ({len(frames)} frames)")
             # Loop: the next lap starts one mean frame period after the last frame.
-            span = frames[-1].timestamp - frames[0].timestamp
+            span = self._schedule_s[-1]
             self._lap_offset += span + (span / max(len(frames) - 1, 1))
             self._next = 0
         due = self._due(self._next)
@@ -104,3 +104,19 @@ class ReplaySensor(SensorBase[Any]):
         if band not in self._info.extra.get("bands", ()) or not (lo <= float(volts) <= hi):
             raise CommandRangeError(f"excitation {volts!r} V for band {band!r} is outside the recorded device's limits")
         raise UnsupportedCommandError("a replayed recording cannot change its excitation voltage")
+
+
+def _schedule(timestamps: list[float]) -> list[float]:
+    """Delivery time of each frame after the first, s.
+
+    The recorded spacing, except where the timestamps step back: a file appended to by a
+    second session starts its clock again, and replaying that literally would deliver
+    frames with timestamps that go backwards. Such a step becomes the median forward step.
+    """
+    steps = [b - a for a, b in zip(timestamps, timestamps[1:])]
+    forward = sorted(d for d in steps if d > 0)
+    typical = forward[len(forward) // 2] if forward else 0.0
+    out = [0.0]
+    for d in steps:
+        out.append(out[-1] + (d if d >= 0 else typical))
+    return out
