@@ -57,7 +57,7 @@ class Recorder:
                 # the one header describes every frame: appending another device's frames (other
                 # channels, rate, units) would make replay announce a layout its frames do not have
                 ours = json.loads(json.dumps(self.info.to_dict(), sort_keys=True))
-                if existing.header.info != ours:
+                if json.dumps(existing.header.info, sort_keys=True) != json.dumps(ours, sort_keys=True):  # NaN-safe
                     changed = sorted(k for k in set(ours) | set(existing.header.info)
                                      if ours.get(k) != existing.header.info.get(k))
                     raise DataFileError(f"{self.path}: recorded from a device with other capabilities "
