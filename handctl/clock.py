@@ -108,7 +108,13 @@ class SimClock:
         self.advance_to(self._now + seconds)
 
     def advance_to(self, when: float) -> None:
-        """Move time forward to ``when`` (s); a time in the past is a no-op."""
+        """Move time forward to ``when`` (s); a time in the past is a no-op.
+
+        :raises ValueError: for ``nan`` or an infinite time (with a periodic callback
+            scheduled, advancing to infinity would never return).
+        """
+        if not math.isfinite(when):
+            raise ValueError(f"can only advance to a finite time in seconds, got {when!r}")
         with self._lock:
             while self._timers and self._timers[0].when <= when:
                 handle = heapq.heappop(self._timers)

@@ -60,3 +60,16 @@ def test_wallclock_is_monotonic() -> None:
     a = clock.now()
     clock.sleep(0.001)
     assert clock.now() > a
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_advance_to_rejects_non_finite_times(bad: float) -> None:
+    clock = SimClock()
+
+    def tick() -> None:
+        clock.call_later(0.01, tick)  # a periodic emulator frame: advancing to inf would spin forever
+
+    clock.call_later(0.01, tick)
+    with pytest.raises(ValueError):
+        clock.advance_to(bad)
+    assert clock.now() == 0.0
