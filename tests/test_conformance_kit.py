@@ -121,3 +121,16 @@ def test_kit_rejects_broken_backends(cls: type, message: str) -> None:
 def test_kit_passes_a_good_backend_and_reports_checks() -> None:
     report = check_backend(lambda seed: SimHand(world=SimWorld(seed=seed)))
     assert len(report.passed) >= 8 and "Hand" in str(report)
+
+
+class StuckClockEMG(SimEMG):
+    """Stamps every chunk with the time the device was opened."""
+
+    def _read(self, timeout: float | None) -> Any:
+        chunk = super()._read(timeout)
+        return dataclasses.replace(chunk, timestamp=self._t0)
+
+
+def test_kit_rejects_a_sensor_whose_timestamps_do_not_advance() -> None:
+    with pytest.raises(AssertionError, match="timestamps must increase while the clock runs"):
+        check_backend(lambda seed: StuckClockEMG(world=SimWorld(seed=seed)))

@@ -236,12 +236,24 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
         if is_hand:
             _check_hand(device, info, report, timeout, reads)
         else:
+            clock = getattr(device, "clock", None)
+            started = math.inf
+
+            def clock_moved() -> bool:
+                return len(stamps) >= 2 and clock is not None and clock.now() > started
+
             stamps = []
             for _ in range(reads):
                 frame = device.read(timeout=timeout)
                 _check_frame(device.info, frame)
                 stamps.append(frame.timestamp)
+                if len(stamps) == 1 and clock is not None:
+                    started = clock.now()  # time after the first frame: later reads must show it passing
             assert all(b >= a for a, b in zip(stamps, stamps[1:])), f"timestamps went backwards: {stamps}"
+            # frames stamped with the device's clock must move on when that clock did (a stamp
+            # stuck at open time would break every rate and latency computed from it)
+            if clock_moved():
+                assert stamps[-1] > stamps[0], f"timestamps must increase while the clock runs: {stamps}"
             frame = next(iter(device))  # type: ignore[call-overload]
             _check_frame(device.info, frame)
             report.passed.append(f"{reads + 1} frames match info; timestamps monotonic; iterator yields frames")
