@@ -125,3 +125,15 @@ def test_library_never_reads_the_wall_clock_or_global_random_state() -> None:
                 continue  # demo/evaluate output must still be seed-determined, so only wall time is allowed here
             bad.append(f"{path.relative_to(PKG)} uses {use}")
     assert not bad, "library code must take a clock and a seeded Generator:\n" + "\n".join(bad)
+
+
+def test_no_module_imports_an_optional_extra_at_import_time() -> None:
+    # `import handctl` alone is not enough: a user importing handctl.vision or a driver module
+    # without the extra installed must still get a clear error only when the backend is used
+    optional = ["cv2", "sklearn", "pylsl", "matplotlib", "smbus2", "pyzbar", "pyrealsense2", "segno"]
+    probe = ("import sys, importlib, pkgutil, handctl\n"
+             "for info in pkgutil.walk_packages(handctl.__path__, 'handctl.'):\n"
+             "    importlib.import_module(info.name)\n"
+             f"print(' '.join(m for m in {optional!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"importing handctl's modules pulled in: {out.stdout.strip()}"
