@@ -133,7 +133,8 @@ def test_no_module_imports_an_optional_extra_at_import_time() -> None:
     optional = ["cv2", "sklearn", "pylsl", "matplotlib", "smbus2", "pyzbar", "pyrealsense2", "segno"]
     probe = ("import sys, importlib, pkgutil, handctl\n"
              "for info in pkgutil.walk_packages(handctl.__path__, 'handctl.'):\n"
-             "    importlib.import_module(info.name)\n"
+             "    if not info.name.endswith('__main__'):  # runs the CLI\n"
+             "        importlib.import_module(info.name)\n"
              f"print(' '.join(m for m in {optional!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"importing handctl's modules pulled in: {out.stdout.strip()}"
