@@ -50,9 +50,32 @@ def test_bad_url_exits_2_with_the_reason(capsys: pytest.CaptureFixture[str]) -> 
     assert "chanels" in err and "expected sim://emg?channels=" in err
 
 
-def test_devices_text_mentions_the_extra_for_missing_backends(capsys: pytest.CaptureFixture[str]) -> None:
+def test_devices_text_mentions_the_extra_for_missing_backends(monkeypatch: pytest.MonkeyPatch,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "smbus2" else real(name, *a))
     assert main(["devices"]) == 0
-    assert "sim://hand" in capsys.readouterr().out
+    lines = capsys.readouterr().out.splitlines()
+    assert any("sim://hand" in line and " yes " in line for line in lines)
+    vl = next(line for line in lines if "vl6180x+i2c://" in line)
+    assert "no: pip install 'handctl[i2c]'" in vl
+
+
+@pytest.mark.parametrize("argv", [
+    ["demo", "controller", "--duration", "3"],
+    ["robolimb", "evaluate-listener", "--trials", "3"],
+    ["preshape", "evaluate-transitions", "--transitions", "3"],
+    ["demo", "fmg", "--duration", "3"],
+])
+def test_json_is_one_object_and_the_same_bytes_for_a_seed(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    outputs = []
+    for _ in range(2):
+        assert main([*argv, "--seed", "3", "--json"]) == 0
+        outputs.append(capsys.readouterr().out)
+    assert outputs[0] == outputs[1]
+    assert outputs[0].count("\n") == 1 and isinstance(json.loads(outputs[0]), dict)
 
 
 def test_vision_without_segno_exits_2_naming_the_extra(monkeypatch: pytest.MonkeyPatch,
