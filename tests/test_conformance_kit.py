@@ -8,6 +8,7 @@ import pytest
 
 from handctl.sim import SimWorld
 from handctl.sim.allegro import SimAllegroHand
+from handctl.sim.camera import SimCamera
 from handctl.sim.emg import SimEMG
 from handctl.sim.fsr import SimFSRBand
 from handctl.sim.hand import SimHand
@@ -134,3 +135,16 @@ class StuckClockEMG(SimEMG):
 def test_kit_rejects_a_sensor_whose_timestamps_do_not_advance() -> None:
     with pytest.raises(AssertionError, match="timestamps must increase while the clock runs"):
         check_backend(lambda seed: StuckClockEMG(world=SimWorld(seed=seed)))
+
+
+class CroppingCamera(SimCamera):
+    """Announces its configured size but delivers half-width frames."""
+
+    def _frame(self, k: int, t: float) -> Any:
+        frame = super()._frame(k, t)
+        return dataclasses.replace(frame, image=frame.image[:, : frame.image.shape[1] // 2])
+
+
+def test_kit_rejects_a_camera_whose_frames_do_not_match_its_size() -> None:
+    with pytest.raises(AssertionError, match="info.extra says"):
+        check_backend(lambda seed: CroppingCamera(world=SimWorld(seed=seed), width=32, height=24))

@@ -126,6 +126,9 @@ def _check_frame(info: DeviceInfo, frame: Any) -> None:  # frame: any of FRAME_T
     elif isinstance(frame, ImageFrame):
         if n == 3:
             assert frame.image.ndim == 3, "info lists 3 colour channels but the image is grey"
+        w, h = info.extra.get("width"), info.extra.get("height")
+        if isinstance(w, int) and isinstance(h, int):
+            assert frame.image.shape[:2] == (h, w), f"image is {frame.image.shape[:2]}, info.extra says {(h, w)} (h, w)"
     elif isinstance(frame, HandState):
         assert frame.digits == info.digits, f"HandState digits {frame.digits} differ from info.digits {info.digits}"
         if info.joints:
