@@ -73,6 +73,17 @@ SEEDED_NP = {"default_rng", "Generator", "SeedSequence", "Philox", "PCG64", "PCG
 def _clock_and_random_misuse(tree: ast.AST) -> list[str]:
     """Names a module uses to read real time or global random state, found in the syntax tree."""
     bad: list[str] = []
+    # names the modules are bound to in this file (`import time as t`, `import numpy.random as npr`)
+    time_names, np_random_names = {"time"}, set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name == "time":
+                    time_names.add(a.asname or "time")
+                elif a.name == "numpy.random" and a.asname:
+                    np_random_names.add(a.asname)
+        elif isinstance(node, ast.ImportFrom) and node.module == "numpy" and any(a.name == "random" for a in node.names):
+            np_random_names.update(a.asname or "random" for a in node.names if a.name == "random")
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             bad += [f"import {a.name}" for a in node.names if a.name == "random"]
@@ -87,8 +98,10 @@ def _clock_and_random_misuse(tree: ast.AST) -> list[str]:
             elif node.module == "numpy.random" and names - SEEDED_NP:
                 bad.append(f"from numpy.random import {sorted(names - SEEDED_NP)}")
         elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name):
-            if node.value.id == "time" and node.attr in WALL_CLOCK:
+            if node.value.id in time_names and node.attr in WALL_CLOCK:
                 bad.append(f"time.{node.attr}")
+            elif node.value.id in np_random_names and node.attr not in SEEDED_NP:
+                bad.append(f"np.random.{node.attr}")
             elif node.value.id in {"datetime", "date"} and node.attr in {"now", "utcnow", "today"}:
                 bad.append(f"{node.value.id}.{node.attr}")
         elif (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Attribute)
@@ -104,7 +117,9 @@ def _clock_and_random_misuse(tree: ast.AST) -> list[str]:
 def test_clock_and_random_scan_catches_the_usual_spellings() -> None:
     samples = ["from time import monotonic", "import random", "from random import uniform", "x = time.time_ns()",
                "rng = np.random.default_rng()", "rng = np.random.default_rng(None)", "np.random.choice(3)",
-               "from numpy.random import rand", "t = datetime.now()", "t = time.perf_counter()"]
+               "from numpy.random import rand", "t = datetime.now()", "t = time.perf_counter()",
+               "import time as _t\n_t.monotonic()", "import numpy.random as npr\nnpr.uniform()",
+               "from numpy import random as r\nr.normal()"]
     for sample in samples:
         assert _clock_and_random_misuse(ast.parse(sample)), sample
     for fine in ["rng = np.random.default_rng(seed)", "np.random.Generator(np.random.Philox(key=1))",
