@@ -126,6 +126,9 @@ def _check_frame(info: DeviceInfo, frame: Any) -> None:  # frame: any of FRAME_T
     elif isinstance(frame, ImageFrame):
         if n == 3:
             assert frame.image.ndim == 3, "info lists 3 colour channels but the image is grey"
+        w, h = info.extra.get("width"), info.extra.get("height")
+        if isinstance(w, int) and isinstance(h, int):
+            assert frame.image.shape[:2] == (h, w), f"image is {frame.image.shape[:2]}, info.extra says {(h, w)} (h, w)"
     elif isinstance(frame, HandState):
         assert frame.digits == info.digits, f"HandState digits {frame.digits} differ from info.digits {info.digits}"
         if info.joints:
@@ -166,11 +169,17 @@ def _out_of_range(info: DeviceInfo) -> list[tuple[str, Callable[[Any], Any]]]:
         cases.append(("negative duration", lambda d: d.move_digit(info.digits[0], DigitMotion.CLOSE, hi, -1.0)))
     if CommandMode.JOINT_POSITION in info.command_modes:
         over = np.array([info.limits[j][1] + 0.5 for j in info.joints])
+        under = np.array([info.limits[j][0] - 0.5 for j in info.joints])
+        nan = np.array([(info.limits[j][0] + info.limits[j][1]) / 2 for j in info.joints])
+        nan[-1] = np.nan
         cases.append(("joint beyond its limit", lambda d: d.set_joint_positions(over)))
+        cases.append(("joint below its limit", lambda d: d.set_joint_positions(under)))
+        cases.append(("joint target NaN", lambda d: d.set_joint_positions(nan)))
         cases.append(("wrong number of joints", lambda d: d.set_joint_positions(np.zeros(len(info.joints) + 1))))
     if CommandMode.ASSIST_FORCE in info.command_modes:
         lo, hi = info.limit("assist_level")
         cases.append(("assist level above the maximum", lambda d: d.set_assist_level(hi + 0.1)))
+        cases.append(("assist level below the minimum", lambda d: d.set_assist_level(lo - 0.1)))
         cases.append(("assist level NaN", lambda d: d.set_assist_level(float("nan"))))
     return cases
 
@@ -216,6 +225,8 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
     is_hand = info.interface == "Hand"
     if is_hand:
         _expect(NotOpenError, "enable() before open()", device.enable)  # type: ignore[attr-defined]
+        for mode, command in _valid_commands(info).items():
+            _expect(NotOpenError, f"{mode.value} command before open()", command, device)
     report.passed.append("NotOpenError before open()")
 
     device.open()
@@ -228,12 +239,24 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
         if is_hand:
             _check_hand(device, info, report, timeout, reads)
         else:
+            clock = getattr(device, "clock", None)
+            started = math.inf
+
+            def clock_moved() -> bool:
+                return len(stamps) >= 2 and clock is not None and clock.now() > started
+
             stamps = []
             for _ in range(reads):
                 frame = device.read(timeout=timeout)
                 _check_frame(device.info, frame)
                 stamps.append(frame.timestamp)
+                if len(stamps) == 1 and clock is not None:
+                    started = clock.now()  # time after the first frame: later reads must show it passing
             assert all(b >= a for a, b in zip(stamps, stamps[1:])), f"timestamps went backwards: {stamps}"
+            # frames stamped with the device's clock must move on when that clock did (a stamp
+            # stuck at open time would break every rate and latency computed from it)
+            if clock_moved():
+                assert stamps[-1] > stamps[0], f"timestamps must increase while the clock runs: {stamps}"
             frame = next(iter(device))  # type: ignore[call-overload]
             _check_frame(device.info, frame)
             report.passed.append(f"{reads + 1} frames match info; timestamps monotonic; iterator yields frames")
@@ -242,6 +265,10 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
                 band = info.extra["bands"][0]
                 _expect(CommandRangeError, "set_excitation above the limit",
                         lambda: device.set_excitation(band, hi + 1.0))  # type: ignore[attr-defined]
+                _expect(CommandRangeError, "set_excitation below the limit",
+                        lambda: device.set_excitation(band, lo - 1.0))  # type: ignore[attr-defined]
+                _expect(CommandRangeError, "set_excitation NaN",
+                        lambda: device.set_excitation(band, float("nan")))  # type: ignore[attr-defined]
                 _expect(CommandRangeError, "set_excitation to an unknown band",
                         lambda: device.set_excitation("no-such-band", lo))  # type: ignore[attr-defined]
                 report.passed.append("set_excitation refuses out-of-range requests")
@@ -250,11 +277,22 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
     device.close()
     assert not device.is_open, "is_open must be False after close()"
     _expect(NotOpenError, "read() after close()", lambda: device.read(timeout=timeout))
+    if is_hand:
+        assert not device.is_enabled, "is_enabled must be False after close()"
+        for mode, command in _valid_commands(info).items():
+            _expect(NotOpenError, f"{mode.value} command after close()", command, device)
     report.passed.append("close() is idempotent; NotOpenError after close()")
 
     with make(seed) as fresh:
         assert fresh.is_open, "`with` must open the device"
+        if is_hand:
+            # leaving the block while enabled and moving must disable the hand (a crashed script)
+            fresh.enable()
+            for command in _valid_commands(info).values():
+                command(fresh)
     assert not fresh.is_open, "leaving `with` must close the device"
+    if is_hand:
+        assert not fresh.is_enabled, "closing an enabled hand must disable it"
     report.passed.append("context manager opens and closes")
 
     if deterministic:
@@ -298,9 +336,10 @@ def _check_hand(device: Any, info: DeviceInfo, report: ConformanceReport, timeou
     assert all(b >= a for a, b in zip(stamps, stamps[1:])), f"state timestamps went backwards: {stamps}"
     assert state.enabled, "HandState.enabled must be True while enabled"
     report.passed.append("accepted commands; states match info")
-    device.stop()
-    device.disable()
+    device.disable()  # no stop() first: disable() itself must stop the digits
     assert not device.is_enabled, "is_enabled must be False after disable()"
+    _let_time_pass(device, 0.02)
+    assert not device.read(timeout=timeout).enabled, "HandState.enabled must be False after disable()"
     for mode, command in commands.items():
         _expect(NotEnabledError, f"{mode.value} command after disable()", command, device)
     report.passed.append("disable() stops and refuses commands")
