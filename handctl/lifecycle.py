@@ -260,11 +260,13 @@ class HandBase(DeviceBase):
 
     # -- helpers -------------------------------------------------------------------------
     def _touch(self) -> None:
-        self._catch_up()
         self._last_command_s = self.clock.now()
 
     def _require_command(self, mode: CommandMode) -> None:
         self._require_open()
+        # Before the enabled check: a lazily simulated hand may have tripped its watchdog
+        # (and disabled itself) since the last call.
+        self._catch_up()
         if mode not in self._info.command_modes:
             have = sorted(m.value for m in self._info.command_modes)
             raise UnsupportedCommandError(f"{self._info.backend} cannot take {mode.value} commands; it supports {have}")

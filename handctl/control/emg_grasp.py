@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import DeviceError, DeviceStateError
 from ..interfaces import EMGChannel, Hand
 from ..triggers import EnvelopeDetector, HysteresisTrigger
 
@@ -72,7 +73,7 @@ class EMGGraspController:
         env_all = np.concatenate(values)
         rest = float(np.mean(env_all[len(env_all) // 4:]))
         if not rest > 0:
-            raise RuntimeError("resting EMG envelope is zero: is the electrode connected?")
+            raise DeviceError("resting EMG envelope is zero: is the electrode connected?")
         self.rest_envelope_v_ = rest
         self._trigger = HysteresisTrigger(self.on_factor * rest, self.off_factor * rest, self.min_hold_s)
         return rest
@@ -84,7 +85,7 @@ class EMGGraspController:
         the command could have been sent.
         """
         if self._trigger is None:
-            raise RuntimeError("call calibrate() first")
+            raise DeviceStateError("call calibrate() before step() or run()")
         chunk = self.emg.read(timeout=1.0)
         self._processed_s += chunk.duration_s
         env = self._detector.process(chunk)[:, self.channel]

@@ -84,6 +84,11 @@ class SimSEMGlove(SimBackend, HandBase):
     def _close(self) -> None:
         self.world.hands.pop(self.config.name, None)
 
+    def _catch_up(self) -> None:
+        # Lazy simulation: apply a watchdog trip that is already due before a heartbeat
+        # or command refreshes the deadline.
+        self._sync()
+
     def _set_assist_level(self, level: float) -> None:
         self._sync()
         self._target, self._ramping = level, False
@@ -113,8 +118,12 @@ class SimSEMGlove(SimBackend, HandBase):
             if due <= now:
                 self._advance(max(due, self._synced_s))
                 self._ramping = True
+                # As the real bridge does: a tripped glove must be enabled again before it
+                # accepts a new level (the ramp itself carries on).
+                self._is_enabled = False
                 self._faults.append(HandFault(FaultKind.WATCHDOG, due, None,
-                                              f"no command for {c.watchdog_s:g} s: ramping assistance to zero"))
+                                              f"no command for {c.watchdog_s:g} s: ramping assistance to zero; "
+                                              "enable() again to resume"))
         self._advance(now)
 
     def _advance(self, t: float) -> None:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import handctl
-from handctl.errors import CommandRangeError, UnsupportedCommandError
+from handctl.errors import CommandRangeError, NotEnabledError, UnsupportedCommandError
 from handctl.sim import SimWorld
 from handctl.types import FaultKind
 
@@ -69,3 +69,20 @@ def test_no_object_no_force() -> None:
     glove.set_assist_level(1.0)
     world.advance(0.3)
     assert np.all(glove.read().force_n < 0.3)
+
+
+def test_a_tripped_glove_refuses_a_late_command_until_enabled_again() -> None:
+    """Like the real bridge: after the watchdog trips, the next command (even one that is
+    the first call after the stall) is refused until enable() is called again."""
+    world = SimWorld(seed=0)
+    glove = handctl.open_hand("sim://glove?watchdog_s=0.2", world=world)
+    glove.enable()
+    glove.set_assist_level(0.6)
+    world.advance(1.0)  # the loop stalled; nobody read the glove
+    with pytest.raises(NotEnabledError):
+        glove.set_assist_level(0.6)
+    state = glove.read()
+    assert not state.enabled and [f.kind for f in state.faults] == [FaultKind.WATCHDOG]
+    glove.enable()
+    glove.set_assist_level(0.3)
+    assert glove.read().enabled
