@@ -87,3 +87,30 @@ def test_irq_pins_must_match_the_layout(clock, bus):
     layout = VL6180XLayout(sensors=[SensorSlot(name="a"), SensorSlot(name="b", address=0x30)])
     with pytest.raises(ConfigError, match="irq_pins"):
         VL6180XArray(bus=bus, clock=clock, layout=layout, irq_pins=[SimInterruptPin(SimVL6180X(clock))])
+
+
+class _FlakyInterruptPin(SimInterruptPin):
+    """An interrupt pin whose GPIO library fails for a while (as RPi.GPIO raises RuntimeError)."""
+
+    failing = False
+
+    def is_high(self) -> bool:
+        if self.failing:
+            raise RuntimeError("GPIO channel is not set up")
+        return super().is_high()
+
+
+def test_a_failing_gpio_pin_marks_only_its_sensor_invalid():
+    array, bus, models, clock = build_sim_array(4, seed=5, readout="lean", irq=True)
+    flaky = _FlakyInterruptPin(models[0])
+    array._irq_for[0] = flaky  # wire sensor 0's GPIO1 through the flaky GPIO library
+    with array:
+        for _ in range(3):
+            array.read()
+        flaky.failing = True
+        frame = array.read()  # must not raise
+        assert not frame.valid[0] and frame.valid[1:].all()
+        flaky.failing = False
+        for _ in range(20):
+            frame = array.read()
+        assert frame.valid.all()  # the sensor is retried and comes back

@@ -354,7 +354,10 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                     slot.last_new_s = t  # ranging but slow (e.g. no target): look again later
                 return False
             return not again
-        except (OSError, ProtocolError) as exc:
+        except (OSError, ProtocolError, RuntimeError) as exc:
+            # RuntimeError: what GPIO libraries (RPi.GPIO, some gpiod wrappers) raise from a
+            # user-supplied CE or interrupt pin; one bad pin must not cost the other sensors
+            # their frame.
             self._fail(slot, exc)
             return False
 
