@@ -128,6 +128,7 @@ class GripExecutor:
         self.hand, self.clock, self.heartbeat_s, self.timed_motions = hand, clock, float(heartbeat_s), timed_motions
         self.state = ExecutorState.IDLE
         self._events: list[tuple[float, int, int, TimedCommand]] = []
+        self._moving: dict[str, int] = {}
         self._next = 0
         self._t0 = 0.0
         self._last_beat = -math.inf
@@ -162,6 +163,7 @@ class GripExecutor:
                     events.append((self._t0 + c.end_s, _STOP, seq, c))
             events.sort(key=lambda e: (e[0], e[1], e[2]))
             self._events, self._next, self._sent, self._error = events, 0, 0, ""
+            self._moving = {}  # digit -> seq of the motion it is running
             self._finished_s = self._t0
             self.state = ExecutorState.RUNNING
             self._last_beat = -math.inf
@@ -178,13 +180,20 @@ class GripExecutor:
             now = self.clock.now()
             try:
                 while self._next < len(self._events) and self._events[self._next][0] <= now + _TIME_EPS:
-                    t, kind, _, c = self._events[self._next]
+                    t, kind, seq, c = self._events[self._next]
+                    self._next += 1
                     if kind == _START:
                         self.hand.move_digit(c.digit, c.motion, c.velocity, c.duration_s if self.timed_motions else None)
-                    else:
+                        self._moving[c.digit] = seq
+                    elif c.motion == DigitMotion.STOP or self._moving.get(c.digit) == seq:
                         self.hand.stop([c.digit])
+                        self._moving.pop(c.digit, None)
+                    else:
+                        # The end of a motion that a later command of the same digit already
+                        # superseded (back-to-back commands whose float end time lands just
+                        # after the next start): stopping now would cut the new motion short.
+                        continue
                     self._sent += 1
-                    self._next += 1
                     self._finished_s = t
                     self._last_beat = now
                 if self._next >= len(self._events):

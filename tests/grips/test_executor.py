@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from handctl.errors import CommandRangeError, ConfigError
@@ -122,8 +122,14 @@ def _steps(draw):
     return GripStep(commands=tuple(cmds))
 
 
+_BACK_TO_BACK = GripStep(commands=tuple(  # found by hypothesis: 4 ms + 5 ms lands a float hair after 9 ms
+    DigitCommand(digit=1, state=DigitMotion.CLOSE, velocity=10, start_ms=s, send_ms=d)
+    for s, d in ((0, 1), (1, 1), (2, 1), (3, 1), (4, 5), (9, 1))))
+
+
 @settings(max_examples=25, deadline=None)
 @given(_steps(), st.lists(st.floats(0, 1), min_size=6, max_size=6))
+@example(_BACK_TO_BACK, [0.0] * 6)
 def test_any_step_ends_where_its_timing_says(step, start):
     import handctl
     from handctl.grips.timing import DIGITS
