@@ -11,24 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
+from ..robolimb_table import DIGITS
+from ..robolimb_table import TRAVEL_S as ROBOLIMB_TRAVEL_S
+from ..robolimb_table import VELOCITY_MAX as V_MAX
+from ..robolimb_table import VELOCITY_MIN as V_MIN
 from ..types import DigitMotion
 
 __all__ = ["DIGITS", "ROBOLIMB_TRAVEL_S", "V_MAX", "V_MIN", "DigitTravel"]
-
-#: digit names in XML order: ``Digit1`` .. ``Digit6`` (protocols/robolimb-can.md)
-DIGITS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "little", "rotator")
-#: (open_s, close_s) full travel at velocity 297, thesis Table 3.2
-ROBOLIMB_TRAVEL_S: Mapping[str, tuple[float, float]] = MappingProxyType({
-    "thumb": (0.99, 0.99),
-    "index": (1.00, 1.02),
-    "middle": (1.04, 1.02),
-    "ring": (0.90, 0.90),
-    "little": (0.90, 0.92),
-    "rotator": (1.08, 1.08),
-})
-V_MIN, V_MAX = 10, 297
 
 
 @dataclass(frozen=True)

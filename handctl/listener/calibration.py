@@ -21,6 +21,7 @@ from ..clock import Clock
 from ..config import VersionedModel
 from ..errors import DeviceTimeoutError
 from ..interfaces import Hand
+from ..robolimb_table import RANGE_DEG, TRAVEL_S
 from ..types import DigitMotion
 from .segmentation import MotionSegment, MotionSegmenter
 
@@ -28,12 +29,7 @@ __all__ = ["DigitTiming", "ListenerCalibration", "calibrate_hand", "NOMINAL_TIMI
 
 #: thesis Table 3.2 at velocity 297: (open_s, close_s, range_deg)
 NOMINAL_TIMING: dict[str, tuple[float, float, float]] = {
-    "thumb": (0.99, 0.99, 77.0),
-    "index": (1.00, 1.02, 75.0),
-    "middle": (1.04, 1.02, 76.0),
-    "ring": (0.90, 0.90, 74.0),
-    "little": (0.90, 0.92, 70.0),
-    "rotator": (1.08, 1.08, 100.0),
+    d: (*TRAVEL_S[d], RANGE_DEG[d]) for d in TRAVEL_S
 }
 
 

@@ -19,6 +19,7 @@ from pydantic import Field
 
 from ..clock import Clock
 from ..lifecycle import HandBase
+from ..robolimb_table import DIGITS, RANGE_DEG, TRAVEL_S, VELOCITY_MAX, VELOCITY_MIN
 from ..types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, FaultKind, HandFault, HandState
 from .base import SimBackend, SimConfig, counter_rng
 from .digits import DigitKinematics
@@ -26,19 +27,10 @@ from .world import SimWorld
 
 __all__ = ["SimHand", "SimHandConfig", "ROBOLIMB_DIGITS", "ROBOLIMB_TRAVEL_S", "ROBOLIMB_RANGE_DEG"]
 
-ROBOLIMB_DIGITS = ("thumb", "index", "middle", "ring", "little", "rotator")
-#: (open_s, close_s) full travel at velocity 297, thesis Table 3.2
-ROBOLIMB_TRAVEL_S = {
-    "thumb": (0.99, 0.99),
-    "index": (1.00, 1.02),
-    "middle": (1.04, 1.02),
-    "ring": (0.90, 0.90),
-    "little": (0.90, 0.92),
-    "rotator": (1.08, 1.08),
-}
-#: range of motion from fully open to fully closed, degrees, thesis Table 3.2
-ROBOLIMB_RANGE_DEG = {"thumb": 77.0, "index": 75.0, "middle": 76.0, "ring": 74.0, "little": 70.0, "rotator": 100.0}
-V_MIN, V_MAX = 10.0, 297.0
+ROBOLIMB_DIGITS = DIGITS
+#: (open_s, close_s) full travel at velocity 297 and range of motion, thesis Table 3.2
+ROBOLIMB_TRAVEL_S, ROBOLIMB_RANGE_DEG = TRAVEL_S, RANGE_DEG
+V_MIN, V_MAX = float(VELOCITY_MIN), float(VELOCITY_MAX)
 FEEDBACK_PERIOD_S = 0.02
 
 

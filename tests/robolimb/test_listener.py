@@ -249,7 +249,7 @@ def test_sim_robolimb_joins_the_world_like_sim_hand() -> None:
 
 
 def test_nominal_calibration_and_emulator_share_table_3_2() -> None:
-    # the listener may not import sim, so Table 3.2 is written twice; keep the copies equal
+    # both read handctl.robolimb_table; the listener's nominal calibration must keep its order and values
     from handctl.listener import NOMINAL_TIMING
     from handctl.sim.hand import ROBOLIMB_RANGE_DEG, ROBOLIMB_TRAVEL_S
 
