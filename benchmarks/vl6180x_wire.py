@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from handctl.cli.vl6180x_wire import measure_wire_cost
+from handctl.cli.experiments.vl6180x_wire import measure_wire_cost
 
 
 def main() -> None:

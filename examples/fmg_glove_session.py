@@ -21,7 +21,7 @@ from handctl.fmg.classifier import LABELS
 
 
 def simulated_devices(seed: int, timing: CueTiming) -> tuple[handctl.FSRBand, handctl.Hand, float]:
-    """sim://fsr and sim://glove on a simulated subject who follows the session's cues."""
+    """sim://fsr and sim://hand/glove on a simulated subject who follows the session's cues."""
     from handctl.sim import SimWorld
     from handctl.sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach
 
@@ -35,7 +35,7 @@ def simulated_devices(seed: int, timing: CueTiming) -> tuple[handctl.FSRBand, ha
     script.grasp_trials(OBJECTS["2.3kg"], 2, subject, world.rng("script"))
     attach(world, Forearm(subject, script, world.rng("donning")))  # every fake and emulator reads it
     fsr = handctl.open_fsr("sim://fsr", world=world)
-    glove = handctl.open_hand("sim://glove", world=world)
+    glove = handctl.open_hand("sim://hand/glove", world=world)
     return fsr, glove, script.end_s - 0.2 - world.now()
 
 

@@ -44,6 +44,7 @@ __all__ = [
     "find_backend",
     "open_device",
     "config_from_url",
+    "url_form_of",
 ]
 
 ENTRY_POINT_GROUP = "handctl.backends"
@@ -61,6 +62,7 @@ class BackendSpec:
     :ivar url_form: the URL with its options, quoted in errors and ``handctl devices``.
     :ivar requires: import names of optional dependencies (checked without importing).
     :ivar extra: the ``handctl[...]`` extra that provides ``requires``.
+    :ivar aliases: older keys that still open this backend (listed, not advertised).
     """
 
     key: str
@@ -71,6 +73,7 @@ class BackendSpec:
     requires: tuple[str, ...] = ()
     extra: str | None = None
     source: str = "builtin"
+    aliases: tuple[str, ...] = ()
 
     def missing(self) -> list[str]:
         """Optional dependencies of this backend that are not installed."""
@@ -112,6 +115,17 @@ class BackendURL:
     def key(self) -> str:
         return f"{self.scheme}://{self.host}" if self.host else self.scheme
 
+    @property
+    def candidate_keys(self) -> tuple[str, ...]:
+        """Table keys this URL may name, most specific first: a fake's variant
+        (``sim://hand/allegro``), then ``scheme://host``, then the bare scheme."""
+        keys = []
+        segment = self.path.strip("/").split("/")[0] if self.host else ""
+        if segment:
+            keys.append(f"{self.key}/{segment}")
+        keys += [self.key, self.scheme]
+        return tuple(dict.fromkeys(keys))
+
 
 def parse_url(url: str) -> BackendURL:
     """Split a backend URL.
@@ -130,7 +144,7 @@ def parse_url(url: str) -> BackendURL:
 
 
 BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
-    BackendSpec("sim://hand", "Hand", "handctl.sim.hand:SimHand",
+    BackendSpec("sim://hand", "Hand", "handctl.sim.fakes.hand:SimHand",
                 "sim://hand?seed=0&watchdog_s=0.5",
                 "fake 6-digit velocity-mode hand (Robo-Limb digit layout) on the SimWorld"),
     BackendSpec("sim://robolimb", "Hand", "handctl.sim.robolimb.hand:SimRoboLimb",
@@ -139,59 +153,76 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
     BackendSpec("robolimb+can", "Hand", "handctl.drivers.robolimb.driver:RoboLimbHand",
                 "robolimb+can://pcan/PCAN_USBBUS1?bitrate=1000000&watchdog_s=0.5",
                 "Touch Bionics Robo-Limb over CAN (python-can: pcan, socketcan, virtual...)", requires=("can",)),
-    BackendSpec("sim://emg", "EMGChannel", "handctl.sim.emg:SimEMG",
+    BackendSpec("sim://emg", "EMGChannel", "handctl.sim.fakes.emg:SimEMG",
                 "sim://emg?channels=1&sample_rate_hz=1000&seed=0",
                 "fake surface EMG driven by the SimWorld subject's contractions"),
-    BackendSpec("sim://fsr", "FSRBand", "handctl.sim.fsr:SimFSRBand",
+    BackendSpec("sim://fsr", "FSRBand", "handctl.sim.fakes.fsr:SimFSRBand",
                 "sim://fsr?sample_rate_hz=1000&excitation_v=0.05&seed=0",
                 "fake FSR bands (8 near the elbow, 4 near the wrist) on the SimWorld's simulated forearm"),
-    BackendSpec("sim://glove", "Hand", "handctl.sim.semglove:SimSEMGlove",
-                "sim://glove?seed=0&watchdog_s=0.5&ramp_per_s=1",
-                "in-process SEM Glove fake: assist-force mode, fingertip forces from payload and assistance, ramping watchdog"),
-    BackendSpec("sim://proximity", "ProximityArray", "handctl.sim.proximity:SimProximityArray",
+    BackendSpec("sim://hand/glove", "Hand", "handctl.sim.fakes.glove:SimSEMGlove",
+                "sim://hand/glove?seed=0&watchdog_s=0.5&ramp_per_s=1",
+                "in-process SEM Glove fake: assist-force mode, fingertip forces from payload and assistance, ramping watchdog",
+                aliases=("sim://glove",)),
+    BackendSpec("sim://proximity", "ProximityArray", "handctl.sim.fakes.proximity:SimProximityArray",
                 "sim://proximity?sensors=16&period_s=0.01&model=auto&seed=0",
                 "fake 16-sensor VL6180X array ray-casting the SimWorld's hand-object scene"),
-    BackendSpec("sim://pose", "PoseTracker", "handctl.sim.pose:SimPoseTracker",
+    BackendSpec("sim://pose", "PoseTracker", "handctl.sim.fakes.pose:SimPoseTracker",
                 "sim://pose?rate_hz=200&model=auto&seed=0",
                 "fake wrist pose tracker following the SimWorld wrist (T265 error model with a scene)"),
-    BackendSpec("sim://allegro", "Hand", "handctl.sim.allegro:SimAllegroHand",
-                "sim://allegro?seed=0&watchdog_s=0.5&max_velocity_rad_s=4",
-                "fake 16-joint Allegro hand (joint positions) moving the scene's sensors"),
-    BackendSpec("sim://camera", "Camera", "handctl.sim.camera:SimCamera",
+    BackendSpec("sim://hand/allegro", "Hand", "handctl.sim.fakes.allegro:SimAllegroHand",
+                "sim://hand/allegro?seed=0&watchdog_s=0.5&max_velocity_rad_s=4",
+                "fake 16-joint Allegro hand (joint positions) moving the scene's sensors",
+                aliases=("sim://allegro",)),
+    BackendSpec("sim://camera", "Camera", "handctl.sim.fakes.camera:SimCamera",
                 "sim://camera?width=320&height=240&fps=30&seed=0",
                 "fake camera rendering the SimWorld's camera scene"),
-    BackendSpec("fsrband+serial", "FSRBand", "handctl.drivers.fsrband:FSRBandSerial",
+    BackendSpec("fsrband+serial", "FSRBand", "handctl.drivers.fsrband.driver:FSRBandSerial",
                 "fsrband+serial:///dev/ttyACM0?baud=921600&sample_rate_hz=1000&elbow_sensors=8&wrist_sensors=4",
                 "FSR-402 sensor bands SBe (8) + SBw (4) behind a handctl serial bridge"),
-    BackendSpec("semglove+serial", "Hand", "handctl.drivers.semglove:SEMGloveSerial",
+    BackendSpec("semglove+serial", "Hand", "handctl.drivers.semglove.driver:SEMGloveSerial",
                 "semglove+serial:///dev/ttyACM1?baud=115200&state_rate_hz=100&watchdog_s=0.5&ramp_down_s=0.5",
                 "SEM Glove soft hand exoskeleton (assist force) behind a handctl serial bridge"),
-    BackendSpec("sim://fsrband", "FSRBand", "handctl.sim.fsrband_emulator:SimFSRBandBridge",
+    BackendSpec("sim://fsrband", "FSRBand", "handctl.sim.fsrband.emulator:SimFSRBandBridge",
                 "sim://fsrband?sample_rate_hz=1000&excitation_v=0.1&corrupt_p=0&drop_p=0&seed=0",
                 "the real fsrband+serial driver on an emulated bridge behind an emulated serial port"),
-    BackendSpec("sim://semglove", "Hand", "handctl.sim.semglove_emulator:SimSEMGloveBridge",
+    BackendSpec("sim://semglove", "Hand", "handctl.sim.semglove.emulator:SimSEMGloveBridge",
                 "sim://semglove?state_rate_hz=100&watchdog_s=0.5&ramp_down_s=0.5&corrupt_p=0&drop_p=0&seed=0",
                 "the real semglove+serial driver on an emulated bridge behind an emulated serial port"),
-    BackendSpec("vl6180x+i2c", "ProximityArray", "handctl.drivers.vl6180x.array:VL6180XArray",
-                "vl6180x+i2c:///dev/i2c-1?sensors=16&first_address=0x30&period_ms=20",
+    BackendSpec("vl6180x+i2c", "ProximityArray", "handctl.drivers.vl6180x.driver:VL6180XArray",
+                "vl6180x+i2c:///dev/i2c-1?sensors=16&first_address=0x30&period_ms=20 (or mux=0x70,0x71, or layout=FILE)",
                 "VL6180X time-of-flight sensors on Linux i2c-dev (CE-pin addressing, TCA9548A or a layout file)",
                 requires=("smbus2",), extra="i2c"),
-    BackendSpec("t265", "PoseTracker", "handctl.drivers.t265:T265PoseTracker",
-                "t265://[SERIAL]?min_confidence=2",
+    BackendSpec("t265", "PoseTracker", "handctl.drivers.t265.driver:T265PoseTracker",
+                "t265://[SERIAL]?min_confidence=2&frame_timeout_s=1",
                 "Intel RealSense T265 pose tracker (pyrealsense2 <= 2.53.1)",
                 requires=("pyrealsense2",), extra="realsense"),
     BackendSpec("replay", "*", "handctl.recording.replay:ReplaySensor",
                 "replay:///path/to/file.hrec?speed=1&loop=false",
                 "play a handctl recording back through the interface it was recorded from"),
-    BackendSpec("lsl", "EMGChannel", "handctl.drivers.lsl_emg:LSLEMGChannel",
-                "lsl://<stream name>?source_id=<id>&channels=8&sample_rate_hz=1000&unit=uV",
+    BackendSpec("lsl", "EMGChannel", "handctl.drivers.lsl.emg:LSLEMGChannel",
+                "lsl://<stream name>?source_id=<id>&hostname=<host>&type=EMG&channels=8&sample_rate_hz=1000&unit=uV&resolve_timeout_s=1&max_buffer_s=2",
                 "EMG from a Lab Streaming Layer stream, matched by name and source id",
                 requires=("pylsl",), extra="lsl"),
-    BackendSpec("opencv", "Camera", "handctl.drivers.opencv_camera:OpenCVCamera",
+    BackendSpec("opencv", "Camera", "handctl.drivers.opencv.driver:OpenCVCamera",
                 "opencv://0?width=640&height=480&fps=30",
                 "camera, video file or stream through OpenCV VideoCapture",
                 requires=("cv2",), extra="vision"),
 )
+
+
+def _builtin_table() -> dict[str, BackendSpec]:
+    table = {spec.key: spec for spec in BUILTIN_BACKENDS}
+    table.update({alias: spec for spec in BUILTIN_BACKENDS for alias in spec.aliases})
+    return table
+
+
+def url_form_of(key: str) -> str:
+    """The URL form of the built-in backend ``key``: the one copy, which the backend
+    classes quote in their errors and ``handctl devices`` lists.
+
+    :raises KeyError: for a key that is not in the built-in table (a programming error).
+    """
+    return _builtin_table()[key].url_form
 
 
 def _entry_point_specs() -> list[BackendSpec]:
@@ -218,12 +249,12 @@ def find_backend(url: BackendURL) -> BackendSpec:
 
     :raises ConfigError: naming the known URL forms.
     """
-    table = {spec.key: spec for spec in BUILTIN_BACKENDS}
-    for key in (url.key, url.scheme):
+    table = _builtin_table()
+    for key in url.candidate_keys:
         if key in table:
             return table[key]
     for spec in _entry_point_specs():
-        if spec.key in (url.key, url.scheme):
+        if spec.key in url.candidate_keys:
             return spec
     known = ", ".join(sorted(s.url_form.split("?")[0] for s in backends()))
     raise ConfigError(f"no backend for {url.raw!r}; known forms: {known}")

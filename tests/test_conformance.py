@@ -33,16 +33,16 @@ def _robolimb_can(seed: int) -> Any:
 
 
 def _fsrband_on_emulator(seed: int) -> Any:
-    from handctl.drivers.fsrband import FSRBandSerial
-    from handctl.sim.fsrband_emulator import make_fsrband_port
+    from handctl.drivers.fsrband.driver import FSRBandSerial
+    from handctl.sim.fsrband.emulator import make_fsrband_port
 
     world = SimWorld(seed=seed)
     return FSRBandSerial(port=make_fsrband_port(world, seed=seed), clock=world.clock)
 
 
 def _semglove_on_emulator(seed: int) -> Any:
-    from handctl.drivers.semglove import SEMGloveSerial
-    from handctl.sim.semglove_emulator import make_semglove_port
+    from handctl.drivers.semglove.driver import SEMGloveSerial
+    from handctl.sim.semglove.emulator import make_semglove_port
 
     world = SimWorld(seed=seed)
     return SEMGloveSerial(port=make_semglove_port(world, seed=seed), clock=world.clock)
@@ -50,7 +50,7 @@ def _semglove_on_emulator(seed: int) -> Any:
 
 def _vl6180x_array(mux: bool) -> Callable[[int], Any]:
     """The real VL6180X driver on SimI2CBus + register models (CE pins, or TCA9548As)."""
-    from handctl.cli.vl6180x_wire import build_sim_array
+    from handctl.cli.experiments.vl6180x_wire import build_sim_array
 
     return lambda seed: build_sim_array(16, seed=seed, mux=mux)[0]
 
@@ -61,11 +61,11 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "robolimb+can": _robolimb_can,
     "sim://emg": _sim("sim://emg?channels=2"),
     "sim://fsr": _sim("sim://fsr"),
-    "sim://glove": _sim("sim://glove"),
+    "sim://hand/glove": _sim("sim://hand/glove"),
     "sim://proximity": _sim("sim://proximity"),
     "sim://pose": _sim("sim://pose"),
     "sim://pose?model=t265": _sim("sim://pose?model=t265"),
-    "sim://allegro": _sim("sim://allegro"),
+    "sim://hand/allegro": _sim("sim://hand/allegro"),
     "sim://proximity?model=scene": _sim("sim://proximity?model=scene"),
     "sim://camera": _sim("sim://camera?width=64&height=48"),
     "sim://fsrband": _sim("sim://fsrband"),

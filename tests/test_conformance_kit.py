@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from handctl.sim import SimWorld
-from handctl.sim.allegro import SimAllegroHand
-from handctl.sim.camera import SimCamera
-from handctl.sim.emg import SimEMG
-from handctl.sim.fsr import SimFSRBand
-from handctl.sim.hand import SimHand
-from handctl.sim.semglove import SimSEMGlove
+from handctl.sim.fakes.allegro import SimAllegroHand
+from handctl.sim.fakes.camera import SimCamera
+from handctl.sim.fakes.emg import SimEMG
+from handctl.sim.fakes.fsr import SimFSRBand
+from handctl.sim.fakes.glove import SimSEMGlove
+from handctl.sim.fakes.hand import SimHand
 from handctl.testing import check_backend
 from handctl.types import DigitMotion, HandState
 

@@ -68,7 +68,7 @@ def test_entry_point_backend_is_found(tmp_path: Path, monkeypatch: pytest.Monkey
     """A third-party package registers a backend through the handctl.backends group."""
     pkg = tmp_path / "thirdparty_hand.py"
     pkg.write_text(textwrap.dedent("""
-        from handctl.sim.hand import SimHand
+        from handctl.sim.fakes.hand import SimHand
 
         class VendorHand(SimHand):
             url_form = "vendor://hand"
@@ -96,3 +96,26 @@ def test_entry_point_backend_is_found(tmp_path: Path, monkeypatch: pytest.Monkey
 def test_backend_url_key_prefers_host_for_fakes() -> None:
     assert BackendURL("sim://hand", "sim", "hand", "").key == "sim://hand"
     assert BackendURL("t265://", "t265", "", "").key == "t265"
+
+
+def test_each_builtin_class_quotes_the_registry_url_form() -> None:
+    """One copy of every URL form: the class a row loads quotes exactly the row's form."""
+    from handctl.registry import BUILTIN_BACKENDS
+
+    for spec in BUILTIN_BACKENDS:
+        if spec.missing():
+            continue
+        assert spec.load().url_form == spec.url_form, spec.key
+
+
+def test_fake_variants_and_old_names_open_the_same_fake() -> None:
+    import handctl
+    from handctl.errors import ConfigError
+    from handctl.sim import SimWorld
+
+    for canonical, old in (("sim://hand/allegro", "sim://allegro"), ("sim://hand/glove", "sim://glove")):
+        with handctl.open_hand(canonical, world=SimWorld(seed=0)) as a, handctl.open_hand(old, world=SimWorld(seed=0)) as b:
+            assert type(a) is type(b)
+            assert a.info.backend == b.info.backend == canonical
+    with pytest.raises(ConfigError, match="variant"):
+        handctl.open_hand("sim://hand/nonexistent")

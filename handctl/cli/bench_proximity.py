@@ -7,7 +7,7 @@ fake does; ``..._self_occlusion`` adds the hand's own 17 boxes and 4 fingertips.
 ``*_batched`` figures compute many frames per call, as offline data generation can.
 The VL6180X wire figures (``wire_us_per_frame``, ``wire_us_per_frame_single_shot``,
 ``transactions_per_frame`` ...) are the driver's, measured on the simulated I2C bus by
-:func:`handctl.cli.vl6180x_wire.wire_bench_figures`.
+:func:`handctl.cli.experiments.vl6180x_wire.wire_bench_figures`.
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def run_bench(seed: int, frames: int) -> dict[str, Any]:
     }
     # the VL6180X driver's bus cost on the simulated I2C bus (its own module, shared with
     # the driver's docs): wire_us_per_frame, wire_us_per_frame_single_shot, transactions...
-    from .vl6180x_wire import wire_bench_figures
+    from .experiments.vl6180x_wire import wire_bench_figures
 
     result.update(wire_bench_figures(seed))
     return result

@@ -29,8 +29,8 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
 def _decoder_rate(frames: int) -> dict[str, float]:
     import numpy as np
 
-    from ..drivers.fsrband_protocol import FSRBandProtocol
-    from ..drivers.serial_framing import FrameDecoder, encode_frame
+    from ..drivers.bridge.framing import FrameDecoder, encode_frame
+    from ..drivers.fsrband.codec import FSRBandProtocol
 
     proto = FSRBandProtocol()
     counts = np.arange(12) * 300
@@ -45,11 +45,11 @@ def _decoder_rate(frames: int) -> dict[str, float]:
 
 
 def _driver_run(seed: int, frames: int, corrupt_p: float) -> dict[str, Any]:
-    from ..drivers.fsrband import FSRBandSerial
-    from ..drivers.fsrband_protocol import FSRBandProtocol
+    from ..drivers.fsrband.codec import FSRBandProtocol
+    from ..drivers.fsrband.driver import FSRBandSerial
     from ..sim import SimWorld
-    from ..sim.fsrband_emulator import make_fsrband_port
-    from ..sim.serial_port import WireFaults
+    from ..sim.bridge.serial_port import WireFaults
+    from ..sim.fsrband.emulator import make_fsrband_port
 
     world = SimWorld(seed=seed)
     faults = WireFaults(corrupt_p=corrupt_p, drop_p=corrupt_p / 2, duplicate_p=corrupt_p / 4)
@@ -77,9 +77,9 @@ def _driver_run(seed: int, frames: int, corrupt_p: float) -> dict[str, Any]:
 
 
 def _glove_watchdog(seed: int) -> dict[str, Any]:
-    from ..drivers.semglove import SEMGloveSerial
+    from ..drivers.semglove.driver import SEMGloveSerial
     from ..sim import SimWorld
-    from ..sim.semglove_emulator import SEMGloveFirmware, make_semglove_port
+    from ..sim.semglove.emulator import SEMGloveFirmware, make_semglove_port
 
     world = SimWorld(seed=seed)
     port = make_semglove_port(world, seed=seed)

@@ -1,6 +1,6 @@
 """``handctl demo fmg``: a whole FMG glove session (calibrate, rest, classify live, assist).
 
-On fakes by default: a seeded simulated subject wears ``sim://fsr`` and ``sim://glove``,
+On fakes by default: a seeded simulated subject wears ``sim://fsr`` and ``sim://hand/glove``,
 follows the session's cues, then opens and closes the hand and grasps the three payloads;
 the summary compares the live decisions with the simulator's truth. With ``--fsr URL``
 (and optionally ``--glove URL``) the same session runs on real devices: cues are printed
@@ -24,7 +24,7 @@ def register(demos: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p = demos.add_parser("fmg", help="FMG bands classify hand motion and drive a glove's grasp assistance")
     add_common(p)
     p.add_argument("--fsr", default=None, help="FSR band URL (default: sim://fsr on a simulated forearm)")
-    p.add_argument("--glove", default=None, help="assist-force hand URL (default: sim://glove; 'none' for no glove)")
+    p.add_argument("--glove", default=None, help="assist-force hand URL (default: sim://hand/glove; 'none' for no glove)")
     p.add_argument("--duration", type=positive_float, default=None, help="live seconds (default: the simulated task script)")
     p.add_argument("--gain", type=float, default=0.1, help="assistance gain K, level per V of net SBe RMS")
     p.set_defaults(func=_main)
@@ -89,7 +89,7 @@ def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None
             script.grasp_trials(OBJECTS[name], 2, subject, rng)
         forearm = attach(world, Forearm(subject, script, world.rng("demo/donning")))
         fsr = handctl.open_fsr(fsr_url or "sim://fsr", world=world)
-        glove = None if glove_url == "none" else handctl.open_hand(glove_url or "sim://glove", world=world)
+        glove = None if glove_url == "none" else handctl.open_hand(glove_url or "sim://hand/glove", world=world)
         live_s = script.end_s - world.now() - 0.2 if duration_s is None else duration_s
         result["subject"] = {"speed": subject.speed, "tightness": subject.tightness}
     else:

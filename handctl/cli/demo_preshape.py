@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..sim.objects import CONTACT
 from .common import add_common, emit, positive_int
-from .preshape import _set_obstacles, _truth
+from .experiments.simulated_hands import ground_truth, set_obstacles
 
 __all__ = ["register", "run_demo"]
 
@@ -45,8 +45,8 @@ def _min_jerk(s: float) -> float:
 def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", rounds: int = 1,
              tolerance: float = 0.05, camera: str = "640x480", hand_url: str = "sim://hand") -> dict[str, Any]:
     import handctl
+    from handctl.cli.experiments.transitions import open_hand_fully
     from handctl.grips import load_library
-    from handctl.grips.evaluation import open_hand_fully
     from handctl.grips.session import PreshapeSession, SessionState
     from handctl.grips.transitions import targets_of
     from handctl.sim import SimWorld
@@ -72,7 +72,7 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
     with handctl.open_hand(hand_url, world=world) as hand, \
             handctl.open_camera(f"sim://camera?width={width}&height={height}&fps=15", world=world) as cam:
         hand.enable()
-        truth = _truth(hand)  # the fake's ground truth, for judging only
+        truth = ground_truth(hand)  # the fake's ground truth, for judging only
         if truth is None:
             raise ConfigError(f"{hand_url} does not expose its true closures; use sim://hand or sim://robolimb")
         open_hand_fully(hand, clock)
@@ -118,7 +118,7 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
             held = released = True
             if ok and target.category.value != "passive":
                 # close once the hand is at the object and the pre-shape alarm has sounded
-                _set_obstacles(hand, world, dict(CONTACT.get(target.object, {})))
+                set_obstacles(hand, world, dict(CONTACT.get(target.object, {})))
                 keys.press("s", max(clock.now(), arrive) + float(rng.uniform(0.3, 0.6)))
                 session.run_for(0.1)
                 while session.state != SessionState.HOLDING and clock.now() < prompt + 15.0:
@@ -137,7 +137,7 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
                 session.run_for(0.1)
                 while session.state != SessionState.READY and clock.now() < prompt + 25.0:
                     session.run_for(0.05)
-                _set_obstacles(hand, world, None)
+                set_obstacles(hand, world, None)
                 c = truth()
                 released = session.state == SessionState.READY and all(
                     c[d] < CONTACT[target.object][d] - 0.02 for d in target.close.digits() if d in CONTACT.get(target.object, {}))

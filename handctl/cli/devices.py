@@ -34,6 +34,7 @@ def _devices(args: argparse.Namespace) -> int:
             "extra": spec.extra,
             "description": spec.description,
             "source": spec.source,
+            "aliases": list(spec.aliases),
         })
     emit(args, {"backends": rows}, _devices_text)
     return 0
@@ -46,6 +47,8 @@ def _devices_text(data: dict[str, Any]) -> str:
         lines.append(f"{r['interface']:<15} {avail:<10} {r['url']}")
         if r["description"]:
             lines.append(f"{'':<26} {r['description']}")
+        if r["aliases"]:
+            lines.append(f"{'':<26} also opened by the older name{'s' if len(r['aliases']) > 1 else ''} {', '.join(r['aliases'])}")
     return "\n".join(lines)
 
 

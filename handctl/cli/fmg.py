@@ -5,7 +5,7 @@
 2. Sensor placement (section 4.2): the bands rotated to placements A, B and C; open/close
    and grasps of object C, 10 each; accuracy per class and placement.
 3. Grasp assistance (section 4.3): 1.2, 2.3 and 3.4 kg payloads grasped three times each
-   with ``sim://glove`` driven by the session; fingertip force with and without it.
+   with ``sim://hand/glove`` driven by the session; fingertip force with and without it.
 
 Per-class figures are averaged over subjects (as the paper's Table 2 and Figure 12); an
 ``accuracy`` is the mean of the one-vs-rest class accuracies (Eq. 16 per class, then the
@@ -89,7 +89,7 @@ def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repet
              electrical_noise_v: float = 0.003, show_progress: bool = True) -> dict[str, Any]:
     """Run the three experiments; returns the JSON-ready figures."""
     from ..fmg.classifier import AGGREGATIONS, LABELS
-    from .fmg_trials import PAYLOADS, rescore, run_trial
+    from .experiments.fmg_trials import PAYLOADS, rescore, run_trial
 
     params = {"k": k, "aggregation": aggregation, "undecided": undecided, "gain_per_v": gain}
     fsr = {"electrical_noise_v": electrical_noise_v}
@@ -157,7 +157,7 @@ def _holding(trial: Any, payload: str) -> np.ndarray:
 
 
 def _assistance(seed: int, subjects: int, params: dict[str, Any], fsr: dict[str, Any], show_progress: bool) -> dict[str, Any]:
-    from .fmg_trials import PAYLOADS, run_trial
+    from .experiments.fmg_trials import PAYLOADS, run_trial
 
     rows: dict[str, dict[str, list[float]]] = {p: {"assisted_n": [], "unassisted_n": [], "level": [], "sbe_rise_v": [],
                                                    "thumb_n": [], "index_n": [], "middle_n": []} for p in PAYLOADS}

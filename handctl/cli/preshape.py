@@ -14,6 +14,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from .common import add_common, emit, positive_int
+from .experiments.simulated_hands import ground_truth, open_hand_for_experiment, set_obstacles
 
 __all__ = ["register", "evaluate"]
 
@@ -36,45 +37,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     e.set_defaults(func=_main)
 
 
-def _open(url: str, seed: int) -> tuple[Any, Any, Any]:
-    import handctl
-    from handctl.clock import WallClock
-
-    if url.startswith("sim://"):
-        from handctl.sim import SimWorld
-
-        world = SimWorld(seed=seed)
-        return handctl.open_hand(url, world=world), world.clock, world
-    return handctl.open_hand(url), WallClock(), None
-
-
-def _firmware(hand: Any) -> Any:
-    """The firmware emulator behind a ``sim://robolimb`` hand, if that is what ``hand`` is."""
-    fw = getattr(getattr(hand, "emulator", None), "firmware", None)
-    return fw if fw is not None and callable(getattr(fw, "closure", None)) else None
-
-
-def _truth(hand: Any) -> Any:
-    """Ground truth closures of a fake hand (``sim://hand`` or the Robo-Limb emulator), else None."""
-    if callable(getattr(hand, "closure", None)):
-        return hand.closure
-    fw = _firmware(hand)
-    if fw is not None:
-        return lambda: {d: float(fw.closure(d)) for d in hand.info.digits}
-    return None
-
-
-def _set_obstacles(hand: Any, world: Any, contacts: dict[str, float] | None) -> None:
-    fw = _firmware(hand)
-    if fw is not None:  # the emulator reads obstacles from its firmware, not from the world
-        for d in hand.info.digits:
-            fw.set_obstacle(d, None if contacts is None else contacts.get(d))
-    if contacts is None:
-        world.obstacles.clear()
-    else:
-        world.obstacles.update(contacts)
-
-
 def _stall_ack(hand: Any) -> Any:
     """The Robo-Limb driver latches a stall and refuses to drive that digit the same way
     again until ``clear_stall()``; the open-loop strategies drive digits into stops they
@@ -93,13 +55,13 @@ def _grasp_and_release(hand: Any, clock: Any, world: Any) -> Any:
     def between(grip: Any) -> None:
         if grip.category.value == "passive":
             return
-        _set_obstacles(hand, world, dict(CONTACT.get(grip.object, {})))
+        set_obstacles(hand, world, dict(CONTACT.get(grip.object, {})))
         for step in (grip.close, grip.click, grip.open):
             if step is not None:
                 executor.run(step)
                 clock.sleep(0.5)  # the thesis's spacing between two motions of a digit
                 hand.heartbeat()
-        _set_obstacles(hand, world, None)
+        set_obstacles(hand, world, None)
 
     return between
 
@@ -107,8 +69,8 @@ def _grasp_and_release(hand: Any, clock: Any, world: Any) -> Any:
 def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance: float = 0.05,
              hand_url: str = "sim://hand", grasping: bool = False) -> dict[str, Any]:
     """Run the evaluation; returns the JSON-ready result."""
+    from handctl.cli.experiments.transitions import grip_sequence, reductions, run_transitions
     from handctl.grips import load_library
-    from handctl.grips.evaluation import grip_sequence, reductions, run_transitions
     from handctl.grips.transitions import STRATEGIES, make_strategy
 
     if transitions < 1:
@@ -119,12 +81,12 @@ def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance
     results = {}
     truth_source = "reported"
     for name in names:
-        hand, clock, world = _open(hand_url, seed)
+        hand, clock, world = open_hand_for_experiment(hand_url, seed)
         try:
             if grasping and world is None:
                 raise ConfigError("--grasping needs a sim:// hand (the object is simulated)")
             hand.enable()
-            truth = _truth(hand)
+            truth = ground_truth(hand)
             truth_source = "simulated truth" if truth is not None else "reported closure"
             results[name] = run_transitions(hand, clock, make_strategy(name), sequence, tolerance=tolerance,
                                             truth=truth, prepare=_stall_ack(hand),

@@ -37,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from ..sim.robolimb.experiment import run_listener_experiment
+    from .experiments.robolimb_listener import run_listener_experiment
 
     if args.trials <= 0:
         raise ConfigError("--trials must be positive")

@@ -17,7 +17,7 @@ from ..clock import Clock, SimClock
 from ..config import BackendConfig
 from ..errors import CommandRangeError, ConfigError, DeviceTimeoutError, UnsupportedCommandError
 from ..lifecycle import SensorBase
-from ..registry import BackendURL, config_from_url
+from ..registry import BackendURL, config_from_url, url_form_of
 from ..types import DeviceInfo
 from .reader import read_recording
 
@@ -34,7 +34,7 @@ class ReplaySensor(SensorBase[Any]):
     """Plays a recorded sensor stream; its ``info.interface`` is the recorded one."""
 
     interface: ClassVar[str] = "*"
-    url_form: ClassVar[str] = "replay:///path/to/file.hrec?speed=1&loop=false"
+    url_form: ClassVar[str] = url_form_of("replay")
     description: ClassVar[str] = "play back a handctl recording through its interface"
 
     def __init__(self, config: ReplayConfig, *, clock: Clock | None = None) -> None:

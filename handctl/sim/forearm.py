@@ -389,7 +389,7 @@ def fingertip_force_n(held: bool, mass_kg: float, level: float, assist_n: float 
 def attach(world: object, forearm: Forearm) -> Forearm:
     """Put ``forearm`` on ``world`` for every fake that reads it.
 
-    ``sim://fsr`` and ``sim://glove`` read ``extensions["forearm"]``; the serial-bridge
+    ``sim://fsr`` and ``sim://hand/glove`` read ``extensions["forearm"]``; the serial-bridge
     emulators behind ``sim://fsrband`` / ``fsrband+serial`` and ``sim://semglove`` read the
     ``fsr_force_source`` (``t -> (n,) N``) and ``semglove_force_source``
     (``(t, level) -> (3,) N``) hooks, set here from the same forearm.

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..clock import Clock, SimClock
 
 if TYPE_CHECKING:
-    from .hand import SimHand
+    from .fakes.hand import SimHand
 
 __all__ = ["SimWorld", "SimSubject", "Contraction", "wait_until"]
 

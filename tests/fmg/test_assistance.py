@@ -16,7 +16,7 @@ ELBOW = [0, 1]
 
 def glove():  # type: ignore[no-untyped-def]
     world = SimWorld(seed=0)
-    hand = handctl.open_hand("sim://glove", world=world)
+    hand = handctl.open_hand("sim://hand/glove", world=world)
     hand.enable()
     return world, hand
 
@@ -81,7 +81,7 @@ def test_a_broken_sensor_never_reaches_the_glove() -> None:
 def test_a_disabled_glove_is_refused_before_the_loop_starts() -> None:
     from handctl.errors import NotEnabledError
 
-    hand = handctl.open_hand("sim://glove", world=SimWorld(seed=0))
+    hand = handctl.open_hand("sim://hand/glove", world=SimWorld(seed=0))
     with pytest.raises(NotEnabledError):
         GraspAssistant(hand, elbow_channels=ELBOW)
 

@@ -11,7 +11,7 @@ import pytest
 import handctl
 from handctl.cli import main
 from handctl.cli.bench_fmg import run_bench
-from handctl.cli.fmg_trials import run_trial
+from handctl.cli.experiments.fmg_trials import run_trial
 from handctl.errors import ConfigError
 from handctl.fmg import FMGCalibration, FMGSession
 from handctl.sim import SimWorld
@@ -120,7 +120,7 @@ def test_a_band_lost_mid_grasp_stops_the_glove_before_the_error_propagates() -> 
     script.hold(1.0).move(obj.closure, 0.5).grasp(obj, subject.grip_effort(obj.mass_kg), 0.6).hold(5.0)
     attach(world, Forearm(subject, script, world.rng("donning")))
     fsr = handctl.open_fsr("sim://fsr", world=world)
-    glove = handctl.open_hand("sim://glove", world=world)
+    glove = handctl.open_hand("sim://hand/glove", world=world)
     session = FMGSession(_Unplugging(fsr, start + 3.5), glove)  # type: ignore[arg-type]
     session.calibrate()
     glove.enable()
@@ -134,11 +134,11 @@ def test_a_band_lost_mid_grasp_stops_the_glove_before_the_error_propagates() -> 
 
 def test_a_glove_unplugged_while_classifying_stops_the_session() -> None:
     # the real driver on its emulated bridge: a heartbeat into a lost port must not pass
-    from handctl.drivers.semglove import SEMGloveSerial
+    from handctl.drivers.semglove.driver import SEMGloveSerial
     from handctl.errors import DeviceError
     from handctl.fmg import CueTiming, calibration_cues
     from handctl.sim.forearm import Forearm, ForearmSubject, TaskScript, attach
-    from handctl.sim.semglove_emulator import make_semglove_port
+    from handctl.sim.semglove.emulator import make_semglove_port
 
     world, subject = SimWorld(seed=4), ForearmSubject()
     script = TaskScript()
@@ -195,7 +195,7 @@ def test_the_session_log_keeps_every_fault_the_glove_reported() -> None:
 
     world = SimWorld(seed=6)
     fsr = handctl.open_fsr("sim://fsr", world=world)
-    glove = handctl.open_hand("sim://glove", world=world)
+    glove = handctl.open_hand("sim://hand/glove", world=world)
     session = FMGSession(fsr, _FaultOnce(glove))  # type: ignore[arg-type]
     session.calibrate()
     glove.enable()
@@ -216,7 +216,7 @@ def test_a_run_whose_glove_was_disabled_meanwhile_still_returns_its_log() -> Non
     script.cue("open", 1.5, subject).hold(5.0)
     attach(world, Forearm(subject, script, world.rng("donning")))
     fsr = handctl.open_fsr("sim://fsr", world=world)
-    glove = handctl.open_hand("sim://glove", world=world)
+    glove = handctl.open_hand("sim://hand/glove", world=world)
     session = FMGSession(fsr, glove)
     session.calibrate()
     glove.enable()

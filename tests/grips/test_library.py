@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from handctl.cli.experiments.transitions import open_hand_fully
 from handctl.grips import GripCategory, GripExecutor, load_grip, load_library
 from handctl.grips.derivation import derive_library
-from handctl.grips.evaluation import open_hand_fully
 from handctl.grips.xmlio import grip_files
 
 LIB = load_library()

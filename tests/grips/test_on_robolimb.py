@@ -7,8 +7,8 @@ import json
 import pytest
 
 import handctl
+from handctl.cli.experiments.transitions import open_hand_fully
 from handctl.grips import GripCategory, GripExecutor, load_library
-from handctl.grips.evaluation import open_hand_fully
 from handctl.sim import SimWorld
 
 LIB = load_library()

@@ -7,8 +7,8 @@ import json
 import pytest
 
 import handctl
+from handctl.cli.experiments.transitions import open_hand_fully
 from handctl.grips import load_library
-from handctl.grips.evaluation import open_hand_fully
 from handctl.grips.session import PreshapeSession, SessionState
 from handctl.grips.transitions import targets_of
 from handctl.sim import SimWorld

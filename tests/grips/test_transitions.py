@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
+from handctl.cli.experiments.transitions import grip_sequence, open_hand_fully, reductions, run_transitions
 from handctl.grips import GripExecutor, load_library, make_strategy
-from handctl.grips.evaluation import grip_sequence, open_hand_fully, reductions, run_transitions
 from handctl.grips.transitions import ClosedLoop, OpenFirst, Preprocessed, targets_of
 from handctl.types import DigitMotion
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from handctl.drivers.lsl_streams import channel_desc, check_format
+from handctl.drivers.lsl.streams import channel_desc, check_format
 
 from .fake_pylsl import FakeNetwork
 

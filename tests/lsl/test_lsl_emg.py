@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import handctl
-from handctl.drivers.lsl_emg import LSLEMGChannel
+from handctl.drivers.lsl.emg import LSLEMGChannel
 from handctl.errors import BackendUnavailableError, ConfigError, DeviceError, DeviceNotFoundError, DeviceTimeoutError
 
 from .fake_pylsl import FakeNetwork, FakeSender, cf_double64, cf_int16, cf_string
@@ -52,7 +52,7 @@ def test_without_source_id_two_streams_with_one_name_are_refused(net: FakeNetwor
 def test_without_source_id_a_single_stream_opens_with_a_warning_saying_how_to_pin(
         net: FakeNetwork, caplog: pytest.LogCaptureFixture) -> None:
     net.add_sender(source_id="myo-1234", hostname="lab-pc")
-    with caplog.at_level(logging.WARNING, logger="handctl.drivers.lsl_emg"):
+    with caplog.at_level(logging.WARNING, logger="handctl.drivers.lsl.emg"):
         with open_emg(net, "lsl://MyoEMG") as emg:
             assert emg.info.extra["source_id_pinned"] is False
     text = caplog.text

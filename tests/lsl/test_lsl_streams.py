@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from handctl.drivers.lsl_streams import select_stream, volts_per_unit
+from handctl.drivers.lsl.streams import select_stream, volts_per_unit
 from handctl.errors import ConfigError, DeviceNotFoundError
 
 

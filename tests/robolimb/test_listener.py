@@ -11,10 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import handctl
+from handctl.cli.experiments.robolimb_listener import run_listener_experiment
 from handctl.errors import DataFileError
 from handctl.listener import CurrentListener, ListenerCalibration, MotionSegmenter, calibrate_hand
 from handctl.sim import SimWorld
-from handctl.sim.robolimb.experiment import run_listener_experiment
 from handctl.types import DigitMotion, DigitStatus
 
 P = 0.02  # feedback period
@@ -251,7 +251,7 @@ def test_sim_robolimb_joins_the_world_like_sim_hand() -> None:
 def test_nominal_calibration_and_emulator_share_table_3_2() -> None:
     # both read handctl.robolimb_table; the listener's nominal calibration must keep its order and values
     from handctl.listener import NOMINAL_TIMING
-    from handctl.sim.hand import ROBOLIMB_RANGE_DEG, ROBOLIMB_TRAVEL_S
+    from handctl.sim.fakes.hand import ROBOLIMB_RANGE_DEG, ROBOLIMB_TRAVEL_S
 
     assert {d: (o, c) for d, (o, c, _) in NOMINAL_TIMING.items()} == ROBOLIMB_TRAVEL_S
     assert {d: r for d, (_, _, r) in NOMINAL_TIMING.items()} == ROBOLIMB_RANGE_DEG

@@ -1,4 +1,4 @@
-"""The scene behind sim://proximity, sim://pose and sim://allegro sharing one SimWorld."""
+"""The scene behind sim://proximity, sim://pose and sim://hand/allegro sharing one SimWorld."""
 
 from __future__ import annotations
 
@@ -64,7 +64,7 @@ def test_sample_and_hold_uses_the_scene_at_the_sample_instant() -> None:
 
 def test_commanding_the_allegro_joints_moves_the_sensors() -> None:
     world = SimWorld(seed=3)
-    hand = handctl.open_hand("sim://allegro?watchdog_s=5", world=world)
+    hand = handctl.open_hand("sim://hand/allegro?watchdog_s=5", world=world)
     prox = handctl.open_proximity("sim://proximity?noise_mm=0&max_range_mm=254", world=world)
     assert world.extensions["scene"].hand is hand
     held = world.wrist_path(2.0)  # the default reach's end, at the default cylinder
@@ -94,7 +94,7 @@ def test_commanding_the_allegro_joints_moves_the_sensors() -> None:
 
 def test_allegro_watchdog_holds_the_joints_where_they_are() -> None:
     world = SimWorld(seed=0)
-    hand = handctl.open_hand("sim://allegro?watchdog_s=0.2&max_velocity_rad_s=1", world=world)
+    hand = handctl.open_hand("sim://hand/allegro?watchdog_s=0.2&max_velocity_rad_s=1", world=world)
     hand.enable()
     q = hand.read().joint_angles_rad.copy()
     q[5] = 1.5
@@ -112,7 +112,7 @@ def test_allegro_watchdog_expiry_survives_a_late_heartbeat_or_command(late_call:
     """Nobody reads during the stall: the next heartbeat or command must not rewrite the
     past as if the watchdog had been refreshed in time."""
     world = SimWorld(seed=0)
-    hand = handctl.open_hand("sim://allegro?watchdog_s=0.2&max_velocity_rad_s=1", world=world)
+    hand = handctl.open_hand("sim://hand/allegro?watchdog_s=0.2&max_velocity_rad_s=1", world=world)
     hand.enable()
     q = hand.read().joint_angles_rad.copy()
     q[5] = 1.5
@@ -174,9 +174,9 @@ def test_proximity_models_and_options() -> None:
 
 def test_one_scene_drives_only_one_allegro_hand() -> None:
     world = SimWorld(seed=0)
-    handctl.open_hand("sim://allegro", world=world)
+    handctl.open_hand("sim://hand/allegro", world=world)
     with pytest.raises(ValueError, match="already"):
-        handctl.open_hand("sim://allegro?name=second", world=world)
+        handctl.open_hand("sim://hand/allegro?name=second", world=world)
 
 
 def test_pose_drift_walks_again_after_reopen() -> None:

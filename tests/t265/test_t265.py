@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 
 import handctl
 from handctl.clock import SimClock
-from handctl.drivers.t265 import T265_TO_WORLD, T265PoseTracker, t265_to_world
+from handctl.drivers.t265.driver import T265_TO_WORLD, T265PoseTracker, t265_to_world
 from handctl.errors import BackendUnavailableError, DeviceNotFoundError, DeviceTimeoutError
 from handctl.interfaces import PoseTracker
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import handctl
-from handctl.cli.vl6180x_wire import build_sim_array
+from handctl.cli.experiments.vl6180x_wire import build_sim_array
 from handctl.drivers.vl6180x import VL6180XArray, VL6180XLayout
 from handctl.drivers.vl6180x.layout import SensorSlot
 from handctl.errors import ConfigError, DataFileError, DeviceNotFoundError, DeviceTimeoutError, NotOpenError
@@ -98,7 +98,7 @@ def test_one_sensor_unplugged_mid_run_others_keep_delivering(caplog):
 def test_an_unplugged_multiplexer_does_not_blind_the_sensors_behind_the_other():
     """Selecting a channel of mux 0x70 first disconnects 0x71; when 0x71 does not answer
     (unpowered: it connects nothing), that NACK must not fail the 0x70 sensors too."""
-    from handctl.sim.tca9548a import SimTCA9548A
+    from handctl.sim.i2c.tca9548a import SimTCA9548A
 
     array, bus, models, clock = build_sim_array(16, mux=True, seed=2)
     second = next(d for d in bus._devices if isinstance(d, SimTCA9548A) and d.address == 0x71)
@@ -190,8 +190,8 @@ def test_frames_are_deterministic_under_a_seed():
 
 
 def test_open_by_url_with_a_bus_object(clock, bus):
-    from handctl.sim.tca9548a import SimTCA9548A
-    from handctl.sim.vl6180x import SimVL6180X
+    from handctl.sim.i2c.tca9548a import SimTCA9548A
+    from handctl.sim.vl6180x.model import SimVL6180X
 
     mux = bus.attach_device(SimTCA9548A(0x70))
     for ch in range(4):
@@ -228,7 +228,7 @@ def test_layout_file_round_trip_and_validation(tmp_path):
 
 
 def test_offsets_from_the_layout_are_written(clock, bus):
-    from handctl.sim.vl6180x import SimCEPin, SimVL6180X
+    from handctl.sim.vl6180x.model import SimCEPin, SimVL6180X
 
     m = bus.attach(SimVL6180X(clock, distance_mm=80.0, bias_mm=6.0, noise_mm=0.0))
     layout = VL6180XLayout(sensors=[SensorSlot(name="s", address=0x31, ce_pin=0, offset_mm=-6)])
@@ -246,8 +246,8 @@ def test_beam_direction_from_the_mount_orientation():
 
 
 def test_two_sensors_per_mux_channel_addressed_over_ce(clock, bus):
-    from handctl.sim.tca9548a import SimTCA9548A
-    from handctl.sim.vl6180x import SimCEPin, SimVL6180X
+    from handctl.sim.i2c.tca9548a import SimTCA9548A
+    from handctl.sim.vl6180x.model import SimCEPin, SimVL6180X
 
     mux = bus.attach_device(SimTCA9548A(0x70))
     models = [SimVL6180X(clock, seed=i, distance_mm=30.0 + 5 * i) for i in range(16)]
@@ -271,7 +271,7 @@ def test_two_sensors_per_mux_channel_addressed_over_ce(clock, bus):
 
 @pytest.mark.parametrize("boot_acks", [False, True])
 def test_ce_addressing_polls_fresh_out_of_reset_during_boot(clock, bus, boot_acks):
-    from handctl.sim.vl6180x import SimCEPin, SimVL6180X
+    from handctl.sim.vl6180x.model import SimCEPin, SimVL6180X
 
     models = [bus.attach(SimVL6180X(clock, seed=i, distance_mm=60.0, boot_acks=boot_acks, boot_s=2e-3)) for i in range(4)]
     with VL6180XArray(bus=bus, clock=clock, pins=[SimCEPin(m) for m in models], sensors=4) as arr:

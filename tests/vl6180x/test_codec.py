@@ -8,9 +8,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from handctl.drivers.i2c import transaction_clocks
+from handctl.drivers.i2c.bus import transaction_clocks
 from handctl.drivers.vl6180x.buscost import PATTERNS, frame_cost
-from handctl.drivers.vl6180x.registers import (
+from handctl.drivers.vl6180x.codec import (
     AN4545_REV2_PRIVATE_SETTINGS,
     REGISTERS,
     ST_API_PRIVATE_SETTINGS,

@@ -7,10 +7,10 @@ import errno
 import pytest
 
 from handctl.drivers.vl6180x import VL6180X, RangeStatus
-from handctl.drivers.vl6180x.registers import PUBLIC_SETTINGS, R
+from handctl.drivers.vl6180x.codec import PUBLIC_SETTINGS, R
 from handctl.errors import ConfigError, DeviceError, DeviceNotFoundError, DeviceTimeoutError
 from handctl.sim.i2c import SimI2CBus
-from handctl.sim.vl6180x import SimVL6180X
+from handctl.sim.vl6180x.model import SimVL6180X
 
 
 def test_initialize_loads_st_settings_once(clock, bus, model):

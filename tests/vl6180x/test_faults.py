@@ -8,12 +8,12 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from handctl.cli.vl6180x_wire import build_sim_array
+from handctl.cli.experiments.vl6180x_wire import build_sim_array
 from handctl.clock import SimClock
 from handctl.drivers.vl6180x import VL6180XArray, VL6180XLayout
 from handctl.drivers.vl6180x.layout import SensorSlot
 from handctl.sim.i2c import SimI2CBus
-from handctl.sim.vl6180x import SimVL6180X
+from handctl.sim.vl6180x.model import SimVL6180X
 
 
 class FlakyBus:

@@ -7,7 +7,7 @@ import pytest
 
 from handctl.clock import SimClock
 from handctl.sim.i2c import SimI2CBus
-from handctl.sim.vl6180x import SimVL6180X
+from handctl.sim.vl6180x.model import SimVL6180X
 
 from .thirdparty_reader import ThirdPartyVL6180X, TinyI2CDevice
 

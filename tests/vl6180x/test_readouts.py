@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import pytest
 
-from handctl.cli.vl6180x_wire import build_sim_array
+from handctl.cli.experiments.vl6180x_wire import build_sim_array
 from handctl.clock import SimClock
 from handctl.drivers.vl6180x import VL6180XArray, VL6180XLayout
 from handctl.drivers.vl6180x.layout import SensorSlot
 from handctl.errors import ConfigError
 from handctl.sim.i2c import SimI2CBus
-from handctl.sim.vl6180x import SimInterruptPin, SimVL6180X
+from handctl.sim.vl6180x.model import SimInterruptPin, SimVL6180X
 
 SCENARIOS = {  # name -> (model options, fault, expected status)
     "valid": ({"distance_mm": 90.0}, None, 0),

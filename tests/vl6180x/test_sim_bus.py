@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from handctl.drivers.i2c import I2CBus
 from handctl.sim.i2c import SimI2CBus
-from handctl.sim.tca9548a import SimTCA9548A
+from handctl.sim.i2c.tca9548a import SimTCA9548A
 
 
 class Regs:
@@ -138,7 +138,7 @@ def test_selector_disconnects_the_other_multiplexer_despite_one_glitch(glitches,
     """Selecting on mux 0x70 must disconnect 0x71 first: a single NACK from a live 0x71 is
     retried (else both channels would share 0x29); one that keeps silent is taken as off
     and does not fail the selection."""
-    from handctl.drivers.tca9548a import ChannelSelector
+    from handctl.drivers.i2c.tca9548a import ChannelSelector
 
     bus = SimI2CBus()
     first = bus.attach_device(SimTCA9548A(0x70))

@@ -10,7 +10,7 @@ import pytest
 
 smbus2 = pytest.importorskip("smbus2")
 
-from handctl.drivers.i2c import I2CBus, SMBus2Bus  # noqa: E402
+from handctl.drivers.i2c.bus import I2CBus, SMBus2Bus  # noqa: E402
 from handctl.drivers.vl6180x import VL6180X  # noqa: E402
 from handctl.errors import ConfigError, DeviceNotFoundError  # noqa: E402
 

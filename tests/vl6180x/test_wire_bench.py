@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from handctl.cli.vl6180x_wire import wire_bench_figures
+from handctl.cli.experiments.vl6180x_wire import wire_bench_figures
 from handctl.drivers.vl6180x.buscost import frame_cost
 
 

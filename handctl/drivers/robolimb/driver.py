@@ -36,7 +36,7 @@ from ...clock import Clock
 from ...errors import DeviceError, DeviceTimeoutError, ProtocolError, SafetyFaultError
 from ...lifecycle import DeviceBase, HandBase
 from ...listener import CurrentListener, ListenerCalibration
-from ...registry import BackendURL, config_from_url
+from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, FaultKind, HandFault, HandState
 from . import codec
 from .config import RoboLimbConfig
@@ -101,7 +101,7 @@ class RoboLimbHand(HandBase):
     """
 
     interface: ClassVar[str] = "Hand"
-    url_form: ClassVar[str] = "robolimb+can://pcan/PCAN_USBBUS1?bitrate=1000000&watchdog_s=0.5"
+    url_form: ClassVar[str] = url_form_of("robolimb+can")
     description: ClassVar[str] = "Touch Bionics Robo-Limb over CAN (python-can: pcan, socketcan, virtual...)"
 
     def __init__(self, config: RoboLimbConfig | None = None, *, bus: Any = None, clock: Clock | None = None,

@@ -7,9 +7,9 @@
 * :mod:`.buscost`: bus cost of reading an array (the ``bench proximity`` figures).
 """
 
-from .array import VL6180XArray, VL6180XArrayConfig
+from .codec import RangeReading, RangeStatus
+from .driver import VL6180XArray, VL6180XArrayConfig
 from .layout import SensorSlot, VL6180XLayout
-from .registers import RangeReading, RangeStatus
 from .sensor import VL6180X
 
 __all__ = ["VL6180X", "VL6180XArray", "VL6180XArrayConfig", "VL6180XLayout", "SensorSlot", "RangeReading", "RangeStatus"]

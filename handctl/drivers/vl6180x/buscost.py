@@ -4,13 +4,13 @@ Each pattern lists one sensor's transactions per frame as ``(kind, bytes written
 read)``: ``"w"`` a write, ``"wr"`` a write then read after a repeated START, ``"r"`` a
 plain read (after a separate index write, as drivers without repeated START do). The
 figures are floors: START/Sr/STOP one clock, each byte nine, no idle time between
-transactions. ``handctl.cli.vl6180x_wire.measure_wire_cost`` measures the same on the
+transactions. ``handctl.cli.experiments.vl6180x_wire.measure_wire_cost`` measures the same on the
 simulated bus with the real driver.
 """
 
 from __future__ import annotations
 
-from ..i2c import transaction_clocks
+from ..i2c.bus import transaction_clocks
 
 __all__ = ["PATTERNS", "frame_cost"]
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from ...clock import Clock
 from ...errors import ConfigError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError
-from ..i2c import I2CBus, check_address
-from ..tca9548a import ChannelSelector
-from .registers import (
+from ..i2c.bus import I2CBus, check_address
+from ..i2c.tca9548a import ChannelSelector
+from .codec import (
     DEFAULT_ADDRESS,
     MODEL_ID_VALUE,
     PRIVATE_SETTINGS,

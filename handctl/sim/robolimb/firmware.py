@@ -27,7 +27,7 @@ from ...drivers.robolimb import codec
 from ...errors import ProtocolError
 from ...types import DigitMotion, DigitStatus
 from ..digits import DigitKinematics
-from ..hand import FEEDBACK_PERIOD_S, ROBOLIMB_RANGE_DEG, ROBOLIMB_TRAVEL_S, V_MAX
+from ..fakes.hand import FEEDBACK_PERIOD_S, ROBOLIMB_RANGE_DEG, ROBOLIMB_TRAVEL_S, V_MAX
 from .currents import CurrentModel
 
 __all__ = ["RoboLimbFirmware", "Obstacle", "FirmwareFaults", "QUICK_GRIP_POSES"]

@@ -16,8 +16,8 @@ from pydantic import Field
 from ...clock import Clock, SimClock
 from ...drivers.robolimb.driver import RoboLimbConfig, RoboLimbHand
 from ...errors import ConfigError
-from ...registry import BackendURL, config_from_url
-from ..base import SimConfig
+from ...registry import BackendURL, config_from_url, url_form_of
+from ..fakes.base import SimConfig
 from ..world import SimWorld
 from .bus import RoboLimbEmulator
 
@@ -38,7 +38,7 @@ class SimRoboLimb(RoboLimbHand):
     """The Robo-Limb driver on an emulated hand. Construct with ``world=`` to share a world."""
 
     interface: ClassVar[str] = "Hand"
-    url_form: ClassVar[str] = "sim://robolimb?seed=0&watchdog_s=0.5&unit_variation=0"
+    url_form: ClassVar[str] = url_form_of("sim://robolimb")
     description: ClassVar[str] = "Robo-Limb firmware emulator on a virtual CAN bus, driven by the real driver"
 
     def __init__(self, config: SimRoboLimbConfig | None = None, *, world: SimWorld | None = None,

@@ -2,7 +2,7 @@
 
 World frame: x forward (away from the subject), y left, z up; the table is the solid below
 ``z = table_z``. The hand (palm) frame is placed in the world by ``world.wrist_path(t)``
-(position, quaternion ``xyzw``), the joints come from the attached ``sim://allegro`` hand,
+(position, quaternion ``xyzw``), the joints come from the attached ``sim://hand/allegro`` hand,
 else from a scripted trajectory (a reach-to-grasp trial), else a fixed posture. Every
 sensor is a cone of rays (a central ray and a ring at half the cone angle); its distance
 is the nearest hit over the cone, measured from the sensor face.
@@ -93,7 +93,7 @@ class Scene:
             self.posture = flat
         else:
             self.posture = self.kinematics.check(np.asarray(posture, dtype=np.float64))
-        #: the ``sim://allegro`` hand driving the joints while it is open (set by the hand)
+        #: the ``sim://hand/allegro`` hand driving the joints while it is open (set by the hand)
         self.hand: Any = None
         #: a scripted joint trajectory ``t -> q`` used when no hand is attached
         self.script: JointSource | None = None

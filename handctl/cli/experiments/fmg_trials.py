@@ -1,0 +1,120 @@
+"""The SEM Glove paper's three experiments on simulated subjects (used by ``handctl fmg evaluate``).
+
+Each trial builds a fresh :class:`~handctl.sim.SimWorld`, straps a seeded subject's forearm
+into ``sim://fsr`` (and, for assistance, puts on ``sim://hand/glove``), runs the real
+:class:`~handctl.fmg.session.FMGSession` through the device interfaces (cued calibration,
+5 s rest, live classification) and scores the decisions against the simulator's ground
+truth. A window's truth is the task at the midpoint of the interval its slope spans
+(``window_s + step_s) / 2`` = 125 ms before the window's end): the slope compares the RMS
+of the two windows centred 75 ms and 175 ms before it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...fmg.classifier import LABELS, ThresholdClassifier
+from ...fmg.metrics import scores
+from ...fmg.session import CueTiming, FMGSession, SessionLog, calibration_cues
+from ...sim import SimWorld
+from ...sim.fakes.fsr import SimFSRBand
+from ...sim.fakes.glove import SimSEMGlove
+from ...sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach
+
+__all__ = ["TrialResult", "subject_of", "run_trial", "rescore", "PAYLOADS"]
+
+PAYLOADS = ("1.2kg", "2.3kg", "3.4kg")
+
+
+@dataclass
+class TrialResult:
+    """One session: its log, truth per window, forearm and calibration summary."""
+
+    log: SessionLog
+    truth: np.ndarray
+    forearm: Forearm
+    session: FMGSession
+    glove_force_n: np.ndarray | None = None
+
+
+def subject_of(seed: int, index: int) -> ForearmSubject:
+    """Subject ``index`` of the cohort of ``seed`` (the same person in every experiment)."""
+    return ForearmSubject.draw(SimWorld(seed=seed).rng(f"fmg/subject/{index}"), name=f"S{index + 1}")
+
+
+def _script(subject: ForearmSubject, timing: CueTiming, rng: np.random.Generator, experiment: str,
+            repetitions: int) -> TaskScript:
+    script = TaskScript(start_s=0.0)
+    for _, posture, duration in calibration_cues(timing):
+        script.cue(posture, duration, subject, tone=1.0 if posture == "rest" else 1.4)
+    script.cue("open", 1.5, subject)  # lift the hand, open (section 4.1)
+    if experiment == "identification":
+        script.open_close_trials(repetitions, subject, rng)
+        for name in ("A", "B", "C"):
+            script.grasp_trials(OBJECTS[name], repetitions, subject, rng)
+    elif experiment == "placement":
+        script.open_close_trials(repetitions, subject, rng)
+        script.grasp_trials(OBJECTS["C"], repetitions, subject, rng)
+    elif experiment == "assistance":
+        for name in PAYLOADS:  # three grasps per payload, ~20 s each (section 4.3)
+            script.grasp_trials(OBJECTS[name], repetitions, subject, rng, hold_s=(3.0, 4.0))
+    else:
+        raise ValueError(f"unknown experiment {experiment!r}")
+    return script
+
+
+def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", repetitions: int = 6,
+              params: dict[str, Any] | None = None, glove: str | None = None,
+              fsr_options: dict[str, Any] | None = None) -> TrialResult:
+    """Run one simulated session.
+
+    :param glove: ``"assist"`` drives ``sim://hand/glove`` from the session; ``"passive"`` wears
+        it unassisted (the control condition); ``None`` no glove.
+    :param fsr_options: extra ``sim://fsr`` options (e.g. ``electrical_noise_v``).
+    """
+    params = dict(params or {})
+    timing = CueTiming()
+    subject = subject_of(seed, index)
+    world = SimWorld(seed=seed)
+    tag = f"fmg/{index}/{experiment}/{placement}"
+    script = _script(subject, timing, world.rng(tag + "/script"), experiment, repetitions)
+    forearm = attach(world, Forearm(subject, script, world.rng(tag + "/donning"), placement=placement))
+    fsr = SimFSRBand(world=world, seed=index, **(fsr_options or {}))
+    hand = SimSEMGlove(world=world, seed=index) if glove else None
+    forces: list[np.ndarray] = []
+    with fsr:
+        if hand is not None:
+            hand.open()
+        session = FMGSession(fsr, hand if glove == "assist" else None, timing=timing, **params)
+        session.calibrate()
+        if hand is not None:
+            hand.enable()
+        on_window = None
+        if glove == "passive" and hand is not None:
+            glove_hand = hand
+
+            def on_window(t: float, label: int) -> None:
+                glove_hand.heartbeat()
+                state = glove_hand.read()
+                forces.append(np.asarray(state.force_n))
+        log = session.run(script.end_s - world.now() - 0.2, on_window=on_window)
+        if hand is not None:
+            hand.close()
+    t = np.asarray(log.t)
+    spec = session.spec
+    truth = forearm.labels(t - (spec.window_s + spec.step_s) / 2)
+    return TrialResult(log, truth, forearm, session, np.asarray(forces) if forces else None)
+
+
+def rescore(trial: TrialResult, aggregation: str, undecided: str = "hold", k: float | None = None) -> dict[str, Any]:
+    """Classify a trial's logged slopes again with other parameters (same thresholds' data)."""
+    live = trial.session.classifier
+    clf = ThresholdClassifier(**{**live.get_params(), "aggregation": aggregation, "undecided": undecided,
+                                 "k": live.k if k is None else k})  # type: ignore[arg-type]
+    clf.xi_max_, clf.xi_min_ = live.xi_max_, live.xi_min_
+    slopes = np.asarray(trial.log.slope)
+    return scores(trial.truth, clf.predict(slopes), LABELS)
+

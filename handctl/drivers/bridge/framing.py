@@ -1,0 +1,327 @@
+"""handctl serial bridge framing, version 1: a pure codec (no I/O).
+
+The FSR bands and the SEM Glove reach the host through small microcontroller bridges on a
+serial port (USB CDC-ACM or a UART). This module is the byte layer both bridges share; the
+message set (which frame type means what) lives in :mod:`handctl.drivers.bridge.codec`.
+
+Wire format of one frame::
+
+    E = COBS(header ‖ payload)          no 0x00 byte inside E
+    T = trailer(CRC-16(E), len(E))      4 bytes, each with bit 7 set (so never 0x00)
+    wire = E ‖ T ‖ 0x00                 0x00 ends the frame
+
+    header  = version u8 (=1) | type u8 | seq u16 little-endian | payload length u8
+    trailer = the 28-bit value (crc16 << 12) | len(E), as four 7-bit groups, most
+              significant first, each byte ``0x80 | group``
+
+The CRC is CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final xor;
+check value ``b"123456789" -> 0x29B1``), computed over the *stuffed* bytes E.
+
+Why this shape rather than the usual COBS(body ‖ CRC): with the CRC over E, any single
+flipped bit inside E is caught by the CRC (a CRC detects every 1-bit error), and the two
+length fields catch the bit flips a CRC cannot see because they move frame boundaries. A
+flip that turns a byte into 0x00 splits the frame: the head fails the header's payload
+length, the tail fails the trailer's length of E. A flip that turns the delimiter into a
+non-zero byte merges two frames, which fails the trailer's length. So every single-bit
+error is rejected deterministically, not merely with probability 1 - 2**-16.
+
+:class:`FrameDecoder` takes arbitrary chunks, resynchronises on the next 0x00 after any
+damage, skips duplicated frames and counts CRC errors, malformed pieces and sequence gaps.
+"""
+
+from __future__ import annotations
+
+import binascii
+from collections import deque
+from dataclasses import dataclass, field, fields
+
+from ...errors import ProtocolError
+
+__all__ = [
+    "PROTOCOL_VERSION",
+    "HEADER_SIZE",
+    "TRAILER_SIZE",
+    "MAX_PAYLOAD",
+    "MAX_WIRE_SIZE",
+    "DUPLICATE_WINDOW",
+    "Frame",
+    "LinkStats",
+    "FrameDecoder",
+    "crc16_ccitt_false",
+    "cobs_encode",
+    "cobs_decode",
+    "encode_frame",
+    "decode_frame",
+]
+
+PROTOCOL_VERSION = 1
+HEADER_SIZE = 5
+TRAILER_SIZE = 4
+MAX_PAYLOAD = 255
+#: longest E: the header and payload plus COBS overhead (one code byte per 254 bytes)
+MAX_STUFFED_SIZE = HEADER_SIZE + MAX_PAYLOAD + 2
+MAX_WIRE_SIZE = MAX_STUFFED_SIZE + TRAILER_SIZE + 1
+#: a frame whose sequence number is this close behind the newest one is a repeat
+DUPLICATE_WINDOW = 16
+_SEQ_MOD = 1 << 16
+
+
+def crc16_ccitt_false(data: bytes, crc: int = 0xFFFF) -> int:
+    """CRC-16/CCITT-FALSE of ``data`` (``crc16_ccitt_false(b"123456789") == 0x29B1``).
+
+    :param crc: running value, to continue a CRC over several pieces.
+    """
+    # binascii.crc_hqx is exactly this CRC (poly 0x1021, MSB first) with a chosen init.
+    return binascii.crc_hqx(data, crc)
+
+
+def cobs_encode(data: bytes) -> bytes:
+    """Consistent Overhead Byte Stuffing: ``data`` with every 0x00 removed, at most one
+    extra byte per 254."""
+    out = bytearray()
+    for part in bytes(data).split(b"\x00"):
+        # a run longer than 254 non-zero bytes is cut into 0xFF blocks with no implied zero
+        while len(part) >= 254:
+            out.append(0xFF)
+            out += part[:254]
+            part = part[254:]
+        out.append(len(part) + 1)
+        out += part
+    return bytes(out)
+
+
+def cobs_decode(data: bytes) -> bytes:
+    """Undo :func:`cobs_encode`, strictly.
+
+    :raises ProtocolError: for a 0x00 inside ``data``, an empty input or a block that
+        runs past the end.
+    """
+    if not data:
+        raise ProtocolError("empty COBS block")
+    out = bytearray()
+    i, n = 0, len(data)
+    while i < n:
+        code = data[i]
+        if code == 0:
+            raise ProtocolError(f"0x00 inside a COBS frame at offset {i}")
+        end = i + code
+        if end > n:
+            raise ProtocolError(f"COBS block at offset {i} needs {code - 1} bytes, only {n - i - 1} left (truncated frame)")
+        block = data[i + 1:end]
+        if 0 in block:
+            raise ProtocolError(f"0x00 inside a COBS frame near offset {i}")
+        out += block
+        if end < n and code != 0xFF:
+            out.append(0)
+        i = end
+    return bytes(out)
+
+
+def _trailer(stuffed: bytes) -> bytes:
+    value = (crc16_ccitt_false(stuffed) << 12) | len(stuffed)
+    return bytes(0x80 | ((value >> shift) & 0x7F) for shift in (21, 14, 7, 0))
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One decoded frame.
+
+    :ivar type: frame type (meaning given by the device's message set).
+    :ivar seq: sender's sequence number, 0..65535, wrapping.
+    :ivar payload: the frame's payload bytes (0..255).
+    :ivar version: protocol version of the frame.
+    """
+
+    type: int
+    seq: int
+    payload: bytes = b""
+    version: int = PROTOCOL_VERSION
+
+
+def encode_frame(frame_type: int, seq: int, payload: bytes = b"", *, version: int = PROTOCOL_VERSION) -> bytes:
+    """The wire bytes of one frame, delimiter included.
+
+    :param frame_type: 0..255. :param seq: 0..65535. :param payload: at most 255 bytes.
+    :raises ProtocolError: for a field out of range.
+    """
+    if not 0 <= frame_type <= 0xFF:
+        raise ProtocolError(f"frame type must be 0..255, got {frame_type!r}")
+    if not 0 <= seq < _SEQ_MOD:
+        raise ProtocolError(f"sequence number must be 0..65535, got {seq!r}")
+    if not 0 <= version <= 0xFF:
+        raise ProtocolError(f"version must be 0..255, got {version!r}")
+    payload = bytes(payload)
+    if len(payload) > MAX_PAYLOAD:
+        raise ProtocolError(f"payload of {len(payload)} bytes exceeds the {MAX_PAYLOAD}-byte maximum")
+    header = bytes((version, frame_type, seq & 0xFF, seq >> 8, len(payload)))
+    stuffed = cobs_encode(header + payload)
+    return stuffed + _trailer(stuffed) + b"\x00"
+
+
+class CRCError(ProtocolError):
+    """The frame's CRC does not match its bytes."""
+
+
+def decode_frame(piece: bytes) -> Frame:
+    """Decode the bytes between two delimiters (without the 0x00).
+
+    :raises CRCError: when the CRC does not match (a :class:`ProtocolError`).
+    :raises ProtocolError: for anything else that is not a well-formed version-1 frame.
+    """
+    piece = bytes(piece)
+    n = len(piece)
+    if n < TRAILER_SIZE + 2:
+        raise ProtocolError(f"{n}-byte piece is too short for a frame")
+    if 0 in piece:
+        raise ProtocolError("0x00 inside a frame")
+    trailer = piece[-TRAILER_SIZE:]
+    if any(b < 0x80 for b in trailer):
+        raise ProtocolError("malformed trailer (a byte without bit 7)")
+    value = 0
+    for b in trailer:
+        value = (value << 7) | (b & 0x7F)
+    stuffed = piece[:-TRAILER_SIZE]
+    if (value & 0xFFF) != len(stuffed):
+        raise ProtocolError(f"length mismatch: trailer says {value & 0xFFF} stuffed bytes, got {len(stuffed)} (truncated or merged frame)")
+    if (value >> 12) != crc16_ccitt_false(stuffed):
+        raise CRCError(f"CRC mismatch: trailer 0x{value >> 12:04X}, computed 0x{crc16_ccitt_false(stuffed):04X}")
+    body = cobs_decode(stuffed)
+    if len(body) < HEADER_SIZE:
+        raise ProtocolError(f"{len(body)}-byte body is shorter than the {HEADER_SIZE}-byte header")
+    version, frame_type, seq_lo, seq_hi, length = body[:HEADER_SIZE]
+    if version != PROTOCOL_VERSION:
+        raise ProtocolError(f"unsupported protocol version {version} (this handctl speaks {PROTOCOL_VERSION})")
+    payload = body[HEADER_SIZE:]
+    if len(payload) != length:
+        raise ProtocolError(f"payload length mismatch: header says {length}, got {len(payload)}")
+    return Frame(frame_type, seq_lo | (seq_hi << 8), payload, version)
+
+
+@dataclass
+class LinkStats:
+    """Counters of one receiving side of a link (all since construction or ``reset()``).
+
+    :ivar frames: frames accepted and delivered.
+    :ivar bytes: bytes fed in.
+    :ivar crc_errors: pieces whose CRC did not match.
+    :ivar malformed: pieces rejected for anything else (length, COBS, trailer, version).
+    :ivar oversize: pieces longer than any frame, discarded up to the next delimiter.
+    :ivar duplicates: well-formed frames skipped because their sequence number repeats.
+    :ivar sequence_gaps: sequence numbers missing between accepted frames (lost frames).
+    :ivar restarts: times the sender's sequence restarted (a reset frame or a big jump back).
+    """
+
+    frames: int = 0
+    bytes: int = 0
+    crc_errors: int = 0
+    malformed: int = 0
+    oversize: int = 0
+    duplicates: int = 0
+    sequence_gaps: int = 0
+    restarts: int = 0
+
+    @property
+    def rejected(self) -> int:
+        """Pieces that were not frames (CRC errors, malformed, oversize)."""
+        return self.crc_errors + self.malformed + self.oversize
+
+    def as_dict(self) -> dict[str, int]:
+        return {f.name: int(getattr(self, f.name)) for f in fields(self)}
+
+
+@dataclass
+class FrameDecoder:
+    """Incremental decoder: :meth:`feed` it any chunks, get the good frames back.
+
+    Nothing is raised for bad input: every rejected piece is counted in :attr:`stats` and
+    its :class:`ProtocolError` kept in :attr:`errors` (the newest ``keep_errors``).
+
+    :param reset_types: frame types that announce a fresh sender (e.g. a bridge's HELLO
+        after boot); they restart sequence tracking without counting a gap.
+    :param keep_errors: how many recent errors to keep.
+    """
+
+    reset_types: frozenset[int] = frozenset()
+    keep_errors: int = 32
+    stats: LinkStats = field(default_factory=LinkStats)
+    errors: deque[ProtocolError] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.errors = deque(maxlen=self.keep_errors)
+        self._buffer = bytearray()
+        self._discarding = False
+        self._last_seq: int | None = None
+        self._last_frame: Frame | None = None
+
+    def reset(self) -> None:
+        """Forget buffered bytes and the sequence state (e.g. after reopening a port)."""
+        self._buffer.clear()
+        self._discarding = False
+        self._last_seq = None
+        self._last_frame = None
+
+    def feed(self, data: bytes) -> list[Frame]:
+        """Consume ``data`` and return the frames it completed, in order."""
+        self.stats.bytes += len(data)
+        frames: list[Frame] = []
+        start = 0
+        view = bytes(data)
+        while True:
+            end = view.find(b"\x00", start)
+            chunk = view[start:] if end < 0 else view[start:end]
+            if not self._discarding:
+                self._buffer += chunk
+                if len(self._buffer) > MAX_WIRE_SIZE:
+                    # no delimiter for longer than any frame: line noise or a lost 0x00
+                    self._reject(ProtocolError(f"more than {MAX_WIRE_SIZE} bytes without a delimiter"), oversize=True)
+                    self._buffer.clear()
+                    self._discarding = True
+            if end < 0:
+                return frames
+            piece = bytes(self._buffer)
+            self._buffer.clear()
+            discarded, self._discarding = self._discarding, False
+            start = end + 1
+            if discarded or not piece:
+                continue  # the tail of an oversize run, or idle delimiters
+            frame = self._accept(piece)
+            if frame is not None:
+                frames.append(frame)
+
+    def _reject(self, error: ProtocolError, *, oversize: bool = False) -> None:
+        if oversize:
+            self.stats.oversize += 1
+        elif isinstance(error, CRCError):
+            self.stats.crc_errors += 1
+        else:
+            self.stats.malformed += 1
+        self.errors.append(error)
+
+    def _accept(self, piece: bytes) -> Frame | None:
+        try:
+            frame = decode_frame(piece)
+        except ProtocolError as exc:
+            self._reject(exc)
+            return None
+        last = self._last_seq
+        if frame == self._last_frame:
+            # an exact repeat of the previous frame, reset frames included (a repeated
+            # HELLO must not look like a second reboot)
+            self.stats.duplicates += 1
+            return None
+        if frame.type in self.reset_types or last is None:
+            if last is not None:
+                self.stats.restarts += 1
+        else:
+            ahead = (frame.seq - last) % _SEQ_MOD
+            if ahead == 0 or _SEQ_MOD - ahead <= DUPLICATE_WINDOW:
+                self.stats.duplicates += 1
+                return None
+            if ahead < _SEQ_MOD // 2:
+                self.stats.sequence_gaps += ahead - 1
+            else:
+                self.stats.restarts += 1  # far behind: the sender started over
+        self._last_seq = frame.seq
+        self._last_frame = frame
+        self.stats.frames += 1
+        return frame

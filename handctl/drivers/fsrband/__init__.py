@@ -1,0 +1,1 @@
+"""``fsrband+serial``: FSR sensor bands behind a serial bridge (:mod:`.codec` messages, :mod:`.driver`)."""

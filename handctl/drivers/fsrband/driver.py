@@ -1,0 +1,263 @@
+"""``fsrband+serial``: force-myography sensor bands behind a handctl serial bridge.
+
+Two bands as in the SEM Glove FMG study: SBe (8 FSR-402 near the elbow) and SBw (4 near
+the wrist), each FSR in a non-inverting amplifier ``Vout = (1 + Rref / Rfsr) * Vin`` with
+``Rref = 100 kOhm`` and ``Vin`` from the bridge's DAC (per band). The bridge streams every
+sensor's ADC counts with a tick timestamp; this driver turns them into
+:class:`~handctl.types.FSRFrame` s (amplifier output in volts, stamped on the injected
+clock) and sets each band's Vin with an acknowledged command.
+
+Faults never crash a reader: corrupt bytes are skipped (counted in :meth:`link_stats`), a
+lost port is reported (:meth:`take_faults`) and reopened when it comes back, after which
+the bands' excitation and the stream are configured again.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any, ClassVar
+
+import numpy as np
+from pydantic import Field
+
+from ...clock import Clock
+from ...config import BackendConfig
+from ...errors import CommandRangeError, ConfigError, DeviceError, DeviceTimeoutError, ProtocolError
+from ...lifecycle import SensorBase
+from ...registry import BackendURL, config_from_url, url_form_of
+from ...types import DeviceInfo, FSRFrame, HandFault
+from ..bridge.codec import AckStatus
+from ..bridge.link import BridgeLink, SerialPort, TickMapper
+from .codec import FSRBandLayout, FSRBandProtocol
+
+__all__ = ["FSRBandSerial", "FSRBandConfig", "BAND_NAMES"]
+
+BAND_NAMES: tuple[str, str] = ("SBe", "SBw")
+
+
+class FSRBandConfig(BackendConfig):
+    """Options of the FSR band bridge (URL query fields)."""
+
+    port: str = Field("", description="serial device or pyserial URL, from the backend URL's path")
+    baud: int = Field(921600, gt=0, description="UART baud rate (ignored by USB CDC-ACM bridges)")
+    sample_rate_hz: float = Field(1000.0, gt=0, le=2000)
+    elbow_sensors: int = Field(8, ge=1, le=32, description="sensors on band SBe")
+    wrist_sensors: int = Field(4, ge=1, le=32, description="sensors on band SBw")
+    excitation_v: float = Field(0.1, ge=0, description="Vin applied to both bands at open, V")
+    connect_timeout_s: float = Field(2.0, gt=0)
+    ack_timeout_s: float = Field(0.1, gt=0)
+    poll_s: float = Field(0.01, gt=0, le=1)
+    reconnect_interval_s: float = Field(0.2, gt=0)
+    queue_s: float = Field(10.0, gt=0, description="frames kept for a slow reader, s of stream")
+
+
+class FSRBandSerial(SensorBase[FSRFrame]):
+    """SBe + SBw bands over a serial bridge.
+
+    :param config: options (or pass them as keywords).
+    :param port: a pyserial-compatible port object, unopened (default: one made from
+        ``config.port`` with ``serial.serial_for_url``).
+    :param clock: host clock for timestamps and timeouts.
+    :param protocol: the bridge's message set (a subclass for other firmware).
+    :param backend: label for ``info.backend`` (default: the URL form).
+    """
+
+    interface: ClassVar[str] = "FSRBand"
+    url_form: ClassVar[str] = url_form_of("fsrband+serial")
+    description: ClassVar[str] = "FSR-402 sensor bands (SBe 8, SBw 4) behind a handctl serial bridge"
+
+    def __init__(self, config: FSRBandConfig | None = None, *, port: SerialPort | None = None, clock: Clock | None = None,
+                 protocol: FSRBandProtocol | None = None, backend: str = "fsrband+serial", **options: Any) -> None:
+        super().__init__(clock=clock)
+        self.config = c = config if config is not None else FSRBandConfig(**options)
+        self.protocol = protocol or FSRBandProtocol()
+        self.link = BridgeLink.for_config(c, port, self.protocol, self.clock, backend=backend, url_form=self.url_form)
+        self._sensors = (c.elbow_sensors, c.wrist_sensors)
+        self._check_bandwidth()
+        self._backend = backend
+        self._layout = FSRBandLayout(self._sensors)
+        self._vin_v = [c.excitation_v, c.excitation_v]
+        self._queue: deque[FSRFrame] = deque(maxlen=max(1, int(c.queue_s * c.sample_rate_hz)))
+        self.dropped_by_reader = 0
+        self._configured = -1
+        self._ticks: TickMapper | None = None
+        self._info = self._make_info(None)
+
+    @classmethod
+    def from_url(cls, url: BackendURL, **kwargs: Any) -> FSRBandSerial:
+        port = (url.host + url.path) if url.host else url.path
+        fixed = {"port": port} if port else {}
+        config = config_from_url(FSRBandConfig, url, cls.url_form, **fixed)
+        return cls(config, **kwargs)
+
+    # -- capabilities ----------------------------------------------------------------------
+    def _make_info(self, serial_number: str | None) -> DeviceInfo:
+        lay = self._layout
+        names = tuple(f"{band}{i}" for band, n in zip(BAND_NAMES, lay.sensors) for i in range(n))
+        band_of = tuple(b for b, n in enumerate(lay.sensors) for _ in range(n))
+        return DeviceInfo(
+            interface="FSRBand", backend=self._backend, model="FSR-402 sensor bands (handctl bridge)",
+            channels=names, units="V", sample_rate_hz=self.config.sample_rate_hz,
+            limits={"excitation_v": (0.0, lay.dac_full_scale_mv / 1000), "voltage_v": (0.0, lay.adc_full_scale_mv / 1000)},
+            serial_number=serial_number,
+            extra={"bands": BAND_NAMES, "band_of_channel": band_of, "r_ref_ohm": float(lay.r_ref_ohm),
+                   "adc_bits": lay.adc_bits, "dac_bits": lay.dac_bits, "protocol": self.protocol.NAME,
+                   "port": self.config.port},
+        )
+
+    def _check_bandwidth(self) -> None:
+        c = self.config
+        payload = 4 + 2 * 2 + 2 * sum(self._sensors)
+        if payload > 255:
+            raise ConfigError(f"{sum(self._sensors)} sensors do not fit one SAMPLES frame (at most 123)")
+        wire_bytes = payload + 5 + 2 + 4 + 1  # header, COBS overhead, trailer, delimiter
+        need = c.sample_rate_hz * wire_bytes * 10
+        if need > 0.9 * c.baud:
+            raise ConfigError(f"{c.sample_rate_hz:g} Hz of {wire_bytes}-byte frames needs about {need:,.0f} baud; "
+                              f"baud={c.baud} is too slow (lower sample_rate_hz or raise baud)")
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def _open(self) -> None:
+        hello = self.link.connect(self.config.connect_timeout_s)
+        self._adopt(hello.layout)
+        self._info = self._make_info(hello.serial_number)
+        lo, hi = self._info.limit("excitation_v")
+        if not all(lo <= v <= hi for v in self._vin_v):
+            self.link.disconnect()
+            raise ConfigError(f"excitation_v={self.config.excitation_v} V is outside the bridge's DAC range [{lo}, {hi}] V")
+        self._queue.clear()
+        try:
+            self._configure()
+        except DeviceError:
+            self.link.disconnect()
+            raise
+
+    def _close(self) -> None:
+        if self.link.connected:
+            try:
+                self.link.request(self.protocol.STOP_STREAM)
+            except DeviceError:
+                pass  # closing a device that vanished must not raise
+        self.link.disconnect()
+
+    def _adopt(self, layout_bytes: bytes) -> None:
+        try:
+            layout = self.protocol.decode_layout(layout_bytes)
+        except ProtocolError as exc:
+            self.link.disconnect()
+            raise DeviceError(f"{self._backend}: bad HELLO layout: {exc}") from exc
+        if layout.sensors != self._sensors:
+            self.link.disconnect()
+            raise DeviceError(f"{self._backend}: the bridge has bands of {layout.sensors} sensors, the configuration "
+                              f"expects {self._sensors} (elbow_sensors, wrist_sensors)")
+        self._layout = layout
+
+    def _configure(self) -> None:
+        """Apply both bands' Vin and start the stream (at open and after every reboot)."""
+        generation = self.link.generation
+        patience = self.config.connect_timeout_s
+        for band in range(len(BAND_NAMES)):
+            self._send_excitation(band, self._vin_v[band], patience)
+        ack = self.link.request(self.protocol.START_STREAM,
+                                self.protocol.encode_start_stream(round(1e6 / self.config.sample_rate_hz)), patience_s=patience)
+        if ack.status is not AckStatus.OK:
+            raise DeviceError(f"{self._backend}: the bridge refused {self.config.sample_rate_hz:g} Hz ({ack.status.name})")
+        assert self.link.hello is not None
+        self._ticks = TickMapper(self.link.hello.tick_hz)
+        self._configured = generation
+
+    # -- commands ----------------------------------------------------------------------------
+    def set_excitation(self, band: str, volts: float) -> None:
+        """Set band ``band``'s Vin (``"SBe"`` or ``"SBw"``), V; waits for the bridge's ACK.
+
+        The DAC quantises the value (``info.extra["dac_bits"]``); frames report the Vin applied.
+
+        :raises CommandRangeError: for an unknown band or a value outside ``info.limits["excitation_v"]``.
+        :raises DeviceTimeoutError: when the bridge does not acknowledge.
+        :raises DeviceError: when the port is gone.
+        """
+        self._require_open()
+        if band not in BAND_NAMES:
+            raise CommandRangeError(f"unknown band {band!r}; bands are {list(BAND_NAMES)}")
+        lo, hi = self._info.limit("excitation_v")
+        v = float(volts)
+        if not (lo <= v <= hi):
+            raise CommandRangeError(f"excitation {volts!r} V is outside the DAC range [{lo:g}, {hi:g}] V")
+        index = BAND_NAMES.index(band)
+        self._send_excitation(index, v)
+        self._vin_v[index] = v
+
+    def _send_excitation(self, band: int, volts: float, patience_s: float = 0.0) -> None:
+        ack = self.link.request(self.protocol.SET_EXCITATION, self.protocol.encode_set_excitation(band, round(volts * 1000)),
+                                patience_s=patience_s)
+        if ack.status is AckStatus.OUT_OF_RANGE:
+            raise CommandRangeError(f"the bridge refused Vin {volts:g} V for band {BAND_NAMES[band]}")
+        if ack.status is not AckStatus.OK:
+            raise DeviceError(f"{self._backend}: SET_EXCITATION failed ({ack.status.name})")
+
+    # -- reading -----------------------------------------------------------------------------
+    def _read(self, timeout: float | None) -> FSRFrame:
+        deadline = math.inf if timeout is None else self.clock.now() + timeout
+        while not self._queue:
+            remaining = deadline - self.clock.now()
+            if not self._ensure_link(remaining):
+                if remaining <= 0:
+                    raise DeviceTimeoutError(f"{self._backend}: no frame within {timeout:g} s: serial port lost, "
+                                             "reconnecting")
+                wake = min(deadline, self.clock.now() + self.config.reconnect_interval_s)
+                self.clock.sleep(wake - self.clock.now())
+                continue
+            self._ingest(self.link.receive(max(0.0, min(remaining, 3600.0))))
+            if not self._queue and self.clock.now() >= deadline:
+                raise DeviceTimeoutError(f"{self._backend}: no frame within {timeout:g} s (device stalled?)")
+        return self._queue.popleft()
+
+    def _ensure_link(self, remaining: float) -> bool:
+        if not self.link.maintain(max(0.0, min(remaining, self.config.connect_timeout_s))):
+            return False
+        if self._configured != self.link.generation:
+            try:
+                assert self.link.hello is not None
+                self._adopt(self.link.hello.layout)
+                self._configure()
+            except DeviceError:
+                return self.link.connected
+        return True
+
+    def _ingest(self, frames: list[Any]) -> None:
+        lay, ticks = self._layout, self._ticks
+        if ticks is None:
+            return
+        lsb = lay.adc_full_scale_mv / 1000 / ((1 << lay.adc_bits) - 1)
+        band_of = np.asarray(self._info.extra["band_of_channel"])
+        decoded, arrivals = [], []
+        for frame, arrived in frames:
+            if frame.type != self.protocol.SAMPLES:
+                continue
+            try:
+                decoded.append(self.protocol.decode_samples(frame.payload, lay))
+            except ProtocolError:
+                self.link.counters.bad_payloads += 1
+                continue
+            arrivals.append(arrived)
+        stamps = ticks.to_host([s.tick for s in decoded], arrivals)
+        for s, t in zip(decoded, stamps):
+            if len(self._queue) == self._queue.maxlen:
+                self.dropped_by_reader += 1
+            self._queue.append(FSRFrame(timestamp=t, voltage_v=(s.counts * lsb).astype(np.float64), excitation_v=(s.vin_mv / 1000.0)[band_of]))
+
+    # -- diagnostics -------------------------------------------------------------------------
+    def take_faults(self) -> list[HandFault]:
+        """Fault events (port lost, bridge rebooted) since the previous call."""
+        return self.link.take_faults()
+
+    def link_stats(self) -> dict[str, Any]:
+        """Frames, CRC errors, malformed pieces, sequence gaps, reconnects... and frames a
+        slow reader lost (``dropped_by_reader``)."""
+        return {**self.link.stats(), "dropped_by_reader": self.dropped_by_reader}
+
+    @property
+    def excitation_v(self) -> dict[str, float]:
+        """The Vin last set per band, V."""
+        return dict(zip(BAND_NAMES, self._vin_v))

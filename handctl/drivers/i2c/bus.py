@@ -1,0 +1,134 @@
+"""I2C transport: the :class:`I2CBus` protocol every I2C driver talks through.
+
+Two operations cover what register-based sensors need:
+
+* ``write(address, data)``: ``[S] addr+W data... [P]``;
+* ``write_read(address, data, n)``: ``[S] addr+W data... [Sr] addr+R n bytes [P]``, one
+  combined transaction with a repeated START, so no other master can slip in between
+  the register index and the read, and Linux needs only one ``ioctl``.
+
+:class:`SMBus2Bus` implements it over Linux i2c-dev with smbus2's ``i2c_rdwr``;
+``handctl.sim.i2c.SimI2CBus`` implements it over register models. A NACK surfaces as
+``OSError`` with ``errno.EREMOTEIO`` (121), exactly as the kernel reports it.
+"""
+
+from __future__ import annotations
+
+import errno
+from typing import Any, Protocol, runtime_checkable
+
+from ...errors import BackendUnavailableError, ConfigError, DeviceError, DeviceNotFoundError
+
+__all__ = ["I2CBus", "SMBus2Bus", "is_nack", "check_address", "transaction_clocks"]
+
+
+@runtime_checkable
+class I2CBus(Protocol):
+    """A master on one I2C bus (7-bit addresses)."""
+
+    def write(self, address: int, data: bytes) -> None:
+        """Write ``data`` to the device at ``address`` in one transaction.
+
+        :raises OSError: ``errno.EREMOTEIO`` when the device does not acknowledge.
+        """
+        ...
+
+    def write_read(self, address: int, data: bytes, n: int) -> bytes:
+        """Write ``data``, then read ``n`` bytes after a repeated START.
+
+        :raises OSError: ``errno.EREMOTEIO`` when the device does not acknowledge.
+        """
+        ...
+
+
+def transaction_clocks(n_written: int, n_read: int | None = None, *, read_only: bool = False) -> int:
+    """SCL clocks of one transaction (a floor: bus idle time is not counted).
+
+    START, repeated START and STOP take one clock each, every byte nine (eight bits and
+    the acknowledge), the address byte included. ``write(a, n_written bytes)``, or with
+    ``n_read`` a combined ``write_read``; ``read_only`` is a plain read of ``n_read`` bytes.
+    """
+    if read_only:
+        if n_read is None:
+            raise ValueError("a read-only transaction needs n_read")
+        return 1 + 9 * (1 + n_read) + 1
+    clocks = 1 + 9 * (1 + n_written) + 1  # START, address + data, STOP
+    if n_read is not None:
+        clocks += 1 + 9 * (1 + n_read)  # Sr, address + data
+    return clocks
+
+
+def is_nack(exc: BaseException) -> bool:
+    """True when ``exc`` is the kernel's report of a missing acknowledge."""
+    return isinstance(exc, OSError) and exc.errno in (errno.EREMOTEIO, errno.ENXIO, errno.EIO)
+
+
+def check_address(address: int) -> int:
+    """Validate a 7-bit address (0x08..0x77, the range not reserved by the I2C spec).
+
+    :raises ConfigError: outside that range.
+    """
+    if not isinstance(address, int) or isinstance(address, bool) or not 0x08 <= address <= 0x77:
+        raise ConfigError(f"I2C address must be a 7-bit address 0x08..0x77, got {address!r}")
+    return address
+
+
+class SMBus2Bus:
+    """:class:`I2CBus` over Linux i2c-dev through ``smbus2`` (extra ``i2c``).
+
+    The bus device is opened on first use (constructing does no I/O); ``close()`` releases it.
+
+    :param bus: bus number (``1`` for ``/dev/i2c-1``) or a device path.
+    :raises BackendUnavailableError: (on first use) when smbus2 is not installed.
+    """
+
+    def __init__(self, bus: int | str) -> None:
+        if isinstance(bus, str):
+            digits = bus.rsplit("-", 1)[-1]
+            if not (bus.startswith("/dev/i2c-") and digits.isdigit()):
+                raise ConfigError(f"expected an i2c-dev path like /dev/i2c-1 or a bus number, got {bus!r}")
+            bus = int(digits)
+        self.bus_number = int(bus)
+        self._smbus: Any = None
+        self._msg: Any = None
+
+    def _bus(self) -> Any:
+        if self._smbus is None:
+            try:
+                import smbus2
+            except ImportError as exc:
+                raise BackendUnavailableError(
+                    "the I2C transport needs smbus2, which is not installed: pip install 'handctl[i2c]'",
+                    extra="i2c", name="smbus2") from exc
+            path = f"/dev/i2c-{self.bus_number}"
+            try:
+                self._smbus = smbus2.SMBus(self.bus_number)
+            except FileNotFoundError as exc:
+                raise DeviceNotFoundError(f"{path} does not exist (is I2C enabled and the i2c-dev module loaded?)") from exc
+            except PermissionError as exc:
+                raise DeviceError(f"no permission to open {path} (add the user to the 'i2c' group)") from exc
+            self._msg = smbus2.i2c_msg
+        return self._smbus
+
+    def write(self, address: int, data: bytes) -> None:
+        bus = self._bus()
+        bus.i2c_rdwr(self._msg.write(address, bytes(data)))
+
+    def write_read(self, address: int, data: bytes, n: int) -> bytes:
+        bus = self._bus()
+        # Both messages in one i2c_rdwr call: the kernel joins them with a repeated START.
+        w = self._msg.write(address, bytes(data))
+        r = self._msg.read(address, n)
+        bus.i2c_rdwr(w, r)
+        return bytes(r)
+
+    def close(self) -> None:
+        """Release the bus device. Idempotent."""
+        if self._smbus is not None:
+            try:
+                self._smbus.close()
+            finally:
+                self._smbus = None
+
+    def __repr__(self) -> str:
+        return f"SMBus2Bus({self.bus_number})"

@@ -1,0 +1,1 @@
+"""Lab Streaming Layer backends (pylsl, extra ``lsl``): stream identity and format checks, inlets."""

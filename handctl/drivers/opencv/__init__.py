@@ -1,0 +1,1 @@
+"""``opencv://``: cameras through OpenCV (extra ``vision``)."""

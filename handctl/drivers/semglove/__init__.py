@@ -1,0 +1,1 @@
+"""``semglove+serial``: the SEM Glove behind a serial bridge (:mod:`.codec` messages, :mod:`.driver`)."""

@@ -1,0 +1,1 @@
+"""In-process fakes: each implements one interface directly (``sim://<interface>`` URLs)."""

@@ -1,0 +1,160 @@
+"""``sim://fsr``: fake force-myography bands on the world's simulated forearm.
+
+Two bands as in the SEM Glove study: SBe (8 sensors near the elbow) and SBw (4 near the
+wrist). The muscle-contraction-induced force on every sensor comes from the
+:class:`~handctl.sim.forearm.Forearm` in ``world.extensions["forearm"]`` (one with a seeded
+subject and a default routine of rests, open/close cycles and grasps is attached when the
+world has none). Per-sample sensor noise is added, an FSR-402 curve turns force into
+resistance, and the non-inverting amplifier gives ``Vout = (1 + Rref / Rfsr) * Vin``
+(Rref = 100 kOhm) plus a few mV of electrical noise, clipped and quantised by the 12-bit
+ADC (:mod:`handctl.sim.fsr_physics`). ``set_excitation`` changes a band's Vin from the next
+sample on, so calibration works through the interface exactly as on the bench.
+
+Samples are computed in blocks of 100 whose noise depends only on the block number, so
+what a sample reads never depends on how (or whether) earlier samples were read.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import Field
+
+from ...clock import Clock
+from ...errors import CommandRangeError, ConfigError
+from ...registry import url_form_of
+from ...types import DeviceInfo, FSRFrame
+from ..forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach, forearm_of
+from ..fsr_physics import Amplifier, fsr402_resistance_ohm
+from ..world import SimWorld
+from .base import SampledSensor, SimBackend, SimConfig, counter_rng
+
+__all__ = ["SimFSRBand", "SimFSRConfig", "default_forearm"]
+
+_AMP = Amplifier()
+ADC_FULL_SCALE_V = _AMP.full_scale_v
+_BLOCK = 100
+
+
+class SimFSRConfig(SimConfig):
+    sample_rate_hz: float = Field(1000.0, gt=0, le=10000)
+    elbow_sensors: int = Field(8, ge=1, le=32, description="sensors on band SBe")
+    wrist_sensors: int = Field(4, ge=1, le=32, description="sensors on band SBw")
+    excitation_v: float = Field(0.05, gt=0, le=ADC_FULL_SCALE_V, description="power-on Vin of both bands, V")
+    sensor_noise_n: float = Field(0.01, ge=0, description="per-sample force noise of each FSR, N (RMS)")
+    electrical_noise_v: float = Field(0.003, ge=0, description="amplifier/ADC input noise, V (RMS)")
+
+
+def default_forearm(world: SimWorld, n_elbow: int = 8, n_wrist: int = 4) -> Forearm:
+    """A seeded subject doing 10 minutes of rest, open/close cycles and grasps of objects A-C."""
+    subject = ForearmSubject.draw(world.rng("forearm/subject"), name="default")
+    rng = world.rng("forearm/script")
+    script = TaskScript(start_s=world.now())
+    script.cue("rest", 5.0, subject)
+    while script.end_s < world.now() + 600.0:
+        script.cue("open", 2.0, subject, tone=1.4)
+        script.open_close_trials(3, subject, rng)
+        for name in ("A", "B", "C"):
+
+            script.grasp_trials(OBJECTS[name], 2, subject, rng)
+    return Forearm(subject, script, world.rng("forearm/donning"), n_elbow=n_elbow, n_wrist=n_wrist)
+
+
+class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
+    """Fake SBe + SBw bands; ``set_excitation("SBe", volts)`` sets a band's Vin."""
+
+    interface: ClassVar[str] = "FSRBand"
+    url_form: ClassVar[str] = url_form_of("sim://fsr")
+    description: ClassVar[str] = "fake FSR bands on a simulated forearm"
+    Config = SimFSRConfig
+
+    def __init__(self, config: SimFSRConfig | None = None, *, world: SimWorld | None = None,
+                 clock: Clock | None = None, **options: Any) -> None:
+        self.config = config if config is not None else SimFSRConfig(**options)
+        self.world = self._world(self.config, world, clock)
+        super().__init__(clock=self.world.clock)
+        c = self.config
+        names = tuple(f"SBe{i}" for i in range(c.elbow_sensors)) + tuple(f"SBw{i}" for i in range(c.wrist_sensors))
+        self._band_of = np.array([0] * c.elbow_sensors + [1] * c.wrist_sensors)
+        self._info = DeviceInfo(
+            interface="FSRBand", backend="sim://fsr", model="simulated FSR-402 bands",
+            channels=names, units="V", sample_rate_hz=c.sample_rate_hz,
+            limits={"excitation_v": (0.0, ADC_FULL_SCALE_V), "voltage_v": (0.0, ADC_FULL_SCALE_V)},
+            extra={"bands": ("SBe", "SBw"), "band_of_channel": tuple(int(b) for b in self._band_of),
+                   "r_ref_ohm": _AMP.r_ref_ohm, "adc_bits": _AMP.bits},
+        )
+        self.period_s = 1.0 / c.sample_rate_hz
+        self._key = int(self.world.rng(f"sim://fsr/{c.seed}").integers(2**63))
+        self._vin = np.array([c.excitation_v, c.excitation_v])
+        self._cache_block = -1
+        self._vin_version = 0
+        self._volts_key: tuple[int, int] = (-1, -1)
+        self._volts = np.zeros((_BLOCK, len(names)))
+        self._vin_ch = self._vin[self._band_of]
+        self._cache: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+
+    @property
+    def forearm(self) -> Forearm:
+        """The forearm this band sits on (attached to the world on first use)."""
+        fa = forearm_of(self.world)
+        c = self.config
+        if fa is None:
+            fa = attach(self.world, default_forearm(self.world, c.elbow_sensors, c.wrist_sensors))
+        if (fa.n_elbow, fa.n_wrist) != (c.elbow_sensors, c.wrist_sensors):
+            raise ConfigError(f"sim://fsr has {c.elbow_sensors}+{c.wrist_sensors} sensors but the world's forearm "
+                              f"wears {fa.n_elbow}+{fa.n_wrist}; pass elbow_sensors/wrist_sensors to match")
+        return fa
+
+    def _open(self) -> None:
+        super()._open()
+        self.forearm  # noqa: B018 - attach (or check) the forearm now, not mid-session
+        self._cache_block = -1
+        self._volts_key = (-1, -1)
+
+    def set_excitation(self, band: str, volts: float) -> None:
+        self._require_open()
+        bands = self._info.extra["bands"]
+        if band not in bands:
+            raise CommandRangeError(f"unknown band {band!r}; bands are {list(bands)}")
+        lo, hi = self._info.limit("excitation_v")
+        v = float(volts)
+        if not (lo < v <= hi):
+            raise CommandRangeError(f"excitation {volts!r} V is outside ({lo}, {hi}] V")
+        self._vin[bands.index(band)] = v
+        self._vin_version += 1
+
+    @property
+    def excitation_v(self) -> dict[str, float]:
+        """Current Vin per band, V."""
+        return {b: float(v) for b, v in zip(self._info.extra["bands"], self._vin)}
+
+    def _block(self, b: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(amplifier gain 1 + Rref / Rfsr, electrical noise V) of samples ``b*100 .. b*100+99``."""
+        if b != self._cache_block or self._cache is None:
+            c = self.config
+            k = b * _BLOCK + np.arange(_BLOCK)
+            t = self._t0 + k * self.period_s
+            rng = counter_rng(self._key, b)
+            n = len(self._band_of)
+            force = np.maximum(self.forearm.force_n(t) + rng.normal(0.0, c.sensor_noise_n, (_BLOCK, n)), 0.0)
+            gain = 1.0 + _AMP.r_ref_ohm / fsr402_resistance_ohm(force)  # Eq. 1 without Vin
+            self._cache = (gain, rng.normal(0.0, c.electrical_noise_v, (_BLOCK, n)))
+            self._cache_block = b
+        return self._cache
+
+    def _frame(self, k: int, t: float) -> FSRFrame:
+        b = k // _BLOCK
+        if self._volts_key != (b, self._vin_version):
+            # Convert the whole block at the present Vin; a set_excitation() bumps the
+            # version, so samples read after it are converted again at the new Vin.
+            gain, noise = self._block(b)
+            vin = self._vin[self._band_of]
+            # Amplifier output clipped at the rail, plus input noise, then the ADC (clip + quantise).
+            volts = np.minimum(gain * vin, _AMP.full_scale_v) + noise
+            counts = np.rint(np.minimum(np.maximum(volts, 0.0), _AMP.full_scale_v) / _AMP.lsb_v)
+            self._volts = counts * _AMP.lsb_v
+            self._vin_ch = vin
+            self._volts_key = (b, self._vin_version)
+        return FSRFrame(timestamp=t, voltage_v=self._volts[k % _BLOCK], excitation_v=self._vin_ch)
