@@ -74,14 +74,15 @@ def emit(args: argparse.Namespace, result: dict[str, Any], human: Callable[[dict
 
 
 def progress(items: Iterable[T], total: int, label: str, *, enabled: bool = True) -> Iterator[T]:
-    """Yield ``items``, drawing a one-line progress bar on stderr (only on a terminal)."""
-    show = enabled and sys.stderr.isatty()
-    step = max(1, total // 50)
-    for i, item in enumerate(items, 1):
-        if show and (i % step == 0 or i == total):
-            filled = int(30 * i / max(total, 1))
-            sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (30 - filled)}] {i}/{total}")
-            sys.stderr.flush()
-        yield item
-    if show:
-        sys.stderr.write("\n")
+    """Yield ``items`` with a tqdm progress bar and ETA on stderr.
+
+    Drawn only when stderr is a terminal and ``enabled`` (pass ``not args.json``), so piped
+    output, logs and ``--json`` runs stay clean. tqdm is imported here, on first use, not at
+    ``import handctl``.
+    """
+    if not (enabled and sys.stderr.isatty()):
+        yield from items
+        return
+    from tqdm import tqdm
+
+    yield from tqdm(items, total=total, desc=label, file=sys.stderr, leave=False, dynamic_ncols=True)
