@@ -8,8 +8,9 @@ Open a device from a URL, use it through its interface::
         hand.enable()
         chunk = emg.read()
 
-``import handctl`` loads no hardware library; each backend imports its own dependencies
-when it is opened.
+``import handctl`` loads no hardware library and, besides numpy, nothing heavy: the backend
+table, pydantic configuration models and entry points are imported when a device is first
+opened or listed; each backend imports its own dependencies when it is opened.
 """
 
 from __future__ import annotations
@@ -31,7 +32,6 @@ from .errors import (
     UnsupportedCommandError,
 )
 from .interfaces import Camera, Device, EMGChannel, FSRBand, Hand, PoseTracker, ProximityArray, Sensor
-from .registry import backends, open_device
 from .types import (
     CommandMode,
     DeviceInfo,
@@ -59,6 +59,20 @@ __all__ = [
     "errors", "HandctlError", "ConfigError", "BackendUnavailableError", "DeviceError", "DeviceTimeoutError",
     "NotOpenError", "NotEnabledError", "ProtocolError", "UnsupportedCommandError", "CommandRangeError",
 ]
+
+
+def backends() -> list[Any]:
+    """Every backend (:class:`handctl.registry.BackendSpec`): the built-in table, then entry points."""
+    from .registry import backends as _backends
+
+    return _backends()
+
+
+def open_device(url: str, **kwargs: Any) -> Any:
+    """Create and open the backend for ``url``; see :func:`handctl.registry.open_device`."""
+    from .registry import open_device as _open_device
+
+    return _open_device(url, **kwargs)
 
 
 def open(url: str, *, do_not_open: bool = False, **kwargs: Any) -> Any:

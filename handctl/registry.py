@@ -22,18 +22,17 @@ class attributes ``interface`` (``"Hand"``, ``"EMGChannel"``...), ``url_form`` a
 from __future__ import annotations
 
 import importlib
-import importlib.metadata
 import importlib.util
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 from urllib.parse import parse_qsl, unquote, urlsplit
 
-from pydantic import ValidationError
-
-from .config import BackendConfig, format_validation_error
 from .errors import BackendUnavailableError, ConfigError
 from .interfaces import INTERFACES
+
+if TYPE_CHECKING:  # pydantic and the config models load with the first backend, not with handctl
+    from .config import BackendConfig
 
 __all__ = [
     "BackendSpec",
@@ -48,7 +47,7 @@ __all__ = [
 ]
 
 ENTRY_POINT_GROUP = "handctl.backends"
-_C = TypeVar("_C", bound=BackendConfig)
+_C = TypeVar("_C", bound="BackendConfig")
 
 
 @dataclass(frozen=True)
@@ -226,6 +225,8 @@ def url_form_of(key: str) -> str:
 
 
 def _entry_point_specs() -> list[BackendSpec]:
+    import importlib.metadata  # ~40 ms: read only when a URL is not in the built-in table, or on listing
+
     specs = []
     for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
         # The class is only imported when listed or opened; a broken plug-in must not
@@ -265,6 +266,10 @@ def config_from_url(config_cls: type[_C], url: BackendURL, url_form: str, **fixe
 
     :raises ConfigError: quoting ``url_form`` and naming the bad or unknown option.
     """
+    from pydantic import ValidationError
+
+    from .config import format_validation_error
+
     data: dict[str, Any] = dict(url.query)
     overlap = set(data) & set(fixed)
     if overlap:
