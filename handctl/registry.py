@@ -257,8 +257,17 @@ def find_backend(url: BackendURL) -> BackendSpec:
     for spec in _entry_point_specs():
         if spec.key in url.candidate_keys:
             return spec
-    known = ", ".join(sorted(s.url_form.split("?")[0] for s in backends()))
-    raise ConfigError(f"no backend for {url.raw!r}; known forms: {known}")
+    specs = backends()
+    known = ", ".join(sorted(s.url_form.split("?")[0] for s in specs))
+    keys = sorted({k for s in specs for k in (s.key, *s.aliases)})
+    raise ConfigError(f"no backend for {url.raw!r}{_did_you_mean(url.key, keys)}; known forms: {known}")
+
+
+def _did_you_mean(word: str, choices: list[str]) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(word, choices, n=2, cutoff=0.6)
+    return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
 
 
 def config_from_url(config_cls: type[_C], url: BackendURL, url_form: str, **fixed: Any) -> _C:
@@ -275,6 +284,11 @@ def config_from_url(config_cls: type[_C], url: BackendURL, url_form: str, **fixe
     if overlap:
         raise ConfigError(f"{url.raw!r}: {sorted(overlap)} come from the URL path, not the query; expected {url_form}")
     data.update(fixed)
+    fields = sorted(config_cls.model_fields)
+    unknown = [name for name in url.query if name not in config_cls.model_fields]
+    if unknown:
+        hints = "; ".join(f"unknown option {name!r}{_did_you_mean(name, fields)}" for name in unknown)
+        raise ConfigError(f"{url.raw!r}: {hints}; options are {', '.join(fields)}; expected {url_form}")
     try:
         return config_cls.model_validate(data)
     except ValidationError as exc:

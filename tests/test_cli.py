@@ -114,3 +114,27 @@ def test_bad_arguments_exit_2_with_one_error_line(argv: list[str], capsys: pytes
     assert code == 2 and out.out == ""
     errors = [line for line in out.err.splitlines() if "error" in line]
     assert len(errors) == 1 and "Traceback" not in out.err, out.err
+
+
+def test_an_error_is_one_line_without_third_party_chatter() -> None:
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "handctl", "info", "sim://robolimb?calibration=/nonexistent.json"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("handctl: error:"), out.stderr
+
+
+def test_quieting_is_undone_when_the_command_returns() -> None:
+    import logging
+    import warnings
+
+    from handctl.cli import main
+
+    can_logger = logging.getLogger("can")
+    before_level, before_filters = can_logger.level, list(warnings.filters)
+    assert main(["devices", "--json"]) == 0
+    assert can_logger.level == before_level
+    assert warnings.filters == before_filters

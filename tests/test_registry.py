@@ -119,3 +119,37 @@ def test_fake_variants_and_old_names_open_the_same_fake() -> None:
             assert a.info.backend == b.info.backend == canonical
     with pytest.raises(ConfigError, match="variant"):
         handctl.open_hand("sim://hand/nonexistent")
+
+
+@pytest.mark.parametrize(("url", "suggestion"), [
+    ("sim://hnd", "'sim://hand'"),
+    ("sim://fsrbnd", "'sim://fsrband'"),
+    ("robolimb+cna://pcan/PCAN_USBBUS1", "'robolimb+can'"),
+])
+def test_a_misspelled_backend_gets_a_suggestion(url: str, suggestion: str) -> None:
+    import handctl
+    from handctl.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="did you mean") as err:
+        handctl.open(url)
+    assert suggestion in str(err.value)
+
+
+def test_a_misspelled_option_gets_a_suggestion_and_the_list_of_options() -> None:
+    import handctl
+    from handctl.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        handctl.open_emg("sim://emg?chanels=2")
+    text = str(err.value)
+    assert "unknown option 'chanels'" in text and "did you mean 'channels'" in text
+    assert "sample_rate_hz" in text  # the options that do exist are listed
+
+
+def test_an_option_far_from_any_gets_no_guess() -> None:
+    import handctl
+    from handctl.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        handctl.open_emg("sim://emg?zzzzzz=1")
+    assert "did you mean" not in str(err.value)

@@ -10,14 +10,15 @@ and logs go to stderr (see :func:`handctl.cli.common.emit`).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from ..errors import HandctlError
 
-__all__ = ["main", "COMMANDS", "DEMOS", "BENCHES"]
+__all__ = ["main", "COMMANDS", "DEMOS", "BENCHES", "quiet_third_party"]
 
 #: top-level subcommands: module names, each with register(subparsers)
 COMMANDS: tuple[str, ...] = (
@@ -47,6 +48,36 @@ BENCHES: tuple[str, ...] = (
 )
 
 
+#: loggers of libraries handctl drives, whose warnings are noise to a CLI user unless -v
+THIRD_PARTY_LOGGERS = ("can", "serial", "pylsl", "matplotlib", "PIL", "urllib3")
+
+
+@contextlib.contextmanager
+def quiet_third_party() -> Iterator[None]:
+    """Keep third-party chatter (python-can shutdown warnings, OpenCV log lines, library
+    warnings) off the terminal while a command runs; ``-v`` shows it. handctl's own warnings
+    stay. Everything is restored afterwards, so calling :func:`main` in-process (tests,
+    notebooks) leaves the caller's logging and warning filters as they were; an environment
+    variable is only defaulted, so a user's explicit setting wins.
+    """
+    import os
+    import warnings
+
+    loggers = [logging.getLogger(name) for name in THIRD_PARTY_LOGGERS]
+    levels = [lg.level for lg in loggers]
+    os.environ.setdefault("OPENCV_LOG_LEVEL", "ERROR")  # read when cv2 loads (lazily, later)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore")
+            warnings.filterwarnings("default", module=r"handctl(\..*)?$")
+            for lg in loggers:
+                lg.setLevel(logging.ERROR)
+            yield
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="handctl", description="Drive grasping hardware, or deterministic fakes of it.")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output on stderr")
@@ -62,7 +93,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(stream=sys.stderr, level=logging.WARNING - 10 * min(args.verbose, 2),
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        return int(args.func(args) or 0)
+        with quiet_third_party() if not args.verbose else contextlib.nullcontext():
+            return int(args.func(args) or 0)
     except HandctlError as exc:
         print(f"handctl: error: {exc}", file=sys.stderr)
         return 2
