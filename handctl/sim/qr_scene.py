@@ -26,7 +26,8 @@ from scipy import ndimage
 
 from ..errors import BackendUnavailableError
 
-__all__ = ["ViewConditions", "QRScene", "render_label", "qr_modules"]
+__all__ = ["ViewConditions", "QRScene", "render_label", "render_view", "qr_modules", "damage_beyond_capacity",
+           "codeword_order_v1"]
 
 QUIET_MODULES = 4
 
@@ -129,13 +130,24 @@ def render_label(payload: str | None, cond: ViewConditions, rng: np.random.Gener
                  height: int = 480, hfov_deg: float = 60.0, supersample: int = 2) -> NDArray[np.uint8]:
     """One BGR frame (``height`` x ``width`` x 3, uint8) showing ``payload``'s label
     under ``cond`` (``None``: just the table)."""
+    return render_view(payload, cond, rng, width, height, hfov_deg, supersample)[0]
+
+
+def render_view(payload: str | None, cond: ViewConditions, rng: np.random.Generator, width: int = 640,
+                height: int = 480, hfov_deg: float = 60.0,
+                supersample: int = 2) -> tuple[NDArray[np.uint8], NDArray[np.uint8] | None]:
+    """:func:`render_label`, also returning the printed (damaged) module matrix with its quiet
+    zone (``None`` without a payload), so an evaluation can tell which frames no decoder could
+    read (:func:`damage_beyond_capacity`). Same random draws as :func:`render_label`."""
     f = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
+    modules = None
     scene = np.full((height, width), 0.55, dtype=np.float64)  # a mid-grey table, reflectance 0..1
     # a faint texture on the table, drawn coarse and enlarged (cheap, still seeded)
     coarse = rng.standard_normal((height // 16 + 1, width // 16 + 1))
     scene += 0.02 * np.kron(coarse, np.ones((16, 16)))[:height, :width]
     if payload is not None:
         modules = _damage(np.asarray(qr_modules(payload)), cond.damage, rng)
+        modules.flags.writeable = False
         m = modules.shape[0]
         half = cond.label_m / 2.0
         corners = np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]])
@@ -172,7 +184,72 @@ def render_label(payload: str | None, cond: ViewConditions, rng: np.random.Gener
     if cond.noise > 0:
         img = img + cond.noise * rng.standard_normal(img.shape, dtype=np.float32)
     grey = np.clip(np.round(img), 0, 255).astype(np.uint8)
-    return np.repeat(grey[:, :, None], 3, axis=2)
+    return np.repeat(grey[:, :, None], 3, axis=2), modules
+
+
+def _function_modules_v1() -> NDArray[np.bool_]:
+    """Modules of a version-1 symbol (21 x 21) that carry no data (ISO/IEC 18004 section 6.3):
+    finder patterns with separators, timing patterns, format information, the dark module."""
+    n = 21
+    f = np.zeros((n, n), dtype=bool)
+    f[:9, :9] = True          # top-left finder + separator + its format information
+    f[:9, n - 8:] = True      # top-right finder + separator, format information below it
+    f[n - 8:, :9] = True      # bottom-left finder + separator + dark module, format information right of it
+    f[6, :] = f[:, 6] = True  # timing patterns
+    return f
+
+
+@lru_cache(maxsize=1)
+def codeword_order_v1() -> NDArray[np.int64]:
+    """(21, 21) map from a version-1 symbol's module to the index of the codeword its bit belongs
+    to (-1: a function module), following the placement of ISO/IEC 18004 section 7.7.3: two-module
+    columns from the right edge, upwards then downwards in turn, skipping the vertical timing
+    column, each codeword's eight bits in consecutive free modules. Version 1 has 26 codewords
+    (208 modules) and no remainder bits."""
+    n = 21
+    function = _function_modules_v1()
+    order = np.full((n, n), -1, dtype=np.int64)
+    bit = 0
+    col, upward = n - 1, True
+    while col > 0:
+        if col == 6:  # the vertical timing pattern takes a whole column
+            col -= 1
+        rows = range(n - 1, -1, -1) if upward else range(n)
+        for r in rows:
+            for c in (col, col - 1):
+                if not function[r, c]:
+                    order[r, c] = bit // 8
+                    bit += 1
+        col -= 2
+        upward = not upward
+    assert bit == 208, bit  # 26 codewords x 8 bits: the placement visited every data module once
+    return order
+
+
+#: version 1 at error-correction level H: 26 codewords, 9 data, 17 error correction, of which one
+#: guards against misdecoding (ISO/IEC 18004 Table 9, ``p = 1``): up to (17 - 1) / 2 = 8 codewords
+#: in error are corrected
+V1_H_CORRECTABLE_CODEWORDS = 8
+
+
+def damage_beyond_capacity(clean: NDArray[np.uint8], printed: NDArray[np.uint8]) -> bool:
+    """Whether the printed label's damage exceeds what a version-1 level-H code can correct,
+    so no decoder, however good, can read it: more than
+    :data:`V1_H_CORRECTABLE_CODEWORDS` codewords with a changed module. (Finder patterns are
+    never damaged by :func:`render_label`; format information is duplicated and BCH-protected,
+    so it is not counted.)
+
+    :param clean: :func:`qr_modules` of the payload; :param printed: the damaged matrix
+        :func:`render_view` returns (both with the quiet zone).
+    :raises ValueError: for a symbol that is not version 1 (21 x 21 modules plus quiet zone).
+    """
+    q = QUIET_MODULES
+    a, b = np.asarray(clean)[q:-q, q:-q], np.asarray(printed)[q:-q, q:-q]
+    if a.shape != (21, 21) or b.shape != (21, 21):
+        raise ValueError(f"expected version-1 symbols (21 x 21 modules), got {a.shape} and {b.shape}")
+    order = codeword_order_v1()
+    changed = (a != b) & (order >= 0)
+    return int(np.unique(order[changed]).size) > V1_H_CORRECTABLE_CODEWORDS
 
 
 #: ``t -> (payload or None, conditions)``: what the camera sees at time t

@@ -1,27 +1,33 @@
-"""QR decoders: ZBar through pyzbar, or OpenCV's ``QRCodeDetector`` when libzbar is missing.
+"""QR decoders: zxing-cpp (with a cascade of cheap image clean-ups), ZBar through pyzbar,
+and OpenCV's ``QRCodeDetector``.
 
-Both libraries are imported only when a decoder is built. :func:`available_decoders`
-says which ones work on this machine (pyzbar is installed with ``handctl[vision]`` but
-also needs the system library ``libzbar0``); :func:`make_decoder` builds one by name and
-``"auto"`` prefers ZBar, the library the thesis used, and falls back to OpenCV.
+Every library is imported only when a decoder is built. :func:`available_decoders` says
+which ones work on this machine; :func:`make_decoder` builds one by name. ``"auto"`` prefers
+the zxing-cpp cascade (its wheel bundles its native library, so nothing else is needed; on
+the ``vision evaluate`` sweep it decodes more frames than ZBar, in a fraction of the time),
+then ZBar (the library the thesis used; pyzbar also needs the system library ``libzbar0``),
+then OpenCV.
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from functools import lru_cache
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import BackendUnavailableError, ConfigError
 
-__all__ = ["QRDetection", "QRDecoder", "PyzbarDecoder", "OpenCVDecoder", "available_decoders", "make_decoder",
-           "DECODER_NAMES"]
+__all__ = ["QRDetection", "QRDecoder", "ZXingDecoder", "CascadeDecoder", "PyzbarDecoder", "OpenCVDecoder",
+           "available_decoders", "make_decoder", "DECODER_NAMES", "unsharp_mask", "upscale2", "wiener_deblur"]
 
 log = logging.getLogger(__name__)
-DECODER_NAMES = ("pyzbar", "opencv")
+#: every decoder :func:`make_decoder` can build, in the order ``"auto"`` prefers them
+DECODER_NAMES = ("cascade", "zxing", "pyzbar", "opencv")
 
 
 @dataclass(frozen=True)
@@ -118,6 +124,149 @@ class OpenCVDecoder:
         return [QRDetection(str(text), pts[:4] if pts.shape[0] >= 4 else np.full((4, 2), np.nan))]
 
 
+class ZXingDecoder:
+    """zxing-cpp, restricted to QR codes, on the grey image.
+
+    :raises BackendUnavailableError: without the ``zxing-cpp`` package (``handctl[vision]``).
+    """
+
+    name = "zxing"
+
+    def __init__(self) -> None:
+        try:
+            import zxingcpp
+        except ImportError as exc:
+            raise BackendUnavailableError(f"the zxing decoder needs zxing-cpp ({exc}): pip install 'handctl[vision]'",
+                                          extra="vision", name="zxingcpp") from exc
+        self._zx = zxingcpp
+        self._formats = zxingcpp.BarcodeFormats(zxingcpp.BarcodeFormat.QRCode)
+
+    def decode(self, image: NDArray[np.uint8]) -> list[QRDetection]:
+        img = np.ascontiguousarray(image, dtype=np.uint8)  # zxing converts BGR to luma itself, in C++
+        out = []
+        # dark modules on light paper: no inverted search; QR finder patterns are rotation-free already
+        for code in self._zx.read_barcodes(img, formats=self._formats, try_rotate=False, try_invert=False):
+            if not code.valid:
+                continue
+            p = code.position
+            corners = np.array([(p.top_left.x, p.top_left.y), (p.top_right.x, p.top_right.y),
+                                (p.bottom_right.x, p.bottom_right.y), (p.bottom_left.x, p.bottom_left.y)],
+                               dtype=np.float64)
+            out.append(QRDetection(str(code.text), corners))
+        return out
+
+
+def _cv2() -> Any:
+    try:
+        import cv2
+    except ImportError as exc:
+        raise BackendUnavailableError(f"the cascade's image stages need OpenCV ({exc}): pip install 'handctl[vision]'",
+                                      extra="vision", name="cv2") from exc
+    return cv2
+
+
+def unsharp_mask(grey: NDArray[np.uint8], sigma_px: float = 1.5, amount: float = 1.5) -> NDArray[np.uint8]:
+    """Sharpen: ``grey + amount * (grey - gaussian(grey, sigma_px))``, saturated to 0..255.
+
+    Restores the module edges a slight defocus softens, so the binarizer sees square modules.
+
+    :raises BackendUnavailableError: without OpenCV.
+    """
+    cv2 = _cv2()
+    blurred = cv2.GaussianBlur(grey, (0, 0), sigma_px)
+    return np.asarray(cv2.addWeighted(grey, 1.0 + amount, blurred, -amount, 0.0), dtype=np.uint8)
+
+
+def upscale2(grey: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """Twice the size by bilinear interpolation: a distant code's 1-2 px modules become 2-4 px,
+    enough for the finder-pattern ratio test (1:1:3:1:1) to pass.
+
+    :raises BackendUnavailableError: without OpenCV.
+    """
+    cv2 = _cv2()
+    return np.asarray(cv2.resize(grey, None, fx=2.0, fy=2.0, interpolation=cv2.INTER_LINEAR), dtype=np.uint8)
+
+
+@lru_cache(maxsize=8)
+def _wiener_filter(shape: tuple[int, int], sigma_px: float, snr: float) -> NDArray[np.float64]:
+    h, w = shape
+    fy = np.fft.fftfreq(h)[:, None]
+    fx = np.fft.rfftfreq(w)[None, :]
+    otf = np.exp(-2.0 * (np.pi * sigma_px) ** 2 * (fx * fx + fy * fy))  # the Gaussian's transfer function
+    return otf / (otf * otf + 1.0 / snr)
+
+
+def wiener_deblur(grey: NDArray[np.uint8], sigma_px: float = 2.0, snr: float = 100.0) -> NDArray[np.uint8]:
+    """Undo a Gaussian blur of ``sigma_px`` by Wiener deconvolution (FFT, noise-to-signal 1/``snr``).
+
+    A defocused close-up is the common failure of a wrist camera; the blur's width is not
+    known, so the cascade tries this at typical widths after the cheaper stages failed.
+    """
+    g = grey.astype(np.float64)
+    mean = g.mean()
+    spectrum = np.fft.rfft2(g - mean) * _wiener_filter(g.shape, float(sigma_px), float(snr))
+    restored = np.fft.irfft2(spectrum, s=g.shape) + mean
+    return np.clip(np.round(restored), 0, 255).astype(np.uint8)
+
+
+#: the cascade's stages after the raw frame, cheapest first; each runs only when every earlier
+#: one found nothing, on the grey frame or on the previous stage's output (``from``)
+CASCADE_STAGES: tuple[tuple[str, str, Callable[[NDArray[np.uint8]], NDArray[np.uint8]]], ...] = (
+    ("unsharp", "grey", unsharp_mask),
+    ("upscale2", "unsharp", upscale2),
+    ("deblur2", "grey", lambda g: wiener_deblur(g, 2.0, 100.0)),
+    ("deblur3", "grey", lambda g: upscale2(wiener_deblur(g, 3.0, 3000.0))),
+)
+# The deblur widths and noise-to-signal ratios were chosen on frames of the vision sweep rendered
+# with seeds 123 and 321, not on the evaluation's seed 0: for a 2 px blur snr 100 decodes 12 of 12,
+# for 3 px, sigma 3 with snr 3000 and an upscale 14 of 24 (sigma 2.75: at most 8; snr 30000: 0).
+_UPSCALED = {"upscale2", "deblur3"}
+
+
+class CascadeDecoder:
+    """zxing-cpp on the raw frame, then on cleaned-up versions of it until one decodes.
+
+    Stages: the raw frame; an unsharp mask; a 2x upscale of the sharpened frame; Wiener
+    deblurs for a ~2 px and a ~3 px defocus (the latter upscaled). A clear frame costs one
+    zxing call (~1-2 ms); only frames the earlier stages cannot read pay for the later ones
+    (a frame with no code at all runs every stage, ~30-60 ms here). Corners found on an
+    upscaled frame are mapped back to the original's pixels. :attr:`last_stage` names the stage
+    that decoded the last frame (``None``: nothing found).
+
+    :param stages: how many stages after the raw one to try (0..4; fewer bounds the cost of an
+        empty frame in a live loop).
+    :raises BackendUnavailableError: without zxing-cpp or OpenCV.
+    :raises ConfigError: for ``stages`` outside 0..4.
+    """
+
+    name = "cascade"
+
+    def __init__(self, stages: int = len(CASCADE_STAGES)) -> None:
+        if not 0 <= stages <= len(CASCADE_STAGES):
+            raise ConfigError(f"stages must be 0..{len(CASCADE_STAGES)}, got {stages}")
+        self._zxing = ZXingDecoder()
+        _cv2()
+        self._stages = CASCADE_STAGES[:stages]
+        self.last_stage: str | None = None
+
+    def decode(self, image: NDArray[np.uint8]) -> list[QRDetection]:
+        found = self._zxing.decode(image)  # the raw stage reads the frame as it is
+        if found:
+            self.last_stage = "raw"
+            return found
+        frames = {"grey": _grey(image)}
+        for stage, source, prepare in self._stages:
+            frames[stage] = prepare(frames[source])
+            found = self._zxing.decode(frames[stage])
+            if found:
+                self.last_stage = stage
+                if stage in _UPSCALED:
+                    found = [QRDetection(d.payload, d.corners_px / 2.0) for d in found]
+                return found
+        self.last_stage = None
+        return []
+
+
 def available_decoders() -> list[str]:
     """Names of the decoders that can be built here, preferred first."""
     out = []
@@ -130,20 +279,28 @@ def available_decoders() -> list[str]:
     return out
 
 
-def make_decoder(name: str = "auto") -> QRDecoder:
-    """A decoder by name: ``"pyzbar"``, ``"opencv"`` or ``"auto"`` (pyzbar, else opencv).
+_FACTORIES: dict[str, Callable[[], QRDecoder]] = {
+    "cascade": CascadeDecoder, "zxing": ZXingDecoder, "pyzbar": PyzbarDecoder, "opencv": OpenCVDecoder,
+}
 
-    :raises BackendUnavailableError: when the chosen decoder (or, for auto, both) is missing.
+
+def make_decoder(name: str = "auto") -> QRDecoder:
+    """A decoder by name: ``"cascade"``, ``"zxing"``, ``"pyzbar"``, ``"opencv"``, or ``"auto"``
+    (the first of those that can be built here, in that order).
+
+    :raises BackendUnavailableError: when the chosen decoder (or, for auto, every one) is missing.
     :raises ConfigError: for an unknown name.
     """
-    if name == "pyzbar":
-        return PyzbarDecoder()
-    if name == "opencv":
-        return OpenCVDecoder()
+    if name in _FACTORIES:
+        return _FACTORIES[name]()
     if name == "auto":
-        try:
-            return PyzbarDecoder()
-        except BackendUnavailableError as exc:
-            log.info("ZBar unavailable (%s); falling back to OpenCV's QR detector", exc)
-            return OpenCVDecoder()
+        reasons = []
+        for candidate in DECODER_NAMES:
+            try:
+                return _FACTORIES[candidate]()
+            except BackendUnavailableError as exc:
+                log.info("QR decoder %s unavailable (%s); trying the next", candidate, exc)
+                reasons.append(str(exc))
+        raise BackendUnavailableError("no QR decoder is installed: pip install 'handctl[vision]' (" + "; ".join(reasons) + ")",
+                                      extra="vision", name="zxingcpp")
     raise ConfigError(f"unknown QR decoder {name!r}; expected one of auto, {', '.join(DECODER_NAMES)}")
