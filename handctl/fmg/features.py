@@ -178,9 +178,13 @@ class FeatureStream:
 
     def reset(self) -> None:
         """Forget every sample (the next one starts window 0)."""
-        self._pending = np.zeros((self._g, self.n_channels))  # samples not yet forming a whole block
+        g, c = self._g, self.n_channels
+        self._pending = np.zeros((g, c))  # samples not yet forming a whole block
         self._n_pending = 0
-        self._sums = np.zeros((0, self.n_channels))  # block sums still needed by future windows
+        # Block sums still needed by future windows, in a buffer that is compacted (not
+        # reallocated) as windows complete: at most one window plus one push of blocks.
+        self._sums = np.zeros((2 * self._per_window, c))
+        self._n_sums = 0
         self._first_block = 0  # stream block number of self._sums[0]
         self._next_window = 0
         self._last_rms: FloatArray | None = None
@@ -189,36 +193,73 @@ class FeatureStream:
     def push(self, samples: ArrayLike) -> FeatureBlock:
         """Add ``samples`` ((n, C), or (C,) for one sample) and return the windows now complete.
 
+        The work is done once per completed block of ``g`` samples and once per completed
+        window, not per sample, and nothing is reallocated in the steady state; the
+        arithmetic is the batch path's, so the output is bit-identical to :func:`extract`.
+
         :raises ConfigError: wrong channel count or non-finite values (nothing is consumed).
         """
         x = np.asarray(samples, dtype=np.float64)
-        x = _as_samples(x[None, :] if x.ndim == 1 else x, self.n_channels)
-        g, n = self._g, x.shape[0]
-        self.samples_seen += n
-        if self._n_pending + n < g:  # fast path: the block is still incomplete
-            self._pending[self._n_pending:self._n_pending + n] = x
-            self._n_pending += n
-            return self._empty
-        buf = np.concatenate([self._pending[: self._n_pending], x]) if self._n_pending else x
-        nb = buf.shape[0] // g
-        rest = buf.shape[0] - nb * g
-        self._pending[:rest] = buf[nb * g:]
-        self._n_pending = rest
-        whole = buf[: nb * g]
-        self._sums = np.concatenate([self._sums, _block_sums(whole * whole, g)])
+        g, c = self._g, self.n_channels
+        if x.shape == (c,):  # one sample: the hot path of a sample-by-sample driver
+            if not np.isfinite(x).all():
+                raise ConfigError("samples contain nan or inf; drop or repair them before feature extraction")
+            self._pending[self._n_pending] = x
+            self._n_pending += 1
+            self.samples_seen += 1
+            if self._n_pending < g:
+                return self._empty
+            whole = self._pending
+            self._n_pending = 0
+        else:
+            x = _as_samples(x[None, :] if x.ndim == 1 else x, c)  # a 1-D push is always one sample
+            n = x.shape[0]
+            self.samples_seen += n
+            if self._n_pending + n < g:  # the block is still incomplete
+                self._pending[self._n_pending:self._n_pending + n] = x
+                self._n_pending += n
+                return self._empty
+            buf = np.concatenate([self._pending[: self._n_pending], x]) if self._n_pending else x
+            nb = buf.shape[0] // g
+            rest = buf.shape[0] - nb * g
+            whole = buf[: nb * g]
+            self._pending[:rest] = buf[nb * g:]
+            self._n_pending = rest
+        self._append_sums(_block_sums(whole * whole, g))
         per_window, per_step = self._per_window, self._per_step
         # Window w covers stream blocks [w * per_step, w * per_step + per_window).
         offset = self._next_window * per_step - self._first_block
-        rms = _window_rms(self._sums[offset:], per_window, per_step, self._window)
-        m = rms.shape[0]
-        if m == 0:
+        available = self._n_sums - offset
+        if available < per_window:
             return self._empty
-        prev = np.full((1, self.n_channels), np.nan) if self._last_rms is None else self._last_rms[None, :]
-        slope = (rms - np.concatenate([prev, rms[:-1]])) / self.spec.window_s
+        if available < per_window + per_step:  # exactly one window: the live steady state
+            acc = self._sums[offset].copy()  # the same additions, in the same order, as _window_rms
+            for j in range(1, per_window):
+                acc += self._sums[offset + j]
+            rms = np.sqrt(acc / self._window)[None, :]
+            prev = np.full((1, c), np.nan) if self._last_rms is None else self._last_rms[None, :]
+            slope = (rms - prev) / self.spec.window_s
+            m = 1
+        else:
+            rms = _window_rms(self._sums[offset:self._n_sums], per_window, per_step, self._window)
+            m = rms.shape[0]
+            prev = np.full((1, c), np.nan) if self._last_rms is None else self._last_rms[None, :]
+            slope = (rms - np.concatenate([prev, rms[:-1]])) / self.spec.window_s
         idx = np.arange(self._next_window, self._next_window + m, dtype=np.int64)
         self._next_window += m
         self._last_rms = rms[-1].copy()
         drop = self._next_window * per_step - self._first_block
-        self._sums = self._sums[drop:]
+        keep = self._n_sums - drop
+        self._sums[:keep] = self._sums[drop:self._n_sums]
+        self._n_sums = keep
         self._first_block += drop
         return FeatureBlock(idx, self._window + idx * self.spec.step, rms, slope)
+
+    def _append_sums(self, sums: FloatArray) -> None:
+        need = self._n_sums + sums.shape[0]
+        if need > self._sums.shape[0]:  # a push of many samples at once: grow, then keep the size
+            grown = np.zeros((max(need, 2 * self._sums.shape[0]), self.n_channels))
+            grown[: self._n_sums] = self._sums[: self._n_sums]
+            self._sums = grown
+        self._sums[self._n_sums:need] = sums
+        self._n_sums = need
