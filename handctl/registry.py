@@ -24,6 +24,7 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 import importlib.util
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -63,6 +64,8 @@ class BackendSpec:
     :ivar requires: import names of optional dependencies (checked without importing).
     :ivar extra: the ``handctl[...]`` extra that provides ``requires``.
     :ivar aliases: older keys that still open this backend (listed, not advertised).
+    :ivar python_max: newest Python ``(major, minor)`` the optional dependency has releases
+        for (the extra carries the matching marker and installs nothing on a newer Python).
     """
 
     key: str
@@ -74,6 +77,7 @@ class BackendSpec:
     extra: str | None = None
     source: str = "builtin"
     aliases: tuple[str, ...] = ()
+    python_max: tuple[int, int] | None = None
 
     def missing(self) -> list[str]:
         """Optional dependencies of this backend that are not installed."""
@@ -83,6 +87,16 @@ class BackendSpec:
     def available(self) -> bool:
         return not self.missing()
 
+    def install_hint(self) -> str:
+        """How to install the optional dependencies on the running Python (or why no extra can)."""
+        names = " ".join(self.requires)
+        here = sys.version_info[:2]
+        if self.python_max is not None and here > self.python_max:
+            newest = f"{self.python_max[0]}.{self.python_max[1]}"
+            return (f"{names} has no release for Python {here[0]}.{here[1]}, so 'handctl[{self.extra}]' installs "
+                    f"nothing here; use a Python <= {newest} environment (or build {names} from source)")
+        return f"pip install 'handctl[{self.extra}]'" if self.extra else f"pip install {names}"
+
     def load(self) -> type:
         """Import and return the backend class.
 
@@ -90,9 +104,8 @@ class BackendSpec:
         """
         missing = self.missing()
         if missing:
-            hint = f"pip install 'handctl[{self.extra}]'" if self.extra else f"pip install {' '.join(missing)}"
             raise BackendUnavailableError(
-                f"backend {self.key} needs {', '.join(missing)}, which is not installed: {hint}",
+                f"backend {self.key} needs {', '.join(missing)}, which is not installed: {self.install_hint()}",
                 extra=self.extra,
                 name=missing[0],
             )
@@ -195,7 +208,7 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
     BackendSpec("t265", "PoseTracker", "handctl.drivers.t265.driver:T265PoseTracker",
                 "t265://[SERIAL]?min_confidence=2&frame_timeout_s=1",
                 "Intel RealSense T265 pose tracker (pyrealsense2 <= 2.53.1)",
-                requires=("pyrealsense2",), extra="realsense"),
+                requires=("pyrealsense2",), extra="realsense", python_max=(3, 10)),
     BackendSpec("replay", "*", "handctl.recording.replay:ReplaySensor",
                 "replay:///path/to/file.hrec?speed=1&loop=false",
                 "play a handctl recording back through the interface it was recorded from"),

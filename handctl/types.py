@@ -222,6 +222,9 @@ class Pose:
     :ivar mapper_confidence: 0..3 as above (0 where the tracker has no mapper).
     :ivar confident: False when the tracker confidence is below the backend's threshold;
         such poses are delivered, flagged, never silently dropped.
+    :ivar origin_reset: True when this pose starts a new world origin (the first pose after
+        ``open()``, or tracking restarted, e.g. after a reconnect): positions before and
+        after it are not in the same frame.
     """
 
     timestamp: float
@@ -232,6 +235,7 @@ class Pose:
     tracker_confidence: int = 3
     mapper_confidence: int = 0
     confident: bool = True
+    origin_reset: bool = False
 
     def __post_init__(self) -> None:
         for name, n in (("position_m", 3), ("orientation_xyzw", 4), ("velocity_m_s", 3), ("angular_velocity_rad_s", 3)):

@@ -32,6 +32,7 @@ def _devices(args: argparse.Namespace) -> int:
             "available": not missing,
             "missing": missing,
             "extra": spec.extra,
+            "install": spec.install_hint() if missing else None,
             "description": spec.description,
             "source": spec.source,
             "aliases": list(spec.aliases),
@@ -43,7 +44,7 @@ def _devices(args: argparse.Namespace) -> int:
 def _devices_text(data: dict[str, Any]) -> str:
     lines = [f"{'interface':<15} {'available':<10} url"]
     for r in data["backends"]:
-        avail = "yes" if r["available"] else f"no: pip install 'handctl[{r['extra']}]'"
+        avail = "yes" if r["available"] else f"no: {r['install']}"
         lines.append(f"{r['interface']:<15} {avail:<10} {r['url']}")
         if r["description"]:
             lines.append(f"{'':<26} {r['description']}")

@@ -1,4 +1,5 @@
-"""T265 backend against a fake pyrealsense2 with the real API's surface."""
+"""T265 backend against a fake pyrealsense2 on a SimClock (the real library cannot simulate
+time); ``test_real_pyrealsense2.py`` runs the backend on the real library."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from scipy.spatial.transform import Rotation
 
 import handctl
 from handctl.clock import SimClock
-from handctl.drivers.t265.driver import T265_TO_WORLD, T265PoseTracker, t265_to_world
+from handctl.drivers.t265.driver import T265_TO_WORLD, T265Fault, T265PoseTracker, t265_to_world
 from handctl.errors import BackendUnavailableError, DeviceNotFoundError, DeviceTimeoutError
 from handctl.interfaces import PoseTracker
 
@@ -84,6 +85,21 @@ def test_too_new_pyrealsense2_names_the_version_to_install(fake):
     assert "2.54.2" in str(err.value)
 
 
+def test_library_without_the_t265_extension_is_refused(fake):
+    """A build whose version cannot be read is judged by what it contains: 2.54 removed rs.tm2."""
+    clock, install = fake
+    install(version="", has_tm2=False)
+    with pytest.raises(BackendUnavailableError, match=r"rs\.tm2.*2\.53\.1"):
+        T265PoseTracker(clock=clock).open()
+
+
+def test_recovery_mode_t265_is_named(fake):
+    clock, install = fake
+    install(devices=(("Intel RealSense T265", None),))
+    with pytest.raises(DeviceNotFoundError, match="recovery or firmware-update mode"):
+        T265PoseTracker(clock=clock).open()
+
+
 def test_missing_pyrealsense2(monkeypatch):
     monkeypatch.setitem(sys.modules, "pyrealsense2", None)  # import now raises ImportError
     with pytest.raises(BackendUnavailableError, match=r"2\.53\.1") as err:
@@ -100,8 +116,43 @@ def test_registry_reports_the_missing_extra():
 def test_timeout(fake):
     clock, install = fake
     install(stall=True)
-    with T265PoseTracker(clock=clock) as tracker, pytest.raises(DeviceTimeoutError):
-        tracker.read(timeout=0.05)
+    with T265PoseTracker(clock=clock, stall_timeout_s=2.0) as tracker:
+        with pytest.raises(DeviceTimeoutError, match="no pose within 0.05 s"):
+            tracker.read(timeout=0.05)
+        assert tracker.fault is None  # a short timeout is not a stall
+        t0 = clock.now()
+        with pytest.raises(DeviceTimeoutError, match="stalled") as err:
+            tracker.read()  # timeout=None: bounded by stall_timeout_s, not for ever
+        assert tracker.fault is T265Fault.STALLED and "6362" in str(err.value)
+        assert 2.0 <= clock.now() - t0 <= 2.0 + tracker.config.frame_timeout_s
+
+
+def test_timestamps_are_the_cameras_own_mapped_to_the_clock(fake):
+    """Poses captured every 5 ms arrive with USB/scheduling jitter: the stamps keep the
+    camera's 5 ms spacing, never lie after the arrival, and sit on the backend clock."""
+    clock, install = fake
+    jitter_ms = [0.4, 2.9, 1.1, 3.7, 0.8, 2.2, 1.5, 0.9]  # first one is the least delay
+    install(latency_s=lambda k: jitter_ms[k % len(jitter_ms)] / 1000)
+    with T265PoseTracker(clock=clock, min_confidence=0) as tracker:
+        stamps, arrivals = [], []
+        for _ in range(8):
+            stamps.append(tracker.read().timestamp)
+            arrivals.append(clock.now())
+    assert np.allclose(np.diff(stamps), 0.005, atol=1e-9)
+    assert not np.allclose(np.diff(arrivals), 0.005, atol=1e-4)  # the arrivals do jitter
+    assert all(s <= a + 1e-12 for s, a in zip(stamps, arrivals))
+    assert stamps[0] == pytest.approx(arrivals[0])  # the least-delayed frame fixes the mapping
+
+
+def test_frames_missed_counted_from_frame_numbers(fake):
+    clock, install = fake
+    rs = install(drop=lambda k: k in (3, 4, 9))
+    with T265PoseTracker(clock=clock, min_confidence=0) as tracker:
+        poses = [tracker.read() for _ in range(8)]
+        assert tracker.frames_missed == 3 and tracker.frames_read == 8
+    assert [p.origin_reset for p in poses] == [True] + [False] * 7
+    assert np.allclose(np.diff([p.timestamp for p in poses]), [0.005, 0.005, 0.015, 0.005, 0.005, 0.005, 0.01])
+    assert rs.stopped == ["905312110116"]
 
 
 def test_close_is_idempotent(fake):
