@@ -19,10 +19,10 @@ URL or read more than :data:`MAX_FILE_BYTES`.
 from __future__ import annotations
 
 import re
+import sys
 import xml.sax
 import xml.sax.handler
 from collections.abc import Mapping
-from importlib.abc import Traversable
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
@@ -34,6 +34,11 @@ from pydantic import ValidationError
 from ..errors import DataFileError
 from .model import STEP_NAMES, DigitCommand, Grip, GripStep
 from .timing import DIGITS
+
+if sys.version_info >= (3, 11):
+    from importlib.resources.abc import Traversable
+else:  # Python 3.10; importlib.abc's alias is deprecated from 3.12 on
+    from importlib.abc import Traversable
 
 __all__ = [
     "GripFileError", "MAX_FILE_BYTES", "parse_step", "parse_manifest", "load_step", "load_grip",
