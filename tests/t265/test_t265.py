@@ -113,6 +113,37 @@ def test_registry_reports_the_missing_extra():
         handctl.open_pose("t265://")
 
 
+@pytest.mark.parametrize("python, advice, not_advised", [
+    ((3, 10, 13, "final", 0), "pip install 'handctl[realsense]'", "installs nothing"),
+    ((3, 13, 0, "final", 0), "has no release for Python 3.13, so 'handctl[realsense]' installs nothing here; "
+                             "use a Python <= 3.10 environment", "pip install 'handctl[realsense]'"),
+])
+def test_install_advice_fits_the_running_python(monkeypatch, python, advice, not_advised):
+    """The realsense extra is empty on 3.11+ (pyrealsense2 <= 2.53.1 has no wheels there):
+    advising it would install nothing."""
+    from handctl.registry import find_backend, parse_url
+
+    monkeypatch.setattr(sys, "version_info", python)
+    hint = find_backend(parse_url("t265://")).install_hint()
+    assert advice in hint and not_advised not in hint
+
+
+@pytest.mark.skipif(importlib.util.find_spec("pyrealsense2") is not None, reason="pyrealsense2 is installed")
+def test_cli_without_pyrealsense2_says_what_works_on_this_python(capsys):
+    from handctl.cli import main
+
+    assert main(["info", "t265://"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "pyrealsense2" in err
+    assert main(["devices"]) == 0
+    row = next(line for line in capsys.readouterr().out.splitlines() if "t265://" in line)
+    if sys.version_info[:2] > (3, 10):
+        assert "Python <= 3.10" in err and "installs nothing" in err
+        assert "pip install 'handctl[realsense]'" not in row and "installs nothing" in row
+    else:
+        assert "pip install 'handctl[realsense]'" in row
+
+
 def test_timeout(fake):
     clock, install = fake
     install(stall=True)
