@@ -308,4 +308,5 @@ def test_a_sensor_that_stopped_ranging_is_restarted():
             invalid += int(not f.valid[1])
         assert f.valid.all() and 1 <= invalid <= 20
         assert array.health()["p1"]["recoveries"] == 1
-        assert models[1].read(0x018, 1)[0] & 0x03 == 0x03
+        # ranging continuously again: the mode bit set, start/stop auto-cleared (datasheet)
+        assert models[1].read(0x018, 1)[0] == 0x02

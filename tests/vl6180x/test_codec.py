@@ -11,11 +11,21 @@ from hypothesis import strategies as st
 from handctl.drivers.i2c.bus import transaction_clocks
 from handctl.drivers.vl6180x.buscost import PATTERNS, frame_cost
 from handctl.drivers.vl6180x.codec import (
+    ALS_INT_MODE,
     AN4545_REV2_PRIVATE_SETTINGS,
+    ENABLE_EARLY_CONVERGENCE,
+    GPIO_POLARITY,
+    GPIO_SELECT,
+    INT_CLEAR_ALL,
+    RANGE_INT_MODE,
     REGISTERS,
     ST_API_PRIVATE_SETTINGS,
-    R,
+    SYSRANGE_MODE_SELECT,
+    SYSRANGE_STARTSTOP,
+    BitField,
     RangeStatus,
+    Reg,
+    decode_interrupt_status,
     decode_reading,
     decode_status_block,
     encode_write,
@@ -27,13 +37,57 @@ from handctl.drivers.vl6180x.codec import (
 from handctl.errors import ProtocolError
 
 
-@given(st.binary(min_size=3, max_size=3))
-def test_status_block_fields(block):
+# Datasheet vectors (DocID026171 section 6.2, RESULT__RANGE_STATUS: bits 7:4
+# result__range_error_code, bit 0 result__range_device_ready; RESULT__INTERRUPT_STATUS_GPIO:
+# bits 2:0 range, 5:3 ALS (4 = new sample ready), 7:6 error (1 laser safety, 2 PLL)).
+@pytest.mark.parametrize("block,status,ready,range_int,error_int", [
+    (b"\x01\x00\x04", RangeStatus.VALID, True, 4, 0),              # ready, new range sample
+    (b"\x71\x00\x04", RangeStatus.MAX_CONVERGENCE, True, 4, 0),    # no target
+    (b"\xf1\x00\x24", RangeStatus.RANGE_OVERFLOW, True, 4, 0),     # ALS new sample too (bits 5:3)
+    (b"\xd0\x00\x00", RangeStatus.RAW_OVERFLOW, False, 0, 0),      # busy, nothing pending
+    (b"\x31\x00\x44", RangeStatus.VCSEL_WATCHDOG, True, 4, 1),     # laser safety error
+    (b"\x51\x00\x84", RangeStatus.PLL2_LOCK, True, 4, 2),          # PLL error
+    (b"\xb1\x00\x01", RangeStatus.SNR, True, 1, 0),                # level-low threshold event
+])
+def test_status_block_datasheet_vectors(block, status, ready, range_int, error_int):
     s = decode_status_block(block)
-    assert int(s.status) == block[0] >> 4
-    assert s.device_ready == bool(block[0] & 1)
-    assert s.range_interrupt == block[2] & 7
-    assert s.error_interrupt == block[2] >> 6
+    assert (s.status, s.device_ready, s.range_interrupt, s.error_interrupt) == (status, ready, range_int, error_int)
+    assert decode_interrupt_status(block[2]) == (range_int, error_int)
+
+
+@given(st.binary(min_size=3, max_size=3).filter(lambda b: b[0] >> 4 not in (9, 10)))
+def test_status_block_decodes_every_byte_triple_within_the_field_ranges(block):
+    s = decode_status_block(block)
+    assert 0 <= s.range_interrupt <= 7 and 0 <= s.error_interrupt <= 3
+
+
+def test_register_values_of_st_settings_and_commands_decode_as_documented():
+    # protocol notes / ST recommended settings: 0x011 = 0x10 is "GPIO1 interrupt output,
+    # active low"; 0x014 = 0x24 is "new sample ready (range and ambient)"; 0x015 = 0x07
+    # clears all; SYSRANGE__START 0x01 single shot, 0x03 continuous.
+    assert (GPIO_SELECT.get(0x10), GPIO_POLARITY.get(0x10)) == (8, 0)
+    assert (RANGE_INT_MODE.get(0x24), ALS_INT_MODE.get(0x24)) == (4, 4)
+    assert INT_CLEAR_ALL == 0x07
+    assert SYSRANGE_STARTSTOP.put(1, SYSRANGE_MODE_SELECT.put(0)) == 0x01
+    assert SYSRANGE_STARTSTOP.put(1, SYSRANGE_MODE_SELECT.put(1)) == 0x03
+    # RANGE_CHECK_ENABLES reset value 0x11 (ECE and SNR on): clearing ECE gives 0x10
+    assert ENABLE_EARLY_CONVERGENCE.put(0, 0x11) == 0x10
+
+
+@given(st.integers(0, 7), st.integers(1, 8), st.integers(0, 255), st.integers(0, 255))
+def test_bit_field_put_changes_only_its_bits(low, width, byte, value):
+    if low + width > 8:
+        with pytest.raises(ValueError):
+            BitField(Reg.SYSRANGE__START, low, width, "x")
+        return
+    f = BitField(Reg.SYSRANGE__START, low, width, "x")
+    if value > f.max:
+        with pytest.raises(ProtocolError):
+            f.put(value, byte)
+        return
+    out = f.put(value, byte)
+    assert f.get(out) == value
+    assert out & ~f.mask & 0xFF == byte & ~f.mask & 0xFF
 
 
 @given(st.binary().filter(lambda b: len(b) != 3))
@@ -123,8 +177,11 @@ def test_offset_register_refuses_a_non_finite_offset(offset, scale):
 
 def test_register_map_names_and_addresses_are_unique():
     assert len({r.address for r in REGISTERS}) == len(REGISTERS)
-    assert (R.RANGE_STATUS, R.INTERRUPT_STATUS_GPIO, R.RANGE_VAL, R.DEVICE_ADDRESS) == (0x04D, 0x04F, 0x062, 0x212)
-    assert (R.INTERMEASUREMENT_PERIOD, R.ALS_INTERMEASUREMENT_PERIOD) == (0x01B, 0x03E)
+    assert {r.reg for r in REGISTERS} <= set(Reg)
+    # datasheet addresses (DocID026171 section 6.1 register table)
+    assert (Reg.RESULT__RANGE_STATUS, Reg.RESULT__INTERRUPT_STATUS_GPIO, Reg.RESULT__RANGE_VAL,
+            Reg.I2C_SLAVE__DEVICE_ADDRESS) == (0x04D, 0x04F, 0x062, 0x212)
+    assert (Reg.SYSRANGE__INTERMEASUREMENT_PERIOD, Reg.SYSALS__INTERMEASUREMENT_PERIOD) == (0x01B, 0x03E)
 
 
 @given(st.integers(0, 64), st.integers(1, 64))

@@ -7,7 +7,7 @@ import errno
 import pytest
 
 from handctl.drivers.vl6180x import VL6180X, RangeStatus
-from handctl.drivers.vl6180x.codec import PUBLIC_SETTINGS, R
+from handctl.drivers.vl6180x.codec import PUBLIC_SETTINGS
 from handctl.errors import ConfigError, DeviceError, DeviceNotFoundError, DeviceTimeoutError
 from handctl.sim.i2c import SimI2CBus
 from handctl.sim.vl6180x.model import SimVL6180X
@@ -110,14 +110,14 @@ def test_continuous_reports_error_codes(clock, bus, model, code):
 def test_scaling_extends_the_range(clock, bus, model):
     d = VL6180X(bus, clock=clock)
     d.initialize()
-    model.distance_mm, model.reflectance = 400.0, 0.9
+    model.distance_mm, model.reflectance = 350.0, 0.9
     assert d.range_single().status is RangeStatus.RAW_OVERFLOW
     d.set_scaling(2)
     r = d.range_single()
-    assert r.valid and abs(r.distance_mm - 400) <= 6
-    assert model.read(R.RANGE_CHECK_ENABLES, 1)[0] & 1 == 0  # early convergence off above 1x
+    assert r.valid and abs(r.distance_mm - 350) <= 6
+    assert model.read(0x02D, 1)[0] & 1 == 0  # early convergence off above 1x
     d.set_scaling(1)
-    assert model.read(R.RANGE_CHECK_ENABLES, 1)[0] & 1 == 1
+    assert model.read(0x02D, 1)[0] & 1 == 1
     with pytest.raises(ConfigError):
         d.set_scaling(4)
 
@@ -147,7 +147,7 @@ def test_set_address(clock, bus, model):
         d.set_address(0x80)
 
 
-def test_split_readout_costs_three_transactions_per_sample(clock, model):
+def test_poll_costs_three_transactions_per_sample_and_one_when_idle(clock, model):
     bus = SimI2CBus(clock=clock)
     bus.attach(model)
     d = VL6180X(bus, clock=clock)

@@ -101,7 +101,7 @@ def test_scene_error_codes(clock, bus):
     run("raw_underflow", distance_mm=0.0, bias_mm=-6.0, noise_mm=0.0)
     run("raw_overflow", distance_mm=300.0, reflectance=0.9, noise_mm=0.0)
     run("range_underflow", [(0x024, 0xEC)], distance_mm=5.0, noise_mm=0.0)  # offset -20
-    run("range_overflow", [(0x024, 0x14)], distance_mm=250.0, reflectance=0.9, noise_mm=0.0)  # offset +20
+    run("range_overflow", [(0x024, 0x14)], distance_mm=190.0, reflectance=0.9, noise_mm=0.0)  # offset +20
     assert cases == {
         "early": (255, 6), "no_target": (255, 7), "ignore": (255, 8), "snr": (255, 11),
         "raw_underflow": (0, 12), "raw_overflow": (255, 13), "range_underflow": (0, 14), "range_overflow": (255, 15),

@@ -15,14 +15,15 @@ from handctl.sim.vl6180x.model import SimInterruptPin, SimVL6180X
 
 SCENARIOS = {  # name -> (model options, fault, expected status)
     "valid": ({"distance_mm": 90.0}, None, 0),
-    "valid_255": ({"distance_mm": 255.0, "reflectance": 0.9, "noise_mm": 0.0}, None, 0),
+    "valid_195": ({"distance_mm": 195.0, "reflectance": 0.9, "noise_mm": 0.0}, None, 0),
     "pll": ({"distance_mm": 90.0}, 4, 4),
     "vcsel": ({"distance_mm": 90.0}, 1, 1),
     "no_target": ({"distance_mm": None}, None, 7),
     "raw_underflow": ({"distance_mm": 0.0, "bias_mm": -6.0, "noise_mm": 0.0}, None, 12),
     "raw_overflow": ({"distance_mm": 300.0, "reflectance": 0.9, "noise_mm": 0.0}, None, 13),
     "range_underflow": ({"distance_mm": 5.0, "noise_mm": 0.0, "nvm_offset": -20}, None, 14),
-    "range_overflow": ({"distance_mm": 250.0, "reflectance": 0.9, "noise_mm": 0.0, "nvm_offset": 20}, None, 15),
+    # AN4545 Table 1: valid results are 0-200 mm; past that, overflow (13 raw, 15 after the offset)
+    "range_overflow": ({"distance_mm": 190.0, "reflectance": 0.9, "noise_mm": 0.0, "nvm_offset": 20}, None, 15),
 }
 
 
@@ -80,7 +81,7 @@ def test_idle_interrupt_line_costs_no_transaction(irq):
     if irq:
         assert used == 3 * samples
     else:
-        assert used > 3 * samples + 4 * 30  # every frame polls every sensor at least once
+        assert used == 3 * samples + 4 * 30  # every frame polls every sensor once (0x04F)
 
 
 def test_irq_pins_must_match_the_layout(clock, bus):

@@ -86,7 +86,9 @@ class ThirdPartyVL6180X:
 
     @property
     def continuous_mode_enabled(self):
-        return self.read8(0x018) & 0x03 == 0x03
+        # as Adafruit's driver: SYSRANGE__START > 1, i.e. the mode bit (bit 1) set; bit 0
+        # (start/stop) is auto-cleared, so it never reads 0x03
+        return self.read8(0x018) > 1
 
     def read_lux(self, gain_code=0x06):
         """Single-shot ALS at 100 ms integration; lux (0.32 lux/count at gain 1.01)."""

@@ -104,11 +104,27 @@ class SMBus2Bus:
             try:
                 self._smbus = smbus2.SMBus(self.bus_number)
             except FileNotFoundError as exc:
-                raise DeviceNotFoundError(f"{path} does not exist (is I2C enabled and the i2c-dev module loaded?)") from exc
+                raise DeviceNotFoundError(
+                    f"{path} does not exist: is I2C enabled and the i2c-dev module loaded (`sudo modprobe i2c-dev`)? "
+                    "`i2cdetect -l` lists the buses there are") from exc
             except PermissionError as exc:
-                raise DeviceError(f"no permission to open {path} (add the user to the 'i2c' group)") from exc
+                raise DeviceError(
+                    f"no permission to open {path}: add the user to the 'i2c' group (`sudo usermod -aG i2c $USER`, "
+                    "then log in again)") from exc
+            except OSError as exc:
+                raise DeviceError(f"cannot open {path}: {exc.strerror or exc} (errno {exc.errno}); "
+                                  "`i2cdetect -l` lists the buses there are") from exc
             self._msg = smbus2.i2c_msg
         return self._smbus
+
+    def open(self) -> None:
+        """Open the bus device now (otherwise the first transaction does).
+
+        :raises DeviceNotFoundError: no such ``/dev/i2c-N``.
+        :raises DeviceError: no permission, or another error opening it.
+        :raises BackendUnavailableError: smbus2 is not installed.
+        """
+        self._bus()
 
     def write(self, address: int, data: bytes) -> None:
         bus = self._bus()

@@ -1,8 +1,12 @@
 """``vl6180x+i2c``: N VL6180X sensors read together as a :class:`ProximityArray`.
 
-Every sensor ranges on its own in continuous mode; a frame (one per ``period_ms``) polls
-each one: a status read when it has nothing new, status + range + clear when it has.
-Sensors behind multiplexers are visited channel by channel, one select per channel.
+Every sensor ranges on its own in continuous mode; a frame (one per ``period_ms``) visits
+each one once: the one-byte interrupt status (0x04F) when it has nothing new, status +
+range + clear when it has. With GPIO1 interrupt lines (``irq_pins``) a sensor whose line is
+idle costs nothing and a ready one costs the range read and the clear. Sensors behind
+multiplexers are visited channel by channel, one select per channel. A sample that
+completes just after its sensor's turn is read in the next frame (it stays latched until
+cleared), so a frame holds each sensor's newest sample at most one period old.
 
 Fault handling, per sensor, never stopping the others: a sensor that NACKs or errors is
 reported invalid (status 255) in that frame and retried with exponential back-off; on a
@@ -24,18 +28,35 @@ from pydantic import Field
 
 from ...clock import Clock, WallClock
 from ...config import BackendConfig
-from ...errors import ConfigError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError
+from ...errors import ConfigError, DeviceError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, ProximityFrame
-from ..i2c.bus import I2CBus, SMBus2Bus
+from ..i2c.bus import I2CBus, SMBus2Bus, is_nack
 from ..i2c.gpio import InputPin, OutputPin
 from ..i2c.tca9548a import ChannelSelector
-from .codec import DEFAULT_ADDRESS, R, RangeReading, RangeStatus, decode_reading, decode_status_block
+from .codec import (
+    DEFAULT_ADDRESS,
+    INT_CLEAR_ALL,
+    RANGE_LIMIT_MM,
+    RangeReading,
+    RangeStatus,
+    Reg,
+    decode_reading,
+    decode_status_block,
+)
 from .layout import Address, SensorSlot, VL6180XLayout, parse_int
 from .sensor import VL6180X
 
 __all__ = ["VL6180XArray", "VL6180XArrayConfig"]
+
+
+def _describe(exc: BaseException) -> str:
+    """One line for a bus error: the kernel's words once, the errno once, what it means."""
+    if isinstance(exc, OSError) and exc.errno is not None and not isinstance(exc, DeviceError):
+        nack = " (no acknowledge)" if is_nack(exc) else ""
+        return f"{exc.strerror or 'I/O error'}, errno {exc.errno}{nack}"
+    return str(exc)
 
 log = logging.getLogger(__name__)
 NO_ANSWER = int(RangeStatus.NO_ANSWER)
@@ -58,7 +79,9 @@ class VL6180XArrayConfig(BackendConfig):
     period_ms: int = Field(20, ge=10, le=2560, multiple_of=10, description="inter-measurement period, ms")
     scaling: Literal[1, 2, 3] = 1
     settings: Literal["st-api", "an4545-rev2"] = "st-api"
-    readout: Literal["split", "block", "lean"] = "split"
+    readout: Literal["lean", "split", "block"] = Field(
+        "lean", description="lean: 0x04F, range, clear (the default); split: 0x04D..0x04F, range, clear; "
+                            "block: 0x04D..0x062 in one read, clear")
     backoff_s: float = Field(0.02, gt=0, description="first retry delay after a failure, s (doubles)")
     max_backoff_s: float = Field(1.0, gt=0)
     stale_s: float = Field(0.25, gt=0, description="no new sample for this long (at least 3 periods) -> invalid + reset check")
@@ -143,7 +166,7 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         self._info = DeviceInfo(
             interface="ProximityArray", backend=f"vl6180x+i2c://{c.bus}", model="ST VL6180X",
             channels=tuple(s.name for s in self.layout.sensors), units="mm", sample_rate_hz=1.0 / self.period_s,
-            limits={"distance_mm": (0.0, 255.0 * c.scaling)},
+            limits={"distance_mm": (0.0, float(RANGE_LIMIT_MM[c.scaling]))},
             extra={"mounts": [{"name": s.name, "link": s.link, "position_mm": list(s.position_mm),
                                "orientation_xyzw": list(s.orientation_xyzw)} for s in self.layout.sensors],
                    "muxes": [hex(m) for m in self.layout.muxes], "settings": c.settings, "readout": c.readout},
@@ -159,8 +182,17 @@ class VL6180XArray(SensorBase[ProximityFrame]):
 
     # -- lifecycle -----------------------------------------------------------------------
     def _open(self) -> None:
+        try:
+            self._open_sensors()
+        except BaseException:
+            self._release()  # a failed open() leaves no bus device or channel behind
+            raise
+
+    def _open_sensors(self) -> None:
         if self.bus is None:
-            self.bus = SMBus2Bus(self.config.bus)
+            own = SMBus2Bus(self.config.bus)
+            self.bus = own
+            own.open()  # a missing or forbidden /dev/i2c-N is that error, not "no sensor"
         bus = self.bus
         self.selector = ChannelSelector(bus, self.layout.muxes)
         # Visit sensors channel by channel so a frame switches each multiplexer once.
@@ -179,6 +211,7 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                 if slot.ce_pin is not None:
                     slot.ce_pin.set(False)
             self.clock.sleep(_CE_LOW_S)
+        first_error: tuple[_Slot, BaseException] | None = None
         for i in order:
             slot = self._slots[i]
             try:
@@ -187,15 +220,29 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                 if slot.ce_pin is not None:
                     slot.ce_pin.set(False)  # keep it off 0x29 while the next one comes up
                 self._fail(slot, exc)
+                first_error = first_error or (slot, exc)
         if not any(slot.up for slot in self._slots):
-            self._release()
-            raise DeviceNotFoundError(f"{self._info.backend}: none of the {len(self._slots)} VL6180X sensors answered")
+            assert first_error is not None
+            failed, cause = first_error
+            raise DeviceNotFoundError(
+                f"{self._info.backend}: none of the {len(self._slots)} VL6180X sensors answered "
+                f"(first, {failed.name} at {failed.driver.address:#04x}{self._where(failed)}: {_describe(cause)}); "
+                f"check power, wiring and CE pins, and list what answers on the bus with {self._i2cdetect()}") from cause
         self._t0 = self.clock.now()
         self._k = 0
+        self._early = [False] * len(self._slots)
+
+    def _where(self, slot: _Slot) -> str:
+        mux = slot.driver.mux
+        return f" behind mux {mux[0]:#04x} channel {mux[1]}" if mux else ""
+
+    def _i2cdetect(self) -> str:
+        digits = self.config.bus.rsplit("-", 1)[-1]
+        return f"`i2cdetect -y {digits}`" if digits.isdigit() else "`i2cdetect -l` and `i2cdetect -y N`"
 
     def _close(self) -> None:
         for slot in self._slots:
-            if slot.up:
+            if slot.up or slot.driver.continuous:
                 try:
                     slot.driver.stop_continuous()
                 except (OSError, ProtocolError):
@@ -208,6 +255,13 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         if self._given_bus is None and isinstance(self.bus, SMBus2Bus):
             self.bus.close()
             self.bus = None
+
+    @property
+    def sensors(self) -> tuple[VL6180X, ...]:
+        """The per-sensor drivers in layout order (after ``open()``), e.g. for single
+        shots: ``s.stop_continuous(); s.range_single()``. The array keeps polling them in
+        :meth:`read`, so use one or the other at a time."""
+        return tuple(slot.driver for slot in self._slots)
 
     # -- bring-up and recovery --------------------------------------------------------
     def _bring_up(self, slot: _Slot, *, raise_ce: bool, at_target: bool = False) -> None:
@@ -273,11 +327,12 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         self._bring_up(slot, raise_ce=raise_ce)
 
     def _resume(self, slot: _Slot) -> None:
-        """A sensor answering at its address: carry on if it is still ranging, else
-        configure it again (fresh out of reset) or just restart continuous mode."""
+        """A sensor answering at its address again. Not fresh out of reset means it kept
+        its registers, so it is still doing what the driver last set it doing (a NACK does
+        not stop a chip): carry on when that was ranging. Otherwise configure it again.
+        (``SYSRANGE__START`` cannot be asked: it reads 0x02 whether ranging or halted.)"""
         drv = slot.driver
-        if not drv.fresh_out_of_reset() and drv.read(R.START)[0] & 0x03 == 0x03:
-            drv.continuous = True  # still configured and ranging: the error was transient
+        if drv.continuous and not drv.fresh_out_of_reset():
             slot.up, slot.failures, slot.last_new_s = True, 0, self.clock.now()
             return
         self._bring_up(slot, raise_ce=False, at_target=True)
@@ -291,15 +346,16 @@ class VL6180XArray(SensorBase[ProximityFrame]):
             if not ready:
                 return None
         if self.config.readout == "lean":
-            return drv.poll_lean(ready)
+            return drv.poll(ready)
         if self.config.readout == "split":
-            return drv.poll()
+            return drv.poll_status_block()
         drv.select()
-        data = drv.read(R.RANGE_STATUS, R.RANGE_VAL - R.RANGE_STATUS + 1)  # 0x04D..0x062 at once
+        first, last = Reg.RESULT__RANGE_STATUS, Reg.RESULT__RANGE_VAL
+        data = drv.read(first, last - first + 1)  # 0x04D..0x062 at once
         block = decode_status_block(data[:3])
         if not (block.sample_ready or block.error_interrupt):
             return None
-        drv.write(R.INTERRUPT_CLEAR, [0x07])
+        drv.write(Reg.SYSTEM__INTERRUPT_CLEAR, [INT_CLEAR_ALL])
         return decode_reading(block.status, data[-1], drv.scale, self.clock.now())
 
     def _read(self, timeout: float | None) -> ProximityFrame:
@@ -314,13 +370,20 @@ class VL6180XArray(SensorBase[ProximityFrame]):
             # A slow reader skips frames rather than queueing them (registers hold the newest).
             self._k = int((now - self._t0) / self.period_s + 1e-9) - 1
         self._k += 1
-        late = [i for i in self._order if self._visit(self._slots[i])]
-        # A sensor with nothing new is asked once more at the end of the frame. Frame and
-        # sensor periods are equal, so a sensor whose sample completes just after its turn
-        # would otherwise be read one frame late, inside the next sample's completion, and
-        # that sample would be lost (not latched while the previous one is pending).
-        for i in late:
-            self._visit(self._slots[i], again=True)
+        # Each sensor has two turns in a frame: early (before every other sensor) or in
+        # channel order. A sensor found with nothing new finished its sample just after its
+        # turn; it moves to its other turn, and stays there while samples are found there.
+        # Otherwise, with frame and sensor on the same period and a few hundred microseconds
+        # of jitter in each turn, it would keep finding two samples done in one frame (or
+        # one finishing during its read) and lose one: a result is not latched while the
+        # previous one is pending.
+        early = [i for i in self._order if self._early[i]]
+        for i in early + [i for i in self._order if not self._early[i]]:
+            slot = self._slots[i]
+            if self._visit(slot):  # nothing new
+                self._early[i] = not self._early[i]
+            elif not slot.up:
+                self._early[i] = False
         n = len(self._slots)
         distance = np.full(n, np.nan)
         valid = np.zeros(n, dtype=bool)
@@ -332,28 +395,27 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                 distance[i] = slot.last.distance_mm if slot.last.valid else np.nan
         return ProximityFrame(timestamp=self.clock.now(), distance_mm=distance, valid=valid, status=status)
 
-    def _visit(self, slot: _Slot, again: bool = False) -> bool:
-        """Poll (or retry) one sensor; True when it had no new sample (ask again later)."""
+    def _visit(self, slot: _Slot) -> bool:
+        """Poll (or retry) one sensor; True when it is up and had nothing new."""
         t = self.clock.now()
         try:
             if not slot.up:
-                if t >= slot.retry_at and not again:
+                if t >= slot.retry_at:
                     self._recover(slot)
                 return False
             reading = self._poll(slot)
             if reading is not None:
                 slot.last, slot.last_new_s = reading, t
                 return False
-            if t - slot.last_new_s > self._stale_s:
-                # Answers but reports nothing: silently reset, or stopped ranging.
-                slot.last = None
-                if slot.driver.fresh_out_of_reset() or not slot.driver.read(R.START)[0] & 0x01:
-                    slot.recoveries += 1
-                    self._bring_up(slot, raise_ce=False, at_target=True)
-                else:
-                    slot.last_new_s = t  # ranging but slow (e.g. no target): look again later
-                return False
-            return not again
+            if t - slot.last_new_s <= self._stale_s:
+                return True
+            # Answers but reports nothing for several measurement periods (the slowest
+            # measurement, no target, takes ~57 ms): silently reset, or something stopped
+            # it. Configure it again if needed and restart it.
+            slot.last = None
+            slot.recoveries += 1
+            self._bring_up(slot, raise_ce=False, at_target=True)
+            return False
         except (OSError, ProtocolError, RuntimeError) as exc:
             # RuntimeError: what GPIO libraries (RPi.GPIO, some gpiod wrappers) raise from a
             # user-supplied CE or interrupt pin; one bad pin must not cost the other sensors

@@ -1,5 +1,11 @@
 """One VL6180X: identification, ST initialisation, ranging, calibration, addressing.
 
+The driver keeps track of whether it set the sensor ranging continuously
+(:attr:`VL6180X.continuous`): ``SYSRANGE__START`` cannot say. Its bit 0
+(``sysrange__startstop``) is "auto-cleared in both modes of operation" (datasheet
+DocID026171 section 6.2.9 [SYSRANGE__START]), so a continuously ranging sensor reads 0x02
+and a stopped one 0x00 or 0x02 alike.
+
 All register traffic goes through an :class:`~handctl.drivers.i2c.I2CBus`; reads are one
 combined write-then-read transaction (repeated START). When the sensor sits behind a
 TCA9548A, the caller selects its channel (see :class:`VL6180X.select`) once per group of
@@ -14,13 +20,22 @@ from ..i2c.bus import I2CBus, check_address
 from ..i2c.tca9548a import ChannelSelector
 from .codec import (
     DEFAULT_ADDRESS,
+    ENABLE_EARLY_CONVERGENCE,
+    FRESH_OUT_OF_RESET,
+    INT_CLEAR_ALL,
+    INT_ERROR,
+    INT_RANGE,
     MODEL_ID_VALUE,
     PRIVATE_SETTINGS,
     PUBLIC_SETTINGS,
+    RANGE_DEVICE_READY,
+    RANGE_ERROR_CODE,
     SCALER_VALUES,
-    R,
+    SYSRANGE_MODE_SELECT,
+    SYSRANGE_STARTSTOP,
     RangeReading,
     RangeStatus,
+    Reg,
     StatusBlock,
     decode_reading,
     decode_status_block,
@@ -33,6 +48,12 @@ from .codec import (
 
 __all__ = ["VL6180X"]
 
+# SYSRANGE__START commands: start/stop with single-shot or continuous mode selected.
+_START_SINGLE = SYSRANGE_STARTSTOP.put(1, SYSRANGE_MODE_SELECT.put(0))  # 0x01
+_START_CONTINUOUS = SYSRANGE_STARTSTOP.put(1, SYSRANGE_MODE_SELECT.put(1))  # 0x03
+# A stop may have started a single shot (on a stopped sensor) or let the measurement under
+# way finish: at most pre-calibration + the longest convergence (63 ms) + averaging.
+_STOP_TIMEOUT_S = 0.1
 _POLL_S = 1e-3
 _BOOT_POLL_S = 2.5e-4
 # A measurement never takes less than pre-calibration + readout averaging (~7.6 ms at the
@@ -61,6 +82,8 @@ class VL6180X:
             raise ConfigError("pass both selector= and mux=(address, channel) for a sensor behind a multiplexer")
         self.scale = 1
         self.offset_mm = 0.0
+        #: True from :meth:`start_continuous` until :meth:`stop_continuous` (or a fresh
+        #: initialisation): what the driver set the chip doing, which no register shows.
         self.continuous = False
 
     # -- register access ---------------------------------------------------------------
@@ -88,7 +111,7 @@ class VL6180X:
         :raises OSError: when nothing answers (``EREMOTEIO``).
         """
         self.select()
-        model = self.read(R.MODEL_ID)[0]
+        model = self.read(Reg.IDENTIFICATION__MODEL_ID)[0]
         if model != MODEL_ID_VALUE:
             raise DeviceNotFoundError(
                 f"device at {self.address:#04x} has model id {model:#04x}, not a VL6180X ({MODEL_ID_VALUE:#04x})")
@@ -112,7 +135,7 @@ class VL6180X:
 
     def fresh_out_of_reset(self) -> bool:
         self.select()
-        return bool(self.read(R.FRESH_OUT_OF_RESET)[0] & 0x01)
+        return bool(FRESH_OUT_OF_RESET.get(self.read(Reg.SYSTEM__FRESH_OUT_OF_RESET)[0]))
 
     def initialize(self, settings: str = "st-api", *, force: bool = False) -> bool:
         """Identify, then load ST's private and public settings if the chip is fresh out
@@ -124,11 +147,13 @@ class VL6180X:
             raise ConfigError(f"settings must be one of {sorted(PRIVATE_SETTINGS)}, got {settings!r}")
         self.identify()
         if not (force or self.fresh_out_of_reset()):
+            # Configured earlier, by us or by another program: it may be ranging, and no
+            # register says so, hence the unconditional stop.
             self.stop_continuous()
             return False
         for addr, data in group_settings(PRIVATE_SETTINGS[settings]) + group_settings(PUBLIC_SETTINGS):
             self.write(addr, data)
-        self.write(R.FRESH_OUT_OF_RESET, [0x00])
+        self.write(Reg.SYSTEM__FRESH_OUT_OF_RESET, [FRESH_OUT_OF_RESET.put(0)])
         self.scale = 1
         self.continuous = False
         return True
@@ -140,16 +165,16 @@ class VL6180X:
         """
         check_address(new_address)
         self.select()
-        self.write(R.DEVICE_ADDRESS, [new_address])
+        self.write(Reg.I2C_SLAVE__DEVICE_ADDRESS, [new_address])
         self.address = new_address
-        got = self.read(R.DEVICE_ADDRESS)[0]
+        got = self.read(Reg.I2C_SLAVE__DEVICE_ADDRESS)[0]
         if got != new_address:
             raise ProtocolError(f"sensor reports address {got:#04x} after being set to {new_address:#04x}")
 
     def set_offset(self, offset_mm: float) -> None:
         """Write the part-to-part offset (mm, at 1x) for the current scaling."""
         self.select()
-        self.write(R.PART_TO_PART_RANGE_OFFSET, [offset_register(offset_mm, self.scale)])
+        self.write(Reg.SYSRANGE__PART_TO_PART_RANGE_OFFSET, [offset_register(offset_mm, self.scale)])
         self.offset_mm = float(offset_mm)
 
     def set_scaling(self, scale: int) -> None:
@@ -160,74 +185,99 @@ class VL6180X:
             raise ConfigError(f"range scaling is 1, 2 or 3, got {scale!r}")
         self.select()
         value = SCALER_VALUES[scale]
-        self.write(R.RANGE_SCALER, [value >> 8, value & 0xFF])
+        self.write(Reg.RANGE_SCALER, [value >> 8, value & 0xFF])
         self.scale = scale
-        self.write(R.PART_TO_PART_RANGE_OFFSET, [offset_register(self.offset_mm, scale)])
-        self.write(R.CROSSTALK_VALID_HEIGHT, [20 // scale])
-        checks = self.read(R.RANGE_CHECK_ENABLES)[0]
-        self.write(R.RANGE_CHECK_ENABLES, [(checks & 0xFE) | (1 if scale == 1 else 0)])
+        self.write(Reg.SYSRANGE__PART_TO_PART_RANGE_OFFSET, [offset_register(self.offset_mm, scale)])
+        self.write(Reg.SYSRANGE__CROSSTALK_VALID_HEIGHT, [20 // scale])
+        checks = self.read(Reg.SYSRANGE__RANGE_CHECK_ENABLES)[0]
+        self.write(Reg.SYSRANGE__RANGE_CHECK_ENABLES, [ENABLE_EARLY_CONVERGENCE.put(int(scale == 1), checks)])
 
     # -- ranging -----------------------------------------------------------------------
     def start_continuous(self, period_ms: int = 20) -> None:
         """Range every ``period_ms`` (10..2560, steps of 10; must exceed the measurement
-        time, ~8-12 ms with a target, ~57 ms without, or samples come a period later)."""
+        time, ~8-12 ms with a target, ~57 ms without, or samples come a period later).
+
+        :raises OSError: on a bus error (the sensor is then in an unknown state).
+        """
         reg = period_register(period_ms)
         self.select()
         if self.continuous:
             self.stop_continuous()
-        self.write(R.INTERMEASUREMENT_PERIOD, [reg])
-        self.write(R.INTERRUPT_CLEAR, [0x07])
-        self.write(R.START, [0x03])
+        self.write(Reg.SYSRANGE__INTERMEASUREMENT_PERIOD, [reg])
+        self.write(Reg.SYSTEM__INTERRUPT_CLEAR, [INT_CLEAR_ALL])
+        self.write(Reg.SYSRANGE__START, [_START_CONTINUOUS])
         self.continuous = True
 
-    def stop_continuous(self) -> None:
-        """Stop continuous ranging (0x01 to SYSRANGE__START) and clear the interrupts."""
+    def stop_continuous(self, timeout: float = _STOP_TIMEOUT_S) -> None:
+        """Stop ranging, whatever the sensor was doing, and leave it ready and cleared.
+
+        The sequence: write 0x01 to ``SYSRANGE__START`` (start/stop with single-shot mode
+        selected: it halts continuous operation, datasheet section 6.2.9), wait until
+        ``RESULT__RANGE_STATUS`` says the device is ready (bit 0, as ST's API
+        ``VL6180x_RangeWaitDeviceReady`` does), then clear every interrupt (a left-over
+        interrupt would block the next poll, ST API ``VL6180X_SAFE_POLLING_ENTER``). It is
+        unconditional because the register cannot tell whether the sensor is ranging; on a
+        sensor that was not, the write starts a single shot, which the wait lets finish
+        (as Pololu's ``stopContinuous()`` notes).
+
+        :raises DeviceTimeoutError: when the sensor is not ready within ``timeout`` s.
+        :raises OSError: on a bus error.
+        """
         self.select()
-        if self.read(R.START)[0] & 0x03 == 0x03:
-            self.write(R.START, [0x01])
-        self.write(R.INTERRUPT_CLEAR, [0x07])
+        self.write(Reg.SYSRANGE__START, [_START_SINGLE])
         self.continuous = False
+        deadline = self.clock.now() + timeout
+        while not RANGE_DEVICE_READY.get(self.read(Reg.RESULT__RANGE_STATUS)[0]):
+            now = self.clock.now()
+            if now >= deadline:
+                raise DeviceTimeoutError(f"VL6180X at {self.address:#04x} not ready {timeout} s after the stop command")
+            self.clock.sleep(min(_POLL_S, deadline - now))
+        self.write(Reg.SYSTEM__INTERRUPT_CLEAR, [INT_CLEAR_ALL])
 
     def status(self) -> StatusBlock:
         """0x04D..0x04F in one transaction."""
-        return decode_status_block(self.read(R.RANGE_STATUS, 3))
+        return decode_status_block(self.read(Reg.RESULT__RANGE_STATUS, 3))
 
-    def poll(self) -> RangeReading | None:
+    def poll(self, ready: bool | None = None) -> RangeReading | None:
         """The new sample if one is ready (then cleared), else ``None``.
 
-        Costs one transaction when nothing is ready and three when a sample is: status
-        block, range value, interrupt clear.
-        """
-        self.select()
-        block = self.status()
-        if not (block.sample_ready or block.error_interrupt):
-            return None
-        value = self.read(R.RANGE_VAL)[0]
-        self.write(R.INTERRUPT_CLEAR, [0x07])
-        return decode_reading(block.status, value, self.scale, self.clock.now())
-
-    def poll_lean(self, ready: bool | None = None) -> RangeReading | None:
-        """Like :meth:`poll` with fewer bytes: ``RESULT__INTERRUPT_STATUS_GPIO`` alone (or
-        nothing when ``ready`` comes from the GPIO1 interrupt line), the range, and the
-        error code only when the range reads 0 or 255.
-
-        Relies on the datasheet's rule that a failed measurement reads 255, or 0 for the
-        underflows (12, 14): any other value is a valid range.
+        Reads the one-byte ``RESULT__INTERRUPT_STATUS_GPIO`` (or nothing when ``ready``
+        comes from the GPIO1 interrupt line), then ``RESULT__RANGE_VAL``, then clears the
+        interrupt: one transaction when nothing is ready, three when a sample is (two with
+        ``ready``). The error code (``RESULT__RANGE_STATUS``) is read only when the range is
+        0 or 255 or an error interrupt is raised: a failed measurement reads 255, or 0 for
+        the underflows 12 and 14 (AN4545 Table 1), so any other value is a valid range.
         """
         self.select()
         errors = 0
         if ready is None:
-            status = self.read(R.INTERRUPT_STATUS_GPIO)[0]
-            errors = status >> 6
-            ready = bool(status & 0x07 or errors)
+            status = self.read(Reg.RESULT__INTERRUPT_STATUS_GPIO)[0]
+            errors = INT_ERROR.get(status)
+            ready = bool(INT_RANGE.get(status) or errors)
         if not ready:
             return None
-        value = self.read(R.RANGE_VAL)[0]
+        value = self.read(Reg.RESULT__RANGE_VAL)[0]
         code = RangeStatus.VALID
         if value in (0, 255) or errors:
-            code = RangeStatus(self.read(R.RANGE_STATUS)[0] >> 4)
-        self.write(R.INTERRUPT_CLEAR, [0x07])
+            code = RangeStatus(RANGE_ERROR_CODE.get(self.read(Reg.RESULT__RANGE_STATUS)[0]))
+        self.write(Reg.SYSTEM__INTERRUPT_CLEAR, [INT_CLEAR_ALL])
         return decode_reading(code, value, self.scale, self.clock.now())
+
+    def poll_status_block(self) -> RangeReading | None:
+        """Like :meth:`poll` but reading the three status bytes 0x04D..0x04F every time
+        (error code, device ready, interrupt status): the readout before the lean one,
+        kept as ``readout="split"``."""
+        self.select()
+        block = self.status()
+        if not (block.sample_ready or block.error_interrupt):
+            return None
+        value = self.read(Reg.RESULT__RANGE_VAL)[0]
+        self.write(Reg.SYSTEM__INTERRUPT_CLEAR, [INT_CLEAR_ALL])
+        return decode_reading(block.status, value, self.scale, self.clock.now())
+
+    def poll_lean(self, ready: bool | None = None) -> RangeReading | None:
+        """Alias of :meth:`poll` (the lean readout is the default now)."""
+        return self.poll(ready)
 
     def range_single(self, timeout: float = 0.1) -> RangeReading:
         """One single-shot measurement: wait ready, start, wait, poll, read, clear.
@@ -238,9 +288,9 @@ class VL6180X:
             raise ConfigError("the sensor is in continuous mode: use poll(), or stop_continuous() first")
         self.select()
         deadline = self.clock.now() + timeout
-        while not self.status().device_ready:
+        while not RANGE_DEVICE_READY.get(self.read(Reg.RESULT__RANGE_STATUS)[0]):
             self._wait(deadline)
-        self.write(R.START, [0x01])
+        self.write(Reg.SYSRANGE__START, [_START_SINGLE])
         self.clock.sleep(_MIN_MEASUREMENT_S)
         while True:
             reading = self.poll()

@@ -14,7 +14,9 @@ driver, so any VL6180X driver can run against it through
   API puts it (drivers should poll it rather than wait a fixed time);
 * ``I2C_SLAVE__DEVICE_ADDRESS`` (0x212): the chip answers at the new address from the
   next transaction on;
-* single-shot and continuous ranging (``SYSRANGE__START``), the inter-measurement period
+* single-shot and continuous ranging (``SYSRANGE__START``; its start/stop bit 0 is
+  auto-cleared in both modes, so the register reads back only the mode bit: 0x02 while
+  ranging continuously, as the datasheet's register description says), the inter-measurement period
   ``(value + 1) x 10 ms``, measurement time = 3.2 ms pre-calibration + convergence (set
   by the return signal rate, capped at ``SYSRANGE__MAX_CONVERGENCE_TIME``) + readout
   averaging ``1.3 ms + 64.5 us x READOUT__AVERAGING_SAMPLE_PERIOD``: ~8-12 ms with a
@@ -36,7 +38,10 @@ driver, so any VL6180X driver can run against it through
 Not modelled: continuous or interleaved ALS, crosstalk, VHV temperature drift.
 
 Timing is lazy: every access first brings the chip up to ``clock.now()``, completing the
-measurements that ended in between in order, so it works on any :class:`Clock`.
+measurements that ended in between in order, so it works on any :class:`Clock`. A
+measurement sees the target as it is when its convergence window opens (after the 3.2 ms
+pre-calibration), not when it was scheduled: in continuous mode the next start is known as
+soon as one measurement ends, but the target it ranges is sampled only when that time comes.
 """
 
 from __future__ import annotations
@@ -46,7 +51,7 @@ from collections.abc import Callable
 
 from ...clock import Clock
 from ..fakes.base import counter_rng
-from .ranging import range_measurement
+from .ranging import PRECAL_S, range_measurement
 
 __all__ = ["SimVL6180X", "SimCEPin", "SimInterruptPin", "ST_PRIVATE_SETTINGS"]
 
@@ -243,6 +248,7 @@ class SimVL6180X:
         self._start_s = 0.0
         self._end_s = 0.0
         self._pending: tuple[int, int, int, int] | None = None
+        self._sample_s = 0.0  # when the measurement under way samples the target
         self._mode_bit = 0
         self._als_end: float | None = None
 
@@ -290,7 +296,8 @@ class SimVL6180X:
                 self._continuous = bool(value & 0x02)
                 self._begin(now)
             # a start while a single shot runs is ignored (device not ready)
-        self._reg[SYSRANGE_START] = (0x01 if (self._measuring or self._continuous) else 0x00) | self._mode_bit
+        # bit 0 (startstop) is auto-cleared in both modes: only the mode bit reads back
+        self._reg[SYSRANGE_START] = self._mode_bit
 
     def _period_s(self) -> float:
         return (self._reg[INTERMEASUREMENT] + 1) * 0.01
@@ -300,7 +307,18 @@ class SimVL6180X:
         return {253: 1.0, 127: 2.0, 84: 3.0}.get(scaler, 253.0 / max(scaler, 1))
 
     def _begin(self, t: float) -> None:
-        """Start a measurement at ``t``: sample the target, fix its result and duration."""
+        """Start a measurement at ``t``; its result is fixed when its convergence window
+        opens (:meth:`_resolve`)."""
+        self._pending = None
+        self._measuring = True
+        self._start_s = t
+        self._sample_s = t + PRECAL_S
+        self._end_s = math.inf  # known once resolved
+        self._reg[RANGE_STATUS] &= 0xFE  # not ready while ranging
+
+    def _resolve(self) -> None:
+        """Sample the target at the start of the convergence window; fix result and end."""
+        t = self._sample_s
         d = self.target(t) if self.target is not None else self._distance_mm
         noise = 0.0
         if self.noise_mm > 0:
@@ -315,9 +333,7 @@ class SimVL6180X:
             ignore_threshold=(reg[RANGE_IGNORE_THRESHOLD] << 8) | reg[RANGE_IGNORE_THRESHOLD + 1],
             ambient_mult=reg[MAX_AMBIENT_LEVEL_MULT])
         self._pending = (code, value, raw_val, rate_reg)
-        self._measuring = True
-        self._start_s, self._end_s = t, t + duration
-        self._reg[RANGE_STATUS] &= 0xFE  # not ready while ranging
+        self._end_s = self._start_s + duration
 
     def _complete(self) -> None:
         assert self._pending is not None
@@ -366,7 +382,13 @@ class SimVL6180X:
         now = self.clock.now()
         if self._als_end is not None and self._als_end <= now:
             self._complete_als()
-        while self._measuring and self._end_s <= now:
+        while self._measuring:
+            if self._pending is None:
+                if self._sample_s > now:
+                    break
+                self._resolve()
+            if self._end_s > now:
+                break
             end, start = self._end_s, self._start_s
             self._complete()
             if self._continuous:
@@ -374,8 +396,7 @@ class SimVL6180X:
                 period = self._period_s()
                 nxt = start + period * max(1, math.ceil((end - start) / period - 1e-12))
                 self._begin(nxt)
-        if not self._continuous:
-            self._reg[SYSRANGE_START] = (0x01 if self._measuring else 0x00) | self._mode_bit
+        self._reg[SYSRANGE_START] = self._mode_bit
 
 
 class SimCEPin:

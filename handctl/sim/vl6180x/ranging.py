@@ -7,13 +7,23 @@ until enough return photons are counted (set by the return signal rate, capped a
 READOUT__AVERAGING_SAMPLE_PERIOD``. The return rate falls with the square of the
 distance and rises with reflectance; the constants put the datasheet's example (a 3 %
 target at 50 mm) at 4.35 ms of convergence.
+
+Past its range the chip does not report a valid large value: AN4545 (Rev 1, Table 1, "Range
+error codes") gives valid results as 0-200 mm and the raw and final ranging-algorithm
+overflows (codes 13 and 15, RESULT__RANGE_VAL 255) as occurring "typically around
+200 mm". With range scaling the limit moves out; ST's VL6180x API gives the hardware limit
+at each scaling factor as 185 / 370 / 580 mm (``UpperLimitLookUP`` in vl6180x_api.c, used
+to clip its DMax estimate). The model overflows past :data:`RANGE_LIMIT_MM`: 200 mm at 1x
+(the application note's figure, of which ST's 185 is a conservative clip), 370 mm at 2x,
+580 mm at 3x: code 13 when the raw range (before the part-to-part offset) is past it,
+code 15 when only the offset range is.
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["range_measurement", "return_rate_mcps", "PRECAL_S"]
+__all__ = ["range_measurement", "return_rate_mcps", "range_limit_mm", "PRECAL_S", "RANGE_LIMIT_MM"]
 
 PRECAL_S = 3.2e-3
 # Return signal rate (Mcps) = _RATE_K x reflectance x (50 mm / d)^2, and convergence needs
@@ -21,6 +31,13 @@ PRECAL_S = 3.2e-3
 _RATE_K = 40.0
 _CONV_MS_MCPS = 4.35 * _RATE_K * 0.03
 EARLY_ESTIMATE_S = 0.5e-3
+#: farthest valid range per scaling factor, mm (see the module docstring for the sources)
+RANGE_LIMIT_MM = {1: 200.0, 2: 370.0, 3: 580.0}
+
+
+def range_limit_mm(scale: float) -> float:
+    """The overflow distance at range scaling ``scale`` (1, 2, 3; others scale 1x's)."""
+    return RANGE_LIMIT_MM.get(int(scale), 200.0 * scale) if float(scale).is_integer() else 200.0 * scale
 
 
 def _fix97(value: int) -> float:
@@ -68,12 +85,13 @@ def range_measurement(distance_mm: float | None, reflectance: float, ambient_mcp
     assert distance_mm is not None
     raw = round((distance_mm + bias_mm) / scale)
     final = raw + offset
+    limit = range_limit_mm(scale) / scale  # in RESULT__RANGE_VAL units
     if raw < 0:
         return 12, 0, 0, rate_reg, duration
-    if raw > 255:
+    if raw > limit:
         return 13, 255, 255, rate_reg, duration
     if final < 0:
         return 14, 0, raw, rate_reg, duration
-    if final > 255:
+    if final > limit:
         return 15, 255, raw, rate_reg, duration
     return 0, final, raw, rate_reg, duration
