@@ -89,3 +89,42 @@ def test_array_opens_its_own_bus_from_the_url_and_closes_it(smbus, clock, model)
         frame = prox.read()
     assert frame.valid[0] and abs(frame.distance_mm[0] - 64) <= 4
     assert smbus.instances[0].closed
+
+
+def test_open_on_a_missing_bus_names_it_chains_the_cause_and_hints(smbus, clock):
+    import handctl
+
+    with pytest.raises(DeviceNotFoundError) as info:
+        handctl.open_proximity("vl6180x+i2c:///dev/i2c-9?sensors=1", clock=clock)
+    message = str(info.value)
+    assert "/dev/i2c-9 does not exist" in message and "i2cdetect -l" in message and "\n" not in message
+    assert isinstance(info.value.__cause__, FileNotFoundError)
+    assert "none of the" not in message  # the bus error itself, not "no sensor answered"
+
+
+def test_open_with_no_sensor_puts_the_bus_error_in_the_exception_and_releases_the_bus(smbus, clock):
+    import handctl
+
+    with pytest.raises(DeviceNotFoundError) as info:
+        handctl.open_proximity("vl6180x+i2c:///dev/i2c-1?sensors=1", clock=clock)  # nothing attached
+    message = str(info.value)
+    assert "\n" not in message
+    assert "Remote I/O error, errno 121 (no acknowledge)" in message and message.count("121") == 1
+    assert "i2cdetect -y 1" in message and "p0 at 0x29" in message
+    assert isinstance(info.value.__cause__, OSError) and info.value.__cause__.errno == errno.EREMOTEIO
+    assert smbus.instances and all(i.closed for i in smbus.instances)
+
+
+def test_a_failure_anywhere_in_open_releases_the_bus(smbus, clock, model):
+    """A CE pin that raises (a GPIO library's RuntimeError) before any sensor is reached."""
+    import handctl
+    from handctl.drivers.vl6180x import VL6180XLayout
+
+    class BrokenPin:
+        def set(self, high):
+            raise RuntimeError("GPIO busy")
+
+    with pytest.raises(RuntimeError):  # open_proximity opens the device
+        handctl.open_proximity("vl6180x+i2c:///dev/i2c-1", clock=clock, layout=VL6180XLayout.addressed(2),
+                               pins=[BrokenPin(), BrokenPin()])
+    assert smbus.instances and all(i.closed for i in smbus.instances)

@@ -400,9 +400,13 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         t = self.clock.now()
         try:
             if not slot.up:
-                if t >= slot.retry_at:
-                    self._recover(slot)
-                return False
+                # due within half a period: retry now rather than a whole frame late
+                if t + self.period_s / 2 < slot.retry_at:
+                    return False
+                self._recover(slot)
+                if not slot.up:
+                    return False
+                # back and still ranging: its pending sample belongs in this frame
             reading = self._poll(slot)
             if reading is not None:
                 slot.last, slot.last_new_s = reading, t
