@@ -37,7 +37,7 @@ def new_samples_within(model, seconds: float, clock) -> int:
 # -- SYSRANGE__START in continuous mode --------------------------------------------------
 def test_sysrange_start_reads_0x02_while_ranging_continuously_and_0_after_a_single_shot(clock, bus, model):
     r = ThirdPartyVL6180X(TinyI2CDevice(bus), clock.sleep)
-    r.range  # a single shot: afterwards the register is all clear
+    assert 90 <= r.range <= 110  # a single shot; afterwards the register is all clear
     assert r.read8(SYSRANGE_START) == 0x00
     r.start_continuous(50)
     for _ in range(3):
