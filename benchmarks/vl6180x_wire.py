@@ -4,7 +4,7 @@
 
 The real driver (handctl.drivers.vl6180x) runs on SimI2CBus over register models; the
 figures come from the bus's transaction log (START/Sr/STOP one clock, a byte nine).
-``handctl bench proximity`` reports the same function's three headline keys.
+``handctl bench proximity`` reports the 16-sensor figures of the same function.
 """
 
 from __future__ import annotations
@@ -29,17 +29,19 @@ def main() -> None:
         return
     print(f"{a.sensors} VL6180X at {a.bus_hz / 1e3:g} kHz, per frame:")
     rows = [
-        ("continuous, CE addressing (split readout)", r["wire_us_per_frame"], r["transactions_per_frame"], r["frame_period_ms"]),
-        ("continuous, block readout 0x04D..0x062", r["wire_us_per_frame_block_readout"], r["transactions_per_frame_block_readout"], None),
-        ("continuous, behind TCA9548As", r["wire_us_per_frame_mux"], r["transactions_per_frame_mux"], None),
-        ("continuous, lean readout", r["wire_us_per_frame_lean"], r["transactions_per_frame_lean"], None),
-        ("continuous, lean + GPIO1 interrupt lines", r["wire_us_per_frame_irq_lean"], r["transactions_per_frame_irq_lean"], None),
-        ("single shot, one sensor after another", r["wire_us_per_frame_single_shot"], r["transactions_per_frame_single_shot"],
-         r["frame_period_ms_single_shot"]),
+        ("continuous, polled (0x04F, range, clear)", ""),
+        ("continuous, GPIO1 interrupt readiness", "_irq"),
+        ("previous procedure (0x04D..F, re-poll)", "_old"),
+        ("single shot, one sensor after another", "_single_shot"),
+        ("behind TCA9548As, polled", "_mux"),
+        ("behind TCA9548As, GPIO1", "_mux_irq"),
+        ("behind TCA9548As, previous procedure", "_mux_old"),
+        ("continuous, block readout 0x04D..0x062", "_block_readout"),
     ]
     print(f"{'approach':<44} {'wire ms':>8} {'transactions':>13} {'frame period ms':>16}")
-    for name, us, n, period in rows:
-        print(f"{name:<44} {us / 1e3:>8.2f} {n:>13.0f} {'' if period is None else f'{period:.1f}':>16}")
+    for name, k in rows:
+        us, n, period = r[f"wire_us_per_frame{k}"], r[f"transactions_per_frame{k}"], r[f"frame_period_ms{k}"]
+        print(f"{name:<44} {us / 1e3:>8.2f} {n:>13.0f} {period:>16.1f}")
     print("analytic floors (protocol notes: 10.9 / 5.4 / 3.4 ms):")
     for name, us in r["floor_wire_us_per_frame"].items():
         print(f"  {name:<40} {us / 1e3:>8.2f} ms")

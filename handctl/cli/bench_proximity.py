@@ -5,9 +5,12 @@ hand pose, every cone ray of every sensor cast against the table and the object,
 minimum per sensor) computed one frame per call along a reach, as the ``sim://proximity``
 fake does; ``..._self_occlusion`` adds the hand's own 17 boxes and 4 fingertips. ``fk_frames_per_s`` is single-call forward kinematics of the 16 joints. The
 ``*_batched`` figures compute many frames per call, as offline data generation can.
-The VL6180X wire figures (``wire_us_per_frame``, ``wire_us_per_frame_single_shot``,
-``transactions_per_frame`` ...) are the driver's, measured on the simulated I2C bus by
-:func:`handctl.cli.experiments.vl6180x_wire.wire_bench_figures`.
+The VL6180X wire figures are the driver's, measured on the simulated I2C bus by
+:func:`handctl.cli.experiments.vl6180x_wire.wire_bench_figures` in the same run:
+``wire_us_per_frame`` (polled, the default readout) and ``wire_us_per_frame_irq`` (GPIO1
+interrupt readiness) next to their targets (5,400 / 3,700 us), the previous procedure
+(``wire_us_per_frame_old``) and single shots one sensor after another through the
+sensors' public calls (``wire_us_per_frame_single_shot``), with the ratios.
 """
 
 from __future__ import annotations
@@ -107,10 +110,18 @@ def _text(r: dict[str, Any]) -> str:
         f"  batched ({r['batch']})    : {r['raycast_frames_per_s_batched']:10.0f} frames/s",
         f"forward kinematics : {r['fk_frames_per_s']:10.0f} frames/s one per call, "
         f"{r['fk_frames_per_s_batched']:.0f} batched",
-        f"VL6180X x16 on the simulated I2C bus at {r['wire_bus_hz'] / 1e3:.0f} kHz:",
-        f"  continuous mode    : {r['wire_us_per_frame']:10.0f} us of wire, {r['transactions_per_frame']:.0f} transactions per frame",
-        f"  single shot, 1 by 1: {r['wire_us_per_frame_single_shot']:10.0f} us of wire, "
-        f"{r['transactions_per_frame_single_shot']:.0f} transactions per frame",
+        f"VL6180X x16 on the simulated I2C bus at {r['wire_bus_hz'] / 1e3:.0f} kHz (us of wire per frame):",
+        f"  continuous, polled : {r['wire_us_per_frame']:10.0f} us, {r['transactions_per_frame']:.0f} transactions "
+        f"(target <= {r['wire_target_us_per_frame']:.0f})",
+        f"  continuous, GPIO1  : {r['wire_us_per_frame_irq']:10.0f} us, {r['transactions_per_frame_irq']:.0f} transactions "
+        f"(target <= {r['wire_target_us_per_frame_irq']:.0f})",
+        f"  previous procedure : {r['wire_us_per_frame_old']:10.0f} us, {r['transactions_per_frame_old']:.0f} transactions "
+        f"({r['wire_ratio_old_to_new']:.2f}x polled, {r['wire_ratio_old_to_irq']:.2f}x GPIO1)",
+        f"  single shot, 1 by 1: {r['wire_us_per_frame_single_shot']:10.0f} us, "
+        f"{r['transactions_per_frame_single_shot']:.0f} transactions ({r['wire_ratio_single_shot_to_new']:.2f}x polled; "
+        f"a frame every {r['wire_frame_period_ms_single_shot']:.0f} ms instead of {r['wire_frame_period_ms']:.0f})",
+        f"  behind 2 TCA9548As : {r['wire_us_per_frame_mux']:10.0f} us polled, {r['wire_us_per_frame_mux_irq']:.0f} GPIO1, "
+        f"{r['wire_us_per_frame_mux_old']:.0f} previous",
     ])
 
 
