@@ -74,6 +74,8 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "semglove+serial": lambda seed: _semglove_on_emulator(seed),
     "vl6180x+i2c (CE pins)": _vl6180x_array(mux=False),
     "vl6180x+i2c (mux)": _vl6180x_array(mux=True),
+    "sim://vl6180x": _sim("sim://vl6180x"),
+    "sim://vl6180x?wiring=mux&irq=true": _sim("sim://vl6180x?wiring=mux&irq=true"),
 }
 #: backends that run on threads (real bus drivers on emulators) and cannot be bit-identical
 NOT_DETERMINISTIC: set[str] = set()

@@ -131,6 +131,8 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         line is active low) costs no transaction in a frame.
     :param layout: a layout object instead of ``config.layout`` / generated ones.
     :param clock: time source (``WallClock`` by default).
+    :param backend: the name reported in ``info.backend`` (default ``vl6180x+i2c://<bus>``;
+        ``sim://vl6180x`` for the simulated bus).
     """
 
     interface: ClassVar[str] = "ProximityArray"
@@ -140,7 +142,7 @@ class VL6180XArray(SensorBase[ProximityFrame]):
     def __init__(self, config: VL6180XArrayConfig | None = None, *, bus: I2CBus | None = None,
                  pins: Sequence[OutputPin] | None = None, irq_pins: Sequence[InputPin] | None = None,
                  layout: VL6180XLayout | None = None,
-                 clock: Clock | None = None, **options: Any) -> None:
+                 clock: Clock | None = None, backend: str | None = None, **options: Any) -> None:
         super().__init__(clock=clock if clock is not None else WallClock())
         self.config = config if config is not None else VL6180XArrayConfig(**options)
         self.layout = layout if layout is not None else self.config.build_layout()
@@ -164,7 +166,7 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         self._stale_s = max(self.config.stale_s, 3 * max(self.period_s, 0.06))
         c = self.config
         self._info = DeviceInfo(
-            interface="ProximityArray", backend=f"vl6180x+i2c://{c.bus}", model="ST VL6180X",
+            interface="ProximityArray", backend=backend or f"vl6180x+i2c://{c.bus}", model="ST VL6180X",
             channels=tuple(s.name for s in self.layout.sensors), units="mm", sample_rate_hz=1.0 / self.period_s,
             limits={"distance_mm": (0.0, float(RANGE_LIMIT_MM[c.scaling]))},
             extra={"mounts": [{"name": s.name, "link": s.link, "position_mm": list(s.position_mm),
@@ -172,6 +174,8 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                    "muxes": [hex(m) for m in self.layout.muxes], "settings": c.settings, "readout": c.readout},
         )
         self._slots: list[_Slot] = []
+        self.sim_bus: Any = None  # set by sim://vl6180x: the simulated bus and chips
+        self.sim_chips: list[Any] = []
 
     @classmethod
     def from_url(cls, url: BackendURL, **kwargs: Any) -> VL6180XArray:
