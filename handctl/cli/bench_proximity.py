@@ -59,6 +59,9 @@ def run_bench(seed: int, frames: int) -> dict[str, Any]:
         scene.true_distances(float(times[i % frames]))
 
     raycast = _rate(one_frame, frames)  # the default model: objects and table
+    from .experiments.raycast_reference import reference_true_distances
+
+    reference = _rate(lambda i: reference_true_distances(scene, float(times[i % frames])), max(frames // 4, 50))
     scene.self_occlusion = True
     with_hand = _rate(one_frame, frames)
     scene.self_occlusion = False
@@ -91,7 +94,11 @@ def run_bench(seed: int, frames: int) -> dict[str, Any]:
         "raycast_frames_per_s_batched": raycast_batched,
         "fk_frames_per_s_batched": fk_batched,
         "batch": batch,
-        "baseline_raycast_frames_per_s": 1000.0,  # the issue's floor: well above 1,000 frames/s
+        # measured in this run: the same casting sensor by sensor (bit-identical distances)
+        "baseline_raycast_frames_per_s": reference,
+        "raycast_speedup_vs_baseline": raycast / reference,
+        "target_raycast_frames_per_s": 5000.0,  # issue 16: one frame per call
+        "target_raycast_frames_per_s_batched": 25000.0,
     }
     # the VL6180X driver's bus cost on the simulated I2C bus (its own module, shared with
     # the driver's docs): wire_us_per_frame, wire_us_per_frame_single_shot, transactions...
@@ -105,9 +112,12 @@ def _text(r: dict[str, Any]) -> str:
     return "\n".join([
         f"scene ray casting: {r['sensors']} sensors x {r['rays_per_sensor']} rays ({r['cone_angle_deg']:g} deg cones)",
         f"  one frame per call : {r['raycast_frames_per_s']:10.0f} frames/s ({r['raycast_us_per_frame']:.0f} us/frame; "
-        f"target > {r['baseline_raycast_frames_per_s']:.0f})",
+        f"target {r['target_raycast_frames_per_s']:.0f})",
+        f"  sensor by sensor   : {r['baseline_raycast_frames_per_s']:10.0f} frames/s (the reference, same distances; "
+        f"{r['raycast_speedup_vs_baseline']:.2f}x)",
         f"  + hand occluding   : {r['raycast_frames_per_s_self_occlusion']:10.0f} frames/s (Scene(self_occlusion=True))",
-        f"  batched ({r['batch']})    : {r['raycast_frames_per_s_batched']:10.0f} frames/s",
+        f"  batched ({r['batch']})    : {r['raycast_frames_per_s_batched']:10.0f} frames/s "
+        f"(target {r['target_raycast_frames_per_s_batched']:.0f})",
         f"forward kinematics : {r['fk_frames_per_s']:10.0f} frames/s one per call, "
         f"{r['fk_frames_per_s_batched']:.0f} batched",
         f"VL6180X x16 on the simulated I2C bus at {r['wire_bus_hz'] / 1e3:.0f} kHz (us of wire per frame):",

@@ -123,3 +123,16 @@ def test_table_is_a_solid_half_space() -> None:
     oz = np.array([0.1, 0.1, -0.01, 0.1])
     dz = np.array([-1.0, -0.5, -1.0, 0.5])
     np.testing.assert_allclose(ray_halfspace_z(oz, dz, 0.0), [0.1, 0.2, 0.0, np.inf])
+
+
+def test_the_benchmark_reference_gives_the_same_distances_bit_for_bit():
+    from handctl.cli.experiments.raycast_reference import reference_true_distances
+    from handctl.sim import SimWorld
+    from handctl.sim.scene import GraspPosture, Scene, SubjectStyle, parse_object, plan_reach
+
+    obj = parse_object("MC")
+    scene = Scene([obj], table_z=0.0).attach(SimWorld(seed=0))
+    trial = plan_reach(obj, GraspPosture.POWER, style=SubjectStyle.draw(0, 0, seed=0))
+    trial.play(scene)
+    for t in np.linspace(trial.t0, trial.close_start_s + trial.close_s, 25):
+        np.testing.assert_array_equal(reference_true_distances(scene, float(t)), scene.true_distances(float(t)))
