@@ -43,7 +43,7 @@ def test_continuous_frames_cost_48_transactions_and_follow_targets():
             array.read()
         n = len(bus.log)
         frame = array.read()
-        assert len(bus.log) - n == 48  # status block + range + clear, per sensor
+        assert len(bus.log) - n == 48  # interrupt status + range + clear, per sensor
     assert np.abs(frame.distance_mm - 77).max() < 5
 
 
