@@ -1,9 +1,9 @@
 """ST VL6180X time-of-flight proximity sensors over I2C.
 
-* :mod:`.registers`: the register map as data, ST's settings, the pure result codec;
+* :mod:`.codec`: the register map and bit fields as data, ST's settings, the pure result codec;
 * :mod:`.sensor`: :class:`VL6180X`, one sensor (init, ranging, calibration, addressing);
 * :mod:`.layout`: :class:`VL6180XLayout`, where each sensor of an array sits;
-* :mod:`.array`: :class:`VL6180XArray`, the ``vl6180x+i2c`` ProximityArray backend;
+* :mod:`.driver`: :class:`VL6180XArray`, the ``vl6180x+i2c`` ProximityArray backend;
 * :mod:`.buscost`: bus cost of reading an array (the ``bench proximity`` figures).
 """
 
