@@ -136,3 +136,86 @@ def test_the_benchmark_reference_gives_the_same_distances_bit_for_bit():
     trial.play(scene)
     for t in np.linspace(trial.t0, trial.close_start_s + trial.close_s, 25):
         np.testing.assert_array_equal(reference_true_distances(scene, float(t)), scene.true_distances(float(t)))
+
+
+# -- the straightforward version, kept as the reference of the fast paths -----------------
+# (handctl.sim.scene.raycast before its fast paths for rays with no parallel / axial
+# component: every ray through every mask). The library's result must equal it bit for bit.
+RAY_EPS = 1e-12
+F = np.ndarray
+
+
+def _ref_slab(o: F, d: F, lo: float, hi: float) -> tuple[F, F]:
+    """Entry and exit ``t`` of the slab ``lo <= o + t d <= hi`` (parallel rays handled)."""
+    par = np.abs(d) < RAY_EPS
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / np.where(par, 1.0, d)
+    t1 = (lo - o) * inv
+    t2 = (hi - o) * inv
+    inside = (o >= lo) & (o <= hi)
+    enter = np.where(par, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
+    leave = np.where(par, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
+    return enter, leave
+
+
+def _ref_interval_hit(enter: F, leave: F) -> F:
+    return np.where((enter <= leave) & (leave >= 0.0), np.maximum(enter, 0.0), np.inf)
+
+
+def ref_ray_capped_cylinder(px: F, py: F, pz: F, dx: F, dy: F, dz: F, r: float, h: float) -> F:
+    """Solid cylinder ``x^2 + y^2 <= r^2, 0 <= z <= h`` in its own frame (rays already
+    transformed into it): the side interval intersected with the cap slab."""
+    a = dx * dx + dy * dy
+    b = px * dx + py * dy
+    k = px * px + py * py - r * r
+    disc = b * b - a * k
+    axial = a < RAY_EPS
+    root = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv_a = 1.0 / np.where(axial, 1.0, a)
+    s_enter = (-b - root) * inv_a
+    s_leave = (-b + root) * inv_a
+    miss_side = ~axial & (disc < 0.0)
+    # a ray along the axis is inside the side surface for all t, or never
+    s_enter = np.where(axial, np.where(k <= 0.0, -np.inf, np.inf), np.where(miss_side, np.inf, s_enter))
+    s_leave = np.where(axial, np.where(k <= 0.0, np.inf, -np.inf), np.where(miss_side, -np.inf, s_leave))
+    c_enter, c_leave = _ref_slab(pz, dz, 0.0, h)
+    return _ref_interval_hit(np.maximum(s_enter, c_enter), np.minimum(s_leave, c_leave))
+
+
+def ref_ray_box(px: F, py: F, pz: F, dx: F, dy: F, dz: F, lo: tuple[float, float, float],
+                hi: tuple[float, float, float]) -> F:
+    """Solid axis-aligned box ``lo <= p <= hi`` in its own frame: the slab method."""
+    ex, lx = _ref_slab(px, dx, lo[0], hi[0])
+    ey, ly = _ref_slab(py, dy, lo[1], hi[1])
+    ez, lz = _ref_slab(pz, dz, lo[2], hi[2])
+    return _ref_interval_hit(np.maximum(np.maximum(ex, ey), ez), np.minimum(np.minimum(lx, ly), lz))
+
+
+def _edge_rays(rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
+    o = rng.normal(0.0, 0.05, (n, 3))
+    d = rng.normal(size=(n, 3))
+    d[: n // 8, :2] = 0.0  # along the axis (cylinder) / parallel to x and y slabs
+    d[n // 8: n // 4, 2] = 0.0  # parallel to the caps / z slab
+    d[n // 4: n // 4 + 5, 2] = 1e-13  # below EPS: taken as parallel
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    o[: n // 16, :2] = 0.0  # some start on the axis, inside
+    return (*o.T, *d.T)
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("edge", [False, True])
+def test_fast_paths_equal_the_straightforward_version_bit_for_bit(seed, edge):
+    from handctl.sim.scene.raycast import ray_box, ray_capped_cylinder
+
+    rng = np.random.default_rng(seed)
+    if edge:
+        rays = _edge_rays(rng, 400)
+    else:  # generic rays: the fast paths are taken
+        o = rng.normal(0.0, 0.08, (400, 3))
+        d = rng.normal(size=(400, 3))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        rays = (*o.T, *d.T)
+    np.testing.assert_array_equal(ray_capped_cylinder(*rays, 0.025, 0.12), ref_ray_capped_cylinder(*rays, 0.025, 0.12))
+    lo, hi = (-0.02, -0.03, 0.0), (0.02, 0.03, 0.05)
+    np.testing.assert_array_equal(ray_box(*rays, lo, hi), ref_ray_box(*rays, lo, hi))

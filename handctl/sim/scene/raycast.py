@@ -45,6 +45,12 @@ def ray_sphere(ox: F, oy: F, oz: F, dx: F, dy: F, dz: F, cx: float, cy: float, c
 def _slab(o: F, d: F, lo: float, hi: float) -> tuple[F, F]:
     """Entry and exit ``t`` of the slab ``lo <= o + t d <= hi`` (parallel rays handled)."""
     par = np.abs(d) < EPS
+    if not par.any():  # the usual case: the same arithmetic without the masking
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / d
+        t1 = (lo - o) * inv
+        t2 = (hi - o) * inv
+        return np.minimum(t1, t2), np.maximum(t1, t2)
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / np.where(par, 1.0, d)
     t1 = (lo - o) * inv
@@ -68,6 +74,13 @@ def ray_capped_cylinder(px: F, py: F, pz: F, dx: F, dy: F, dz: F, r: float, h: f
     disc = b * b - a * k
     axial = a < EPS
     root = np.sqrt(np.maximum(disc, 0.0))
+    c_enter, c_leave = _slab(pz, dz, 0.0, h)
+    if not axial.any():  # the usual case: no ray along the axis, fewer masks, same values
+        inv_a = 1.0 / a
+        miss_side = disc < 0.0
+        s_enter = np.where(miss_side, _INF, (-b - root) * inv_a)
+        s_leave = np.where(miss_side, -_INF, (-b + root) * inv_a)
+        return _interval_hit(np.maximum(s_enter, c_enter), np.minimum(s_leave, c_leave))
     with np.errstate(divide="ignore", invalid="ignore"):
         inv_a = 1.0 / np.where(axial, 1.0, a)
     s_enter = (-b - root) * inv_a
@@ -76,7 +89,6 @@ def ray_capped_cylinder(px: F, py: F, pz: F, dx: F, dy: F, dz: F, r: float, h: f
     # a ray along the axis is inside the side surface for all t, or never
     s_enter = np.where(axial, np.where(k <= 0.0, -_INF, _INF), np.where(miss_side, _INF, s_enter))
     s_leave = np.where(axial, np.where(k <= 0.0, _INF, -_INF), np.where(miss_side, -_INF, s_leave))
-    c_enter, c_leave = _slab(pz, dz, 0.0, h)
     return _interval_hit(np.maximum(s_enter, c_enter), np.minimum(s_leave, c_leave))
 
 
