@@ -43,7 +43,7 @@ def test_continuous_frames_cost_48_transactions_and_follow_targets():
             array.read()
         n = len(bus.log)
         frame = array.read()
-        assert len(bus.log) - n == 48  # status block + range + clear, per sensor
+        assert len(bus.log) - n == 48  # interrupt status + range + clear, per sensor
     assert np.abs(frame.distance_mm - 77).max() < 5
 
 
@@ -308,4 +308,5 @@ def test_a_sensor_that_stopped_ranging_is_restarted():
             invalid += int(not f.valid[1])
         assert f.valid.all() and 1 <= invalid <= 20
         assert array.health()["p1"]["recoveries"] == 1
-        assert models[1].read(0x018, 1)[0] & 0x03 == 0x03
+        # ranging continuously again: the mode bit set, start/stop auto-cleared (datasheet)
+        assert models[1].read(0x018, 1)[0] == 0x02
