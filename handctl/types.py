@@ -94,6 +94,7 @@ class FaultKind(str, enum.Enum):
     CORRUPT_FRAME = "corrupt_frame"  # a frame failed to decode
     BUS_ERROR = "bus_error"  # send failure, bus-off, port gone
     SENSOR = "sensor"  # an embedded sensor reported an error
+    BRIDGE = "bridge"  # a serial bridge rebooted (its boot counter changed) and was configured again
 
 
 @dataclass(frozen=True)

@@ -64,10 +64,10 @@ def test_cobs_round_trip_has_no_zero(data: bytes) -> None:
 
 
 def test_frame_layout_is_documented_one() -> None:
-    wire = encode_frame(0x21, 0x0102, b"\x00\x07")
+    wire = encode_frame(0x21, 0x0102, b"\x00\x07", boot=5)
     assert wire[-1] == 0 and 0 not in wire[:-1]
     body = cobs_decode(wire[:-5])
-    assert body == bytes([1, 0x21, 0x02, 0x01, 2, 0x00, 0x07])  # version, type, seq LE, length, payload
+    assert body == bytes([2, 0x21, 0x02, 0x01, 5, 2, 0x00, 0x07])  # version, type, seq LE, boot, length, payload
     trailer = wire[-5:-1]
     value = 0
     for b in trailer:
@@ -76,12 +76,13 @@ def test_frame_layout_is_documented_one() -> None:
     assert value >> 12 == _crc_bitwise(wire[:-5]) and value & 0xFFF == len(wire) - 5
 
 
-frames_st = st.builds(Frame, st.integers(0, 255), st.integers(0, 65535), st.binary(max_size=MAX_PAYLOAD))
+frames_st = st.builds(Frame, st.integers(0, 255), st.integers(0, 65535), st.binary(max_size=MAX_PAYLOAD),
+                      st.integers(0, 255))
 
 
 @given(frames_st)
 def test_round_trip(frame: Frame) -> None:
-    wire = encode_frame(frame.type, frame.seq, frame.payload)
+    wire = encode_frame(frame.type, frame.seq, frame.payload, boot=frame.boot)
     assert decode_frame(wire[:-1]) == frame
     assert FrameDecoder().feed(wire) == [frame]
 
@@ -116,7 +117,7 @@ def test_byte_soup_never_raises(chunks: list[bytes]) -> None:
 @settings(max_examples=400)
 @given(frames_st, st.data())
 def test_single_flipped_bit_is_never_accepted(frame: Frame, data: st.DataObject) -> None:
-    wire = bytearray(encode_frame(frame.type, frame.seq, frame.payload))
+    wire = bytearray(encode_frame(frame.type, frame.seq, frame.payload, boot=frame.boot))
     bit = data.draw(st.integers(0, len(wire) * 8 - 1))
     wire[bit // 8] ^= 1 << (bit % 8)
     # whether the flip split the frame, merged it or stayed inside it, nothing gets through
@@ -188,7 +189,7 @@ def test_encode_refuses_out_of_range_fields(kw: dict, match: str) -> None:
 
 
 def test_unknown_version_is_rejected() -> None:
-    wire = encode_frame(1, 0, b"", version=2)
+    wire = encode_frame(1, 0, b"", version=1)  # version 1 had no boot byte: never misread it
     with pytest.raises(ProtocolError, match="version"):
         decode_frame(wire[:-1])
 
@@ -199,3 +200,28 @@ def test_a_repeated_reset_frame_is_a_duplicate_not_a_second_restart() -> None:
     got = dec.feed(encode_frame(1, 40, b"") + hello + hello + encode_frame(1, 1, b""))
     assert [f.seq for f in got] == [40, 0, 1]
     assert dec.stats.duplicates == 1 and dec.stats.restarts == 1
+
+
+def test_a_frame_far_behind_under_the_same_boot_is_stale_not_a_restart() -> None:
+    # issue 11 item 9: old frames are not new. 1000 frames in, a copy of frame 3 arrives
+    dec = FrameDecoder(reset_types=frozenset({2}))
+    stream = b"".join(encode_frame(0x20, s, bytes([s & 0xFF]), boot=7) for s in range(1000))
+    assert len(dec.feed(stream)) == 1000
+    got = dec.feed(encode_frame(0x20, 3, b"\x03", boot=7) + encode_frame(0x20, 1000, b"new", boot=7))
+    assert [f.seq for f in got] == [1000]
+    assert dec.stats.stale == 1 and dec.stats.restarts == 0 and dec.stats.sequence_gaps == 0
+
+
+def test_a_new_boot_counter_is_a_restart_even_without_a_hello() -> None:
+    dec = FrameDecoder(reset_types=frozenset({2}))
+    got = dec.feed(encode_frame(0x20, 500, b"", boot=7) + encode_frame(0x03, 0, b"ack", boot=8)
+                   + encode_frame(0x20, 1, b"", boot=8))
+    assert [(f.boot, f.seq) for f in got] == [(7, 500), (8, 0), (8, 1)]
+    assert dec.stats.restarts == 1 and dec.stats.stale == 0 and dec.stats.sequence_gaps == 0
+
+
+def test_a_hello_that_continues_the_sequence_is_not_a_restart() -> None:
+    # the answer to an IDENTIFY from the same boot: just the next frame
+    dec = FrameDecoder(reset_types=frozenset({2}))
+    got = dec.feed(encode_frame(0x20, 40, b"", boot=3) + encode_frame(2, 41, b"hello", boot=3))
+    assert len(got) == 2 and dec.stats.restarts == 0

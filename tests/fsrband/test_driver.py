@@ -222,7 +222,8 @@ def test_a_silent_port_times_out_on_open_and_is_released() -> None:
     port = make_fsrband_port(world)
     port.firmware.stall()
     bands = FSRBandSerial(port=port, clock=world.clock, connect_timeout_s=0.5)
-    with pytest.raises(DeviceTimeoutError, match="HELLO"):
+    # issue 10 item 3: open() proves the device is there, and says what it heard
+    with pytest.raises(DeviceNotFoundError, match=r"emulated-fsrband-0: no HELLO within 0.5 s .*heard nothing"):
         bands.open()
     assert not bands.is_open and not port.is_open
     port.firmware.stall(False, world.clock.now())
@@ -260,7 +261,7 @@ def test_a_bridge_that_reboots_by_itself_is_configured_again() -> None:
         port.firmware.boot(world.clock.now())  # brown-out: HELLO, Vin back to 0, no stream
         f = bands.read(timeout=1)
         assert f.excitation_v[-1] == pytest.approx(0.9, abs=1e-3)
-        assert any("rebooted" in fault.detail for fault in bands.take_faults())
+        assert [f.kind for f in bands.take_faults()] == [FaultKind.BRIDGE]
         assert bands.link_stats()["restarts"] == 1 and bands.link_stats()["sequence_gaps"] == 0
 
 

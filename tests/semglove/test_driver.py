@@ -400,7 +400,7 @@ def test_a_bridge_that_reboots_by_itself_leaves_the_hand_disabled() -> None:
         world.advance(0.05)
         s = glove.read()
         assert not s.enabled and not glove.is_enabled and s.assist_level == 0.0
-        assert FaultKind.BUS_ERROR in _kinds(s)
+        assert _kinds(s).count(FaultKind.BRIDGE) == 1
         with pytest.raises(NotEnabledError):
             glove.set_assist_level(0.5)
 
@@ -417,10 +417,10 @@ def test_a_reboot_whose_hello_was_lost_is_still_noticed() -> None:
         firmware.boot(world.now())
         firmware.port = port
         with pytest.raises(NotEnabledError):
-            glove.set_assist_level(0.5)  # its ACK carries the bridge's new sequence
+            glove.set_assist_level(0.5)  # its ACK carries the bridge's new boot counter
         world.advance(0.05)
         s = glove.read()
-        assert FaultKind.BUS_ERROR in _kinds(s)
+        assert _kinds(s).count(FaultKind.BRIDGE) == 1
         assert not s.enabled and s.assist_level == 0.0
         assert s.feedback_age_s is not None and s.feedback_age_s.max() < 0.05  # streaming again
         glove.enable()

@@ -1,4 +1,4 @@
-"""handctl serial bridge framing, version 1: a pure codec (no I/O).
+"""handctl serial bridge framing, version 2: a pure codec (no I/O).
 
 The FSR bands and the SEM Glove reach the host through small microcontroller bridges on a
 serial port (USB CDC-ACM or a UART). This module is the byte layer both bridges share; the
@@ -10,7 +10,7 @@ Wire format of one frame::
     T = trailer(CRC-16(E), len(E))      4 bytes, each with bit 7 set (so never 0x00)
     wire = E ‖ T ‖ 0x00                 0x00 ends the frame
 
-    header  = version u8 (=1) | type u8 | seq u16 little-endian | payload length u8
+    header  = version u8 (=2) | type u8 | seq u16 little-endian | boot u8 | payload length u8
     trailer = the 28-bit value (crc16 << 12) | len(E), as four 7-bit groups, most
               significant first, each byte ``0x80 | group``
 
@@ -27,6 +27,12 @@ error is rejected deterministically, not merely with probability 1 - 2**-16.
 
 :class:`FrameDecoder` takes arbitrary chunks, resynchronises on the next 0x00 after any
 damage, skips duplicated frames and counts CRC errors, malformed pieces and sequence gaps.
+
+Version 2 added the ``boot`` byte: the sender's boot counter (a bridge keeps it in EEPROM
+and adds one at every power-up; a host sends 0). It is the bridge's own evidence of a
+restart, so a frame far behind the current sequence with the *same* boot is an old frame
+(dropped and counted as ``stale``), never a reboot. The C firmware in ``firmware/`` speaks
+the same bytes (``firmware/core/protocol.h``; a test ties the two).
 """
 
 from __future__ import annotations
@@ -44,6 +50,7 @@ __all__ = [
     "MAX_PAYLOAD",
     "MAX_WIRE_SIZE",
     "DUPLICATE_WINDOW",
+    "CRCError",
     "Frame",
     "LinkStats",
     "FrameDecoder",
@@ -54,8 +61,8 @@ __all__ = [
     "decode_frame",
 ]
 
-PROTOCOL_VERSION = 1
-HEADER_SIZE = 5
+PROTOCOL_VERSION = 2
+HEADER_SIZE = 6
 TRAILER_SIZE = 4
 MAX_PAYLOAD = 255
 #: longest E: the header and payload plus COBS overhead (one code byte per 254 bytes)
@@ -129,31 +136,37 @@ class Frame:
     :ivar type: frame type (meaning given by the device's message set).
     :ivar seq: sender's sequence number, 0..65535, wrapping.
     :ivar payload: the frame's payload bytes (0..255).
+    :ivar boot: the sender's boot counter, 0..255, wrapping (0 from a host).
     :ivar version: protocol version of the frame.
     """
 
     type: int
     seq: int
     payload: bytes = b""
+    boot: int = 0
     version: int = PROTOCOL_VERSION
 
 
-def encode_frame(frame_type: int, seq: int, payload: bytes = b"", *, version: int = PROTOCOL_VERSION) -> bytes:
+def encode_frame(frame_type: int, seq: int, payload: bytes = b"", *, boot: int = 0,
+                 version: int = PROTOCOL_VERSION) -> bytes:
     """The wire bytes of one frame, delimiter included.
 
     :param frame_type: 0..255. :param seq: 0..65535. :param payload: at most 255 bytes.
+    :param boot: the sender's boot counter, 0..255.
     :raises ProtocolError: for a field out of range.
     """
     if not 0 <= frame_type <= 0xFF:
         raise ProtocolError(f"frame type must be 0..255, got {frame_type!r}")
     if not 0 <= seq < _SEQ_MOD:
         raise ProtocolError(f"sequence number must be 0..65535, got {seq!r}")
+    if not 0 <= boot <= 0xFF:
+        raise ProtocolError(f"boot counter must be 0..255, got {boot!r}")
     if not 0 <= version <= 0xFF:
         raise ProtocolError(f"version must be 0..255, got {version!r}")
     payload = bytes(payload)
     if len(payload) > MAX_PAYLOAD:
         raise ProtocolError(f"payload of {len(payload)} bytes exceeds the {MAX_PAYLOAD}-byte maximum")
-    header = bytes((version, frame_type, seq & 0xFF, seq >> 8, len(payload)))
+    header = bytes((version, frame_type, seq & 0xFF, seq >> 8, boot, len(payload)))
     stuffed = cobs_encode(header + payload)
     return stuffed + _trailer(stuffed) + b"\x00"
 
@@ -188,13 +201,13 @@ def decode_frame(piece: bytes) -> Frame:
     body = cobs_decode(stuffed)
     if len(body) < HEADER_SIZE:
         raise ProtocolError(f"{len(body)}-byte body is shorter than the {HEADER_SIZE}-byte header")
-    version, frame_type, seq_lo, seq_hi, length = body[:HEADER_SIZE]
+    version, frame_type, seq_lo, seq_hi, boot, length = body[:HEADER_SIZE]
     if version != PROTOCOL_VERSION:
         raise ProtocolError(f"unsupported protocol version {version} (this handctl speaks {PROTOCOL_VERSION})")
     payload = body[HEADER_SIZE:]
     if len(payload) != length:
         raise ProtocolError(f"payload length mismatch: header says {length}, got {len(payload)}")
-    return Frame(frame_type, seq_lo | (seq_hi << 8), payload, version)
+    return Frame(frame_type, seq_lo | (seq_hi << 8), payload, boot, version)
 
 
 @dataclass
@@ -208,7 +221,10 @@ class LinkStats:
     :ivar oversize: pieces longer than any frame, discarded up to the next delimiter.
     :ivar duplicates: well-formed frames skipped because their sequence number repeats.
     :ivar sequence_gaps: sequence numbers missing between accepted frames (lost frames).
-    :ivar restarts: times the sender's sequence restarted (a reset frame or a big jump back).
+    :ivar restarts: times the sender restarted, on its own evidence: a new boot counter,
+        or a reset frame (HELLO / IDENTIFY) that does not continue the sequence.
+    :ivar stale: well-formed frames dropped because their sequence number lies far behind
+        the current one under the same boot counter (old frames, not a restart).
     """
 
     frames: int = 0
@@ -219,6 +235,7 @@ class LinkStats:
     duplicates: int = 0
     sequence_gaps: int = 0
     restarts: int = 0
+    stale: int = 0
 
     @property
     def rejected(self) -> int:
@@ -236,8 +253,9 @@ class FrameDecoder:
     Nothing is raised for bad input: every rejected piece is counted in :attr:`stats` and
     its :class:`ProtocolError` kept in :attr:`errors` (the newest ``keep_errors``).
 
-    :param reset_types: frame types that announce a fresh sender (e.g. a bridge's HELLO
-        after boot); they restart sequence tracking without counting a gap.
+    :param reset_types: frame types that re-base sequence tracking (a bridge's HELLO, a
+        host's IDENTIFY: a host has no boot counter, and a new host process starts at 0);
+        a change of the header's boot counter always starts a new sequence.
     :param keep_errors: how many recent errors to keep.
     """
 
@@ -251,6 +269,7 @@ class FrameDecoder:
         self._buffer = bytearray()
         self._discarding = False
         self._last_seq: int | None = None
+        self._last_boot: int | None = None
         self._last_frame: Frame | None = None
 
     def reset(self) -> None:
@@ -258,6 +277,7 @@ class FrameDecoder:
         self._buffer.clear()
         self._discarding = False
         self._last_seq = None
+        self._last_boot = None
         self._last_frame = None
 
     def feed(self, data: bytes) -> list[Frame]:
@@ -309,19 +329,28 @@ class FrameDecoder:
             # HELLO must not look like a second reboot)
             self.stats.duplicates += 1
             return None
-        if frame.type in self.reset_types or last is None:
-            if last is not None:
-                self.stats.restarts += 1
+        if last is None:
+            pass  # the first frame
+        elif frame.boot != self._last_boot:
+            self.stats.restarts += 1  # the sender's own evidence: it booted again
         else:
             ahead = (frame.seq - last) % _SEQ_MOD
-            if ahead == 0 or _SEQ_MOD - ahead <= DUPLICATE_WINDOW:
+            forward = 0 < ahead < _SEQ_MOD // 2
+            if frame.type in self.reset_types:
+                if not forward:
+                    self.stats.restarts += 1  # re-based by a HELLO / IDENTIFY
+            elif ahead == 0 or _SEQ_MOD - ahead <= DUPLICATE_WINDOW:
                 self.stats.duplicates += 1
                 return None
-            if ahead < _SEQ_MOD // 2:
+            elif forward:
                 self.stats.sequence_gaps += ahead - 1
             else:
-                self.stats.restarts += 1  # far behind: the sender started over
+                # far behind with the same boot counter: an old frame (a buffer replayed,
+                # a delayed copy), not a restart; never deliver it as new
+                self.stats.stale += 1
+                return None
         self._last_seq = frame.seq
+        self._last_boot = frame.boot
         self._last_frame = frame
         self.stats.frames += 1
         return frame

@@ -9,7 +9,9 @@ every ``reconnect_interval_s``, once the device is back.
 
 from __future__ import annotations
 
+import errno as errno_codes
 import math
+import os
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,7 +23,41 @@ from ...types import FaultKind, HandFault
 from .codec import Ack, BridgeProtocol, Hello
 from .framing import Frame, FrameDecoder, encode_frame
 
-__all__ = ["SerialPort", "BridgeLink", "TickMapper", "LinkCounters", "serial_port_factory"]
+__all__ = ["SerialPort", "BridgeLink", "TickMapper", "LinkCounters", "serial_port_factory", "describe_serial_error"]
+
+#: what to try when a serial port cannot be opened
+_LIST_PORTS = "list the serial ports with `python -m serial.tools.list_ports`"
+_DIALOUT = ("on Linux, add yourself to the port's group (`sudo usermod -aG dialout $USER`, then log in again) "
+            "or check the device's permissions")
+
+
+def describe_serial_error(exc: BaseException, port: str) -> str:
+    """One line for a failed serial port: the OS reason once (pyserial repeats the errno
+    inside its own message) and what to do about it.
+
+    :param exc: what pyserial (or the OS) raised. :param port: the port name.
+    """
+    code: int | None = None
+    cause: BaseException | None = exc
+    while cause is not None:  # the innermost errno is the OS's own reason
+        if isinstance(cause, OSError) and isinstance(cause.errno, int):
+            code = cause.errno
+        cause = cause.__cause__ or cause.__context__
+    if code is not None:
+        reason = os.strerror(code)
+    else:
+        reason = str(exc).strip() or type(exc).__name__
+        prefix = f"could not open port {port}: "
+        reason = reason[len(prefix):] if reason.startswith(prefix) else reason
+    if code in (errno_codes.EACCES, errno_codes.EPERM):
+        hint = _DIALOUT
+    elif code == errno_codes.EBUSY:
+        hint = "another program has the port open (a serial monitor?); close it"
+    else:
+        hint = f"{_LIST_PORTS}; {_DIALOUT}" if code is None else _LIST_PORTS
+        if code in (errno_codes.ENOENT, errno_codes.ENODEV, errno_codes.ENXIO):
+            hint = f"no such device: is the bridge plugged in? {_LIST_PORTS}"
+    return f"cannot open serial port {port}: {reason}; {hint}"
 
 
 class SerialPort(Protocol):
@@ -111,6 +147,8 @@ class LinkCounters:
     ack_timeouts: int = 0
     retries: int = 0
     bad_payloads: int = 0
+    reboots: int = 0
+    identify_probes: int = 0
 
 
 class BridgeLink:
@@ -123,11 +161,20 @@ class BridgeLink:
     :param poll_s: longest single wait on the port, s.
     :param ack_timeout_s: wait for each ACK, s. :param retries: resends after a missing ACK.
     :param reconnect_interval_s: least time between reopen attempts after a failure, s.
+    :param silence_s: a configured bridge silent for this long is sent IDENTIFY (again
+        every ``silence_s``); its answer tells a hung bridge from a rebooted one, s.
+    :param port_name: the port as the user named it (shown in errors).
+
+    Restart evidence is the bridge's own: every frame carries its boot counter, so a
+    frame from another boot means the bridge rebooted (whether or not its HELLO got
+    through), and a frame far behind under the same boot is an old one, dropped
+    (``stale``). A reboot bumps :attr:`generation` once and reports one
+    ``FaultKind.BRIDGE`` fault; the driver then re-identifies and configures it again.
     """
 
     def __init__(self, make_port: Callable[[], SerialPort], protocol: BridgeProtocol, clock: Clock, *, name: str,
                  poll_s: float = 0.01, ack_timeout_s: float = 0.1, retries: int = 2,
-                 reconnect_interval_s: float = 0.2) -> None:
+                 reconnect_interval_s: float = 0.2, silence_s: float = 0.25, port_name: str = "") -> None:
         self._make_port = make_port
         self._port: SerialPort | None = None
         self.protocol = protocol
@@ -135,9 +182,16 @@ class BridgeLink:
         self.name = name
         self.poll_s, self.ack_timeout_s, self.retries = poll_s, ack_timeout_s, retries
         self.reconnect_interval_s = reconnect_interval_s
+        self.silence_s = silence_s
+        self.port_name = port_name or name
         self.decoder = FrameDecoder(reset_types=protocol.reset_types)
         self.counters = LinkCounters()
         self.hello: Hello | None = None
+        #: the bridge's boot counter (from its frames' headers); None before the first HELLO
+        self.boot: int | None = None
+        self._hello_boot: int | None = None  # boot counter of the newest HELLO
+        self._last_rx = -math.inf
+        self._next_probe = -math.inf
         self.connected = False
         self._ready = False
         #: bumped on every successful (re)connection, so a driver knows to re-configure
@@ -160,55 +214,101 @@ class BridgeLink:
         if port is None and not config.port:
             raise ConfigError(f"no serial port given; expected {url_form}")
         make_port = (lambda: port) if port is not None else serial_port_factory(config.port, config.baud, config.poll_s)
-        return cls(make_port, protocol, clock, name=f"{backend} {config.port or 'port'}",  # type: ignore[arg-type, return-value]
+        port_name = config.port or str(getattr(port, "name", None) or getattr(port, "port", None) or "port")
+        return cls(make_port, protocol, clock, name=f"{backend} {port_name}",  # type: ignore[arg-type]
                    poll_s=config.poll_s, ack_timeout_s=config.ack_timeout_s,
-                   reconnect_interval_s=config.reconnect_interval_s)
+                   reconnect_interval_s=config.reconnect_interval_s, silence_s=config.silence_s, port_name=port_name)
 
     # -- connection ------------------------------------------------------------------------
     def connect(self, timeout: float) -> Hello:
-        """Open the port and wait for the bridge's HELLO.
+        """Open the port and wait for the bridge's HELLO. On any failure the port is
+        closed again before the exception leaves.
 
-        :raises DeviceNotFoundError: when the port cannot be opened.
-        :raises DeviceTimeoutError: when nothing answers IDENTIFY within ``timeout``.
+        :raises DeviceNotFoundError: when the port cannot be opened, or nothing answers
+            IDENTIFY with a HELLO within ``timeout`` (the message says what was heard).
         :raises DeviceError: when the bridge is another kind of device.
         """
-        if self._port is None:
-            self._port = self._make_port()
-        port = self._port
         try:
+            if self._port is None:
+                self._port = self._make_port()
+            port = self._port
             if not port.is_open:
                 port.open()
             port.reset_input_buffer()
         except OSError as exc:
             self._close_port()
-            raise DeviceNotFoundError(f"{self.name}: cannot open the serial port ({exc})") from exc
+            raise DeviceNotFoundError(f"{self.name}: {describe_serial_error(exc, self.port_name)}") from exc
+        except BaseException:
+            self._close_port()
+            raise
+        try:
+            return self._start(timeout)
+        except BaseException:
+            self.disconnect()
+            raise
+
+    def _start(self, timeout: float) -> Hello:
         self.decoder.reset()
         self._pending.clear()
         self.connected = True
         self._ready = False
         self.hello = None
-        deadline = self.clock.now() + timeout
+        self.boot = self._hello_boot = None
         self._write(b"\x00")  # flush the bridge's parser of any half-received frame
-        while True:
-            self.send(self.protocol.IDENTIFY)
-            until = min(deadline, self.clock.now() + max(self.ack_timeout_s, self.poll_s))
-            while self.hello is None and self.connected and self.clock.now() < until:
-                self._pump(until - self.clock.now())
-            if self.hello is not None:
-                break
-            if not self.connected:
-                raise DeviceError(f"{self.name}: the serial port was lost while connecting")
-            if self.clock.now() >= deadline:
-                self.disconnect()
-                raise DeviceTimeoutError(f"{self.name}: no HELLO within {timeout:g} s (is this a handctl bridge?)")
-        hello = self.hello
-        if hello.device_kind != self.protocol.DEVICE_KIND:
-            self.disconnect()
-            raise DeviceError(f"{self.name}: the bridge is device kind {hello.device_kind}, expected "
-                              f"{self.protocol.DEVICE_KIND} ({self.protocol.NAME})")
+        hello = self._identify(timeout, what="connecting")
         self.generation += 1
         self._ready = True
         return hello
+
+    def _identify(self, timeout: float, *, what: str) -> Hello:
+        """Send IDENTIFY until a HELLO of the current boot arrives; check the device kind."""
+        deadline = self.clock.now() + timeout
+        stats0 = self.decoder.stats.as_dict()
+        while True:
+            self.send(self.protocol.IDENTIFY)
+            until = min(deadline, self.clock.now() + max(self.ack_timeout_s, self.poll_s))
+            while not self._hello_current() and self.connected and self.clock.now() < until:
+                self._pump(until - self.clock.now())
+            if self._hello_current():
+                break
+            if not self.connected:
+                raise DeviceError(f"{self.name}: the serial port was lost while {what}")
+            if self.clock.now() >= deadline:
+                raise DeviceNotFoundError(f"{self.name}: no HELLO within {timeout:g} s after IDENTIFY; heard "
+                                          f"{self._heard(stats0)} (is a handctl bridge on this port, at this baud rate?)")
+        hello = self.hello
+        assert hello is not None
+        if hello.device_kind != self.protocol.DEVICE_KIND:
+            raise DeviceError(f"{self.name}: the bridge is device kind {hello.device_kind}, expected "
+                              f"{self.protocol.DEVICE_KIND} ({self.protocol.NAME})")
+        self._last_rx = self.clock.now()
+        return hello
+
+    def _hello_current(self) -> bool:
+        return self.hello is not None and self._hello_boot == self.boot
+
+    def _heard(self, before: dict[str, int]) -> str:
+        now = self.decoder.stats.as_dict()
+        d = {k: now[k] - before.get(k, 0) for k in now}
+        if not d["bytes"]:
+            return "nothing"
+        parts = [f"{d['bytes']} bytes", f"{d['frames']} frames"]
+        parts += [f"{d[k]} {k.replace('_', ' ')}" for k in ("crc_errors", "malformed", "oversize") if d[k]]
+        if d["frames"] and self.hello is None:
+            parts.append("no HELLO among them")
+        return ", ".join(parts)
+
+    def reidentify(self, timeout: float) -> Hello:
+        """After a reboot: IDENTIFY the bridge again (unless its new HELLO is already
+        here) so the driver configures the device it now talks to.
+
+        :raises DeviceNotFoundError: when no HELLO arrives within ``timeout``.
+        :raises DeviceError: when the port is lost or another kind of device answers.
+        """
+        if self._hello_current():
+            assert self.hello is not None
+            return self.hello
+        return self._identify(timeout, what="re-identifying the bridge")
 
     def disconnect(self) -> None:
         """Close the port; never raises."""
@@ -294,6 +394,7 @@ class BridgeLink:
         generation = self.generation
         # stop waiting early when the bridge rebooted: the driver must configure it again
         while not self._has_data() and self.connected and self.generation == generation:
+            self._probe_if_silent()
             remaining = deadline - self.clock.now()
             if remaining <= 0:
                 break
@@ -303,6 +404,20 @@ class BridgeLink:
         out = [(f, t) for f, t in self._pending if f.type != self.protocol.ACK]
         self._pending.clear()
         return out
+
+    def _probe_if_silent(self) -> None:
+        """A configured bridge that has been silent for ``silence_s``: send IDENTIFY (at
+        most every ``silence_s``). A bridge that rebooted and lost its HELLO answers with
+        its new boot counter; a hung one does not answer, and is asked again later."""
+        now = self.clock.now()
+        if not self._ready or not self.connected or now - self._last_rx < self.silence_s or now < self._next_probe:
+            return
+        self._next_probe = now + self.silence_s
+        self.counters.identify_probes += 1
+        try:
+            self.send(self.protocol.IDENTIFY)
+        except DeviceError:
+            pass  # the port is gone: reported by _lost, reopened by maintain()
 
     def _has_data(self) -> bool:
         return any(f.type != self.protocol.ACK for f, _ in self._pending)
@@ -328,27 +443,37 @@ class BridgeLink:
         now = self.clock.now()
         restarts = self.decoder.stats.restarts
         frames = self.decoder.feed(data)
-        hello_seen = False
+        rebased = self.decoder.stats.restarts > restarts
         for frame in frames:
-            if frame.type == self.protocol.HELLO:
-                hello_seen = True
+            self._last_rx = now
+            is_hello = frame.type == self.protocol.HELLO
+            if self._ready and (frame.boot != self.boot or (is_hello and rebased)):
+                # the bridge's own evidence that it booted again: a frame of another boot
+                # (its unasked HELLO, or when that HELLO was lost, the first answer or
+                # sample of the new boot), or a HELLO that restarts the sequence
+                self._rebooted(frame, is_hello)
+                rebased = False
+            elif self.boot is None:
+                self.boot = frame.boot
+            if is_hello:
                 try:
                     self.hello = self.protocol.decode_hello(frame.payload)
                 except ProtocolError:
                     self.counters.bad_payloads += 1
                     continue
-                if self._ready:
-                    # an unasked HELLO: the bridge rebooted and lost its configuration
-                    self.generation += 1
-                    self.fault(FaultKind.BUS_ERROR, "bridge rebooted (unexpected HELLO)")
+                self._hello_boot = frame.boot
                 continue
             self._pending.append((frame, now))
-        if self._ready and not hello_seen and self.decoder.stats.restarts > restarts:
-            # the bridge's sequence started over but its HELLO was lost on the wire: it
-            # rebooted all the same, and a driver that waited for the HELLO would go on
-            # with an unconfigured bridge (no stream, actuator off) forever
-            self.generation += 1
-            self.fault(FaultKind.BUS_ERROR, "bridge rebooted (its frame sequence restarted; the HELLO was lost)")
+
+    def _rebooted(self, frame: Frame, is_hello: bool) -> None:
+        how = "its HELLO" if is_hello else f"a frame of type 0x{frame.type:02X}; its HELLO was lost"
+        self.fault(FaultKind.BRIDGE, f"bridge rebooted (boot counter {self.boot} -> {frame.boot}, seen in {how}); "
+                                     "configuring it again")
+        self.boot = frame.boot
+        self.generation += 1
+        self.counters.reboots += 1
+        # anything queued from the previous boot is stale now
+        self._pending.clear()
 
     def _write(self, data: bytes) -> None:
         if self._port is None or not self.connected:
@@ -357,7 +482,7 @@ class BridgeLink:
             self._port.write(data)
         except OSError as exc:
             self._lost(exc)
-            raise DeviceError(f"{self.name}: write failed, port lost ({exc})") from exc
+            raise DeviceError(f"{self.name}: write failed, port lost ({describe_serial_error(exc, self.port_name)})") from exc
 
     def _lost(self, exc: BaseException) -> None:
         if self.connected:

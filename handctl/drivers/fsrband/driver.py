@@ -22,12 +22,12 @@ import numpy as np
 from pydantic import Field
 
 from ...clock import Clock
-from ...config import BackendConfig
 from ...errors import CommandRangeError, ConfigError, DeviceError, DeviceTimeoutError, ProtocolError
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, FSRFrame, HandFault
 from ..bridge.codec import AckStatus
+from ..bridge.config import BridgeConfig
 from ..bridge.link import BridgeLink, SerialPort, TickMapper
 from .codec import FSRBandLayout, FSRBandProtocol
 
@@ -36,19 +36,15 @@ __all__ = ["FSRBandSerial", "FSRBandConfig", "BAND_NAMES"]
 BAND_NAMES: tuple[str, str] = ("SBe", "SBw")
 
 
-class FSRBandConfig(BackendConfig):
-    """Options of the FSR band bridge (URL query fields)."""
+class FSRBandConfig(BridgeConfig):
+    """Options of the FSR band bridge (URL query fields; the port and link timing come
+    from :class:`~handctl.drivers.bridge.config.BridgeConfig`)."""
 
-    port: str = Field("", description="serial device or pyserial URL, from the backend URL's path")
     baud: int = Field(921600, gt=0, description="UART baud rate (ignored by USB CDC-ACM bridges)")
     sample_rate_hz: float = Field(1000.0, gt=0, le=2000)
     elbow_sensors: int = Field(8, ge=1, le=32, description="sensors on band SBe")
     wrist_sensors: int = Field(4, ge=1, le=32, description="sensors on band SBw")
     excitation_v: float = Field(0.1, ge=0, description="Vin applied to both bands at open, V")
-    connect_timeout_s: float = Field(2.0, gt=0)
-    ack_timeout_s: float = Field(0.1, gt=0)
-    poll_s: float = Field(0.01, gt=0, le=1)
-    reconnect_interval_s: float = Field(0.2, gt=0)
     queue_s: float = Field(10.0, gt=0, description="frames kept for a slow reader, s of stream")
 
 
@@ -119,17 +115,19 @@ class FSRBandSerial(SensorBase[FSRFrame]):
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _open(self) -> None:
-        hello = self.link.connect(self.config.connect_timeout_s)
-        self._adopt(hello.layout)
-        self._info = self._make_info(hello.serial_number)
-        lo, hi = self._info.limit("excitation_v")
-        if not all(lo <= v <= hi for v in self._vin_v):
-            self.link.disconnect()
-            raise ConfigError(f"excitation_v={self.config.excitation_v} V is outside the bridge's DAC range [{lo}, {hi}] V")
-        self._queue.clear()
+        # whatever fails below (no HELLO, wrong layout, a refused or lost configuration,
+        # an unexpected exception), the port is released before the error leaves open()
         try:
+            hello = self.link.connect(self.config.connect_timeout_s)
+            self._adopt(hello.layout)
+            self._info = self._make_info(hello.serial_number)
+            lo, hi = self._info.limit("excitation_v")
+            if not all(lo <= v <= hi for v in self._vin_v):
+                raise ConfigError(f"excitation_v={self.config.excitation_v} V is outside the bridge's DAC range "
+                                  f"[{lo}, {hi}] V")
+            self._queue.clear()
             self._configure()
-        except DeviceError:
+        except BaseException:
             self.link.disconnect()
             raise
 
@@ -217,9 +215,11 @@ class FSRBandSerial(SensorBase[FSRFrame]):
         if not self.link.maintain(max(0.0, min(remaining, self.config.connect_timeout_s))):
             return False
         if self._configured != self.link.generation:
+            # a replug or a reboot: identify the bridge again (its HELLO may have been
+            # lost) and configure it as open() did
             try:
-                assert self.link.hello is not None
-                self._adopt(self.link.hello.layout)
+                hello = self.link.reidentify(self.config.connect_timeout_s)
+                self._adopt(hello.layout)
                 self._configure()
             except DeviceError:
                 return self.link.connected

@@ -33,7 +33,6 @@ import numpy as np
 from pydantic import Field
 
 from ...clock import Clock
-from ...config import BackendConfig
 from ...errors import (
     CommandRangeError,
     ConfigError,
@@ -48,6 +47,7 @@ from ...lifecycle import HandBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandFault, HandState
 from ..bridge.codec import Ack, AckStatus
+from ..bridge.config import BridgeConfig
 from ..bridge.link import BridgeLink, SerialPort, TickMapper
 from .codec import FINGERS, GloveLayout, GloveState, SEMGloveProtocol
 
@@ -55,20 +55,15 @@ __all__ = ["SEMGloveSerial", "SEMGloveConfig"]
 
 
 
-class SEMGloveConfig(BackendConfig):
-    """Options of the SEM Glove bridge (URL query fields)."""
+class SEMGloveConfig(BridgeConfig):
+    """Options of the SEM Glove bridge (URL query fields; the port and link timing come
+    from :class:`~handctl.drivers.bridge.config.BridgeConfig`)."""
 
-    port: str = Field("", description="serial device or pyserial URL, from the backend URL's path")
-    baud: int = Field(115200, gt=0)
     state_rate_hz: float = Field(100.0, gt=0, le=1000)
     watchdog_s: float = Field(0.5, gt=0, le=5.0, description="bridge ramps assistance to zero after this long without a command")
     # the ramp travels to the bridge as permille/s in a u16: 1000 / 65535 s is the fastest
     ramp_down_s: float = Field(0.5, ge=0.02, le=10.0, description="time the ramp to zero takes from full assistance, s")
     feedback_timeout_s: float = Field(0.1, gt=0, description="state older than this is reported as lost")
-    connect_timeout_s: float = Field(2.0, gt=0)
-    ack_timeout_s: float = Field(0.1, gt=0)
-    poll_s: float = Field(0.01, gt=0, le=1)
-    reconnect_interval_s: float = Field(0.2, gt=0)
 
 
 class SEMGloveSerial(HandBase):
@@ -101,6 +96,7 @@ class SEMGloveSerial(HandBase):
         self._tripped = False
         self._sensor_fault = False
         self._corrupt_seen = 0
+        self._reboots_seen = 0
         self._info = self._make_info(None)
 
     @classmethod
@@ -123,16 +119,17 @@ class SEMGloveSerial(HandBase):
 
     # -- lifecycle ---------------------------------------------------------------------------
     def _open(self) -> None:
-        hello = self.link.connect(self.config.connect_timeout_s)
-        self._adopt(hello.layout)
-        self._info = self._make_info(hello.serial_number)
-        if self.config.watchdog_s * 1000 > self._layout.watchdog_max_ms:
-            self.link.disconnect()
-            raise ConfigError(f"watchdog_s={self.config.watchdog_s} exceeds the bridge's {self._layout.watchdog_max_ms} ms")
-        self._state, self._state_t, self._tripped, self._feedback_lost = None, -math.inf, False, False
+        # whatever fails below, the port is released before the error leaves open()
         try:
+            hello = self.link.connect(self.config.connect_timeout_s)
+            self._adopt(hello.layout)
+            self._info = self._make_info(hello.serial_number)
+            if self.config.watchdog_s * 1000 > self._layout.watchdog_max_ms:
+                raise ConfigError(f"watchdog_s={self.config.watchdog_s} exceeds the bridge's "
+                                  f"{self._layout.watchdog_max_ms} ms")
+            self._state, self._state_t, self._tripped, self._feedback_lost = None, -math.inf, False, False
             self._configure()
-        except DeviceError:
+        except BaseException:
             self.link.disconnect()
             raise
 
@@ -260,16 +257,20 @@ class SEMGloveSerial(HandBase):
             return False
         if self._configured != self.link.generation:
             # open() configured the first connection, so this one is a reboot or a replug:
-            # the bridge's actuator is off, and so must the hand be
-            if self._is_enabled:
-                self._fault(FaultKind.BUS_ERROR, "bridge rebooted: hand disabled, call enable()")
+            # the bridge's actuator is off, and so must the hand be. A reboot is already
+            # one BRIDGE fault (from the link); a replug says here that the hand is off.
+            rebooted = self.link.counters.reboots != self._reboots_seen
+            self._reboots_seen = self.link.counters.reboots
+            if self._is_enabled and not rebooted:
+                self._fault(FaultKind.BUS_ERROR, "bridge reconnected: hand disabled, call enable()")
             self._is_enabled = False
             # the state before the reboot says nothing about the glove now
             self._state, self._state_t, self._previous_applied = None, -math.inf, None
             self._tripped = self._feedback_lost = self._sensor_fault = False
             try:
-                assert self.link.hello is not None
-                self._adopt(self.link.hello.layout)
+                # identify the bridge again (a reboot's HELLO may have been lost)
+                hello = self.link.reidentify(self.config.connect_timeout_s)
+                self._adopt(hello.layout)
                 self._configure()
             except DeviceError:
                 return self.link.connected

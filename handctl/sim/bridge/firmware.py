@@ -1,7 +1,8 @@
 """The part of an emulated bridge firmware both devices share.
 
 It speaks the real framing (:mod:`handctl.drivers.bridge.framing`) and the common message
-set: answers IDENTIFY with HELLO, sends HELLO after boot, streams a periodic frame once
+set: stamps every frame with its boot counter (``boots``, as a real bridge keeps one in
+EEPROM), answers IDENTIFY with HELLO, sends HELLO after boot, streams a periodic frame once
 START_STREAM arrives, acknowledges every command. Subclasses give the device: its HELLO
 layout, its periodic payload (``_sample(t)``) and its commands (``_command``).
 
@@ -111,7 +112,7 @@ class BridgeFirmware:
         seq = self._seq
         self._seq = (self._seq + 1) & 0xFFFF
         if self.port is not None:
-            self.port.transmit(encode_frame(frame_type, seq, payload), frame_type, seq, payload)
+            self.port.transmit(encode_frame(frame_type, seq, payload, boot=self.boots & 0xFF), frame_type, seq, payload)
 
     def _ack(self, frame: Frame, status: AckStatus, value: int = 0) -> None:
         self._send(self.protocol.ACK, self.protocol.encode_ack(Ack(frame.seq, status, value)))
