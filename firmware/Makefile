@@ -36,6 +36,7 @@ $(BUILD)/test_core: tests/test_core.c $(CORE) $(CORE_H)
 	$(CC) $(CFLAGS) -o $@ tests/test_core.c $(CORE)
 
 avr: $(BUILD)/avr/fsrband.hex $(BUILD)/avr/semglove.hex
+.SECONDARY: $(BUILD)/avr/fsrband.elf $(BUILD)/avr/semglove.elf
 $(BUILD)/avr/%.elf: avr/main.c avr/hal_avr.c avr/hal_avr.h $(CORE) $(CORE_H)
 	@mkdir -p $(BUILD)/avr
 	$(AVR_CC) $(AVR_CFLAGS) -DHB_DEVICE_$(shell echo $* | tr a-z A-Z) -o $@ avr/main.c avr/hal_avr.c $(CORE)

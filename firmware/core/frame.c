@@ -2,11 +2,18 @@
 
 #include <string.h>
 
+/* CRC-16/CCITT-FALSE: poly 0x1021, MSB first, no reflection, no final xor. A nibble
+ * table (32 bytes) instead of 8 shifts per byte: a 1 kHz FSR stream costs an 8-bit MCU
+ * about a quarter of the cycles of the bitwise loop. nibble_crc[i] = CRC of i << 12. */
+static const uint16_t nibble_crc[16] = {
+    0x0000, 0x1021, 0x2042, 0x3063, 0x4084, 0x50A5, 0x60C6, 0x70E7,
+    0x8108, 0x9129, 0xA14A, 0xB16B, 0xC18C, 0xD1AD, 0xE1CE, 0xF1EF,
+};
+
 uint16_t hb_crc16(const uint8_t *data, size_t n, uint16_t crc) {
-    /* CRC-16/CCITT-FALSE: poly 0x1021, MSB first, no reflection, no final xor */
     for (size_t i = 0; i < n; i++) {
-        crc ^= (uint16_t)data[i] << 8;
-        for (uint8_t b = 0; b < 8; b++) crc = (crc & 0x8000) ? (uint16_t)((crc << 1) ^ 0x1021) : (uint16_t)(crc << 1);
+        crc = (uint16_t)((crc << 4) ^ nibble_crc[(crc >> 12) ^ (data[i] >> 4)]);
+        crc = (uint16_t)((crc << 4) ^ nibble_crc[(crc >> 12) ^ (data[i] & 0x0F)]);
     }
     return crc;
 }

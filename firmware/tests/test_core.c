@@ -69,9 +69,27 @@ static void run_until(hb_bridge_t *b, uint32_t t, uint32_t step) {
 }
 
 /* -- framing ------------------------------------------------------------------------- */
+static uint16_t crc_bitwise(const uint8_t *d, size_t n) { /* the textbook definition */
+    uint16_t crc = 0xFFFF;
+    for (size_t i = 0; i < n; i++) {
+        crc ^= (uint16_t)(d[i] << 8);
+        for (int b = 0; b < 8; b++) crc = (crc & 0x8000) ? (uint16_t)((crc << 1) ^ 0x1021) : (uint16_t)(crc << 1);
+    }
+    return crc;
+}
+
 static void test_crc(void) {
     CHECK(hb_crc16((const uint8_t *)"123456789", 9, 0xFFFF) == 0x29B1); /* CRC-16/CCITT-FALSE check */
     CHECK(hb_crc16(NULL, 0, 0xFFFF) == 0xFFFF);
+    uint8_t data[256];
+    uint32_t x = 12345;
+    int same = 1;
+    for (int n = 0; n < 256; n++) {
+        x = x * 1103515245u + 12345u;
+        data[n] = (uint8_t)(x >> 16);
+        same = same && hb_crc16(data, (size_t)n + 1, 0xFFFF) == crc_bitwise(data, (size_t)n + 1);
+    }
+    CHECK(same);
 }
 
 static void test_cobs(void) {
