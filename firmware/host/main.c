@@ -9,7 +9,9 @@
  * ADC inputs come from FILE (whitespace-separated counts, one per ADC channel, re-read
  * whenever the file changes) or, without --adc, from a generator (a slow sine per
  * channel). The boot counter lives in --boot-file (the EEPROM of a board): each start of
- * the process is one boot. Analog outputs are logged to stderr.
+ * the process is one boot, and so is SIGUSR1 (a brown-out: the core boots again on the
+ * same pty, HELLO and all); SIGUSR2 reboots the same way but loses the HELLO on the wire,
+ * the case a host must notice by itself. With --verbose analog outputs go to stderr.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -40,13 +42,16 @@ typedef struct {
     uint16_t adc[ADC_CHANNELS];
     int generator;
     int verbose;
+    int mute; /* drop UART output (a HELLO lost on the wire) */
 } board_t;
 
-static volatile sig_atomic_t stop;
+static volatile sig_atomic_t stop, reboot;
 static void on_signal(int sig) { (void)sig; stop = 1; }
+static void on_reboot(int sig) { reboot = sig == SIGUSR2 ? 2 : 1; }
 
 static void uart_write(void *ctx, const uint8_t *data, uint16_t n) {
     board_t *b = ctx;
+    if (b->mute) return;
     while (n) {
         ssize_t k = write(b->fd, data, n);
         if (k < 0) {
@@ -170,6 +175,8 @@ int main(int argc, char **argv) {
     signal(SIGTERM, on_signal);
     signal(SIGINT, on_signal);
     signal(SIGPIPE, SIG_IGN);
+    signal(SIGUSR1, on_reboot);
+    signal(SIGUSR2, on_reboot);
     load_adc(&board);
     hb_hal_t hal = {uart_write, ticks, adc_read, analog_write, digital_write, &board, 1000000u};
     static hb_bridge_t bridge;
@@ -214,6 +221,12 @@ int main(int argc, char **argv) {
             last_adc = ticks(&board);
         }
         hb_bridge_poll(&bridge);
+        if (reboot) {
+            board.mute = reboot == 2;
+            reboot = 0;
+            hb_bridge_boot(&bridge, &hal, &dev, next_boot(boot_file), serial);
+            board.mute = 0;
+        }
     }
     if (link) unlink(link);
     return 0;
