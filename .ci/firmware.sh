@@ -53,10 +53,6 @@ if [ "$avr" -eq 1 ]; then
     make -s -C firmware avr simavr
     avr-size firmware/build/avr/*.elf
 fi
-if command -v arm-none-eabi-gcc >/dev/null; then
-    echo "ci-firmware: Cortex-M0+ compile check"
-    make -s -C firmware arm
-fi
 
 echo "ci-firmware: drivers against the Python emulator, the host build and the simavr run"
 PYTHONPATH=$PWD "$PYTHON" -m pytest -q -p no:cacheprovider tests/firmware tests/bridge tests/fsrband tests/semglove

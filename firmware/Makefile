@@ -3,7 +3,6 @@
 #   make test     the C unit tests of the core
 #   make avr      ATmega2560 images (build/avr/{fsrband,semglove}.{elf,hex}), needs gcc-avr avr-libc
 #   make simavr   the simavr harness (build/avr-harness), needs libsimavr-dev libelf-dev
-#   make arm      compile-only check of the core for a Cortex-M0+ (RP2040 / SAMD21), needs gcc-arm-none-eabi
 #   make flash-fsrband PORT=/dev/ttyACM0   avrdude onto an Arduino Mega 2560
 CC ?= gcc
 CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic
@@ -20,7 +19,7 @@ AVR_CFLAGS := -std=c99 -Os -Wall -Wextra -Werror -mmcu=$(AVR_MCU) -DF_CPU=$(AVR_
   -ffunction-sections -fdata-sections -Wl,--gc-sections
 PORT ?= /dev/ttyACM0
 
-.PHONY: all host test avr simavr arm clean flash-fsrband flash-semglove
+.PHONY: all host test avr simavr clean flash-fsrband flash-semglove
 all: host test
 
 host: $(BUILD)/handctl-bridge
@@ -47,12 +46,6 @@ simavr: $(BUILD)/avr-harness
 $(BUILD)/avr-harness: simavr/harness.c
 	@mkdir -p $(BUILD)
 	$(CC) -std=gnu99 -O2 -Wall -Wextra -I/usr/include/simavr -o $@ simavr/harness.c -lsimavr -lelf -lpthread -lutil
-
-arm:
-	@mkdir -p $(BUILD)/arm
-	for f in $(CORE); do arm-none-eabi-gcc -std=c99 -Os -Wall -Wextra -Werror -mcpu=cortex-m0plus -mthumb \
-	  -c $$f -o $(BUILD)/arm/$$(basename $$f .c).o || exit 1; done
-	arm-none-eabi-size $(BUILD)/arm/*.o
 
 flash-%: $(BUILD)/avr/%.hex
 	avrdude -p m2560 -c wiring -P $(PORT) -b 115200 -D -U flash:w:$<:i

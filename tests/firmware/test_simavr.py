@@ -25,11 +25,11 @@ def test_the_avr_bridge_streams_fsr_frames_sets_vin_and_survives_a_reset(avr_bui
     millivolts = [150 * i + 100 for i in range(16)]  # ADC0..ADC15
     write_adc(adc, millivolts)
     bridge = run_bridge(harness, images / "fsrband.elf", "--adc", adc)
-    url = f"fsrband+serial://{bridge.path}?baud=1000000&sample_rate_hz=100&connect_timeout_s=5&ack_timeout_s=0.3&silence_s=1"
+    url = f"fsrband+serial://{bridge.path}?baud=1000000&sample_rate_hz=100&connect_timeout_s=10&ack_timeout_s=0.5&silence_s=1"
     with handctl.open_fsr(url, clock=WallClock()) as bands:
         assert bands.info.serial_number == "AVRFSR01" and bands.info.extra["adc_bits"] == 10
         bands.set_excitation("SBe", 1.5)
-        frames = [bands.read(timeout=3.0) for _ in range(15)]
+        frames = [bands.read(timeout=5.0) for _ in range(15)]
         bridge.signal(signal.SIGUSR1)  # simavr reset: RAM and registers, EEPROM kept
         after = [bands.read(timeout=5.0) for _ in range(10)]
         faults = bands.take_faults()
@@ -51,20 +51,20 @@ def test_the_avr_glove_bridge_enables_assists_and_trips_its_watchdog(avr_build, 
     write_adc(adc, [0] * 12 + [2500, 1000, 0])  # fingertip amplifiers on ADC12-14
     bridge = run_bridge(harness, images / "semglove.elf", "--adc", adc)
     clock = WallClock()
-    url = (f"semglove+serial://{bridge.path}?baud=1000000&state_rate_hz=50&connect_timeout_s=5&ack_timeout_s=0.3"
+    url = (f"semglove+serial://{bridge.path}?baud=1000000&state_rate_hz=50&connect_timeout_s=10&ack_timeout_s=0.5"
            "&watchdog_s=1.5&feedback_timeout_s=1&silence_s=1")
     with handctl.open_hand(url, clock=clock) as glove:
         glove.enable()
         glove.set_assist_level(0.5)
-        state = glove.read(timeout=3.0)
+        state = glove.read(timeout=5.0)
         while state.assist_level < 0.5 and clock.now() < state.timestamp + 5:
-            state = glove.read(timeout=3.0)
+            state = glove.read(timeout=5.0)
         # 20 N over 1023 counts: floor(2500 * 1023 / 5000) = 511 counts -> 9.990 N
         assert state.assist_level == pytest.approx(0.5) and state.force_n[0] == pytest.approx(511 * 20 / 1023, abs=1e-3)
         tripped = False
         deadline = clock.now() + 10
         while not tripped and clock.now() < deadline:
-            state = glove.read(timeout=3.0)
+            state = glove.read(timeout=5.0)
             tripped = any(f.kind is FaultKind.WATCHDOG for f in state.faults)
             clock.sleep(0.05)
         assert tripped

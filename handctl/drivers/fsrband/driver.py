@@ -28,6 +28,7 @@ from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, FSRFrame, HandFault
 from ..bridge.codec import AckStatus
 from ..bridge.config import BridgeConfig
+from ..bridge.framing import HEADER_SIZE, TRAILER_SIZE
 from ..bridge.link import BridgeLink, SerialPort, TickMapper
 from .codec import FSRBandLayout, FSRBandProtocol
 
@@ -107,7 +108,7 @@ class FSRBandSerial(SensorBase[FSRFrame]):
         payload = 4 + 2 * 2 + 2 * sum(self._sensors)
         if payload > 255:
             raise ConfigError(f"{sum(self._sensors)} sensors do not fit one SAMPLES frame (at most 123)")
-        wire_bytes = payload + 5 + 2 + 4 + 1  # header, COBS overhead, trailer, delimiter
+        wire_bytes = payload + HEADER_SIZE + 2 + TRAILER_SIZE + 1  # header, COBS overhead, trailer, delimiter
         need = c.sample_rate_hz * wire_bytes * 10
         if need > 0.9 * c.baud:
             raise ConfigError(f"{c.sample_rate_hz:g} Hz of {wire_bytes}-byte frames needs about {need:,.0f} baud; "
