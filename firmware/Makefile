@@ -1,13 +1,13 @@
 # handctl reference bridge firmware.
 #   make host     the core + a simulated board on a pty (build/handctl-bridge)
 #   make test     the C unit tests of the core
-#   make avr      ATmega2560 images (build/avr/{fsrband,semglove}.{elf,hex}), needs gcc-avr avr-libc
+#   make avr      ATmega2560 images (build/avr/{fsrband,semglove,emg}.{elf,hex}), needs gcc-avr avr-libc
 #   make simavr   the simavr harness (build/avr-harness), needs libsimavr-dev libelf-dev
 #   make flash-fsrband PORT=/dev/ttyACM0   avrdude onto an Arduino Mega 2560
 CC ?= gcc
 CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic
 BUILD ?= build
-CORE := core/frame.c core/bridge.c core/fsrband.c core/semglove.c
+CORE := core/frame.c core/bridge.c core/fsrband.c core/semglove.c core/emg.c
 CORE_H := $(wildcard core/*.h)
 
 AVR_CC ?= avr-gcc
@@ -34,8 +34,8 @@ $(BUILD)/test_core: tests/test_core.c $(CORE) $(CORE_H)
 	@mkdir -p $(BUILD)
 	$(CC) $(CFLAGS) -o $@ tests/test_core.c $(CORE)
 
-avr: $(BUILD)/avr/fsrband.hex $(BUILD)/avr/semglove.hex
-.SECONDARY: $(BUILD)/avr/fsrband.elf $(BUILD)/avr/semglove.elf
+avr: $(BUILD)/avr/fsrband.hex $(BUILD)/avr/semglove.hex $(BUILD)/avr/emg.hex
+.SECONDARY: $(BUILD)/avr/fsrband.elf $(BUILD)/avr/semglove.elf $(BUILD)/avr/emg.elf
 $(BUILD)/avr/%.elf: avr/main.c avr/hal_avr.c avr/hal_avr.h $(CORE) $(CORE_H)
 	@mkdir -p $(BUILD)/avr
 	$(AVR_CC) $(AVR_CFLAGS) -DHB_DEVICE_$(shell echo $* | tr a-z A-Z) -o $@ avr/main.c avr/hal_avr.c $(CORE)

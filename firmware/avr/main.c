@@ -1,9 +1,10 @@
 /* The bridge firmware for an Arduino Mega 2560: one image per device kind
- * (-DHB_DEVICE_FSRBAND or -DHB_DEVICE_SEMGLOVE; see the Makefile). */
+ * (-DHB_DEVICE_FSRBAND, -DHB_DEVICE_SEMGLOVE or -DHB_DEVICE_EMG; see the Makefile). */
 #include <avr/interrupt.h>
 #include <avr/wdt.h>
 
 #include "../core/bridge.h"
+#include "../core/emg.h"
 #include "../core/fsrband.h"
 #include "../core/semglove.h"
 #include "hal_avr.h"
@@ -11,6 +12,8 @@
 #ifndef HB_SERIAL
 #if defined(HB_DEVICE_SEMGLOVE)
 #define HB_SERIAL "AVRSEM01"
+#elif defined(HB_DEVICE_EMG)
+#define HB_SERIAL "AVREMG01"
 #else
 #define HB_SERIAL "AVRFSR01"
 #endif
@@ -21,6 +24,8 @@ static hb_bridge_t bridge;
 static hb_device_t dev;
 #if defined(HB_DEVICE_SEMGLOVE)
 static hb_semglove_t glove;
+#elif defined(HB_DEVICE_EMG)
+static hb_emg_t emg;
 #else
 static hb_fsrband_t fsr;
 #endif
@@ -30,6 +35,10 @@ int main(void) {
 #if defined(HB_DEVICE_SEMGLOVE)
     hb_semglove_defaults(&glove, HB_AVR_ADC_BITS, HB_AVR_PWM_BITS);
     hb_semglove_device(&glove, &dev);
+#elif defined(HB_DEVICE_EMG)
+    /* 2 channels on ADC0-1 at up to 2 kHz (500 us = 5 ticks; 2 x 52 us conversions) */
+    hb_emg_defaults(&emg, 2, HB_AVR_ADC_BITS, 500);
+    hb_emg_device(&emg, &dev);
 #else
     hb_fsrband_defaults(&fsr, HB_AVR_ADC_BITS, HB_AVR_ADC_MV, HB_AVR_PWM_BITS, HB_AVR_PWM_MV);
     hb_fsrband_device(&fsr, &dev);

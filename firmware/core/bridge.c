@@ -52,8 +52,14 @@ static void start_stream(hb_bridge_t *b, const hb_frame_t *f) {
         return;
     }
     uint32_t now = b->hal->ticks(b->hal->ctx);
+    uint32_t first = (now / ticks + 1) * ticks; /* the next multiple of the period since boot */
+    uint8_t status = b->dev->start ? b->dev->start(b->dev->self, period_us, first) : HB_ACK_OK;
+    if (status != HB_ACK_OK) {
+        ack(b, f, status, 0);
+        return;
+    }
     b->period_ticks = ticks;
-    b->next_tick = (now / ticks + 1) * ticks; /* the next multiple of the period since boot */
+    b->next_tick = first;
     b->streaming = 1;
     ack(b, f, HB_ACK_OK, 0);
 }
@@ -71,6 +77,10 @@ static void handle(hb_bridge_t *b, const hb_frame_t *f) {
         uint8_t status = HB_ACK_UNKNOWN_COMMAND;
         uint16_t value = 0;
         b->dev->command(b->dev->self, b->hal, f, b->hal->ticks(b->hal->ctx), &status, &value);
+        if (status & HB_STATUS_STOP_STREAM) {
+            b->streaming = 0;
+            status = (uint8_t)(status & ~HB_STATUS_STOP_STREAM);
+        }
         ack(b, f, status, value);
     }
     }

@@ -23,6 +23,9 @@ typedef struct hb_device {
     void (*heartbeat)(void *self, uint32_t tick);
     /* called on every pass of the main loop (watchdog ramps, outputs); may be NULL */
     void (*poll)(void *self, const hb_hal_t *hal, uint32_t tick);
+    /* START_STREAM with `period_us`, first sample due at `first_tick`: returns HB_ACK_OK
+     * or a refusal (nothing started); may be NULL (any period the bridge accepts) */
+    uint8_t (*start)(void *self, uint32_t period_us, uint32_t first_tick);
     /* power-up state */
     void (*boot)(void *self, const hb_hal_t *hal);
     void *self;
@@ -42,6 +45,10 @@ typedef struct hb_bridge {
     uint8_t wire[HB_MAX_WIRE_SIZE];
     uint8_t payload[HB_MAX_PAYLOAD];
 } hb_bridge_t;
+
+/* a device's command may add this to its status: the bridge stops the stream (e.g. a
+ * new EMG configuration) and sends the status without it */
+#define HB_STATUS_STOP_STREAM 0x80
 
 /* power-up: reset state, send HELLO; `boot` is this boot's counter value */
 void hb_bridge_boot(hb_bridge_t *b, const hb_hal_t *hal, const hb_device_t *dev, uint8_t boot, const char *serial);

@@ -85,6 +85,7 @@ void hb_fsrband_device(hb_fsrband_t *f, hb_device_t *dev) {
     dev->command = command;
     dev->heartbeat = 0;
     dev->poll = 0;
+    dev->start = 0;
     dev->boot = boot;
     dev->self = f;
 }

@@ -37,6 +37,7 @@
 /* device kinds (HELLO) */
 #define HB_KIND_FSRBAND 1
 #define HB_KIND_SEMGLOVE 2
+#define HB_KIND_EMG 3
 
 /* FSR bands (device kind 1) */
 #define HB_FSR_SAMPLES 0x20
@@ -50,6 +51,16 @@
 #define HB_GLOVE_FLAG_ENABLED 0x01
 #define HB_GLOVE_FLAG_WATCHDOG 0x02
 #define HB_GLOVE_FLAG_SENSOR_FAULT 0x04
+
+/* serial EMG bridge (device kind 3; message set of handctl/drivers/emg/codec.py, version 1) */
+#define HB_EMG_SAMPLES 0x30
+#define HB_EMG_CONFIGURE 0x31
+#define HB_EMG_STATUS_CLIPPED 0x01
+#define HB_EMG_STATUS_LEAD_OFF 0x02
+#define HB_EMG_MESSAGE_SET_VERSION 1
+#define HB_EMG_MIN_SAMPLE_PERIOD_US 250
+#define HB_EMG_MAX_SAMPLE_PERIOD_US 1000
+#define HB_EMG_MAX_SAMPLE_VALUES 122 /* (255 - 10) / 2 i16 values beside the 10-byte packet header */
 
 /* the firmware's own version, reported in HELLO */
 #define HB_FIRMWARE_MAJOR 2

@@ -154,6 +154,7 @@ void hb_semglove_device(hb_semglove_t *g, hb_device_t *dev) {
     dev->command = command;
     dev->heartbeat = heartbeat;
     dev->poll = poll;
+    dev->start = 0;
     dev->boot = boot;
     dev->self = g;
 }

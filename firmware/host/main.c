@@ -1,8 +1,8 @@
 /*
  * Host build of the bridge firmware: the portable core on a simulated board.
  *
- *   handctl-bridge --device fsrband|semglove [--adc FILE] [--boot-file FILE]
- *                  [--serial NAME] [--link PATH]
+ *   handctl-bridge --device fsrband|semglove|emg [--channels N] [--adc FILE]
+ *                  [--boot-file FILE] [--serial NAME] [--link PATH]
  *
  * The UART is a pseudo-terminal: the program prints "PTY /dev/pts/N" on stdout and serves
  * the bridge there, so `fsrband+serial:///dev/pts/N` opens it like a USB serial device.
@@ -28,6 +28,7 @@
 #include <unistd.h>
 
 #include "../core/bridge.h"
+#include "../core/emg.h"
 #include "../core/fsrband.h"
 #include "../core/semglove.h"
 
@@ -155,6 +156,7 @@ static int open_pty(const char *link) {
 
 int main(int argc, char **argv) {
     const char *device = "fsrband", *boot_file = NULL, *serial = NULL, *link = NULL;
+    int channels = 2;
     board_t board = {0};
     board.generator = 1;
     for (int i = 1; i < argc; i++) {
@@ -164,9 +166,10 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--boot-file") && v) boot_file = argv[++i];
         else if (!strcmp(a, "--serial") && v) serial = argv[++i];
         else if (!strcmp(a, "--link") && v) link = argv[++i];
+        else if (!strcmp(a, "--channels") && v) channels = atoi(argv[++i]);
         else if (!strcmp(a, "--verbose")) board.verbose = 1;
         else {
-            fprintf(stderr, "usage: %s --device fsrband|semglove [--adc FILE] [--boot-file FILE] [--serial NAME] "
+            fprintf(stderr, "usage: %s --device fsrband|semglove|emg [--channels N] [--adc FILE] [--boot-file FILE] [--serial NAME] "
                             "[--link PATH] [--verbose]\n", argv[0]);
             return 2;
         }
@@ -182,6 +185,7 @@ int main(int argc, char **argv) {
     static hb_bridge_t bridge;
     static hb_fsrband_t fsr;
     static hb_semglove_t glove;
+    static hb_emg_t emg;
     hb_device_t dev;
     if (!strcmp(device, "fsrband")) {
         hb_fsrband_defaults(&fsr, ADC_BITS, 5000, 12, 5000);
@@ -191,8 +195,16 @@ int main(int argc, char **argv) {
         hb_semglove_defaults(&glove, ADC_BITS, 12);
         hb_semglove_device(&glove, &dev);
         if (!serial) serial = "HOSTSEM1";
+    } else if (!strcmp(device, "emg")) {
+        if (channels < 1 || channels > HB_EMG_MAX_CHANNELS) {
+            fprintf(stderr, "--channels must be 1..%d\n", HB_EMG_MAX_CHANNELS);
+            return 2;
+        }
+        hb_emg_defaults(&emg, (uint8_t)channels, ADC_BITS, HB_EMG_MIN_SAMPLE_PERIOD_US);
+        hb_emg_device(&emg, &dev);
+        if (!serial) serial = "HOSTEMG1";
     } else {
-        fprintf(stderr, "unknown device %s (fsrband, semglove)\n", device);
+        fprintf(stderr, "unknown device %s (fsrband, semglove, emg)\n", device);
         return 2;
     }
     board.fd = open_pty(link);

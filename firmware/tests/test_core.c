@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "../core/bridge.h"
+#include "../core/emg.h"
 #include "../core/fsrband.h"
 #include "../core/semglove.h"
 
@@ -308,6 +309,60 @@ static void test_semglove(void) {
     CHECK(take() == 1 && got[0].payload[2] == HB_ACK_OUT_OF_RANGE);
 }
 
+/* -- EMG ----------------------------------------------------------------------------- */
+static void test_emg(void) {
+    static hb_bridge_t b;
+    static hb_emg_t e;
+    hb_device_t dev;
+    memset(&fake, 0, sizeof fake);
+    hb_decoder_init(&host, HB_HELLO);
+    host_seq = 0;
+    fake.adc[0] = 2048 + 100; /* channel 0: +100 counts about mid-rail */
+    fake.adc[1] = 2048 - 7;
+    hb_emg_defaults(&e, 2, 12, 250);
+    hb_emg_device(&e, &dev);
+    hb_bridge_boot(&b, &hal, &dev, 9, "EMGTEST1");
+    CHECK(take() == 1 && got[0].payload[0] == HB_KIND_EMG);
+    /* layout of codec.py: channels, bits, vref u32, gain x100 u16, min period u16, max spp, n gains, gains */
+    static const uint8_t lay[] = {2, 12, 0xA0, 0x25, 0x26, 0x00, 0x30, 0x75, 0xFA, 0x00, 64, 1, 1};
+    CHECK(got[0].len == 15 + sizeof lay && !memcmp(got[0].payload + 15, lay, sizeof lay));
+    uint8_t cfg[4] = {0xF4, 0x01, 4, 1}; /* 500 us, 4 samples per packet, gain 1 */
+    command(&b, HB_EMG_CONFIGURE, cfg, 4);
+    CHECK(take() == 1 && got[0].payload[2] == HB_ACK_OK && hb_get_u16(got[0].payload + 3) == 500);
+    uint8_t gain2[4] = {0xF4, 0x01, 4, 2}; /* no PGA: gain 2 is refused */
+    command(&b, HB_EMG_CONFIGURE, gain2, 4);
+    CHECK(take() == 1 && got[0].payload[2] == HB_ACK_OUT_OF_RANGE);
+    uint8_t too_many[4] = {0xF4, 0x01, 62, 1}; /* 62 x 2 = 124 values > 122 per packet */
+    command(&b, HB_EMG_CONFIGURE, too_many, 4);
+    CHECK(take() == 1 && got[0].payload[2] == HB_ACK_OUT_OF_RANGE);
+    uint8_t wrong[4] = {0xE8, 0x03, 0, 0}; /* 1000 us is not 4 x 500 us */
+    command(&b, HB_START_STREAM, wrong, 4);
+    CHECK(take() == 1 && got[0].payload[2] == HB_ACK_OUT_OF_RANGE);
+    uint8_t packet[4] = {0xD0, 0x07, 0, 0}; /* 2000 us */
+    fake.now = 100;
+    command(&b, HB_START_STREAM, packet, 4);
+    CHECK(take() == 1 && got[0].payload[2] == HB_ACK_OK);
+    run_until(&b, 6500, 50);
+    int k = take();
+    CHECK(k == 3);
+    for (int i = 0; i < k; i++) {
+        const uint8_t *p = got[i].payload;
+        CHECK(got[i].type == HB_EMG_SAMPLES && got[i].len == 10 + 4 * 2 * 2 && p[9] == 4 && p[8] == 0);
+        CHECK(hb_get_u32(p + 4) == (uint32_t)(4 * i));                          /* first_sample */
+        CHECK(hb_get_u32(p) == (uint32_t)(2000 * (i + 1) - 3 * 500));           /* tick of the first sample */
+        CHECK((int16_t)hb_get_u16(p + 10) == 100 && (int16_t)hb_get_u16(p + 12) == -7);
+    }
+    fake.adc[1] = 4095; /* a rail */
+    run_until(&b, 8500, 50);
+    /* the packet due at 8000 holds the samples of 6500 (taken before the change) .. 8000 */
+    CHECK(take() == 1 && got[0].payload[8] == HB_EMG_STATUS_CLIPPED && (int16_t)hb_get_u16(got[0].payload + 16) == 2047);
+    /* a new configuration stops the stream */
+    command(&b, HB_EMG_CONFIGURE, cfg, 4);
+    take();
+    run_until(&b, 20000, 50);
+    CHECK(take() == 0);
+}
+
 int main(void) {
     test_crc();
     test_cobs();
@@ -316,6 +371,7 @@ int main(void) {
     test_decoder_sequence_rules();
     test_fsrband();
     test_semglove();
+    test_emg();
     printf("%d checks, %d failed\n", checks, failures);
     return failures ? 1 : 0;
 }

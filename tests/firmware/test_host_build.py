@@ -36,8 +36,11 @@ def test_fsr_bands_stream_the_adc_inputs_and_set_the_excitation(host_build, run_
     # a 12-bit DAC over 5 V: code round(1.5 / 5 * 4095) = 1229 applies 1229 * 5 / 4095 = 1.5006 V
     assert last.excitation_v[8:] == pytest.approx(1.501, abs=1e-9) and last.excitation_v[:8] == pytest.approx(0.1)
     assert np.array_equal(np.rint(later[-1].voltage_v / LSB_V), [4095 - c for c in counts[:12]])
+    # stamped from the device's ticks at 500 Hz: on the 2 ms grid; a process the OS
+    # descheduled skips samples (never sends them late with an invented time)
     steps = np.diff([f.timestamp for f in frames + later])
-    assert np.all(steps > 0) and np.median(steps) == pytest.approx(0.002, abs=1e-4)  # 500 Hz of device ticks
+    k = np.rint(steps / 0.002)
+    assert np.all(k >= 1) and np.all(np.abs(steps - 0.002 * k) < 2e-4) and np.mean(k == 1) > 0.5
 
 
 @pytest.mark.parametrize("lose_hello", [False, True], ids=["hello", "hello-lost"])

@@ -21,6 +21,7 @@ from ...clock import Clock
 from ...errors import ConfigError, DeviceError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError
 from ...types import FaultKind, HandFault
 from .codec import Ack, BridgeProtocol, Hello
+from .config import BridgeConfig
 from .framing import Frame, FrameDecoder, encode_frame
 
 __all__ = ["SerialPort", "BridgeLink", "TickMapper", "LinkCounters", "serial_port_factory", "describe_serial_error"]
@@ -207,7 +208,8 @@ class BridgeLink:
                    backend: str, url_form: str) -> BridgeLink:
         """The link a bridge driver needs: on ``port`` when given, else on ``config.port``
         opened with pyserial (``config`` has ``port``, ``baud``, ``poll_s``, ``ack_timeout_s``
-        and ``reconnect_interval_s``).
+        and ``reconnect_interval_s``, as :class:`~.config.BridgeConfig` does; a config
+        without ``silence_s`` gets BridgeConfig's default).
 
         :raises ConfigError: when neither names a port.
         """
@@ -217,7 +219,9 @@ class BridgeLink:
         port_name = config.port or str(getattr(port, "name", None) or getattr(port, "port", None) or "port")
         return cls(make_port, protocol, clock, name=f"{backend} {port_name}",  # type: ignore[arg-type]
                    poll_s=config.poll_s, ack_timeout_s=config.ack_timeout_s,
-                   reconnect_interval_s=config.reconnect_interval_s, silence_s=config.silence_s, port_name=port_name)
+                   reconnect_interval_s=config.reconnect_interval_s,
+                   silence_s=getattr(config, "silence_s", BridgeConfig.model_fields["silence_s"].default),
+                   port_name=port_name)
 
     # -- connection ------------------------------------------------------------------------
     def connect(self, timeout: float) -> Hello:
