@@ -225,3 +225,20 @@ def test_a_hello_that_continues_the_sequence_is_not_a_restart() -> None:
     dec = FrameDecoder(reset_types=frozenset({2}))
     got = dec.feed(encode_frame(0x20, 40, b"", boot=3) + encode_frame(2, 41, b"hello", boot=3))
     assert len(got) == 2 and dec.stats.restarts == 0
+
+
+@settings(max_examples=200)
+@given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 65535)), min_size=1, max_size=60))
+def test_property_delivered_frames_never_go_back_within_one_boot(headers: list[tuple[int, int]]) -> None:
+    # whatever order frames arrive in, a receiver never delivers one that lies behind the
+    # newest delivered frame of the same boot (stale and duplicate frames are dropped), and
+    # counts every frame it was given exactly once
+    dec = FrameDecoder(reset_types=frozenset({2}))
+    delivered = []
+    for boot, seq in headers:
+        delivered += dec.feed(encode_frame(0x20, seq, b"", boot=boot))
+    s = dec.stats
+    assert s.frames == len(delivered) and s.frames + s.duplicates + s.stale == len(headers)
+    for prev, cur in zip(delivered, delivered[1:]):
+        if cur.boot == prev.boot:
+            assert 0 < (cur.seq - prev.seq) % 65536 < 32768  # forward only

@@ -4,6 +4,7 @@ proves the device is there and releases the port when it fails (issue 10 items 3
 from __future__ import annotations
 
 import errno
+import os
 
 import numpy as np
 import pytest
@@ -212,3 +213,11 @@ def test_permission_denied_points_at_the_dialout_group() -> None:
     except serial.SerialException as exc:
         text = describe_serial_error(exc, "/dev/ttyUSB0")
     assert text.count("Permission denied") == 1 and "Errno" not in text and "dialout" in text
+
+
+def test_a_path_that_is_not_a_tty_says_so_in_one_line() -> None:
+    # real pyserial on /dev/null: termios refuses it with ENOTTY inside "Could not configure port"
+    with pytest.raises(DeviceNotFoundError) as info:
+        handctl.open_hand("semglove+serial:///dev/null?connect_timeout_s=0.2")
+    message = str(info.value)
+    assert "\n" not in message and os.strerror(errno.ENOTTY) in message and "not a serial device" in message

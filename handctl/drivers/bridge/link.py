@@ -43,6 +43,8 @@ def describe_serial_error(exc: BaseException, port: str) -> str:
     while cause is not None:  # the innermost errno is the OS's own reason
         if isinstance(cause, OSError) and isinstance(cause.errno, int):
             code = cause.errno
+        elif len(cause.args) == 2 and isinstance(cause.args[0], int) and isinstance(cause.args[1], str):
+            code = cause.args[0]  # termios.error: (errno, message), not an OSError
         cause = cause.__cause__ or cause.__context__
     if code is not None:
         reason = os.strerror(code)
@@ -54,6 +56,8 @@ def describe_serial_error(exc: BaseException, port: str) -> str:
         hint = _DIALOUT
     elif code == errno_codes.EBUSY:
         hint = "another program has the port open (a serial monitor?); close it"
+    elif code == errno_codes.ENOTTY:
+        hint = f"this path is not a serial device; {_LIST_PORTS}"
     else:
         hint = f"{_LIST_PORTS}; {_DIALOUT}" if code is None else _LIST_PORTS
         if code in (errno_codes.ENOENT, errno_codes.ENODEV, errno_codes.ENXIO):
