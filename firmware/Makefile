@@ -22,13 +22,17 @@ PORT ?= /dev/ttyACM0
 .PHONY: all host test avr simavr clean flash-fsrband flash-semglove
 all: host test
 
-host: $(BUILD)/handctl-bridge
+host: $(BUILD)/handctl-bridge $(BUILD)/decode_stdin
 test: $(BUILD)/test_core
 	$(BUILD)/test_core
 
 $(BUILD)/handctl-bridge: host/main.c $(CORE) $(CORE_H)
 	@mkdir -p $(BUILD)
 	$(CC) $(CFLAGS) -o $@ host/main.c $(CORE) -lm
+
+$(BUILD)/decode_stdin: tests/decode_stdin.c core/frame.c $(CORE_H)
+	@mkdir -p $(BUILD)
+	$(CC) $(CFLAGS) -o $@ tests/decode_stdin.c core/frame.c
 
 $(BUILD)/test_core: tests/test_core.c $(CORE) $(CORE_H)
 	@mkdir -p $(BUILD)

@@ -37,6 +37,12 @@ def host_build() -> Path:
 
 
 @pytest.fixture(scope="session")
+def c_decoder() -> Path:
+    _make("host")
+    return FIRMWARE / "build" / "decode_stdin"
+
+
+@pytest.fixture(scope="session")
 def avr_build() -> tuple[Path, Path]:
     need = {"avr-gcc": "gcc-avr avr-libc", "avr-objcopy": "binutils-avr"}
     missing = [pkg for tool, pkg in need.items() if shutil.which(tool) is None]
