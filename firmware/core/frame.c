@@ -113,8 +113,14 @@ static int accept(hb_decoder_t *d, hb_frame_t *f) {
     uint16_t crc = hb_crc16(d->buf, stuffed, 0xFFFF);
     if (d->have_last) {
         if (crc == d->last_crc && stuffed == d->last_stuffed) { d->stats.duplicates++; return 0; }
-        if (f->boot != d->last_boot) {
-            d->stats.restarts++; /* the sender booted again: its own evidence */
+        uint8_t boot_ahead = (uint8_t)(f->boot - d->last_boot);
+        if (boot_ahead && (boot_ahead < 0x80 || f->type == d->reset_type)) {
+            /* the sender booted again: its own evidence (a HELLO even with a lower
+             * counter: a reflashed bridge whose EEPROM was erased starts again at 0) */
+            d->stats.restarts++;
+        } else if (boot_ahead) {
+            d->stats.stale++; /* a frame of an earlier boot, replayed */
+            return 0;
         } else {
             uint16_t ahead = (uint16_t)(f->seq - d->last_seq);
             int forward = ahead != 0 && ahead < 0x8000;

@@ -242,3 +242,15 @@ def test_property_delivered_frames_never_go_back_within_one_boot(headers: list[t
     for prev, cur in zip(delivered, delivered[1:]):
         if cur.boot == prev.boot:
             assert 0 < (cur.seq - prev.seq) % 65536 < 32768  # forward only
+
+
+def test_a_frame_of_an_earlier_boot_is_stale_unless_it_is_a_hello() -> None:
+    dec = FrameDecoder(reset_types=frozenset({2}))
+    got = dec.feed(encode_frame(0x20, 500, b"", boot=5) + encode_frame(0x20, 0, b"", boot=6)  # rebooted
+                   + encode_frame(0x20, 501, b"", boot=5)  # replayed from boot 5: old, not a second reboot
+                   + encode_frame(0x20, 1, b"", boot=6))
+    assert [(f.boot, f.seq) for f in got] == [(5, 500), (6, 0), (6, 1)]
+    assert dec.stats.stale == 1 and dec.stats.restarts == 1
+    # a reflashed bridge (EEPROM erased) announces itself with a HELLO of a lower counter
+    got = dec.feed(encode_frame(2, 0, b"hello", boot=0) + encode_frame(0x20, 1, b"", boot=0))
+    assert [(f.boot, f.seq) for f in got] == [(0, 0), (0, 1)] and dec.stats.restarts == 2

@@ -30,7 +30,8 @@ damage, skips duplicated frames and counts CRC errors, malformed pieces and sequ
 
 Version 2 added the ``boot`` byte: the sender's boot counter (a bridge keeps it in EEPROM
 and adds one at every power-up; a host sends 0). It is the bridge's own evidence of a
-restart, so a frame far behind the current sequence with the *same* boot is an old frame
+restart, so a frame far behind the current sequence with the *same* boot, or a frame of
+an earlier boot (up to 127 behind, modulo 256) that is not a HELLO, is an old frame
 (dropped and counted as ``stale``), never a reboot. The C firmware in ``firmware/`` speaks
 the same bytes (``firmware/core/protocol.h``; a test ties the two).
 """
@@ -71,6 +72,7 @@ MAX_WIRE_SIZE = MAX_STUFFED_SIZE + TRAILER_SIZE + 1
 #: a frame whose sequence number is this close behind the newest one is a repeat
 DUPLICATE_WINDOW = 16
 _SEQ_MOD = 1 << 16
+_BOOT_MOD = 1 << 8
 
 
 def crc16_ccitt_false(data: bytes, crc: int = 0xFFFF) -> int:
@@ -329,10 +331,16 @@ class FrameDecoder:
             # HELLO must not look like a second reboot)
             self.stats.duplicates += 1
             return None
+        boot_ahead = 0 if self._last_boot is None else (frame.boot - self._last_boot) % _BOOT_MOD
         if last is None:
             pass  # the first frame
-        elif frame.boot != self._last_boot:
-            self.stats.restarts += 1  # the sender's own evidence: it booted again
+        elif boot_ahead and (boot_ahead < _BOOT_MOD // 2 or frame.type in self.reset_types):
+            # the sender's own evidence: it booted again (a HELLO counts even with a lower
+            # counter: a reflashed bridge whose EEPROM was erased starts again at 0)
+            self.stats.restarts += 1
+        elif boot_ahead:
+            self.stats.stale += 1  # a frame of an earlier boot, replayed: old, not new
+            return None
         else:
             ahead = (frame.seq - last) % _SEQ_MOD
             forward = 0 < ahead < _SEQ_MOD // 2
