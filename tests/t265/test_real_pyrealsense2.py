@@ -421,6 +421,8 @@ def test_info_with_no_t265_says_what_to_check(capsys):
     """`handctl info t265://` on this machine (no camera): one line naming what to check."""
     from handctl.cli import main
 
+    if len(rs.context().query_devices()):
+        pytest.skip("a RealSense camera is attached to this machine")
     assert main(["info", "t265://"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
