@@ -234,3 +234,17 @@ def test_mount_extrinsic_reports_the_palm(fake):
     assert np.allclose(p.velocity_m_s, [0.5, 0.0, 0.0])  # yaw about the lever axis adds nothing
     with pytest.raises(handctl.ConfigError, match="mount_position_m"):
         handctl.open_pose("t265://?mount_position_m=1,2", clock=clock)
+
+
+def test_conformance_kit_on_the_fake_library(monkeypatch):
+    from handctl.testing import check_backend
+
+    from .fake_rs import make_fake_rs
+
+    def make(seed):
+        clock = SimClock()
+        monkeypatch.setitem(sys.modules, "pyrealsense2", make_fake_rs(clock, walk_forward))
+        return T265PoseTracker(clock=clock, min_confidence=0)
+
+    report = check_backend(make, reads=3, timeout=0.5)
+    assert report.interface == "PoseTracker"
