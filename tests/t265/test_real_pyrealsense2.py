@@ -101,8 +101,9 @@ def test_a_device_without_serial_number_is_skipped_not_fatal(cam):
     with pytest.raises(RuntimeError, match="Serial Number"):
         recovering.device.get_info(rs.camera_info.serial_number)
     # asked for another serial, discovery visits every device, the serial-less one included
-    with pytest.raises(DeviceNotFoundError, match=r"D435 without a serial number.*T265 \(905312110116\)"):
+    with pytest.raises(DeviceNotFoundError) as err:  # (a context lists its devices in no fixed order)
         tracker(cam, serial="111").open()
+    assert "D435 without a serial number" in str(err.value) and "T265 (905312110116)" in str(err.value)
     ctx = rs.context()
     first = add_software_t265(rs, ctx, serial=None, name="Intel RealSense T265")
     cam2 = add_software_t265(rs, ctx, SERIAL)
