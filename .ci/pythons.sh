@@ -7,7 +7,8 @@
 # evaluations (-m "not slow"); .ci/run runs those.
 #
 # Usage: .ci/pythons.sh [VERSION ...]   (default: 3.10 3.13); venvs go to $HANDCTL_PYTHONS_DIR
-# (default /tmp/handctl-pythons).
+# (default /tmp/handctl-pythons); $HANDCTL_PYTHONS_PYTEST_ARGS adds pytest arguments (a quick
+# check: HANDCTL_PYTHONS_PYTEST_ARGS=tests/t265 .ci/pythons.sh).
 # Finds each interpreter as pythonX.Y on PATH or in ~/.pyenv/versions/X.Y.*; a version that
 # is not on the machine fails the script (a supported Python that was not tested is a failure).
 set -euo pipefail
@@ -67,7 +68,9 @@ for v in "${versions[@]}"; do
     fi
     "$venv/bin/python" -c "import handctl, sys; print('pythons: handctl', handctl.__version__, 'on Python', sys.version.split()[0])"
     set +e
-    HANDCTL_REQUIRE_PYREALSENSE2=$require "$venv/bin/python" -m pytest -q -m "not slow" -p no:cacheprovider
+    # shellcheck disable=SC2086  # HANDCTL_PYTHONS_PYTEST_ARGS: extra pytest words, e.g. a path for a quick check
+    HANDCTL_REQUIRE_PYREALSENSE2=$require "$venv/bin/python" -m pytest -q -m "not slow" -p no:cacheprovider \
+        ${HANDCTL_PYTHONS_PYTEST_ARGS:-}
     code=$?
     set -e
     if [ "$code" -ne 0 ]; then

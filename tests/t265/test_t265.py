@@ -107,6 +107,22 @@ def test_missing_pyrealsense2(monkeypatch):
     assert err.value.extra == "realsense"
 
 
+def test_a_pyrealsense2_without_libusb_says_so(monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_libusb(name, *args, **kwargs):
+        if name == "pyrealsense2":  # the message CPython gives when the .so's dependency is absent
+            raise ImportError("libusb-1.0.so.0: cannot open shared object file: No such file or directory")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.delitem(sys.modules, "pyrealsense2", raising=False)
+    monkeypatch.setattr(builtins, "__import__", no_libusb)
+    with pytest.raises(BackendUnavailableError, match="apt-get install libusb-1.0-0"):
+        T265PoseTracker().open()
+
+
 @pytest.mark.skipif(importlib.util.find_spec("pyrealsense2") is not None, reason="pyrealsense2 is installed")
 def test_registry_reports_the_missing_extra():
     with pytest.raises(BackendUnavailableError, match="realsense"):

@@ -199,6 +199,10 @@ class T265PoseTracker(SensorBase[Pose]):
         try:
             import pyrealsense2 as rs
         except ImportError as exc:
+            if "libusb" in str(exc):  # installed, but its binary needs the system's libusb
+                raise BackendUnavailableError(
+                    f"pyrealsense2 is installed but does not load ({exc}): install libusb 1.0 "
+                    "(Debian/Ubuntu: apt-get install libusb-1.0-0)", extra="realsense", name="pyrealsense2") from exc
             raise BackendUnavailableError(
                 f"the t265 backend needs pyrealsense2, which is not installed: {INSTALL_HINT}",
                 extra="realsense", name="pyrealsense2") from exc
