@@ -107,6 +107,22 @@ def test_missing_pyrealsense2(monkeypatch):
     assert err.value.extra == "realsense"
 
 
+def test_a_pyrealsense2_without_libusb_says_so(monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_libusb(name, *args, **kwargs):
+        if name == "pyrealsense2":  # the message CPython gives when the .so's dependency is absent
+            raise ImportError("libusb-1.0.so.0: cannot open shared object file: No such file or directory")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.delitem(sys.modules, "pyrealsense2", raising=False)
+    monkeypatch.setattr(builtins, "__import__", no_libusb)
+    with pytest.raises(BackendUnavailableError, match="apt-get install libusb-1.0-0"):
+        T265PoseTracker().open()
+
+
 @pytest.mark.skipif(importlib.util.find_spec("pyrealsense2") is not None, reason="pyrealsense2 is installed")
 def test_registry_reports_the_missing_extra():
     with pytest.raises(BackendUnavailableError, match="realsense"):
@@ -234,3 +250,17 @@ def test_mount_extrinsic_reports_the_palm(fake):
     assert np.allclose(p.velocity_m_s, [0.5, 0.0, 0.0])  # yaw about the lever axis adds nothing
     with pytest.raises(handctl.ConfigError, match="mount_position_m"):
         handctl.open_pose("t265://?mount_position_m=1,2", clock=clock)
+
+
+def test_conformance_kit_on_the_fake_library(monkeypatch):
+    from handctl.testing import check_backend
+
+    from .fake_rs import make_fake_rs
+
+    def make(seed):
+        clock = SimClock()
+        monkeypatch.setitem(sys.modules, "pyrealsense2", make_fake_rs(clock, walk_forward))
+        return T265PoseTracker(clock=clock, min_confidence=0)
+
+    report = check_backend(make, reads=3, timeout=0.5)
+    assert report.interface == "PoseTracker"
