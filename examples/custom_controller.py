@@ -10,7 +10,11 @@ interfaces, so the same file drives the fakes (the default) or real hardware:
 Its policy: a proportional "hold to close" grip. While the EMG envelope is above the
 threshold, the hand keeps closing at a speed proportional to how far above it is; below
 it, the digits hold where they are. A stalled digit (an object in the hand) is not driven
-further. At the end the hand is opened again to release the object.
+further: every Hand stops a digit that stalls and latches the stall (``state.latched``,
+see ``Hand.clear_faults``), so the controller reads the latch, not the status byte, which
+on a real hand says STALLED for one feedback frame and then STOPPED. At the end the hand is
+opened again to release the object. It runs unchanged on ``sim://hand`` and ``sim://robolimb``
+(the real Robo-Limb driver on its firmware emulator).
 """
 
 from __future__ import annotations
@@ -22,8 +26,9 @@ import sys
 import numpy as np
 
 import handctl
+from handctl.errors import SafetyFaultError
 from handctl.triggers import EnvelopeDetector
-from handctl.types import DigitMotion, DigitStatus
+from handctl.types import DigitMotion
 
 
 class ProportionalGrip:
@@ -46,10 +51,13 @@ class ProportionalGrip:
         if level > self.threshold_v:
             drive = min(1.0, (level - self.threshold_v) / (self.full_scale_v - self.threshold_v))
             velocity = self.v_min + drive * (self.v_max - self.v_min)
-            for digit, status in zip(state.digits, state.status):
-                if digit == "rotator" or status == DigitStatus.STALLED_CLOSED:
+            for digit in state.digits:
+                if digit == "rotator" or state.stalled(digit, DigitMotion.CLOSE):
                     continue  # never push a digit further into an object it already holds
-                self.hand.move_digit(digit, DigitMotion.CLOSE, velocity)
+                try:
+                    self.hand.move_digit(digit, DigitMotion.CLOSE, velocity)
+                except SafetyFaultError:
+                    continue  # it stalled since the read (a real hand's feedback arrives meanwhile)
             if not self.closing:
                 self.log.append({"t_s": round(t, 3), "event": "close", "envelope_uv": round(level * 1e6, 2)})
             self.closing = True
@@ -73,7 +81,8 @@ def release(hand: handctl.Hand, emg: handctl.EMGChannel, timeout_s: float = 3.0)
     state = hand.read()
     while waited < timeout_s:
         state = hand.read()
-        if all(s == DigitStatus.STALLED_OPEN for d, s in zip(state.digits, state.status) if d != "rotator"):
+        # each digit stops at its open end stop and latches that stall: then it is open
+        if all(state.stalled(d, DigitMotion.OPEN) for d in state.digits if d != "rotator"):
             break
         waited += emg.read(timeout=1.0).duration_s
         hand.heartbeat()  # still in control: keep the watchdog from stopping the release

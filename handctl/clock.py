@@ -17,7 +17,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
-__all__ = ["Clock", "WallClock", "SimClock", "TimerHandle"]
+from .errors import ConfigError
+
+__all__ = ["Clock", "SchedulingClock", "Cancellable", "WallClock", "SimClock", "TimerHandle"]
 
 
 @runtime_checkable
@@ -30,6 +32,26 @@ class Clock(Protocol):
 
     def sleep(self, seconds: float) -> None:
         """Let ``seconds`` pass (really, or in simulation)."""
+        ...
+
+
+@runtime_checkable
+class Cancellable(Protocol):
+    """A scheduled callback that can be withdrawn."""
+
+    def cancel(self) -> None: ...
+
+
+@runtime_checkable
+class SchedulingClock(Clock, Protocol):
+    """A clock that runs callbacks at given instants itself (a :class:`SimClock`).
+
+    Code that can use one (the Robo-Limb driver's timers, emulators emitting periodic
+    frames) checks ``isinstance(clock, SchedulingClock)`` and otherwise runs its own thread.
+    """
+
+    def call_at(self, when: float, callback: Callable[[], None]) -> Cancellable:
+        """Run ``callback()`` when the clock reaches ``when`` (s)."""
         ...
 
 
@@ -70,11 +92,12 @@ class SimClock:
     simulated instants.
 
     :param start: initial time in seconds.
+    :raises ConfigError: for a non-finite start.
     """
 
     def __init__(self, start: float = 0.0) -> None:
         if not math.isfinite(start):
-            raise ValueError(f"start must be a finite number of seconds, got {start!r}")
+            raise ConfigError(f"start must be a finite number of seconds, got {start!r}")
         self._now = float(start)
         self._timers: list[TimerHandle] = []
         self._seq = itertools.count()
@@ -86,9 +109,12 @@ class SimClock:
         return self._now
 
     def call_at(self, when: float, callback: Callable[[], None]) -> TimerHandle:
-        """Run ``callback()`` when simulated time reaches ``when`` (s)."""
+        """Run ``callback()`` when simulated time reaches ``when`` (s).
+
+        :raises ConfigError: for a non-finite ``when``.
+        """
         if not math.isfinite(when):
-            raise ValueError(f"when must be finite, got {when!r}")
+            raise ConfigError(f"when must be a finite time in seconds, got {when!r}")
         with self._lock:
             handle = TimerHandle(max(float(when), self._now), next(self._seq), callback)
             heapq.heappush(self._timers, handle)
@@ -101,20 +127,20 @@ class SimClock:
     def advance(self, seconds: float) -> None:
         """Move time forward by ``seconds`` (>= 0), running due callbacks in order.
 
-        :raises ValueError: for a negative or non-finite step.
+        :raises ConfigError: for a negative or non-finite step.
         """
         if not (math.isfinite(seconds) and seconds >= 0):
-            raise ValueError(f"can only advance by a finite, non-negative number of seconds, got {seconds!r}")
+            raise ConfigError(f"can only advance by a finite, non-negative number of seconds, got {seconds!r}")
         self.advance_to(self._now + seconds)
 
     def advance_to(self, when: float) -> None:
         """Move time forward to ``when`` (s); a time in the past is a no-op.
 
-        :raises ValueError: for ``nan`` or an infinite time (with a periodic callback
+        :raises ConfigError: for ``nan`` or an infinite time (with a periodic callback
             scheduled, advancing to infinity would never return).
         """
         if not math.isfinite(when):
-            raise ValueError(f"can only advance to a finite time in seconds, got {when!r}")
+            raise ConfigError(f"can only advance to a finite time in seconds, got {when!r}")
         with self._lock:
             while self._timers and self._timers[0].when <= when:
                 handle = heapq.heappop(self._timers)

@@ -152,6 +152,26 @@ class Hand(Device, Protocol):
         """Stop ``digits`` (all when ``None``). Accepted whenever the hand is open, enabled or not."""
         ...
 
+    def clear_faults(self, digits: Sequence[str] | None = None) -> None:
+        """Acknowledge latched faults (``HandState.latched``): those of ``digits``, or every
+        one, the whole hand's included, when ``None``. The fault reset of ros2_control and
+        CiA 402 drives. The latch rule, the same on every backend:
+
+        - every fault is reported once in ``HandState.faults``; the latching kinds
+          (:data:`~handctl.types.LATCHING_FAULTS`) also stay in ``HandState.latched`` on
+          every read until acknowledged; the hand has already been made safe;
+        - STALL (digit): the digit was stopped; motion of it in the stalled direction raises
+          :class:`~handctl.errors.SafetyFaultError` (``open_all``/``close_all`` skip it)
+          until acknowledged; commanding it the other way ends the stall;
+        - FEEDBACK_LOST / OVER_CURRENT (digit): the digit was stopped and every motion of it
+          raises until acknowledged; a digit still without feedback stays latched;
+        - WATCHDOG / BRIDGE (whole hand): every actuator was stopped and the hand disabled;
+          ``enable()`` acknowledges them and resumes, ``clear_faults()`` acknowledges only.
+
+        :raises NotOpenError: when not open. :raises CommandRangeError: unknown digit.
+        """
+        ...
+
     # -- CommandMode.DIGIT_VELOCITY ---------------------------------------------------
     def move_digit(
         self, digit: str, motion: DigitMotion, velocity: float | None = None, duration_s: float | None = None

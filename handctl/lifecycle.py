@@ -8,7 +8,9 @@ these; the :mod:`handctl.interfaces` protocols are the contract.
 
 from __future__ import annotations
 
+import collections
 import math
+import threading
 from collections.abc import Iterator, Sequence
 from types import TracebackType
 from typing import Generic, TypeVar
@@ -17,10 +19,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .clock import Clock, WallClock
-from .errors import CommandRangeError, ConfigError, NotEnabledError, NotOpenError, UnsupportedCommandError
-from .types import CommandMode, DeviceInfo, DigitMotion, HandState
+from .errors import CommandRangeError, ConfigError, NotEnabledError, NotOpenError, SafetyFaultError, UnsupportedCommandError
+from .types import LATCHING_FAULTS, CommandMode, DeviceInfo, DigitMotion, FaultKind, HandFault, HandState
 
-__all__ = ["DeviceBase", "SensorBase", "HandBase", "check_timeout"]
+__all__ = ["DeviceBase", "SensorBase", "HandBase", "check_timeout", "DIAGNOSTIC_EVENTS_KEPT"]
+
+#: diagnostic fault events (corrupt frames, bus errors) kept between two reads; older ones
+#: are dropped (and still counted in ``HandBase.fault_counts``). Safety events are never dropped.
+DIAGNOSTIC_EVENTS_KEPT = 256
 
 FrameT = TypeVar("FrameT")
 _Self = TypeVar("_Self", bound="DeviceBase")
@@ -124,6 +130,14 @@ class HandBase(DeviceBase):
         super().__init__(clock=clock)
         self._is_enabled = False
         self._last_command_s = -math.inf
+        # the fault contract (see clear_faults): receive threads report, the caller reads
+        self._fault_lock = threading.RLock()
+        self._latched: dict[tuple[FaultKind, str | None], HandFault] = {}
+        self._stall_dir: dict[str, DigitMotion] = {}
+        self._safety_events: list[HandFault] = []
+        self._diagnostic_events: collections.deque[HandFault] = collections.deque(maxlen=DIAGNOSTIC_EVENTS_KEPT)
+        #: every fault reported since construction, by kind (diagnostic counters; never reset)
+        self.fault_counts: collections.Counter[FaultKind] = collections.Counter()
 
     @property
     def is_enabled(self) -> bool:
@@ -131,10 +145,17 @@ class HandBase(DeviceBase):
 
     # -- lifecycle ---------------------------------------------------------------------
     def enable(self) -> None:
+        """Accept motion commands. Enabling acknowledges the latched faults of the whole
+        hand (a watchdog trip, a bridge reboot): they disabled it, and enabling again is
+        the operator's decision to resume (digit faults need :meth:`clear_faults`)."""
         self._require_open()
+        self._catch_up()
         if self._is_enabled:
             return
         self._enable()
+        with self._fault_lock:
+            for key in [k for k in self._latched if k[1] is None and not self._fault_persists(self._latched[k])]:
+                del self._latched[key]
         self._is_enabled = True
         self._last_command_s = self.clock.now()
 
@@ -204,20 +225,123 @@ class HandBase(DeviceBase):
             duration_s = float(duration_s)
             if not (math.isfinite(duration_s) and duration_s > 0):
                 raise CommandRangeError(f"duration_s must be a positive number of seconds or None, got {duration_s!r}")
+        if m != DigitMotion.STOP:
+            self._refuse_latched((name,), m)
         self._touch()
         self._move_digit(name, m, v, duration_s)
+        if m != DigitMotion.STOP:
+            self._leave_stall(name, m)
 
     def open_all(self, velocity: float | None = None) -> None:
         self._require_command(CommandMode.DIGIT_VELOCITY)
         v = self._check_velocity(velocity)
+        self._refuse_latched(self._info.digits, DigitMotion.OPEN, skip_stalls=True)
         self._touch()
         self._open_all(v)
+        for d in self._info.digits:
+            self._leave_stall(d, DigitMotion.OPEN)
 
     def close_all(self, velocity: float | None = None) -> None:
         self._require_command(CommandMode.DIGIT_VELOCITY)
         v = self._check_velocity(velocity)
+        self._refuse_latched(self._info.digits, DigitMotion.CLOSE, skip_stalls=True)
         self._touch()
         self._close_all(v)
+        for d in self._info.digits:
+            self._leave_stall(d, DigitMotion.CLOSE)
+
+    # -- the fault contract ----------------------------------------------------------------
+    def clear_faults(self, digits: Sequence[str] | None = None) -> None:
+        """Acknowledge latched faults (the fault reset of ros2_control / CiA 402 drives).
+
+        ``digits=None`` acknowledges every latched fault, the whole hand's included; a list
+        acknowledges those digits' faults only. A fault whose cause is still present (a
+        digit whose feedback has not come back) stays latched. Enabling is separate: a
+        hand disabled by a fault of the whole hand needs ``enable()`` again.
+
+        :raises NotOpenError: when not open. :raises CommandRangeError: unknown digit.
+        """
+        self._require_open()
+        self._catch_up()
+        names = set(self._info.digits if digits is None else (self._check_digit(d) for d in digits))
+        with self._fault_lock:
+            for key, fault in list(self._latched.items()):
+                kind, digit = key
+                if (digit is None and digits is not None) or (digit is not None and digit not in names):
+                    continue
+                if self._fault_persists(fault):
+                    continue
+                del self._latched[key]
+                if kind == FaultKind.STALL and digit is not None:
+                    self._stall_dir.pop(digit, None)
+
+    def _report(self, kind: FaultKind, digit: str | None, detail: str, t: float | None = None,
+                *, direction: DigitMotion | None = None) -> HandFault:
+        """Record a fault (any thread): once as an event in the next ``HandState.faults``; a
+        latching kind also latches until acknowledged (a STALL refuses ``direction``), and
+        a latching fault of the whole hand disables it. The backend has already made the
+        hand safe (stopped what the fault concerns) before it reports."""
+        fault = HandFault(kind, self.clock.now() if t is None else t, digit, detail,
+                          direction if kind == FaultKind.STALL else None)
+        with self._fault_lock:
+            self.fault_counts[kind] += 1
+            if kind not in LATCHING_FAULTS:
+                self._diagnostic_events.append(fault)
+                return fault
+            self._safety_events.append(fault)
+            self._latched.setdefault((kind, digit), fault)
+            if kind == FaultKind.STALL and digit is not None and direction is not None:
+                self._stall_dir[digit] = direction
+            if digit is None:
+                self._is_enabled = False
+        return fault
+
+    def _take_faults(self) -> tuple[tuple[HandFault, ...], tuple[HandFault, ...]]:
+        """``(events since the last call, faults latched now)`` for the next ``HandState``."""
+        with self._fault_lock:
+            events = sorted((*self._safety_events, *self._diagnostic_events), key=lambda f: f.timestamp)
+            self._safety_events.clear()
+            self._diagnostic_events.clear()
+            latched = sorted(self._latched.values(), key=lambda f: (f.timestamp, f.digit or ""))
+        return tuple(events), tuple(latched)
+
+    def _fault_persists(self, fault: HandFault) -> bool:
+        """True when ``fault``'s cause is still present, so acknowledging cannot clear it (hook)."""
+        return False
+
+    def _blocked(self, digit: str, motion: DigitMotion) -> str | None:
+        """Why the latch rule refuses ``motion`` of ``digit`` now, or ``None``."""
+        with self._fault_lock:
+            lost = self._latched.get((FaultKind.FEEDBACK_LOST, digit))
+            if lost is not None:
+                return f"{digit} lost its feedback ({lost}): refusing to move it; call clear_faults() once it reports again"
+            over = self._latched.get((FaultKind.OVER_CURRENT, digit))
+            if over is not None:
+                return f"{digit} was stopped for over-current ({over}): call clear_faults([{digit!r}]) before moving it"
+            if self._stall_dir.get(digit) == motion:
+                way = "closing" if motion == DigitMotion.CLOSE else "opening"
+                return (f"{digit} stalled while {way}: move it the other way, or call clear_faults([{digit!r}]) "
+                        f"once the obstacle is gone, before driving it that way again")
+        return None
+
+    def _unblocked(self, digits: Sequence[str], motion: DigitMotion) -> tuple[str, ...]:
+        """``digits`` that the latch rule lets move ``motion`` (an open_all/close_all skips the others)."""
+        return tuple(d for d in digits if self._blocked(d, motion) is None)
+
+    def _refuse_latched(self, digits: Sequence[str], motion: DigitMotion, *, skip_stalls: bool = False) -> None:
+        for d in digits:
+            why = self._blocked(d, motion)
+            if why is not None and not (skip_stalls and self._stall_dir.get(d) == motion
+                                        and (FaultKind.FEEDBACK_LOST, d) not in self._latched
+                                        and (FaultKind.OVER_CURRENT, d) not in self._latched):
+                raise SafetyFaultError(why)
+
+    def _leave_stall(self, digit: str, motion: DigitMotion) -> None:
+        """A digit commanded away from the stop it stalled against leaves it: the stall ends."""
+        with self._fault_lock:
+            if self._stall_dir.get(digit, motion) != motion:
+                del self._stall_dir[digit]
+                self._latched.pop((FaultKind.STALL, digit), None)
 
     def set_joint_positions(self, positions_rad: ArrayLike) -> None:
         self._require_command(CommandMode.JOINT_POSITION)
@@ -245,11 +369,11 @@ class HandBase(DeviceBase):
         raise UnsupportedCommandError(f"{self._info.backend} has no digit velocity mode")
 
     def _open_all(self, velocity: float) -> None:
-        for d in self._info.digits:
+        for d in self._unblocked(self._info.digits, DigitMotion.OPEN):
             self._move_digit(d, DigitMotion.OPEN, velocity, None)
 
     def _close_all(self, velocity: float) -> None:
-        for d in self._info.digits:
+        for d in self._unblocked(self._info.digits, DigitMotion.CLOSE):
             self._move_digit(d, DigitMotion.CLOSE, velocity, None)
 
     def _set_joint_positions(self, positions_rad: np.ndarray) -> None:

@@ -23,6 +23,7 @@ __all__ = [
     "DigitStatus",
     "FaultKind",
     "HandFault",
+    "LATCHING_FAULTS",
     "DeviceInfo",
     "ProximityFrame",
     "Pose",
@@ -84,6 +85,9 @@ class DigitStatus(enum.IntEnum):
     #: no feedback (never received, or lost beyond the backend's bound)
     UNKNOWN = 255
 
+    def __str__(self) -> str:  # a name in logs and f-strings, not the raw byte (IntEnum prints 3 on 3.11+)
+        return self.name
+
 
 class FaultKind(str, enum.Enum):
     """What went wrong, as reported in ``HandState.faults``."""
@@ -94,16 +98,44 @@ class FaultKind(str, enum.Enum):
     CORRUPT_FRAME = "corrupt_frame"  # a frame failed to decode
     BUS_ERROR = "bus_error"  # send failure, bus-off, port gone
     SENSOR = "sensor"  # an embedded sensor reported an error
+    OVER_CURRENT = "over_current"  # a motor drew more than its bound and was stopped
+    BRIDGE = "bridge"  # the device's bridge rebooted or was lost (its state was reset)
+
+    def __str__(self) -> str:
+        return self.value
+
+
+#: the kinds that latch (``HandState.latched``) until acknowledged; see ``docs/lifecycle-and-safety.md``.
+#: The others (corrupt frames, bus and sensor errors) are diagnostic events, reported once.
+LATCHING_FAULTS: frozenset[FaultKind] = frozenset(
+    {FaultKind.STALL, FaultKind.FEEDBACK_LOST, FaultKind.WATCHDOG, FaultKind.OVER_CURRENT, FaultKind.BRIDGE})
 
 
 @dataclass(frozen=True)
 class HandFault:
-    """A typed fault event. ``digit`` is ``None`` for faults of the whole device."""
+    """A typed fault. ``digit`` is ``None`` for faults of the whole device.
+
+    :ivar kind: what went wrong.
+    :ivar timestamp: s, on the hand's clock, when it happened (for a latched fault: when it latched).
+    :ivar digit: the digit concerned, or ``None`` for the whole hand.
+    :ivar detail: a human-readable explanation.
+    :ivar motion: for a STALL, the motion that ran into the stop (the one the latch refuses).
+    """
 
     kind: FaultKind
     timestamp: float
     digit: str | None = None
     detail: str = ""
+    motion: DigitMotion | None = None
+
+    @property
+    def latching(self) -> bool:
+        """True for the kinds in :data:`LATCHING_FAULTS`."""
+        return self.kind in LATCHING_FAULTS
+
+    def __str__(self) -> str:
+        where = f" ({self.digit})" if self.digit else ""
+        return f"{self.kind.value}{where} at {self.timestamp:.3f} s" + (f": {self.detail}" if self.detail else "")
 
 
 @dataclass(frozen=True)
@@ -316,7 +348,11 @@ class HandState:
     :ivar force_n: (n_digits,) fingertip force where measured (SEM Glove), N.
     :ivar assist_level: current assistance level 0..1 for assist-force hands.
     :ivar enabled: whether the hand accepts commands.
-    :ivar faults: fault events raised since the previous ``read()``.
+    :ivar faults: fault events raised since the previous ``read()``, each reported once,
+        oldest first (diagnostic events may be dropped on a flood, safety events never are).
+    :ivar latched: the faults in force now (:data:`LATCHING_FAULTS` kinds), reported on every
+        ``read()`` until they are acknowledged with ``Hand.clear_faults()`` (or ``enable()`` for
+        faults of the whole hand); see the latch rule in ``docs/lifecycle-and-safety.md``.
     """
 
     timestamp: float
@@ -330,6 +366,7 @@ class HandState:
     assist_level: float | None = None
     enabled: bool = False
     faults: tuple[HandFault, ...] = ()
+    latched: tuple[HandFault, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.digits)
@@ -346,6 +383,42 @@ class HandState:
         if self.joint_angles_rad is not None:
             object.__setattr__(self, "joint_angles_rad", frozen_array(self.joint_angles_rad, np.float64, 1, "joint_angles_rad"))
         object.__setattr__(self, "faults", tuple(self.faults))
+        object.__setattr__(self, "latched", tuple(self.latched))
+
+    def status_of(self, name: str) -> DigitStatus:
+        """Status of digit ``name`` as a :class:`DigitStatus`. :raises KeyError: unknown digit."""
+        return _digit_status(int(self.status[self.digit(name)]))
+
+    def status_names(self) -> tuple[str, ...]:
+        """Every digit's status as a name (``"STALLED_CLOSED"``), in ``digits`` order."""
+        return tuple(_digit_status(int(s)).name for s in self.status)
+
+    def latched_for(self, digit: str | None) -> tuple[HandFault, ...]:
+        """The latched faults of ``digit`` (``None``: those of the whole hand)."""
+        return tuple(f for f in self.latched if f.digit == digit)
+
+    def stalled(self, digit: str, motion: DigitMotion) -> bool:
+        """True when a STALL latched on ``digit`` refuses ``motion`` (the digit rests against that stop)."""
+        return any(f.kind == FaultKind.STALL and f.motion == motion for f in self.latched_for(digit))
+
+    def __repr__(self) -> str:
+        def floats(a: Any) -> str:
+            return "None" if a is None else "[" + ", ".join(f"{float(v):.4g}" for v in a) + "]"
+
+        status = ", ".join(f"{d}={s}" for d, s in zip(self.digits, self.status_names()))
+        parts = [f"t={self.timestamp:.3f} s", f"status=({status})", f"current_a={floats(self.current_a)}",
+                 f"closure={floats(self.closure)}", f"enabled={self.enabled}"]
+        if self.joint_angles_rad is not None:
+            parts.append(f"joint_angles_rad={floats(self.joint_angles_rad)}")
+        if self.force_n is not None:
+            parts.append(f"force_n={floats(self.force_n)}")
+        if self.assist_level is not None:
+            parts.append(f"assist_level={self.assist_level:.3f}")
+        parts.append("faults=[" + "; ".join(str(f) for f in self.faults) + "]")
+        parts.append("latched=[" + "; ".join(str(f) for f in self.latched) + "]")
+        return "HandState(" + ", ".join(parts) + ")"
+
+    __str__ = __repr__
 
     def digit(self, name: str) -> int:
         """Index of digit ``name`` in the arrays.
@@ -356,6 +429,13 @@ class HandState:
             return self.digits.index(name)
         except ValueError:
             raise KeyError(f"no digit {name!r}; digits are {self.digits}") from None
+
+
+def _digit_status(code: int) -> DigitStatus:
+    try:
+        return DigitStatus(code)
+    except ValueError:
+        return DigitStatus.UNKNOWN
 
 
 @dataclass(frozen=True, eq=False)

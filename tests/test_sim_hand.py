@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import handctl
-from handctl.errors import CommandRangeError, NotEnabledError, UnsupportedCommandError
+from handctl.errors import CommandRangeError, NotEnabledError, SafetyFaultError, UnsupportedCommandError
 from handctl.sim import SimWorld
 from handctl.types import DigitMotion, DigitStatus, FaultKind
 
@@ -31,7 +31,10 @@ def test_full_close_takes_the_table_3_2_time(world: SimWorld) -> None:
     assert hand.read().closure[idx] == pytest.approx(0.5, abs=1e-9)
     world.advance(0.6)
     state = hand.read()
-    assert state.closure[idx] == 1.0 and state.status[idx] == DigitStatus.STALLED_CLOSED
+    # the end stop is a stall as on the Robo-Limb: the digit is stopped and the stall latched
+    assert state.closure[idx] == 1.0 and state.status[idx] == DigitStatus.STOPPED
+    assert [(f.kind, f.digit) for f in state.latched] == [(FaultKind.STALL, "index")]
+    assert state.latched[0].timestamp == pytest.approx(1.02)
 
 
 def test_speed_scales_with_velocity(world: SimWorld) -> None:
@@ -63,7 +66,13 @@ def test_watchdog_stops_every_digit_and_reports(world: SimWorld) -> None:
     assert state.faults[0].timestamp == pytest.approx(0.4)
     # every digit moved for exactly 0.4 s
     assert state.closure[state.digit("index")] == pytest.approx(0.4 / 1.02)
-    assert hand.read().faults == ()  # faults are reported once
+    assert hand.read().faults == ()  # events are reported once...
+    assert [f.kind for f in hand.read().latched] == [FaultKind.WATCHDOG]  # ...the latch on every read
+    assert not hand.read().enabled  # a watchdog trip disables the hand
+    with pytest.raises(NotEnabledError):
+        hand.move_digit("index", DigitMotion.CLOSE, 297)
+    hand.enable()  # enabling again acknowledges the trip
+    assert hand.read().latched == () and hand.read().enabled
 
 
 def test_obstacle_stalls_the_digit_and_is_reported(world: SimWorld) -> None:
@@ -74,10 +83,21 @@ def test_obstacle_stalls_the_digit_and_is_reported(world: SimWorld) -> None:
     state = hand.read()
     i = state.digit("index")
     assert state.closure[i] == pytest.approx(0.4)
-    assert state.status[i] == DigitStatus.STALLED_CLOSED
-    assert state.current_a[i] > 0.1  # held against the obstacle
+    assert state.status[i] == DigitStatus.STOPPED  # stopped at the obstacle, not pushed on
     assert [(f.kind, f.digit) for f in state.faults] == [(FaultKind.STALL, "index")]
     assert state.faults[0].timestamp == pytest.approx(0.4 * 1.02)
+    assert state.latched == state.faults
+    with pytest.raises(SafetyFaultError, match="clear_faults"):
+        hand.move_digit("index", DigitMotion.CLOSE, 297)
+    hand.close_all()  # skips the stalled digit
+    world.advance(0.1)
+    assert hand.read().closure[i] == pytest.approx(0.4)
+    del world.obstacles["index"]
+    hand.clear_faults(["index"])
+    assert hand.read().latched == ()
+    hand.move_digit("index", DigitMotion.CLOSE, 297)
+    world.advance(0.1)
+    assert hand.read().closure[i] > 0.4
 
 
 def test_current_signature(world: SimWorld) -> None:
@@ -150,7 +170,8 @@ def test_watchdog_expiry_survives_a_late_heartbeat_or_command(world: SimWorld, l
     if late_call == "heartbeat":
         hand.heartbeat()
     elif late_call == "command":
-        hand.move_digit("middle", DigitMotion.CLOSE, 297)
+        with pytest.raises(NotEnabledError):  # the trip disabled the hand
+            hand.move_digit("middle", DigitMotion.CLOSE, 297)
     else:
         hand.stop(["middle"])
     state = hand.read()
@@ -166,7 +187,8 @@ def test_a_late_heartbeat_or_command_does_not_undo_a_watchdog_lapse(world: SimWo
     if late == "heartbeat":  # ...then comes back
         hand.heartbeat()
     else:
-        hand.move_digit("ring", DigitMotion.OPEN, 297)
+        with pytest.raises(NotEnabledError):  # the trip disabled the hand
+            hand.move_digit("ring", DigitMotion.OPEN, 297)
     state = hand.read()
     assert [f.kind for f in state.faults] == [FaultKind.WATCHDOG]
     assert state.faults[0].timestamp == pytest.approx(0.3)

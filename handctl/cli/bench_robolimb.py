@@ -70,7 +70,7 @@ def bench_roundtrip(n: int) -> list[float]:
             peer.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
 
     notifier = can.Notifier(peer, [respond], timeout=0.05)
-    hand = handctl.open_hand(f"robolimb+can://virtual/{channel}?serial_timeout_s=0&watchdog_s=5&feedback_timeout_s=5")
+    hand = handctl.open_hand(f"robolimb+can://virtual/{channel}?serial_timeout_s=0&open_timeout_s=0&watchdog_s=5&feedback_timeout_s=5")
     times = []
     try:
         hand.enable()

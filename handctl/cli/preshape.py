@@ -38,11 +38,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _stall_ack(hand: Any) -> Any:
-    """The Robo-Limb driver latches a stall and refuses to drive that digit the same way
-    again until ``clear_stall()``; the open-loop strategies drive digits into stops they
-    already rest against on purpose, so stalls are acknowledged before each transition."""
-    clear = getattr(hand, "clear_stall", None)
-    return clear if callable(clear) else None
+    """Every Hand latches a stall and refuses to drive that digit the same way again until
+    it is acknowledged (``Hand.clear_faults``); the open-loop strategies drive digits into
+    stops they already rest against on purpose, so stalls are acknowledged before each transition."""
+    return hand.clear_faults
 
 
 def _grasp_and_release(hand: Any, clock: Any, world: Any) -> Any:

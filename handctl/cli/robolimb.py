@@ -64,14 +64,22 @@ def _text(r: dict[str, Any]) -> str:
 
 def _calibrate(args: argparse.Namespace) -> int:
     import handctl
+    from handctl.clock import Clock, WallClock
     from handctl.listener import calibrate_hand
 
     url = args.url
-    if url.startswith("sim://") and "seed=" not in url:
-        url += ("&" if "?" in url else "?") + f"seed={args.seed}"
-    with handctl.open_hand(url) as hand:
+    kwargs: dict[str, object] = {}
+    clock: Clock = WallClock()
+    if url.startswith("sim://"):
+        from handctl.sim import SimWorld
+
+        if "seed=" not in url:
+            url += ("&" if "?" in url else "?") + f"seed={args.seed}"
+        world = SimWorld(seed=args.seed)  # the hand runs on the world's clock: calibrate on it
+        kwargs["world"], clock = world, world.clock
+    with handctl.open_hand(url, **kwargs) as hand:
         hand.enable()
-        calibration = calibrate_hand(hand, repeats=args.repeats)
+        calibration = calibrate_hand(hand, clock=clock, repeats=args.repeats)
     calibration.save(args.out)
     emit(args, {"url": url, "out": args.out, "source": calibration.source,
                 "digits": {d: {"open_s": t.open_s, "close_s": t.close_s, "range_deg": t.range_deg}

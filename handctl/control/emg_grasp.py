@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import DeviceError, DeviceStateError
+from ..errors import ConfigError, DeviceError, DeviceStateError
 from ..interfaces import EMGChannel, Hand
 from ..triggers import EnvelopeDetector, HysteresisTrigger
 
@@ -50,7 +50,7 @@ class EMGGraspController:
                  off_factor: float = 4.0, cutoff_hz: float = 4.0, min_hold_s: float = 0.2,
                  velocity: float | None = None) -> None:
         if not 1.0 < off_factor < on_factor:
-            raise ValueError(f"need 1 < off_factor < on_factor, got off={off_factor}, on={on_factor}")
+            raise ConfigError(f"need 1 < off_factor < on_factor, got off={off_factor}, on={on_factor}")
         self.hand, self.emg, self.channel = hand, emg, channel
         self.on_factor, self.off_factor, self.cutoff_hz = on_factor, off_factor, cutoff_hz
         self.min_hold_s, self.velocity = min_hold_s, velocity

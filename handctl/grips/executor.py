@@ -19,7 +19,7 @@ import threading
 from dataclasses import dataclass
 
 from ..clock import Clock
-from ..errors import ConfigError
+from ..errors import ConfigError, DeviceStateError, SafetyFaultError
 from ..interfaces import Hand
 from ..types import DigitMotion
 from .model import GripStep
@@ -148,7 +148,7 @@ class GripExecutor:
             plan = MotionPlan.from_step(plan)
         with self._lock:
             if self.state == ExecutorState.RUNNING:
-                raise RuntimeError("a plan is already running: cancel() it or wait until it is done")
+                raise DeviceStateError("a plan is already running: cancel() it or wait until it is done")
             unknown = sorted(set(plan.digits()) - set(self.hand.info.digits))
             if unknown:
                 raise ConfigError(f"the plan moves {unknown}, which {self.hand.info.backend} does not have "
@@ -183,7 +183,15 @@ class GripExecutor:
                     t, kind, seq, c = self._events[self._next]
                     self._next += 1
                     if kind == _START:
-                        self.hand.move_digit(c.digit, c.motion, c.velocity, c.duration_s if self.timed_motions else None)
+                        try:
+                            self.hand.move_digit(c.digit, c.motion, c.velocity, c.duration_s if self.timed_motions else None)
+                        except SafetyFaultError:
+                            # A step drives digits into their end stops on purpose: a digit that
+                            # already rests against the stop it is sent to (its stall latched,
+                            # Hand.clear_faults) has nothing to do. Any other refusal fails the plan.
+                            if not self.hand.read().stalled(c.digit, c.motion):
+                                raise
+                            self._sent -= 1  # not sent; its end (a stop) still keeps the step's timing
                         self._moving[c.digit] = seq
                     elif c.motion == DigitMotion.STOP or self._moving.get(c.digit) == seq:
                         self.hand.stop([c.digit])

@@ -94,12 +94,10 @@ class PreshapeSession:
             self.on_event(ev)
 
     def _acknowledge_stalls(self) -> None:
-        # A transition drives digits into their end stops on purpose. Hands that latch a
-        # stall and refuse that direction until it is acknowledged (the Robo-Limb driver's
-        # clear_stall(); not part of the Hand interface) would otherwise refuse the plan.
-        clear = getattr(self.hand, "clear_stall", None)
-        if callable(clear):
-            clear()
+        # A transition drives digits into their end stops on purpose, and every Hand latches
+        # a stall and refuses that direction until it is acknowledged (Hand.clear_faults):
+        # the previous grip's stalls are known and expected here.
+        self.hand.clear_faults()
 
     def _start(self, plan: MotionPlan, state: SessionState) -> None:
         self.executor.start(plan)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from ..errors import CommandRangeError
 from ..robolimb_table import DIGITS
 from ..robolimb_table import TRAVEL_S as ROBOLIMB_TRAVEL_S
 from ..robolimb_table import VELOCITY_MAX as V_MAX
@@ -35,7 +36,7 @@ class DigitTravel:
     def full_s(self, digit: str, motion: DigitMotion, velocity: float | None = None) -> float:
         """Seconds for a full open (``OPEN``) or close (``CLOSE``) of ``digit`` at ``velocity``.
 
-        :raises KeyError: for an unknown digit. :raises ValueError: for ``STOP``.
+        :raises KeyError: for an unknown digit. :raises CommandRangeError: for ``STOP``.
         """
         open_s, close_s = self.open_close_s[digit]
         v = self.v_max if velocity is None else float(velocity)
@@ -43,7 +44,7 @@ class DigitTravel:
             return close_s * self.v_max / v
         if motion == DigitMotion.OPEN:
             return open_s * self.v_max / v
-        raise ValueError("a stop command has no travel time")
+        raise CommandRangeError("a stop command has no travel time: give CLOSE or OPEN")
 
     def seconds_for(self, digit: str, delta_closure: float, velocity: float | None = None) -> float:
         """Seconds to change ``digit``'s closure by ``delta_closure`` (sign = direction)."""

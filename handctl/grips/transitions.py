@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Protocol
 
+from ..errors import ConfigError
 from ..types import DigitMotion, HandState
 from .derivation import EXTREME_MARGIN, GAP_MS
 from .executor import MotionPlan, TimedCommand
@@ -52,7 +53,7 @@ class _Base:
     def __init__(self, travel: DigitTravel | None = None, *, velocity: float = V_MAX,
                  extreme_margin: float = EXTREME_MARGIN, gap_s: float = GAP_MS / 1000.0) -> None:
         if extreme_margin < 1.0:
-            raise ValueError(f"extreme_margin must be >= 1 (a shorter command may not reach the stop), got {extreme_margin}")
+            raise ConfigError(f"extreme_margin must be >= 1 (a shorter command may not reach the stop), got {extreme_margin}")
         self.travel = travel or DigitTravel()
         self.velocity, self.extreme_margin, self.gap_s = float(velocity), float(extreme_margin), float(gap_s)
 
@@ -155,9 +156,9 @@ STRATEGIES: Mapping[str, type[_Base]] = {"open_first": OpenFirst, "preprocessed"
 def make_strategy(name: str, travel: DigitTravel | None = None) -> TransitionStrategy:
     """A strategy by name (``open_first``, ``preprocessed``, ``closed_loop``).
 
-    :raises KeyError: naming the strategies.
+    :raises ConfigError: naming the strategies.
     """
     try:
         return STRATEGIES[name](travel)
     except KeyError:
-        raise KeyError(f"unknown strategy {name!r}; expected one of {', '.join(STRATEGIES)}") from None
+        raise ConfigError(f"unknown strategy {name!r}; expected one of {', '.join(STRATEGIES)}") from None

@@ -1,69 +1,27 @@
-"""Per-digit full-travel times for the current listener, and the routine that measures them.
+"""The routine that measures the current listener's full-travel times on a hand.
 
 The thesis (section 3.4.3) calibrates by sending commands 1.5 times longer than the
 makers' full-travel time: the digit reaches its end stop, the current rises as if it had
 hit an obstacle, and the unobstructed motion time the listener reports is the full
 open-to-close (or close-to-open) time. :func:`calibrate_hand` does exactly that through the
 :class:`~handctl.interfaces.Hand` interface, one digit at a time, and returns a
-:class:`ListenerCalibration` that is saved as versioned JSON.
+:class:`~handctl.robolimb_listener.ListenerCalibration` that is saved as versioned JSON.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from ..clock import Clock
-from ..config import VersionedModel
 from ..errors import DeviceTimeoutError
 from ..interfaces import Hand
-from ..robolimb_table import RANGE_DEG, TRAVEL_S
+from ..robolimb_listener import NOMINAL_TIMING, DigitTiming, ListenerCalibration, MotionSegment, MotionSegmenter
 from ..types import DigitMotion
-from .segmentation import MotionSegment, MotionSegmenter
 
 __all__ = ["DigitTiming", "ListenerCalibration", "calibrate_hand", "NOMINAL_TIMING"]
-
-#: thesis Table 3.2 at velocity 297: (open_s, close_s, range_deg)
-NOMINAL_TIMING: dict[str, tuple[float, float, float]] = {
-    d: (*TRAVEL_S[d], RANGE_DEG[d]) for d in TRAVEL_S
-}
-
-
-class DigitTiming(BaseModel):
-    """Full-travel times (s, at the calibration velocity) and range of motion (degrees)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    open_s: float = Field(gt=0, le=30)
-    close_s: float = Field(gt=0, le=30)
-    range_deg: float = Field(gt=0, le=360)
-
-
-class ListenerCalibration(VersionedModel):
-    """What the current listener needs to turn motion times into closure and angle."""
-
-    SCHEMA = "robolimb-listener-calibration"
-    SCHEMA_VERSION = 1
-
-    velocity: int = Field(default=297, ge=10, le=297, description="command velocity the times hold for")
-    activity_threshold_a: float = Field(default=0.002, gt=0, description="current above this: motor driven, A")
-    contact_threshold_a: float = Field(default=0.11, gt=0, description="current above this: digit blocked, A")
-    rest_s: float = Field(default=0.06, gt=0, le=1.0, description="zero current this long ends a motion, s")
-    digits: dict[str, DigitTiming]
-    source: str = Field(default="thesis Table 3.2 (nominal)", description="how the times were obtained")
-
-    @classmethod
-    def nominal(cls) -> ListenerCalibration:
-        """The thesis's Table 3.2 values, before any measurement on the user's hand."""
-        return cls(digits={d: DigitTiming(open_s=o, close_s=c, range_deg=r) for d, (o, c, r) in NOMINAL_TIMING.items()})
-
-    def segmenter(self, digit: str) -> MotionSegmenter:
-        return MotionSegmenter(digit, activity_a=self.activity_threshold_a, contact_a=self.contact_threshold_a,
-                               rest_s=self.rest_s)
 
 
 def _sample_stream(hand: Hand, clock: Clock, digit: str, until_s: float, period_s: float) -> list[MotionSegment]:
@@ -87,7 +45,7 @@ def _sample_stream(hand: Hand, clock: Clock, digit: str, until_s: float, period_
     return found
 
 
-def calibrate_hand(hand: Hand, *, clock: Clock | None = None, digits: Sequence[str] | None = None,
+def calibrate_hand(hand: Hand, *, clock: Clock, digits: Sequence[str] | None = None,
                    nominal: ListenerCalibration | None = None, factor: float = 1.5, rest_s: float = 0.6,
                    poll_s: float = 0.01, repeats: int = 1) -> ListenerCalibration:
     """Measure each digit's full open and close times on an enabled hand (thesis section 3.4.3).
@@ -98,13 +56,12 @@ def calibrate_hand(hand: Hand, *, clock: Clock | None = None, digits: Sequence[s
     With ``repeats`` > 1 the close/open pair is repeated and the median time kept.
     The digit ends fully open. Needs ``state.current_a`` and ``feedback_age_s`` from the hand.
 
-    :param clock: the hand's clock (``hand.clock`` when ``None``); a SimClock is advanced.
+    :param clock: the clock the hand runs on (a SimClock is advanced while waiting).
     :raises DeviceTimeoutError: when a motion shows no current (no feedback, or the digit did not move).
+    :raises SafetyFaultError: when the hand refuses a motion (a digit without feedback).
     """
     base = nominal if nominal is not None else ListenerCalibration.nominal()
-    clk: Any = clock if clock is not None else getattr(hand, "clock", None)
-    if clk is None:
-        raise TypeError("calibrate_hand needs clock= for a hand without a .clock attribute")
+    clk = clock
     names = list(digits) if digits is not None else [d for d in hand.info.digits if d in base.digits]
     measured = dict(base.digits)
     for digit in names:
@@ -112,11 +69,9 @@ def calibrate_hand(hand: Hand, *, clock: Clock | None = None, digits: Sequence[s
         times: dict[DigitMotion, list[float]] = {DigitMotion.OPEN: [], DigitMotion.CLOSE: []}
         plan = [(DigitMotion.OPEN, nom.open_s)] + [(DigitMotion.CLOSE, nom.close_s), (DigitMotion.OPEN, nom.open_s)] * repeats
         # The first open drives the digit into its open stop on purpose, and after open_all()
-        # it already rests there: a driver that latches stalls (the Robo-Limb's clear_stall(),
-        # not part of the Hand interface) would refuse it. Only this digit is acknowledged.
-        clear = getattr(hand, "clear_stall", None)
-        if callable(clear):
-            clear([digit])
+        # it already rests there with the stall latched (the latch rule of every Hand):
+        # acknowledge this digit's stall only.
+        hand.clear_faults([digit])
         for k, (motion, full) in enumerate(plan):
             hand.move_digit(digit, motion, base.velocity, factor * full)
             segments = _sample_stream(hand, clk, digit, clk.now() + factor * full + rest_s, poll_s)

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import DataFileError
-from ..types import EMGChunk, FaultKind, FSRFrame, HandFault, HandState, ImageFrame, Pose, ProximityFrame
+from ..types import DigitMotion, EMGChunk, FaultKind, FSRFrame, HandFault, HandState, ImageFrame, Pose, ProximityFrame
 
 __all__ = ["MAGIC", "RECORDING_SUFFIX", "FRAME_CLASSES", "RecordingHeader", "encode_record", "split_record",
            "encode_frame", "decode_frame", "encode_header", "decode_header"]
@@ -95,7 +95,8 @@ def decode_header(payload: bytes, source: str) -> RecordingHeader:
 
 def _scalar(value: Any) -> Any:
     if isinstance(value, HandFault):
-        return {"kind": value.kind.value, "timestamp": value.timestamp, "digit": value.digit, "detail": value.detail}
+        return {"kind": value.kind.value, "timestamp": value.timestamp, "digit": value.digit, "detail": value.detail,
+                "motion": None if value.motion is None else int(value.motion)}
     if isinstance(value, tuple):
         return [_scalar(v) for v in value]
     if isinstance(value, (np.floating, np.integer, np.bool_)):
@@ -151,8 +152,10 @@ def decode_frame(payload: bytes, *, source: str = "<recording>") -> Any:
             raise ValueError("trailing bytes after the arrays")
         if cls is HandState:
             kwargs["digits"] = tuple(kwargs["digits"])
-            kwargs["faults"] = tuple(HandFault(FaultKind(f["kind"]), f["timestamp"], f["digit"], f["detail"])
-                                     for f in kwargs.get("faults", ()))
+            for key in ("faults", "latched"):  # recordings from before the latch rule have no "latched"
+                kwargs[key] = tuple(HandFault(FaultKind(f["kind"]), f["timestamp"], f["digit"], f["detail"],
+                                              None if f.get("motion") is None else DigitMotion(f["motion"]))
+                                    for f in kwargs.get(key, ()))
         return cls(**kwargs)
     except DataFileError:
         raise

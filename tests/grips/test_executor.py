@@ -97,7 +97,7 @@ def test_start_rejects_unknown_digits_and_double_start(hand, world):
     with pytest.raises(ConfigError, match="wrist"):
         ex.start(MotionPlan((TimedCommand("wrist", DigitMotion.CLOSE, 297, 0.0, 1.0),)))
     ex.start(MotionPlan((TimedCommand("index", DigitMotion.CLOSE, 297, 0.0, 1.0),)))
-    with pytest.raises(RuntimeError, match="already running"):
+    with pytest.raises(RuntimeError, match="already running"):  # a DeviceStateError is one
         ex.start(MotionPlan())
     assert ex.next_due_s() == pytest.approx(1.0)
     with pytest.raises(ConfigError):

@@ -27,12 +27,14 @@ def test_every_grip_runs_on_the_robolimb_emulator_to_the_closures_its_files_desc
         steps = ["preshape"] if grip.category == GripCategory.PASSIVE else \
             ["preshape", "close", *(["click"] if grip.click is not None else []), "open"]
         for step in steps:
-            hand.clear_stall()  # the driver latches stalls at the end stops the steps drive into
+            hand.clear_faults()  # every Hand latches stalls at the end stops the steps drive into
             assert executor.run(grip.steps()[step]).state.value == "done"
             world.advance(0.6)
             hand.heartbeat()
+            # the firmware reads host frames every 1 ms (RoboLimbEmulator.poll_period_s): a start and
+            # its stop each land up to 1 ms late, i.e. up to ~1.1e-3 of closure per motion at 297
             for digit, closure in described[step].items():
-                assert firmware.closure(digit) == pytest.approx(closure, abs=1e-4), (step, digit)
+                assert firmware.closure(digit) == pytest.approx(closure, abs=2.5e-3), (step, digit)
 
 
 def test_closed_loop_transitions_on_the_robolimb_use_the_listener_estimate(capsys):

@@ -72,7 +72,8 @@ def test_closed_loop_judged_on_a_wrong_estimate_is_not_correct(hand, world):
         def read(self, timeout=None):
             s = self.h.read(timeout)
             from handctl.types import HandState
-            return HandState(s.timestamp, s.digits, s.status, s.current_a, np.clip(s.closure + 0.2, 0, 1), enabled=True)
+            return HandState(s.timestamp, s.digits, s.status, s.current_a, np.clip(s.closure + 0.2, 0, 1), enabled=True,
+                             latched=s.latched)
 
     seq = grip_sequence(LIB.with_objects(), 18, seed=2)
     result = run_transitions(BiasedEstimate(hand), world.clock, ClosedLoop(), seq, truth=hand.closure)

@@ -58,9 +58,9 @@ def test_left_alignment_shifts_the_twelve_bits() -> None:
     fb = codec.decode_feedback(0x202, bytes.fromhex("00 01 12 C0"), alignment="left")
     assert fb.current_raw == 0x12C
     assert codec.encode_feedback(2, 1, 0x12C, alignment="left") == (0x202, bytes.fromhex("00 01 12 C0"))
-    # right-aligned, a value above 12 bits is a corrupt frame, not a big current
-    with pytest.raises(ProtocolError, match="12 bits"):
-        codec.decode_feedback(0x202, bytes.fromhex("00 01 12 C0"))
+    # right-aligned, bits 15..12 are outside the field: the 12 bits are decoded, the rest reported
+    fb = codec.decode_feedback(0x202, bytes.fromhex("00 01 12 C0"))
+    assert (fb.current_raw, fb.unexpected_bits) == (0x2C0, 0x0000_1000)
 
 
 def test_quick_grip_and_replies() -> None:
@@ -83,10 +83,28 @@ def test_out_of_range_commands_raise(digit: int, motion: int, velocity: int) -> 
         codec.encode_digit_command(digit, motion, velocity)
 
 
-def test_stop_accepts_any_velocity_up_to_max() -> None:
-    assert codec.encode_digit_command(1, DigitMotion.STOP, 0) == (0x101, bytes(4))
-    with pytest.raises(CommandRangeError):
-        codec.encode_digit_command(1, DigitMotion.STOP, 298)
+def test_stops_carry_an_in_range_velocity_as_the_peer_driver_sends() -> None:
+    # intellsensing/agamemnonc robolimb, stop_finger(): __motor_command(finger, 0, 297) -> 00 00 01 29
+    assert codec.encode_digit_command(1, DigitMotion.STOP) == (0x101, bytes.fromhex("00 00 01 29"))
+    assert codec.encode_digit_command(4, DigitMotion.STOP, codec.STOP_VELOCITY) == (0x104, bytes.fromhex("00 00 01 29"))
+    for bad in (0, 9, 298):  # the documented range is 10..297 for every frame
+        with pytest.raises(CommandRangeError):
+            codec.encode_digit_command(1, DigitMotion.STOP, bad)
+    with pytest.raises(ProtocolError, match="velocity"):  # the emulated firmware drops a stop at 0
+        codec.decode_digit_command(0x101, bytes(4))
+
+
+@pytest.mark.parametrize("payload,status,raw,edge,unexpected", [
+    ("02 03 07 70", DigitStatus.STALLED_CLOSED, 0x770, False, 0x0200_0000),  # edge byte bit 1
+    ("81 00 00 00", DigitStatus.STOPPED, 0, True, 0x8000_0000),  # bit 7 set, bit 0 still the edge
+    ("00 05 07 70", DigitStatus.UNKNOWN, 0x770, False, 0x0005_0000),  # status byte beyond 0..4
+    ("00 01 F7 70", DigitStatus.CLOSING, 0x770, False, 0x0000_F000),  # current bits 15..12
+    ("00 03 07 70", DigitStatus.STALLED_CLOSED, 0x770, False, 0),  # exactly as the protocol notes say
+])
+def test_feedback_is_decoded_tolerantly(payload: str, status: DigitStatus, raw: int, edge: bool, unexpected: int) -> None:
+    # fields read the way robolimb-can.md defines them: byte 0 edge, byte 1 status, bytes 2..3 current
+    fb = codec.decode_feedback(0x204, bytes.fromhex(payload))
+    assert (fb.status, fb.current_raw, fb.rotator_edge, fb.unexpected_bits) == (status, raw, edge, unexpected)
 
 
 @pytest.mark.parametrize("frame_id,payload,is_ext,match", [
@@ -95,8 +113,6 @@ def test_stop_accepts_any_velocity_up_to_max() -> None:
     (0x204, "00 03 07", False, "4 data bytes"),
     (0x204, "00 03 07 70 00", False, "4 data bytes"),
     (0x204, "00 03 07 70", True, "extended"),
-    (0x204, "02 03 07 70", False, "edge"),
-    (0x204, "00 05 07 70", False, "status"),
     (0x104, "00 01 01 29", False, "not a feedback"),
 ])
 def test_bad_feedback_frames_raise_protocol_error(frame_id: int, payload: str, is_ext: bool, match: str) -> None:

@@ -116,10 +116,16 @@ def test_feedback_loss_is_reported_within_the_bound_and_the_digit_stopped(rig: R
     assert rig.firmware.digits["middle"].motion == DigitMotion.STOP
     with pytest.raises(SafetyFaultError):
         rig.hand.move_digit("middle", DigitMotion.OPEN)
+    rig.hand.clear_faults(["middle"])  # still silent: the loss cannot be acknowledged away
+    assert [f.kind for f in rig.hand.read().latched_for("middle")] == [FaultKind.FEEDBACK_LOST]
     rig.firmware.faults.mute_digits.clear()
     rig.run(0.1)
-    assert rig.hand.read().status[2] == DigitStatus.STOPPED
-    rig.hand.move_digit("middle", DigitMotion.OPEN)  # feedback is back: accepted again
+    state = rig.hand.read()
+    assert state.status[2] == DigitStatus.STOPPED and state.latched_for("middle")  # latched until acknowledged
+    with pytest.raises(SafetyFaultError, match="clear_faults"):
+        rig.hand.move_digit("middle", DigitMotion.OPEN)
+    rig.hand.clear_faults(["middle"])
+    rig.hand.move_digit("middle", DigitMotion.OPEN)  # feedback is back and acknowledged: accepted again
 
 
 def test_stall_is_reported_stopped_and_not_driven_further(rig: Rig) -> None:
@@ -139,7 +145,7 @@ def test_stall_is_reported_stopped_and_not_driven_further(rig: Rig) -> None:
     rig.run(0.5)
     assert rig.hand.stalled() == {"index": DigitMotion.CLOSE}  # pressed against the obstacle again
     rig.firmware.set_obstacle("index", None)  # the object is taken away...
-    rig.hand.clear_stall(["index"])  # ...and the user says so
+    rig.hand.clear_faults(["index"])  # ...and the user says so
     rig.hand.move_digit("index", DigitMotion.CLOSE, duration_s=0.2)
     rig.run(0.4)
     assert rig.firmware.closure("index") > 0.5
@@ -274,8 +280,10 @@ def test_left_aligned_current_option() -> None:
         left.heartbeat()
         good, bad = left.read(), right.read()
     assert 0.02 < good.current_a[1] < 0.12
-    # read with the wrong alignment, the shifted word overflows 12 bits: reported, not misread
-    assert np.isnan(bad.current_a[1]) or kinds(bad, FaultKind.CORRUPT_FRAME)
+    # read with the wrong alignment, the shifted word has bits beyond the 12-bit field: decoded
+    # (tolerantly) but counted, and logged once, so the misconfiguration shows
+    assert right.unexpected_feedback_bits()["index"] > 0 and left.unexpected_feedback_bits()["index"] == 0
+    assert bad.status[1] == DigitStatus.CLOSING
     for bus in buses:
         bus.shutdown()
     emu.stop()

@@ -16,7 +16,7 @@ def snapshot(rig: Rig) -> list[tuple[object, ...]]:
     out = []
     for d in DIGITS:
         st = rig.hand._digits[d]
-        out.append((id(st.feedback), st.feedback_t, st.lost, st.commanded, st.stall_block, rig.hand.listener.closure(d)))
+        out.append((id(st.feedback), st.feedback_t, st.lost, st.commanded, rig.hand.stalled().get(d), rig.hand.listener.closure(d)))
     return out
 
 

@@ -15,7 +15,7 @@ from handctl.cli.experiments.robolimb_listener import run_listener_experiment
 from handctl.errors import DataFileError
 from handctl.listener import CurrentListener, ListenerCalibration, MotionSegmenter, calibrate_hand
 from handctl.sim import SimWorld
-from handctl.types import DigitMotion, DigitStatus
+from handctl.types import DigitMotion, DigitStatus, FaultKind
 
 P = 0.02  # feedback period
 
@@ -97,7 +97,7 @@ def test_calibration_routine_recovers_this_units_travel_times(tmp_path: Path) ->
     world = SimWorld(seed=5)
     with handctl.open_hand("sim://robolimb?unit_variation=0.05", world=world) as hand:
         hand.enable()
-        cal = calibrate_hand(hand, digits=["index", "rotator"])
+        cal = calibrate_hand(hand, clock=world.clock, digits=["index", "rotator"])
         truth = hand.emulator.firmware.travel_s  # type: ignore[attr-defined]
     for d in ("index", "rotator"):
         open_s, close_s = truth[d]
@@ -119,10 +119,11 @@ def test_calibration_runs_after_open_all_as_the_docs_advise() -> None:
         for _ in range(100):
             world.advance(0.02)
             hand.heartbeat()
-        cal = calibrate_hand(hand, digits=["index"])
+        cal = calibrate_hand(hand, clock=world.clock, digits=["index"])
         truth = hand.emulator.firmware.travel_s  # type: ignore[attr-defined]
         # the other digits' stalls are left alone
-        assert set(hand.stalled()) >= {"thumb", "middle"}  # type: ignore[attr-defined]
+        latched = {f.digit for f in hand.read().latched if f.kind == FaultKind.STALL}
+        assert latched >= {"thumb", "middle"}
     assert cal.digits["index"].open_s == pytest.approx(truth["index"][0], abs=0.04)
     assert cal.digits["index"].close_s == pytest.approx(truth["index"][1], abs=0.04)
 
@@ -219,7 +220,7 @@ def test_estimate_within_two_feedback_periods(digit: str, close_s: float, open_s
     for motion, duration in ((DigitMotion.CLOSE, close_s), (DigitMotion.OPEN, open_s)):
         fw.receive(*codec.encode_digit_command(number, motion, 297))
         clock.advance(duration)
-        fw.receive(*codec.encode_digit_command(number, DigitMotion.STOP, 0))
+        fw.receive(*codec.encode_digit_command(number, DigitMotion.STOP))
         clock.advance(0.6)
         assert abs(listener.closure(digit) - fw.closure(digit)) <= (2 * 0.02 + 0.015) / full
 
@@ -248,10 +249,31 @@ def test_sim_robolimb_joins_the_world_like_sim_hand() -> None:
     assert world.hand is None
 
 
-def test_nominal_calibration_and_emulator_share_table_3_2() -> None:
-    # both read handctl.robolimb_table; the listener's nominal calibration must keep its order and values
-    from handctl.listener import NOMINAL_TIMING
-    from handctl.sim.fakes.hand import ROBOLIMB_RANGE_DEG, ROBOLIMB_TRAVEL_S
+# Table 3.2 of the thesis (seed 001, section 3.4.4), typed from the paper: open s, close s, angle deg
+THESIS_TABLE_3_2 = {
+    "thumb": (0.99, 0.99, 77), "rotator": (1.08, 1.08, 100), "index": (1.0, 1.02, 75),
+    "middle": (1.04, 1.02, 76), "ring": (0.9, 0.9, 74), "little": (0.9, 0.92, 70),
+}
 
-    assert {d: (o, c) for d, (o, c, _) in NOMINAL_TIMING.items()} == ROBOLIMB_TRAVEL_S
-    assert {d: r for d, (_, _, r) in NOMINAL_TIMING.items()} == ROBOLIMB_RANGE_DEG
+
+def test_the_one_table_holds_the_thesis_table_3_2() -> None:
+    from handctl import robolimb_table
+    from handctl.listener import NOMINAL_TIMING
+
+    assert dict(robolimb_table.TRAVEL_S) == {d: (o, c) for d, (o, c, _) in THESIS_TABLE_3_2.items()}
+    assert dict(robolimb_table.RANGE_DEG) == {d: float(r) for d, (_, _, r) in THESIS_TABLE_3_2.items()}
+    assert NOMINAL_TIMING == {d: (o, c, float(r)) for d, (o, c, r) in THESIS_TABLE_3_2.items()}
+
+
+def test_emulated_digits_take_the_thesis_times() -> None:
+    """Measured through the emulator (not read from the table): a full close at 297 ends
+    in the thesis's time, to within one feedback period."""
+    world = SimWorld(seed=0)
+    with handctl.open_hand("sim://robolimb?watchdog_s=5", world=world) as hand:
+        hand.enable()
+        for digit in ("ring", "rotator"):
+            hand.move_digit(digit, DigitMotion.CLOSE, 297)
+            t0 = world.clock.now()
+            while hand.emulator.firmware.closure(digit) < 1.0:  # type: ignore[attr-defined]
+                world.advance(0.001)
+            assert world.clock.now() - t0 == pytest.approx(THESIS_TABLE_3_2[digit][1], abs=0.002)

@@ -30,7 +30,7 @@ def _wait(cond: object, limit_s: float = 5.0) -> bool:
 def test_notifier_receives_and_watchdog_thread_stops() -> None:
     channel = f"wall-{next(_n)}"
     peer = can.Bus(interface="virtual", channel=channel)
-    hand = handctl.open_hand(f"robolimb+can://virtual/{channel}?watchdog_s=0.1&feedback_timeout_s=5&serial_timeout_s=0")
+    hand = handctl.open_hand(f"robolimb+can://virtual/{channel}?watchdog_s=0.1&feedback_timeout_s=5&serial_timeout_s=0&open_timeout_s=0")
     try:
         assert hand._notifier is not None  # real clock: one Notifier thread receives
         frame_id, data = codec.encode_feedback(2, DigitStatus.CLOSING, 0x12C)
@@ -45,7 +45,7 @@ def test_notifier_receives_and_watchdog_thread_stops() -> None:
             msg = peer.recv(timeout=0.01)
             if msg is not None:
                 seen.append((msg.arbitration_id, bytes(msg.data)))
-            return (0x102, bytes(4)) in seen
+            return (0x102, bytes((0, 0, 0x01, 0x29))) in seen
 
         assert _wait(got_stop)
         assert seen[0] == (0x102, bytes.fromhex("00 01 01 29")) and not msg_is_extended(seen)
@@ -88,7 +88,7 @@ def test_a_receive_error_does_not_end_the_notifier_thread() -> None:
     channel = f"wall-{next(_n)}"
     peer = can.Bus(interface="virtual", channel=channel)
     flaky = _FlakyBus(channel)
-    hand = RoboLimbHand(interface="virtual", channel=channel, feedback_timeout_s=5, serial_timeout_s=0, bus=flaky)
+    hand = RoboLimbHand(interface="virtual", channel=channel, feedback_timeout_s=5, serial_timeout_s=0, open_timeout_s=0, bus=flaky)
     hand.open()
     try:
         assert _wait(lambda: flaky.failures == 0)
@@ -115,7 +115,7 @@ def test_close_with_a_timed_stop_pending_stops_the_digit_and_leaves_no_thread() 
     channel = f"wall-{next(_n)}"
     peer = can.Bus(interface="virtual", channel=channel)
     before = set(threading.enumerate())
-    hand = handctl.open_hand(f"robolimb+can://virtual/{channel}?feedback_timeout_s=5&serial_timeout_s=0")
+    hand = handctl.open_hand(f"robolimb+can://virtual/{channel}?feedback_timeout_s=5&serial_timeout_s=0&open_timeout_s=0")
     hand.enable()
     hand.move_digit("ring", DigitMotion.CLOSE, duration_s=5.0)  # its stop is minutes away in test terms
     hand.close()
@@ -124,7 +124,7 @@ def test_close_with_a_timed_stop_pending_stops_the_digit_and_leaves_no_thread() 
         frames.append((msg.arbitration_id, bytes(msg.data)))
     peer.shutdown()
     assert frames[0] == (0x104, bytes.fromhex("00 01 01 29"))
-    assert (0x104, bytes(4)) in frames[1:]  # close() stopped it before the timer could
+    assert (0x104, bytes((0, 0, 0x01, 0x29))) in frames[1:]  # close() stopped it before the timer could
     assert all(data[1] == 0 for _, data in frames[1:])  # and nothing moved after
     left = [t for t in set(threading.enumerate()) - before if t.is_alive()]
     assert not left, left

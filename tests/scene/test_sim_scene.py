@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import handctl
-from handctl.errors import CommandRangeError
+from handctl.errors import CommandRangeError, NotEnabledError
 from handctl.sim import SimWorld
 from handctl.sim.scene import Scene, SubjectStyle, parse_object, plan_reach
 from handctl.types import FaultKind
@@ -122,7 +122,8 @@ def test_allegro_watchdog_expiry_survives_a_late_heartbeat_or_command(late_call:
         hand.heartbeat()
     else:
         q[5] = 0.2
-        hand.set_joint_positions(q)  # (no read in between: the command is the first call)
+        with pytest.raises(NotEnabledError):  # (no read in between: the command is the first call)
+            hand.set_joint_positions(q)  # the trip disabled the hand (the latch rule of every Hand)
     assert hand.joint_angles_at(0.9)[5] == pytest.approx(0.2)
     state = hand.read()
     assert state.joint_angles_rad[5] == pytest.approx(0.2)

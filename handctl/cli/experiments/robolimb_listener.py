@@ -76,10 +76,14 @@ class _FirmwareHost:
         self.firmware.receive(*codec.encode_digit_command(number, motion, int(velocity or 297)))
         if duration_s is not None:
             self._stops[digit] = self.clock.call_later(
-                duration_s, lambda: self.firmware.receive(*codec.encode_digit_command(number, DigitMotion.STOP, 0)))
+                duration_s, lambda: self.firmware.receive(*codec.encode_digit_command(number, DigitMotion.STOP,
+                                                                                      codec.STOP_VELOCITY)))
 
     def heartbeat(self) -> None:
         pass
+
+    def clear_faults(self, digits: object = None) -> None:
+        pass  # no driver in between: nothing latches
 
     def read(self, timeout: float | None = None) -> HandState:
         now = self.clock.now()

@@ -102,8 +102,9 @@ def run_transitions(hand: Hand, clock: Clock, strategy: TransitionStrategy, sequ
         driven again sooner can be mis-segmented. (The subjects took longer anyway, moving
         to the next object.) It is not part of the measured pre-shape time.
     :param truth: true closures (fakes); by default the hand's reported closure is judged.
-    :param prepare: called before each transition is planned (e.g. to acknowledge stalls
-        on a driver that refuses to drive a digit further into a stop it stalled against).
+    :param prepare: called before each transition is planned; by default the stalls latched
+        by the previous transition are acknowledged (``hand.clear_faults()``), since every Hand
+        refuses to drive a digit further into a stop it stalled against.
     :param between: called after each transition is judged (e.g. to grasp and release the
         object, as in Experiment III part II).
     """
@@ -113,6 +114,8 @@ def run_transitions(hand: Hand, clock: Clock, strategy: TransitionStrategy, sequ
     for i, grip in enumerate(sequence):
         if prepare is not None:
             prepare()
+        else:  # the strategies drive digits into stops they may already rest against, on purpose
+            hand.clear_faults()
         plan = strategy.plan(grip, hand.read())
         report = executor.run(plan)
         clock.sleep(settle_s)

@@ -7,7 +7,7 @@ with a colliding number is refused rather than misread.
 ======================  ==========  ============================================
 frame                   id          payload
 ======================  ==========  ============================================
-digit command           0x100 + d   ``00 state vel_hi vel_lo`` (velocity 10..297)
+digit command           0x100 + d   ``00 state vel_hi vel_lo`` (velocity 10..297, stops too)
 digit feedback          0x200 + d   ``edge status cur_hi cur_lo`` (12-bit current)
 quick grip              0x301       ``00 00 00 grip``
 grip request / reply    0x302/0x303 ``00 00 00 00`` / ``00 00 00 grip``
@@ -17,9 +17,17 @@ configuration           0x404       ``00 00 00 FF``
 
 Digits ``d``: 1 thumb, 2 index, 3 middle, 4 ring, 5 little, 6 thumb rotator.
 
-Encoders raise :class:`~handctl.errors.CommandRangeError` for out-of-range arguments;
-decoders raise only :class:`~handctl.errors.ProtocolError`, for any frame that does not
-have the expected id, length or field values. Payloads of the request/reply frames other
+Encoders raise :class:`~handctl.errors.CommandRangeError` for out-of-range arguments.
+Command decoders (the firmware side) raise :class:`~handctl.errors.ProtocolError` for any
+frame that does not have the expected id, length or field values. The feedback decoder is
+tolerant, as a host must be with firmware it did not write: it refuses only what cannot be
+interpreted (wrong id or length) and reports bits outside the documented fields in
+``DigitFeedback.unexpected_bits`` instead of discarding the frame.
+
+Stops carry an in-range velocity (:data:`STOP_VELOCITY`, 297 = ``01 29``), as the public
+peer driver (intellsensing/agamemnonc ``robolimb``, ``stop_finger``) sends them: the
+protocol notes give 10..297 as the velocity range and say nothing of a stop's, so a
+firmware that validates every frame's velocity must not be able to drop a safety stop. Payloads of the request/reply frames other
 than the digit frames are only known from public drivers (see ``docs/backends/robolimb.md``).
 """
 
@@ -29,21 +37,22 @@ import enum
 from dataclasses import dataclass
 from typing import Literal
 
+from ... import robolimb_table
 from ...errors import CommandRangeError, ConfigError, ProtocolError
 from ...types import DigitMotion, DigitStatus
 
 __all__ = [
     "DIGITS", "DIGIT_NUMBERS", "COMMAND_BASE_ID", "FEEDBACK_BASE_ID", "QUICK_GRIP_ID", "GRIP_REQUEST_ID",
     "GRIP_REPLY_ID", "SERIAL_REQUEST_ID", "SERIAL_REPLY_ID", "CONFIG_ID", "CURRENT_RAW_PER_A", "VELOCITY_MIN",
-    "VELOCITY_MAX", "Alignment", "QuickGrip", "DigitCommand", "DigitFeedback", "SerialNumber",
+    "VELOCITY_MAX", "STOP_VELOCITY", "Alignment", "QuickGrip", "DigitCommand", "DigitFeedback", "SerialNumber",
     "encode_digit_command", "decode_digit_command", "encode_feedback", "decode_feedback",
     "encode_quick_grip", "decode_quick_grip", "encode_grip_request", "encode_grip_reply", "decode_grip_reply",
     "encode_serial_request", "encode_serial_reply", "decode_serial_reply", "encode_config", "current_to_raw",
     "raw_to_current",
 ]
 
-#: digit number (1..6) -> name, in the order ``HandState`` arrays use
-DIGITS: dict[int, str] = {1: "thumb", 2: "index", 3: "middle", 4: "ring", 5: "little", 6: "rotator"}
+#: digit number (1..6) -> name, in the order ``HandState`` arrays use (from the one table)
+DIGITS: dict[int, str] = {number: name for number, name in enumerate(robolimb_table.DIGITS, start=1)}
 DIGIT_NUMBERS: dict[str, int] = {name: number for number, name in DIGITS.items()}
 
 COMMAND_BASE_ID = 0x100
@@ -58,8 +67,10 @@ CONFIG_ID = 0x404
 #: raw A/D counts per ampere (thesis: raw 1904 -> 87.2 mA)
 CURRENT_RAW_PER_A = 21825.0
 CURRENT_RAW_MAX = 0x0FFF
-VELOCITY_MIN = 10
-VELOCITY_MAX = 297
+VELOCITY_MIN = robolimb_table.VELOCITY_MIN
+VELOCITY_MAX = robolimb_table.VELOCITY_MAX
+#: the velocity every stop frame carries (see the module docstring)
+STOP_VELOCITY = VELOCITY_MAX
 PAYLOAD_LEN = 4
 
 #: how the 12 current bits sit in the 16-bit field: ``"right"`` (bits 11..0, the thesis
@@ -104,12 +115,17 @@ class DigitFeedback:
 
     :ivar digit: 1..6. :ivar status: firmware status. :ivar current_raw: 12-bit A/D counts.
     :ivar rotator_edge: True when the thumb rotator is fully palmar or fully lateral.
+    :ivar unexpected_bits: the payload (big-endian, 32 bits) masked to the bits outside the
+        documented fields (edge byte bits 7..1, right-aligned current bits 15..12, and the
+        whole status byte when it is not 0..4, in which case ``status`` is ``UNKNOWN``);
+        0 for a frame exactly as documented.
     """
 
     digit: int
     status: DigitStatus
     current_raw: int
     rotator_edge: bool
+    unexpected_bits: int = 0
 
     @property
     def name(self) -> str:
@@ -179,7 +195,8 @@ def _check_alignment(alignment: str) -> None:
 def encode_digit_command(digit: int, motion: DigitMotion | int, velocity: int = VELOCITY_MAX) -> tuple[int, bytes]:
     """Frame that starts or stops ``digit`` (1..6).
 
-    :param velocity: 10..297 for OPEN/CLOSE; with STOP any 0..297 is sent and ignored.
+    :param velocity: 10..297 for every motion; a stop carries one too (:data:`STOP_VELOCITY`
+        by default, see the module docstring).
     :raises CommandRangeError: for an unknown digit, motion or an out-of-range velocity.
     """
     _check_digit(digit)
@@ -189,16 +206,16 @@ def encode_digit_command(digit: int, motion: DigitMotion | int, velocity: int = 
         raise CommandRangeError(f"motion must be 0 stop, 1 close or 2 open, got {motion!r}") from None
     if isinstance(velocity, bool) or not isinstance(velocity, int):
         raise CommandRangeError(f"velocity must be an integer, got {velocity!r}")
-    low = 0 if m == DigitMotion.STOP else VELOCITY_MIN
-    if not low <= velocity <= VELOCITY_MAX:
-        raise CommandRangeError(f"velocity {velocity} is outside {low}..{VELOCITY_MAX} for {m.name}")
+    if not VELOCITY_MIN <= velocity <= VELOCITY_MAX:
+        raise CommandRangeError(f"velocity {velocity} is outside {VELOCITY_MIN}..{VELOCITY_MAX} for {m.name}")
     return COMMAND_BASE_ID + digit, bytes((0x00, int(m), velocity >> 8, velocity & 0xFF))
 
 
 def decode_digit_command(arbitration_id: int, data: bytes | bytearray, is_extended_id: bool = False) -> DigitCommand:
     """Parse a command frame (what the hand's firmware receives).
 
-    :raises ProtocolError: wrong id, length, state byte or a move velocity outside 10..297.
+    :raises ProtocolError: wrong id, length, state byte or a velocity outside 10..297 (a
+        stop's included: the emulator models the strictest firmware).
     """
     payload = _check_frame(arbitration_id, data, is_extended_id, "digit command")
     digit = _digit_from_id(arbitration_id, COMMAND_BASE_ID, "digit command")
@@ -209,7 +226,7 @@ def decode_digit_command(arbitration_id: int, data: bytes | bytearray, is_extend
     except ValueError:
         raise ProtocolError(f"digit command 0x{arbitration_id:03X}: state {payload[1]} is not 0 stop, 1 close or 2 open") from None
     velocity = (payload[2] << 8) | payload[3]
-    if motion != DigitMotion.STOP and not VELOCITY_MIN <= velocity <= VELOCITY_MAX:
+    if not VELOCITY_MIN <= velocity <= VELOCITY_MAX:
         raise ProtocolError(f"digit command 0x{arbitration_id:03X}: velocity {velocity} outside {VELOCITY_MIN}..{VELOCITY_MAX}")
     return DigitCommand(digit, motion, velocity)
 
@@ -237,30 +254,33 @@ def encode_feedback(digit: int, status: DigitStatus | int, current_raw: int, rot
 
 def decode_feedback(arbitration_id: int, data: bytes | bytearray, is_extended_id: bool = False,
                     alignment: Alignment = "right") -> DigitFeedback:
-    """Parse a feedback frame.
+    """Parse a feedback frame, tolerantly (see the module docstring).
 
-    :param alignment: ``"right"`` (default): the current is bits 11..0 and bits 15..12 must
-        be zero; ``"left"``: the current is bits 15..4 and bits 3..0 are ignored.
-    :raises ProtocolError: wrong id or length, edge byte not 0/1, status not 0..4, or
-        current bits outside the 12-bit field.
+    The edge flag is bit 0 of byte 0; the status is byte 1 (0..4; any other value decodes
+    as ``UNKNOWN``); the current is the 12-bit field of bytes 2..3. Every bit outside those
+    fields is reported in ``unexpected_bits``, never a reason to drop the frame.
+
+    :param alignment: ``"right"`` (default): the current is bits 11..0 (bits 15..12 are
+        unexpected); ``"left"``: the current is bits 15..4 and bits 3..0 are ignored.
+    :raises ProtocolError: wrong id or length (nothing else).
     :raises ConfigError: for an ``alignment`` other than ``"right"``/``"left"`` (a caller bug,
         not a bad frame).
     """
     _check_alignment(alignment)
     payload = _check_frame(arbitration_id, data, is_extended_id, "feedback")
     digit = _digit_from_id(arbitration_id, FEEDBACK_BASE_ID, "feedback")
-    if payload[0] > 1:
-        raise ProtocolError(f"feedback 0x{arbitration_id:03X}: rotator edge byte must be 0 or 1, got 0x{payload[0]:02X}")
-    if payload[1] > int(DigitStatus.STALLED_OPEN):
-        raise ProtocolError(f"feedback 0x{arbitration_id:03X}: status {payload[1]} is not one of 0..4")
+    unexpected = (payload[0] & 0xFE) << 24
+    if payload[1] <= int(DigitStatus.STALLED_OPEN):
+        status = DigitStatus(payload[1])
+    else:
+        status, unexpected = DigitStatus.UNKNOWN, unexpected | payload[1] << 16
     word = (payload[2] << 8) | payload[3]
     if alignment == "left":
         raw = word >> 4
     else:
-        if word > CURRENT_RAW_MAX:
-            raise ProtocolError(f"feedback 0x{arbitration_id:03X}: current 0x{word:04X} exceeds 12 bits (right-aligned)")
-        raw = word
-    return DigitFeedback(digit, DigitStatus(payload[1]), raw, payload[0] == 1)
+        raw = word & CURRENT_RAW_MAX
+        unexpected |= word & ~CURRENT_RAW_MAX & 0xFFFF
+    return DigitFeedback(digit, status, raw, bool(payload[0] & 0x01), unexpected)
 
 
 # -- quick grip 0x301, grip request/reply 0x302/0x303 -----------------------------------

@@ -27,5 +27,9 @@ class RoboLimbConfig(BackendConfig):
         default="auto", description="notifier thread, or drain the bus on each service tick (auto: poll on a SimClock)")
     rotator_delay_s: float = Field(default=0.3, ge=0, le=5, description="gap between thumb and rotator in open_all/close_all, s")
     stop_on_feedback_loss: bool = Field(default=True, description="stop a digit whose feedback is lost")
-    serial_timeout_s: float = Field(default=0.05, ge=0, le=5, description="wait this long for the serial number at open, s")
+    open_timeout_s: float = Field(
+        default=0.5, ge=0, le=10,
+        description="open() waits this long for feedback from every digit (0: do not wait, open() then proves nothing), s")
+    serial_timeout_s: float = Field(
+        default=0.1, ge=0, le=5, description="open() waits this long for the serial-number answer (0: do not ask), s")
     calibration: str | None = Field(default=None, description="path of a listener calibration JSON")

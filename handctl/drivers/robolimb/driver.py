@@ -8,67 +8,81 @@ Works over any python-can bus (PCAN, SocketCAN, slcan, ``virtual``)::
 
 Frames go through :mod:`~handctl.drivers.robolimb.codec`. On a real clock one
 ``can.Notifier`` thread handles feedback and one timer thread runs timed stops and the
-safety service; on a :class:`~handctl.clock.SimClock` both run as clock callbacks (the bus
-is drained on every service tick), which makes a driver on the emulator deterministic.
+safety service; on a :class:`~handctl.clock.SchedulingClock` (a SimClock) both run as clock
+callbacks (the bus is drained on every service tick), which makes a driver on the emulator
+deterministic.
 
-Safety: commands only when enabled; a watchdog stops every digit when nothing refreshed
-it for ``watchdog_s``; a digit without feedback for ``feedback_timeout_s`` is reported
-(``FEEDBACK_LOST``, status UNKNOWN) and stopped; a stall is reported, the digit is sent a
-stop, and further commands into the stall are refused until it is moved the other way;
-send failures are retried ``send_retries`` times and then raised as
-:class:`~handctl.errors.DeviceError`, and a stop that still failed is sent again every
-``STOP_RETRY_S`` until the bus takes it; ``close()`` always tries to stop every digit first.
+``open()`` proves the hand is there: it waits up to ``open_timeout_s`` for feedback from
+every digit and up to ``serial_timeout_s`` for the serial-number answer, else raises
+:class:`~handctl.errors.DeviceNotFoundError` saying what was heard; a failed ``open()``
+releases the bus, the Notifier and the timer thread it started.
+
+Safety (:mod:`~handctl.drivers.robolimb.safety`, the Hand latch rule of
+``Hand.clear_faults``): commands only when enabled; a watchdog stops every digit and
+disables the hand when nothing refreshed it for ``watchdog_s``; a digit without feedback
+for ``feedback_timeout_s`` is reported (``FEEDBACK_LOST``, status UNKNOWN), stopped and
+latched; a stall is latched, the digit is sent a stop, and further commands into the stall
+are refused until it is moved the other way or acknowledged; send failures are retried
+``send_retries`` times and then raised as :class:`~handctl.errors.DeviceError`, and a stop
+that still failed is sent again every ``STOP_RETRY_S`` until the bus takes it; ``close()``
+always tries to stop every digit first. Every stop carries velocity 297 (``codec.STOP_VELOCITY``).
 """
 
 from __future__ import annotations
 
-import collections
-import dataclasses
 import logging
 import math
 import threading
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
+from numpy.typing import NDArray
 
-from ...clock import Clock
-from ...errors import DeviceError, DeviceTimeoutError, ProtocolError, SafetyFaultError
+from ...clock import Clock, SchedulingClock
+from ...errors import DeviceError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError, SafetyFaultError
 from ...lifecycle import DeviceBase, HandBase
-from ...listener import CurrentListener, ListenerCalibration
 from ...registry import BackendURL, config_from_url, url_form_of
+from ...robolimb_listener import CurrentListener, ListenerCalibration
+from ...robolimb_table import DIGITS
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, FaultKind, HandFault, HandState
 from . import codec
 from .config import RoboLimbConfig
+from .safety import STOP_RETRY_S, DigitState, SafetyService
 from .timing import Scheduler, Timer, scheduler_for
 
-__all__ = ["RoboLimbHand", "RoboLimbConfig"]
+__all__ = ["RoboLimbHand", "RoboLimbConfig", "ClosureEstimator", "can_open_hint"]
 
 log = logging.getLogger(__name__)
-DIGIT_NAMES = tuple(codec.DIGITS.values())
+DIGIT_NAMES = DIGITS
 #: how long a quick grip may keep digits moving (the slowest digit's full travel, with margin), s
 QUICK_GRIP_MOTION_S = 2.0
-#: how often a stop that failed to send is tried again (one feedback period: a dead adapter
-#: is not hammered, and its BUS_ERROR faults do not flood the log at the service rate), s
-STOP_RETRY_S = 0.02
-_STALL_OF = {DigitStatus.STALLED_CLOSED: DigitMotion.CLOSE, DigitStatus.STALLED_OPEN: DigitMotion.OPEN}
+__all__ += ["STOP_RETRY_S"]
 
 
-@dataclasses.dataclass
-class _Digit:
-    """What the driver knows about one digit (guarded by the driver lock)."""
+class ClosureEstimator(Protocol):
+    """What the driver feeds every feedback sample to and asks for ``HandState.closure``
+    (the hand has no position encoders). :class:`~handctl.robolimb_listener.CurrentListener`
+    is the default; inject another with ``RoboLimbHand(estimator=...)``."""
 
-    feedback: codec.DigitFeedback | None = None
-    feedback_t: float = math.nan
-    lost: bool = False
-    commanded: DigitMotion = DigitMotion.STOP
-    stall_block: DigitMotion | None = None
-    #: a stop (timed, stall, watchdog, stop()...) failed to send: retried every STOP_RETRY_S
-    stop_pending: bool = False
-    timers: list[Timer] = dataclasses.field(default_factory=list)
-    #: held while deciding and sending one command to this digit, so a timer that is already
-    #: running cannot send its motion after a stop from another thread (taken before ``_lock``)
-    command_lock: threading.RLock = dataclasses.field(default_factory=threading.RLock)
+    def update(self, digit: str, t: float, status: int, current_a: float) -> object: ...
+
+    def closures(self, digits: tuple[str, ...], t: float | None = None) -> NDArray[np.float64]: ...
+
+
+def can_open_hint(interface: str, channel: str, exc: BaseException) -> str:
+    """One line saying what to do when python-can cannot open ``interface``/``channel``."""
+    errno = getattr(exc, "errno", None)
+    text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+    if interface == "socketcan":
+        return (f"{text}: no SocketCAN interface {channel!r} is up; bring it up with "
+                f"`sudo ip link set {channel} up type can bitrate 1000000` (list them with `ip -br link show type can`)")
+    if interface == "pcan":
+        return (f"{text}: install the PEAK PCAN driver and the PCANBasic library (Linux: peak-linux-driver and "
+                "libpcanbasic from peak-system.com; Windows: PCANBasic.dll), then check the channel name, e.g. PCAN_USBBUS1")
+    if interface == "virtual":
+        return text
+    return f"{text}{f' (errno {errno})' if errno and str(errno) not in text else ''}: check the python-can interface name and channel"
 
 
 class _NotifierListener:
@@ -98,6 +112,8 @@ class RoboLimbHand(HandBase):
     :param bus: an already-built ``can.BusABC``; the driver then neither creates nor shuts it down.
     :param clock: time source (WallClock by default; the emulator's SimClock in simulation).
     :param calibration: listener calibration (overrides ``config.calibration``).
+    :param estimator: what turns feedback into closure (a :class:`ClosureEstimator`); the
+        current listener with ``calibration`` when ``None``.
     """
 
     interface: ClassVar[str] = "Hand"
@@ -105,7 +121,8 @@ class RoboLimbHand(HandBase):
     description: ClassVar[str] = "Touch Bionics Robo-Limb over CAN (python-can: pcan, socketcan, virtual...)"
 
     def __init__(self, config: RoboLimbConfig | None = None, *, bus: Any = None, clock: Clock | None = None,
-                 calibration: ListenerCalibration | None = None, **options: Any) -> None:
+                 calibration: ListenerCalibration | None = None, estimator: ClosureEstimator | None = None,
+                 **options: Any) -> None:
         super().__init__(clock=clock)
         self.config = config if config is not None else RoboLimbConfig(**options)
         self._given_bus = bus
@@ -119,14 +136,14 @@ class RoboLimbHand(HandBase):
         # (stall stops) and the timer thread (watchdog, timed stops)
         self._send_lock = threading.Lock()
         self._grip_until = -math.inf
-        self._next_stop_retry = -math.inf
-        self._digits = {d: _Digit() for d in DIGIT_NAMES}
-        self._faults: collections.deque[HandFault] = collections.deque(maxlen=256)
+        self._digits = {d: DigitState() for d in DIGIT_NAMES}
+        self._safety = SafetyService(self)
         self._replies: dict[int, Any] = {}
         self._reply_event = threading.Event()
         self._rotator_edge = False
         self._calibration = calibration
-        self.listener = CurrentListener(calibration)
+        self._given_estimator = estimator
+        self.listener: ClosureEstimator = estimator if estimator is not None else CurrentListener(calibration)
         self.rx_ignored = 0
         self._info = self._make_info(None)
 
@@ -155,32 +172,75 @@ class RoboLimbHand(HandBase):
     # -- lifecycle -----------------------------------------------------------------------
     def _poll_mode(self) -> bool:
         mode = self.config.receive
-        return mode == "poll" or (mode == "auto" and callable(getattr(self.clock, "call_at", None)))
+        return mode == "poll" or (mode == "auto" and isinstance(self.clock, SchedulingClock))
 
     def _open(self) -> None:
         import can  # lazily: python-can is only needed once a real bus is opened
 
-        if self.config.calibration is not None and self._calibration is None:
+        if self.config.calibration is not None and self._calibration is None and self._given_estimator is None:
             self.listener = CurrentListener(ListenerCalibration.load(self.config.calibration))
         if self._given_bus is not None:
             self._bus = self._given_bus
         else:
+            c = self.config
             try:
-                self._bus = can.Bus(interface=self.config.interface, channel=self.config.channel, bitrate=self.config.bitrate)
+                self._bus = can.Bus(interface=c.interface, channel=c.channel, bitrate=c.bitrate)
             except (can.CanError, OSError, ValueError, ImportError) as exc:
-                raise DeviceError(f"cannot open CAN {self.config.interface}/{self.config.channel}: {exc}") from exc
+                raise DeviceNotFoundError(f"cannot open CAN {c.interface}/{c.channel}: "
+                                          f"{can_open_hint(c.interface, c.channel, exc)}") from exc
+        try:
+            self._start()
+            self._prove_presence()
+        except BaseException:
+            self._release()  # a failed open() leaves nothing running or held
+            raise
+
+    def _start(self) -> None:
+        import can
+
         now = self.clock.now()
         with self._lock:
             for st in self._digits.values():
-                st.feedback, st.feedback_t, st.lost, st.commanded, st.stall_block = None, now, False, DigitMotion.STOP, None
-                st.stop_pending = False
+                st.feedback, st.feedback_t, st.lost, st.commanded, st.stop_pending = None, now, False, DigitMotion.STOP, False
+        self._safety.reset()
         self._scheduler = scheduler_for(self.clock)
         self._running = True  # before the first service tick, which may run inside open()
         if not self._poll_mode():
             self._notifier = can.Notifier(self._bus, [_NotifierListener(self)], timeout=0.05)
         self._service_timer = self._scheduler.call_at(now + self.config.service_period_s, self._service)
-        serial = self._fetch_serial()
+
+    def _prove_presence(self) -> None:
+        """Wait for feedback from every digit and for the serial number (see the module docstring)."""
+        c = self.config
+        where = f"{c.interface}/{c.channel}"
+        heard = ""
+        if c.open_timeout_s > 0:
+            try:
+                self._wait_for(lambda: all(st.feedback is not None for st in self._digits.values()), c.open_timeout_s,
+                               "feedback from every digit")
+            except DeviceTimeoutError as exc:
+                raise DeviceNotFoundError(f"no Robo-Limb on CAN {where}: {self._heard(c.open_timeout_s)}; check that the "
+                                          f"hand is powered, wired (CAN-H, CAN-L, ground, 120 ohm ends) and at "
+                                          f"{c.bitrate} bit/s") from exc
+            heard = "feedback from every digit"
+        serial: str | None = None
+        if c.serial_timeout_s > 0:
+            try:
+                serial = str(self._request(codec.encode_serial_request(), codec.SERIAL_REPLY_ID, c.serial_timeout_s))
+            except DeviceTimeoutError as exc:
+                raise DeviceNotFoundError(f"no Robo-Limb on CAN {where}: {heard or self._heard(c.serial_timeout_s)} but no "
+                                          f"serial-number answer (0x{codec.SERIAL_REPLY_ID:03X}) within {c.serial_timeout_s:g} s;"
+                                          " a firmware that does not answer it: open with serial_timeout_s=0") from exc
         self._info = self._make_info(serial)
+
+    def _heard(self, waited_s: float) -> str:
+        with self._lock:
+            got = [n for n, st in self._digits.items() if st.feedback is not None]
+        missing = [n for n in DIGIT_NAMES if n not in got]
+        if not got:
+            other = f", {self.rx_ignored} other frame(s)" if self.rx_ignored else ""
+            return f"no feedback from any digit within {waited_s:g} s{other}"
+        return f"feedback from {', '.join(got)} but none from {', '.join(missing)} within {waited_s:g} s"
 
     def close(self) -> None:
         """Stop every digit (enabled or not; failures are logged as faults), then release the bus."""
@@ -193,9 +253,14 @@ class RoboLimbHand(HandBase):
             DeviceBase.close(self)  # the stops are sent: skip HandBase.disable's second round
 
     def _close(self) -> None:
+        self._release()
+
+    def _release(self) -> None:
+        """Stop the service, the Notifier and the timer thread; shut the bus down if we built it."""
         self._running = False
         if self._service_timer is not None:
             self._service_timer.cancel()
+            self._service_timer = None
         with self._lock:
             for st in self._digits.values():
                 self._cancel_timers(st)
@@ -221,17 +286,17 @@ class RoboLimbHand(HandBase):
             self._fault(FaultKind.CORRUPT_FRAME, None, f"frame handling failed: {type(exc).__name__}: {exc}")
 
     def _handle(self, msg: Any) -> None:
-        if getattr(msg, "is_error_frame", False):
+        if msg.is_error_frame:
             self._fault(FaultKind.BUS_ERROR, None, "error frame on the bus")
             return
-        if getattr(msg, "is_remote_frame", False) or getattr(msg, "is_extended_id", False):
+        if msg.is_remote_frame or msg.is_extended_id:
             self.rx_ignored += 1
             return
         frame_id, data = int(msg.arbitration_id), bytes(msg.data)
         if codec.FEEDBACK_BASE_ID < frame_id <= codec.FEEDBACK_BASE_ID + 6:
             try:
                 fb = codec.decode_feedback(frame_id, data, alignment=self.config.current_alignment)
-            except ProtocolError as exc:
+            except ProtocolError as exc:  # wrong length: nothing in it can be trusted
                 self._fault(FaultKind.CORRUPT_FRAME, codec.DIGITS[frame_id - codec.FEEDBACK_BASE_ID], str(exc))
                 return
             self._on_feedback(fb)
@@ -251,24 +316,25 @@ class RoboLimbHand(HandBase):
     def _on_feedback(self, fb: codec.DigitFeedback) -> None:
         now = self.clock.now()
         name = fb.name
-        stop_needed = False
         with self._lock:
             st = self._digits[name]
-            st.feedback, st.feedback_t = fb, now
-            if st.lost:
-                st.lost = False
+            if fb.unexpected_bits:
+                st.unexpected_frames += 1
+                if st.unexpected_frames == 1:  # once per digit: a firmware that uses those bits sends them always
+                    log.warning("robolimb %s feedback has bits outside the documented fields (payload mask 0x%08X);"
+                                " decoded anyway, counted in unexpected_feedback_bits()", name, fb.unexpected_bits)
             if name == "rotator":
                 self._rotator_edge = fb.rotator_edge
-            self.listener.update(name, now, int(fb.status), fb.current_a)
-            stalled_dir = _STALL_OF.get(fb.status)
-            if stalled_dir is not None and st.commanded == stalled_dir:
-                st.commanded, st.stall_block = DigitMotion.STOP, stalled_dir
-                self._cancel_timers(st)
-                self._fault(FaultKind.STALL, name, f"{name} stalled {'closed' if stalled_dir == DigitMotion.CLOSE else 'open'}"
-                            f" at {fb.current_a * 1000:.1f} mA: stopped")
-                stop_needed = True
+            if fb.status != DigitStatus.UNKNOWN:
+                self.listener.update(name, now, int(fb.status), fb.current_a)
+            stop_needed = self._safety.on_feedback(st, fb, now)
         if stop_needed:
             self._send_stops((name,), raise_errors=False)
+
+    def unexpected_feedback_bits(self) -> dict[str, int]:
+        """Per digit, how many feedback frames carried bits outside the documented fields."""
+        with self._lock:
+            return {d: st.unexpected_frames for d, st in self._digits.items()}
 
     # -- safety service ------------------------------------------------------------------------
     def _service(self) -> None:
@@ -278,28 +344,7 @@ class RoboLimbHand(HandBase):
         self._service_timer = self._scheduler.call_at(now + self.config.service_period_s, self._service)
         if self._poll_mode():
             self.drain()
-        lost: list[str] = []
-        with self._lock:
-            # a stop that could not be sent leaves the digit running while the driver thinks
-            # it stopped (commanded STOP, no timers): keep trying until the bus takes it
-            retry = [name for name, st in self._digits.items() if st.stop_pending] if now >= self._next_stop_retry else []
-            if retry:
-                self._next_stop_retry = now + STOP_RETRY_S
-            for name, st in self._digits.items():
-                if not st.lost and now - st.feedback_t > self.config.feedback_timeout_s:
-                    st.lost = True
-                    self._fault(FaultKind.FEEDBACK_LOST, name, f"no feedback from {name} for {now - st.feedback_t:.3f} s")
-                    if self.config.stop_on_feedback_loss and st.commanded != DigitMotion.STOP:
-                        lost.append(name)
-            moving = now < self._grip_until or any(st.commanded != DigitMotion.STOP or st.timers for st in self._digits.values())
-            expired = self._is_enabled and moving and now - self._last_command_s > self.config.watchdog_s
-        if retry:
-            self._send_stops(tuple(retry), raise_errors=False)
-        if lost:
-            self._send_stops(tuple(lost), raise_errors=False)
-        if expired:
-            self._fault(FaultKind.WATCHDOG, None, f"no command or heartbeat for {now - self._last_command_s:.3f} s: stopped every digit")
-            self._send_stops(DIGIT_NAMES, raise_errors=False)
+        self._safety.tick(now)
 
     def drain(self) -> int:
         """Handle every frame waiting on the bus now (poll mode); returns how many."""
@@ -317,13 +362,17 @@ class RoboLimbHand(HandBase):
             n += 1
         return n
 
-    def _fault(self, kind: FaultKind, digit: str | None, detail: str) -> None:
-        with self._lock:
-            self._faults.append(HandFault(kind, self.clock.now(), digit, detail))
+    def _fault(self, kind: FaultKind, digit: str | None, detail: str, *, direction: DigitMotion | None = None) -> HandFault:
+        fault = self._report(kind, digit, detail, direction=direction)
         # stalls happen on every grasp and corrupt frames can come by the hundred on a noisy
         # bus: both are in HandState.faults; only the safety stops go to the warning log
         level = {FaultKind.CORRUPT_FRAME: logging.DEBUG, FaultKind.STALL: logging.INFO}.get(kind, logging.WARNING)
         log.log(level, "robolimb %s%s: %s", kind.value, f" ({digit})" if digit else "", detail)
+        return fault
+
+    def _fault_persists(self, fault: HandFault) -> bool:
+        # a digit still without feedback cannot be acknowledged back into use
+        return fault.kind == FaultKind.FEEDBACK_LOST and fault.digit is not None and self._digits[fault.digit].lost
 
     # -- send path -----------------------------------------------------------------------------
     def _send(self, frame: tuple[int, bytes]) -> None:
@@ -356,7 +405,7 @@ class RoboLimbHand(HandBase):
                     self._cancel_timers(st)
                     st.commanded = DigitMotion.STOP
                 try:
-                    self._send(codec.encode_digit_command(codec.DIGIT_NUMBERS[name], DigitMotion.STOP, 0))
+                    self._send(codec.encode_digit_command(codec.DIGIT_NUMBERS[name], DigitMotion.STOP, codec.STOP_VELOCITY))
                 except DeviceError as exc:
                     first = first or exc
                     with self._lock:
@@ -368,7 +417,7 @@ class RoboLimbHand(HandBase):
             raise first
 
     @staticmethod
-    def _cancel_timers(st: _Digit) -> None:
+    def _cancel_timers(st: DigitState) -> None:
         for t in st.timers:
             t.cancel()
         st.timers.clear()
@@ -381,25 +430,21 @@ class RoboLimbHand(HandBase):
         st = self._digits[digit]
         with st.command_lock:
             with self._lock:
-                if motion != DigitMotion.STOP:
-                    if st.lost:
-                        raise SafetyFaultError(f"{digit} has no feedback (lost for > {self.config.feedback_timeout_s:g} s): refusing to move it")
-                    if st.stall_block == motion:
-                        raise SafetyFaultError(f"{digit} stalled while {'closing' if motion == DigitMotion.CLOSE else 'opening'};"
-                                               " move it the other way before driving it that way again")
+                # checked again under the lock: a stall or loss may have latched since HandBase looked
+                why = self._blocked(digit, motion) if motion != DigitMotion.STOP else None
+                if why is not None:
+                    raise SafetyFaultError(why)
                 self._cancel_timers(st)
             self._command(digit, motion, velocity)
             if duration_s is not None and motion != DigitMotion.STOP:
-                self._schedule(digit, self.clock.now() + duration_s, DigitMotion.STOP, 0)
+                self._schedule(digit, self.clock.now() + duration_s, DigitMotion.STOP, codec.STOP_VELOCITY)
 
     def _command(self, digit: str, motion: DigitMotion, velocity: float) -> None:
-        v = int(round(velocity)) if motion != DigitMotion.STOP else 0
+        v = int(round(velocity)) if motion != DigitMotion.STOP else codec.STOP_VELOCITY
         self._send(codec.encode_digit_command(codec.DIGIT_NUMBERS[digit], motion, v))
         with self._lock:
             st = self._digits[digit]
             st.commanded, st.stop_pending = motion, False  # sent: it supersedes a failed stop
-            if motion != DigitMotion.STOP:
-                st.stall_block = None if st.stall_block != motion else st.stall_block
 
     def _schedule(self, digit: str, when: float, motion: DigitMotion, velocity: float) -> None:
         assert self._scheduler is not None
@@ -413,7 +458,7 @@ class RoboLimbHand(HandBase):
                 try:
                     if motion == DigitMotion.STOP:
                         self._send_stops((digit,), raise_errors=False)
-                    elif self._is_enabled and st.stall_block != motion and not st.lost:
+                    elif self._is_enabled and self._blocked(digit, motion) is None:
                         self._command(digit, motion, velocity)
                 except DeviceError:
                     pass  # already recorded as a BUS_ERROR fault
@@ -424,22 +469,18 @@ class RoboLimbHand(HandBase):
             st.timers.append(timer)
 
     def _sequence(self, first: Sequence[str], later: Sequence[str], motion: DigitMotion, velocity: float) -> None:
+        # HandBase refused the call if a digit is lost; digits stalled that way are skipped
         now = self.clock.now()
         with self._lock:
-            # as move_digit: a digit without feedback is not driven (checked before any is)
-            lost = [d for d in tuple(first) + tuple(later) if self._digits[d].lost]
-            if lost:
-                raise SafetyFaultError(f"{', '.join(lost)} has no feedback (lost for > {self.config.feedback_timeout_s:g} s):"
-                                       " refusing to move the hand")
             for d in tuple(first) + tuple(later):
                 self._cancel_timers(self._digits[d])
         for d in first:
             with self._digits[d].command_lock:
-                if self._digits[d].stall_block != motion:  # already against that stop: nothing to do
+                if self._blocked(d, motion) is None:  # already against that stop: nothing to do
                     self._command(d, motion, velocity)
         for d in later:
             with self._digits[d].command_lock:
-                if self._digits[d].stall_block != motion:
+                if self._blocked(d, motion) is None:
                     self._schedule(d, now + self.config.rotator_delay_s, motion, velocity)
 
     def _open_all(self, velocity: float) -> None:
@@ -461,27 +502,18 @@ class RoboLimbHand(HandBase):
             status = [int(DigitStatus.UNKNOWN) if st.feedback is None or st.lost else int(st.feedback.status) for st in sts]
             current = [st.feedback.current_a if st.feedback is not None and not st.lost else math.nan for st in sts]
             age = [now - st.feedback_t if st.feedback is not None else math.nan for st in sts]
-            faults = tuple(self._faults)
-            self._faults.clear()
             closure = self.listener.closures(DIGIT_NAMES, now)
+        faults, latched = self._take_faults()
         return HandState(timestamp=now, digits=DIGIT_NAMES, status=np.array(status, dtype=np.uint8),
                          current_a=np.array(current), closure=closure, feedback_age_s=np.array(age),
-                         enabled=self._is_enabled, faults=faults)
+                         enabled=self._is_enabled, faults=faults, latched=latched)
 
     # -- extras ----------------------------------------------------------------------------------
     def stalled(self) -> dict[str, DigitMotion]:
-        """Digits refused further motion into a stall, and the refused direction."""
-        with self._lock:
-            return {d: st.stall_block for d, st in self._digits.items() if st.stall_block is not None}
-
-    def clear_stall(self, digits: Sequence[str] | None = None) -> None:
-        """Acknowledge stalls (e.g. the object was taken away) so ``digits`` (all when
-        ``None``) may be driven that way again. :raises CommandRangeError: unknown digit."""
-        self._require_open()
-        names = self._info.digits if digits is None else tuple(self._check_digit(d) for d in digits)
-        with self._lock:
-            for d in names:
-                self._digits[d].stall_block = None
+        """Digits refused further motion into a stall, and the refused direction (the same
+        as the STALL entries of ``HandState.latched``, with the direction)."""
+        with self._fault_lock:
+            return dict(self._stall_dir)
 
     @property
     def rotator_edge(self) -> bool:
@@ -499,10 +531,10 @@ class RoboLimbHand(HandBase):
         frame = codec.encode_quick_grip(grip)
         if frame[1][3] != codec.QuickGrip.NORMAL:
             with self._lock:
-                lost = [d for d, st in self._digits.items() if st.lost]
+                lost = [d for d, st in self._digits.items() if st.lost or (FaultKind.FEEDBACK_LOST, d) in self._latched]
             if lost:
                 raise SafetyFaultError(f"{', '.join(lost)} has no feedback (lost for > {self.config.feedback_timeout_s:g} s):"
-                                       " refusing a quick grip that may move it")
+                                       " refusing a quick grip that may move it; clear_faults() once it reports again")
         self._touch()
         self._send(frame)
         # the firmware moves the digits itself; keep the watchdog armed while it may
@@ -517,15 +549,6 @@ class RoboLimbHand(HandBase):
         """Ask the hand for its serial number. :raises DeviceTimeoutError: no reply in time."""
         self._require_open()
         return str(self._request(codec.encode_serial_request(), codec.SERIAL_REPLY_ID, timeout))
-
-    def _fetch_serial(self) -> str | None:
-        if self.config.serial_timeout_s <= 0:
-            return None
-        try:
-            return str(self._request(codec.encode_serial_request(), codec.SERIAL_REPLY_ID, self.config.serial_timeout_s))
-        except (DeviceTimeoutError, DeviceError) as exc:
-            log.info("no serial number from the hand: %s", exc)
-            return None
 
     def _request(self, frame: tuple[int, bytes], reply_id: int, timeout: float) -> Any:
         with self._lock:

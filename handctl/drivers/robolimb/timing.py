@@ -14,7 +14,7 @@ import threading
 from collections.abc import Callable
 from typing import Protocol
 
-from ...clock import Clock
+from ...clock import Clock, SchedulingClock
 
 __all__ = ["Scheduler", "Timer", "ClockScheduler", "ThreadScheduler", "scheduler_for"]
 
@@ -32,14 +32,14 @@ class Scheduler(Protocol):
 
 
 class ClockScheduler:
-    """Timers on a clock that has ``call_at`` (a SimClock)."""
+    """Timers on a :class:`~handctl.clock.SchedulingClock` (a SimClock)."""
 
-    def __init__(self, clock: Clock) -> None:
+    def __init__(self, clock: SchedulingClock) -> None:
         self._clock = clock
         self._handles: list[Timer] = []
 
     def call_at(self, when: float, callback: Callable[[], None]) -> Timer:
-        handle: Timer = self._clock.call_at(when, callback)  # type: ignore[attr-defined]
+        handle: Timer = self._clock.call_at(when, callback)
         self._handles = [h for h in self._handles if not getattr(h, "cancelled", False)][-256:]
         self._handles.append(handle)
         return handle
@@ -110,7 +110,7 @@ class ThreadScheduler:
 
 
 def scheduler_for(clock: Clock) -> Scheduler:
-    """A :class:`ClockScheduler` for clocks with ``call_at``, else a :class:`ThreadScheduler`."""
-    if callable(getattr(clock, "call_at", None)):
+    """A :class:`ClockScheduler` on a :class:`~handctl.clock.SchedulingClock`, else a :class:`ThreadScheduler`."""
+    if isinstance(clock, SchedulingClock):
         return ClockScheduler(clock)
     return ThreadScheduler(clock)

@@ -13,7 +13,8 @@ Safety semantics (documented in ``docs/scene.md``):
   limp and drop the object);
 * the watchdog: when no command or heartbeat arrives for ``watchdog_s`` while the hand is
   enabled and a joint is still moving, every joint holds where it is at the expiry instant
-  and a ``FaultKind.WATCHDOG`` fault is reported once;
+  and a ``FaultKind.WATCHDOG`` fault latches and disables the hand (``enable()`` resumes),
+  the latch rule every Hand follows (``Hand.clear_faults``);
 * targets outside a joint's limits raise :class:`~handctl.errors.CommandRangeError`.
 """
 
@@ -28,9 +29,10 @@ from numpy.typing import NDArray
 from pydantic import Field
 
 from ...clock import Clock
+from ...errors import ConfigError
 from ...lifecycle import HandBase
 from ...registry import url_form_of
-from ...types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandFault, HandState
+from ...types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandState
 from ..scene.kinematics import FINGERS, default_kinematics
 from ..world import SimWorld
 from .base import SimBackend, SimConfig
@@ -88,7 +90,6 @@ class SimAllegroHand(SimBackend, HandBase):
         )
         self._v = self.config.max_velocity_rad_s
         self._history: list[_Segment] = []
-        self._faults: list[HandFault] = []
         self._watchdog_fired = False
 
     # -- lifecycle -----------------------------------------------------------------------
@@ -96,11 +97,11 @@ class SimAllegroHand(SimBackend, HandBase):
         from ..scene.scene import scene_of
 
         if self.config.name in self.world.hands:
-            raise ValueError(f"the world already has a hand named {self.config.name!r}; pass name=...")
+            raise ConfigError(f"the world already has a hand named {self.config.name!r}; pass name=...")
         scene = scene_of(self.world)
         assert scene is not None
         if scene.hand is not None:
-            raise ValueError("the scene is already driven by another sim://hand/allegro hand")
+            raise ConfigError("the scene is already driven by another sim://hand/allegro hand")
         now = self.clock.now()
         q0 = scene.posture.copy()
         self._history = [_Segment(now, q0, q0.copy())]
@@ -172,11 +173,12 @@ class SimAllegroHand(SimBackend, HandBase):
             else:
                 status.append(DigitStatus.CLOSING if float(np.sum(r[1:])) > 0 else DigitStatus.OPENING)
         closure = self.closure()
-        faults, self._faults = tuple(self._faults), []
+        faults, latched = self._take_faults()
         n = len(FINGERS)
         return HandState(timestamp=now, digits=FINGERS, status=np.array(status, dtype=np.uint8),
                          current_a=np.full(n, np.nan), closure=np.array([closure[d] for d in FINGERS]),
-                         feedback_age_s=np.zeros(n), joint_angles_rad=q, enabled=self.is_enabled, faults=faults)
+                         feedback_age_s=np.zeros(n), joint_angles_rad=q, enabled=self.is_enabled, faults=faults,
+                         latched=latched)
 
     # -- internals -------------------------------------------------------------------------------
     def _push(self, t: float, target: F) -> None:
@@ -199,5 +201,5 @@ class SimAllegroHand(SimBackend, HandBase):
         self._watchdog_fired = True
         q = seg.at(expiry, self._v)
         self._history.append(_Segment(expiry, q, q.copy()))
-        self._faults.append(HandFault(FaultKind.WATCHDOG, expiry, None,
-                                      f"no command for {self.config.watchdog_s:g} s: every joint holds its position"))
+        self._report(FaultKind.WATCHDOG, None, f"no command for {self.config.watchdog_s:g} s: every joint holds its"
+                     " position and the hand is disabled; enable() to resume", expiry)

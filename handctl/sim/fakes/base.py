@@ -9,7 +9,7 @@ from pydantic import Field
 
 from ...clock import Clock
 from ...config import BackendConfig
-from ...errors import DeviceTimeoutError
+from ...errors import ConfigError, DeviceTimeoutError
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url
 from ..world import SimWorld, wait_until
@@ -63,7 +63,7 @@ class SimBackend:
         if world is None:
             return SimWorld(seed=config.seed, clock=clock)
         if clock is not None and clock is not world.clock:
-            raise ValueError("pass either world= or clock=, not a clock that differs from the world's")
+            raise ConfigError("pass either world= or clock=, not a clock that differs from the world's")
         return world
 
 

@@ -25,9 +25,10 @@ import numpy as np
 from pydantic import Field
 
 from ...clock import Clock
+from ...errors import ConfigError
 from ...lifecycle import HandBase
 from ...registry import url_form_of
-from ...types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandFault, HandState
+from ...types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandState
 from ..forearm import fingertip_force_n, forearm_of
 from ..world import SimWorld
 from .base import SimBackend, SimConfig, counter_rng
@@ -73,12 +74,11 @@ class SimSEMGlove(SimBackend, HandBase):
         self._level = 0.0
         self._synced_s = 0.0
         self._ramping = False
-        self._faults: list[HandFault] = []
 
     # -- lifecycle -----------------------------------------------------------------------
     def _open(self) -> None:
         if self.config.name in self.world.hands:
-            raise ValueError(f"the world already has a hand named {self.config.name!r}; pass name=...")
+            raise ConfigError(f"the world already has a hand named {self.config.name!r}; pass name=...")
         self._synced_s = self.clock.now()
         self.world.hands[self.config.name] = self  # type: ignore[assignment]
 
@@ -119,12 +119,10 @@ class SimSEMGlove(SimBackend, HandBase):
             if due <= now:
                 self._advance(max(due, self._synced_s))
                 self._ramping = True
-                # As the real bridge does: a tripped glove must be enabled again before it
-                # accepts a new level (the ramp itself carries on).
-                self._is_enabled = False
-                self._faults.append(HandFault(FaultKind.WATCHDOG, due, None,
-                                              f"no command for {c.watchdog_s:g} s: ramping assistance to zero; "
-                                              "enable() again to resume"))
+                # As the real bridge does (and the latch rule of every Hand): a tripped glove
+                # must be enabled again before it accepts a new level (the ramp carries on).
+                self._report(FaultKind.WATCHDOG, None, f"no command for {c.watchdog_s:g} s: ramping assistance to zero; "
+                             "enable() again to resume", due)
         self._advance(now)
 
     def _advance(self, t: float) -> None:
@@ -152,7 +150,7 @@ class SimSEMGlove(SimBackend, HandBase):
         held, mass = self._held(now)
         force = fingertip_force_n(held, mass, self._level, self.config.assist_n) \
             + counter_rng(self._key, k).normal(0.0, self.config.noise_n, 3)
-        faults, self._faults = tuple(self._faults), []
+        faults, latched = self._take_faults()
         moving = abs(self._target - self._level) > 1e-3
         status = DigitStatus.CLOSING if moving and self._target > self._level else (
             DigitStatus.OPENING if moving else DigitStatus.STOPPED)
@@ -162,4 +160,5 @@ class SimSEMGlove(SimBackend, HandBase):
             current_a=np.full(3, np.nan), closure=np.full(3, self._level),
             feedback_age_s=np.full(3, now - k * FEEDBACK_PERIOD_S),
             force_n=np.maximum(force, 0.0), assist_level=self._level, enabled=self.is_enabled, faults=faults,
+            latched=latched,
         )

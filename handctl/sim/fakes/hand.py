@@ -2,8 +2,9 @@
 
 Closure is integrated exactly (:mod:`handctl.sim.digits`) with the full-travel times of
 the thesis's Table 3.2 at maximum velocity, speed proportional to the velocity command.
-It stalls on ``world.obstacles``, stops every digit when the watchdog expires, honours
-timed motions and reports a simple current signature (zero at rest, an inrush then a low
+It stalls on ``world.obstacles`` and at its end stops (the digit is stopped and the
+stall latched, as the Robo-Limb driver does: see ``Hand.clear_faults``), stops every digit
+and disables itself when the watchdog expires, honours timed motions and reports a simple current signature (zero at rest, an inrush then a low
 running current, a high current while stalled) with seeded noise, sampled on a 20 ms
 feedback grid. The wire-level Robo-Limb firmware emulator is a separate, fuller model.
 """
@@ -18,10 +19,11 @@ import numpy as np
 from pydantic import Field
 
 from ...clock import Clock
+from ...errors import ConfigError
 from ...lifecycle import HandBase
 from ...registry import url_form_of
 from ...robolimb_table import DIGITS, RANGE_DEG, TRAVEL_S, VELOCITY_MAX, VELOCITY_MIN
-from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, FaultKind, HandFault, HandState
+from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, FaultKind, HandState
 from ..digits import DigitKinematics
 from ..world import SimWorld
 from .base import SimBackend, SimConfig, counter_rng
@@ -63,14 +65,12 @@ class SimHand(SimBackend, HandBase):
         self._noise_key = int(self.world.rng(f"sim://hand/{self.config.name}/{self.config.seed}").integers(2**63))
         self._digits = {d: DigitKinematics(close_s=c, open_s=o, v_max=V_MAX) for d, (o, c) in ROBOLIMB_TRAVEL_S.items()}
         self._stop_at: dict[str, float] = {}
-        self._faults: list[HandFault] = []
         self._synced_s = 0.0
-        self._stall_reported: set[str] = set()
 
     # -- lifecycle -----------------------------------------------------------------------
     def _open(self) -> None:
         if self.config.name in self.world.hands:
-            raise ValueError(f"the world already has a hand named {self.config.name!r}; pass name=...")
+            raise ConfigError(f"the world already has a hand named {self.config.name!r}; pass name=...")
         self._synced_s = self.clock.now()
         self.world.hands[self.config.name] = self
 
@@ -97,7 +97,8 @@ class SimHand(SimBackend, HandBase):
         kin = self._digits[digit]
         kin.obstacle = self.world.obstacles.get(digit)
         kin.command(motion, velocity, now)
-        self._stall_reported.discard(digit)
+        if self._stalled(digit, now):  # commanded into the stop it already rests against
+            return
         if duration_s is not None and motion != DigitMotion.STOP:
             self._stop_at[digit] = now + duration_s
         else:
@@ -119,7 +120,7 @@ class SimHand(SimBackend, HandBase):
         noise = rng.normal(0.0, 0.002, len(ROBOLIMB_DIGITS))
         current = np.array([self._current(self._digits[d], tick) for d in ROBOLIMB_DIGITS])
         current = np.where(current > 0, np.maximum(current + noise, 0.0), 0.0)
-        faults, self._faults = tuple(self._faults), []
+        faults, latched = self._take_faults()
         return HandState(
             timestamp=now,
             digits=ROBOLIMB_DIGITS,
@@ -129,6 +130,7 @@ class SimHand(SimBackend, HandBase):
             feedback_age_s=np.full(len(ROBOLIMB_DIGITS), now - tick),
             enabled=self.is_enabled,
             faults=faults,
+            latched=latched,
         )
 
     # -- simulation --------------------------------------------------------------------------
@@ -160,22 +162,32 @@ class SimHand(SimBackend, HandBase):
                 for kin in self._digits.values():
                     kin.command(DigitMotion.STOP, 0.0, t_evt)
                 self._stop_at.clear()
-                self._faults.append(HandFault(FaultKind.WATCHDOG, t_evt, None,
-                                              f"no command for {self.config.watchdog_s:g} s: stopped every digit"))
+                self._report(FaultKind.WATCHDOG, None, f"no command for {self.config.watchdog_s:g} s: stopped every"
+                             " digit and disabled the hand; enable() to resume", t_evt)
             else:
                 self._digits[digit].command(DigitMotion.STOP, 0.0, t_evt)
-                del self._stop_at[digit]
+                self._stop_at.pop(digit, None)  # (a stall on the way may have ended it already)
         self._advance(now)
 
     def _advance(self, t: float) -> None:
         if t <= self._synced_s:
             return
         for d, kin in self._digits.items():
-            was = kin.status
             kin.advance(self._synced_s, t)
-            if kin.status == DigitStatus.STALLED_CLOSED and was == DigitStatus.CLOSING and kin.closure < 1.0 - 1e-9:
-                if d not in self._stall_reported:
-                    self._stall_reported.add(d)
-                    self._faults.append(HandFault(FaultKind.STALL, kin.stalled_since_s or t, d,
-                                                  f"{d} blocked at closure {kin.closure:.3f}"))
+            self._stalled(d, t)
         self._synced_s = t
+
+    def _stalled(self, digit: str, t: float) -> bool:
+        """If ``digit`` has just stalled, stop it there and latch the stall (as the Robo-Limb
+        driver does on its firmware's stall status); True if it had."""
+        kin = self._digits[digit]
+        if kin.status not in (DigitStatus.STALLED_CLOSED, DigitStatus.STALLED_OPEN):
+            return False
+        direction = kin.motion
+        when = kin.stalled_since_s if kin.stalled_since_s is not None else t
+        where = "its end stop" if kin.closure in (0.0, 1.0) else f"an obstacle at closure {kin.closure:.3f}"
+        kin.command(DigitMotion.STOP, 0.0, when)
+        self._stop_at.pop(digit, None)
+        self._report(FaultKind.STALL, digit, f"{digit} stalled {'closing' if direction == DigitMotion.CLOSE else 'opening'}"
+                     f" against {where}: stopped", when, direction=direction)
+        return True

@@ -25,9 +25,12 @@ import numpy as np
 from ...clock import SimClock, TimerHandle
 from ...drivers.robolimb import codec
 from ...errors import ProtocolError
+from ...robolimb_table import RANGE_DEG as ROBOLIMB_RANGE_DEG
+from ...robolimb_table import TRAVEL_S as ROBOLIMB_TRAVEL_S
+from ...robolimb_table import VELOCITY_MAX as V_MAX
 from ...types import DigitMotion, DigitStatus
 from ..digits import DigitKinematics
-from ..fakes.hand import FEEDBACK_PERIOD_S, ROBOLIMB_RANGE_DEG, ROBOLIMB_TRAVEL_S, V_MAX
+from ..fakes.hand import FEEDBACK_PERIOD_S
 from .currents import CurrentModel
 
 __all__ = ["RoboLimbFirmware", "Obstacle", "FirmwareFaults", "QUICK_GRIP_POSES"]
@@ -76,6 +79,9 @@ class FirmwareFaults:
     :ivar spurious_rate_hz: rate of current bursts on resting ``spurious_digits`` (the
         "sporadic failure" the thesis saw on the thumb: current oscillating while the digit
         stands still and its status says stopped).
+    :ivar spare_bits: set bits outside the documented feedback fields in every frame (edge
+        byte bit 7, current bits 15..12 when right-aligned), as a firmware that uses them
+        for something the public notes do not describe would.
     """
 
     drop_rate: float = 0.0
@@ -85,6 +91,7 @@ class FirmwareFaults:
     silent: bool = False
     spurious_rate_hz: float = 0.0
     spurious_digits: set[str] = field(default_factory=set)
+    spare_bits: bool = False
 
 
 class RoboLimbFirmware:
@@ -192,6 +199,8 @@ class RoboLimbFirmware:
                 self._transmit(*codec.encode_serial_reply(*self.serial))
             # 0x404 configuration and any other id: accepted, no effect known
         except ProtocolError:
+            # the strictest reading of the protocol notes: a frame with a field out of its
+            # documented range (a stop with velocity 0 included) is dropped, not obeyed
             self.rx_errors += 1
 
     def _command(self, digit: str, motion: DigitMotion, velocity: float, now: float) -> None:
@@ -248,6 +257,9 @@ class RoboLimbFirmware:
         f = self.faults
         if name in f.mute_digits or (f.drop_rate > 0 and self._fault_rng.random() < f.drop_rate):
             return
+        if f.spare_bits:
+            frame_id, data = frame
+            frame = (frame_id, bytes((data[0] | 0x80, data[1], data[2] | (0xA0 if self.alignment == "right" else 0), data[3])))
         if f.corrupt_rate > 0 and self._fault_rng.random() < f.corrupt_rate:
             frame_id, data = frame
             # alternate the two ways frames get mangled: a bad status byte, a short frame

@@ -48,7 +48,7 @@ class SimRoboLimb(RoboLimbHand):
         if world is None:
             world = SimWorld(seed=c.seed, clock=clock)
         elif clock is not None and clock is not world.clock:
-            raise ValueError("pass either world= or clock=, not a clock that differs from the world's")
+            raise ConfigError("pass either world= or clock=, not a clock that differs from the world's")
         if not isinstance(world.clock, SimClock):
             raise ConfigError("sim://robolimb needs a SimClock (its firmware emits feedback on simulated time)")
         self.world = world
@@ -89,7 +89,9 @@ class SimRoboLimb(RoboLimbHand):
         self._given_bus = self.emulator.host_bus()
         try:
             super()._open()
-        except BaseException:
+        except BaseException:  # release what this open() acquired: the host end of the bus, the emulator
+            self._given_bus.shutdown()
+            self._given_bus = None
             self.emulator.stop()
             raise
         # world.hands is typed for SimHand; this hand offers the same closure() view

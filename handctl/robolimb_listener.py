@@ -1,0 +1,308 @@
+"""The Robo-Limb current listener (thesis section 3.4): digit closure from motor current.
+
+Pure computation on the feedback stream (time, status byte, current), no I/O: the
+Robo-Limb driver runs it to report ``HandState.closure``, and the calibration routine in
+:mod:`handctl.listener` measures its times. It lives beside :mod:`handctl.robolimb_table`
+(device knowledge both layers read) so that no driver imports an algorithm package.
+
+**Segmentation.** Cutting one digit's motor-current stream into motions (thesis section 3.4.3).
+
+A digit at rest draws exactly zero current, and two motions of one digit are at least
+~500 ms apart, so a motion is the stretch between two runs of zero current (a reversal of
+the status byte from closing to opening or back also ends one, for hosts that reverse a
+digit without a pause). Within a
+motion, current above a contact threshold means the digit pushes against something (an
+obstacle or its end stop); that time is subtracted from the motion time to give the time
+the digit actually moved.
+
+**Estimate.** The current listener (thesis section 3.4): digit closure and angle from motor current.
+
+The Robo-Limb has no position encoders. From each digit's feedback stream the listener
+cuts out motions (:class:`MotionSegmenter` above), takes the time the digit moved
+unobstructed, and moves its closure estimate by that time over the digit's calibrated
+full-travel time (figure 3.8: time left to close + unobstructed time = full time). The
+angle is closure x the digit's range of motion (section 3.4.4).
+
+Beyond the thesis: a motion that ends pushing against an end stop snaps the estimate to
+that end (an opening stall always means fully open, since nothing blocks opening; a
+closing stall within ``snap_margin`` of closed means closed), which stops errors from
+accumulating over many motions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field
+
+from .config import VersionedModel
+from .robolimb_table import RANGE_DEG, TRAVEL_S
+from .types import DigitMotion, DigitStatus
+
+__all__ = ["MotionSegment", "MotionSegmenter", "DigitTiming", "ListenerCalibration", "NOMINAL_TIMING",
+           "CurrentListener", "MotionEstimate"]
+
+_CLOSING = (DigitStatus.CLOSING, DigitStatus.STALLED_CLOSED)
+_OPENING = (DigitStatus.OPENING, DigitStatus.STALLED_OPEN)
+
+
+@dataclass(frozen=True)
+class MotionSegment:
+    """One motion of one digit, as seen in its current.
+
+    :ivar direction: CLOSE or OPEN (from the status bytes seen during the motion; STOP if none said).
+    :ivar start_s: time of the first sample above the activity threshold, s.
+    :ivar end_s: time of the first sample of the rest that ended it, s.
+    :ivar contact_s: total time above the contact threshold, s.
+    :ivar stalled: the firmware reported a stall status during the motion.
+    """
+
+    digit: str
+    direction: DigitMotion
+    start_s: float
+    end_s: float
+    contact_s: float
+    stalled: bool
+
+    @property
+    def command_s(self) -> float:
+        """How long the motor was driven, s."""
+        return self.end_s - self.start_s
+
+    @property
+    def unobstructed_s(self) -> float:
+        """How long the digit moved freely, s (command time minus contact time)."""
+        return max(0.0, self.command_s - self.contact_s)
+
+
+class MotionSegmenter:
+    """Streaming segmentation of one digit's (time, status, current) samples.
+
+    :param activity_a: current above this means the motor is driven, A.
+    :param contact_a: current above this means the digit is blocked, A.
+    :param rest_s: this long at or below ``activity_a`` ends a motion, s.
+    """
+
+    def __init__(self, digit: str, *, activity_a: float = 0.002, contact_a: float = 0.11, rest_s: float = 0.06) -> None:
+        self.digit = digit
+        self.activity_a, self.contact_a, self.rest_s = activity_a, contact_a, rest_s
+        self.reset()
+
+    def reset(self) -> None:
+        self._start: float | None = None
+        self._rest_since: float | None = None
+        self._contact_since: float | None = None
+        self._contact_total = 0.0
+        self._votes = 0  # > 0 closing, < 0 opening
+        self._stalled = False
+
+    @property
+    def active(self) -> bool:
+        """True while a motion is in progress (not yet ended by a rest)."""
+        return self._start is not None
+
+    @property
+    def start_s(self) -> float | None:
+        return self._start
+
+    def direction(self) -> DigitMotion:
+        """Direction of the motion in progress (or just finished)."""
+        return DigitMotion.CLOSE if self._votes > 0 else DigitMotion.OPEN if self._votes < 0 else DigitMotion.STOP
+
+    def contact_until(self, t: float) -> float:
+        """Contact time of the motion in progress up to ``t``, s."""
+        extra = t - self._contact_since if self._contact_since is not None else 0.0
+        return self._contact_total + max(0.0, extra)
+
+    def update(self, t: float, status: int, current_a: float) -> MotionSegment | None:
+        """Feed one sample (time s, status byte, current A); returns a motion when one ends."""
+        moving = current_a > self.activity_a
+        if self._start is None:
+            if not moving:
+                return None
+            self._start = t
+        elif moving and self._reverses(status):
+            # reversed without a rest (the thesis assumed >= 500 ms between motions): the
+            # motion so far ends here and the new one starts at this sample
+            self._end_contact(t)
+            self._rest_since = t
+            done = self._finish()
+            self.update(t, status, current_a)
+            return done
+        if status in _CLOSING:
+            self._votes += 1
+        elif status in _OPENING:
+            self._votes -= 1
+        if status in (DigitStatus.STALLED_CLOSED, DigitStatus.STALLED_OPEN):
+            self._stalled = True
+        if not moving:
+            if self._rest_since is None:
+                self._rest_since = t
+                self._end_contact(t)
+            if t - self._rest_since >= self.rest_s - 1e-9:
+                return self._finish()
+            return None
+        self._rest_since = None
+        if current_a > self.contact_a:
+            if self._contact_since is None:
+                self._contact_since = t
+        else:
+            self._end_contact(t)
+        return None
+
+    def _reverses(self, status: int) -> bool:
+        return (self._votes > 0 and status in _OPENING) or (self._votes < 0 and status in _CLOSING)
+
+    def _end_contact(self, t: float) -> None:
+        if self._contact_since is not None:
+            self._contact_total += t - self._contact_since
+            self._contact_since = None
+
+    def _finish(self) -> MotionSegment:
+        assert self._start is not None and self._rest_since is not None
+        seg = MotionSegment(self.digit, self.direction(), self._start, self._rest_since, self._contact_total, self._stalled)
+        self.reset()
+        return seg
+
+
+#: thesis Table 3.2 at velocity 297: (open_s, close_s, range_deg)
+NOMINAL_TIMING: dict[str, tuple[float, float, float]] = {
+    d: (*TRAVEL_S[d], RANGE_DEG[d]) for d in TRAVEL_S
+}
+
+
+class DigitTiming(BaseModel):
+    """Full-travel times (s, at the calibration velocity) and range of motion (degrees)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    open_s: float = Field(gt=0, le=30)
+    close_s: float = Field(gt=0, le=30)
+    range_deg: float = Field(gt=0, le=360)
+
+
+class ListenerCalibration(VersionedModel):
+    """What the current listener needs to turn motion times into closure and angle."""
+
+    SCHEMA = "robolimb-listener-calibration"
+    SCHEMA_VERSION = 1
+
+    velocity: int = Field(default=297, ge=10, le=297, description="command velocity the times hold for")
+    activity_threshold_a: float = Field(default=0.002, gt=0, description="current above this: motor driven, A")
+    contact_threshold_a: float = Field(default=0.11, gt=0, description="current above this: digit blocked, A")
+    rest_s: float = Field(default=0.06, gt=0, le=1.0, description="zero current this long ends a motion, s")
+    digits: dict[str, DigitTiming]
+    source: str = Field(default="thesis Table 3.2 (nominal)", description="how the times were obtained")
+
+    @classmethod
+    def nominal(cls) -> ListenerCalibration:
+        """The thesis's Table 3.2 values, before any measurement on the user's hand."""
+        return cls(digits={d: DigitTiming(open_s=o, close_s=c, range_deg=r) for d, (o, c, r) in NOMINAL_TIMING.items()})
+
+    def segmenter(self, digit: str) -> MotionSegmenter:
+        return MotionSegmenter(digit, activity_a=self.activity_threshold_a, contact_a=self.contact_threshold_a,
+                               rest_s=self.rest_s)
+
+
+@dataclass(frozen=True)
+class MotionEstimate:
+    """What the listener concluded from one motion.
+
+    :ivar closure: estimated closure after the motion, 0 open .. 1 closed.
+    :ivar angle_deg: estimated angle from fully open, degrees.
+    :ivar time_to_close_s: time left to close fully at the calibration velocity, s.
+    :ivar time_to_open_s: time left to open fully, s.
+    """
+
+    segment: MotionSegment
+    closure: float
+    angle_deg: float
+    time_to_close_s: float
+    time_to_open_s: float
+
+    @property
+    def digit(self) -> str:
+        return self.segment.digit
+
+
+class CurrentListener:
+    """Per-digit closure estimates from (time, status, current) feedback samples.
+
+    :param calibration: full-travel times and thresholds; Table 3.2 values by default.
+    :param initial_closure: assumed closure before the first motion (0: start the hand open).
+    :param snap_margin: closure distance to the closed end within which a closing stall snaps to 1.
+    """
+
+    def __init__(self, calibration: ListenerCalibration | None = None, *, initial_closure: float = 0.0,
+                 snap_margin: float = 0.05) -> None:
+        self.calibration = calibration if calibration is not None else ListenerCalibration.nominal()
+        self.snap_margin = snap_margin
+        self._segmenters: dict[str, MotionSegmenter] = {d: self.calibration.segmenter(d) for d in self.calibration.digits}
+        self._closure: dict[str, float] = {d: float(initial_closure) for d in self.calibration.digits}
+        self.estimates: list[MotionEstimate] = []
+
+    @property
+    def digits(self) -> tuple[str, ...]:
+        return tuple(self._segmenters)
+
+    def reset(self, closure: float = 0.0) -> None:
+        """Forget motions in progress and set every digit's estimate to ``closure``."""
+        for d, seg in self._segmenters.items():
+            seg.reset()
+            self._closure[d] = float(closure)
+
+    def update(self, digit: str, t: float, status: int, current_a: float) -> MotionEstimate | None:
+        """Feed one feedback sample of ``digit``; returns an estimate when a motion ends.
+
+        Unknown digits and non-finite currents are ignored (``None``).
+        """
+        seg = self._segmenters.get(digit)
+        if seg is None or not math.isfinite(current_a) or not math.isfinite(t):
+            return None
+        done = seg.update(t, status, current_a)
+        if done is None:
+            return None
+        est = self._apply(done)
+        self.estimates.append(est)
+        del self.estimates[:-1000]
+        return est
+
+    def _apply(self, seg: MotionSegment) -> MotionEstimate:
+        timing = self.calibration.digits[seg.digit]
+        c = self._closure[seg.digit]
+        if seg.direction == DigitMotion.CLOSE:
+            c = min(1.0, c + seg.unobstructed_s / timing.close_s)
+            if seg.stalled and c >= 1.0 - self.snap_margin:
+                c = 1.0
+        elif seg.direction == DigitMotion.OPEN:
+            c = max(0.0, c - seg.unobstructed_s / timing.open_s)
+            if seg.stalled:
+                c = 0.0
+        self._closure[seg.digit] = c
+        return MotionEstimate(seg, c, c * timing.range_deg, (1.0 - c) * timing.close_s, c * timing.open_s)
+
+    def closure(self, digit: str, t: float | None = None) -> float:
+        """Estimated closure of ``digit``; with ``t`` (s), including the motion in progress."""
+        c = self._closure[digit]
+        seg = self._segmenters[digit]
+        if t is None or not seg.active or seg.start_s is None:
+            return c
+        timing = self.calibration.digits[digit]
+        moved = max(0.0, t - seg.start_s - seg.contact_until(t))
+        direction = seg.direction()
+        if direction == DigitMotion.CLOSE:
+            return min(1.0, c + moved / timing.close_s)
+        if direction == DigitMotion.OPEN:
+            return max(0.0, c - moved / timing.open_s)
+        return c
+
+    def angle_deg(self, digit: str, t: float | None = None) -> float:
+        """Estimated angle of ``digit`` from fully open, degrees."""
+        return self.closure(digit, t) * self.calibration.digits[digit].range_deg
+
+    def closures(self, digits: tuple[str, ...], t: float | None = None) -> NDArray[np.float64]:
+        """Closure per digit in ``digits`` order (``nan`` for digits not calibrated)."""
+        return np.array([self.closure(d, t) if d in self._closure else math.nan for d in digits])
