@@ -24,6 +24,8 @@ from .types import LATCHING_FAULTS, CommandMode, DeviceInfo, DigitMotion, FaultK
 
 __all__ = ["DeviceBase", "SensorBase", "HandBase", "check_timeout", "DIAGNOSTIC_EVENTS_KEPT"]
 
+#: latched faults of the whole hand that also disable it (enable() acknowledges them)
+_DISABLING = frozenset({FaultKind.WATCHDOG, FaultKind.BRIDGE, FaultKind.OVER_CURRENT})
 #: diagnostic fault events (corrupt frames, bus errors) kept between two reads; older ones
 #: are dropped (and still counted in ``HandBase.fault_counts``). Safety events are never dropped.
 DIAGNOSTIC_EVENTS_KEPT = 256
@@ -289,12 +291,24 @@ class HandBase(DeviceBase):
                 self._diagnostic_events.append(fault)
                 return fault
             self._safety_events.append(fault)
-            self._latched.setdefault((kind, digit), fault)
-            if kind == FaultKind.STALL and digit is not None and direction is not None:
-                self._stall_dir[digit] = direction
-            if digit is None:
-                self._is_enabled = False
+            self._latch(fault)
         return fault
+
+    def _latch(self, fault: HandFault, *, disable: bool = True) -> None:
+        """Latch ``fault`` (any thread; no event: for backends that keep their own event list).
+        A watchdog trip, bridge reboot or over-current of the whole hand disables it (a
+        backend that disables the device itself, with the stops that takes, passes ``disable=False``)."""
+        with self._fault_lock:
+            self._latched.setdefault((fault.kind, fault.digit), fault)
+            if fault.kind == FaultKind.STALL and fault.digit is not None and fault.motion is not None:
+                self._stall_dir[fault.digit] = fault.motion
+            if disable and fault.digit is None and fault.kind in _DISABLING:
+                self._is_enabled = False
+
+    def _latched_now(self) -> tuple[HandFault, ...]:
+        """The faults latched now, oldest first (``HandState.latched``)."""
+        with self._fault_lock:
+            return tuple(sorted(self._latched.values(), key=lambda f: (f.timestamp, f.digit or "")))
 
     def _take_faults(self) -> tuple[tuple[HandFault, ...], tuple[HandFault, ...]]:
         """``(events since the last call, faults latched now)`` for the next ``HandState``."""
@@ -302,8 +316,7 @@ class HandBase(DeviceBase):
             events = sorted((*self._safety_events, *self._diagnostic_events), key=lambda f: f.timestamp)
             self._safety_events.clear()
             self._diagnostic_events.clear()
-            latched = sorted(self._latched.values(), key=lambda f: (f.timestamp, f.digit or ""))
-        return tuple(events), tuple(latched)
+        return tuple(events), self._latched_now()
 
     def _fault_persists(self, fault: HandFault) -> bool:
         """True when ``fault``'s cause is still present, so acknowledging cannot clear it (hook)."""

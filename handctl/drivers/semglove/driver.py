@@ -333,10 +333,17 @@ class SEMGloveSerial(HandBase):
         return HandState(
             timestamp=self._state_t, digits=FINGERS, status=np.full(n, int(status), np.uint8),
             current_a=np.full(n, np.nan), closure=np.full(n, np.nan), feedback_age_s=np.full(n, age),
-            force_n=s.force_mn / 1000.0, assist_level=s.applied_permille / 1000.0, enabled=self._is_enabled, faults=faults)
+            force_n=s.force_mn / 1000.0, assist_level=s.applied_permille / 1000.0, enabled=self._is_enabled, faults=faults,
+            latched=self._latched_now())
 
     def _fault(self, kind: FaultKind, detail: str, t: float | None = None) -> None:
-        self._faults.append(HandFault(kind, self.clock.now() if t is None else t, None, detail))
+        fault = HandFault(kind, self.clock.now() if t is None else t, None, detail)
+        self._faults.append(fault)
+        if fault.latching:  # the Hand latch rule (Hand.clear_faults): reported until acknowledged;
+            self._latch(fault, disable=False)  # this driver disables the bridge itself
+
+    def _fault_persists(self, fault: HandFault) -> bool:
+        return fault.kind == FaultKind.FEEDBACK_LOST and self._feedback_lost
 
     def link_stats(self) -> dict[str, Any]:
         """Frames, CRC errors, malformed pieces, sequence gaps, reconnects, ACK timeouts."""
