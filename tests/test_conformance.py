@@ -65,7 +65,7 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://proximity": _sim("sim://proximity"),
     "sim://pose": _sim("sim://pose"),
     "sim://pose?model=t265": _sim("sim://pose?model=t265"),
-    "sim://hand/allegro": _sim("sim://hand/allegro"),
+    "sim://hand/allegro": _sim("sim://hand/allegro?max_velocity_rad_s=1"),  # slow enough that the watchdog trips mid-motion
     "sim://proximity?model=scene": _sim("sim://proximity?model=scene"),
     "sim://camera": _sim("sim://camera?width=64&height=48"),
     "sim://fsrband": _sim("sim://fsrband"),

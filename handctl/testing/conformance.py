@@ -22,7 +22,20 @@ import numpy as np
 from ..clock import SimClock
 from ..errors import CommandRangeError, NotEnabledError, NotOpenError, UnsupportedCommandError
 from ..interfaces import INTERFACES
-from ..types import CommandMode, DeviceInfo, DigitMotion, EMGChunk, FSRFrame, HandState, ImageFrame, Pose, ProximityFrame
+from ..types import (
+    LATCHING_FAULTS,
+    CommandMode,
+    DeviceInfo,
+    DigitMotion,
+    EMGChunk,
+    FaultKind,
+    FSRFrame,
+    HandFault,
+    HandState,
+    ImageFrame,
+    Pose,
+    ProximityFrame,
+)
 
 __all__ = ["check_backend", "ConformanceReport", "frame_digest"]
 
@@ -147,6 +160,25 @@ def _valid_commands(info: DeviceInfo) -> dict[CommandMode, Callable[[Any], Any]]
     if CommandMode.ASSIST_FORCE in info.command_modes:
         lo, hi = info.limit("assist_level")
         commands[CommandMode.ASSIST_FORCE] = lambda d: d.set_assist_level(lo + 0.5 * (hi - lo))
+    return commands
+
+
+def _long_motions(info: DeviceInfo) -> dict[CommandMode, Callable[[Any], Any]]:
+    """Commands whose motion outlasts any watchdog: the slowest open (or close) of every
+    digit, a joint target at one end of the range, half assistance."""
+    commands = _valid_commands(info)
+    if CommandMode.DIGIT_VELOCITY in info.command_modes:
+        v = info.limit("velocity")[0]
+
+        def slow(d: Any) -> None:
+            state = d.read()
+            for name in info.digits:  # away from whichever end the digit is nearer
+                c = state.closure[state.digit(name)]
+                d.move_digit(name, DigitMotion.OPEN if math.isfinite(c) and c > 0.5 else DigitMotion.CLOSE, v)
+        commands[CommandMode.DIGIT_VELOCITY] = slow
+    if CommandMode.JOINT_POSITION in info.command_modes:
+        far = np.array([info.limits[j][0] + 0.95 * (info.limits[j][1] - info.limits[j][0]) for j in info.joints])
+        commands[CommandMode.JOINT_POSITION] = lambda d: d.set_joint_positions(far)
     return commands
 
 
@@ -281,6 +313,7 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
         assert not device.is_enabled, "is_enabled must be False after close()"
         for mode, command in _valid_commands(info).items():
             _expect(NotOpenError, f"{mode.value} command after close()", command, device)
+        _expect(NotOpenError, "clear_faults() after close()", device.clear_faults)
     report.passed.append("close() is idempotent; NotOpenError after close()")
 
     with make(seed) as fresh:
@@ -336,6 +369,7 @@ def _check_hand(device: Any, info: DeviceInfo, report: ConformanceReport, timeou
     assert all(b >= a for a, b in zip(stamps, stamps[1:])), f"state timestamps went backwards: {stamps}"
     assert state.enabled, "HandState.enabled must be True while enabled"
     report.passed.append("accepted commands; states match info")
+    _check_latch_rule(device, info, report, timeout, commands)
     device.disable()  # no stop() first: disable() itself must stop the digits
     assert not device.is_enabled, "is_enabled must be False after disable()"
     _let_time_pass(device, 0.02)
@@ -343,3 +377,40 @@ def _check_hand(device: Any, info: DeviceInfo, report: ConformanceReport, timeou
     for mode, command in commands.items():
         _expect(NotEnabledError, f"{mode.value} command after disable()", command, device)
     report.passed.append("disable() stops and refuses commands")
+
+
+def _check_latch_rule(device: Any, info: DeviceInfo, report: ConformanceReport, timeout: float,
+                      commands: dict[CommandMode, Callable[[Any], Any]]) -> None:
+    """The Hand latch rule (``Hand.clear_faults``), checked through a watchdog trip."""
+    _expect(CommandRangeError, "clear_faults() of an unknown digit", device.clear_faults, ["no-such-digit"])
+    device.clear_faults()
+    state = device.read(timeout=timeout)
+    bad = [f for f in state.latched if f.kind not in LATCHING_FAULTS]
+    assert not bad, f"HandState.latched holds kinds that do not latch: {bad}"
+    watchdog_s = info.extra.get("watchdog_s")
+    if not isinstance(getattr(device, "clock", None), SimClock) or not isinstance(watchdog_s, (int, float)):
+        report.skipped.append("latch rule through a watchdog trip (needs a SimClock and info.extra['watchdog_s'])")
+        return
+    for command in _long_motions(info).values():  # still running when the watchdog expires
+        command(device)
+    events: list[HandFault] = []
+    for _ in range(int(math.ceil(3 * watchdog_s / 0.02))):  # the loop hangs: no command, no heartbeat
+        _let_time_pass(device, 0.02)
+        state = device.read(timeout=timeout)
+        events += [f for f in state.faults if f.kind == FaultKind.WATCHDOG]
+    if not events and device.is_enabled and not np.any(np.isin(state.status, (1, 2))):
+        # the motion ended before the watchdog expired (a fast joint-position hand): nothing to trip
+        report.skipped.append("latch rule through a watchdog trip (the motion ended before the watchdog)")
+        return
+    assert len(events) == 1, f"a watchdog trip must be reported once in HandState.faults, got {events}"
+    assert [f.kind for f in state.latched_for(None)] == [FaultKind.WATCHDOG], \
+        f"a watchdog trip must stay latched (HandState.latched) until acknowledged, got {state.latched}"
+    assert not device.is_enabled and not state.enabled, "a watchdog trip must disable the hand"
+    for mode, command in commands.items():
+        _expect(NotEnabledError, f"{mode.value} command after a watchdog trip", command, device)
+    assert device.read(timeout=timeout).latched_for(None), "a latched fault must be reported on every read"
+    device.enable()
+    assert not device.read(timeout=timeout).latched_for(None), "enable() must acknowledge a fault of the whole hand"
+    device.clear_faults()
+    report.passed.append("latch rule: a watchdog trip is reported once, latched, disables; enable() acknowledges")
+
