@@ -73,7 +73,7 @@ class ClosureEstimator(Protocol):
 def can_open_hint(interface: str, channel: str, exc: BaseException) -> str:
     """One line saying what to do when python-can cannot open ``interface``/``channel``."""
     errno = getattr(exc, "errno", None)
-    text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+    text = (getattr(exc, "strerror", None) or str(exc) or type(exc).__name__).rstrip(".")
     if interface == "socketcan":
         return (f"{text}: no SocketCAN interface {channel!r} is up; bring it up with "
                 f"`sudo ip link set {channel} up type can bitrate 1000000` (list them with `ip -br link show type can`)")
@@ -131,6 +131,8 @@ class RoboLimbHand(HandBase):
         self._scheduler: Scheduler | None = None
         self._service_timer: Timer | None = None
         self._running = False
+        #: feedback loss is supervised once open() has returned
+        self._supervising = False
         self._lock = threading.RLock()
         # python-can buses are not all thread-safe; sends come from the caller, the Notifier
         # (stall stops) and the timer thread (watchdog, timed stops)
@@ -194,6 +196,12 @@ class RoboLimbHand(HandBase):
         except BaseException:
             self._release()  # a failed open() leaves nothing running or held
             raise
+        with self._lock:  # supervise feedback from now on (open() waited for it on its own terms)
+            now = self.clock.now()
+            for st in self._digits.values():
+                if st.feedback is None:
+                    st.feedback_t = now
+            self._supervising = True
 
     def _start(self) -> None:
         import can
@@ -258,6 +266,7 @@ class RoboLimbHand(HandBase):
     def _release(self) -> None:
         """Stop the service, the Notifier and the timer thread; shut the bus down if we built it."""
         self._running = False
+        self._supervising = False
         if self._service_timer is not None:
             self._service_timer.cancel()
             self._service_timer = None

@@ -88,7 +88,7 @@ class SafetyService:
             if retry:
                 self._next_stop_retry = now + STOP_RETRY_S
             for name, st in hand._digits.items():
-                if not st.lost and now - st.feedback_t > config.feedback_timeout_s:
+                if hand._supervising and not st.lost and now - st.feedback_t > config.feedback_timeout_s:
                     st.lost = True
                     if config.stop_on_feedback_loss and st.commanded != DigitMotion.STOP:
                         lost.append(name)
