@@ -47,6 +47,30 @@ def test_drivers_never_import_sim() -> None:
     assert not offenders, "\n".join(offenders)
 
 
+def test_drivers_never_import_algorithm_packages() -> None:
+    """A driver needs only the interfaces, types, clock and device data (top-level modules such
+    as robolimb_table and robolimb_listener); what an algorithm would give it is injected
+    through a small Protocol (e.g. the Robo-Limb's ClosureEstimator)."""
+    packages = {p.name for p in PKG.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    allowed = {"drivers"}
+    offenders = []
+    for path in (PKG / "drivers").rglob("*.py"):
+        for name in _imports(path):
+            parts = name.split(".")
+            if parts[0] == "handctl" and len(parts) > 1 and parts[1] in packages - allowed:
+                offenders.append(f"{path.relative_to(PKG)} imports {name}")
+    assert not offenders, "drivers must not import algorithm (or sim, cli) packages:\n" + "\n".join(offenders)
+
+
+def test_no_getattr_probing_for_hand_methods() -> None:
+    """The fault contract is in the Hand interface: nothing probes a hand for methods outside it."""
+    probes = ("clear_stall", '"clock"', "'clock'", '"call_at"', "'call_at'")
+    offenders = [f"{p.relative_to(PKG)}: {line.strip()}" for p in PKG.rglob("*.py")
+                 for line in p.read_text(encoding="utf-8").splitlines()
+                 if "getattr(" in line and any(x in line for x in probes) and p.parent.name != "testing"]
+    assert not offenders, "\n".join(offenders)
+
+
 def test_import_handctl_is_light() -> None:
     probe = f"import sys, handctl; print(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
