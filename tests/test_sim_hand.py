@@ -193,3 +193,16 @@ def test_a_late_heartbeat_or_command_does_not_undo_a_watchdog_lapse(world: SimWo
     assert [f.kind for f in state.faults] == [FaultKind.WATCHDOG]
     assert state.faults[0].timestamp == pytest.approx(0.3)
     assert state.closure[state.digit("index")] == pytest.approx(0.3 / 1.02)
+
+
+def test_state_and_faults_print_as_names(world: SimWorld) -> None:
+    world.obstacles["index"] = 0.4
+    hand = _hand(world, watchdog_s=5)
+    hand.move_digit("index", DigitMotion.CLOSE, 297)
+    world.advance(0.2)
+    text = repr(hand.read())
+    assert "index=CLOSING" in text and "thumb=STOPPED" in text
+    world.advance(0.5)
+    state = hand.read()
+    assert state.status_names()[1] == "STOPPED" and str(DigitStatus.STALLED_CLOSED) == "STALLED_CLOSED"
+    assert "latched=[stall (index) at 0.408 s: index stalled closing against an obstacle" in repr(state)

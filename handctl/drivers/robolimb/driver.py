@@ -34,10 +34,9 @@ import logging
 import math
 import threading
 from collections.abc import Sequence
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ...clock import Clock, SchedulingClock
 from ...errors import DeviceError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError, SafetyFaultError
@@ -47,6 +46,7 @@ from ...robolimb_listener import CurrentListener, ListenerCalibration
 from ...robolimb_table import DIGITS
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, FaultKind, HandFault, HandState
 from . import codec
+from .adapter import ClosureEstimator, NotifierListener, can_open_hint
 from .config import RoboLimbConfig
 from .safety import STOP_RETRY_S, DigitState, SafetyService
 from .timing import Scheduler, Timer, scheduler_for
@@ -58,51 +58,6 @@ DIGIT_NAMES = DIGITS
 #: how long a quick grip may keep digits moving (the slowest digit's full travel, with margin), s
 QUICK_GRIP_MOTION_S = 2.0
 __all__ += ["STOP_RETRY_S"]
-
-
-class ClosureEstimator(Protocol):
-    """What the driver feeds every feedback sample to and asks for ``HandState.closure``
-    (the hand has no position encoders). :class:`~handctl.robolimb_listener.CurrentListener`
-    is the default; inject another with ``RoboLimbHand(estimator=...)``."""
-
-    def update(self, digit: str, t: float, status: int, current_a: float) -> object: ...
-
-    def closures(self, digits: tuple[str, ...], t: float | None = None) -> NDArray[np.float64]: ...
-
-
-def can_open_hint(interface: str, channel: str, exc: BaseException) -> str:
-    """One line saying what to do when python-can cannot open ``interface``/``channel``."""
-    errno = getattr(exc, "errno", None)
-    text = (getattr(exc, "strerror", None) or str(exc) or type(exc).__name__).rstrip(".")
-    if interface == "socketcan":
-        return (f"{text}: no SocketCAN interface {channel!r} is up; bring it up with "
-                f"`sudo ip link set {channel} up type can bitrate 1000000` (list them with `ip -br link show type can`)")
-    if interface == "pcan":
-        return (f"{text}: install the PEAK PCAN driver and the PCANBasic library (Linux: peak-linux-driver and "
-                "libpcanbasic from peak-system.com; Windows: PCANBasic.dll), then check the channel name, e.g. PCAN_USBBUS1")
-    if interface == "virtual":
-        return text
-    return f"{text}{f' (errno {errno})' if errno and str(errno) not in text else ''}: check the python-can interface name and channel"
-
-
-class _NotifierListener:
-    """What the driver gives ``can.Notifier``: its frames go to ``on_message``; an error from
-    ``bus.recv`` is recorded and the receive thread carries on (a plain callback has no
-    ``on_error``, and python-can then lets the error end the thread: feedback would be lost
-    for good after one transient adapter error)."""
-
-    #: pause after a receive error so a dead adapter does not spin the thread, s
-    ERROR_BACKOFF_S = 0.01
-
-    def __init__(self, hand: RoboLimbHand) -> None:
-        self._hand = hand
-
-    def __call__(self, msg: Any) -> None:
-        self._hand.on_message(msg)
-
-    def on_error(self, exc: Exception) -> None:
-        self._hand._fault(FaultKind.BUS_ERROR, None, f"receive failed: {type(exc).__name__}: {exc}")
-        self._hand.clock.sleep(self.ERROR_BACKOFF_S)
 
 
 class RoboLimbHand(HandBase):
@@ -214,7 +169,7 @@ class RoboLimbHand(HandBase):
         self._scheduler = scheduler_for(self.clock)
         self._running = True  # before the first service tick, which may run inside open()
         if not self._poll_mode():
-            self._notifier = can.Notifier(self._bus, [_NotifierListener(self)], timeout=0.05)
+            self._notifier = can.Notifier(self._bus, [NotifierListener(self)], timeout=0.05)
         self._service_timer = self._scheduler.call_at(now + self.config.service_period_s, self._service)
 
     def _prove_presence(self) -> None:
