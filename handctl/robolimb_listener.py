@@ -40,7 +40,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from .config import VersionedModel
 from .robolimb_table import RANGE_DEG, TRAVEL_S
-from .types import DigitMotion, DigitStatus
+from .types import DigitMotion, DigitStatus, DigitTravel
 
 __all__ = ["MotionSegment", "MotionSegmenter", "DigitTiming", "ListenerCalibration", "NOMINAL_TIMING",
            "CurrentListener", "MotionEstimate"]
@@ -175,7 +175,9 @@ NOMINAL_TIMING: dict[str, tuple[float, float, float]] = {
 
 
 class DigitTiming(BaseModel):
-    """Full-travel times (s, at the calibration velocity) and range of motion (degrees)."""
+    """One digit's row of a calibration file: full-travel times (s, at the calibration
+    velocity) and range of motion (degrees). At run time the hand exposes the whole table
+    as a :class:`~handctl.types.DigitTravel` (``ListenerCalibration.travel()``, ``DeviceInfo.travel``)."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -201,6 +203,11 @@ class ListenerCalibration(VersionedModel):
     def nominal(cls) -> ListenerCalibration:
         """The thesis's Table 3.2 values, before any measurement on the user's hand."""
         return cls(digits={d: DigitTiming(open_s=o, close_s=c, range_deg=r) for d, (o, c, r) in NOMINAL_TIMING.items()})
+
+    def travel(self) -> DigitTravel:
+        """These times as the hand's :class:`~handctl.types.DigitTravel` (``DeviceInfo.travel``)."""
+        return DigitTravel(open_close_s={d: (t.open_s, t.close_s) for d, t in self.digits.items()},
+                           v_max=float(self.velocity), range_deg={d: t.range_deg for d, t in self.digits.items()})
 
     def segmenter(self, digit: str) -> MotionSegmenter:
         return MotionSegmenter(digit, activity_a=self.activity_threshold_a, contact_a=self.contact_threshold_a,

@@ -17,6 +17,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import CommandRangeError
+from .robolimb_table import RANGE_DEG as _TABLE_RANGE_DEG
+from .robolimb_table import TRAVEL_S as _TABLE_TRAVEL_S
+from .robolimb_table import VELOCITY_MAX as _TABLE_V_MAX
+
 __all__ = [
     "CommandMode",
     "DigitMotion",
@@ -25,6 +30,7 @@ __all__ = [
     "HandFault",
     "LATCHING_FAULTS",
     "DeviceInfo",
+    "DigitTravel",
     "ProximityFrame",
     "Pose",
     "EMGChunk",
@@ -139,6 +145,56 @@ class HandFault:
 
 
 @dataclass(frozen=True)
+class DigitTravel:
+    """How long a velocity-commanded hand's digits take to travel (the one digit-travel type).
+
+    A hand without position encoders (the Robo-Limb) is pre-shaped by motion *time*: a digit
+    moves at a rate proportional to the velocity command, so a closure change ``dc`` at
+    velocity ``v`` takes ``dc * full_travel_s * v_max / v`` seconds. A hand gives its own in
+    ``DeviceInfo.travel`` (the Robo-Limb: its listener calibration), so algorithms read it
+    from the hand they drive; the default is the thesis's Table 3.2.
+
+    :ivar open_close_s: digit -> (open_s, close_s), full travel at ``v_max``, s.
+    :ivar v_max: the velocity command the times hold for (device units).
+    :ivar range_deg: digit -> range of motion from fully open to fully closed, degrees.
+    """
+
+    open_close_s: Mapping[str, tuple[float, float]] = field(default_factory=lambda: _TABLE_TRAVEL_S)
+    v_max: float = float(_TABLE_V_MAX)
+    range_deg: Mapping[str, float] = field(default_factory=lambda: _TABLE_RANGE_DEG)
+
+    def full_s(self, digit: str, motion: DigitMotion, velocity: float | None = None) -> float:
+        """Seconds for a full open (``OPEN``) or close (``CLOSE``) of ``digit`` at ``velocity``.
+
+        :raises KeyError: for an unknown digit. :raises CommandRangeError: for ``STOP``.
+        """
+        open_s, close_s = self.open_close_s[digit]
+        v = self.v_max if velocity is None else float(velocity)
+        if motion == DigitMotion.CLOSE:
+            return close_s * self.v_max / v
+        if motion == DigitMotion.OPEN:
+            return open_s * self.v_max / v
+        raise CommandRangeError("a stop command has no travel time: give CLOSE or OPEN")
+
+    def seconds_for(self, digit: str, delta_closure: float, velocity: float | None = None) -> float:
+        """Seconds to change ``digit``'s closure by ``delta_closure`` (sign = direction)."""
+        motion = DigitMotion.CLOSE if delta_closure > 0 else DigitMotion.OPEN
+        return abs(delta_closure) * self.full_s(digit, motion, velocity)
+
+    def closure_change(self, digit: str, motion: DigitMotion, velocity: float, seconds: float) -> float:
+        """Signed closure change of a free digit after ``seconds`` of ``motion``."""
+        if motion == DigitMotion.STOP or seconds <= 0:
+            return 0.0
+        sign = 1.0 if motion == DigitMotion.CLOSE else -1.0
+        return sign * seconds / self.full_s(digit, motion, velocity)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready view."""
+        return {"v_max": self.v_max, "open_close_s": {d: list(t) for d, t in self.open_close_s.items()},
+                "range_deg": dict(self.range_deg)}
+
+
+@dataclass(frozen=True)
 class DeviceInfo:
     """Capabilities of a device, as data, so algorithms never hard-code a layout.
 
@@ -157,6 +213,7 @@ class DeviceInfo:
         command outside a range raises :class:`~handctl.errors.CommandRangeError`.
     :ivar serial_number: when the device reports one (``None`` before ``open()``).
     :ivar extra: backend-specific capabilities.
+    :ivar travel: a velocity-mode hand's digit travel times (:class:`DigitTravel`), else ``None``.
     """
 
     interface: str
@@ -171,6 +228,7 @@ class DeviceInfo:
     limits: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     serial_number: str | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    travel: DigitTravel | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "channels", tuple(self.channels))
@@ -205,6 +263,7 @@ class DeviceInfo:
             "limits": {k: list(v) for k, v in sorted(self.limits.items())},
             "serial_number": self.serial_number,
             "extra": {k: v for k, v in sorted(self.extra.items())},
+            "travel": None if self.travel is None else self.travel.to_dict(),
         }
 
 

@@ -87,7 +87,7 @@ def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance
             hand.enable()
             truth = ground_truth(hand)
             truth_source = "simulated truth" if truth is not None else "reported closure"
-            results[name] = run_transitions(hand, clock, make_strategy(name), sequence, tolerance=tolerance,
+            results[name] = run_transitions(hand, clock, make_strategy(name, hand.info.travel), sequence, tolerance=tolerance,
                                             truth=truth, prepare=_stall_ack(hand),
                                             between=_grasp_and_release(hand, clock, world) if grasping else None)
         finally:

@@ -79,7 +79,8 @@ class PreshapeSession:
                  clock: Clock, *, strategy: str | TransitionStrategy = "closed_loop",
                  on_event: Callable[[SessionEvent], None] | None = None) -> None:
         self.hand, self.selector, self.trigger, self.grips, self.clock = hand, selector, trigger, grips, clock
-        self.strategy = make_strategy(strategy) if isinstance(strategy, str) else strategy
+        # by name: planned with the travel times of the hand it drives (DeviceInfo.travel)
+        self.strategy = make_strategy(strategy, hand.info.travel) if isinstance(strategy, str) else strategy
         self.on_event = on_event
         self.executor = GripExecutor(hand, clock)
         self.state = SessionState.VISION

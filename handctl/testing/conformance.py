@@ -112,6 +112,8 @@ def _check_info(info: Any) -> DeviceInfo:
         assert info.command_modes, "a Hand must list at least one command mode"
         if CommandMode.DIGIT_VELOCITY in info.command_modes:
             assert "velocity" in info.limits, "a digit-velocity hand must give limits['velocity']"
+            assert info.travel is not None and set(info.digits) <= set(info.travel.open_close_s), \
+                "a digit-velocity hand must give every digit's travel times in info.travel (algorithms plan with them)"
         if CommandMode.JOINT_POSITION in info.command_modes:
             assert info.joints, "a joint-position hand must list its joints"
             missing = [j for j in info.joints if j not in info.limits]
@@ -369,7 +371,6 @@ def _check_hand(device: Any, info: DeviceInfo, report: ConformanceReport, timeou
     assert all(b >= a for a, b in zip(stamps, stamps[1:])), f"state timestamps went backwards: {stamps}"
     assert state.enabled, "HandState.enabled must be True while enabled"
     report.passed.append("accepted commands; states match info")
-    _check_latch_rule(device, info, report, timeout, commands)
     device.disable()  # no stop() first: disable() itself must stop the digits
     assert not device.is_enabled, "is_enabled must be False after disable()"
     _let_time_pass(device, 0.02)
@@ -377,6 +378,7 @@ def _check_hand(device: Any, info: DeviceInfo, report: ConformanceReport, timeou
     for mode, command in commands.items():
         _expect(NotEnabledError, f"{mode.value} command after disable()", command, device)
     report.passed.append("disable() stops and refuses commands")
+    _check_latch_rule(device, info, report, timeout, commands)
 
 
 def _check_latch_rule(device: Any, info: DeviceInfo, report: ConformanceReport, timeout: float,
@@ -391,6 +393,7 @@ def _check_latch_rule(device: Any, info: DeviceInfo, report: ConformanceReport, 
     if not isinstance(getattr(device, "clock", None), SimClock) or not isinstance(watchdog_s, (int, float)):
         report.skipped.append("latch rule through a watchdog trip (needs a SimClock and info.extra['watchdog_s'])")
         return
+    device.enable()
     for command in _long_motions(info).values():  # still running when the watchdog expires
         command(device)
     events: list[HandFault] = []
@@ -401,6 +404,7 @@ def _check_latch_rule(device: Any, info: DeviceInfo, report: ConformanceReport, 
     if not events and device.is_enabled and not np.any(np.isin(state.status, (1, 2))):
         # the motion ended before the watchdog expired (a fast joint-position hand): nothing to trip
         report.skipped.append("latch rule through a watchdog trip (the motion ended before the watchdog)")
+        device.disable()
         return
     assert len(events) == 1, f"a watchdog trip must be reported once in HandState.faults, got {events}"
     assert [f.kind for f in state.latched_for(None)] == [FaultKind.WATCHDOG], \
@@ -412,5 +416,6 @@ def _check_latch_rule(device: Any, info: DeviceInfo, report: ConformanceReport, 
     device.enable()
     assert not device.read(timeout=timeout).latched_for(None), "enable() must acknowledge a fault of the whole hand"
     device.clear_faults()
+    device.disable()
     report.passed.append("latch rule: a watchdog trip is reported once, latched, disables; enable() acknowledges")
 

@@ -109,6 +109,8 @@ def test_calibration_routine_recovers_this_units_travel_times(tmp_path: Path) ->
     cal.save(tmp_path / "cal.json")
     with handctl.open_hand(f"sim://robolimb?calibration={tmp_path / 'cal.json'}", world=SimWorld()) as hand:
         assert hand.listener.calibration.digits["index"] == cal.digits["index"]  # type: ignore[attr-defined]
+        # ...and the algorithms that drive it read those times from the hand
+        assert hand.info.travel.open_close_s["index"] == (cal.digits["index"].open_s, cal.digits["index"].close_s)
 
 
 def test_calibration_runs_after_open_all_as_the_docs_advise() -> None:

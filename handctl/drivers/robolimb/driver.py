@@ -44,7 +44,7 @@ from ...lifecycle import DeviceBase, HandBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...robolimb_listener import CurrentListener, ListenerCalibration
 from ...robolimb_table import DIGITS
-from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, FaultKind, HandFault, HandState
+from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, DigitTravel, FaultKind, HandFault, HandState
 from . import codec
 from .adapter import ClosureEstimator, NotifierListener, can_open_hint
 from .config import RoboLimbConfig
@@ -122,6 +122,7 @@ class RoboLimbHand(HandBase):
             command_modes=frozenset({CommandMode.DIGIT_VELOCITY}),
             limits={"velocity": (codec.VELOCITY_MIN, codec.VELOCITY_MAX), "closure": (0.0, 1.0)},
             serial_number=serial,
+            travel=self.listener.calibration.travel() if isinstance(self.listener, CurrentListener) else DigitTravel(),
             extra={"bitrate": c.bitrate, "watchdog_s": c.watchdog_s, "feedback_timeout_s": c.feedback_timeout_s,
                    "current_alignment": c.current_alignment, "quick_grips": [g.name for g in codec.QuickGrip]},
         )

@@ -23,7 +23,7 @@ from ...errors import ConfigError
 from ...lifecycle import HandBase
 from ...registry import url_form_of
 from ...robolimb_table import DIGITS, RANGE_DEG, TRAVEL_S, VELOCITY_MAX, VELOCITY_MIN
-from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, FaultKind, HandState
+from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, DigitTravel, FaultKind, HandState
 from ..digits import DigitKinematics
 from ..world import SimWorld
 from .base import SimBackend, SimConfig, counter_rng
@@ -61,6 +61,7 @@ class SimHand(SimBackend, HandBase):
             digits=ROBOLIMB_DIGITS, command_modes=frozenset({CommandMode.DIGIT_VELOCITY}),
             limits={"velocity": (V_MIN, V_MAX), "closure": (0.0, 1.0)},
             extra={"watchdog_s": self.config.watchdog_s, "feedback_period_s": FEEDBACK_PERIOD_S},
+            travel=DigitTravel(),  # the dynamics below integrate exactly these times
         )
         self._noise_key = int(self.world.rng(f"sim://hand/{self.config.name}/{self.config.seed}").integers(2**63))
         self._digits = {d: DigitKinematics(close_s=c, open_s=o, v_max=V_MAX) for d, (o, c) in ROBOLIMB_TRAVEL_S.items()}
