@@ -249,8 +249,9 @@ class DeviceInfo:
             raise KeyError(f"{self.backend} has no limit {name!r}; it has {sorted(self.limits)}") from None
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready view (for ``handctl info --json``)."""
-        return {
+        """A JSON-ready view (for ``handctl info --json``; ``travel`` only where there is one,
+        so the headers of recordings made before it existed still match)."""
+        out = {
             "interface": self.interface,
             "backend": self.backend,
             "model": self.model,
@@ -263,8 +264,10 @@ class DeviceInfo:
             "limits": {k: list(v) for k, v in sorted(self.limits.items())},
             "serial_number": self.serial_number,
             "extra": {k: v for k, v in sorted(self.extra.items())},
-            "travel": None if self.travel is None else self.travel.to_dict(),
         }
+        if self.travel is not None:
+            out["travel"] = self.travel.to_dict()
+        return out
 
 
 @dataclass(frozen=True, eq=False)
