@@ -51,13 +51,12 @@ from .config import RoboLimbConfig
 from .safety import STOP_RETRY_S, DigitState, SafetyService
 from .timing import Scheduler, Timer, scheduler_for
 
-__all__ = ["RoboLimbHand", "RoboLimbConfig", "ClosureEstimator", "can_open_hint"]
+__all__ = ["RoboLimbHand", "RoboLimbConfig", "ClosureEstimator", "can_open_hint", "STOP_RETRY_S"]
 
 log = logging.getLogger(__name__)
 DIGIT_NAMES = DIGITS
 #: how long a quick grip may keep digits moving (the slowest digit's full travel, with margin), s
 QUICK_GRIP_MOTION_S = 2.0
-__all__ += ["STOP_RETRY_S"]
 
 
 class RoboLimbHand(HandBase):
