@@ -17,13 +17,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import CommandRangeError
+from .robolimb_table import RANGE_DEG as _TABLE_RANGE_DEG
+from .robolimb_table import TRAVEL_S as _TABLE_TRAVEL_S
+from .robolimb_table import VELOCITY_MAX as _TABLE_V_MAX
+
 __all__ = [
     "CommandMode",
     "DigitMotion",
     "DigitStatus",
     "FaultKind",
     "HandFault",
+    "LATCHING_FAULTS",
     "DeviceInfo",
+    "DigitTravel",
     "ProximityFrame",
     "Pose",
     "EMGChunk",
@@ -84,6 +91,9 @@ class DigitStatus(enum.IntEnum):
     #: no feedback (never received, or lost beyond the backend's bound)
     UNKNOWN = 255
 
+    def __str__(self) -> str:  # a name in logs and f-strings, not the raw byte (IntEnum prints 3 on 3.11+)
+        return self.name
+
 
 class FaultKind(str, enum.Enum):
     """What went wrong, as reported in ``HandState.faults``."""
@@ -94,17 +104,94 @@ class FaultKind(str, enum.Enum):
     CORRUPT_FRAME = "corrupt_frame"  # a frame failed to decode
     BUS_ERROR = "bus_error"  # send failure, bus-off, port gone
     SENSOR = "sensor"  # an embedded sensor reported an error
-    BRIDGE = "bridge"  # a serial bridge rebooted (its boot counter changed) and was configured again
+    OVER_CURRENT = "over_current"  # a motor drew more than its bound and was stopped
+    BRIDGE = "bridge"  # the device's serial bridge rebooted (its boot counter changed) or was lost: its state was reset
+
+    def __str__(self) -> str:
+        return self.value
+
+
+#: the kinds that latch (``HandState.latched``) until acknowledged; see ``docs/lifecycle-and-safety.md``.
+#: The others (corrupt frames, bus and sensor errors) are diagnostic events, reported once.
+LATCHING_FAULTS: frozenset[FaultKind] = frozenset(
+    {FaultKind.STALL, FaultKind.FEEDBACK_LOST, FaultKind.WATCHDOG, FaultKind.OVER_CURRENT, FaultKind.BRIDGE})
 
 
 @dataclass(frozen=True)
 class HandFault:
-    """A typed fault event. ``digit`` is ``None`` for faults of the whole device."""
+    """A typed fault. ``digit`` is ``None`` for faults of the whole device.
+
+    :ivar kind: what went wrong.
+    :ivar timestamp: s, on the hand's clock, when it happened (for a latched fault: when it latched).
+    :ivar digit: the digit concerned, or ``None`` for the whole hand.
+    :ivar detail: a human-readable explanation.
+    :ivar motion: for a STALL, the motion that ran into the stop (the one the latch refuses).
+    """
 
     kind: FaultKind
     timestamp: float
     digit: str | None = None
     detail: str = ""
+    motion: DigitMotion | None = None
+
+    @property
+    def latching(self) -> bool:
+        """True for the kinds in :data:`LATCHING_FAULTS`."""
+        return self.kind in LATCHING_FAULTS
+
+    def __str__(self) -> str:
+        where = f" ({self.digit})" if self.digit else ""
+        return f"{self.kind.value}{where} at {self.timestamp:.3f} s" + (f": {self.detail}" if self.detail else "")
+
+
+@dataclass(frozen=True)
+class DigitTravel:
+    """How long a velocity-commanded hand's digits take to travel (the one digit-travel type).
+
+    A hand without position encoders (the Robo-Limb) is pre-shaped by motion *time*: a digit
+    moves at a rate proportional to the velocity command, so a closure change ``dc`` at
+    velocity ``v`` takes ``dc * full_travel_s * v_max / v`` seconds. A hand gives its own in
+    ``DeviceInfo.travel`` (the Robo-Limb: its listener calibration), so algorithms read it
+    from the hand they drive; the default is the thesis's Table 3.2.
+
+    :ivar open_close_s: digit -> (open_s, close_s), full travel at ``v_max``, s.
+    :ivar v_max: the velocity command the times hold for (device units).
+    :ivar range_deg: digit -> range of motion from fully open to fully closed, degrees.
+    """
+
+    open_close_s: Mapping[str, tuple[float, float]] = field(default_factory=lambda: _TABLE_TRAVEL_S)
+    v_max: float = float(_TABLE_V_MAX)
+    range_deg: Mapping[str, float] = field(default_factory=lambda: _TABLE_RANGE_DEG)
+
+    def full_s(self, digit: str, motion: DigitMotion, velocity: float | None = None) -> float:
+        """Seconds for a full open (``OPEN``) or close (``CLOSE``) of ``digit`` at ``velocity``.
+
+        :raises KeyError: for an unknown digit. :raises CommandRangeError: for ``STOP``.
+        """
+        open_s, close_s = self.open_close_s[digit]
+        v = self.v_max if velocity is None else float(velocity)
+        if motion == DigitMotion.CLOSE:
+            return close_s * self.v_max / v
+        if motion == DigitMotion.OPEN:
+            return open_s * self.v_max / v
+        raise CommandRangeError("a stop command has no travel time: give CLOSE or OPEN")
+
+    def seconds_for(self, digit: str, delta_closure: float, velocity: float | None = None) -> float:
+        """Seconds to change ``digit``'s closure by ``delta_closure`` (sign = direction)."""
+        motion = DigitMotion.CLOSE if delta_closure > 0 else DigitMotion.OPEN
+        return abs(delta_closure) * self.full_s(digit, motion, velocity)
+
+    def closure_change(self, digit: str, motion: DigitMotion, velocity: float, seconds: float) -> float:
+        """Signed closure change of a free digit after ``seconds`` of ``motion``."""
+        if motion == DigitMotion.STOP or seconds <= 0:
+            return 0.0
+        sign = 1.0 if motion == DigitMotion.CLOSE else -1.0
+        return sign * seconds / self.full_s(digit, motion, velocity)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready view."""
+        return {"v_max": self.v_max, "open_close_s": {d: list(t) for d, t in self.open_close_s.items()},
+                "range_deg": dict(self.range_deg)}
 
 
 @dataclass(frozen=True)
@@ -126,6 +213,7 @@ class DeviceInfo:
         command outside a range raises :class:`~handctl.errors.CommandRangeError`.
     :ivar serial_number: when the device reports one (``None`` before ``open()``).
     :ivar extra: backend-specific capabilities.
+    :ivar travel: a velocity-mode hand's digit travel times (:class:`DigitTravel`), else ``None``.
     """
 
     interface: str
@@ -140,6 +228,7 @@ class DeviceInfo:
     limits: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     serial_number: str | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    travel: DigitTravel | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "channels", tuple(self.channels))
@@ -160,8 +249,9 @@ class DeviceInfo:
             raise KeyError(f"{self.backend} has no limit {name!r}; it has {sorted(self.limits)}") from None
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready view (for ``handctl info --json``)."""
-        return {
+        """A JSON-ready view (for ``handctl info --json``; ``travel`` only where there is one,
+        so the headers of recordings made before it existed still match)."""
+        out = {
             "interface": self.interface,
             "backend": self.backend,
             "model": self.model,
@@ -175,6 +265,9 @@ class DeviceInfo:
             "serial_number": self.serial_number,
             "extra": {k: v for k, v in sorted(self.extra.items())},
         }
+        if self.travel is not None:
+            out["travel"] = self.travel.to_dict()
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -321,7 +414,11 @@ class HandState:
     :ivar force_n: (n_digits,) fingertip force where measured (SEM Glove), N.
     :ivar assist_level: current assistance level 0..1 for assist-force hands.
     :ivar enabled: whether the hand accepts commands.
-    :ivar faults: fault events raised since the previous ``read()``.
+    :ivar faults: fault events raised since the previous ``read()``, each reported once,
+        oldest first (diagnostic events may be dropped on a flood, safety events never are).
+    :ivar latched: the faults in force now (:data:`LATCHING_FAULTS` kinds), reported on every
+        ``read()`` until they are acknowledged with ``Hand.clear_faults()`` (or ``enable()`` for
+        faults of the whole hand); see the latch rule in ``docs/lifecycle-and-safety.md``.
     """
 
     timestamp: float
@@ -335,6 +432,7 @@ class HandState:
     assist_level: float | None = None
     enabled: bool = False
     faults: tuple[HandFault, ...] = ()
+    latched: tuple[HandFault, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.digits)
@@ -351,6 +449,42 @@ class HandState:
         if self.joint_angles_rad is not None:
             object.__setattr__(self, "joint_angles_rad", frozen_array(self.joint_angles_rad, np.float64, 1, "joint_angles_rad"))
         object.__setattr__(self, "faults", tuple(self.faults))
+        object.__setattr__(self, "latched", tuple(self.latched))
+
+    def status_of(self, name: str) -> DigitStatus:
+        """Status of digit ``name`` as a :class:`DigitStatus`. :raises KeyError: unknown digit."""
+        return _digit_status(int(self.status[self.digit(name)]))
+
+    def status_names(self) -> tuple[str, ...]:
+        """Every digit's status as a name (``"STALLED_CLOSED"``), in ``digits`` order."""
+        return tuple(_digit_status(int(s)).name for s in self.status)
+
+    def latched_for(self, digit: str | None) -> tuple[HandFault, ...]:
+        """The latched faults of ``digit`` (``None``: those of the whole hand)."""
+        return tuple(f for f in self.latched if f.digit == digit)
+
+    def stalled(self, digit: str, motion: DigitMotion) -> bool:
+        """True when a STALL latched on ``digit`` refuses ``motion`` (the digit rests against that stop)."""
+        return any(f.kind == FaultKind.STALL and f.motion == motion for f in self.latched_for(digit))
+
+    def __repr__(self) -> str:
+        def floats(a: Any) -> str:
+            return "None" if a is None else "[" + ", ".join(f"{float(v):.4g}" for v in a) + "]"
+
+        status = ", ".join(f"{d}={s}" for d, s in zip(self.digits, self.status_names()))
+        parts = [f"t={self.timestamp:.3f} s", f"status=({status})", f"current_a={floats(self.current_a)}",
+                 f"closure={floats(self.closure)}", f"enabled={self.enabled}"]
+        if self.joint_angles_rad is not None:
+            parts.append(f"joint_angles_rad={floats(self.joint_angles_rad)}")
+        if self.force_n is not None:
+            parts.append(f"force_n={floats(self.force_n)}")
+        if self.assist_level is not None:
+            parts.append(f"assist_level={self.assist_level:.3f}")
+        parts.append("faults=[" + "; ".join(str(f) for f in self.faults) + "]")
+        parts.append("latched=[" + "; ".join(str(f) for f in self.latched) + "]")
+        return "HandState(" + ", ".join(parts) + ")"
+
+    __str__ = __repr__
 
     def digit(self, name: str) -> int:
         """Index of digit ``name`` in the arrays.
@@ -361,6 +495,13 @@ class HandState:
             return self.digits.index(name)
         except ValueError:
             raise KeyError(f"no digit {name!r}; digits are {self.digits}") from None
+
+
+def _digit_status(code: int) -> DigitStatus:
+    try:
+        return DigitStatus(code)
+    except ValueError:
+        return DigitStatus.UNKNOWN
 
 
 @dataclass(frozen=True, eq=False)

@@ -38,11 +38,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _stall_ack(hand: Any) -> Any:
-    """The Robo-Limb driver latches a stall and refuses to drive that digit the same way
-    again until ``clear_stall()``; the open-loop strategies drive digits into stops they
-    already rest against on purpose, so stalls are acknowledged before each transition."""
-    clear = getattr(hand, "clear_stall", None)
-    return clear if callable(clear) else None
+    """Every Hand latches a stall and refuses to drive that digit the same way again until
+    it is acknowledged (``Hand.clear_faults``); the open-loop strategies drive digits into
+    stops they already rest against on purpose, so stalls are acknowledged before each transition."""
+    return hand.clear_faults
 
 
 def _grasp_and_release(hand: Any, clock: Any, world: Any) -> Any:
@@ -88,7 +87,7 @@ def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance
             hand.enable()
             truth = ground_truth(hand)
             truth_source = "simulated truth" if truth is not None else "reported closure"
-            results[name] = run_transitions(hand, clock, make_strategy(name), sequence, tolerance=tolerance,
+            results[name] = run_transitions(hand, clock, make_strategy(name, hand.info.travel), sequence, tolerance=tolerance,
                                             truth=truth, prepare=_stall_ack(hand),
                                             between=_grasp_and_release(hand, clock, world) if grasping else None)
         finally:

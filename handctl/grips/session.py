@@ -79,7 +79,8 @@ class PreshapeSession:
                  clock: Clock, *, strategy: str | TransitionStrategy = "closed_loop",
                  on_event: Callable[[SessionEvent], None] | None = None) -> None:
         self.hand, self.selector, self.trigger, self.grips, self.clock = hand, selector, trigger, grips, clock
-        self.strategy = make_strategy(strategy) if isinstance(strategy, str) else strategy
+        # by name: planned with the travel times of the hand it drives (DeviceInfo.travel)
+        self.strategy = make_strategy(strategy, hand.info.travel) if isinstance(strategy, str) else strategy
         self.on_event = on_event
         self.executor = GripExecutor(hand, clock)
         self.state = SessionState.VISION
@@ -94,12 +95,10 @@ class PreshapeSession:
             self.on_event(ev)
 
     def _acknowledge_stalls(self) -> None:
-        # A transition drives digits into their end stops on purpose. Hands that latch a
-        # stall and refuse that direction until it is acknowledged (the Robo-Limb driver's
-        # clear_stall(); not part of the Hand interface) would otherwise refuse the plan.
-        clear = getattr(self.hand, "clear_stall", None)
-        if callable(clear):
-            clear()
+        # A transition drives digits into their end stops on purpose, and every Hand latches
+        # a stall and refuses that direction until it is acknowledged (Hand.clear_faults):
+        # the previous grip's stalls are known and expected here.
+        self.hand.clear_faults()
 
     def _start(self, plan: MotionPlan, state: SessionState) -> None:
         self.executor.start(plan)
