@@ -1,0 +1,1 @@
+"""Serial ADC EMG behind a handctl bridge (``emg+serial``)."""
