@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol, runtime_checkable
 
 __all__ = ["Activation", "SelectorEvent", "Selector", "Target", "TargetLayout", "FourTargetSelector",
@@ -119,6 +119,13 @@ class TargetLayout:
         _polar_target(3, 28.0, 0.85, 0.22), _polar_target(4, 62.0, 0.85, 0.22))
     lockout_s: float = 4.0
     timeout_s: float = 4.0
+
+    def centred_at(self, x: float, y: float) -> TargetLayout:
+        """The same layout moved so the rest area is centred on ``(x, y)`` (the subject's
+        relaxed cursor position, measured after calibration)."""
+        dx, dy = x - self.rest_x, y - self.rest_y
+        return replace(self, rest_x=x, rest_y=y,
+                       targets=tuple(replace(t, x=t.x + dx, y=t.y + dy) for t in self.targets))
 
     def in_rest(self, xy: tuple[float, float]) -> bool:
         return math.hypot(xy[0] - self.rest_x, xy[1] - self.rest_y) <= self.rest_radius

@@ -130,7 +130,10 @@ class BandPowerSubject:
         out, self._buffer = self._buffer[:n], self._buffer[n:]
         start = self.sample_index
         self.sample_index += n
-        return self._apply(out, start)
+        samples = self._apply(out, start)
+        self._schedule = _prune(self._schedule, self.sample_index)
+        self._faults = _prune(self._faults, self.sample_index)
+        return samples
 
     def _make_block(self, b: int) -> NDArray[np.float64]:
         white = counter_rng(self._key, b).standard_normal((_NOISE_BLOCK, 3 + self.channels))
@@ -177,6 +180,15 @@ class BandPowerSubject:
             elif kind == "saturation" and rows.any():
                 out[rows, 0] += 25e-3  # electrode offset far beyond the front end's range
         return np.asarray(np.clip(out, -self.range_v, self.range_v))
+
+
+def _prune(entries: list[Any], index: int) -> list[Any]:
+    """Drop schedule entries superseded before sample ``index`` (keep the one in force)."""
+    keep = 0
+    for i, e in enumerate(entries):
+        if e[0] <= index:
+            keep = i
+    return entries[keep:]
 
 
 class SimEMGConfig(SimConfig):
