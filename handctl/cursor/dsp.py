@@ -259,6 +259,9 @@ class BandPowerChain:
             pos += take
         if pos < x.size:
             s.partial.append(squared[:, pos:])
+        if not powers:  # the common case for small chunks: nothing completed
+            empty = np.zeros((0, 2))
+            return ChainOutput(np.zeros(0, np.int64), np.zeros(0, np.int64), empty, empty, empty, empty)
         p = np.array(powers, dtype=np.float64).reshape(-1, 2)
         g = self.gains
         norm = p / np.array([g.g1_v2, g.g2_v2]) if g is not None else p
