@@ -207,6 +207,12 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
                 "opencv://0?width=640&height=480&fps=30",
                 "camera, video file or stream through OpenCV VideoCapture",
                 requires=("cv2",), extra="vision"),
+    BackendSpec("emg+serial", "EMGChannel", "handctl.drivers.emg.driver:EMGSerial",
+                "emg+serial:///dev/ttyACM0?baud=921600&channels=1&sample_rate_hz=2000&samples_per_packet=16&pga_gain=1",
+                "serial ADC sEMG front end (1-16 channels, 1-4 kHz) behind a handctl serial bridge"),
+    BackendSpec("sim://emgbridge", "EMGChannel", "handctl.sim.emgbridge.emulator:SimEMGBridge",
+                "sim://emgbridge?channels=1&sample_rate_hz=2000&samples_per_packet=16&corrupt_p=0&drop_p=0&seed=0",
+                "the real emg+serial driver on an emulated EMG bridge (band-power subject) behind an emulated serial port"),
 )
 
 

@@ -65,6 +65,13 @@ class Selector(Protocol):
     """What the pipeline controller needs from a selection paradigm."""
 
     events: list[SelectorEvent]
+    #: the input selected or being held (``None`` when idle)
+    selected: int | None
+
+    @property
+    def state(self) -> str:
+        """``"wait_rest"``, ``"idle"``, ``"selected"`` or ``"continuous"``."""
+        ...
 
     def update(self, t_s: float, xy: tuple[float, float]) -> list[Activation]:
         """Feed one display point (time s, cursor position); return activations."""
@@ -162,6 +169,10 @@ class FourTargetSelector:
         self._last_t: float | None = None
 
     @property
+    def state(self) -> str:
+        return self.phase.value
+
+    @property
     def locked(self) -> frozenset[int]:
         """Inputs whose targets cannot be hit right now."""
         if self.phase is _Phase.SELECTED and self._last_t is not None \
@@ -253,6 +264,10 @@ class ScanningSelector:
         self.selected: int | None = None
         self._onset = 0.0
         self._last_t: float | None = None
+
+    @property
+    def state(self) -> str:
+        return self.phase.value
 
     def highlighted(self, t_s: float) -> int:
         """Option highlighted at ``t_s`` during a contraction (1-based)."""

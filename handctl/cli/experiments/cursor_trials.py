@@ -154,7 +154,7 @@ def build_session(seed: int, paradigm: str = "four-target", *, skill: UserSkill 
     if isinstance(selector, FourTargetSelector):
         selector.layout = selector.layout.centred_at(float(rest[0]), float(rest[1]))
         selector.reset()
-    else:
+    elif isinstance(selector, ScanningSelector):
         selector.off_level += float(rest.sum())
         selector.on_level += float(rest.sum())
         selector.reset()
@@ -203,7 +203,7 @@ def _back_to_rest(session: CursorSession, settle_s: float = 1.0) -> None:
     while calm < settle_s and session.now() < limit:
         session.step()
         sel = session.selector
-        idle = getattr(sel, "phase").value == "idle"
+        idle = sel.phase.value == "idle"
         x, y = session.controller.position
         at_rest = (x + y < 0.3) if isinstance(sel, ScanningSelector) else sel.layout.in_rest((x, y))  # type: ignore[union-attr]
         calm = calm + session.emg.config.block_samples / session.emg.config.sample_rate_hz if (idle and at_rest) else 0.0
@@ -329,7 +329,7 @@ def run_grasp(session: CursorSession, task: GraspTask, *, hand: Any | None = Non
         stage_seen = now_seen
         want, keep = _decide(pipe, task, state["aligned"], plan, reviewed, pipe.rotate_deg_s, user.p.anticipation_s)
         user.hold_continuous = keep
-        in_continuous = getattr(sel, "phase").value == "continuous" and getattr(sel, "selected", None) == want
+        in_continuous = sel.phase.value == "continuous" and getattr(sel, "selected", None) == want
         if not in_continuous:
             user.aim(want, session.now(), think=changed or user.want is None)
     elapsed = session.now() - t0

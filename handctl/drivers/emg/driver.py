@@ -1,0 +1,291 @@
+"""``emg+serial``: a serial ADC EMG front end behind a handctl serial bridge.
+
+The bridge samples 1..16 differential channels at 1-4 kHz and sends them in packets
+(message set in :mod:`.codec`, specification in ``docs/backends/emg.md``). This driver is
+an :class:`~handctl.interfaces.EMGChannel`: every packet becomes one
+:class:`~handctl.types.EMGChunk` in volts at the electrode (front-end and PGA gain
+removed), stamped with its first sample's time on the injected clock. All packets a read
+brings in are decoded together with numpy.
+
+Faults never crash a reader: corrupt bytes are skipped (counted in :meth:`link_stats`),
+lost samples are counted from the packets' sample index (``samples_lost``), a lost port
+is reported and reopened, a rebooted bridge is configured again. **Electrode-off**: a
+channel whose samples stay within ``flat_counts`` for ``flat_window_s`` (a lifted
+electrode on a biased input), or whose samples pile up on an ADC rail (or whose packets
+carry the bridge's CLIPPED / LEAD_OFF flags), is reported once per episode as a
+``FaultKind.SENSOR`` fault and shown by :meth:`electrode_status`; the samples are still
+delivered, unaltered, so a consumer (the cursor's guard) decides what to do.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any, ClassVar
+
+import numpy as np
+from pydantic import Field
+
+from ...clock import Clock
+from ...config import BackendConfig
+from ...errors import ConfigError, DeviceError, DeviceTimeoutError, ProtocolError
+from ...lifecycle import SensorBase
+from ...registry import BackendURL, config_from_url, url_form_of
+from ...types import DeviceInfo, EMGChunk, FaultKind, HandFault
+from ..bridge.codec import AckStatus
+from ..bridge.link import BridgeLink, SerialPort, TickMapper
+from .codec import MAX_SAMPLE_VALUES, SAMPLE_PERIOD_US_RANGE, EMGConfigure, EMGLayout, EMGProtocol, EMGStatus, packets_to_counts
+
+__all__ = ["EMGSerial", "EMGSerialConfig"]
+
+
+class EMGSerialConfig(BackendConfig):
+    """Options of the EMG bridge (URL query fields)."""
+
+    port: str = Field("", description="serial device or pyserial URL, from the backend URL's path")
+    baud: int = Field(921600, gt=0, description="UART baud rate (ignored by USB CDC-ACM bridges)")
+    channels: int = Field(1, ge=1, le=16, description="differential channels the bridge must have")
+    sample_rate_hz: float = Field(2000.0, ge=1000, le=4000, description="1e6 / rate must be a whole number of us")
+    samples_per_packet: int = Field(16, ge=1, le=122)
+    pga_gain: int = Field(1, ge=1, le=255, description="programmable gain (one the bridge lists)")
+    connect_timeout_s: float = Field(2.0, gt=0)
+    ack_timeout_s: float = Field(0.1, gt=0)
+    poll_s: float = Field(0.01, gt=0, le=1)
+    reconnect_interval_s: float = Field(0.2, gt=0)
+    queue_s: float = Field(10.0, gt=0, description="packets kept for a slow reader, s of stream")
+    flat_window_s: float = Field(0.1, gt=0, description="electrode-off: flat for this long, s")
+    flat_counts: int = Field(2, ge=0, description="electrode-off: peak-to-peak at most this many counts")
+    rail_fraction: float = Field(0.25, gt=0, le=1, description="saturated: this fraction of a packet on a rail")
+
+
+class EMGSerial(SensorBase[EMGChunk]):
+    """EMG channels over a serial bridge.
+
+    :param config: options (or pass them as keywords).
+    :param port: a pyserial-compatible port object, unopened (default: one made from
+        ``config.port`` with ``serial.serial_for_url``).
+    :param clock: host clock for timestamps and timeouts.
+    :param protocol: the bridge's message set (a subclass for other firmware).
+    :param backend: label for ``info.backend``.
+    :raises ConfigError: for a sample rate whose period is not a whole number of us, a
+        packet too big for one frame, or a stream the baud rate cannot carry.
+    """
+
+    interface: ClassVar[str] = "EMGChannel"
+    url_form: ClassVar[str] = url_form_of("emg+serial")
+    description: ClassVar[str] = "serial ADC sEMG front end behind a handctl serial bridge"
+
+    def __init__(self, config: EMGSerialConfig | None = None, *, port: SerialPort | None = None, clock: Clock | None = None,
+                 protocol: EMGProtocol | None = None, backend: str = "emg+serial", **options: Any) -> None:
+        super().__init__(clock=clock)
+        self.config = c = config if config is not None else EMGSerialConfig(**options)
+        self.protocol = protocol or EMGProtocol()
+        period = 1e6 / c.sample_rate_hz
+        if abs(period - round(period)) > 1e-6 or not (SAMPLE_PERIOD_US_RANGE[0] <= round(period) <= SAMPLE_PERIOD_US_RANGE[1]):
+            raise ConfigError(f"sample_rate_hz={c.sample_rate_hz:g}: the bridge's sample period must be a whole number of "
+                              "us in 250..1000 (e.g. 1000, 1250, 1600, 2000, 2500, 3125 or 4000 Hz)")
+        self._cfg = EMGConfigure(round(period), c.samples_per_packet, c.pga_gain)
+        if c.samples_per_packet * c.channels > MAX_SAMPLE_VALUES:
+            raise ConfigError(f"{c.samples_per_packet} samples x {c.channels} channels do not fit one packet "
+                              f"(at most {MAX_SAMPLE_VALUES} values)")
+        wire_bytes = 10 + 2 * c.samples_per_packet * c.channels + 5 + 3 + 4 + 1
+        need = c.sample_rate_hz / c.samples_per_packet * wire_bytes * 10
+        if need > 0.9 * c.baud:
+            raise ConfigError(f"{c.sample_rate_hz:g} Hz x {c.channels} channels needs about {need:,.0f} baud; "
+                              f"baud={c.baud} is too slow (more samples_per_packet, or a faster link)")
+        self.link = BridgeLink.for_config(c, port, self.protocol, self.clock, backend=backend, url_form=self.url_form)
+        self._backend = backend
+        self._layout = EMGLayout(channels=c.channels)
+        self._queue: deque[EMGChunk] = deque(maxlen=max(1, int(c.queue_s * c.sample_rate_hz / c.samples_per_packet)))
+        self.dropped_by_reader = 0
+        self.samples_lost = 0
+        self._next_sample: int | None = None
+        self._configured = -1
+        self._ticks: TickMapper | None = None
+        self._electrode = ["ok"] * c.channels
+        self._flat_run = np.zeros(c.channels, np.int64)
+        self._faults: list[HandFault] = []
+        self._info = self._make_info(None)
+
+    @classmethod
+    def from_url(cls, url: BackendURL, **kwargs: Any) -> EMGSerial:
+        port = (url.host + url.path) if url.host else url.path
+        fixed = {"port": port} if port else {}
+        config = config_from_url(EMGSerialConfig, url, cls.url_form, **fixed)
+        return cls(config, **kwargs)
+
+    # -- capabilities ----------------------------------------------------------------------
+    def _make_info(self, serial_number: str | None) -> DeviceInfo:
+        lay, c = self._layout, self.config
+        lsb = lay.volts_per_count(c.pga_gain)
+        lo, hi = lay.count_range
+        return DeviceInfo(
+            interface="EMGChannel", backend=self._backend, model="serial ADC sEMG front end (handctl bridge)",
+            channels=tuple(f"emg{i}" for i in range(lay.channels)), units="V", sample_rate_hz=c.sample_rate_hz,
+            limits={"voltage_v": (lo * lsb, hi * lsb)}, serial_number=serial_number,
+            extra={"gain": lay.front_end_gain * c.pga_gain, "front_end_gain": lay.front_end_gain, "pga_gain": c.pga_gain,
+                   "adc_bits": lay.adc_bits, "volts_per_count": lsb, "samples_per_packet": c.samples_per_packet,
+                   "protocol": self.protocol.NAME, "port": c.port},
+        )
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def _open(self) -> None:
+        hello = self.link.connect(self.config.connect_timeout_s)
+        self._adopt(hello.layout)
+        self._info = self._make_info(hello.serial_number)
+        self._queue.clear()
+        try:
+            self._configure()
+        except DeviceError:
+            self.link.disconnect()
+            raise
+
+    def _close(self) -> None:
+        if self.link.connected:
+            try:
+                self.link.request(self.protocol.STOP_STREAM)
+            except DeviceError:
+                pass  # closing a device that vanished must not raise
+        self.link.disconnect()
+
+    def _adopt(self, layout_bytes: bytes) -> None:
+        c = self.config
+        try:
+            layout = self.protocol.decode_layout(layout_bytes)
+        except ProtocolError as exc:
+            self.link.disconnect()
+            raise DeviceError(f"{self._backend}: bad HELLO layout: {exc}") from exc
+        problem = None
+        if layout.channels != c.channels:
+            problem = f"has {layout.channels} channels, the configuration expects {c.channels}"
+        elif c.pga_gain not in layout.pga_gains:
+            problem = f"offers PGA gains {list(layout.pga_gains)}, not pga_gain={c.pga_gain}"
+        elif self._cfg.sample_period_us < layout.min_sample_period_us:
+            problem = f"samples at most at {1e6 / layout.min_sample_period_us:g} Hz, not {c.sample_rate_hz:g} Hz"
+        elif c.samples_per_packet > layout.max_samples_per_packet:
+            problem = f"sends at most {layout.max_samples_per_packet} samples per packet, not {c.samples_per_packet}"
+        if problem:
+            self.link.disconnect()
+            raise DeviceError(f"{self._backend}: the bridge {problem}")
+        self._layout = layout
+
+    def _configure(self) -> None:
+        """CONFIGURE then START_STREAM (at open and after every reboot)."""
+        generation = self.link.generation
+        patience = self.config.connect_timeout_s
+        ack = self.link.request(self.protocol.CONFIGURE, self.protocol.encode_configure(self._cfg), patience_s=patience)
+        if ack.status is not AckStatus.OK:
+            raise DeviceError(f"{self._backend}: the bridge refused {self._cfg} ({ack.status.name})")
+        ack = self.link.request(self.protocol.START_STREAM, self.protocol.encode_start_stream(self._cfg.packet_period_us),
+                                patience_s=patience)
+        if ack.status is not AckStatus.OK:
+            raise DeviceError(f"{self._backend}: the bridge refused to stream ({ack.status.name})")
+        assert self.link.hello is not None
+        self._ticks = TickMapper(self.link.hello.tick_hz)
+        self._next_sample = None
+        self._configured = generation
+
+    # -- reading -----------------------------------------------------------------------------
+    def _read(self, timeout: float | None) -> EMGChunk:
+        deadline = math.inf if timeout is None else self.clock.now() + timeout
+        while not self._queue:
+            remaining = deadline - self.clock.now()
+            if not self._ensure_link(remaining):
+                if remaining <= 0:
+                    raise DeviceTimeoutError(f"{self._backend}: no samples within {timeout:g} s: serial port lost, "
+                                             "reconnecting")
+                wake = min(deadline, self.clock.now() + self.config.reconnect_interval_s)
+                self.clock.sleep(wake - self.clock.now())
+                continue
+            self._ingest(self.link.receive(max(0.0, min(remaining, 3600.0))))
+            if not self._queue and self.clock.now() >= deadline:
+                raise DeviceTimeoutError(f"{self._backend}: no samples within {timeout:g} s (bridge stalled?)")
+        return self._queue.popleft()
+
+    def _ensure_link(self, remaining: float) -> bool:
+        if not self.link.maintain(max(0.0, min(remaining, self.config.connect_timeout_s))):
+            return False
+        if self._configured != self.link.generation:
+            try:
+                assert self.link.hello is not None
+                self._adopt(self.link.hello.layout)
+                self._configure()
+            except DeviceError:
+                return self.link.connected
+        return True
+
+    def _ingest(self, frames: list[Any]) -> None:
+        ticks = self._ticks
+        if ticks is None:
+            return
+        lay, c = self._layout, self.config
+        size = 10 + 2 * c.samples_per_packet * lay.channels
+        payloads, arrivals = [], []
+        for frame, arrived in frames:
+            if frame.type != self.protocol.EMG_SAMPLES:
+                continue
+            if len(frame.payload) != size:
+                self.link.counters.bad_payloads += 1
+                continue
+            payloads.append(frame.payload)
+            arrivals.append(arrived)
+        if not payloads:
+            return
+        head, counts = packets_to_counts(payloads, lay.channels)
+        lo, hi = lay.count_range
+        good = (head[:, 3] == c.samples_per_packet) & ((head[:, 2] & ~int(EMGStatus.CLIPPED | EMGStatus.LEAD_OFF)) == 0)
+        good &= (counts.min(axis=(1, 2)) >= lo) & (counts.max(axis=(1, 2)) <= hi)
+        self.link.counters.bad_payloads += int(np.count_nonzero(~good))
+        head, counts = head[good], counts[good]
+        arrivals = [a for a, g in zip(arrivals, good) if g]
+        stamps = ticks.to_host([int(t) for t in head[:, 0]], arrivals)
+        volts = counts.astype(np.float64) * lay.volts_per_count(c.pga_gain)
+        for k in range(head.shape[0]):
+            first = int(head[k, 1])
+            if self._next_sample is not None:
+                self.samples_lost += (first - self._next_sample) % (1 << 32)
+            self._next_sample = (first + c.samples_per_packet) % (1 << 32)
+            self._watch_electrodes(counts[k], int(head[k, 2]), stamps[k])
+            if len(self._queue) == self._queue.maxlen:
+                self.dropped_by_reader += 1
+            self._queue.append(EMGChunk(timestamp=stamps[k], samples_v=volts[k], sample_rate_hz=c.sample_rate_hz))
+
+    def _watch_electrodes(self, counts: np.ndarray, status: int, t: float) -> None:
+        c, lay = self.config, self._layout
+        lo, hi = lay.count_range
+        n = counts.shape[0]
+        ptp = counts.max(axis=0).astype(np.int64) - counts.min(axis=0)
+        self._flat_run = np.where(ptp <= c.flat_counts, self._flat_run + n, 0)
+        on_rail = np.maximum(np.count_nonzero(counts >= hi, axis=0), np.count_nonzero(counts <= lo, axis=0))
+        flat_needed = max(1, int(c.flat_window_s * c.sample_rate_hz))
+        for ch in range(lay.channels):
+            if status & EMGStatus.LEAD_OFF:
+                state = "lead_off"
+            elif on_rail[ch] >= max(1, c.rail_fraction * n) or (status & EMGStatus.CLIPPED and on_rail[ch]):
+                state = "saturated"
+            elif self._flat_run[ch] >= flat_needed:
+                state = "flat_line"
+            else:
+                state = "ok"
+            if state != self._electrode[ch]:
+                if state != "ok":
+                    what = "electrode-off: flat line" if state == "flat_line" else (
+                        "electrode-off: lead-off detector" if state == "lead_off" else "saturation")
+                    self._faults.append(HandFault(FaultKind.SENSOR, t, None, f"{what} on emg{ch}"))
+                self._electrode[ch] = state
+
+    # -- diagnostics -------------------------------------------------------------------------
+    def electrode_status(self) -> dict[str, str]:
+        """Per channel: ``"ok"``, ``"flat_line"``, ``"saturated"`` or ``"lead_off"`` (as of
+        the newest packet read from the port)."""
+        return {f"emg{i}": s for i, s in enumerate(self._electrode)}
+
+    def take_faults(self) -> list[HandFault]:
+        """Fault events (port lost, bridge rebooted, electrode off / saturated) since the previous call."""
+        faults, self._faults = self.link.take_faults() + self._faults, []
+        return sorted(faults, key=lambda f: f.timestamp)
+
+    def link_stats(self) -> dict[str, Any]:
+        """Frames, CRC errors, malformed pieces, sequence gaps, reconnects, samples lost
+        (from the packets' sample index) and packets a slow reader lost."""
+        return {**self.link.stats(), "samples_lost": self.samples_lost, "dropped_by_reader": self.dropped_by_reader}

@@ -1,0 +1,1 @@
+"""Emulated EMG bridge firmware behind an emulated serial port (``sim://emgbridge``)."""
