@@ -203,9 +203,9 @@ def _back_to_rest(session: CursorSession, settle_s: float = 1.0) -> None:
     while calm < settle_s and session.now() < limit:
         session.step()
         sel = session.selector
-        idle = sel.phase.value == "idle"
+        idle = sel.state == "idle"
         x, y = session.controller.position
-        at_rest = (x + y < 0.3) if isinstance(sel, ScanningSelector) else sel.layout.in_rest((x, y))  # type: ignore[union-attr]
+        at_rest = sel.layout.in_rest((x, y)) if isinstance(sel, FourTargetSelector) else (x + y < 0.3)
         calm = calm + session.emg.config.block_samples / session.emg.config.sample_rate_hz if (idle and at_rest) else 0.0
 
 
@@ -329,7 +329,7 @@ def run_grasp(session: CursorSession, task: GraspTask, *, hand: Any | None = Non
         stage_seen = now_seen
         want, keep = _decide(pipe, task, state["aligned"], plan, reviewed, pipe.rotate_deg_s, user.p.anticipation_s)
         user.hold_continuous = keep
-        in_continuous = sel.phase.value == "continuous" and getattr(sel, "selected", None) == want
+        in_continuous = sel.state == "continuous" and sel.selected == want
         if not in_continuous:
             user.aim(want, session.now(), think=changed or user.want is None)
     elapsed = session.now() - t0
