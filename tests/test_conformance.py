@@ -48,6 +48,14 @@ def _semglove_on_emulator(seed: int) -> Any:
     return SEMGloveSerial(port=make_semglove_port(world, seed=seed), clock=world.clock)
 
 
+def _emg_on_emulator(seed: int) -> Any:
+    from handctl.drivers.emg.driver import EMGSerial
+    from handctl.sim.emgbridge.emulator import make_emg_port
+
+    world = SimWorld(seed=seed)
+    return EMGSerial(port=make_emg_port(world, seed=seed), clock=world.clock)
+
+
 def _vl6180x_array(mux: bool) -> Callable[[int], Any]:
     """The real VL6180X driver on SimI2CBus + register models (CE pins, or TCA9548As)."""
     from handctl.cli.experiments.vl6180x_wire import build_sim_array
@@ -72,6 +80,9 @@ FACTORIES: dict[str, Callable[[int], Any]] = {
     "sim://semglove": _sim("sim://semglove"),
     "fsrband+serial": lambda seed: _fsrband_on_emulator(seed),
     "semglove+serial": lambda seed: _semglove_on_emulator(seed),
+    "sim://emgbridge": _sim("sim://emgbridge"),
+    "emg+serial": lambda seed: _emg_on_emulator(seed),
+    "sim://emg?mode=bandpower": _sim("sim://emg?mode=bandpower&sample_rate_hz=2000"),
     "vl6180x+i2c (CE pins)": _vl6180x_array(mux=False),
     "vl6180x+i2c (mux)": _vl6180x_array(mux=True),
 }
