@@ -12,6 +12,8 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..clock import Clock
 from ..interfaces import EMGChannel
 from ..types import EMGChunk, FaultKind, HandFault
@@ -65,6 +67,8 @@ class CursorController:
         self._t0: float | None = None
         self._xy = (0.0, 0.0)
         self._suspended = False
+        self._pending: list[np.ndarray] = []
+        self._pending_n = 0
 
     @property
     def position(self) -> tuple[float, float]:
@@ -103,8 +107,16 @@ class CursorController:
             # fresh start (or after a fault): the filters must not carry the fault's step
             self._suspended = False
             self.chain.reset()
+            self._pending, self._pending_n = [], 0
             self._t0 = chunk.timestamp
-        out = self.chain.process(x)
+        # the chain yields nothing before an update completes, so samples are batched up to
+        # the next update boundary (same output, bit for bit; far fewer filter calls)
+        self._pending.append(x)
+        self._pending_n += x.size
+        if self._pending_n < self.chain.samples_to_update:
+            return
+        out = self.chain.process(np.concatenate(self._pending))
+        self._pending, self._pending_n = [], 0
         fs, steps = self.config.sample_rate_hz, self.config.interpolation_points + 1
         for j in range(out.n_updates):
             t_update = self._t0 + out.end_sample[j] / fs

@@ -202,6 +202,12 @@ class BandPowerChain:
         """Samples consumed since the last reset."""
         return self._s.sample_index
 
+    @property
+    def samples_to_update(self) -> int:
+        """Samples still needed to complete the next update (feeding fewer yields nothing
+        but filter state, so a caller may batch that many without delaying any output)."""
+        return self._boundary(self._s.updates) - self._s.sample_index
+
     def _boundary(self, k: int) -> int:
         """Absolute sample index where update ``k`` (0-based) ends."""
         return math.floor((k + 1) * self.config.sample_rate_hz / self.config.update_hz + 1e-9)

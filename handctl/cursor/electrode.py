@@ -75,7 +75,7 @@ class ElectrodeGuard:
         h = self._history
         if self.rail_v is not None and x.size and float(np.max(np.abs(x))) >= self.rail_v * (1 - 1e-6):
             return ElectrodeState.SATURATED
-        if h.size and float(np.ptp(h)) <= self.flat_ptp_v:
+        if (h.size and float(np.ptp(h)) <= self.flat_ptp_v) or (x.size >= 8 and float(np.ptp(x)) <= self.flat_ptp_v):
             return ElectrodeState.FLAT
         if x.size >= 8:
             # clipping piles samples onto one extreme value (quantised EMG ties rarely)

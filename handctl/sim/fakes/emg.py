@@ -136,7 +136,10 @@ class BandPowerSubject:
         return samples
 
     def _make_block(self, b: int) -> NDArray[np.float64]:
-        white = counter_rng(self._key, b).standard_normal((_NOISE_BLOCK, 3 + self.channels))
+        # one independent stream per block (SeedSequence): Philox streams at consecutive
+        # counters (counter_rng) overlap, shifted by four values, which would repeat the noise
+        rng = np.random.default_rng(np.random.SeedSequence([self._key, b]))
+        white = rng.standard_normal((_NOISE_BLOCK, 3 + self.channels))
         out = np.empty_like(white)
         for i, sos in enumerate(self._sos):
             out[:, i], self._zi[i] = signal.sosfilt(sos, white[:, i], zi=self._zi[i])
@@ -155,11 +158,10 @@ class BandPowerSubject:
         targets = np.array([[e[1], e[2]] for e in self._schedule])[np.searchsorted(keys, idx, side="right") - 1]
         # first-order muscle lag, exact per sample (lfilter with carried state)
         a = math.exp(-1.0 / (self.tau_s * self.fs))
-        power = np.empty_like(targets)
-        for j in range(2):
-            y, zf = signal.lfilter([1 - a], [1, -a], targets[:, j], zi=[a * self._lag_state[j]])
-            power[:, j] = y
-            self._lag_state[j] = y[-1] if n else self._lag_state[j]
+        if n == 0:
+            return np.zeros((0, self.channels))
+        power, _ = signal.lfilter([1 - a], [1, -a], targets, axis=0, zi=(a * self._lag_state)[None, :])
+        self._lag_state = power[-1].copy()
         fatigue = 1.0 - self.fatigue_depth * (1.0 - np.exp(-t / self.fatigue_tau_s))
         amp = self.band_v * np.sqrt(np.maximum(power, 0.0)) * self.band_scale * fatigue[:, None]
         effort = np.clip(power.sum(axis=1) / 2, 0, None)
