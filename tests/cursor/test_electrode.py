@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import handctl
-from handctl.cursor.controller import CursorController
 from handctl.cursor.calibration import calibrate_gains
+from handctl.cursor.controller import CursorController
 from handctl.cursor.electrode import ElectrodeGuard, ElectrodeState
 from handctl.cursor.selectors import FourTargetSelector, Target, TargetLayout
 from handctl.sim import SimWorld

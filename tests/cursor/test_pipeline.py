@@ -8,8 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from handctl.cursor.grasps import (GraspCandidate, GripDatabase, SceneObject, TableScene, angle_deg,
-                                   demonstration_unreachable, rotate_about_object)
+from handctl.cursor.grasps import (
+    GraspCandidate,
+    GripDatabase,
+    SceneObject,
+    TableScene,
+    angle_deg,
+    demonstration_unreachable,
+    rotate_about_object,
+)
 from handctl.cursor.pipeline import GraspPipeline, Stage
 from handctl.cursor.selectors import Activation
 from handctl.grips import load_library
