@@ -238,7 +238,12 @@ class EMGSerial(SensorBase[EMGChunk]):
         self.link.counters.bad_payloads += int(np.count_nonzero(~good))
         head, counts = head[good], counts[good]
         arrivals = [a for a, g in zip(arrivals, good) if g]
-        stamps = ticks.to_host([int(t) for t in head[:, 0]], arrivals)
+        # map the tick of each packet's *last* sample (the earliest the packet can leave the
+        # bridge, so the mapper's smallest-offset rule sees no buffering delay), then step
+        # back to the first sample
+        span_s = (c.samples_per_packet - 1) / c.sample_rate_hz
+        span_ticks = round(span_s * ticks.tick_hz)
+        stamps = [t - span_s for t in ticks.to_host([(int(t) + span_ticks) % (1 << 32) for t in head[:, 0]], arrivals)]
         volts = counts.astype(np.float64) * lay.volts_per_count(c.pga_gain)
         for k in range(head.shape[0]):
             first = int(head[k, 1])
