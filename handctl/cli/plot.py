@@ -25,6 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--out", default="scene.png", help="output image (PNG, PDF or SVG by suffix)")
     p.add_argument("--json", action="store_true", help="print one JSON object describing the figure")
     p.set_defaults(func=_scene)
+    from .experiments.cursor_plot import register_cursor
+
+    register_cursor(plots)  # handctl plot cursor
 
 
 def build_trial(spec: str, posture: str, seed: int, subject: int = 0, trial: int = 0) -> tuple[Any, Any]:
