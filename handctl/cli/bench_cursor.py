@@ -3,8 +3,9 @@
 60 s (``--seconds``) of a seeded single-site band-power signal at 2 kHz (the
 ``sim://emg`` band-power subject with mains hum) run through
 :class:`~handctl.cursor.dsp.BandPowerChain`: once as one batch call (timed, best of
-``--repeats``), then fed in chunks of 1, 32 and 1024 samples. ``chunked_equals_batch`` is
-true only when every chunking gives bit-identical powers, positions and display points.
+``--repeats``), then fed in chunks of 32 and 1024 samples, and sample by sample over its
+first 2 s (one Python call per sample). ``chunked_equals_batch`` is true only when every
+chunking gives bit-identical powers, positions and display points.
 The baseline measured in the same run is a bare ``scipy.signal.sosfilt`` over the same
 sections (the filtering the chain cannot avoid); the ratio shows what the rest costs.
 """
@@ -39,7 +40,8 @@ def _best(fn: Any, repeats: int) -> float:
     return best
 
 
-def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5, fs: float = 2000.0) -> dict[str, Any]:
+def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5, fs: float = 2000.0,
+              one_sample_s: float = 2.0) -> dict[str, Any]:
     from scipy import signal
 
     from ..cursor.dsp import BandGains, BandPowerChain, ChainConfig, bandpass_sos, notch_sos
@@ -59,9 +61,13 @@ def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5, fs: float = 20
     ref = batch()
     identical: dict[str, bool] = {}
     for size in (1, 32, 1024):
+        # sample-by-sample costs one Python call per sample: checked on the first
+        # ``one_sample_s`` against one batch call over that same prefix
+        m = n if size > 1 else min(n, int(round(one_sample_s * fs)))
+        want = ref if m == n else BandPowerChain(config, gains).process(x[:m])
         chain = BandPowerChain(config, gains)
-        outs = [chain.process(x[i:i + size]) for i in range(0, n, size)]
-        identical[str(size)] = all(np.array_equal(np.concatenate([getattr(o, f) for o in outs]), getattr(ref, f))
+        outs = [chain.process(x[i:i + size]) for i in range(0, m, size)]
+        identical[str(size)] = all(np.array_equal(np.concatenate([getattr(o, f) for o in outs]), getattr(want, f))
                                    for f in ("powers_v2", "raw_xy", "xy", "display_xy"))
     t_chain = _best(batch, repeats)
     sections = np.vstack([notch_sos(config), bandpass_sos(config, 0), bandpass_sos(config, 1)])
@@ -80,6 +86,7 @@ def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5, fs: float = 20
         "realtime_factor_chunks_32": seconds / t_32,
         "baseline_sosfilt_realtime_factor": seconds / t_bare, "chain_over_baseline_time": t_chain / t_bare,
         "chunked_equals_batch": all(identical.values()), "chunk_identical": identical,
+        "chunk_1_checked_s": min(seconds, one_sample_s),
     }
 
 

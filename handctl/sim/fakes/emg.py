@@ -230,7 +230,7 @@ class SimEMG(SimBackend, SensorBase[EMGChunk]):
         self._info = DeviceInfo(
             interface="EMGChannel", backend="sim://emg", model="simulated sEMG",
             channels=tuple(f"emg{i}" for i in range(c.channels)), units="V", sample_rate_hz=c.sample_rate_hz,
-            extra={"block_samples": c.block_samples, "mode": c.mode},
+            extra={"block_samples": c.block_samples, **({"mode": c.mode} if c.mode != "activation" else {})},
         )
         self._key = int(self.world.rng(f"sim://emg/{c.seed}").integers(2**63))
         # Each channel sees the activation with its own fixed weight.
