@@ -269,6 +269,11 @@ class ScanningSelector:
     def state(self) -> str:
         return self.phase.value
 
+    @property
+    def onset_s(self) -> float:
+        """When the contraction now being held began (s)."""
+        return self._onset
+
     def highlighted(self, t_s: float) -> int:
         """Option highlighted at ``t_s`` during a contraction (1-based)."""
         return 1 + int((t_s - self._onset) // self.dwell_s) % self.n_options

@@ -174,7 +174,7 @@ class SimulatedUser:
         if phase == "selected":
             # release once the wanted option is seen highlighted (reaction_s late)
             seen_t = now - self.p.reaction_s
-            if seen_t >= sel._onset and sel.highlighted(seen_t) == self.want:
+            if seen_t >= sel.onset_s and sel.highlighted(seen_t) == self.want:
                 return rest
             return hold
         return hold if phase == "idle" else rest
