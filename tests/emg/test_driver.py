@@ -187,3 +187,21 @@ def test_property_delivered_packets_are_exactly_the_deliverable_ones(seed: int, 
     for c, s in zip(got, sent):
         np.testing.assert_array_equal(np.rint(c.samples_v / LSB_V), PROTO.decode_samples(s.payload, layout).counts)
     assert [round(c.timestamp + 15 * period, 6) for c in got[-20:]] == [round(s.t, 6) for s in sent[60:80]]
+
+
+@pytest.mark.skipif(__import__("sys").platform == "win32", reason="needs POSIX ptys")
+def test_driver_through_the_operating_systems_serial_stack_on_a_pty() -> None:
+    from handctl.clock import WallClock
+    from handctl.sim.bridge.pty import PtyBridge
+    from handctl.sim.emgbridge.emulator import EMGBridgeFirmware
+
+    src = Sine(fs=1000.0)
+    with PtyBridge(EMGBridgeFirmware(src)) as bridge:
+        url = f"emg+serial://{bridge.path}?sample_rate_hz=1000&samples_per_packet=16"
+        with handctl.open_emg(url, clock=WallClock()) as emg:
+            chunks = [emg.read(timeout=2.0) for _ in range(30)]
+    x = np.concatenate([c.samples_v[:, 0] for c in chunks])
+    k = np.arange(x.size)
+    assert np.all(np.abs(x - 50e-6 * np.sin(2 * np.pi * 90.0 * k / 1000.0)) <= LSB_V / 2 + 1e-15)
+    steps = np.diff([c.timestamp for c in chunks[-15:]])
+    assert np.all(steps > 0) and np.median(steps) == pytest.approx(0.016, abs=2e-3)
