@@ -53,3 +53,13 @@ def test_fmg_glove_session_runs_on_every_sim_fsr_and_glove(fsr: str, glove: str)
     out = _run("fmg_glove_session.py", "--fsr", fsr, "--glove", glove, "--duration", "3", timeout=300)
     assert out.returncode == 0, out.stderr
     assert "peak assistance level" in out.stdout
+
+
+def test_cursor_grasp_selects_with_one_emg_site_and_grasps() -> None:
+    out = subprocess.run([sys.executable, str(EXAMPLES / "cursor_grasp.py"), "--seed", "1"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["confirmed"] and result["grip"]
+    assert [i["action"] for i in result["inputs"]][-1] == "execute"
+    assert min(result["final_closure"][:5]) > 0.5  # the confirmed grip closed the hand
