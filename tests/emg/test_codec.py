@@ -29,7 +29,9 @@ def test_worked_example_frame() -> None:
     payload = P.encode_samples(1000, 16, 0, np.array([[1], [-2], [300], [-32768]]))
     assert payload.hex(" ") == "e8 03 00 00 10 00 00 00 00 04 01 00 fe ff 2c 01 00 80"
     wire = encode_frame(P.EMG_SAMPLES, 5, payload)
-    assert wire.hex(" ") == "04 01 30 05 04 12 e8 03 01 02 10 01 01 01 03 04 01 05 fe ff 2c 01 02 80 86 e9 80 98 00"
+    # bridge protocol v2 (boot counter 0 in the header); firmware/build/decode_stdin, the C side, decodes
+    # these bytes to type 0x30, seq 5, boot 0 and the payload above
+    assert wire.hex(" ") == "04 02 30 05 01 04 12 e8 03 01 02 10 01 01 01 03 04 01 05 fe ff 2c 01 02 80 cf d3 80 99 00"
     (frame,) = FrameDecoder().feed(wire)
     pkt = P.decode_samples(frame.payload, EMGLayout())
     assert (pkt.tick, pkt.first_sample, pkt.status) == (1000, 16, 0)

@@ -27,31 +27,27 @@ import numpy as np
 from pydantic import Field
 
 from ...clock import Clock
-from ...config import BackendConfig
 from ...errors import ConfigError, DeviceError, DeviceTimeoutError, ProtocolError
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, EMGChunk, FaultKind, HandFault
 from ..bridge.codec import AckStatus
+from ..bridge.config import BridgeConfig
 from ..bridge.link import BridgeLink, SerialPort, TickMapper
 from .codec import MAX_SAMPLE_VALUES, SAMPLE_PERIOD_US_RANGE, EMGConfigure, EMGLayout, EMGProtocol, EMGStatus, packets_to_counts
 
 __all__ = ["EMGSerial", "EMGSerialConfig"]
 
 
-class EMGSerialConfig(BackendConfig):
-    """Options of the EMG bridge (URL query fields)."""
+class EMGSerialConfig(BridgeConfig):
+    """Options of the EMG bridge (URL query fields); the port and link timing come from
+    :class:`~handctl.drivers.bridge.config.BridgeConfig`."""
 
-    port: str = Field("", description="serial device or pyserial URL, from the backend URL's path")
     baud: int = Field(921600, gt=0, description="UART baud rate (ignored by USB CDC-ACM bridges)")
     channels: int = Field(1, ge=1, le=16, description="differential channels the bridge must have")
     sample_rate_hz: float = Field(2000.0, ge=1000, le=4000, description="1e6 / rate must be a whole number of us")
     samples_per_packet: int = Field(16, ge=1, le=122)
     pga_gain: int = Field(1, ge=1, le=255, description="programmable gain (one the bridge lists)")
-    connect_timeout_s: float = Field(2.0, gt=0)
-    ack_timeout_s: float = Field(0.1, gt=0)
-    poll_s: float = Field(0.01, gt=0, le=1)
-    reconnect_interval_s: float = Field(0.2, gt=0)
     queue_s: float = Field(10.0, gt=0, description="packets kept for a slow reader, s of stream")
     flat_window_s: float = Field(0.1, gt=0, description="electrode-off: flat for this long, s")
     flat_counts: int = Field(2, ge=0, description="electrode-off: peak-to-peak at most this many counts")
