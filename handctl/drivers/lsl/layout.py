@@ -1,0 +1,234 @@
+"""How each handctl frame type becomes LSL samples and back: pure functions, no pylsl.
+
+One :class:`StreamLayout` per interface says the LSL content type, the channels (label,
+unit, type, following the XDF meta-data conventions: ``desc/channels/channel/{label,unit,
+type}``) and how a frame maps to sample rows. The outlet, the inlets, the XDF writer and
+``replay://FILE.xdf`` all use these, so a frame published, recorded or replayed has one
+meaning everywhere.
+
+=================  ==============  ====================================================
+interface          content type    channels (per sensor / digit, then per device)
+=================  ==============  ====================================================
+EMGChannel         ``EMG``         one per electrode, microvolts
+FSRBand            ``FSR``         ``<sensor>`` volts, then ``<sensor>_excitation`` volts
+ProximityArray     ``Proximity``   ``<sensor>`` millimeters (NaN = no valid range), then
+                                   ``<sensor>_status`` (device status code)
+PoseTracker        ``MoCap``       position (m), orientation quaternion x y z w,
+                                   velocity (m/s), angular velocity (rad/s), confidences
+Hand               ``HandState``   ``<digit>_status``, ``_current`` (A), ``_closure``,
+                                   ``_force`` (N), ``_feedback_age`` (s); ``<joint>_angle``
+                                   (rad); ``assist_level``; ``enabled``
+=================  ==============  ====================================================
+
+An EMG chunk of *n* samples is *n* LSL samples (stamped ``timestamp + i / rate``); every
+other frame is one sample. Values are ``double64``; a value a frame does not have (a
+hand without force sensing) is NaN.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...errors import ConfigError
+from ...types import DeviceInfo, EMGChunk, FSRFrame, HandState, Pose, ProximityFrame
+
+__all__ = ["Channel", "StreamLayout", "layout_for", "info_to_json", "info_from_json", "CONTENT_TYPES"]
+
+#: interface -> LSL content type
+CONTENT_TYPES = {"EMGChannel": "EMG", "FSRBand": "FSR", "ProximityArray": "Proximity", "PoseTracker": "MoCap",
+                 "Hand": "HandState"}
+_POSE = (("PositionX", "meters"), ("PositionY", "meters"), ("PositionZ", "meters"),
+         ("OrientationX", "quaternion"), ("OrientationY", "quaternion"), ("OrientationZ", "quaternion"),
+         ("OrientationW", "quaternion"),
+         ("VelocityX", "meters_per_second"), ("VelocityY", "meters_per_second"), ("VelocityZ", "meters_per_second"),
+         ("AngularVelocityX", "radians_per_second"), ("AngularVelocityY", "radians_per_second"),
+         ("AngularVelocityZ", "radians_per_second"),
+         ("TrackerConfidence", "level"), ("MapperConfidence", "level"), ("Confident", "boolean"))
+_HAND_DIGIT = (("status", "code"), ("current", "amperes"), ("closure", "normalized"), ("force", "newtons"),
+               ("feedback_age", "seconds"))
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One LSL channel as the XDF meta-data conventions describe it."""
+
+    label: str
+    unit: str
+    type: str
+
+
+def _names(info: DeviceInfo, what: str) -> tuple[str, ...]:
+    if not info.channels:
+        raise ConfigError(f"{info.backend}: its DeviceInfo lists no {what}, so its LSL channels cannot be labelled; "
+                          "open the device before publishing it")
+    return tuple(info.channels)
+
+
+@dataclass(frozen=True)
+class StreamLayout:
+    """The LSL shape of one device's frames.
+
+    :ivar interface: the handctl interface (``"FSRBand"``...).
+    :ivar content_type: the LSL stream type.
+    :ivar channels: channel descriptions, in sample order.
+    :ivar sample_rate_hz: nominal rate (0 = irregular, as LSL's ``IRREGULAR_RATE``).
+    :ivar info: the device description the layout was built from.
+    """
+
+    interface: str
+    content_type: str
+    channels: tuple[Channel, ...]
+    sample_rate_hz: float
+    info: DeviceInfo
+
+    @property
+    def channel_count(self) -> int:
+        return len(self.channels)
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return tuple(c.label for c in self.channels)
+
+    # -- frame -> samples ------------------------------------------------------------
+    def rows(self, frame: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(samples (n, channels), timestamps (n,))`` of one frame, on the frame's clock.
+
+        :raises ValueError: a frame of another type or shape than this layout's device sends.
+        """
+        if self.interface == "EMGChannel":
+            if not isinstance(frame, EMGChunk):
+                raise ValueError(f"expected an EMGChunk, got {type(frame).__name__}")
+            self._width(frame.n_channels, "EMG channels")
+            return frame.samples_v * 1e6, frame.sample_times()
+        row = self._row(frame)
+        if row.shape != (self.channel_count,):
+            raise ValueError(f"a {type(frame).__name__} of {row.size} values does not fit the {self.channel_count} "
+                             f"channels of {self.info.backend}")
+        return row[None, :], np.array([float(frame.timestamp)])
+
+    def _width(self, n: int, what: str) -> None:
+        if n != self.channel_count:
+            raise ValueError(f"frame has {n} {what}; the stream of {self.info.backend} has {self.channel_count}")
+
+    def _row(self, frame: Any) -> NDArray[np.float64]:
+        if self.interface == "FSRBand" and isinstance(frame, FSRFrame):
+            return np.concatenate([frame.voltage_v, frame.excitation_v])
+        if self.interface == "ProximityArray" and isinstance(frame, ProximityFrame):
+            return np.concatenate([np.where(frame.valid, frame.distance_mm, np.nan), frame.status.astype(np.float64)])
+        if self.interface == "PoseTracker" and isinstance(frame, Pose):
+            return np.concatenate([frame.position_m, frame.orientation_xyzw, frame.velocity_m_s,
+                                   frame.angular_velocity_rad_s,
+                                   [frame.tracker_confidence, frame.mapper_confidence, float(frame.confident)]])
+        if self.interface == "Hand" and isinstance(frame, HandState):
+            n = len(self.info.digits)
+            if frame.digits != self.info.digits:
+                raise ValueError(f"hand state digits {frame.digits} are not the device's {self.info.digits}")
+            nan = np.full(n, np.nan)
+            per_digit = [frame.status.astype(np.float64), frame.current_a, frame.closure,
+                         nan if frame.force_n is None else frame.force_n,
+                         nan if frame.feedback_age_s is None else frame.feedback_age_s]
+            joints = np.full(len(self.info.joints), np.nan) if frame.joint_angles_rad is None else frame.joint_angles_rad
+            tail = [np.nan if frame.assist_level is None else frame.assist_level, float(frame.enabled)]
+            return np.concatenate([np.stack(per_digit, axis=1).ravel(), joints, tail])
+        raise ValueError(f"a {type(frame).__name__} is not a {self.interface} frame")
+
+    # -- samples -> frame ------------------------------------------------------------
+    def frame(self, row: Sequence[float] | NDArray[np.float64], timestamp: float) -> Any:
+        """The frame one sample stands for (every interface but EMG, see :meth:`chunk`).
+
+        :raises ValueError: a sample of the wrong width.
+        """
+        r = np.asarray(row, dtype=np.float64)
+        self._width(r.size, "values")
+        if self.interface == "FSRBand":
+            n = r.size // 2
+            return FSRFrame(timestamp, r[:n], r[n:])
+        if self.interface == "ProximityArray":
+            n = r.size // 2
+            status = np.nan_to_num(r[n:], nan=255.0).clip(0, 255).astype(np.uint8)
+            return ProximityFrame(timestamp, r[:n], np.isfinite(r[:n]), status)
+        if self.interface == "PoseTracker":
+            return Pose(timestamp, r[0:3], r[3:7], r[7:10], r[10:13], int(r[13]), int(r[14]), bool(r[15] >= 0.5))
+        if self.interface == "Hand":
+            digits, joints = self.info.digits, self.info.joints
+            n = len(digits)
+            per = r[:5 * n].reshape(n, 5)
+            j = r[5 * n:5 * n + len(joints)]
+            assist, enabled = r[5 * n + len(joints)], r[5 * n + len(joints) + 1]
+            status = np.nan_to_num(per[:, 0], nan=255.0).clip(0, 255).astype(np.uint8)
+            return HandState(timestamp, digits, status, per[:, 1], per[:, 2],
+                             feedback_age_s=None if np.isnan(per[:, 4]).all() else per[:, 4],
+                             joint_angles_rad=j if joints else None,
+                             force_n=None if np.isnan(per[:, 3]).all() else per[:, 3],
+                             assist_level=None if math.isnan(assist) else float(assist), enabled=bool(enabled >= 0.5))
+        raise ValueError(f"{self.interface} samples are read as chunks")
+
+    def chunk(self, rows: NDArray[np.float64], first_timestamp: float) -> EMGChunk:
+        """An EMG chunk from consecutive samples (microvolts -> volts)."""
+        r = np.asarray(rows, dtype=np.float64)
+        self._width(r.shape[1], "EMG channels")
+        return EMGChunk(first_timestamp, r * 1e-6, self.sample_rate_hz)
+
+
+def layout_for(info: DeviceInfo) -> StreamLayout:
+    """The layout of a device's frames.
+
+    :raises ConfigError: an interface that has no LSL layout (Camera), or a description
+        without the channel / digit names the labels need.
+    """
+    rate = float(info.sample_rate_hz) if info.sample_rate_hz and math.isfinite(info.sample_rate_hz) else 0.0
+    ch: list[Channel] = []
+    if info.interface == "EMGChannel":
+        ch = [Channel(n, "microvolts", "EMG") for n in _names(info, "EMG channels")]
+    elif info.interface == "FSRBand":
+        names = _names(info, "FSR sensors")
+        ch = [Channel(n, "volts", "FSR") for n in names] + [Channel(f"{n}_excitation", "volts", "Excitation")
+                                                              for n in names]
+    elif info.interface == "ProximityArray":
+        names = _names(info, "proximity sensors")
+        ch = [Channel(n, "millimeters", "Distance") for n in names] + [Channel(f"{n}_status", "code", "Status")
+                                                                       for n in names]
+    elif info.interface == "PoseTracker":
+        ch = [Channel(label, unit, label) for label, unit in _POSE]
+    elif info.interface == "Hand":
+        if not info.digits:
+            raise ConfigError(f"{info.backend}: its DeviceInfo lists no digits; open the hand before publishing it")
+        ch = [Channel(f"{d}_{what}", unit, what) for d in info.digits for what, unit in _HAND_DIGIT]
+        ch += [Channel(f"{j}_angle", "radians", "angle") for j in info.joints]
+        ch += [Channel("assist_level", "normalized", "assist_level"), Channel("enabled", "boolean", "enabled")]
+    else:
+        raise ConfigError(f"{info.backend}: a {info.interface} has no LSL stream layout (LSL carries "
+                          f"{', '.join(sorted(CONTENT_TYPES))})")
+    return StreamLayout(info.interface, CONTENT_TYPES[info.interface], tuple(ch), rate, info)
+
+
+def info_to_json(info: DeviceInfo) -> str:
+    """``DeviceInfo`` as the JSON text stored in ``desc/handctl/device_info``."""
+    return json.dumps(info.to_dict(), sort_keys=True, default=str)
+
+
+def info_from_json(text: str, *, source: str) -> DeviceInfo:
+    """The inverse of :func:`info_to_json`.
+
+    :raises ConfigError: text that is not a handctl device description, naming ``source``.
+    """
+    try:
+        raw = json.loads(text)
+        return DeviceInfo(
+            interface=str(raw["interface"]), backend=str(raw["backend"]), model=str(raw["model"]),
+            channels=tuple(raw.get("channels", ())), units=str(raw.get("units", "")),
+            sample_rate_hz=raw.get("sample_rate_hz"), digits=tuple(raw.get("digits", ())),
+            joints=tuple(raw.get("joints", ())), command_modes=frozenset(raw.get("command_modes", ())),
+            limits={k: tuple(v) for k, v in raw.get("limits", {}).items()},
+            serial_number=raw.get("serial_number"), extra=dict(raw.get("extra", {})),
+        )
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ConfigError(f"{source}: desc/handctl/device_info is not a handctl device description ({exc}); "
+                          "was the stream published by handctl?") from exc
