@@ -197,7 +197,7 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
                 "Intel RealSense T265 pose tracker (pyrealsense2 <= 2.53.1)",
                 requires=("pyrealsense2",), extra="realsense"),
     BackendSpec("replay", "*", "handctl.recording.replay:ReplaySensor",
-                "replay:///path/to/file.hrec?speed=1&loop=false",
+                "replay:///path/to/file.hrec?speed=1&loop=false (or /path/to/file.xdf?stream=NAME)",
                 "play a handctl recording back through the interface it was recorded from"),
     BackendSpec("lsl", "EMGChannel", "handctl.drivers.lsl.emg:LSLEMGChannel",
                 "lsl://<stream name>?source_id=<id>&hostname=<host>&type=EMG&channels=8&sample_rate_hz=1000&unit=uV&resolve_timeout_s=1&max_buffer_s=2",

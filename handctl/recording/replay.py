@@ -1,33 +1,48 @@
-"""``replay:///path/file.hrec``: a recording played back through the interface it came from.
+"""``replay:///path/file.hrec`` (or ``.xdf``): a recording played back through the interface it came from.
 
 Frame *i* is delivered when the clock reaches ``t_open + (t_i - t_0) / speed``, stamped with
 that time, so a controller sees the same stream, with the same spacing, as it did live.
-Waiting on a :class:`~handctl.clock.SimClock` advances it, as with the fakes.
+
+Which clock: the one passed as ``clock=``; otherwise, when the URL gives ``speed=``, the
+wall clock (real-time playback, ``speed=1`` as recorded, ``speed=2`` twice as fast);
+otherwise a :class:`~handctl.clock.SimClock`, which waiting advances, as with the fakes
+(tests and offline analysis run as fast as the machine goes).
+
+End of file: iterating (``for frame in replay``) stops after the last frame; ``read()``
+past the end raises :class:`~handctl.errors.DeviceTimeoutError`; ``loop=true`` starts over.
+
+XDF files: ``replay:///path/session.xdf?stream=NAME`` plays one stream: any stream handctl
+wrote (``handctl record --format xdf``, or a LabRecorder file of ``handctl stream``
+outlets), or an EMG stream of another program whose channels declare voltage units.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, ClassVar
 
 from pydantic import Field
 
-from ..clock import Clock, SimClock
+from ..clock import Clock, SimClock, WallClock
 from ..config import BackendConfig
 from ..errors import CommandRangeError, ConfigError, DeviceTimeoutError, UnsupportedCommandError
 from ..lifecycle import SensorBase
 from ..registry import BackendURL, config_from_url, url_form_of
 from ..types import DeviceInfo
 from .reader import read_recording
+from .xdf_session import xdf_frames
 
 __all__ = ["ReplaySensor", "ReplayConfig"]
 
 
 class ReplayConfig(BackendConfig):
-    path: str = Field(min_length=1, description="the .hrec file")
-    speed: float = Field(1.0, gt=0, le=1000, description="playback speed factor")
+    path: str = Field(min_length=1, description="the .hrec or .xdf file")
+    speed: float | None = Field(None, gt=0, le=1000,
+                                description="playback speed factor; given: real time on the wall clock")
     loop: bool = Field(False, description="start again after the last frame")
+    stream: str | None = Field(None, min_length=1, description="the XDF stream to play (by name)")
 
 
 class ReplaySensor(SensorBase[Any]):
@@ -38,23 +53,33 @@ class ReplaySensor(SensorBase[Any]):
     description: ClassVar[str] = "play back a handctl recording through its interface"
 
     def __init__(self, config: ReplayConfig, *, clock: Clock | None = None) -> None:
-        super().__init__(clock=clock if clock is not None else SimClock())
+        if clock is None:
+            clock = WallClock() if config.speed is not None else SimClock()
+        super().__init__(clock=clock)
         self.config = config
-        self._recording = read_recording(config.path)  # reading a local file is not device I/O
-        header = self._recording.header
-        if header.interface == "Hand":
+        self._speed = config.speed if config.speed is not None else 1.0
+        # reading a local file is not device I/O
+        if Path(config.path).suffix.lower() == ".xdf":
+            device, frames = xdf_frames(config.path, stream=config.stream)
+            interface, info = device.interface, device.to_dict()
+        else:
+            if config.stream is not None:
+                raise ConfigError(f"{config.path}: stream= selects a stream of an .xdf file; an .hrec holds one")
+            recording = read_recording(config.path)
+            interface, info, frames = recording.header.interface, dict(recording.header.info), recording.frames
+        if interface == "Hand":
             raise ConfigError(f"{config.path}: hand recordings cannot be replayed as a device (commands have no effect)")
-        info = dict(header.info)
+        self._frames = frames
         self._info = DeviceInfo(
-            interface=header.interface, backend=f"replay://{config.path}", model=f"replay of {info.get('model', '?')}",
+            interface=interface, backend=f"replay://{config.path}", model=f"replay of {info.get('model', '?')}",
             channels=tuple(info.get("channels", ())), units=str(info.get("units", "")),
             sample_rate_hz=info.get("sample_rate_hz"),
             limits={k: tuple(v) for k, v in info.get("limits", {}).items()},
-            extra={**info.get("extra", {}), "recorded_backend": info.get("backend"), "frames": len(self._recording.frames)},
+            extra={**info.get("extra", {}), "recorded_backend": info.get("backend"), "frames": len(frames)},
         )
-        if not self._recording.frames:
+        if not frames:
             raise ConfigError(f"{config.path}: the recording holds no frames")
-        self._schedule_s = _schedule([f.timestamp for f in self._recording.frames])
+        self._schedule_s = _schedule([f.timestamp for f in frames])
 
     @classmethod
     def from_url(cls, url: BackendURL, **kwargs: Any) -> ReplaySensor:
@@ -69,10 +94,20 @@ class ReplaySensor(SensorBase[Any]):
         self._lap_offset = 0.0
 
     def _due(self, i: int) -> float:
-        return self._t_open + (self._lap_offset + self._schedule_s[i]) / self.config.speed
+        return self._t_open + (self._lap_offset + self._schedule_s[i]) / self._speed
+
+    def __iter__(self) -> Iterator[Any]:
+        """The frames in order; ends after the last one (unless ``loop=true``)."""
+        while self._is_open and (self.config.loop or self._next < len(self._frames)):
+            yield self.read()
+
+    @property
+    def remaining(self) -> int:
+        """Frames not yet delivered in this lap."""
+        return len(self._frames) - self._next
 
     def _read(self, timeout: float | None) -> Any:
-        frames = self._recording.frames
+        frames = self._frames
         if self._next >= len(frames):
             if not self.config.loop:
                 raise DeviceTimeoutError(f"{self._info.backend}: the recording has ended ({len(frames)} frames)")

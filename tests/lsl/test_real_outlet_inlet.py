@@ -121,7 +121,7 @@ def test_wrong_channel_count_is_refused_naming_the_stream(pylsl: Any, stream_nam
             handctl.open_fsr(f"lsl+fsr://{stream_name}?source_id={out.source_id}&channels={n + 2}")
         # a stream that claims the layout in its metadata but sends fewer channels
         info = pylsl.StreamInfo(stream_name + "-short", "FSR", n - 1, 100.0, pylsl.cf_double64, "short-1")
-        from handctl.drivers.lsl.layout import info_to_json
+        from handctl.recording.layout import info_to_json
         own = info.desc().append_child("handctl")
         own.append_child_value("device_info", info_to_json(band.info))
         short = pylsl.StreamOutlet(info)

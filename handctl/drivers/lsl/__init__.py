@@ -4,7 +4,7 @@
 imported only when an outlet or inlet opens. See ``docs/lsl.md``.
 """
 
-from .layout import StreamLayout, layout_for
+from ...recording.layout import StreamLayout, layout_for
 from .outlet import SESSION_EVENTS, MarkerOutlet, Outlet, default_source_id, marker_text, parse_marker
 
 __all__ = ["Outlet", "MarkerOutlet", "SESSION_EVENTS", "marker_text", "parse_marker", "default_source_id",

@@ -8,7 +8,7 @@ Identity: as ``lsl://`` (:mod:`handctl.drivers.lsl.streams`): the name must matc
 source id (and host, when pinned) must be the configured one; without ``source_id`` the
 name must be unique, and a second stream with that name from another source is ignored
 and logged once it is pinned. The stream must carry handctl's ``desc/handctl/device_info``
-and exactly the channels its layout has (:mod:`handctl.drivers.lsl.layout`); a stream with
+and exactly the channels its layout has (:mod:`handctl.recording.layout`); a stream with
 another channel count is refused with :class:`~handctl.errors.ConfigError` naming it.
 
 Time: ``t = t_remote + time_correction() + k``, with ``k`` the offset from this machine's
@@ -41,9 +41,9 @@ from ...clock import Clock
 from ...config import BackendConfig
 from ...errors import ConfigError, DeviceError, DeviceTimeoutError, UnsupportedCommandError
 from ...lifecycle import SensorBase
+from ...recording.layout import CONTENT_TYPES, StreamLayout, info_from_json, layout_for
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, HandState
-from .layout import CONTENT_TYPES, StreamLayout, info_from_json, layout_for
 from .outlet import import_pylsl
 from .streams import StreamIdentity, describe, select_stream
 

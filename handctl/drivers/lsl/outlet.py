@@ -6,7 +6,7 @@
             out.push(frame)
 
 Metadata: the stream carries the XDF channel conventions (``desc/channels/channel/{label,
-unit,type}``, see :mod:`handctl.drivers.lsl.layout`), ``desc/acquisition/{manufacturer,
+unit,type}``, see :mod:`handctl.recording.layout`), ``desc/acquisition/{manufacturer,
 model,serial_number}``, and ``desc/handctl/{interface,device_info}`` (the device's
 ``DeviceInfo`` as JSON) from which the ``lsl+<interface>://`` inlets rebuild the device.
 
@@ -28,14 +28,13 @@ import logging
 from collections.abc import Mapping
 from types import TracebackType
 from typing import Any
-from urllib.parse import urlsplit
 
 import numpy as np
 
 from ...clock import Clock, WallClock
 from ...errors import BackendUnavailableError, ConfigError, DeviceError
+from ...recording.layout import StreamLayout, default_source_id, info_to_json, layout_for
 from ...types import DeviceInfo
-from .layout import StreamLayout, info_to_json, layout_for
 
 __all__ = ["Outlet", "MarkerOutlet", "default_source_id", "import_pylsl", "SESSION_EVENTS", "marker_text",
            "parse_marker"]
@@ -50,17 +49,6 @@ def import_pylsl() -> Any:
     except (ImportError, RuntimeError, OSError) as exc:  # pylsl raises RuntimeError when liblsl is missing
         raise BackendUnavailableError(f"LSL needs pylsl and its liblsl library ({exc}): pip install 'handctl[lsl]'",
                                       extra="lsl", name="pylsl") from exc
-
-
-def default_source_id(info: DeviceInfo) -> str:
-    """A source id that names the device, stable across restarts of the publisher.
-
-    The backend URL's query (``seed=``, rates...) is left out: options do not change which
-    device it is; the serial number, when the device reports one, is kept.
-    """
-    parts = urlsplit(info.backend)
-    where = f"{parts.scheme}://{parts.netloc}{parts.path}" if parts.scheme else info.backend
-    return f"handctl:{info.interface}:{where}" + (f":{info.serial_number}" if info.serial_number else "")
 
 
 def _describe(stream: Any, layout: StreamLayout | None, info: DeviceInfo | None, vocabulary: str | None) -> None:

@@ -20,35 +20,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from ...errors import ConfigError, DeviceNotFoundError
+from ...recording.layout import volts_per_unit
 
 __all__ = ["StreamIdentity", "describe", "select_stream", "check_format", "volts_per_unit", "channel_desc"]
-
-#: unit spellings -> volts per unit. Symbols are case-sensitive apart from an all-lowercase
-#: spelling ("mv" is read as millivolts; "MV" would be megavolts and is refused as unknown).
-_SYMBOLS = {"V": 1.0, "v": 1.0, "mV": 1e-3, "mv": 1e-3, "uV": 1e-6, "uv": 1e-6, "\u00b5V": 1e-6, "\u00b5v": 1e-6,
-            "\u03bcV": 1e-6, "\u03bcv": 1e-6, "nV": 1e-9, "nv": 1e-9}
-_WORDS = {"volt": 1.0, "volts": 1.0, "millivolt": 1e-3, "millivolts": 1e-3, "microvolt": 1e-6,
-          "microvolts": 1e-6, "nanovolt": 1e-9, "nanovolts": 1e-9}
-
-
-def volts_per_unit(unit: str) -> float | None:
-    """Volts per unit of ``unit``, or ``None`` when the spelling is not a known voltage unit.
-
-    Accepts symbols (``V``, ``mV``, ``uV``, ``µV``, ``nV``), words (``microvolts``, the XDF
-    meta-data recommendation) and the power-of-ten exponents pylsl's
-    ``StreamInfo.set_channel_units`` documents (``"-6"`` = 1e-6 V).
-    """
-    text = unit.strip()
-    if text in _SYMBOLS:
-        return _SYMBOLS[text]
-    if text.lower() in _WORDS:
-        return _WORDS[text.lower()]
-    try:
-        exponent = int(text)
-    except ValueError:
-        return None
-    return 10.0**exponent if -12 <= exponent <= 3 else None
-
 
 @dataclass(frozen=True)
 class StreamIdentity:

@@ -1,4 +1,6 @@
-"""How each handctl frame type becomes LSL samples and back: pure functions, no pylsl.
+"""How each handctl frame type becomes channels of samples and back (LSL streams, XDF files).
+
+Pure functions, no pylsl.
 
 One :class:`StreamLayout` per interface says the LSL content type, the channels (label,
 unit, type, following the XDF meta-data conventions: ``desc/channels/channel/{label,unit,
@@ -32,14 +34,16 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
+from urllib.parse import urlsplit
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import ConfigError
-from ...types import DeviceInfo, EMGChunk, FSRFrame, HandState, Pose, ProximityFrame
+from ..errors import ConfigError
+from ..types import DeviceInfo, EMGChunk, FSRFrame, HandState, Pose, ProximityFrame
 
-__all__ = ["Channel", "StreamLayout", "layout_for", "info_to_json", "info_from_json", "CONTENT_TYPES"]
+__all__ = ["Channel", "StreamLayout", "layout_for", "info_to_json", "info_from_json", "CONTENT_TYPES", "volts_per_unit",
+           "default_source_id"]
 
 #: interface -> LSL content type
 CONTENT_TYPES = {"EMGChannel": "EMG", "FSRBand": "FSR", "ProximityArray": "Proximity", "PoseTracker": "MoCap",
@@ -232,3 +236,41 @@ def info_from_json(text: str, *, source: str) -> DeviceInfo:
     except (ValueError, KeyError, TypeError) as exc:
         raise ConfigError(f"{source}: desc/handctl/device_info is not a handctl device description ({exc}); "
                           "was the stream published by handctl?") from exc
+
+
+#: unit spellings -> volts per unit. Symbols are case-sensitive apart from an all-lowercase
+#: spelling ("mv" is read as millivolts; "MV" would be megavolts and is refused as unknown).
+_SYMBOLS = {"V": 1.0, "v": 1.0, "mV": 1e-3, "mv": 1e-3, "uV": 1e-6, "uv": 1e-6, "\u00b5V": 1e-6, "\u00b5v": 1e-6,
+            "\u03bcV": 1e-6, "\u03bcv": 1e-6, "nV": 1e-9, "nv": 1e-9}
+_WORDS = {"volt": 1.0, "volts": 1.0, "millivolt": 1e-3, "millivolts": 1e-3, "microvolt": 1e-6,
+          "microvolts": 1e-6, "nanovolt": 1e-9, "nanovolts": 1e-9}
+
+
+def volts_per_unit(unit: str) -> float | None:
+    """Volts per unit of ``unit``, or ``None`` when the spelling is not a known voltage unit.
+
+    Accepts symbols (``V``, ``mV``, ``uV``, ``µV``, ``nV``), words (``microvolts``, the XDF
+    meta-data recommendation) and the power-of-ten exponents pylsl's
+    ``StreamInfo.set_channel_units`` documents (``"-6"`` = 1e-6 V).
+    """
+    text = unit.strip()
+    if text in _SYMBOLS:
+        return _SYMBOLS[text]
+    if text.lower() in _WORDS:
+        return _WORDS[text.lower()]
+    try:
+        exponent = int(text)
+    except ValueError:
+        return None
+    return 10.0**exponent if -12 <= exponent <= 3 else None
+
+
+def default_source_id(info: DeviceInfo) -> str:
+    """A source id that names the device, stable across restarts of the publisher.
+
+    The backend URL's query (``seed=``, rates...) is left out: options do not change which
+    device it is; the serial number, when the device reports one, is kept.
+    """
+    parts = urlsplit(info.backend)
+    where = f"{parts.scheme}://{parts.netloc}{parts.path}" if parts.scheme else info.backend
+    return f"handctl:{info.interface}:{where}" + (f":{info.serial_number}" if info.serial_number else "")
