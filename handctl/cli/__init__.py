@@ -30,6 +30,8 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.grips",
     "handctl.cli.preshape",
     "handctl.cli.vision",
+    "handctl.cli.stream",
+    "handctl.cli.recording",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
