@@ -46,6 +46,7 @@ BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_serial",
     "handctl.cli.bench_fmg",
     "handctl.cli.bench_proximity",
+    "handctl.cli.bench_lsl",
 )
 
 

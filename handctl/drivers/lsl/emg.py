@@ -236,8 +236,12 @@ class LSLEMGChannel(SensorBase[EMGChunk]):
         check_format(info, stream_type=c.type, channels=channels, sample_rate_hz=rate,
                      channel_format=c.channel_format, format_names=self._formats)
         with self._lsl_calls("while connecting"):
-            # recover=False: on loss the driver re-matches the stream itself, by source id and host
-            inlet = lsl.StreamInlet(info, max_buflen=c.max_buffer_s, max_chunklen=0, recover=False)
+            # recover=True: liblsl re-resolves a lost stream by name, type, format, channel count
+            # and source id (refusing an ambiguous match) and keeps what it had buffered, so no
+            # delivered sample is lost; where liblsl gives up (no source id, or recover=false)
+            # it raises LostError and the driver re-matches the stream itself (_reconnect)
+            inlet = lsl.StreamInlet(info, max_buflen=c.max_buffer_s, max_chunklen=0,
+                                    recover=c.recover and bool(info.source_id()))
         try:
             with self._lsl_calls("waiting for the stream description and clock offset"):
                 full = inlet.info(timeout=c.resolve_timeout_s)  # resolver results carry an empty desc()

@@ -56,6 +56,8 @@ _WAIT_SLICE_S = 1.0
 #: subscribing waits this long for the description and the first clock offset: liblsl's
 #: time_correction() takes TimeProbeCount (8) probes TimeProbeInterval (64 ms) apart
 _SUBSCRIBE_TIMEOUT_S = 5.0
+#: samples per non-waiting pull (pylsl allocates a buffer of this many samples per call size)
+_PULL_SAMPLES = 256
 
 
 class LSLInletConfig(BackendConfig):
@@ -270,7 +272,7 @@ class _LSLMirror(SensorBase[Any]):
             self._tc = float(inlet.time_correction(timeout=0.0))
         except self._timeout:
             pass  # keep the previous estimate
-        self._drain(inlet.pull_chunk(timeout=0.0, max_samples=100_000))
+        self._drain_all(inlet)
         if self._queue:
             return
         if timeout is None:
@@ -279,7 +281,15 @@ class _LSLMirror(SensorBase[Any]):
         elif timeout > 0:
             self._drain(inlet.pull_chunk(timeout=timeout, max_samples=1))
         if self._queue:
-            self._drain(inlet.pull_chunk(timeout=0.0, max_samples=100_000))
+            self._drain_all(inlet)
+
+    def _drain_all(self, inlet: Any) -> None:
+        """Everything buffered, without waiting, in pulls of ``_PULL_SAMPLES``."""
+        while True:
+            got = inlet.pull_chunk(timeout=0.0, max_samples=_PULL_SAMPLES)
+            self._drain(got)
+            if len(got[1]) < _PULL_SAMPLES:
+                return
 
     def _drain(self, got: tuple[Sequence[Sequence[float]], Sequence[float]]) -> None:
         samples, stamps = got

@@ -161,10 +161,21 @@ class Outlet(_OutletBase):
         lay = self.layout
         self._create(lay.content_type, lay.channel_count, lay.sample_rate_hz, "double64", lay, self.info,
                      self.chunk_size, self.max_buffer_s)
-        before = float(self._lsl.local_clock())
+        self.measure_offset()
+
+    def measure_offset(self) -> float:
+        """(Re)measure ``offset_s``, the device clock -> ``local_clock()`` offset, s.
+
+        ``open()`` does it once. A device on a simulated clock that is paced to the wall
+        clock later (as :func:`~handctl.drivers.lsl.publish.publish` does) needs it again
+        when pacing starts, since its clock stood still meanwhile.
+        """
+        lsl = self._lsl or import_pylsl()
+        before = float(lsl.local_clock())
         device_now = self.clock.now()
-        after = float(self._lsl.local_clock())
+        after = float(lsl.local_clock())
         self.offset_s = (before + after) / 2 - device_now
+        return self.offset_s
 
     def __enter__(self) -> Outlet:
         self.open()

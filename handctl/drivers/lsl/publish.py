@@ -64,6 +64,9 @@ def publish_many(pairs: Sequence[tuple[Any, Outlet]], *, seconds: float | None =
     pacer = pacer or WallClock()
     period = 1.0 / hand_rate_hz
     starts = [d.clock.now() for d, _ in pairs]
+    if realtime:  # a paced simulated clock maps onto local_clock() from now on
+        for _, outlet in pairs:
+            outlet.measure_offset()
     w0 = pacer.now()
     due = [t + (0.01 if d.info.interface == "EMGChannel" else 0.0) for t, (d, _) in zip(starts, pairs)]
     frames = [0] * len(pairs)
