@@ -16,6 +16,12 @@ and so do the behaviours a driver can trip over:
   ``local_clock()``.
 
 Time is a :class:`~handctl.clock.SimClock`: a blocking call advances it.
+
+Not modelled: liblsl's own recovery (``recover=True``). A lost stream here always raises
+``LostError`` and drops what the inlet had buffered, as real liblsl does with
+``recover=False`` (``test_fake_vs_real.py`` checks that against the real library, and the
+real-library tests cover ``recover=True``). The EMG driver tests use the fake for its
+simulated-time cases (gaps, buffer overflow, its own re-matching after a ``LostError``).
 """
 
 from __future__ import annotations

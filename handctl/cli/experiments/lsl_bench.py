@@ -160,7 +160,6 @@ def _plain_path(kind: str, seed: int, seconds: float, paced: bool, tag: str) -> 
     wall = pylsl.local_clock() - start
     pub.join()
     inlet.close_stream()
-    del outlet
     return {**_stats(lat), "samples": samples, "samples_per_s": samples / wall}
 
 
