@@ -111,6 +111,46 @@ SETUP["opencv"] = _opencv
 NOT_DETERMINISTIC.add("lsl")  # stands for a real network driver
 
 
+def _lsl_mirror(device_url: str, scheme: str) -> Callable[[pytest.MonkeyPatch], Callable[[int], Any]]:
+    """A mirror inlet on the real liblsl (confined to this machine), fed by an Outlet that a
+    background thread publishes a simulated device through for up to 30 s."""
+
+    def setup(monkeypatch: pytest.MonkeyPatch) -> Callable[[int], Any]:
+        import importlib.util
+        import os
+        import sys
+        import threading
+        import uuid
+
+        if importlib.util.find_spec("pylsl") is None:
+            pytest.skip("pylsl is not installed (pip install 'handctl[lsl]')")
+        if "LSLAPICFG" not in os.environ:  # tests/lsl/conftest.py sets it when that directory is collected
+            if "pylsl" in sys.modules:
+                pytest.skip("pylsl loaded without a machine-only LSL configuration; not risking LAN traffic")
+            from handctl.drivers.lsl.config import confine_to_machine
+
+            confine_to_machine(session=f"handctl-conformance-{os.getpid()}")
+        from handctl.drivers.lsl import Outlet
+        from handctl.drivers.lsl.publish import publish
+
+        name = f"conformance-{uuid.uuid4().hex[:8]}"
+        device = handctl.open(device_url, world=SimWorld(seed=0))
+        outlet = Outlet(device, name=name)
+        outlet.open()
+        thread = threading.Thread(target=publish, args=(device, outlet), kwargs={"seconds": 30.0}, daemon=True)
+        thread.start()
+        return lambda seed: handctl.open(f"{scheme}://{name}?source_id={outlet.source_id}", do_not_open=True)
+
+    return setup
+
+
+# (lsl+fsr and lsl+hand learn their channels, limits and digits from the stream at open(), which
+# the kit's checks of the unopened device's info cannot see; tests/lsl covers them)
+for _key, _url in (("lsl+proximity", "sim://proximity"), ("lsl+pose", "sim://pose")):
+    SETUP[_key] = _lsl_mirror(_url, _key)
+    NOT_DETERMINISTIC.add(_key)  # a network stream: frames depend on when the inlet subscribed
+
+
 @pytest.mark.parametrize("name", sorted([*FACTORIES, *SETUP]))
 def test_backend_conforms(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     make = SETUP[name](monkeypatch) if name in SETUP else FACTORIES[name]

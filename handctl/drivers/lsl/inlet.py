@@ -39,7 +39,7 @@ from pydantic import Field, field_validator
 
 from ...clock import Clock
 from ...config import BackendConfig
-from ...errors import ConfigError, DeviceError, DeviceTimeoutError, UnsupportedCommandError
+from ...errors import CommandRangeError, ConfigError, DeviceError, DeviceTimeoutError, UnsupportedCommandError
 from ...lifecycle import SensorBase
 from ...recording.layout import CONTENT_TYPES, StreamLayout, info_from_json, layout_for
 from ...registry import BackendURL, config_from_url, url_form_of
@@ -311,9 +311,14 @@ class LSLFSRBand(_LSLMirror):
     def set_excitation(self, band: str, volts: float) -> None:
         """A mirror cannot drive the publisher's bands.
 
-        :raises UnsupportedCommandError: always (change Vin on the publishing machine).
+        :raises CommandRangeError: an unknown band or a voltage outside the published limits.
+        :raises UnsupportedCommandError: otherwise (change Vin on the publishing machine).
         """
         self._require_open()
+        lo, hi = self._info.limits.get("excitation_v", (float("-inf"), float("inf")))
+        if band not in self._info.extra.get("bands", ()) or not (lo <= float(volts) <= hi):
+            raise CommandRangeError(f"{self._backend}: excitation {volts!r} V for band {band!r} is outside the "
+                                    "published device's limits")
         raise UnsupportedCommandError(f"{self._backend} mirrors {self._what()}: set the excitation on the machine "
                                       "that publishes it")
 
@@ -357,6 +362,7 @@ class LSLHandMirror(_LSLMirror):
         return False
 
     def _refuse(self, what: str) -> UnsupportedCommandError:
+        self._require_open()  # the lifecycle comes first: NotOpenError before open()
         return UnsupportedCommandError(f"{self._backend} is a read-only mirror of {self._what()}: {what} is refused; "
                                        "command the hand on the machine it is wired to")
 
