@@ -206,3 +206,40 @@ def test_replay_of_an_appended_file_keeps_timestamps_increasing(tmp_path: Path) 
     steps = np.diff(stamps)
     assert len(stamps) == 20 and np.all(steps > 0)
     assert np.allclose(steps, 0.005)  # the 200 Hz spacing carries across the join
+
+
+def test_replay_clock_is_the_wall_clock_only_when_a_speed_is_given(tmp_path: Path) -> None:
+    from handctl.clock import SimClock, WallClock
+
+    path = tmp_path / "emg.hrec"
+    _record(path, n=5)
+    with handctl.open_emg(f"replay://{path}") as offline:
+        assert isinstance(offline.clock, SimClock)
+        chunks = list(offline)  # iteration ends at the end of the file...
+        assert len(chunks) == 5 and not offline.remaining
+        with pytest.raises(DeviceTimeoutError, match="ended"):  # ...and only read() past it raises
+            offline.read()
+    with handctl.open_emg(f"replay://{path}?speed=100") as live:
+        assert isinstance(live.clock, WallClock)
+        assert len(list(live)) == 5
+    with handctl.open_emg(f"replay://{path}?loop=true") as looping:
+        frames = iter(looping)
+        assert len([next(frames) for _ in range(12)]) == 12  # a looping replay keeps iterating
+
+
+def test_record_several_devices_to_xdf_and_export_hrec(tmp_path: Path) -> None:
+    from handctl.cli import main
+    from handctl.recording.xdf import read_xdf
+
+    xdf = tmp_path / "s.xdf"
+    assert main(["record", "sim://emg?channels=2", "sim://pose", "--format", "xdf", "--out", str(xdf),
+                 "--seconds", "0.2"]) == 0
+    streams = {s.name: s for s in read_xdf(xdf)}
+    assert streams["sim://emg?channels=2"].samples.shape == (200, 2)  # 1 kHz for 0.2 s, nothing dropped
+    assert streams["sim://pose"].samples.shape == (40, 16)  # 200 Hz for 0.2 s
+    assert main(["record", "sim://emg", "sim://pose", "--out", str(tmp_path / "x.hrec")]) == 2  # one device per .hrec
+    hrec = tmp_path / "p.hrec"
+    assert main(["record", "sim://pose", "--out", str(hrec), "--seconds", "0.1"]) == 0
+    assert main(["recording", "export", str(hrec), "--xdf"]) == 0
+    (pose,) = read_xdf(hrec.with_suffix(".xdf"))
+    np.testing.assert_array_equal(pose.timestamps, [f.timestamp for f in read_recording(hrec).frames])

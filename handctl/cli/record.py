@@ -96,13 +96,20 @@ def _next_due(frame: Any, rate: float | None) -> float:
     return float(frame.timestamp + (1.0 / rate if rate else 0.0))
 
 
+def _first_chunk_s(info: Any) -> float:
+    """How long an EMG device samples before its first chunk (0 for other sensors)."""
+    if info.interface != "EMGChannel" or not info.sample_rate_hz:
+        return 0.0
+    return float(info.extra.get("block_samples", 1)) / float(info.sample_rate_hz)
+
+
 def _record_xdf(devices: list[Any], urls: list[str], out: str, seconds: float) -> list[int]:
     from ..recording.xdf_session import XDFSession
 
     counts = [0] * len(devices)
     starts = [d.clock.now() for d in devices]
     # an EMG device delivers its first chunk only once the chunk has been sampled
-    due = [t + (0.01 if d.info.interface == "EMGChannel" else 0.0) for t, d in zip(starts, devices)]
+    due = [t + _first_chunk_s(d.info) for t, d in zip(starts, devices)]
     with XDFSession(out) as xdf:
         handles = [xdf.add_device(d.info, name=d.info.extra.get("stream_name") or url) for d, url in zip(devices, urls)]
         active = set(range(len(devices)))

@@ -33,6 +33,13 @@ def _next_due(frame: Any, rate: float | None) -> float:
     return float(frame.timestamp + (1.0 / rate if rate else 0.0))
 
 
+def _first_chunk_s(info: Any) -> float:
+    """How long an EMG device samples before its first chunk (0 for other sensors)."""
+    if info.interface != "EMGChannel" or not info.sample_rate_hz:
+        return 0.0
+    return float(info.extra.get("block_samples", 1)) / float(info.sample_rate_hz)
+
+
 def publish(device: Any, outlet: Outlet, *, seconds: float | None = None, hand_rate_hz: float = 50.0,
             realtime: bool | None = None, speed: float = 1.0, pacer: Clock | None = None) -> PublishResult:
     """Push ``device``'s frames to ``outlet`` for ``seconds`` of device time (forever when ``None``).
@@ -68,7 +75,7 @@ def publish_many(pairs: Sequence[tuple[Any, Outlet]], *, seconds: float | None =
         for _, outlet in pairs:
             outlet.measure_offset()
     w0 = pacer.now()
-    due = [t + (0.01 if d.info.interface == "EMGChannel" else 0.0) for t, (d, _) in zip(starts, pairs)]
+    due = [t + _first_chunk_s(d.info) for t, (d, _) in zip(starts, pairs)]
     frames = [0] * len(pairs)
     first_samples = [o.samples_pushed for _, o in pairs]
     active = set(range(len(pairs)))
