@@ -32,6 +32,8 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.preshape",
     "handctl.cli.vision",
     "handctl.cli.cursor",
+    "handctl.cli.stream",
+    "handctl.cli.recording",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
@@ -48,6 +50,7 @@ BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_fmg",
     "handctl.cli.bench_proximity",
     "handctl.cli.bench_cursor",
+    "handctl.cli.bench_lsl",
 )
 
 
