@@ -71,10 +71,10 @@ def test_thumb_zero_pose_is_clamped_and_limits_are_checked() -> None:
 def test_layout_is_the_papers_16_sensors() -> None:
     mounts = p2gi_layout(K)
     assert len(mounts) == 16
-    per_finger = np.bincount([m.finger for m in mounts])
+    per_finger = np.bincount([K.link_frame(m.link)[0] for m in mounts])
     assert per_finger.tolist() == [5, 4, 4, 3]
     for m in mounts:
-        d = np.array(m.direction)
+        d = np.array(m.beam_direction)
         tilt = math.degrees(math.acos(np.clip(d[0], -1, 1)))
         if m.name.endswith(("proximal", "medial")):
             assert tilt == pytest.approx(20.0)
@@ -83,6 +83,6 @@ def test_layout_is_the_papers_16_sensors() -> None:
         elif m.name.endswith("tip"):
             assert tilt == pytest.approx(0.0)
         else:
-            assert m.name == "index_lateral" and d[1] == 1.0
+            assert m.name == "index_lateral" and d[1] == pytest.approx(1.0)
     # the two segment sensors of a finger tilt in opposite directions along it
-    assert mounts[0].direction[2] < 0 < mounts[1].direction[2]
+    assert mounts[0].beam_direction[2] < 0 < mounts[1].beam_direction[2]

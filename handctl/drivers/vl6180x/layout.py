@@ -5,9 +5,10 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import BeforeValidator, Field, model_validator
 
 from ...config import VersionedModel
+from ...hands.mount import SensorMount
 
 __all__ = ["SensorSlot", "VL6180XLayout", "Address", "parse_int"]
 
@@ -25,8 +26,9 @@ def parse_int(value: Any) -> Any:
 Address = Annotated[int, BeforeValidator(parse_int), Field(ge=0x08, le=0x77)]
 
 
-class SensorSlot(BaseModel):
-    """One sensor.
+class SensorSlot(SensorMount):
+    """One sensor: its place on the bus, and (inherited from
+    :class:`handctl.hands.SensorMount`, the one mount type of handctl) its place on the hand.
 
     :ivar name: channel name in ``info.channels`` and frames.
     :ivar address: 7-bit address it is read at (0x29 unless reassigned over its CE pin).
@@ -40,26 +42,17 @@ class SensorSlot(BaseModel):
     :ivar offset_mm: calibrated part-to-part offset to write at start (None: factory value).
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    name: str = Field(min_length=1)
     address: Address = 0x29
     mux: Annotated[int, BeforeValidator(parse_int), Field(ge=0x70, le=0x77)] | None = None
     channel: int | None = Field(default=None, ge=0, le=7)
     ce_pin: int | None = Field(default=None, ge=0)
     irq_pin: int | None = Field(default=None, ge=0)
-    link: str = "palm"
-    position_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    orientation_xyzw: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     offset_mm: float | None = Field(default=None, ge=-128, le=127)
 
-    @property
-    def beam_direction(self) -> tuple[float, float, float]:
-        """Unit beam direction (sensor +z) in the link frame."""
-        x, y, z, w = self.orientation_xyzw
-        n = (x * x + y * y + z * z + w * w) ** 0.5 or 1.0
-        x, y, z, w = x / n, y / n, z / n, w / n
-        return (2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y))
+    def mount(self) -> SensorMount:
+        """Only the hand-side part (what an algorithm needs to place the sensor's rays)."""
+        return SensorMount(name=self.name, link=self.link, position_mm=self.position_mm,
+                           orientation_xyzw=self.orientation_xyzw)
 
     @model_validator(mode="after")
     def _mux_pair(self) -> SensorSlot:

@@ -28,10 +28,10 @@ from numpy.typing import NDArray
 from pydantic import Field
 
 from ...clock import Clock
+from ...hands.kinematics import FINGERS, default_kinematics
 from ...lifecycle import HandBase
 from ...registry import url_form_of
 from ...types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandFault, HandState
-from ..scene.kinematics import FINGERS, default_kinematics
 from ..world import SimWorld
 from .base import SimBackend, SimConfig
 

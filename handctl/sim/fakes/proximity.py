@@ -78,9 +78,7 @@ class SimProximityArray(SimBackend, SampledSensor[ProximityFrame]):
             self.max_range_mm = 100.0 if c.max_range_mm is None else c.max_range_mm
             extra: dict[str, Any] = {"model": "scene", "cone_angle_deg": scene.cone_angle_deg,
                                      "cone_rays": 1 + scene.cone_rays, "no_target_status": NO_TARGET,
-                                     "mounts": [{"name": m.name, "finger": m.finger, "frame": m.frame,
-                                                 "position_m": list(m.position), "direction": list(m.direction)}
-                                                for m in scene.mounts[: c.sensors]]}
+                                     "mounts": [m.model_dump(mode="json") for m in scene.mounts[: c.sensors]]}
         else:
             names = tuple(f"p{i}" for i in range(c.sensors))
             self.max_range_mm = 200.0 if c.max_range_mm is None else c.max_range_mm

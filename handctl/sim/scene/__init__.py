@@ -1,13 +1,15 @@
 """The simulated hand-object scene of P2GI (seed 000): the Allegro hand with 16 proximity
 sensors, objects on a table, exact ray casting, and reach-to-grasp trials.
 
-See ``docs/scene.md`` for the frames, the sensor layout and the reach generator.
+See ``docs/scene.md`` for the frames, the sensor layout and the reach generator. The hand
+itself (kinematics, limits, sensor mounts) is plain data in :mod:`handctl.hands`; the names
+re-exported here are that package's.
 """
 
+from ...hands import FINGERS, AllegroKinematics, HandFrames, SensorMount, default_kinematics, p2gi_layout
 from .catalogue import NAMED_OBJECTS, TEST_OBJECTS, TRAINING_OBJECTS, parse_object
+from .cone import cone_directions
 from .contact import Contact, close_fingers
-from .kinematics import FINGERS, AllegroKinematics, HandFrames, default_kinematics
-from .layout import SensorMount, cone_directions, p2gi_layout
 from .planner import approach_penetration, plan_reach
 from .reach import P2GI_TASKS, GraspPosture, ReachTrial, SubjectStyle, minimum_jerk
 from .scene import Scene, SensorRays, default_scene, scene_of

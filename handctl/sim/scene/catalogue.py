@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from ...errors import ConfigError
-from .frames import rot_x, rot_z
+from ...hands.frames import rot_x, rot_z
 from .shapes import Box, Cylinder, Primitive, SceneObject, Sphere
 
 __all__ = ["parse_object", "TRAINING_OBJECTS", "TEST_OBJECTS", "NAMED_OBJECTS"]

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .kinematics import FINGERS, AllegroKinematics
+from ...hands.kinematics import FINGERS, AllegroKinematics
 
 __all__ = ["Contact", "close_fingers", "probe_points"]
 

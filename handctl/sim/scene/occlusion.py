@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .kinematics import FINGERS, AllegroKinematics, HandFrames, load_allegro_data
-from .layout import SensorMount
+from ...hands import SensorMount
+from ...hands.kinematics import FINGERS, AllegroKinematics, HandFrames, load_allegro_data
 
 __all__ = ["HandOccluders"]
 
@@ -52,10 +52,11 @@ class HandOccluders:
         vis_box = np.ones((n_box + 1, len(mounts)), dtype=bool)
         vis_tip = np.ones((4, len(mounts)), dtype=bool)
         for s, m in enumerate(mounts):
-            own = 3 if m.frame == 4 else m.frame
-            vis_box[:n_box][(self.box_finger == m.finger) & (self.box_frame == own), s] = False
-            if m.frame >= 3:
-                vis_tip[m.finger, s] = False
+            m_finger, m_frame = kin.link_frame(m.link)
+            own = 3 if m_frame == 4 else m_frame
+            vis_box[:n_box][(self.box_finger == m_finger) & (self.box_frame == own), s] = False
+            if m_frame >= 3:
+                vis_tip[m_finger, s] = False
         self._vis_box = np.repeat(vis_box, cone, axis=1)  # per ray
         self._vis_tip = np.repeat(vis_tip, cone, axis=1)
 

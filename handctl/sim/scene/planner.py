@@ -17,9 +17,9 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ...hands.frames import rot_axis_angle
+from ...hands.kinematics import AllegroKinematics, default_kinematics
 from .contact import Contact, close_fingers, probe_points
-from .frames import rot_axis_angle
-from .kinematics import AllegroKinematics, default_kinematics
 from .reach import GraspPosture, ReachTrial, SubjectStyle
 from .shapes import SceneObject
 

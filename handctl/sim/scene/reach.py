@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ...hands.frames import quat_from_matrix
 from .contact import Contact
-from .frames import quat_from_matrix
 from .shapes import SceneObject
 
 if TYPE_CHECKING:

@@ -19,10 +19,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ...hands import SensorMount, p2gi_layout
+from ...hands.frames import matrix_from_quat
+from ...hands.kinematics import AllegroKinematics, HandFrames, default_kinematics
 from .catalogue import parse_object
-from .frames import matrix_from_quat
-from .kinematics import AllegroKinematics, HandFrames, default_kinematics
-from .layout import SensorMount, cone_directions, p2gi_layout
+from .cone import cone_directions
 from .occlusion import HandOccluders
 from .raycast import ray_halfspace_z
 from .shapes import SceneObject
@@ -99,10 +100,14 @@ class Scene:
         self.script: JointSource | None = None
         self.world: SimWorld | None = None
         m = self.mounts
-        self._finger = np.array([s.finger for s in m])
-        self._frame = np.array([s.frame for s in m])
-        self._mpos = np.array([s.position for s in m], dtype=np.float64)  # (S, 3) in link frames
-        cones = np.stack([cone_directions(np.array(s.direction), self.cone_angle_deg, self.cone_rays) for s in m])
+        where = [self.kinematics.link_frame(s.link) for s in m]
+        if any(f < 0 for f, _ in where):
+            raise ValueError("the simulated scene places sensors on finger links only, not on the palm")
+        self._finger = np.array([f for f, _ in where])
+        self._frame = np.array([k for _, k in where])
+        self._mpos = np.array([s.position_m for s in m], dtype=np.float64)  # (S, 3) in link frames
+        cones = np.stack([cone_directions(np.array(s.beam_direction), self.cone_angle_deg, self.cone_rays)
+                          for s in m])
         self._cone = cones  # (S, C, 3) in link frames
         self._cone_t = np.ascontiguousarray(cones.transpose(0, 2, 1))  # (S, 3, C)
         self.self_occlusion = bool(self_occlusion)

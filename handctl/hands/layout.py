@@ -24,32 +24,17 @@ index  name                 link   mounting (link frame; +x palmar, +z toward th
 
 Alternating the tilt (proximal segment back, medial segment forward) makes the two
 segment sensors of a finger diverge even when the finger curls. Link frames follow
-:mod:`.kinematics` (frame 1..3 at joints 1..3, frame 4 the fingertip centre).
+:mod:`.kinematics` (``<finger>_1`` .. ``_3`` at joints 1..3, ``<finger>_tip`` the fingertip centre).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-import numpy as np
-from numpy.typing import NDArray
+from .kinematics import FINGERS, LINK_SUFFIXES, AllegroKinematics, default_kinematics
+from .mount import SensorMount
 
-from .kinematics import FINGERS, AllegroKinematics
-
-__all__ = ["SensorMount", "p2gi_layout", "cone_directions"]
-
-
-@dataclass(frozen=True)
-class SensorMount:
-    """Where a sensor sits: finger index (0 index .. 3 thumb), frame index 0..4 of that
-    finger, and its origin and viewing direction in that frame (m, unit vector)."""
-
-    name: str
-    finger: int
-    frame: int
-    position: tuple[float, float, float]
-    direction: tuple[float, float, float]
+__all__ = ["p2gi_layout"]
 
 
 def _tilted(deg: float) -> tuple[float, float, float]:
@@ -61,38 +46,24 @@ def _tilted(deg: float) -> tuple[float, float, float]:
 def p2gi_layout(kin: AllegroKinematics | None = None, *, segment_tilt_deg: float = 20.0,
                 tip_tilt_deg: float = 45.0) -> tuple[SensorMount, ...]:
     """The 16 mounts of the table above, on the links of ``kin`` (the packaged Allegro)."""
-    k = kin if kin is not None else AllegroKinematics()
-    face = k.link_half_thickness_m  # palmar face at x = +9.8 mm
-    side = 0.5 * 0.0275  # radial face at y = +13.75 mm
-    r_tip = k.tip_radius_m
+    k = kin if kin is not None else default_kinematics()
+    face = 1000.0 * k.link_half_thickness_m  # palmar face at x = +9.8 mm
+    side = 0.5 * 27.5  # radial face at y = +13.75 mm
+    r_tip = 1000.0 * k.tip_radius_m
     mounts: list[SensorMount] = []
     for f, finger in enumerate(FINGERS):
-        lengths = k.link_lengths[f]  # links 1, 2, 3 (distal: to the tip centre)
+        lengths = 1000.0 * k.link_lengths[f]  # links 1, 2, 3 (distal: to the tip centre), mm
         segments = [(2, "proximal", -segment_tilt_deg)] if finger == "thumb" else \
             [(1, "proximal", -segment_tilt_deg), (2, "medial", segment_tilt_deg)]
         for link, label, tilt in segments:
-            mounts.append(SensorMount(f"{finger}_{label}", f, link, (face, 0.0, 0.5 * float(lengths[link - 1])),
-                                      _tilted(tilt)))
-        mounts.append(SensorMount(f"{finger}_tip", f, 3, (face, 0.0, 0.5 * float(lengths[2])), (1.0, 0.0, 0.0)))
+            mounts.append(SensorMount.pointing(f"{finger}_{label}", f"{finger}_{LINK_SUFFIXES[link]}",
+                                               (face, 0.0, 0.5 * float(lengths[link - 1])), _tilted(tilt)))
+        mounts.append(SensorMount.pointing(f"{finger}_tip", f"{finger}_3", (face, 0.0, 0.5 * float(lengths[2])),
+                                           (1.0, 0.0, 0.0)))
         d45 = _tilted(tip_tilt_deg)
-        mounts.append(SensorMount(f"{finger}_tip45", f, 4, (r_tip * d45[0], 0.0, r_tip * d45[2]), d45))
+        mounts.append(SensorMount.pointing(f"{finger}_tip45", f"{finger}_tip", (r_tip * d45[0], 0.0, r_tip * d45[2]),
+                                           d45))
         if finger == "index":
-            mounts.append(SensorMount("index_lateral", f, 3, (0.0, side, 0.5 * float(lengths[2])), (0.0, 1.0, 0.0)))
+            mounts.append(SensorMount.pointing("index_lateral", f"{finger}_3", (0.0, side, 0.5 * float(lengths[2])),
+                                               (0.0, 1.0, 0.0)))
     return tuple(mounts)
-
-
-def cone_directions(direction: NDArray[np.float64], full_angle_deg: float, ring: int) -> NDArray[np.float64]:
-    """(1 + ring, 3) unit rays of a sensor's cone: the central ray, then ``ring`` rays on the
-    cone's edge (half the full angle off the centre), evenly spaced around it."""
-    d = np.asarray(direction, dtype=np.float64)
-    d = d / np.linalg.norm(d)
-    if ring <= 0 or full_angle_deg <= 0:
-        return d[None, :]
-    helper = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    u = np.cross(d, helper)
-    u /= np.linalg.norm(u)
-    v = np.cross(d, u)
-    half = math.radians(full_angle_deg) / 2.0
-    phi = 2.0 * math.pi * np.arange(ring) / ring
-    edge = math.cos(half) * d + math.sin(half) * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v)
-    return np.vstack([d[None, :], edge])

@@ -22,19 +22,21 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ...errors import CommandRangeError
+from ..errors import CommandRangeError, ConfigError
 from .frames import rot_rpy
 
-__all__ = ["AllegroKinematics", "HandFrames", "FINGERS", "load_allegro_data"]
+__all__ = ["AllegroKinematics", "HandFrames", "FINGERS", "load_allegro_data", "default_kinematics", "LINK_SUFFIXES"]
 
 FINGERS = ("index", "middle", "ring", "thumb")
 N_FRAMES = 5  # frames per finger: after joints 0..3, then the fingertip centre
+#: link name suffix of frames 0..4 of a finger: ``index_0`` .. ``index_3``, ``index_tip``
+LINK_SUFFIXES = ("0", "1", "2", "3", "tip")
 
 
 @lru_cache(maxsize=1)
 def load_allegro_data() -> dict[str, Any]:
     """The packaged Allegro description (parsed once)."""
-    text = resources.files("handctl.sim.scene").joinpath("data/allegro_right.json").read_text(encoding="utf-8")
+    text = resources.files("handctl.hands").joinpath("data/allegro_right.json").read_text(encoding="utf-8")
     return dict(json.loads(text))
 
 
@@ -86,6 +88,24 @@ class AllegroKinematics:
     @property
     def n_joints(self) -> int:
         return len(self.joint_names)
+
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        """Every link a sensor can sit on: ``palm`` and ``<finger>_<0..3|tip>``."""
+        return ("palm",) + tuple(f"{f}_{k}" for f in FINGERS for k in LINK_SUFFIXES)
+
+    def link_frame(self, link: str) -> tuple[int, int]:
+        """``(finger, frame)`` of a link name, frame 0..4 as in :meth:`forward`; the palm is
+        ``(-1, -1)``.
+
+        :raises ConfigError: for a name that is not in :attr:`link_names`.
+        """
+        if link == "palm":
+            return (-1, -1)
+        finger, _, suffix = link.rpartition("_")
+        if finger in FINGERS and suffix in LINK_SUFFIXES:
+            return (FINGERS.index(finger), LINK_SUFFIXES.index(suffix))
+        raise ConfigError(f"unknown hand link {link!r}: use one of {', '.join(self.link_names)}")
 
     def limits(self) -> dict[str, tuple[float, float]]:
         """Joint name -> ``(lower, upper)`` rad, for ``DeviceInfo.limits``."""
