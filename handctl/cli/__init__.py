@@ -30,6 +30,7 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.grips",
     "handctl.cli.preshape",
     "handctl.cli.vision",
+    "handctl.cli.p2gi",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (

@@ -10,8 +10,9 @@ from .description import HandDescription, allegro_p2gi
 from .kinematics import FINGERS, LINK_SUFFIXES, AllegroKinematics, HandFrames, default_kinematics, load_allegro_data
 from .layout import p2gi_layout
 from .mount import SensorMount, quat_z_to
+from .postures import GraspPosture
 
 __all__ = [
     "AllegroKinematics", "HandFrames", "FINGERS", "LINK_SUFFIXES", "default_kinematics", "load_allegro_data",
-    "SensorMount", "quat_z_to", "p2gi_layout", "HandDescription", "allegro_p2gi",
+    "SensorMount", "quat_z_to", "p2gi_layout", "HandDescription", "allegro_p2gi", "GraspPosture",
 ]

@@ -37,6 +37,13 @@ class HandDescription:
         names = [m.name for m in self.mounts]
         if len(set(names)) != len(names):
             raise ConfigError(f"sensor names must be unique, got {names}")
+        idx = [self.kinematics.link_frame(m.link) for m in self.mounts]
+        f = np.array([i[0] for i in idx], dtype=np.int64)
+        object.__setattr__(self, "_finger", f)
+        object.__setattr__(self, "_frame", np.array([i[1] for i in idx], dtype=np.int64))
+        object.__setattr__(self, "_on_palm", f < 0)
+        object.__setattr__(self, "_pos_l", np.array([m.position_m for m in self.mounts], dtype=np.float64))
+        object.__setattr__(self, "_dir_l", np.array([m.beam_direction for m in self.mounts], dtype=np.float64))
 
     @property
     def n_sensors(self) -> int:
@@ -54,19 +61,19 @@ class HandDescription:
         """Sensor origins (B, N, 3) in m and unit beams (B, N, 3) in the palm frame for
         joint vectors ``q`` ((M,) or (B, M), rad)."""
         frames = self.kinematics.forward(q)
-        idx = [self.kinematics.link_frame(m.link) for m in self.mounts]
-        f = np.array([i[0] for i in idx])
-        k = np.array([i[1] for i in idx])
-        pos_l = np.array([m.position_m for m in self.mounts], dtype=np.float64)
-        dir_l = np.array([m.beam_direction for m in self.mounts], dtype=np.float64)
+        f, k, palm = self._finger, self._frame, self._on_palm  # type: ignore[attr-defined]
+        pos_l, dir_l = self._pos_l, self._dir_l  # type: ignore[attr-defined]
         bsz = frames.rot.shape[0]
-        rot = np.empty((bsz, len(idx), 3, 3))
-        org = np.empty((bsz, len(idx), 3))
-        palm = f < 0
-        rot[:, ~palm] = frames.rot[:, f[~palm], k[~palm]]
-        org[:, ~palm] = frames.pos[:, f[~palm], k[~palm]]
-        rot[:, palm] = np.eye(3)
-        org[:, palm] = 0.0
+        if not palm.any():
+            rot = frames.rot[:, f, k]
+            org = frames.pos[:, f, k]
+        else:
+            rot = np.empty((bsz, len(f), 3, 3))
+            org = np.empty((bsz, len(f), 3))
+            rot[:, ~palm] = frames.rot[:, f[~palm], k[~palm]]
+            org[:, ~palm] = frames.pos[:, f[~palm], k[~palm]]
+            rot[:, palm] = np.eye(3)
+            org[:, palm] = 0.0
         origins = (rot @ pos_l[:, :, None])[..., 0] + org
         beams = (rot @ dir_l[:, :, None])[..., 0]
         return origins, beams

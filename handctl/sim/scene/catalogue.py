@@ -41,7 +41,7 @@ _KEYS = {
     "box": {"l", "w", "h"},
     "plate": {"t", "w", "h"},
 }
-_PLACE = {"px", "py", "yaw"}
+_PLACE = {"px", "py", "yaw", "tilt"}
 
 
 def _named(name: str) -> tuple[list[Primitive], int, float]:
@@ -124,6 +124,12 @@ def parse_object(spec: str, *, table_z: float = 0.0) -> SceneObject:
     else:
         raise ConfigError(f"unknown object {spec!r}; expected one of {sorted(_KEYS)} with key=value sizes in mm, "
                           f"or a named object {list(NAMED_OBJECTS)}")
+    tilt = place.get("tilt", 0.0)
+    if tilt:
+        if not -60.0 <= tilt <= 60.0:
+            raise ConfigError(f"object {spec!r}: tilt must be within +-60 degrees, got {tilt:g}")
+        # the grasped part leans about the world x axis through its base (a pencil in a holder)
+        parts[grasp] = parts[grasp].placed(rot_x(math.radians(tilt)), np.zeros(3))
     rot = rot_z(math.radians(place.get("yaw", 0.0)))
     pos = np.array([place.get("px", 350.0) * mm, place.get("py", 0.0) * mm, table_z])
     return SceneObject(text, tuple(p.placed(rot, pos) for p in parts), grasp, size)

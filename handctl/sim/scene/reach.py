@@ -19,7 +19,6 @@ little.
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -27,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...hands.frames import quat_from_matrix
+from ...hands.postures import GraspPosture
 from .contact import Contact
 from .shapes import SceneObject
 
@@ -36,14 +36,6 @@ if TYPE_CHECKING:
 __all__ = ["GraspPosture", "SubjectStyle", "ReachTrial", "minimum_jerk", "P2GI_TASKS"]
 
 F = NDArray[np.float64]
-
-
-class GraspPosture(str, enum.Enum):
-    """The three primary grasp postures of seed 000."""
-
-    POWER = "power"
-    PRECISION = "precision"
-    LATERAL = "lateral"
 
 
 #: (object, posture) of the 16 training tasks: every posture on the cylinders and the plate

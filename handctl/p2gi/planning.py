@@ -1,0 +1,184 @@
+"""Finger path planning (seed 000, section II-F) and the decision-based velocity ramp.
+
+Each posture is a straight line in joint space per finger, from the widest pre-shape to a
+fully closed shape (:data:`POSTURE_PATHS`; index, middle, ring, thumb; Allegro joint
+order). Along it, the planner knows where each finger's links and fingertip go (forward
+kinematics of the hand description, tabulated once per posture at :data:`PATH_SAMPLES`
+points). Given the tracked object — centre (hand frame), size and, for an elongated cloud,
+its axis — it models the object as a ball or a rod of that diameter and, per finger:
+
+* **contact**: the first closure at which a link or the fingertip touches the estimated
+  surface; that point is the finger's planned contact, so contacts sit around the
+  estimated centre;
+* **aperture**: the last closure before contact that leaves ``aperture_margin_m`` of
+  clearance (the hand opens as much as the object's estimated size asks, no more);
+* **target**: contact plus ``squeeze`` of the closing path (the grip presses).
+
+The planned closing runs from the aperture to the target; the grasp phase 0..1 (driven by
+the user's EMG) is the progress along it.
+
+The velocity ramp follows the decision-based velocity ramp of Simon et al. (2011) that
+seed 000 applies (its Supplementary Note 4): the closing speed is scaled by
+``min(1, n / ramp_decisions)`` where ``n`` counts consecutive identical posture
+decisions, so a decision that flips slows the hand right down and a steady one lets it
+close at full speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..hands import GraspPosture, HandDescription
+
+__all__ = ["FingerPlanner", "GraspPlan", "VelocityRamp", "POSTURE_PATHS", "PATH_SAMPLES"]
+
+F = NDArray[np.float64]
+PATH_SAMPLES = 41
+
+
+def _q(rows: list[list[float]]) -> F:
+    return np.array(rows, dtype=np.float64).ravel()
+
+
+#: per posture: (widest pre-shape, fully closed) joint vectors, rad. Fingers
+#: [abduction, mcp, pip, dip]; thumb [rotation, abduction, mcp, ip]. Fingers a posture does
+#: not use are curled out of the way and do not move (same value at both ends).
+POSTURE_PATHS: dict[GraspPosture, tuple[F, F]] = {
+    GraspPosture.POWER: (_q([[0, 0.05, 0.1, 0.05]] * 3 + [[1.35, 0.0, 0.0, 0.0]]),
+                         _q([[0, 1.61, 1.709, 1.618]] * 3 + [[1.35, 1.0, 1.644, 1.719]])),
+    GraspPosture.PRECISION: (_q([[0, 0.6, -0.174, -0.2], [0, 1.2, 1.2, 1.0], [0, 1.3, 1.3, 1.1],
+                                 [1.396, -0.025, -0.2, -0.162]]),
+                             _q([[0, 1.61, 0.35, 0.2], [0, 1.2, 1.2, 1.0], [0, 1.3, 1.3, 1.1],
+                                 [1.396, -0.025, 1.2, 0.3]])),
+    GraspPosture.LATERAL: (_q([[0, 1.525, 1.134, 1.0], [0, 1.4, 1.4, 1.2], [0, 1.4, 1.4, 1.2],
+                               [0.263, 0.0, 0.0, -0.1]]),
+                           _q([[0, 1.525, 1.134, 1.0], [0, 1.4, 1.4, 1.2], [0, 1.4, 1.4, 1.2],
+                               [0.263, 1.163, 1.644, 0.6]])),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class GraspPlan:
+    """A planned closing for one posture.
+
+    :ivar posture: the posture planned for.
+    :ivar q_open: (M,) joints at the planned aperture, rad.
+    :ivar q_target: (M,) joints at the planned end of closing, rad.
+    :ivar contacts_hand_m: (4, 3) each finger's planned contact point (hand frame, m);
+        ``nan`` for a finger that does not reach the object.
+    :ivar closure_at_contact: (4,) where along its path each finger touches (0..1; 1 when
+        it does not).
+    """
+
+    posture: GraspPosture
+    q_open: F
+    q_target: F
+    contacts_hand_m: F
+    closure_at_contact: F
+
+    def joints_at(self, phase: float) -> F:
+        """Joints at grasp phase ``phase`` (0 aperture .. 1 target), rad."""
+        s = float(np.clip(phase, 0.0, 1.0))
+        return np.asarray(self.q_open + s * (self.q_target - self.q_open))
+
+
+class FingerPlanner:
+    """Contacts, aperture and closing path per posture for a tracked object.
+
+    :param hand: the hand (its kinematics are tabulated along every posture path).
+    :param aperture_margin_m: clearance left between the open fingers and the estimated surface, m.
+    :param squeeze: closing beyond the planned contact, in units of the finger's path (0..1).
+    """
+
+    def __init__(self, hand: HandDescription, *, aperture_margin_m: float = 0.02, squeeze: float = 0.06) -> None:
+        self.hand = hand
+        self.aperture_margin_m = float(aperture_margin_m)
+        self.squeeze = float(squeeze)
+        kin = hand.kinematics
+        self._c = np.linspace(0.0, 1.0, PATH_SAMPLES)
+        self._paths: dict[GraspPosture, tuple[F, F]] = {}
+        self._probes: dict[GraspPosture, F] = {}
+        r_link, r_tip = kin.link_half_thickness_m, kin.tip_radius_m
+        # probes per finger: mid-points of links 1..3 and the fingertip centre
+        self._radii = np.array([r_link, r_link, r_link, r_tip])
+        for posture, (q0, q1) in POSTURE_PATHS.items():
+            lo, hi = kin.clamp(q0), kin.clamp(q1)
+            self._paths[posture] = (lo, hi)
+            qs = lo[None, :] + self._c[:, None] * (hi - lo)[None, :]
+            fr = kin.forward(qs)
+            pos = fr.pos  # (K, 4, 5, 3)
+            probes = np.stack([0.5 * (pos[:, :, 1] + pos[:, :, 2]), 0.5 * (pos[:, :, 2] + pos[:, :, 3]),
+                               0.5 * (pos[:, :, 3] + pos[:, :, 4]), pos[:, :, 4]], axis=2)  # (K, 4, 4, 3)
+            self._probes[posture] = probes
+
+    def path(self, posture: GraspPosture) -> tuple[F, F]:
+        """The posture's (widest, closed) joint vectors, within the hand's limits, rad."""
+        return self._paths[GraspPosture(posture)]
+
+    def plan(self, posture: GraspPosture | str, centre_hand_m: ArrayLike, size_m: float,
+             axis_hand: ArrayLike | None = None) -> GraspPlan:
+        """Plan the closing onto an object of diameter ``size_m`` at ``centre_hand_m``
+        (hand frame, m), a rod along ``axis_hand`` when given, else a ball."""
+        p = GraspPosture(posture)
+        probes = self._probes[p]
+        c = np.asarray(centre_hand_m, dtype=np.float64)
+        rel = probes - c
+        if axis_hand is not None:
+            a = np.asarray(axis_hand, dtype=np.float64)
+            a = a / (np.linalg.norm(a) or 1.0)
+            rel = rel - (rel @ a)[..., None] * a
+        clearance = np.linalg.norm(rel, axis=-1) - 0.5 * max(float(size_m), 0.0) - self._radii  # (K, 4, P)
+        gap = clearance.min(axis=-1)  # (K, 4) per finger
+        touching = gap <= 0.0
+        k_hit = np.where(touching.any(axis=0), touching.argmax(axis=0), -1)  # (4,)
+        lo, hi = self._paths[p]
+        closure = np.ones(4)
+        contacts = np.full((4, 3), np.nan)
+        c_open = np.zeros(4)
+        for f in range(4):
+            k = int(k_hit[f])
+            if k < 0:  # never reaches the object: open widest, close fully (out of the way)
+                continue
+            if k == 0:
+                ck = 0.0
+            else:  # linear interpolation of the touching instant between samples
+                g0, g1 = gap[k - 1, f], gap[k, f]
+                ck = float(self._c[k - 1] + (self._c[k] - self._c[k - 1]) * g0 / (g0 - g1))
+            closure[f] = ck
+            j = int(np.argmin(clearance[k, f]))
+            contacts[f] = probes[k, f, j] - rel[k, f, j] / (np.linalg.norm(rel[k, f, j]) or 1.0) * self._radii[j]
+            free = np.flatnonzero(gap[: k + 1, f] >= self.aperture_margin_m)
+            c_open[f] = float(self._c[free[-1]]) if free.size else 0.0
+        c_target = np.minimum(closure + self.squeeze, 1.0)
+        c_target = np.where(k_hit < 0, 1.0, c_target)
+        c4o = np.repeat(c_open, 4)
+        c4t = np.repeat(c_target, 4)
+        q_open = lo + c4o * (hi - lo)
+        q_target = lo + c4t * (hi - lo)
+        return GraspPlan(p, q_open, q_target, contacts, closure)
+
+
+class VelocityRamp:
+    """Decision-based velocity ramp (Simon et al. 2011): speed gain 0..1.
+
+    :param ramp_decisions: consecutive identical decisions to reach full speed (>= 1).
+    """
+
+    def __init__(self, ramp_decisions: int = 8) -> None:
+        if ramp_decisions < 1:
+            raise ValueError(f"ramp_decisions must be >= 1, got {ramp_decisions}")
+        self.ramp_decisions = int(ramp_decisions)
+        self.reset()
+
+    def reset(self) -> None:
+        self._last: object = None
+        self._count = 0
+
+    def update(self, decision: object) -> float:
+        """Register one decision; returns the speed gain for this step."""
+        self._count = self._count + 1 if decision == self._last else 1
+        self._last = decision
+        return min(1.0, self._count / self.ramp_decisions)

@@ -1,0 +1,76 @@
+"""Object-centre and size tracking with a Kalman filter (filterpy).
+
+The shape estimator gives, at every decision, the object size and the offset from the
+cloud's centre to the object's centre; cloud centre + offset, carried into the world, is
+a measurement of the object's centre. The object stands still in the world, so the state
+``[x, y, z, size]`` (m) follows a random walk whose small process noise lets the estimate
+settle as the scan improves; the measurement noise is the shape estimator's residual
+spread (stored with the model). Tracking in the world frame keeps the hand's own motion
+out of the filter; the planner reads the estimate back in the hand frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["ObjectTracker"]
+
+F = NDArray[np.float64]
+
+
+class ObjectTracker:
+    """Kalman filter over the object centre (world, m) and size (m).
+
+    :param measurement_sd_m: (4,) measurement standard deviations: centre x, y, z and size, m.
+    :param process_sd_m_per_sqrt_s: random-walk intensity of the state, m/sqrt(s).
+    :param initial_sd_m: prior standard deviation when the first measurement arrives, m.
+    """
+
+    def __init__(self, measurement_sd_m: ArrayLike = (0.004, 0.004, 0.004, 0.006), *,
+                 process_sd_m_per_sqrt_s: float = 0.01, initial_sd_m: float = 0.05) -> None:
+        self.measurement_sd_m = np.asarray(measurement_sd_m, dtype=np.float64).reshape(4)
+        self.process_sd = float(process_sd_m_per_sqrt_s)
+        self.initial_sd = float(initial_sd_m)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the object."""
+        kf = KalmanFilter(dim_x=4, dim_z=4)
+        kf.F = np.eye(4)
+        kf.H = np.eye(4)
+        kf.R = np.diag(self.measurement_sd_m ** 2)
+        kf.P = np.eye(4) * self.initial_sd ** 2
+        self._kf = kf
+        self._t: float | None = None
+
+    @property
+    def initialised(self) -> bool:
+        return self._t is not None
+
+    def update(self, t: float, centre_world_m: ArrayLike, size_m: float) -> tuple[F, float]:
+        """Fuse one measurement taken at ``t`` s; returns the filtered ``(centre, size)``."""
+        z = np.append(np.asarray(centre_world_m, dtype=np.float64), float(size_m))
+        kf = self._kf
+        if self._t is None:
+            kf.x = z.reshape(4, 1).copy()
+        else:
+            dt = max(t - self._t, 0.0)
+            kf.Q = np.eye(4) * self.process_sd ** 2 * dt
+            kf.predict()
+            kf.update(z.reshape(4, 1))
+        self._t = t
+        return self.centre_m, self.size_m
+
+    @property
+    def centre_m(self) -> F:
+        return np.asarray(self._kf.x[:3, 0], dtype=np.float64).copy()
+
+    @property
+    def size_m(self) -> float:
+        return float(self._kf.x[3, 0])
+
+    @property
+    def covariance(self) -> F:
+        return np.asarray(self._kf.P, dtype=np.float64).copy()
