@@ -45,6 +45,7 @@ BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_serial",
     "handctl.cli.bench_fmg",
     "handctl.cli.bench_proximity",
+    "handctl.cli.bench_p2gi",
 )
 
 

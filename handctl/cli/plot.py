@@ -25,6 +25,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--out", default="scene.png", help="output image (PNG, PDF or SVG by suffix)")
     p.add_argument("--json", action="store_true", help="print one JSON object describing the figure")
     p.set_defaults(func=_scene)
+    q = plots.add_parser("p2gi", help="P2GI's point cloud, axes, estimates and planned contacts over a reach")
+    q.add_argument("--object", default="MC", help="object spec, e.g. MC, jar or 'cylinder:d=30,h=100,tilt=10'")
+    q.add_argument("--posture", default="power", choices=["power", "precision", "lateral"])
+    q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    q.add_argument("--subject", type=int, default=1, help="simulated subject (default 1)")
+    q.add_argument("--out", default="p2gi.png", help="output image (PNG, PDF or SVG by suffix)")
+    q.add_argument("--json", action="store_true", help="print one JSON object describing the figure")
+    q.set_defaults(func=_p2gi)
 
 
 def build_trial(spec: str, posture: str, seed: int, subject: int = 0, trial: int = 0) -> tuple[Any, Any]:
@@ -122,4 +130,26 @@ def _scene(args: argparse.Namespace) -> int:
                 "contacts": [{"finger": c.finger, "frame": c.frame, "point_m": c.point_m} for c in tr.contacts],
                 "instants_s": [t for t, _ in instants]},
          lambda r: f"wrote {r['out']} ({len(r['contacts'])} contacts)")
+    return 0
+
+
+def _p2gi(args: argparse.Namespace) -> int:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise BackendUnavailableError("handctl plot needs matplotlib: pip install 'handctl[plot]'",
+                                      extra="plot", name="matplotlib") from exc
+    from .common import emit
+    from .experiments.p2gi_plot import draw_p2gi
+
+    if Path(args.out).suffix.lower() not in {".png", ".pdf", ".svg"}:
+        raise ConfigError(f"--out {args.out!r}: the suffix picks the format; use .png, .pdf or .svg")
+    try:
+        result = draw_p2gi(plt, args.object, args.posture, args.seed, args.subject, args.out)
+    except OSError as exc:
+        raise DataFileError(f"{args.out}: cannot write ({exc.strerror or exc})") from exc
+    emit(args, result, lambda r: f"wrote {r['out']} (task success {r['success']})")
     return 0

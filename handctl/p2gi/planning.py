@@ -82,7 +82,9 @@ class GraspPlan:
     def joints_at(self, phase: float) -> F:
         """Joints at grasp phase ``phase`` (0 aperture .. 1 target), rad."""
         s = float(np.clip(phase, 0.0, 1.0))
-        return np.asarray(self.q_open + s * (self.q_target - self.q_open))
+        q = self.q_open + s * (self.q_target - self.q_open)
+        # never past either end by a rounding error (the ends are within the joint limits)
+        return np.asarray(np.clip(q, np.minimum(self.q_open, self.q_target), np.maximum(self.q_open, self.q_target)))
 
 
 class FingerPlanner:
@@ -142,22 +144,28 @@ class FingerPlanner:
             k = int(k_hit[f])
             if k < 0:  # never reaches the object: open widest, close fully (out of the way)
                 continue
+            j = int(np.argmin(clearance[k, f]))
             if k == 0:
-                ck = 0.0
+                ck, w = 0.0, 1.0
             else:  # linear interpolation of the touching instant between samples
                 g0, g1 = gap[k - 1, f], gap[k, f]
-                ck = float(self._c[k - 1] + (self._c[k] - self._c[k - 1]) * g0 / (g0 - g1))
+                w = float(g0 / (g0 - g1))
+                ck = float(self._c[k - 1] + (self._c[k] - self._c[k - 1]) * w)
             closure[f] = ck
-            j = int(np.argmin(clearance[k, f]))
-            contacts[f] = probes[k, f, j] - rel[k, f, j] / (np.linalg.norm(rel[k, f, j]) or 1.0) * self._radii[j]
+            # the touching probe's direction from the centre (or axis), interpolated to the
+            # touching instant; the contact is where that direction meets the surface
+            r = rel[k, f, j] if k == 0 else rel[k - 1, f, j] + w * (rel[k, f, j] - rel[k - 1, f, j])
+            foot = probes[k, f, j] - rel[k, f, j]  # the centre, or the axis point of the probe
+            contacts[f] = foot + r / (np.linalg.norm(r) or 1.0) * 0.5 * max(float(size_m), 0.0)
             free = np.flatnonzero(gap[: k + 1, f] >= self.aperture_margin_m)
             c_open[f] = float(self._c[free[-1]]) if free.size else 0.0
         c_target = np.minimum(closure + self.squeeze, 1.0)
         c_target = np.where(k_hit < 0, 1.0, c_target)
         c4o = np.repeat(c_open, 4)
         c4t = np.repeat(c_target, 4)
-        q_open = lo + c4o * (hi - lo)
-        q_target = lo + c4t * (hi - lo)
+        box_lo, box_hi = np.minimum(lo, hi), np.maximum(lo, hi)
+        q_open = np.clip(lo + c4o * (hi - lo), box_lo, box_hi)
+        q_target = np.clip(lo + c4t * (hi - lo), box_lo, box_hi)
         return GraspPlan(p, q_open, q_target, contacts, closure)
 
 

@@ -146,8 +146,10 @@ def _sensor_mean_world(description: object, rot: F, pos: F, q: F) -> F:
 
 def run_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *, subject: int = 0, trial: int = 0,
               seed: int = 0, assigned: GraspPosture | str | None = None, rate_hz: float = 40.0,
-              timer: Callable[[], float] | None = None, self_occlusion: bool = False) -> TrialResult:
-    """Run one reach and grasp in closed loop (see the module docstring)."""
+              timer: Callable[[], float] | None = None, self_occlusion: bool = False,
+              on_step: Callable[[P2GIController], None] | None = None) -> TrialResult:
+    """Run one reach and grasp in closed loop (see the module docstring); ``on_step`` is
+    called with the controller after every step (to look at its map)."""
     p = GraspPosture(posture)
     obj, reach = reach_for(spec, p.value, subject, trial, seed)
     world = SimWorld(seed=(seed * 1_000_003 + subject * 7919 + trial * 104_729 + hash_spec(spec)) % (2**31))
@@ -171,6 +173,8 @@ def run_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *, sub
         while world.now() < end_s:
             world.advance(ctl.period_s)
             ctl.step()
+            if on_step is not None:
+                on_step(ctl)
             rot, pos = scene.hand_pose(world.now())
             q = scene.joint_angles(world.now())
             toward = _sensor_mean_world(None, rot, pos, q)
