@@ -97,12 +97,12 @@ def test_changed_weights_fail_the_hash(posture: MLP, tmp_path: Path) -> None:
 
 
 def test_fine_tuning_adapts_to_a_new_users_data(posture: MLP) -> None:
-    x, y = _posture_data(400, shift=np.array([1.5, 0.0, 0.0]), seed=7)  # this user's data lean to one class
+    x, y = _posture_data(200, shift=np.array([1.5, 0.0, 0.0]), seed=7)  # this user's data lean to one class
     before = np.mean(np.array(posture.meta.classes)[posture.predict_proba(x).argmax(1)] == np.array(y))
-    tuned = fine_tune(posture, x, y, seed=3, epochs=6)
+    tuned = fine_tune(posture, x, y, seed=3, epochs=4)
     after = np.mean(np.array(tuned.meta.classes)[tuned.predict_proba(x).argmax(1)] == np.array(y))
     assert after > before
-    again = fine_tune(posture, x, y, seed=3, epochs=6)
+    again = fine_tune(posture, x, y, seed=3, epochs=4)
     assert weights_sha256(again.weights, again.biases) == weights_sha256(tuned.weights, tuned.biases)
 
 

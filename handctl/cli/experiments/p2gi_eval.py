@@ -149,7 +149,7 @@ def _summarise(per_task: dict[str, list[dict[str, Any]]], unknown: set[str]) -> 
 
 def evaluate_paper(*, subjects: int, trials: int, seed: int, decoders: Decoders | None = None,
                    fine_tune_epochs: int = 20, quiet: bool = False,
-                   ablation: Callable[[Dataset, list[dict[str, Any]]], dict[str, Any]] | None = None) -> dict[str, Any]:
+                   ablation: Callable[..., dict[str, Any]] | None = None) -> dict[str, Any]:
     """``--protocol paper``: per subject a baseline session (16 tasks + six unknown objects)
     then a personalised session on new trials with decoders fine-tuned on the first."""
     base = decoders if decoders is not None else load_baseline()
@@ -159,9 +159,11 @@ def evaluate_paper(*, subjects: int, trials: int, seed: int, decoders: Decoders 
     sessions: dict[str, dict[str, list[dict[str, Any]]]] = {"baseline": {}, "personalised": {}}
     per_subject: dict[str, Any] = {}
     everything: list[dict[str, Any]] = []
+    recorded: list[Dataset] = []
     for subj in range(1, subjects + 1):
         data = Dataset()
         s1 = _session(tasks, base, subj, range(trials), seed, data, quiet, f"subject {subj} baseline")
+        recorded.append(data)
         xp, yp, xs, ys = data.arrays()
         personal = Decoders(fine_tune(base.posture, xp, yp, seed=seed + subj, epochs=fine_tune_epochs),
                             fine_tune(base.shape, xs, ys, seed=seed + subj, epochs=fine_tune_epochs))
@@ -181,5 +183,10 @@ def evaluate_paper(*, subjects: int, trials: int, seed: int, decoders: Decoders 
         "sessions": summary, "per_subject": per_subject, "paper": PAPER,
     }
     out.update(_latency(everything))
+    if ablation is not None and len(recorded) >= 2:
+        train = Dataset()
+        for d in recorded[:-1]:
+            train = train + d
+        out["ablations"] = ablation(train, recorded[-1], seed=seed)
     out["metric_definitions"] = METRIC_DEFINITIONS
     return out
