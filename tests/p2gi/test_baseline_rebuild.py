@@ -30,6 +30,7 @@ def test_shipped_models_are_the_recorded_full_build() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1200)
 def test_quick_rebuild_is_bit_for_bit(tmp_path: Path) -> None:
     pytest.importorskip("sklearn")
     out = subprocess.run([sys.executable, "-m", "handctl", "p2gi", "train", "--seed", "0", "--quick", "--out",
