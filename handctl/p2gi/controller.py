@@ -35,6 +35,7 @@ from ..hands import GraspPosture, HandDescription, allegro_p2gi
 from ..hands.frames import matrix_from_quat
 from ..interfaces import EMGChannel, Hand, PoseTracker, ProximityArray
 from ..triggers.envelope import EnvelopeDetector, HysteresisTrigger, TriggerState
+from ..types import Pose
 from .features import FeatureSchema, cloud_pca, posture_features, shape_features
 from .mapping import MapConfig, PointCloudMap
 from .mlp import MLP
@@ -181,6 +182,8 @@ class P2GIController:
         self.timer = timer
         self.keep_records = keep_records
         self.records: list[StepRecord] = []
+        #: the hand pose of the latest step (to look at the map from it)
+        self.last_pose: Pose | None = None
         self.phase = 0.0
         self._last_t: float | None = None
         self._joints_fallback = self.planner.path(GraspPosture.POWER)[0]
@@ -199,6 +202,7 @@ class P2GIController:
         t = self.clock.now()
         frame = self.proximity.read()
         pose = self.pose.read()
+        self.last_pose = pose
         state = self.hand.read()
         q = state.joint_angles_rad if state.joint_angles_rad is not None else self._joints_fallback
         t0 = self.timer() if self.timer is not None else 0.0

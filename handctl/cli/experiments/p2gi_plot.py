@@ -25,16 +25,12 @@ def draw_p2gi(plt: Any, spec: str, posture: str, seed: int, subject: int, out: s
 
     def keep(ctl: P2GIController) -> None:
         rec = ctl.records[-1]
-        if rec.moving or not views:
-            from ...types import Pose
-
-            pose = ctl.pose.read()
-            assert isinstance(pose, Pose)
-            v = ctl.map.view(pose)
-            rot_t = np.asarray(pose.orientation_xyzw)
+        if (rec.moving or not views) and ctl.last_pose is not None:
             from ...hands.frames import matrix_from_quat
 
-            rej = (ctl.map.rejected_world_m - pose.position_m) @ matrix_from_quat(rot_t)
+            pose = ctl.last_pose  # not a new read: that would change the trial
+            v = ctl.map.view(pose)
+            rej = (ctl.map.rejected_world_m - pose.position_m) @ matrix_from_quat(pose.orientation_xyzw)
             views.clear()
             views[rec.t] = (v.object_hand_m, v.floor_hand_m, np.vstack([v.outside_hand_m, rej]))
 
