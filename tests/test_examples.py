@@ -63,3 +63,12 @@ def test_cursor_grasp_selects_with_one_emg_site_and_grasps() -> None:
     assert result["confirmed"] and result["grip"]
     assert [i["action"] for i in result["inputs"]][-1] == "execute"
     assert min(result["final_closure"][:5]) > 0.5  # the confirmed grip closed the hand
+
+
+def test_p2gi_session_reaches_and_closes_on_fakes() -> None:
+    out = subprocess.run([sys.executable, str(EXAMPLES / "p2gi_session.py"), "--object", "MC", "--posture", "power"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["phase"] == 1.0 and result["object_points"] > 10
+    assert sum(result["decisions_while_moving"].values()) > 0

@@ -34,6 +34,7 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.cursor",
     "handctl.cli.stream",
     "handctl.cli.recording",
+    "handctl.cli.p2gi",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
@@ -51,6 +52,7 @@ BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_proximity",
     "handctl.cli.bench_cursor",
     "handctl.cli.bench_lsl",
+    "handctl.cli.bench_p2gi",
 )
 
 

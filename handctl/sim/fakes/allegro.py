@@ -30,10 +30,10 @@ from pydantic import Field
 
 from ...clock import Clock
 from ...errors import ConfigError
+from ...hands.kinematics import FINGERS, default_kinematics
 from ...lifecycle import HandBase
 from ...registry import url_form_of
 from ...types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandState
-from ..scene.kinematics import FINGERS, default_kinematics
 from ..world import SimWorld
 from .base import SimBackend, SimConfig
 
