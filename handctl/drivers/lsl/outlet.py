@@ -33,6 +33,7 @@ import numpy as np
 
 from ...clock import Clock, WallClock
 from ...errors import BackendUnavailableError, ConfigError, DeviceError
+from ...lifecycle import DeviceBase
 from ...recording.layout import StreamLayout, default_source_id, info_to_json, layout_for
 from ...types import DeviceInfo
 
@@ -128,7 +129,7 @@ class Outlet(_OutletBase):
     Constructing does no I/O; ``open()`` creates the outlet (it is visible to resolvers
     from then on); ``push(frame)`` publishes; ``close()`` withdraws it.
 
-    :param source: an open device (its ``info`` and ``clock`` are used) or a ``DeviceInfo``
+    :param source: an open device (its ``info``, and for handctl's own backends its ``clock``, are used) or a ``DeviceInfo``
         (then pass ``clock=`` for the clock its frames are stamped with).
     :param name: LSL stream name.
     :param source_id: LSL source id; :func:`default_source_id` when omitted.
@@ -144,8 +145,10 @@ class Outlet(_OutletBase):
         self.layout = layout_for(info)
         super().__init__(name=name, source_id=source_id or default_source_id(info))
         self.info = info
-        self.clock: Clock = clock or (getattr(source, "clock", None) if not isinstance(source, DeviceInfo) else None) \
-            or WallClock()
+        # handctl's own backends (DeviceBase) carry the clock their frames are stamped with; any
+        # other device or a bare DeviceInfo needs clock= (else the wall clock is assumed)
+        device_clock = source.clock if isinstance(source, DeviceBase) else None
+        self.clock: Clock = clock or device_clock or WallClock()
         self.chunk_size = chunk_size
         self.max_buffer_s = max_buffer_s
         self.offset_s = 0.0
