@@ -18,9 +18,9 @@ from typing import Any, Protocol, TypeVar, runtime_checkable
 
 from numpy.typing import ArrayLike
 
-from .types import DeviceInfo, DigitMotion, EMGChunk, FSRFrame, HandState, ImageFrame, Pose, ProximityFrame
+from .types import ArmState, DeviceInfo, DigitMotion, EMGChunk, FSRFrame, HandState, ImageFrame, Pose, ProximityFrame
 
-__all__ = ["Device", "Sensor", "Hand", "ProximityArray", "PoseTracker", "EMGChannel", "FSRBand", "Camera", "INTERFACES"]
+__all__ = ["Device", "Sensor", "Hand", "ProximityArray", "PoseTracker", "EMGChannel", "FSRBand", "Camera", "Arm", "INTERFACES"]
 
 FrameT_co = TypeVar("FrameT_co", covariant=True)
 _D = TypeVar("_D", bound="Device")
@@ -184,6 +184,59 @@ class Hand(Device, Protocol):
         ...
 
 
+@runtime_checkable
+class Arm(Device, Protocol):
+    """A robot arm commanded in Cartesian space (a wrist pose set-point), e.g. an
+    impedance-controlled manipulator carrying a hand.
+
+    Same lifecycle as a :class:`Hand`: ``open()`` makes its state readable, ``enable()``
+    makes it commandable; a command before ``enable()`` raises
+    :class:`~handctl.errors.NotEnabledError`. ``info.limits`` gives the workspace box
+    (``"x_m"``, ``"y_m"``, ``"z_m"``, base frame, m) and the speed limits
+    (``"velocity_m_s"``, ``"angular_velocity_rad_s"``); a target outside the box raises
+    :class:`~handctl.errors.CommandRangeError` (never clamped). A watchdog stops the arm
+    (holds its pose) when neither a command nor a heartbeat arrives within
+    ``info.extra["watchdog_s"]``.
+    """
+
+    @property
+    def is_enabled(self) -> bool: ...
+
+    def enable(self) -> None:
+        """Accept Cartesian commands from now on; the set-point starts at the measured pose.
+
+        :raises NotOpenError: when not open.
+        """
+        ...
+
+    def disable(self) -> None:
+        """Hold the current pose and refuse further commands. Idempotent."""
+        ...
+
+    def read(self, timeout: float | None = None) -> ArmState:
+        """The newest measured and commanded pose."""
+        ...
+
+    def heartbeat(self) -> None:
+        """Tell the watchdog the controlling loop is alive (every command counts as one)."""
+        ...
+
+    def stop(self) -> None:
+        """Hold the pose the arm has now (the set-point becomes the measured pose).
+        Accepted whenever the arm is open."""
+        ...
+
+    def set_cartesian_target(self, position_m: ArrayLike, orientation_xyzw: ArrayLike) -> None:
+        """Move the end effector toward ``position_m`` (3,), m, and ``orientation_xyzw``
+        (4,), a unit quaternion scalar last; returns at once.
+
+        :raises CommandRangeError: a position outside the workspace box, a non-finite
+            value, or a quaternion whose norm is not 1 (within 1e-6).
+        :raises NotEnabledError: before ``enable()``.
+        """
+        ...
+
+
 #: interface name -> Protocol, as used by ``DeviceInfo.interface`` and the backend table
 INTERFACES: dict[str, type[Any]] = {
     "Hand": Hand,
@@ -192,4 +245,5 @@ INTERFACES: dict[str, type[Any]] = {
     "EMGChannel": EMGChannel,
     "FSRBand": FSRBand,
     "Camera": Camera,
+    "Arm": Arm,
 }

@@ -18,9 +18,9 @@ from numpy.typing import ArrayLike
 
 from .clock import Clock, WallClock
 from .errors import CommandRangeError, ConfigError, NotEnabledError, NotOpenError, UnsupportedCommandError
-from .types import CommandMode, DeviceInfo, DigitMotion, HandState
+from .types import ArmState, CommandMode, DeviceInfo, DigitMotion, HandState
 
-__all__ = ["DeviceBase", "SensorBase", "HandBase", "check_timeout"]
+__all__ = ["DeviceBase", "SensorBase", "HandBase", "ArmBase", "check_timeout"]
 
 FrameT = TypeVar("FrameT")
 _Self = TypeVar("_Self", bound="DeviceBase")
@@ -286,3 +286,114 @@ class HandBase(DeviceBase):
         if not (lo <= v <= hi):
             raise CommandRangeError(f"velocity {velocity!r} is outside the device range [{lo:g}, {hi:g}]")
         return v
+
+
+#: DeviceInfo.limits keys of an arm's workspace box, in base-frame axis order
+ARM_WORKSPACE_LIMITS = ("x_m", "y_m", "z_m")
+
+
+class ArmBase(DeviceBase):
+    """Lifecycle and validation for Cartesian arms (the :class:`HandBase` rules).
+
+    Subclasses implement ``_read``, ``_stop`` and ``_set_cartesian_target``; optionally
+    ``_enable``/``_disable``/``_catch_up``. ``set_cartesian_target`` checks the position
+    against the workspace box ``info.limits["x_m"|"y_m"|"z_m"]`` and the quaternion's
+    norm, and raises rather than clamping. Every accepted command refreshes the watchdog.
+    """
+
+    def __init__(self, *, clock: Clock | None = None) -> None:
+        super().__init__(clock=clock)
+        self._is_enabled = False
+        self._last_command_s = -math.inf
+
+    @property
+    def is_enabled(self) -> bool:
+        return self._is_enabled
+
+    def enable(self) -> None:
+        self._require_open()
+        self._catch_up()
+        if self._is_enabled:
+            return
+        self._enable()
+        self._is_enabled = True
+        self._last_command_s = self.clock.now()
+
+    def disable(self) -> None:
+        if not self._is_open or not self._is_enabled:
+            self._is_enabled = False
+            return
+        try:
+            self._catch_up()
+            self._stop()
+        finally:
+            self._is_enabled = False
+            self._disable()
+
+    def close(self) -> None:
+        if self._is_open:
+            try:
+                self.disable()
+            finally:
+                super().close()
+
+    def _enable(self) -> None:
+        """Engage the controller, set-point at the measured pose (hook)."""
+
+    def _disable(self) -> None:
+        """Release the controller after the arm was stopped (hook)."""
+
+    def _catch_up(self) -> None:
+        """Bring a lazily simulated arm up to now (hook; see :meth:`HandBase._catch_up`)."""
+
+    def read(self, timeout: float | None = None) -> ArmState:
+        self._require_open()
+        self._catch_up()
+        return self._read(check_timeout(timeout))
+
+    def _read(self, timeout: float | None) -> ArmState:
+        raise NotImplementedError
+
+    def heartbeat(self) -> None:
+        self._require_open()
+        self._catch_up()
+        self._last_command_s = self.clock.now()
+
+    def stop(self) -> None:
+        self._require_open()
+        self._catch_up()
+        self._stop()
+
+    def _stop(self) -> None:
+        raise NotImplementedError
+
+    def set_cartesian_target(self, position_m: ArrayLike, orientation_xyzw: ArrayLike) -> None:
+        self._require_open()
+        # before the enabled check: a simulated arm may have tripped its watchdog meanwhile
+        self._catch_up()
+        if not self._is_enabled:
+            raise NotEnabledError(f"{self._info.backend} is not enabled: call enable() before commanding it")
+        p, q = self._check_pose(position_m, orientation_xyzw)
+        self._last_command_s = self.clock.now()
+        self._set_cartesian_target(p, q)
+
+    def _set_cartesian_target(self, position_m: np.ndarray, orientation_xyzw: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def _check_pose(self, position_m: ArrayLike, orientation_xyzw: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        p = np.asarray(position_m, dtype=np.float64)
+        q = np.asarray(orientation_xyzw, dtype=np.float64)
+        if p.shape != (3,) or q.shape != (4,):
+            raise CommandRangeError(f"expected position_m of shape (3,) and orientation_xyzw of shape (4,), "
+                                    f"got {p.shape} and {q.shape}")
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
+            raise CommandRangeError(f"target pose must be finite, got position {p} and orientation {q}")
+        for axis, name in enumerate(ARM_WORKSPACE_LIMITS):
+            lo, hi = self._info.limit(name)
+            if not (lo <= p[axis] <= hi):
+                raise CommandRangeError(f"target {name[0]} = {p[axis]:.4f} m is outside the workspace [{lo:.4f}, {hi:.4f}] m "
+                                        f"of {self._info.backend} (info.limits[{name!r}])")
+        norm = float(np.linalg.norm(q))
+        if abs(norm - 1.0) > 1e-6:
+            raise CommandRangeError(f"orientation_xyzw must be a unit quaternion (norm 1 within 1e-6), got norm {norm:.9f}")
+        return p.copy(), q / norm

@@ -207,6 +207,13 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
                 "opencv://0?width=640&height=480&fps=30",
                 "camera, video file or stream through OpenCV VideoCapture",
                 requires=("cv2",), extra="vision"),
+    BackendSpec("sim://arm", "Arm", "handctl.sim.fakes.arm:SimArm",
+                "sim://arm?seed=0&watchdog_s=0.5&stiffness_n_m=1500&damping_ratio=1",
+                "fake Cartesian impedance arm (spring-damper toward the set-point) stepped at 1 kHz on the SimClock"),
+    BackendSpec("lsl-arm", "Arm", "handctl.drivers.lsl.arm:LSLArm",
+                "lsl-arm://<stream name>?source_id=<id>&watchdog_s=0.5&workspace=0.2,0.9,-0.6,0.6,-0.2,0.8",
+                "publish Cartesian arm set-points as an LSL stream for an external robot controller (ROS, vendor SDK)",
+                requires=("pylsl",), extra="lsl"),
 )
 
 

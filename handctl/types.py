@@ -30,6 +30,7 @@ __all__ = [
     "FSRFrame",
     "HandState",
     "ImageFrame",
+    "ArmState",
     "frozen_array",
 ]
 
@@ -111,7 +112,7 @@ class DeviceInfo:
     """Capabilities of a device, as data, so algorithms never hard-code a layout.
 
     :ivar interface: ``"Hand"``, ``"ProximityArray"``, ``"PoseTracker"``, ``"EMGChannel"``,
-        ``"FSRBand"`` or ``"Camera"``.
+        ``"FSRBand"``, ``"Camera"`` or ``"Arm"``.
     :ivar backend: the URL form of the backend, e.g. ``"sim://emg"``.
     :ivar model: the device model, e.g. ``"Touch Bionics Robo-Limb"``.
     :ivar channels: names of the values a sensor's ``read()`` returns, in order (sensor
@@ -378,3 +379,41 @@ class ImageFrame:
     @property
     def shape(self) -> tuple[int, ...]:
         return tuple(int(s) for s in self.image.shape)
+
+
+@dataclass(frozen=True, eq=False)
+class ArmState:
+    """What an :class:`~handctl.interfaces.Arm` reports: its measured and commanded wrist pose.
+
+    Orientations are unit quaternions, scalar last ``(x, y, z, w)`` as in :class:`Pose`.
+    Values a backend cannot measure (an arm behind a one-way stream) are ``nan``.
+
+    :ivar timestamp: s.
+    :ivar position_m: (3,) measured end-effector position in the arm's base frame, m.
+    :ivar orientation_xyzw: (4,) measured end-effector orientation.
+    :ivar velocity_m_s: (3,) measured linear velocity, m/s.
+    :ivar angular_velocity_rad_s: (3,) measured angular velocity, rad/s.
+    :ivar target_position_m: (3,) the Cartesian set-point in force, m.
+    :ivar target_orientation_xyzw: (4,) the orientation set-point in force.
+    :ivar enabled: whether the arm accepts commands.
+    :ivar faults: fault events since the previous ``read()`` (``digit`` is ``None``).
+    """
+
+    timestamp: float
+    position_m: FloatArray
+    orientation_xyzw: FloatArray
+    velocity_m_s: FloatArray
+    angular_velocity_rad_s: FloatArray
+    target_position_m: FloatArray
+    target_orientation_xyzw: FloatArray
+    enabled: bool = False
+    faults: tuple[HandFault, ...] = ()
+
+    def __post_init__(self) -> None:
+        for name, n in (("position_m", 3), ("orientation_xyzw", 4), ("velocity_m_s", 3), ("angular_velocity_rad_s", 3),
+                        ("target_position_m", 3), ("target_orientation_xyzw", 4)):
+            arr = frozen_array(getattr(self, name), np.float64, 1, name)
+            if arr.shape != (n,):
+                raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "faults", tuple(self.faults))

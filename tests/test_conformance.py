@@ -111,6 +111,20 @@ SETUP["opencv"] = _opencv
 NOT_DETERMINISTIC.add("lsl")  # stands for a real network driver
 
 
+FACTORIES["sim://arm"] = _sim("sim://arm")
+
+
+def _lsl_arm(monkeypatch: pytest.MonkeyPatch) -> Callable[[int], Any]:
+    """lsl-arm:// on a recording stand-in for pylsl's outlet; the real liblsl run is in tests/teleop."""
+    from teleop.fake_outlet import install
+
+    install(monkeypatch)
+    return lambda seed: handctl.open("lsl-arm://ArmTargets?source_id=arm-1", clock=SimClock(), do_not_open=True)
+
+
+SETUP["lsl-arm"] = _lsl_arm
+
+
 @pytest.mark.parametrize("name", sorted([*FACTORIES, *SETUP]))
 def test_backend_conforms(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     make = SETUP[name](monkeypatch) if name in SETUP else FACTORIES[name]

@@ -22,7 +22,18 @@ import numpy as np
 from ..clock import SimClock
 from ..errors import CommandRangeError, NotEnabledError, NotOpenError, UnsupportedCommandError
 from ..interfaces import INTERFACES
-from ..types import CommandMode, DeviceInfo, DigitMotion, EMGChunk, FSRFrame, HandState, ImageFrame, Pose, ProximityFrame
+from ..types import (
+    ArmState,
+    CommandMode,
+    DeviceInfo,
+    DigitMotion,
+    EMGChunk,
+    FSRFrame,
+    HandState,
+    ImageFrame,
+    Pose,
+    ProximityFrame,
+)
 
 __all__ = ["check_backend", "ConformanceReport", "frame_digest"]
 
@@ -33,6 +44,7 @@ FRAME_TYPES: dict[str, type[Any]] = {
     "FSRBand": FSRFrame,
     "Camera": ImageFrame,
     "Hand": HandState,
+    "Arm": ArmState,
 }
 
 
@@ -105,6 +117,10 @@ def _check_info(info: Any) -> DeviceInfo:
             assert not missing, f"joint limits missing from info.limits: {missing}"
         if CommandMode.ASSIST_FORCE in info.command_modes:
             assert "assist_level" in info.limits, "an assist-force hand must give limits['assist_level']"
+    if info.interface == "Arm":
+        for name in (*_ARM_BOX, "velocity_m_s", "angular_velocity_rad_s"):
+            assert name in info.limits, f"an Arm must give limits[{name!r}] (workspace box and speed limits)"
+        assert "watchdog_s" in info.extra, "an Arm must give extra['watchdog_s']"
     return info
 
 
@@ -129,11 +145,94 @@ def _check_frame(info: DeviceInfo, frame: Any) -> None:  # frame: any of FRAME_T
         w, h = info.extra.get("width"), info.extra.get("height")
         if isinstance(w, int) and isinstance(h, int):
             assert frame.image.shape[:2] == (h, w), f"image is {frame.image.shape[:2]}, info.extra says {(h, w)} (h, w)"
+    elif isinstance(frame, ArmState):
+        for name in ("position_m", "target_position_m"):
+            p = getattr(frame, name)
+            if np.all(np.isfinite(p)):
+                for axis, box in enumerate(_ARM_BOX):
+                    lo, hi = info.limits[box]
+                    assert lo - 1e-9 <= p[axis] <= hi + 1e-9, f"ArmState.{name} {p} lies outside the workspace {box}"
     elif isinstance(frame, HandState):
         assert frame.digits == info.digits, f"HandState digits {frame.digits} differ from info.digits {info.digits}"
         if info.joints:
             assert frame.joint_angles_rad is not None and frame.joint_angles_rad.shape == (len(info.joints),), \
                 "HandState.joint_angles_rad must have one angle per info.joints"
+
+
+_ARM_BOX = ("x_m", "y_m", "z_m")
+_IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def _arm_centre(info: DeviceInfo) -> np.ndarray:
+    return np.array([(info.limits[b][0] + info.limits[b][1]) / 2 for b in _ARM_BOX])
+
+
+def _arm_command(info: DeviceInfo) -> Callable[[Any], Any]:
+    return lambda d: d.set_cartesian_target(_arm_centre(info), _IDENTITY_XYZW)
+
+
+def _target_command(position: np.ndarray) -> Callable[[Any], Any]:
+    return lambda d: d.set_cartesian_target(position, _IDENTITY_XYZW)
+
+
+def _arm_out_of_range(info: DeviceInfo) -> list[tuple[str, Callable[[Any], Any]]]:
+    cases: list[tuple[str, Callable[[Any], Any]]] = []
+    for axis, box in enumerate(_ARM_BOX):
+        for side, delta in ((0, -0.01), (1, 0.01)):
+            p = _arm_centre(info)
+            p[axis] = info.limits[box][side] + delta
+            cases.append((f"target {box} {'below' if side == 0 else 'above'} the workspace", _target_command(p)))
+    nan = _arm_centre(info)
+    nan[0] = np.nan
+    cases.append(("target position NaN", lambda d: d.set_cartesian_target(nan, _IDENTITY_XYZW)))
+    cases.append(("orientation not a unit quaternion",
+                  lambda d: d.set_cartesian_target(_arm_centre(info), np.array([0.0, 0.0, 0.0, 2.0]))))
+    cases.append(("position of the wrong shape", lambda d: d.set_cartesian_target(np.zeros(2), _IDENTITY_XYZW)))
+    return cases
+
+
+def _check_arm(device: Any, info: DeviceInfo, report: ConformanceReport, timeout: float, reads: int) -> None:
+    state = device.read(timeout=timeout)
+    _check_frame(info, state)
+    assert not device.is_enabled, "an arm must not be enabled by open()"
+    _expect(NotEnabledError, "set_cartesian_target before enable()", _arm_command(info), device)
+    report.passed.append("commands refused before enable()")
+    device.stop()  # always accepted while open
+    device.enable()
+    device.enable()
+    assert device.is_enabled, "is_enabled must be True after enable()"
+    for what, bad in _arm_out_of_range(info):
+        _expect(CommandRangeError, what, bad, device)
+    report.passed.append("out-of-range targets raise CommandRangeError")
+    _arm_command(info)(device)
+    device.heartbeat()
+    stamps = []
+    for _ in range(reads):
+        _let_time_pass(device, 0.02)
+        device.heartbeat()
+        state = device.read(timeout=timeout)
+        _check_frame(info, state)
+        stamps.append(state.timestamp)
+    assert all(b >= a for a, b in zip(stamps, stamps[1:])), f"state timestamps went backwards: {stamps}"
+    assert state.enabled, "ArmState.enabled must be True while enabled"
+    assert np.allclose(state.target_position_m, _arm_centre(info)), "ArmState.target_position_m must be the set-point"
+    report.passed.append("accepted targets; states match info")
+    device.disable()
+    assert not device.is_enabled, "is_enabled must be False after disable()"
+    _let_time_pass(device, 0.02)
+    assert not device.read(timeout=timeout).enabled, "ArmState.enabled must be False after disable()"
+    _expect(NotEnabledError, "set_cartesian_target after disable()", _arm_command(info), device)
+    report.passed.append("disable() holds and refuses commands")
+    if isinstance(getattr(device, "clock", None), SimClock):
+        device.enable()
+        _arm_command(info)(device)
+        _let_time_pass(device, 2.0 * float(info.extra["watchdog_s"]) + 0.01)
+        state = device.read(timeout=timeout)
+        assert not device.is_enabled and not state.enabled, "the watchdog must disable a silent arm"
+        assert any(f.kind.value == "watchdog" for f in state.faults), "a watchdog expiry must be reported as a fault"
+        report.passed.append("watchdog holds and reports a silent arm")
+    else:
+        report.skipped.append("watchdog (the device's clock is not a SimClock)")
 
 
 def _valid_commands(info: DeviceInfo) -> dict[CommandMode, Callable[[Any], Any]]:
@@ -194,8 +293,11 @@ def _trace(make: Callable[[int], Any], seed: int, reads: int, timeout: float) ->
             commands = _valid_commands(info)
             for command in commands.values():
                 command(device)
+        if info.interface == "Arm":
+            device.enable()
+            _arm_command(info)(device)
         for _ in range(reads):
-            if info.interface == "Hand":
+            if info.interface in ("Hand", "Arm"):
                 _let_time_pass(device, 0.02)
             digests.append(frame_digest(device.read(timeout=timeout)))
     return digests
@@ -223,6 +325,10 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
 
     _expect(NotOpenError, "read() before open()", lambda: device.read(timeout=timeout))
     is_hand = info.interface == "Hand"
+    is_arm = info.interface == "Arm"
+    if is_arm:
+        _expect(NotOpenError, "enable() before open()", device.enable)  # type: ignore[attr-defined]
+        _expect(NotOpenError, "set_cartesian_target before open()", _arm_command(info), device)
     if is_hand:
         _expect(NotOpenError, "enable() before open()", device.enable)  # type: ignore[attr-defined]
         for mode, command in _valid_commands(info).items():
@@ -238,6 +344,8 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
     try:
         if is_hand:
             _check_hand(device, info, report, timeout, reads)
+        elif is_arm:
+            _check_arm(device, info, report, timeout, reads)
         else:
             clock = getattr(device, "clock", None)
             started = math.inf
@@ -281,6 +389,9 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
         assert not device.is_enabled, "is_enabled must be False after close()"
         for mode, command in _valid_commands(info).items():
             _expect(NotOpenError, f"{mode.value} command after close()", command, device)
+    if is_arm:
+        assert not device.is_enabled, "is_enabled must be False after close()"
+        _expect(NotOpenError, "set_cartesian_target after close()", _arm_command(info), device)
     report.passed.append("close() is idempotent; NotOpenError after close()")
 
     with make(seed) as fresh:
@@ -290,9 +401,12 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
             fresh.enable()
             for command in _valid_commands(info).values():
                 command(fresh)
+        if is_arm:
+            fresh.enable()
+            _arm_command(info)(fresh)
     assert not fresh.is_open, "leaving `with` must close the device"
-    if is_hand:
-        assert not fresh.is_enabled, "closing an enabled hand must disable it"
+    if is_hand or is_arm:
+        assert not fresh.is_enabled, "closing an enabled hand or arm must disable it"
     report.passed.append("context manager opens and closes")
 
     if deterministic:
