@@ -30,12 +30,14 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.grips",
     "handctl.cli.preshape",
     "handctl.cli.vision",
+    "handctl.cli.teleop",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
     "handctl.cli.demo_controller",
     "handctl.cli.demo_fmg",
     "handctl.cli.demo_preshape",
+    "handctl.cli.demo_teleop",
 )
 #: ``handctl bench NAME``: module names, each with register(bench_subparsers)
 BENCHES: tuple[str, ...] = (
@@ -44,6 +46,7 @@ BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_serial",
     "handctl.cli.bench_fmg",
     "handctl.cli.bench_proximity",
+    "handctl.cli.bench_teleop",
 )
 
 

@@ -107,7 +107,7 @@ class CartesianInterpolator:
         dt = self.dt
         # translation
         delta = self._pt - self._p
-        d = float(np.linalg.norm(delta))
+        d = math.hypot(*delta)  # scaled: no underflow to 0 for tiny (even subnormal) distances
         if d == 0.0:
             self._speed = 0.0
         else:

@@ -21,7 +21,7 @@ from ...teleop.model import TARGETS, TeleopModel, sequential_subsample
 from ...teleop.pipeline import process_recording
 from .teleop_subject import ELECTRODES, Session, record_session
 
-__all__ = ["prepare", "run_model", "ModelResult", "PAPER_TABLE_I"]
+__all__ = ["prepare", "run_model", "evaluate", "ModelResult", "PAPER_TABLE_I", "PAPER_TA_RMSE_CM"]
 
 #: the paper's Table I: NMSE mean and standard deviation per target, NTA and TA models
 PAPER_TABLE_I: dict[str, dict[str, tuple[float, float]]] = {
@@ -32,10 +32,15 @@ PAPER_TABLE_I: dict[str, dict[str, tuple[float, float]]] = {
 }
 
 
+#: the paper's TA-phase position error, cm ("non-normalised squared MSE", i.e. RMSE), mean and std
+PAPER_TA_RMSE_CM = {"x": (3.12, 0.54), "y": (3.14, 0.95), "z": (3.54, 0.72)}
+
+
 @dataclass
 class ModelResult:
     nmse: dict[str, float]
     nmse_holdout: dict[str, float]
+    rmse: dict[str, float]  # per target in its unit (m, rad, N)
     n_samples: int
     model: TeleopModel
 
@@ -55,7 +60,9 @@ def run_model(seed: int, subject: int, session: int, modality: str, n_train: int
     idx = sequential_subsample(len(x), n_train)
     test = np.setdiff1d(np.arange(len(x)), idx)
     model = TeleopModel(grid=grid).fit(x[idx], y[idx], features=ELECTRODES)
-    scores = nmse(y[test], model.predict(x[test]))
+    pred = model.predict(x[test])
+    scores = nmse(y[test], pred)
+    rmse = np.sqrt(np.mean((y[test] - pred) ** 2, axis=0))
     hold: dict[str, float] = {}
     if holdout:
         cut = int(0.7 * len(x))
@@ -63,4 +70,47 @@ def run_model(seed: int, subject: int, session: int, modality: str, n_train: int
         hmodel = model.refit(x[hidx], y[hidx])
         hs = nmse(y[cut:], hmodel.predict(x[cut:]))
         hold = {t: float(v) for t, v in zip(TARGETS, hs)}
-    return ModelResult({t: float(v) for t, v in zip(TARGETS, scores)}, hold, len(x), model)
+    return ModelResult({t: float(v) for t, v in zip(TARGETS, scores)}, hold,
+                       {t: float(v) for t, v in zip(TARGETS, rmse)}, len(x), model)
+
+
+def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, grid: str = "small",
+             duration_s: float = 240.0, holdout: bool = True, show_progress: bool = True) -> dict[str, Any]:
+    """Every subject x modality x model; the JSON-ready figures next to the paper's Table I."""
+    from ...teleop.model import GRIDS
+    from ..common import progress
+
+    jobs = [(s, m, k) for s in range(subjects) for m in ("NTA", "TA") for k in range(models)]
+    rows = []
+    for s, m, k in progress(jobs, len(jobs), "teleop models", enabled=show_progress):
+        # session numbers differ per modality so NTA and TA sessions wear the bands differently too
+        r = run_model(seed, s, 2 * k + (m == "TA"), m, n_train, GRIDS[grid], duration_s, holdout)
+        rows.append({"subject": s, "modality": m, "model": k, "samples": r.n_samples, "nmse": r.nmse,
+                     "nmse_holdout": r.nmse_holdout, "rmse": r.rmse,
+                     "hyperparameters": {t: {"C": f.C, "gamma": f.gamma, "epsilon": f.epsilon}
+                                         for t, f in zip(TARGETS, r.model.fits_)}})
+
+    def stat(key: str, fn: Any) -> dict[str, dict[str, float]]:
+        return {m: {t: float(fn([r[key][t] for r in rows if r["modality"] == m])) for t in TARGETS}
+                for m in ("NTA", "TA") if key != "nmse_holdout" or holdout}
+
+    mean, std = stat("nmse", np.mean), stat("nmse", np.std)
+    ta_better = {t: bool(mean["TA"][t] < mean["NTA"][t]) for t in TARGETS}
+    paper_better = {t: PAPER_TABLE_I["TA"][t][0] < PAPER_TABLE_I["NTA"][t][0] for t in TARGETS}
+    rmse_cm = {m: {t: 100.0 * float(np.mean([r["rmse"][t] for r in rows if r["modality"] == m])) for t in ("x", "y", "z")}
+               for m in ("NTA", "TA")}
+    return {
+        "seed": seed, "subjects": subjects, "models": models, "n_train": n_train, "grid": grid,
+        "grid_values": {k: list(v) for k, v in GRIDS[grid].items()}, "session_s": duration_s,
+        "samples_per_session": int(np.mean([r["samples"] for r in rows])),
+        "nmse": mean, "nmse_std": std,
+        "nmse_holdout": stat("nmse_holdout", np.mean) if holdout else None,
+        "paper_table_i": {m: {t: {"mean": v[0], "std": v[1]} for t, v in PAPER_TABLE_I[m].items()} for m in ("NTA", "TA")},
+        "ta_better": ta_better, "ta_better_targets": sum(ta_better.values()),
+        "ta_lt_nta_reproduced": all(ta_better.values()), "paper_ta_better_targets": sum(paper_better.values()),
+        "position_rmse_cm": rmse_cm, "paper_ta_position_rmse_cm": {t: {"mean": v[0], "std": v[1]}
+                                                                   for t, v in PAPER_TA_RMSE_CM.items()},
+        "protocol": "test = every sample not in the sequential training subsample (the paper's); "
+                    "holdout = train on the first 70 % of the session, test on the last 30 %",
+        "per_model": rows,
+    }
