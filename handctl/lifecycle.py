@@ -393,7 +393,7 @@ class ArmBase(DeviceBase):
             if not (lo <= p[axis] <= hi):
                 raise CommandRangeError(f"target {name[0]} = {p[axis]:.4f} m is outside the workspace [{lo:.4f}, {hi:.4f}] m "
                                         f"of {self._info.backend} (info.limits[{name!r}])")
-        norm = float(np.linalg.norm(q))
+        norm = math.sqrt(float(q @ q))
         if abs(norm - 1.0) > 1e-6:
             raise CommandRangeError(f"orientation_xyzw must be a unit quaternion (norm 1 within 1e-6), got norm {norm:.9f}")
         return p.copy(), q / norm

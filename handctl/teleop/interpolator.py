@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
-from .rotation import quat_angle, quat_conj, quat_mul, quat_slerp
+from .rotation import quat_slerp
 
 __all__ = ["CartesianInterpolator", "PAPER_MAX_SPEED_M_S", "PAPER_MAX_RATE_RAD_S"]
 
@@ -104,32 +104,41 @@ class CartesianInterpolator:
         """Advance one period; return the new ``(position_m, orientation_xyzw)`` set-point."""
         if self._p is None:
             raise ConfigError("call reset(pose) before step()")
+        # plain floats: this runs 1000 times per second of teleoperation
         dt = self.dt
-        # translation
-        delta = self._pt - self._p
-        d = math.hypot(*delta)  # scaled: no underflow to 0 for tiny (even subnormal) distances
+        px, py, pz = self._p.tolist()
+        tx, ty, tz = self._pt.tolist()
+        dx, dy, dz = tx - px, ty - py, tz - pz
+        d = math.hypot(dx, dy, dz)  # scaled: no underflow to 0 for tiny (even subnormal) distances
         if d == 0.0:
             self._speed = 0.0
         else:
-            u = delta / d
-            carried = self._speed * max(0.0, float(u @ self._dir))  # keep only the part heading to the new target
+            ux, uy, uz = dx / d, dy / d, dz / d
+            ox, oy, oz = self._dir.tolist()
+            carried = self._speed * max(0.0, ux * ox + uy * oy + uz * oz)  # keep only the part heading to the new target
             speed = min(self.max_speed_m_s, carried + self.max_accel_m_s2 * dt, math.sqrt(2.0 * self.max_accel_m_s2 * d))
-            s = speed * dt
-            if s >= d:
+            step = speed * dt
+            if step >= d:
                 self._p = self._pt.copy()
                 self._speed = d / dt
             else:
-                self._p = self._p + s * u
+                self._p = np.array([px + step * ux, py + step * uy, pz + step * uz])
                 self._speed = speed
-            self._dir = u
-        # rotation
-        theta = quat_angle(self._q, self._qt)
+            self._dir = np.array([ux, uy, uz])
+        # rotation: the relative rotation q_t q^-1 gives the remaining angle and its axis
+        ax_, ay_, az_, aw_ = self._q.tolist()
+        bx, by, bz, bw = self._qt.tolist()
+        rx = aw_ * bx - ax_ * bw + ay_ * bz - az_ * by
+        ry = aw_ * by - ay_ * bw + az_ * bx - ax_ * bz
+        rz = aw_ * bz - az_ * bw + ax_ * by - ay_ * bx
+        rw = aw_ * bw + ax_ * bx + ay_ * by + az_ * bz
+        vn = math.sqrt(rx * rx + ry * ry + rz * rz)
+        theta = 2.0 * math.atan2(vn, abs(rw))
         if theta == 0.0:
             self._rate = 0.0
         else:
-            rel = quat_mul(self._qt, quat_conj(self._q))
-            axis = rel[:3] * (1.0 if rel[3] >= 0 else -1.0)
-            axis = axis / max(float(np.linalg.norm(axis)), 1e-300)
+            sign = 1.0 if rw >= 0 else -1.0
+            axis = np.array([sign * rx / vn, sign * ry / vn, sign * rz / vn])
             carried = self._rate * max(0.0, float(axis @ self._axis))
             rate = min(self.max_rate_rad_s, carried + self.max_ang_accel_rad_s2 * dt,
                        math.sqrt(2.0 * self.max_ang_accel_rad_s2 * theta))

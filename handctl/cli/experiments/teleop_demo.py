@@ -87,10 +87,8 @@ def run_demo(seed: int, subject: int = 0, hand_kind: str = "glove", grid: str = 
             ctl.push_emg(EMGChunk(float(task.t_s[k_emg]), task.emg_v[k_emg:k_end], EMG_RATE_HZ))
             k_emg = k_end
         ctl.tick()
-        state = arm.read()
-        measured[tick] = state.position_m
-        measured_v[tick] = float(np.linalg.norm(state.velocity_m_s))
-        measured_w[tick] = float(np.linalg.norm(state.angular_velocity_rad_s))
+        measured[tick], speed, rate = arm.truth()
+        measured_v[tick], measured_w[tick] = speed[0], rate[0]
     hand_state = hand.read()
     hand.close()
     arm.close()

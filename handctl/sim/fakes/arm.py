@@ -171,16 +171,19 @@ class SimArm(SimBackend, ArmBase):
             self._k_done += 1
 
     def _step(self) -> None:
-        dt = self._dt
-        c = self.config
-        v = self._v + dt * (self._k * (self._xt - self._x) - self._d * self._v)
-        speed = math.sqrt(float(v @ v))
+        # plain floats: a thousand of these per simulated second
+        dt, c = self._dt, self.config
+        k, d = self._k, self._d
+        x, v, xt = self._x.tolist(), self._v.tolist(), self._xt.tolist()
+        v = [v[i] + dt * (k * (xt[i] - x[i]) - d * v[i]) for i in range(3)]
+        speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
         if speed > c.max_velocity_m_s:
-            v *= c.max_velocity_m_s / speed
+            v = [vi * (c.max_velocity_m_s / speed) for vi in v]
             self.saturated_steps += 1
-        self._v = v
-        self._x = self._x + dt * v
-        err = _rotvec_of(_qmul(self._qt, np.array([-self._q[0], -self._q[1], -self._q[2], self._q[3]])))
+        self._v = np.array(v)
+        self._x = np.array([x[i] + dt * v[i] for i in range(3)])
+        qx, qy, qz, qw = self._q.tolist()
+        err = _rotvec_of(_qmul(self._qt, np.array([-qx, -qy, -qz, qw])))
         w = self._w + dt * (self._kr * err - self._dr * self._w)
         rate = math.sqrt(float(w @ w))
         if rate > c.max_angular_velocity_rad_s:
@@ -189,3 +192,9 @@ class SimArm(SimBackend, ArmBase):
         self._w = w
         q = _qmul(_quat_of(w * dt), self._q)
         self._q = q / math.sqrt(float(q @ q))
+
+    def truth(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(position_m, speed_m_s, rate_rad_s)`` now, without building an ArmState (for
+        experiment loops that sample the arm every millisecond)."""
+        self._sync()
+        return self._x.copy(), np.array([math.sqrt(float(self._v @ self._v))]), np.array([math.sqrt(float(self._w @ self._w))])
