@@ -63,6 +63,8 @@ def _text(r: dict[str, Any]) -> str:
     cm = r["position_rmse_cm"]["TA"]
     lines.append("TA position RMSE, cm: " + ", ".join(f"{t} {cm[t]:.2f} (paper {r['paper_ta_position_rmse_cm'][t]['mean']})"
                                                        for t in ("x", "y", "z")))
+    near = r["position_rmse_near_objects_cm"]
+    lines.append(f"wrist position RMSE within 8 cm of the objects: NTA {near['NTA']:.2f} cm, TA {near['TA']:.2f} cm")
     return "\n".join(lines)
 
 

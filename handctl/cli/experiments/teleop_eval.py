@@ -19,7 +19,10 @@ import numpy as np
 from ...teleop.metrics import nmse
 from ...teleop.model import TARGETS, TeleopModel, sequential_subsample
 from ...teleop.pipeline import process_recording
-from .teleop_subject import ELECTRODES, Session, record_session
+from .teleop_subject import ELECTRODES, OBJECTS_HUMAN_M, Session, record_session
+
+#: "near an object": the zone the paper's Fig. 7 shows TA models predicting best, m
+NEAR_OBJECT_M = 0.08
 
 __all__ = ["prepare", "run_model", "evaluate", "ModelResult", "PAPER_TABLE_I", "PAPER_TA_RMSE_CM"]
 
@@ -41,6 +44,7 @@ class ModelResult:
     nmse: dict[str, float]
     nmse_holdout: dict[str, float]
     rmse: dict[str, float]  # per target in its unit (m, rad, N)
+    rmse_near_objects_m: float  # wrist position RMSE on test samples within 8 cm of an object
     n_samples: int
     model: TeleopModel
 
@@ -63,6 +67,10 @@ def run_model(seed: int, subject: int, session: int, modality: str, n_train: int
     pred = model.predict(x[test])
     scores = nmse(y[test], pred)
     rmse = np.sqrt(np.mean((y[test] - pred) ** 2, axis=0))
+    d_obj = np.min([np.linalg.norm(y[test, :3] - o, axis=1) for o in OBJECTS_HUMAN_M.values()], axis=0)
+    near = d_obj < NEAR_OBJECT_M
+    err = np.sum((y[test, :3] - pred[:, :3]) ** 2, axis=1)
+    rmse_near = float(np.sqrt(np.mean(err[near]))) if near.any() else float("nan")
     hold: dict[str, float] = {}
     if holdout:
         cut = int(0.7 * len(x))
@@ -71,7 +79,7 @@ def run_model(seed: int, subject: int, session: int, modality: str, n_train: int
         hs = nmse(y[cut:], hmodel.predict(x[cut:]))
         hold = {t: float(v) for t, v in zip(TARGETS, hs)}
     return ModelResult({t: float(v) for t, v in zip(TARGETS, scores)}, hold,
-                       {t: float(v) for t, v in zip(TARGETS, rmse)}, len(x), model)
+                       {t: float(v) for t, v in zip(TARGETS, rmse)}, rmse_near, len(x), model)
 
 
 def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, grid: str = "small",
@@ -86,7 +94,7 @@ def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, 
         # session numbers differ per modality so NTA and TA sessions wear the bands differently too
         r = run_model(seed, s, 2 * k + (m == "TA"), m, n_train, GRIDS[grid], duration_s, holdout)
         rows.append({"subject": s, "modality": m, "model": k, "samples": r.n_samples, "nmse": r.nmse,
-                     "nmse_holdout": r.nmse_holdout, "rmse": r.rmse,
+                     "nmse_holdout": r.nmse_holdout, "rmse": r.rmse, "rmse_near_objects_m": r.rmse_near_objects_m,
                      "hyperparameters": {t: {"C": f.C, "gamma": f.gamma, "epsilon": f.epsilon}
                                          for t, f in zip(TARGETS, r.model.fits_)}})
 
@@ -108,7 +116,9 @@ def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, 
         "paper_table_i": {m: {t: {"mean": v[0], "std": v[1]} for t, v in PAPER_TABLE_I[m].items()} for m in ("NTA", "TA")},
         "ta_better": ta_better, "ta_better_targets": sum(ta_better.values()),
         "ta_lt_nta_reproduced": all(ta_better.values()), "paper_ta_better_targets": sum(paper_better.values()),
-        "position_rmse_cm": rmse_cm, "paper_ta_position_rmse_cm": {t: {"mean": v[0], "std": v[1]}
+        "position_rmse_cm": rmse_cm,
+        "position_rmse_near_objects_cm": {m: 100.0 * float(np.nanmean([r["rmse_near_objects_m"] for r in rows
+                                                                         if r["modality"] == m])) for m in ("NTA", "TA")}, "paper_ta_position_rmse_cm": {t: {"mean": v[0], "std": v[1]}
                                                                    for t, v in PAPER_TA_RMSE_CM.items()},
         "protocol": "test = every sample not in the sequential training subsample (the paper's); "
                     "holdout = train on the first 70 % of the session, test on the last 30 %",

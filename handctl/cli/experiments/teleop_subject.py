@@ -50,6 +50,11 @@ OBJECTS_HUMAN_M = {"ball": np.array([0.40, -0.12, -0.14]), "place": np.array([0.
 HOME_HUMAN_M = np.array([0.28, -0.08, -0.30])
 GRASP_EULER = np.array([0.0, 0.15, 0.0])  # hand over the ball, slightly pitched down
 _G = 9.81
+#: modality parameters (modelling choices, see docs/teleop.md): TA stops near an object with
+#: this probability and moves slower; NTA waves around at up to the paper's ~0.5 m/s
+TA_NEAR_P = 0.6
+TA_PEAK_SPEED_M_S = 0.30
+NTA_PEAK_SPEED_M_S = 0.45
 _LEAD_S = 0.04
 # muscles: (band, angle around the limb in degrees, depth attenuation)
 _MUSCLES = {
@@ -129,11 +134,11 @@ def _waypoints(rng: np.random.Generator, modality: str, duration_s: float, param
     holding = False
     force = 0.0
     while t < duration_s:
-        near = modality == "TA" and rng.random() < 0.7
+        near = modality == "TA" and rng.random() < TA_NEAR_P
         if near:
             which = "ball" if not holding else "place"
-            p = OBJECTS_HUMAN_M[which] + rng.normal(0.0, 0.035, 3)
-            e = GRASP_EULER + rng.normal(0.0, 0.12, 3)
+            p = OBJECTS_HUMAN_M[which] + rng.normal(0.0, 0.05, 3)
+            e = GRASP_EULER + rng.normal(0.0, 0.25, 3)
         else:
             while True:
                 p = rng.uniform([0.12, -0.38, -0.42], [0.56, 0.26, 0.28])
@@ -148,8 +153,11 @@ def _waypoints(rng: np.random.Generator, modality: str, duration_s: float, param
         else:
             force = rng.uniform(4.0, 20.0) if rng.random() < 0.35 else 0.0
         release = modality == "TA" and near and not holding
-        dwell = rng.uniform(1.0, 2.5) if near else rng.uniform(0.4, 1.5)
-        stops.append((p, e, dwell, force, release))
+        if modality == "TA":  # purposeful: slower, and it stays while grasping or placing
+            dwell, speed = (rng.uniform(1.5, 3.0) if near else rng.uniform(0.8, 1.5)), TA_PEAK_SPEED_M_S
+        else:  # waving around the reach space
+            dwell, speed = rng.uniform(0.2, 0.8), NTA_PEAK_SPEED_M_S
+        stops.append((p, e, dwell, force, release, speed))
         t += dwell + 1.5
     return stops
 
@@ -162,11 +170,11 @@ def _path(stops: list[tuple], t: F, start: F) -> tuple[F, F]:
     cur_f = 0.0
     k = 0
     clock = 0.0
-    for p, e, dwell, grasp, _release in stops:
+    for p, e, dwell, grasp, _release, peak in stops:
         nxt = np.concatenate([p, e])
         dist = float(np.linalg.norm(nxt[:3] - cur[:3]))
         rot = float(np.max(np.abs(nxt[3:] - cur[3:])))
-        move_s = max(0.8, 1.875 * dist / 0.45, 1.875 * rot / 1.2)  # min-jerk peak = 1.875 x mean speed
+        move_s = max(0.8, 1.875 * dist / peak, 1.875 * rot / 1.2)  # min-jerk peak = 1.875 x mean speed
         for seg_s, a, b, fa, fb in ((move_s, cur, nxt, cur_f, cur_f), (dwell, nxt, nxt, cur_f, grasp)):
             end = clock + seg_s
             n_end = int(np.searchsorted(t, end, side="right"))
@@ -303,10 +311,11 @@ def pick_and_place_script(seed: int, subject: int, session: int, grasp_force_n: 
     above_place = OBJECTS_HUMAN_M["place"] + np.array([0.0, 0.0, 0.10])
     e = GRASP_EULER + np.array([0.25, 0.0, -0.3])  # the hand turns to come over the ball
     e2 = GRASP_EULER + np.array([-0.2, 0.0, 0.3])  # and the other way to set it down
-    stops = [(HOME_HUMAN_M, np.zeros(3), 1.5, 0.0, False), (above_ball, e, 0.5, 0.0, False),
-             (OBJECTS_HUMAN_M["ball"], e, 2.0, grasp_force_n, False), (above_ball, e, 0.3, grasp_force_n, False),
-             (above_place, e2, 0.3, grasp_force_n, False), (OBJECTS_HUMAN_M["place"], e2, 2.0, 0.0, True),
-             (above_place, e2, 0.5, 0.0, False), (HOME_HUMAN_M, np.zeros(3), 2.0, 0.0, False)]
+    v = TA_PEAK_SPEED_M_S
+    stops = [(HOME_HUMAN_M, np.zeros(3), 1.5, 0.0, False, v), (above_ball, e, 0.5, 0.0, False, v),
+             (OBJECTS_HUMAN_M["ball"], e, 2.0, grasp_force_n, False, v), (above_ball, e, 0.3, grasp_force_n, False, v),
+             (above_place, e2, 0.3, grasp_force_n, False, v), (OBJECTS_HUMAN_M["place"], e2, 2.0, 0.0, True, v),
+             (above_place, e2, 0.5, 0.0, False, v), (HOME_HUMAN_M, np.zeros(3), 2.0, 0.0, False, v)]
     duration = sum(s[2] for s in stops) + 1.5 * len(stops) + 4.0
     t = np.arange(int(round(duration * EMG_RATE_HZ))) / EMG_RATE_HZ
     pose, force = _path(stops, t, HOME_HUMAN_M)
