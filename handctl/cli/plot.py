@@ -25,6 +25,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--out", default="scene.png", help="output image (PNG, PDF or SVG by suffix)")
     p.add_argument("--json", action="store_true", help="print one JSON object describing the figure")
     p.set_defaults(func=_scene)
+    tp = plots.add_parser("teleop", help="decoded vs true wrist trajectory and grasp force of the teleoperation demo")
+    tp.add_argument("--seed", type=int, default=0, help="random seed of the demo (default 0)")
+    tp.add_argument("--subject", type=int, default=0, help="simulated subject (default 0)")
+    tp.add_argument("--out", default="teleop.png", help="output image (PNG, PDF or SVG by suffix)")
+    tp.add_argument("--json", action="store_true", help="print one JSON object describing the figure")
+    tp.set_defaults(func=_teleop)
 
 
 def build_trial(spec: str, posture: str, seed: int, subject: int = 0, trial: int = 0) -> tuple[Any, Any]:
@@ -122,4 +128,53 @@ def _scene(args: argparse.Namespace) -> int:
                 "contacts": [{"finger": c.finger, "frame": c.frame, "point_m": c.point_m} for c in tr.contacts],
                 "instants_s": [t for t, _ in instants]},
          lambda r: f"wrote {r['out']} ({len(r['contacts'])} contacts)")
+    return 0
+
+
+def _teleop(args: argparse.Namespace) -> int:
+    """Decoded (20 Hz) vs true wrist position per axis, the arm's path, and the grasp force."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise BackendUnavailableError("handctl plot needs matplotlib: pip install 'handctl[plot]'",
+                                      extra="plot", name="matplotlib") from exc
+    from .common import emit
+    from .experiments.teleop_demo import run_demo
+
+    if Path(args.out).suffix.lower() not in {".png", ".pdf", ".svg"}:
+        raise ConfigError(f"--out {args.out!r}: the suffix picks the format; use .png, .pdf or .svg")
+    r = run_demo(args.seed, args.subject)
+    tr = r["trajectory"]
+    fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
+    for i, name in enumerate("xyz"):
+        ax = axes[i]
+        ax.plot(tr["t_s"], tr["true_m"][:, i], color="k", lw=1.5, label="subject (true, mapped 1:1)")
+        ax.plot(tr["t_s"], tr["decoded_m"][:, i], color="tab:orange", lw=0.8, alpha=0.8, label="decoded (20 Hz)")
+        ax.plot(tr["set_t_s"], tr["arm_m"][:, i], color="tab:blue", lw=1.2, label="sim://arm (1 kHz, rate-limited)")
+        ax.set_ylabel(f"{name} (m)")
+    axes[2].axhline(tr["table_z_m"], color="0.4", ls="--", lw=0.8, label="table (virtual wall)")
+    axes[0].legend(fontsize=8, loc="upper right", ncol=2)
+    axes[2].legend(fontsize=8, loc="upper right")
+    ax = axes[3]
+    ax.plot(tr["t_s"], tr["true_force_n"], color="k", lw=1.5, label="FSR ball (true)")
+    ax.plot(tr["t_s"], tr["decoded_force_n"], color="tab:orange", lw=0.8, label="decoded")
+    for e in r["events"]:
+        ax.axvline(e["t_s"], color="tab:green" if e["event"] == "grasp" else "tab:red", lw=1, ls=":")
+    ax.set_ylabel("grasp force (N)")
+    ax.set_xlabel("time (s); dotted: grasp (green) and release (red) of the hand")
+    ax.legend(fontsize=8, loc="upper right")
+    fig.suptitle(f"EMG teleoperation, seed {args.seed}, subject {args.subject}: position RMSE "
+                 f"{100 * r['position_rmse_m']:.1f} cm, wall violations {r['wall_violations']}", fontsize=11)
+    try:
+        fig.savefig(args.out, dpi=110, bbox_inches="tight")
+    except OSError as exc:
+        raise DataFileError(f"{args.out}: cannot write ({exc.strerror or exc})") from exc
+    finally:
+        plt.close(fig)
+    emit(args, {"out": args.out, "seed": args.seed, "subject": args.subject, "position_rmse_m": r["position_rmse_m"],
+                "events": r["events"], "wall_violations": r["wall_violations"]},
+         lambda d: f"wrote {d['out']} (position RMSE {100 * d['position_rmse_m']:.1f} cm)")
     return 0

@@ -138,7 +138,10 @@ def run_demo(seed: int, subject: int = 0, hand_kind: str = "glove", grid: str = 
         "position_rmse_m": float(np.sqrt(np.mean(np.sum((decoded_pos - true_pos) ** 2, axis=1)))),
         "task_nmse": task_nmse,
         "final_hand_enabled": bool(hand_state.enabled),
-        "trajectory": {"t_s": a["decode_t"], "decoded_m": decoded_pos, "true_m": true_pos},
+        "trajectory": {"t_s": a["decode_t"], "decoded_m": decoded_pos, "true_m": true_pos, "target_m": a["target_m"],
+                       "decoded_force_n": a["decoded"][:, 6], "true_force_n": true_force,
+                       "set_t_s": a["set_t"][::10], "set_m": set_m[::10], "arm_m": measured[::10],
+                       "ball_m": ball, "place_m": place, "table_z_m": TABLE_Z_M},
     }
 
 
