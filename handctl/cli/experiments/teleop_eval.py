@@ -89,7 +89,7 @@ def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, 
     from ..common import progress
 
     jobs = [(s, m, k) for s in range(subjects) for m in ("NTA", "TA") for k in range(models)]
-    rows = []
+    rows: list[dict[str, Any]] = []
     for s, m, k in progress(jobs, len(jobs), "teleop models", enabled=show_progress):
         # session numbers differ per modality so NTA and TA sessions wear the bands differently too
         r = run_model(seed, s, 2 * k + (m == "TA"), m, n_train, GRIDS[grid], duration_s, holdout)
