@@ -60,6 +60,8 @@ def _text(r: dict[str, Any]) -> str:
     if r.get("nmse_holdout"):
         lines.append("NMSE, stricter hold-out (train first 70 %, test last 30 %): " + "; ".join(
             f"{m} " + " ".join(f"{t} {r['nmse_holdout'][m][t]:.3f}" for t in _TARGETS) for m in ("NTA", "TA")))
+    lines.append("NMSE on a later session (electrodes put on again): " + "; ".join(
+        f"{m} " + " ".join(f"{t} {r['nmse_next_session'][m][t]:.3f}" for t in _TARGETS) for m in ("NTA", "TA")))
     cm = r["position_rmse_cm"]["TA"]
     lines.append("TA position RMSE, cm: " + ", ".join(f"{t} {cm[t]:.2f} (paper {r['paper_ta_position_rmse_cm'][t]['mean']})"
                                                        for t in ("x", "y", "z")))

@@ -45,6 +45,7 @@ class ModelResult:
     nmse_holdout: dict[str, float]
     rmse: dict[str, float]  # per target in its unit (m, rad, N)
     rmse_near_objects_m: float  # wrist position RMSE on test samples within 8 cm of an object
+    nmse_next_session: dict[str, float]  # the same model on another session: the electrodes were put on again
     n_samples: int
     model: TeleopModel
 
@@ -71,6 +72,9 @@ def run_model(seed: int, subject: int, session: int, modality: str, n_train: int
     near = d_obj < NEAR_OBJECT_M
     err = np.sum((y[test, :3] - pred[:, :3]) ** 2, axis=1)
     rmse_near = float(np.sqrt(np.mean(err[near]))) if near.any() else float("nan")
+    # a later session of the same subject and modality: new trajectories, bands put on again
+    _, x2, y2 = prepare(record_session(seed, subject, session + 1000, modality, duration_s))
+    nxt = {t: float(v) for t, v in zip(TARGETS, nmse(y2, model.predict(x2)))}
     hold: dict[str, float] = {}
     if holdout:
         cut = int(0.7 * len(x))
@@ -79,7 +83,7 @@ def run_model(seed: int, subject: int, session: int, modality: str, n_train: int
         hs = nmse(y[cut:], hmodel.predict(x[cut:]))
         hold = {t: float(v) for t, v in zip(TARGETS, hs)}
     return ModelResult({t: float(v) for t, v in zip(TARGETS, scores)}, hold,
-                       {t: float(v) for t, v in zip(TARGETS, rmse)}, rmse_near, len(x), model)
+                       {t: float(v) for t, v in zip(TARGETS, rmse)}, rmse_near, nxt, len(x), model)
 
 
 def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, grid: str = "small",
@@ -94,7 +98,7 @@ def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, 
         # session numbers differ per modality so NTA and TA sessions wear the bands differently too
         r = run_model(seed, s, 2 * k + (m == "TA"), m, n_train, GRIDS[grid], duration_s, holdout)
         rows.append({"subject": s, "modality": m, "model": k, "samples": r.n_samples, "nmse": r.nmse,
-                     "nmse_holdout": r.nmse_holdout, "rmse": r.rmse, "rmse_near_objects_m": r.rmse_near_objects_m,
+                     "nmse_holdout": r.nmse_holdout, "nmse_next_session": r.nmse_next_session, "rmse": r.rmse, "rmse_near_objects_m": r.rmse_near_objects_m,
                      "hyperparameters": {t: {"C": f.C, "gamma": f.gamma, "epsilon": f.epsilon}
                                          for t, f in zip(TARGETS, r.model.fits_)}})
 
@@ -113,6 +117,7 @@ def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, 
         "samples_per_session": int(np.mean([r["samples"] for r in rows])),
         "nmse": mean, "nmse_std": std,
         "nmse_holdout": stat("nmse_holdout", np.mean) if holdout else None,
+        "nmse_next_session": stat("nmse_next_session", np.mean),
         "paper_table_i": {m: {t: {"mean": v[0], "std": v[1]} for t, v in PAPER_TABLE_I[m].items()} for m in ("NTA", "TA")},
         "ta_better": ta_better, "ta_better_targets": sum(ta_better.values()),
         "ta_lt_nta_reproduced": all(ta_better.values()), "paper_ta_better_targets": sum(paper_better.values()),
@@ -121,6 +126,7 @@ def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, 
                                                                          if r["modality"] == m])) for m in ("NTA", "TA")}, "paper_ta_position_rmse_cm": {t: {"mean": v[0], "std": v[1]}
                                                                    for t, v in PAPER_TA_RMSE_CM.items()},
         "protocol": "test = every sample not in the sequential training subsample (the paper's); "
-                    "holdout = train on the first 70 % of the session, test on the last 30 %",
+                    "holdout = train on the first 70 % of the session, test on the last 30 %; "
+                    "next_session = the model on a later session of the same subject (electrodes put on again)",
         "per_model": rows,
     }
