@@ -5,8 +5,8 @@ need to inherit (``isinstance`` checks work: they are runtime-checkable). The op
 base classes in :mod:`handctl.lifecycle` provide the shared lifecycle machinery.
 
 Lifecycle, for every device: construct (no I/O) -> ``open()`` (communication up, state
-readable) -> ``close()`` (idempotent). A :class:`Hand` additionally needs ``enable()``
-before it accepts motion commands; commanding a hand that is not enabled raises
+readable) -> ``close()`` (idempotent). A :class:`Hand` (and an :class:`Arm`) additionally
+needs ``enable()`` before it accepts motion commands; commanding a hand that is not enabled raises
 :class:`~handctl.errors.NotEnabledError`. ``stop()`` is always accepted while open.
 """
 

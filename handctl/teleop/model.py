@@ -139,9 +139,13 @@ class TeleopModel:
         """A new model on other data with this model's chosen hyper-parameters (no search).
 
         :raises ConfigError: before :meth:`fit`/:meth:`load`, or for inconsistent shapes.
+        :raises BackendUnavailableError: without scikit-learn.
         """
-        from sklearn.svm import SVR
-
+        try:
+            from sklearn.svm import SVR
+        except ImportError as exc:
+            raise BackendUnavailableError("training needs scikit-learn: pip install 'handctl[learn]'",
+                                          extra="learn", name="sklearn") from exc
         if not hasattr(self, "fits_"):
             raise ConfigError("refit() needs a fitted or loaded model")
         x, y = self._check_xy(X, Y, self.targets_)
