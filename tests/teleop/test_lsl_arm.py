@@ -1,8 +1,8 @@
 """``lsl-arm://`` against the real liblsl, confined to this machine's loopback.
 
 The child process gets an ``LSLAPICFG`` file before liblsl starts: resolve scope
-``machine``, IPv4 only, loopback as the only multicast/peer address, so no packet leaves
-the host. A real ``StreamInlet`` (the consumer an external robot controller would run)
+``machine``, IPv4 only, sockets bound to loopback, loopback as the only multicast/peer
+address, so no packet leaves the host. A real ``StreamInlet`` (the consumer an external robot controller would run)
 resolves the outlet by its source id and receives exactly the published set-points.
 """
 
@@ -24,6 +24,7 @@ LSLAPICFG = """\
 IPv6 = disable
 [multicast]
 ResolveScope = machine
+ListenAddress = 127.0.0.1
 MachineAddresses = {127.0.0.1}
 LinkAddresses = {}
 SiteAddresses = {}
@@ -79,6 +80,11 @@ def test_real_inlet_receives_set_points_and_the_watchdog_hold(tmp_path: Path) ->
     cfg = tmp_path / "lsl_api.cfg"
     cfg.write_text(LSLAPICFG)
     env = {**os.environ, "LSLAPICFG": str(cfg)}
+    # liblsl falls back to its LAN-wide defaults on a config it cannot parse; make sure it
+    # took ours (creating a StreamInfo loads the config and touches no network) first
+    probe = subprocess.run([sys.executable, "-c", "import pylsl; pylsl.StreamInfo('probe', 'x', 1, 0, 'float32', 'p')"],
+                           capture_output=True, text=True, timeout=60, env=env)
+    assert f"Configuration loaded from {cfg}" in probe.stderr, probe.stderr
     out = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, timeout=60, env=env)
     assert out.returncode == 0, out.stderr
     r = json.loads(out.stdout.strip().splitlines()[-1])
