@@ -49,6 +49,7 @@ def test_evaluate_reports_table_i_next_to_ours(capsys: pytest.CaptureFixture[str
     assert isinstance(r["ta_lt_nta_reproduced"], bool) and r["paper_ta_better_targets"] == 7
 
 
+@pytest.mark.slow
 def test_bench_compares_numpy_with_scikit_learn(capsys: pytest.CaptureFixture[str]) -> None:
     r = _json(capsys, "bench", "teleop", "--steps", "20", "--repeats", "1", "--json")
     assert r["max_abs_difference"] < 1e-9
@@ -57,6 +58,7 @@ def test_bench_compares_numpy_with_scikit_learn(capsys: pytest.CaptureFixture[st
         assert r[key] > 0
 
 
+@pytest.mark.slow
 def test_train_writes_a_loadable_model(capsys: pytest.CaptureFixture[str], tmp_path: object) -> None:
     from pathlib import Path
 
