@@ -240,6 +240,13 @@ BUILTIN_BACKENDS: tuple[BackendSpec, ...] = (
     BackendSpec("sim://emgbridge", "EMGChannel", "handctl.sim.emgbridge.emulator:SimEMGBridge",
                 "sim://emgbridge?channels=1&sample_rate_hz=2000&samples_per_packet=16&corrupt_p=0&drop_p=0&seed=0",
                 "the real emg+serial driver on an emulated EMG bridge (band-power subject) behind an emulated serial port"),
+    BackendSpec("sim://arm", "Arm", "handctl.sim.fakes.arm:SimArm",
+                "sim://arm?seed=0&watchdog_s=0.5&stiffness_n_m=1500&damping_ratio=1",
+                "fake Cartesian impedance arm (spring-damper toward the set-point) stepped at 1 kHz on the SimClock"),
+    BackendSpec("lsl-arm", "Arm", "handctl.drivers.lsl.arm:LSLArm",
+                "lsl-arm://<stream name>?source_id=<id>&watchdog_s=0.5&workspace=0.2,0.9,-0.6,0.6,-0.2,0.8",
+                "publish Cartesian arm set-points as an LSL stream for an external robot controller (ROS, vendor SDK)",
+                requires=("pylsl",), extra="lsl"),
 )
 
 

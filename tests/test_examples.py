@@ -72,3 +72,12 @@ def test_p2gi_session_reaches_and_closes_on_fakes() -> None:
     result = json.loads(out.stdout)
     assert result["phase"] == 1.0 and result["object_points"] > 10
     assert sum(result["decisions_while_moving"].values()) > 0
+
+
+def test_teleop_session_runs_on_fakes_grasps_and_keeps_the_limits() -> None:
+    out = subprocess.run([sys.executable, str(EXAMPLES / "teleop_session.py"), "--seconds", "12", "--seed", "1"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert [e["event"] for e in result["events"]][:2] == ["grasp", "release"]  # the ball is picked up, then let go
+    assert result["peak_speed_m_s"] <= 0.25 + 1e-9 and result["wall_violations"] == 0

@@ -35,6 +35,7 @@ COMMANDS: tuple[str, ...] = (
     "handctl.cli.stream",
     "handctl.cli.recording",
     "handctl.cli.p2gi",
+    "handctl.cli.teleop",
 )
 #: ``handctl demo NAME``: module names, each with register(demo_subparsers)
 DEMOS: tuple[str, ...] = (
@@ -42,6 +43,7 @@ DEMOS: tuple[str, ...] = (
     "handctl.cli.demo_fmg",
     "handctl.cli.demo_preshape",
     "handctl.cli.demo_cursor",
+    "handctl.cli.demo_teleop",
 )
 #: ``handctl bench NAME``: module names, each with register(bench_subparsers)
 BENCHES: tuple[str, ...] = (
@@ -53,6 +55,7 @@ BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_cursor",
     "handctl.cli.bench_lsl",
     "handctl.cli.bench_p2gi",
+    "handctl.cli.bench_teleop",
 )
 
 

@@ -11,7 +11,9 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-__all__ = ["add_common", "emit", "to_jsonable", "progress", "positive_int", "positive_float", "non_negative_float"]
+from ..errors import BackendUnavailableError
+
+__all__ = ["add_common", "emit", "to_jsonable", "progress", "pyplot", "positive_int", "positive_float", "non_negative_float"]
 
 T = TypeVar("T")
 
@@ -86,3 +88,19 @@ def progress(items: Iterable[T], total: int, label: str, *, enabled: bool = True
     from tqdm import tqdm
 
     yield from tqdm(items, total=total, desc=label, file=sys.stderr, leave=False, dynamic_ncols=True)
+
+
+def pyplot() -> Any:
+    """matplotlib's pyplot on the non-interactive Agg backend.
+
+    :raises BackendUnavailableError: naming the ``plot`` extra when matplotlib is missing.
+    """
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise BackendUnavailableError("handctl plot needs matplotlib: pip install 'handctl[plot]'",
+                                      extra="plot", name="matplotlib") from exc
+    return plt

@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import BackendUnavailableError, ConfigError
+from ...errors import ConfigError
+from ..common import pyplot
 
 __all__ = ["register_cursor", "plot_cursor"]
 
@@ -24,15 +25,8 @@ def register_cursor(plots: argparse._SubParsersAction) -> None:  # type: ignore[
 
 def plot_cursor(seed: int, task: str, out: str) -> dict[str, Any]:
     """Run one grasp (as ``handctl demo cursor``) and draw it to ``out``."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        from matplotlib.patches import Circle
-    except ImportError as exc:
-        raise BackendUnavailableError("handctl plot needs matplotlib: pip install 'handctl[plot]'",
-                                      extra="plot", name="matplotlib") from exc
+    plt = pyplot()
+    from matplotlib.patches import Circle
     if Path(out).suffix.lower() not in {".png", ".pdf", ".svg"}:
         raise ConfigError(f"--out {out!r}: the suffix picks the format; use .png, .pdf or .svg")
     import handctl
