@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import CommandRangeError
+from .errors import CommandRangeError, ConfigError
 from .robolimb_table import RANGE_DEG as _TABLE_RANGE_DEG
 from .robolimb_table import TRAVEL_S as _TABLE_TRAVEL_S
 from .robolimb_table import VELOCITY_MAX as _TABLE_V_MAX
@@ -53,7 +53,7 @@ def frozen_array(values: Any, dtype: Any = np.float64, ndim: int | None = None, 
     """
     arr = np.array(values, dtype=dtype, copy=True)
     if ndim is not None and arr.ndim != ndim:
-        raise ValueError(f"{name} must have {ndim} dimension(s), got shape {arr.shape}")
+        raise ConfigError(f"{name} must have {ndim} dimension(s), got shape {arr.shape}")
     arr.flags.writeable = False
     return arr
 
@@ -292,7 +292,7 @@ class ProximityFrame:
         v = frozen_array(self.valid, np.bool_, 1, "valid")
         s = frozen_array(self.status, np.uint8, 1, "status")
         if not (d.shape == v.shape == s.shape):
-            raise ValueError(f"distance_mm, valid and status must have one shape, got {d.shape}, {v.shape}, {s.shape}")
+            raise ConfigError(f"distance_mm, valid and status must have one shape, got {d.shape}, {v.shape}, {s.shape}")
         object.__setattr__(self, "distance_mm", d)
         object.__setattr__(self, "valid", v)
         object.__setattr__(self, "status", s)
@@ -336,7 +336,7 @@ class Pose:
         for name, n in (("position_m", 3), ("orientation_xyzw", 4), ("velocity_m_s", 3), ("angular_velocity_rad_s", 3)):
             arr = frozen_array(getattr(self, name), np.float64, 1, name)
             if arr.shape != (n,):
-                raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+                raise ConfigError(f"{name} must have shape ({n},), got {arr.shape}")
             object.__setattr__(self, name, arr)
 
 
@@ -357,7 +357,7 @@ class EMGChunk:
     def __post_init__(self) -> None:
         object.__setattr__(self, "samples_v", frozen_array(self.samples_v, np.float64, 2, "samples_v"))
         if not self.sample_rate_hz > 0:
-            raise ValueError(f"sample_rate_hz must be positive, got {self.sample_rate_hz!r}")
+            raise ConfigError(f"sample_rate_hz must be positive, got {self.sample_rate_hz!r}")
 
     @property
     def n_samples(self) -> int:
@@ -394,7 +394,7 @@ class FSRFrame:
         v = frozen_array(self.voltage_v, np.float64, 1, "voltage_v")
         e = frozen_array(self.excitation_v, np.float64, 1, "excitation_v")
         if v.shape != e.shape:
-            raise ValueError(f"voltage_v and excitation_v must have one shape, got {v.shape} and {e.shape}")
+            raise ConfigError(f"voltage_v and excitation_v must have one shape, got {v.shape} and {e.shape}")
         object.__setattr__(self, "voltage_v", v)
         object.__setattr__(self, "excitation_v", e)
 
@@ -445,7 +445,7 @@ class HandState:
                 continue
             arr = frozen_array(value, dtype, 1, name)
             if arr.shape != (n,):
-                raise ValueError(f"{name} must have one value per digit ({n}), got shape {arr.shape}")
+                raise ConfigError(f"{name} must have one value per digit ({n}), got shape {arr.shape}")
             object.__setattr__(self, name, arr)
         if self.joint_angles_rad is not None:
             object.__setattr__(self, "joint_angles_rad", frozen_array(self.joint_angles_rad, np.float64, 1, "joint_angles_rad"))
@@ -519,7 +519,7 @@ class ImageFrame:
     def __post_init__(self) -> None:
         img = frozen_array(self.image, np.uint8, None, "image")
         if img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] != 3):
-            raise ValueError(f"image must be (H, W) or (H, W, 3), got shape {img.shape}")
+            raise ConfigError(f"image must be (H, W) or (H, W, 3), got shape {img.shape}")
         object.__setattr__(self, "image", img)
 
     @property
@@ -560,6 +560,6 @@ class ArmState:
                         ("target_position_m", 3), ("target_orientation_xyzw", 4)):
             arr = frozen_array(getattr(self, name), np.float64, 1, name)
             if arr.shape != (n,):
-                raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+                raise ConfigError(f"{name} must have shape ({n},), got {arr.shape}")
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "faults", tuple(self.faults))

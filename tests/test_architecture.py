@@ -180,3 +180,27 @@ def test_no_module_imports_an_optional_extra_at_import_time() -> None:
              f"print(' '.join(m for m in {optional!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"importing handctl's modules pulled in: {out.stdout.strip()}"
+
+
+def test_errors_raised_are_handctl_errors() -> None:
+    """errors.py promises that everything handctl raises derives from HandctlError (and a builtin,
+    so ``except ValueError`` still works). A bare ValueError or RuntimeError may only be raised
+    inside a pydantic validator, where pydantic turns it into a ValidationError that handctl then
+    reports as ConfigError/DataFileError. (Lookups raising KeyError and type checks raising
+    TypeError remain, as Python's own protocols do.)"""
+    offenders = []
+    for path in PKG.rglob("*.py"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+
+        def visit(node: ast.AST, in_validator: bool) -> None:
+            for child in ast.iter_child_nodes(node):
+                inside = in_validator
+                if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    inside = inside or any("validator" in ast.unparse(d) for d in child.decorator_list)
+                if (isinstance(child, ast.Raise) and isinstance(child.exc, ast.Call) and isinstance(child.exc.func, ast.Name)
+                        and child.exc.func.id in {"ValueError", "RuntimeError", "Exception"} and not inside):
+                    offenders.append(f"{path.relative_to(PKG)}:{child.lineno} raises {child.exc.func.id}")
+                visit(child, inside)
+
+        visit(tree, False)
+    assert not offenders, "raise a handctl.errors class instead:\n" + "\n".join(sorted(offenders))

@@ -240,7 +240,7 @@ class BandPowerChain:
         if x.ndim == 2:
             x = x[:, self.config.channel]
         if not np.all(np.isfinite(x)):
-            raise ValueError("non-finite EMG sample given to the band-power chain")
+            raise ConfigError("non-finite EMG sample given to the band-power chain")
         s = self._s
         # (2, n) C-contiguous: each update's power is then a sum over one contiguous row of
         # exactly that update's samples, whatever the chunking (numpy's pairwise sum

@@ -27,6 +27,8 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Protocol, runtime_checkable
 
+from ..errors import ConfigError
+
 __all__ = ["Activation", "SelectorEvent", "Selector", "Target", "TargetLayout", "FourTargetSelector",
            "ScanningSelector", "CONTINUOUS_INPUTS"]
 
@@ -255,7 +257,7 @@ class ScanningSelector:
 
     def __post_init__(self) -> None:
         if not (0 < self.off_level < self.on_level) or self.n_options < 1 or self.dwell_s <= 0:
-            raise ValueError("need 0 < off_level < on_level, n_options >= 1, dwell_s > 0")
+            raise ConfigError("need 0 < off_level < on_level, n_options >= 1, dwell_s > 0")
         self.reset()
 
     def reset(self) -> None:

@@ -6,6 +6,7 @@ from collections.abc import Iterator, Mapping
 from importlib import resources
 from pathlib import Path
 
+from ..errors import ConfigError
 from .model import Grip
 from .xmlio import load_grip
 
@@ -19,7 +20,7 @@ class GripLibrary(Mapping[str, Grip]):
         self._grips: dict[str, Grip] = {}
         for g in grips:
             if g.name in self._grips:
-                raise ValueError(f"two grips are named {g.name!r}")
+                raise ConfigError(f"two grips are named {g.name!r}")
             self._grips[g.name] = g
 
     def __getitem__(self, name: str) -> Grip:

@@ -11,6 +11,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import ConfigError
+
 __all__ = ["rot_x", "rot_y", "rot_z", "rot_rpy", "rot_axis_angle", "quat_from_matrix", "matrix_from_quat",
            "frame_from_axes", "Mat3", "Vec3"]
 
@@ -43,7 +45,7 @@ def rot_axis_angle(axis: ArrayLike, angle: float) -> Mat3:
     a = np.asarray(axis, dtype=np.float64)
     n = float(np.linalg.norm(a))
     if n == 0.0:
-        raise ValueError("rotation axis must be non-zero")
+        raise ConfigError("rotation axis must be non-zero")
     a = a / n
     k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
     return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
@@ -61,7 +63,7 @@ def frame_from_axes(x: ArrayLike, y_hint: ArrayLike) -> Mat3:
     yv = yv - xv * float(xv @ yv)
     n = float(np.linalg.norm(yv))
     if n < 1e-9:
-        raise ValueError("frame_from_axes: x and y_hint are parallel")
+        raise ConfigError("frame_from_axes: x and y_hint are parallel")
     yv = yv / n
     return np.column_stack([xv, yv, np.cross(xv, yv)])
 

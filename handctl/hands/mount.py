@@ -13,6 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
+from ..errors import ConfigError
+
 __all__ = ["SensorMount", "quat_z_to"]
 
 
@@ -24,7 +26,7 @@ def quat_z_to(direction: tuple[float, float, float] | NDArray[np.float64]) -> tu
     d = np.asarray(direction, dtype=np.float64)
     n = float(np.linalg.norm(d))
     if n == 0.0:
-        raise ValueError("a beam direction must be non-zero")
+        raise ConfigError("a beam direction must be non-zero")
     d = d / n
     # Half-way vector h between +z and d: q = (z x h, z . h). Stable up to antiparallel.
     h = d + np.array([0.0, 0.0, 1.0])

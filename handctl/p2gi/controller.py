@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..clock import Clock
-from ..errors import DeviceTimeoutError
+from ..errors import ConfigError, DeviceStateError, DeviceTimeoutError
 from ..hands import GraspPosture, HandDescription, allegro_p2gi
 from ..hands.frames import matrix_from_quat
 from ..interfaces import EMGChannel, Hand, PoseTracker, ProximityArray
@@ -115,7 +115,7 @@ class EMGCloseOpen:
     def closing(self) -> bool:
         """Process the EMG that arrived; True while the user contracts (close)."""
         if self._trig is None:
-            raise RuntimeError("EMGCloseOpen: call calibrate() or give on_v and off_v first")
+            raise DeviceStateError("EMGCloseOpen: call calibrate() or give on_v and off_v first")
         try:
             chunk = self.emg.read(timeout=0.0)
         except DeviceTimeoutError:
@@ -150,7 +150,7 @@ class P2GIController:
                  ramp_decisions: int = 8, default_size_m: float = 0.05, min_points: int = 3,
                  timer: Callable[[], float] | None = None, keep_records: bool = True) -> None:
         if rate_hz <= 0:
-            raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+            raise ConfigError(f"rate_hz must be > 0, got {rate_hz}")
         self.hand, self.proximity, self.pose, self.trigger = hand, proximity, pose, trigger
         self.clock = clock
         self.description = description if description is not None else allegro_p2gi()
@@ -163,7 +163,7 @@ class P2GIController:
         if decoders.shape is not None:
             decoders.shape.check_schema(self.shape_schema, source="shape estimator")
         if decoders.posture is None and assigned is None:
-            raise ValueError("without a posture decoder give an assigned posture")
+            raise ConfigError("without a posture decoder give an assigned posture")
         self.decoders = decoders
         self.period_s = 1.0 / rate_hz
         self.assigned = GraspPosture(assigned) if assigned is not None else None

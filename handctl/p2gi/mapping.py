@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
+from ..errors import ConfigError
 from ..hands import HandDescription
 from ..hands.frames import matrix_from_quat
 from ..types import Pose, ProximityFrame
@@ -159,7 +160,7 @@ class PointCloudMap:
         :raises ValueError: when the frame's size is not the hand's sensor count.
         """
         if len(frame) != self.hand.n_sensors:
-            raise ValueError(f"frame has {len(frame)} readings, the hand description {self.hand.n_sensors} sensors")
+            raise ConfigError(f"frame has {len(frame)} readings, the hand description {self.hand.n_sensors} sensors")
         if frame.timestamp <= self._last_ts:
             return MapUpdate(0, 0, 0, 0, True)
         self._last_ts = frame.timestamp

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import ConfigError
 from ..hands import GraspPosture, HandDescription
 
 __all__ = ["FingerPlanner", "GraspPlan", "VelocityRamp", "POSTURE_PATHS", "PATH_SAMPLES"]
@@ -177,7 +178,7 @@ class VelocityRamp:
 
     def __init__(self, ramp_decisions: int = 8) -> None:
         if ramp_decisions < 1:
-            raise ValueError(f"ramp_decisions must be >= 1, got {ramp_decisions}")
+            raise ConfigError(f"ramp_decisions must be >= 1, got {ramp_decisions}")
         self.ramp_decisions = int(ramp_decisions)
         self.reset()
 

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DataFileError
+from ..errors import ConfigError, DataFileError
 from ..types import DigitMotion, EMGChunk, FaultKind, FSRFrame, HandFault, HandState, ImageFrame, Pose, ProximityFrame
 
 __all__ = ["MAGIC", "RECORDING_SUFFIX", "FRAME_CLASSES", "RecordingHeader", "encode_record", "split_record",
@@ -83,11 +83,11 @@ def decode_header(payload: bytes, source: str) -> RecordingHeader:
     try:
         raw = json.loads(payload)
         if raw.get("schema") != "handctl.recording":
-            raise ValueError("not a handctl recording header")
+            raise ConfigError("not a handctl recording header")
         if not isinstance(raw.get("version"), int) or raw["version"] > SCHEMA_VERSION:
-            raise ValueError(f"version {raw.get('version')!r} is newer than this handctl reads ({SCHEMA_VERSION})")
+            raise ConfigError(f"version {raw.get('version')!r} is newer than this handctl reads ({SCHEMA_VERSION})")
         if raw.get("frame_type") not in FRAME_CLASSES:
-            raise ValueError(f"unknown frame type {raw.get('frame_type')!r}")
+            raise ConfigError(f"unknown frame type {raw.get('frame_type')!r}")
         return RecordingHeader(str(raw["interface"]), str(raw["frame_type"]), dict(raw["info"]), int(raw["version"]))
     except (ValueError, KeyError, TypeError) as exc:
         raise DataFileError(f"{source}: bad recording header: {exc}") from exc
@@ -141,15 +141,15 @@ def decode_frame(payload: bytes, *, source: str = "<recording>") -> Any:
         offset = _LEN.size + n
         for name, dtype, shape in meta["arrays"]:
             if dtype not in _DTYPES:
-                raise ValueError(f"array {name!r} has unsupported dtype {dtype!r}")
+                raise ConfigError(f"array {name!r} has unsupported dtype {dtype!r}")
             count = int(np.prod(shape, dtype=np.int64))
             size = count * np.dtype(dtype).itemsize
             if offset + size > len(payload):
-                raise ValueError(f"array {name!r} runs past the end of the record")
+                raise ConfigError(f"array {name!r} runs past the end of the record")
             kwargs[name] = np.frombuffer(payload, dtype=dtype, count=count, offset=offset).reshape(shape)
             offset += size
         if offset != len(payload):
-            raise ValueError("trailing bytes after the arrays")
+            raise ConfigError("trailing bytes after the arrays")
         if cls is HandState:
             kwargs["digits"] = tuple(kwargs["digits"])
             for key in ("faults", "latched"):  # recordings from before the latch rule have no "latched"

@@ -108,18 +108,18 @@ class StreamLayout:
         """
         if self.interface == "EMGChannel":
             if not isinstance(frame, EMGChunk):
-                raise ValueError(f"expected an EMGChunk, got {type(frame).__name__}")
+                raise ConfigError(f"expected an EMGChunk, got {type(frame).__name__}")
             self._width(frame.n_channels, "EMG channels")
             return frame.samples_v * 1e6, frame.sample_times()
         row = self._row(frame)
         if row.shape != (self.channel_count,):
-            raise ValueError(f"a {type(frame).__name__} of {row.size} values does not fit the {self.channel_count} "
+            raise ConfigError(f"a {type(frame).__name__} of {row.size} values does not fit the {self.channel_count} "
                              f"channels of {self.info.backend}")
         return row[None, :], np.array([float(frame.timestamp)])
 
     def _width(self, n: int, what: str) -> None:
         if n != self.channel_count:
-            raise ValueError(f"frame has {n} {what}; the stream of {self.info.backend} has {self.channel_count}")
+            raise ConfigError(f"frame has {n} {what}; the stream of {self.info.backend} has {self.channel_count}")
 
     def _row(self, frame: Any) -> NDArray[np.float64]:
         if self.interface == "FSRBand" and isinstance(frame, FSRFrame):
@@ -133,7 +133,7 @@ class StreamLayout:
         if self.interface == "Hand" and isinstance(frame, HandState):
             n = len(self.info.digits)
             if frame.digits != self.info.digits:
-                raise ValueError(f"hand state digits {frame.digits} are not the device's {self.info.digits}")
+                raise ConfigError(f"hand state digits {frame.digits} are not the device's {self.info.digits}")
             nan = np.full(n, np.nan)
             per_digit = [frame.status.astype(np.float64), frame.current_a, frame.closure,
                          nan if frame.force_n is None else frame.force_n,
@@ -141,7 +141,7 @@ class StreamLayout:
             joints = np.full(len(self.info.joints), np.nan) if frame.joint_angles_rad is None else frame.joint_angles_rad
             tail = [np.nan if frame.assist_level is None else frame.assist_level, float(frame.enabled)]
             return np.concatenate([np.stack(per_digit, axis=1).ravel(), joints, tail])
-        raise ValueError(f"a {type(frame).__name__} is not a {self.interface} frame")
+        raise ConfigError(f"a {type(frame).__name__} is not a {self.interface} frame")
 
     # -- samples -> frame ------------------------------------------------------------
     def frame(self, row: Sequence[float] | NDArray[np.float64], timestamp: float) -> Any:
@@ -172,7 +172,7 @@ class StreamLayout:
                              joint_angles_rad=j if joints else None,
                              force_n=None if np.isnan(per[:, 3]).all() else per[:, 3],
                              assist_level=None if math.isnan(assist) else float(assist), enabled=bool(enabled >= 0.5))
-        raise ValueError(f"{self.interface} samples are read as chunks")
+        raise ConfigError(f"{self.interface} samples are read as chunks")
 
     def chunk(self, rows: NDArray[np.float64], first_timestamp: float) -> EMGChunk:
         """An EMG chunk from consecutive samples (microvolts -> volts)."""

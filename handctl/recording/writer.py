@@ -9,7 +9,7 @@ from types import TracebackType
 from typing import Any
 
 from ..clock import Clock, WallClock
-from ..errors import DataFileError
+from ..errors import ConfigError, DataFileError
 from ..types import DeviceInfo
 from .format import FRAME_CLASSES, MAGIC, RecordingHeader, encode_frame, encode_header, encode_record
 from .reader import read_recording
@@ -34,7 +34,7 @@ class Recorder:
     def __init__(self, path: str | os.PathLike[str], info: DeviceInfo, *, flush_interval_s: float = 1.0,
                  clock: Clock | None = None, fsync: bool = True) -> None:
         if flush_interval_s < 0:
-            raise ValueError(f"flush_interval_s must be >= 0, got {flush_interval_s}")
+            raise ConfigError(f"flush_interval_s must be >= 0, got {flush_interval_s}")
         self.path = Path(path)
         self.info = info
         self.flush_interval_s = flush_interval_s

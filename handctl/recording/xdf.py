@@ -32,7 +32,7 @@ import defusedxml.ElementTree as SafeET
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import DataFileError
+from ..errors import ConfigError, DataFileError
 
 __all__ = ["XDFWriter", "XDFStream", "read_xdf", "BOUNDARY", "XDF_FORMATS"]
 
@@ -64,7 +64,7 @@ def encode_samples(stream_id: int, fmt: str, rows: Sequence[Any] | NDArray[Any],
     :raises ValueError: rows and stamps of different lengths, or an unknown format.
     """
     if len(rows) != len(stamps):
-        raise ValueError(f"{len(rows)} samples but {len(stamps)} timestamps")
+        raise ConfigError(f"{len(rows)} samples but {len(stamps)} timestamps")
     out = [struct.pack("<I", stream_id), _varlen(len(rows))]
     if fmt == "string":
         for row, ts in zip(rows, stamps):
@@ -74,10 +74,10 @@ def encode_samples(stream_id: int, fmt: str, rows: Sequence[Any] | NDArray[Any],
                 out.append(_varlen(len(data)) + data)
         return b"".join(out)
     if fmt not in XDF_FORMATS:
-        raise ValueError(f"unknown XDF channel format {fmt!r}")
+        raise ConfigError(f"unknown XDF channel format {fmt!r}")
     arr = np.asarray(rows, dtype=XDF_FORMATS[fmt])
     if arr.ndim != 2:
-        raise ValueError(f"samples must be 2-D (samples, channels), got shape {arr.shape}")
+        raise ConfigError(f"samples must be 2-D (samples, channels), got shape {arr.shape}")
     head = np.empty(len(rows), dtype=[("n", "u1"), ("t", "<f8")])
     head["n"], head["t"] = 8, np.asarray(stamps, dtype=np.float64)
     rec = np.empty(len(rows), dtype=[("n", "u1"), ("t", "<f8"), ("v", arr.dtype, (arr.shape[1],))])
@@ -144,7 +144,7 @@ class XDFWriter:
         """
         fmt = header.findtext("channel_format") or ""
         if fmt != "string" and fmt not in XDF_FORMATS:
-            raise ValueError(f"stream header has channel_format {fmt!r}; expected one of {sorted(XDF_FORMATS)}, string")
+            raise ConfigError(f"stream header has channel_format {fmt!r}; expected one of {sorted(XDF_FORMATS)}, string")
         int(header.findtext("channel_count") or "x")
         stream_id = len(self._streams) + 1
         self._streams[stream_id] = _Open(header.findtext("name") or "", fmt)

@@ -102,7 +102,7 @@ class XDFSession:
         """
         s = self._streams[handle]
         if s.layout is None:
-            raise ValueError("this handle is a marker stream: use mark()")
+            raise ConfigError("this handle is a marker stream: use mark()")
         rows, stamps = s.layout.rows(frame)
         self._writer.write_samples(handle, rows, stamps.tolist())
         self._note(s, float(stamps[0]), float(stamps[-1]))

@@ -32,6 +32,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import ConfigError
+
 __all__ = ["LABELS", "GraspObject", "OBJECTS", "PLACEMENTS", "ForearmSubject", "TaskScript", "Forearm", "forearm_of",
            "attach", "fingertip_force_n", "FINGER_SHARE"]
 
@@ -155,7 +157,7 @@ class TaskScript:
 
     def _add(self, duration_s: float, label: int, f1: float, g1: float, tone: float, mass_kg: float | None = None) -> None:
         if not duration_s > 0:
-            raise ValueError(f"segment duration must be positive, got {duration_s!r}")
+            raise ConfigError(f"segment duration must be positive, got {duration_s!r}")
         t0 = self.end_s
         self.starts.append(t0)
         self.ends.append(t0 + duration_s)
@@ -266,7 +268,7 @@ class Forearm:
     def __init__(self, subject: ForearmSubject, script: TaskScript, rng: np.random.Generator, *, placement: str = "A",
                  tightness: float | None = None, n_elbow: int = 8, n_wrist: int = 4) -> None:
         if placement not in PLACEMENTS:
-            raise ValueError(f"placement must be one of {sorted(PLACEMENTS)}, got {placement!r}")
+            raise ConfigError(f"placement must be one of {sorted(PLACEMENTS)}, got {placement!r}")
         self.subject, self.script, self.placement = subject, script, placement
         self.n_elbow, self.n_wrist = int(n_elbow), int(n_wrist)
         self.tightness = subject.tightness if tightness is None else float(tightness)

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from ..errors import BackendUnavailableError
+from ..errors import BackendUnavailableError, ConfigError
 
 __all__ = ["ViewConditions", "QRScene", "render_label", "render_view", "qr_modules", "damage_beyond_capacity",
            "codeword_order_v1"]
@@ -246,7 +246,7 @@ def damage_beyond_capacity(clean: NDArray[np.uint8], printed: NDArray[np.uint8])
     q = QUIET_MODULES
     a, b = np.asarray(clean)[q:-q, q:-q], np.asarray(printed)[q:-q, q:-q]
     if a.shape != (21, 21) or b.shape != (21, 21):
-        raise ValueError(f"expected version-1 symbols (21 x 21 modules), got {a.shape} and {b.shape}")
+        raise ConfigError(f"expected version-1 symbols (21 x 21 modules), got {a.shape} and {b.shape}")
     order = codeword_order_v1()
     changed = (a != b) & (order >= 0)
     return int(np.unique(order[changed]).size) > V1_H_CORRECTABLE_CODEWORDS

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..clock import Clock, SimClock
+from ..errors import ConfigError
 
 if TYPE_CHECKING:
     from .fakes.hand import SimHand
@@ -114,7 +115,7 @@ class SimWorld:
 
     def __init__(self, seed: int = 0, clock: Clock | None = None) -> None:
         if not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+            raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
         self.seed = int(seed)
         self.clock: Clock = clock if clock is not None else SimClock()
         self.subject = SimSubject(self.rng("subject"))

@@ -16,7 +16,6 @@ chunks from any :class:`~handctl.interfaces.EMGChannel`):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -89,22 +88,20 @@ class TeleopController:
     :param grasp: grasp controller for the hand (``None``: arm only).
     :param interpolator: default: the paper's 0.25 m/s, 0.3 rad/s at the arm's rate.
     :param decode_rate_hz: decoder rate (the paper's 20 Hz).
-    :param clock: time source (default: the arm's ``clock`` attribute).
+    :param clock: time source: the clock the arm and the EMG are stamped with (the ``Arm``
+        interface does not expose one, so it is passed, as to every algorithm).
     :param log: keep every set-point (for evaluation and plots).
     """
 
     def __init__(self, model: TeleopModel, arm: Arm, *, mapping: TeleopMapping, walls: VirtualWalls,
                  grasp: GraspController | None = None, interpolator: CartesianInterpolator | None = None,
-                 decode_rate_hz: float = 20.0, clock: Clock | None = None, log: bool = True) -> None:
+                 decode_rate_hz: float = 20.0, clock: Clock, log: bool = True) -> None:
         if not decode_rate_hz > 0:
             raise ConfigError(f"decode_rate_hz must be positive, got {decode_rate_hz}")
         self.model, self.arm, self.mapping, self.walls, self.grasp = model, arm, mapping, walls, grasp
         self.interpolator = interpolator or CartesianInterpolator()
         self.decode_period_s = 1.0 / decode_rate_hz
-        found: Any = clock if clock is not None else getattr(arm, "clock", None)
-        if found is None:
-            raise ConfigError("pass clock= (the arm has no clock attribute)")
-        self.clock: Clock = found
+        self.clock: Clock = clock
         self.pipeline = ResampledAverage(len(model.features_))
         self._features: F | None = None
         self._next_decode = float("nan")

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import signal
 
+from ..errors import ConfigError
 from ..types import EMGChunk
 
 __all__ = ["EnvelopeDetector", "HysteresisTrigger", "TriggerEvent", "TriggerState"]
@@ -30,7 +31,7 @@ class EnvelopeDetector:
 
     def __init__(self, sample_rate_hz: float, cutoff_hz: float = 4.0, order: int = 2) -> None:
         if not 0 < cutoff_hz < sample_rate_hz / 2:
-            raise ValueError(f"cutoff_hz must be in (0, {sample_rate_hz / 2}) Hz, got {cutoff_hz}")
+            raise ConfigError(f"cutoff_hz must be in (0, {sample_rate_hz / 2}) Hz, got {cutoff_hz}")
         self.sample_rate_hz = float(sample_rate_hz)
         self.cutoff_hz = float(cutoff_hz)
         self.order = int(order)
@@ -47,7 +48,7 @@ class EnvelopeDetector:
         """
         if isinstance(chunk, EMGChunk):
             if abs(chunk.sample_rate_hz - self.sample_rate_hz) > 1e-9:
-                raise ValueError(f"chunk is at {chunk.sample_rate_hz} Hz, detector expects {self.sample_rate_hz} Hz")
+                raise ConfigError(f"chunk is at {chunk.sample_rate_hz} Hz, detector expects {self.sample_rate_hz} Hz")
             x = chunk.samples_v
         else:
             x = np.asarray(chunk, dtype=np.float64)
@@ -86,9 +87,9 @@ class HysteresisTrigger:
 
     def __init__(self, on_v: float, off_v: float, min_hold_s: float = 0.0) -> None:
         if not off_v < on_v:
-            raise ValueError(f"off_v ({off_v}) must be below on_v ({on_v})")
+            raise ConfigError(f"off_v ({off_v}) must be below on_v ({on_v})")
         if min_hold_s < 0:
-            raise ValueError(f"min_hold_s must be >= 0, got {min_hold_s}")
+            raise ConfigError(f"min_hold_s must be >= 0, got {min_hold_s}")
         self.on_v, self.off_v, self.min_hold_s = float(on_v), float(off_v), float(min_hold_s)
         self.state = TriggerState.LOW
         self._last_event_s = -np.inf

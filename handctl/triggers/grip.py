@@ -25,7 +25,7 @@ from typing import IO, Protocol
 import numpy as np
 
 from ..clock import Clock
-from ..errors import ConfigError, DeviceTimeoutError
+from ..errors import ConfigError, DeviceStateError, DeviceTimeoutError
 from ..interfaces import EMGChannel
 from .envelope import EnvelopeDetector, HysteresisTrigger
 
@@ -172,7 +172,7 @@ class EMGGripTrigger:
         :raises RuntimeError: before :meth:`calibrate` or :meth:`set_thresholds`.
         """
         if not self._triggers:
-            raise RuntimeError("call calibrate() or set_thresholds() first")
+            raise DeviceStateError("call calibrate() or set_thresholds() first")
         try:
             chunk = self.emg.read(timeout=timeout)
         except DeviceTimeoutError:

@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 from pydantic import Field, field_validator
 
 from ..config import VersionedModel
+from ..errors import ConfigError
 
 __all__ = ["GripMapping", "PAYLOAD_RE"]
 
@@ -55,7 +56,7 @@ class GripMapping(VersionedModel):
         for g in grips:
             if g.qr_payload:
                 if g.qr_payload in table:
-                    raise ValueError(f"grips {table[g.qr_payload]!r} and {g.name!r} share the QR payload {g.qr_payload!r}")
+                    raise ConfigError(f"grips {table[g.qr_payload]!r} and {g.name!r} share the QR payload {g.qr_payload!r}")
                 table[g.qr_payload] = g.name
         return cls(grips=table)
 
@@ -64,7 +65,7 @@ class GripMapping(VersionedModel):
         known = set(grip_names)
         missing = sorted(g for g in self.grips.values() if g not in known)
         if missing:
-            raise ValueError(f"the mapping names grips that do not exist: {missing}")
+            raise ConfigError(f"the mapping names grips that do not exist: {missing}")
 
     def lookup(self, payload: str) -> str | None:
         """The grip for ``payload``, or ``None`` (logged) when the payload is unknown."""

@@ -6,7 +6,7 @@ import logging
 from dataclasses import dataclass
 
 from ..clock import Clock
-from ..errors import DeviceTimeoutError
+from ..errors import ConfigError, DeviceTimeoutError
 from ..interfaces import Camera
 from .decoders import QRDecoder
 from .mapping import GripMapping
@@ -43,7 +43,7 @@ class PregraspSelector:
 
     def __init__(self, camera: Camera, decoder: QRDecoder, mapping: GripMapping, *, confirm_frames: int = 1) -> None:
         if confirm_frames < 1:
-            raise ValueError(f"confirm_frames must be >= 1, got {confirm_frames}")
+            raise ConfigError(f"confirm_frames must be >= 1, got {confirm_frames}")
         self.camera, self.decoder, self.mapping, self.confirm_frames = camera, decoder, mapping, confirm_frames
         self._streak: tuple[str | None, int] = (None, 0)
         self._frames = 0

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ...errors import ConfigError
 from ...fmg.classifier import LABELS, ThresholdClassifier
 from ...fmg.metrics import scores
 from ...fmg.session import CueTiming, FMGSession, SessionLog, calibration_cues
@@ -62,7 +63,7 @@ def _script(subject: ForearmSubject, timing: CueTiming, rng: np.random.Generator
         for name in PAYLOADS:  # three grasps per payload, ~20 s each (section 4.3)
             script.grasp_trials(OBJECTS[name], repetitions, subject, rng, hold_s=(3.0, 4.0))
     else:
-        raise ValueError(f"unknown experiment {experiment!r}")
+        raise ConfigError(f"unknown experiment {experiment!r}")
     return script
 
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from ...clock import SimClock
 from ...drivers.robolimb import codec
-from ...errors import SafetyFaultError
+from ...errors import ConfigError, SafetyFaultError
 from ...listener import CurrentListener, ListenerCalibration, calibrate_hand
 from ...sim.robolimb.firmware import Obstacle, RoboLimbFirmware
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, HandState
@@ -136,9 +136,9 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     :raises ValueError: for an unknown obstacle digit or a non-positive trial count.
     """
     if trials <= 0:
-        raise ValueError(f"trials must be positive, got {trials}")
+        raise ConfigError(f"trials must be positive, got {trials}")
     if obstacle is not None and obstacle not in DIGITS:
-        raise ValueError(f"obstacle must be one of {DIGITS} or None, got {obstacle!r}")
+        raise ConfigError(f"obstacle must be one of {DIGITS} or None, got {obstacle!r}")
     make = _through_driver if via_driver else _in_process
     host, firmware, clock, driver = make(seed, unit_variation, speed_jitter)
     firmware.faults.spurious_digits = set(spurious)

@@ -39,6 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ...errors import ConfigError
+
 __all__ = ["SubjectParams", "Session", "record_session", "pick_and_place_script", "OBJECTS_HUMAN_M", "HOME_HUMAN_M",
            "EMG_RATE_HZ", "ELECTRODES"]
 
@@ -289,7 +291,7 @@ def record_session(seed: int, subject: int, session: int, modality: str, duratio
     :raises ValueError: for an unknown modality.
     """
     if modality not in ("NTA", "TA"):
-        raise ValueError(f"modality must be 'NTA' or 'TA', got {modality!r}")
+        raise ConfigError(f"modality must be 'NTA' or 'TA', got {modality!r}")
     params = SubjectParams.draw(seed, subject)
     rng = np.random.default_rng([seed, subject, session, 0 if modality == "NTA" else 1])
     mix = _mixing(params, np.random.default_rng([seed, subject, session, 77]))

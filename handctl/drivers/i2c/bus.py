@@ -50,7 +50,7 @@ def transaction_clocks(n_written: int, n_read: int | None = None, *, read_only: 
     """
     if read_only:
         if n_read is None:
-            raise ValueError("a read-only transaction needs n_read")
+            raise ConfigError("a read-only transaction needs n_read")
         return 1 + 9 * (1 + n_read) + 1
     clocks = 1 + 9 * (1 + n_written) + 1  # START, address + data, STOP
     if n_read is not None:

@@ -8,6 +8,7 @@ of per-access select/deselect wrappers).
 
 from __future__ import annotations
 
+from ...errors import ConfigError
 from .bus import I2CBus, is_nack
 
 __all__ = ["ChannelSelector"]
@@ -24,7 +25,7 @@ class ChannelSelector:
     def __init__(self, bus: I2CBus, muxes: tuple[int, ...] = ()) -> None:
         for m in muxes:
             if not 0x70 <= m <= 0x77:
-                raise ValueError(f"a TCA9548A sits at 0x70..0x77, got {m:#x}")
+                raise ConfigError(f"a TCA9548A sits at 0x70..0x77, got {m:#x}")
         self.bus = bus
         self.muxes = tuple(muxes)
         # None = unknown (after a bus error or at start): the next select writes.
@@ -38,9 +39,9 @@ class ChannelSelector:
             NACK from another multiplexer while disconnecting it is not an error.
         """
         if mux not in self._state:
-            raise ValueError(f"multiplexer {mux:#x} is not one of {[hex(m) for m in self.muxes]}")
+            raise ConfigError(f"multiplexer {mux:#x} is not one of {[hex(m) for m in self.muxes]}")
         if not 0 <= channel <= 7:
-            raise ValueError(f"TCA9548A channels are 0..7, got {channel}")
+            raise ConfigError(f"TCA9548A channels are 0..7, got {channel}")
         for other in self.muxes:
             if other != mux and self._state[other] != 0:
                 self._disconnect(other)

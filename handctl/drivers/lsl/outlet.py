@@ -250,7 +250,7 @@ def parse_marker(text: str) -> dict[str, Any]:
     try:
         raw = json.loads(text)
         if not isinstance(raw, dict) or raw.get("event") not in SESSION_EVENTS:
-            raise ValueError("no known 'event'")
+            raise ConfigError("no known 'event'")
         return raw
     except ValueError as exc:
         raise ConfigError(f"not a handctl session marker ({exc}): {text[:80]!r}") from exc

@@ -21,7 +21,7 @@ import threading
 from collections.abc import Callable
 from typing import Any, Protocol
 
-from ...errors import BackendUnavailableError
+from ...errors import BackendUnavailableError, DeviceStateError
 
 __all__ = ["PoseStream", "PipelineStream", "ContextFactory", "PipelineFactory", "StartHung",
            "check_pyrealsense2_version", "pyrealsense2_version", "is_frame_timeout", "call_within",
@@ -81,13 +81,13 @@ class PipelineStream:
 
     def wait_for_frames(self, timeout_ms: int) -> Any:
         if self._pipe is None:
-            raise RuntimeError("wait_for_frames cannot be called before start()")
+            raise DeviceStateError("wait_for_frames cannot be called before start()")
         return self._pipe.wait_for_frames(timeout_ms)
 
     def stop(self) -> None:
         pipe, self._pipe = self._pipe, None
         if pipe is None:
-            raise RuntimeError("stop() cannot be called before start()")
+            raise DeviceStateError("stop() cannot be called before start()")
         pipe.stop()
 
 

@@ -10,6 +10,7 @@ simulated bus with the real driver.
 
 from __future__ import annotations
 
+from ...errors import ConfigError
 from ..i2c.bus import transaction_clocks
 
 __all__ = ["PATTERNS", "frame_cost"]
@@ -44,7 +45,7 @@ def _clocks(t: Transaction) -> int:
         return transaction_clocks(n_w, n_r)
     if kind == "r":
         return transaction_clocks(0, n_r, read_only=True)
-    raise ValueError(f"unknown transaction kind {kind!r}")
+    raise ConfigError(f"unknown transaction kind {kind!r}")
 
 
 def frame_cost(pattern: str, sensors: int = 16, bus_hz: float = 400_000.0, mux_selects: int = 0) -> dict[str, float]:

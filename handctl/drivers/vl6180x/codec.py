@@ -17,7 +17,7 @@ import enum
 import math
 from dataclasses import dataclass
 
-from ...errors import ProtocolError
+from ...errors import ConfigError, ProtocolError
 
 __all__ = [
     "Reg", "Register", "REGISTERS", "BitField", "RangeStatus", "RangeReading", "StatusBlock",
@@ -151,7 +151,7 @@ class BitField:
 
     def __post_init__(self) -> None:
         if not (0 <= self.lowest_bit and 1 <= self.width and self.lowest_bit + self.width <= 8):
-            raise ValueError(f"{self.name}: bits {self.lowest_bit}+{self.width} do not fit a byte")
+            raise ConfigError(f"{self.name}: bits {self.lowest_bit}+{self.width} do not fit a byte")
 
     @property
     def mask(self) -> int:

@@ -8,6 +8,7 @@ from typing import Annotated, Any
 from pydantic import BeforeValidator, Field, model_validator
 
 from ...config import VersionedModel
+from ...errors import ConfigError
 from ...hands.mount import SensorMount
 
 __all__ = ["SensorSlot", "VL6180XLayout", "Address", "parse_int"]
@@ -95,12 +96,12 @@ class VL6180XLayout(VersionedModel):
     def addressed(cls, n: int, first_address: int = 0x30) -> VL6180XLayout:
         """``n`` sensors on the main bus, sensor i on CE pin i, moved to ``first_address + i``."""
         if first_address + n - 1 > 0x77:
-            raise ValueError(f"{n} addresses from {first_address:#x} run past 0x77")
+            raise ConfigError(f"{n} addresses from {first_address:#x} run past 0x77")
         return cls(sensors=[SensorSlot(name=f"p{i}", address=first_address + i, ce_pin=i) for i in range(n)])
 
     @classmethod
     def behind_muxes(cls, n: int, muxes: tuple[int, ...] = (0x70,)) -> VL6180XLayout:
         """``n`` sensors at 0x29, sensor i on channel ``i % 8`` of ``muxes[i // 8]``."""
         if n > 8 * len(muxes):
-            raise ValueError(f"{n} sensors need {(n + 7) // 8} multiplexers, got {len(muxes)}")
+            raise ConfigError(f"{n} sensors need {(n + 7) // 8} multiplexers, got {len(muxes)}")
         return cls(sensors=[SensorSlot(name=f"p{i}", mux=muxes[i // 8], channel=i % 8) for i in range(n)])

@@ -23,6 +23,7 @@ from ...drivers.bridge.codec import AckStatus
 from ...drivers.bridge.framing import Frame
 from ...drivers.fsrband.codec import FSRBandLayout, FSRBandProtocol
 from ...drivers.fsrband.driver import FSRBandSerial
+from ...errors import ConfigError
 from ...registry import BackendURL, config_from_url, url_form_of
 from ..bridge.firmware import BridgeFirmware
 from ..bridge.serial_port import EmulatedSerial, WireFaults
@@ -104,7 +105,7 @@ class FSRBandFirmware(BridgeFirmware):
         """ADC counts of every sensor at time ``t`` with the current Vin."""
         force = np.asarray(self.force_source(t), dtype=np.float64)
         if force.shape != self._band_of.shape:
-            raise ValueError(f"force source returned shape {force.shape}, expected ({self._band_of.size},)")
+            raise ConfigError(f"force source returned shape {force.shape}, expected ({self._band_of.size},)")
         vout = self.amp.vout(self.fsr.resistance_ohm(force), self.vin_v[self._band_of])
         return self.amp.counts(vout)
 

@@ -26,6 +26,7 @@ from typing import Protocol, runtime_checkable
 
 from ...clock import Clock
 from ...drivers.i2c.bus import transaction_clocks
+from ...errors import ConfigError
 
 __all__ = ["SimI2CBus", "I2CTransaction", "RegisterModel", "ByteDevice", "wire_clocks"]
 
@@ -118,7 +119,7 @@ class SimI2CBus:
 
     def __init__(self, bus_hz: float = 400_000.0, *, clock: Clock | None = None) -> None:
         if not bus_hz > 0:
-            raise ValueError(f"bus_hz must be positive, got {bus_hz!r}")
+            raise ConfigError(f"bus_hz must be positive, got {bus_hz!r}")
         self.bus_hz = float(bus_hz)
         self.clock = clock
         self._devices: list[ByteDevice | _RegisterPort] = []
@@ -160,7 +161,7 @@ class SimI2CBus:
     def write_read(self, address: int, data: bytes, n: int) -> bytes:
         data = bytes(data)
         if n < 1:
-            raise ValueError(f"read length must be >= 1, got {n}")
+            raise ConfigError(f"read length must be >= 1, got {n}")
         targets = self._targets(address)
         if not targets:
             self._record("write_read", address, data, b"", False, wire_clocks(0))
@@ -178,7 +179,7 @@ class SimI2CBus:
         """A plain read transaction ``[S] addr+R n bytes [P]`` (not part of
         :class:`I2CBus`; for drivers that write the index and read in two transactions)."""
         if n < 1:
-            raise ValueError(f"read length must be >= 1, got {n}")
+            raise ConfigError(f"read length must be >= 1, got {n}")
         targets = self._targets(address)
         if not targets:
             self._record("read", address, b"", b"", False, wire_clocks(0))

@@ -11,6 +11,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from ...errors import ConfigError
+
 __all__ = ["SimTCA9548A"]
 
 
@@ -22,7 +24,7 @@ class SimTCA9548A:
 
     def __init__(self, address: int = 0x70) -> None:
         if not 0x70 <= address <= 0x77:
-            raise ValueError(f"a TCA9548A sits at 0x70..0x77, got {address:#x}")
+            raise ConfigError(f"a TCA9548A sits at 0x70..0x77, got {address:#x}")
         self.address = address
         self.control = 0x00
         self.powered = True
@@ -47,7 +49,7 @@ class SimTCA9548A:
     @staticmethod
     def _check(channel: int) -> None:
         if not 0 <= channel <= 7:
-            raise ValueError(f"TCA9548A channels are 0..7, got {channel}")
+            raise ConfigError(f"TCA9548A channels are 0..7, got {channel}")
 
     def reset(self) -> None:
         """Pulse RESET: every channel disconnected."""

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ...errors import ConfigError
 from ...hands import SensorMount, p2gi_layout
 from ...hands.frames import matrix_from_quat
 from ...hands.kinematics import AllegroKinematics, HandFrames, default_kinematics
@@ -79,9 +80,9 @@ class Scene:
                  kinematics: AllegroKinematics | None = None, layout: Sequence[SensorMount] | None = None,
                  posture: ArrayLike | None = None, self_occlusion: bool = False) -> None:
         if not 0.0 <= cone_angle_deg < 180.0:
-            raise ValueError(f"cone_angle_deg must be in [0, 180), got {cone_angle_deg!r}")
+            raise ConfigError(f"cone_angle_deg must be in [0, 180), got {cone_angle_deg!r}")
         if cone_rays < 0:
-            raise ValueError(f"cone_rays must be >= 0, got {cone_rays!r}")
+            raise ConfigError(f"cone_rays must be >= 0, got {cone_rays!r}")
         self.objects: list[SceneObject] = list(objects)
         self.table_z = float(table_z)
         self.kinematics = kinematics if kinematics is not None else default_kinematics()
@@ -102,7 +103,7 @@ class Scene:
         m = self.mounts
         where = [self.kinematics.link_frame(s.link) for s in m]
         if any(f < 0 for f, _ in where):
-            raise ValueError("the simulated scene places sensors on finger links only, not on the palm")
+            raise ConfigError("the simulated scene places sensors on finger links only, not on the palm")
         self._finger = np.array([f for f, _ in where])
         self._frame = np.array([k for _, k in where])
         self._mpos = np.array([s.position_m for s in m], dtype=np.float64)  # (S, 3) in link frames

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ...errors import ConfigError
 from .raycast import F, ray_box, ray_capped_cylinder, ray_sphere
 
 __all__ = ["Primitive", "Sphere", "Cylinder", "Box", "SceneObject"]
@@ -141,9 +142,9 @@ class SceneObject:
 
     def __post_init__(self) -> None:
         if not self.parts:
-            raise ValueError("a scene object needs at least one part")
+            raise ConfigError("a scene object needs at least one part")
         if not 0 <= self.grasp_part < len(self.parts):
-            raise ValueError(f"grasp_part {self.grasp_part} out of range for {len(self.parts)} parts")
+            raise ConfigError(f"grasp_part {self.grasp_part} out of range for {len(self.parts)} parts")
 
     def cast(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F) -> F:
         """Nearest hit over every part, m (``inf`` for a miss)."""

@@ -50,6 +50,7 @@ import math
 from collections.abc import Callable
 
 from ...clock import Clock
+from ...errors import ConfigError
 from ..fakes.base import counter_rng
 from .ranging import PRECAL_S, range_measurement
 
@@ -184,7 +185,7 @@ class SimVL6180X:
         VCSEL continuity, VCSEL watchdog test, VCSEL watchdog, PLL1 lock, PLL2 lock), or
         clear the fault with ``None``."""
         if code is not None and code not in SYSTEM_FAULTS:
-            raise ValueError(f"system error codes are 1..5, got {code}")
+            raise ConfigError(f"system error codes are 1..5, got {code}")
         self._update()
         self.fault = code
 
