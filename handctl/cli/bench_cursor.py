@@ -13,12 +13,11 @@ sections (the filtering the chain cannot avoid); the ratio shows what the rest c
 from __future__ import annotations
 
 import argparse
-import time
 from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit, positive_float, positive_int
+from .common import add_common, best_time, emit, positive_float, positive_int
 
 __all__ = ["register", "run_bench"]
 
@@ -29,15 +28,6 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--seconds", type=positive_float, default=60.0, help="signal length (default 60 s)")
     p.add_argument("--repeats", type=positive_int, default=5, help="timed repeats; the best is reported (default 5)")
     p.set_defaults(func=_main)
-
-
-def _best(fn: Any, repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5, fs: float = 2000.0,
@@ -69,7 +59,7 @@ def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5, fs: float = 20
         outs = [chain.process(x[i:i + size]) for i in range(0, m, size)]
         identical[str(size)] = all(np.array_equal(np.concatenate([getattr(o, f) for o in outs]), getattr(want, f))
                                    for f in ("powers_v2", "raw_xy", "xy", "display_xy"))
-    t_chain = _best(batch, repeats)
+    t_chain = best_time(batch, repeats)
     sections = np.vstack([notch_sos(config), bandpass_sos(config, 0), bandpass_sos(config, 1)])
 
     def bare() -> None:
@@ -77,9 +67,9 @@ def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5, fs: float = 20
         signal.sosfilt(bandpass_sos(config, 0), y)
         signal.sosfilt(bandpass_sos(config, 1), y)
 
-    t_bare = _best(bare, repeats)
+    t_bare = best_time(bare, repeats)
     chain = BandPowerChain(config, gains)
-    t_32 = _best(lambda: [chain.process(x[i:i + 32]) for i in range(0, n, 32)], max(1, repeats // 2))
+    t_32 = best_time(lambda: [chain.process(x[i:i + 32]) for i in range(0, n, 32)], max(1, repeats // 2))
     return {
         "sample_rate_hz": fs, "seconds": seconds, "updates": ref.n_updates, "sections": int(sections.shape[0]),
         "realtime_factor": seconds / t_chain, "realtime_factor_goal": 1000.0,

@@ -10,12 +10,11 @@ must give bit-identical features, which the benchmark checks.
 from __future__ import annotations
 
 import argparse
-import time
 from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit, positive_float, positive_int
+from .common import add_common, best_time, emit, positive_float, positive_int
 
 __all__ = ["register", "run_bench"]
 
@@ -26,15 +25,6 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--seconds", type=positive_float, default=60.0, help="recording length at 1 kHz (default 60)")
     p.add_argument("--repeats", type=positive_int, default=5, help="timed repeats; the best is reported (default 5)")
     p.set_defaults(func=_main)
-
-
-def _best(fn: Any, repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5) -> dict[str, Any]:
@@ -54,9 +44,9 @@ def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5) -> dict[str, A
 
     identical = all(np.array_equal(batch.rms, f.rms) and np.array_equal(batch.slope, f.slope, equal_nan=True)
                     for f in (streamed(50), streamed(1)))
-    t_batch = _best(lambda: extract(data, spec), repeats)
-    t_chunk = _best(lambda: streamed(spec.block), repeats)
-    t_sample = _best(lambda: streamed(1), max(1, repeats // 2))
+    t_batch = best_time(lambda: extract(data, spec), repeats)
+    t_chunk = best_time(lambda: streamed(spec.block), repeats)
+    t_sample = best_time(lambda: streamed(1), max(1, repeats // 2))
     return {
         "seed": seed, "channels": 12, "window_samples": spec.window, "step_samples": spec.step,
         "samples": n, "windows": windows, "identical_to_batch": identical,

@@ -13,12 +13,11 @@ Wall-clock figures vary run to run; everything else is fixed by ``--seed``.
 from __future__ import annotations
 
 import argparse
-import time
 from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit, positive_int
+from .common import add_common, best_time, emit, positive_int
 
 __all__ = ["register", "run_bench"]
 
@@ -29,15 +28,6 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--steps", type=positive_int, default=400, help="timed prediction steps (default 400)")
     p.add_argument("--repeats", type=positive_int, default=3, help="timed repeats; the best is reported (default 3)")
     p.set_defaults(func=_main)
-
-
-def _best(fn: Any, repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def run_bench(seed: int, steps: int = 400, repeats: int = 3) -> dict[str, Any]:
@@ -60,8 +50,8 @@ def run_bench(seed: int, steps: int = 400, repeats: int = 3) -> dict[str, Any]:
         for r in rows:
             model.predict_sklearn(r[None, :])
 
-    t_np = _best(numpy_path, repeats) / steps
-    t_sk = _best(sklearn_path, repeats) / steps
+    t_np = best_time(numpy_path, repeats) / steps
+    t_sk = best_time(sklearn_path, repeats) / steps
     rng = np.random.default_rng(seed)
     ip = CartesianInterpolator()
     ip.reset([0.55, 0.0, 0.40], [0.0, 0.0, 0.0, 1.0])
@@ -75,7 +65,7 @@ def run_bench(seed: int, steps: int = 400, repeats: int = 3) -> dict[str, Any]:
                 ip.set_target(*targets[(k // 50) % len(targets)])
             ip.step()
 
-    t_ip = _best(interpolate, repeats)
+    t_ip = best_time(interpolate, repeats)
     steps_s = n_steps / t_ip
     return {
         "seed": seed, "steps": steps, "support_vectors": [int(s.shape[0]) for s in model.support_vectors_],

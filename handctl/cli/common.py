@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import BackendUnavailableError
 
-__all__ = ["add_common", "emit", "to_jsonable", "progress", "pyplot", "positive_int", "positive_float", "non_negative_float"]
+__all__ = ["add_common", "emit", "to_jsonable", "progress", "pyplot", "best_time", "positive_int", "positive_float", "non_negative_float"]
 
 T = TypeVar("T")
 
@@ -104,3 +104,16 @@ def pyplot() -> Any:
         raise BackendUnavailableError("handctl plot needs matplotlib: pip install 'handctl[plot]'",
                                       extra="plot", name="matplotlib") from exc
     return plt
+
+
+def best_time(fn: Callable[[], object], repeats: int) -> float:
+    """The shortest wall-clock time of ``repeats`` calls of ``fn``, s: the benchmarks' figure
+    (the least disturbed run on a shared machine). Benchmarks only; never in library code."""
+    import time
+
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
