@@ -138,3 +138,39 @@ def test_quieting_is_undone_when_the_command_returns() -> None:
     assert main(["devices", "--json"]) == 0
     assert can_logger.level == before_level
     assert warnings.filters == before_filters
+
+
+def _stderr_on_a_terminal(argv: list[str]) -> bytes:
+    """Run ``handctl argv`` with stderr on a pseudo-terminal (100 columns); what it drew there."""
+    import fcntl
+    import os
+    import pty
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 100, 0, 0))
+    proc = subprocess.Popen([sys.executable, "-m", "handctl", *argv], stderr=slave, stdout=subprocess.DEVNULL)
+    os.close(slave)
+    drawn = b""
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:  # the child closed its end
+            break
+        if not chunk:
+            break
+        drawn += chunk
+    os.close(master)
+    assert proc.wait(timeout=120) == 0
+    return drawn
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "openpty"), reason="needs a POSIX pseudo-terminal")
+def test_long_commands_draw_a_progress_bar_with_an_eta_on_a_terminal_only() -> None:
+    argv = ["preshape", "evaluate-transitions", "--transitions", "40", "--strategy", "closed_loop"]
+    drawn = _stderr_on_a_terminal(argv)
+    assert b"transitions: closed_loop" in drawn and b"/40 [" in drawn  # tqdm's count and its [elapsed<eta] field
+    assert b"transitions: closed_loop" not in _stderr_on_a_terminal([*argv, "--json"])

@@ -6,7 +6,7 @@ import argparse
 import time
 from typing import Any
 
-from .common import add_common, emit, positive_int
+from .common import add_common, emit, positive_int, progress
 
 __all__ = ["register"]
 
@@ -18,14 +18,15 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.set_defaults(func=_main)
 
 
-def run_bench(seed: int, frames: int) -> dict[str, Any]:
+def run_bench(seed: int, frames: int, show_progress: bool = False) -> dict[str, Any]:
     import handctl
     from handctl.sim import SimWorld
 
     from .demo_controller import run_demo
 
     result: dict[str, Any] = {"seed": seed, "frames": frames, "fakes": {}}
-    for url in ("sim://emg", "sim://fsr", "sim://proximity", "sim://pose", "sim://camera", "sim://hand"):
+    urls = ("sim://emg", "sim://fsr", "sim://proximity", "sim://pose", "sim://camera", "sim://hand")
+    for url in progress(urls, len(urls), "bench core: fakes", enabled=show_progress):
         world = SimWorld(seed=seed)
         with handctl.open(url, world=world) as dev:
             start = time.perf_counter()
@@ -54,5 +55,5 @@ def _text(r: dict[str, Any]) -> str:
 
 
 def _main(args: argparse.Namespace) -> int:
-    emit(args, run_bench(args.seed, args.frames), _text)
+    emit(args, run_bench(args.seed, args.frames, show_progress=not args.json), _text)
     return 0

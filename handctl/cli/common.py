@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -13,7 +14,7 @@ import numpy as np
 
 from ..errors import BackendUnavailableError
 
-__all__ = ["add_common", "emit", "to_jsonable", "progress", "pyplot", "best_time", "positive_int", "positive_float", "non_negative_float"]
+__all__ = ["add_common", "emit", "to_jsonable", "progress", "progress_counter", "pyplot", "best_time", "positive_int", "positive_float", "non_negative_float"]
 
 T = TypeVar("T")
 
@@ -88,6 +89,19 @@ def progress(items: Iterable[T], total: int, label: str, *, enabled: bool = True
     from tqdm import tqdm
 
     yield from tqdm(items, total=total, desc=label, file=sys.stderr, leave=False, dynamic_ncols=True)
+
+
+@contextlib.contextmanager
+def progress_counter(total: int, label: str, *, enabled: bool = True) -> Iterator[Callable[[int], None]]:
+    """A progress bar for loops that report through a callback: yields ``tick(i)`` (``i``: items
+    done so far, 0-based index of the one just finished). Drawn like :func:`progress`."""
+    if not (enabled and sys.stderr.isatty()):
+        yield lambda i: None
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=total, desc=label, file=sys.stderr, leave=False, dynamic_ncols=True) as bar:
+        yield lambda i: bar.update(i + 1 - bar.n)
 
 
 def pyplot() -> Any:

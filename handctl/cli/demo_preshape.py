@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..sim.objects import CONTACT
-from .common import add_common, emit, positive_int
+from .common import add_common, emit, positive_int, progress
 from .experiments.simulated_hands import ground_truth, set_obstacles
 
 __all__ = ["register", "run_demo"]
@@ -43,7 +43,8 @@ def _min_jerk(s: float) -> float:
 
 
 def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", rounds: int = 1,
-             tolerance: float = 0.05, camera: str = "640x480", hand_url: str = "sim://hand") -> dict[str, Any]:
+             tolerance: float = 0.05, camera: str = "640x480", hand_url: str = "sim://hand",
+             show_progress: bool = False) -> dict[str, Any]:
     import handctl
     from handctl.cli.experiments.transitions import open_hand_fully
     from handctl.grips import load_library
@@ -79,7 +80,7 @@ def run_demo(seed: int, strategy: str = "closed_loop", decoder: str = "auto", ro
         keys = KeyboardEMGSimulator(clock)
         session = PreshapeSession(hand, PregraspSelector(cam, dec, mapping), keys, lib, clock, strategy=strategy)
         order = [objects[i] for r in range(rounds) for i in rng.permutation(len(objects))]
-        for target in order:
+        for target in progress(order, len(order), "pick-and-place trials", enabled=show_progress):
             prompt = clock.now()
             reaction = float(rng.uniform(0.4, 0.8))
             reach = float(rng.uniform(1.2, 1.8))
@@ -177,5 +178,6 @@ def _text(r: dict[str, Any]) -> str:
 
 
 def _main(args: argparse.Namespace) -> int:
-    emit(args, run_demo(args.seed, args.strategy, args.decoder, args.rounds, args.tolerance, args.camera, args.hand), _text)
+    emit(args, run_demo(args.seed, args.strategy, args.decoder, args.rounds, args.tolerance, args.camera, args.hand,
+                        show_progress=not args.json), _text)
     return 0

@@ -13,7 +13,7 @@ import logging
 from typing import Any
 
 from ..errors import ConfigError
-from .common import add_common, emit, positive_int
+from .common import add_common, emit, positive_int, progress_counter
 from .experiments.simulated_hands import ground_truth, open_hand_for_experiment, set_obstacles
 
 __all__ = ["register", "evaluate"]
@@ -66,8 +66,8 @@ def _grasp_and_release(hand: Any, clock: Any, world: Any) -> Any:
 
 
 def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance: float = 0.05,
-             hand_url: str = "sim://hand", grasping: bool = False) -> dict[str, Any]:
-    """Run the evaluation; returns the JSON-ready result."""
+             hand_url: str = "sim://hand", grasping: bool = False, show_progress: bool = False) -> dict[str, Any]:
+    """Run the evaluation; returns the JSON-ready result (a progress bar per strategy on a terminal)."""
     from handctl.cli.experiments.transitions import grip_sequence, reductions, run_transitions
     from handctl.grips import load_library
     from handctl.grips.transitions import STRATEGIES, make_strategy
@@ -87,9 +87,11 @@ def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance
             hand.enable()
             truth = ground_truth(hand)
             truth_source = "simulated truth" if truth is not None else "reported closure"
-            results[name] = run_transitions(hand, clock, make_strategy(name, hand.info.travel), sequence, tolerance=tolerance,
-                                            truth=truth, prepare=_stall_ack(hand),
-                                            between=_grasp_and_release(hand, clock, world) if grasping else None)
+            with progress_counter(transitions, f"transitions: {name}", enabled=show_progress) as tick:
+                results[name] = run_transitions(hand, clock, make_strategy(name, hand.info.travel), sequence,
+                                                tolerance=tolerance, truth=truth, prepare=_stall_ack(hand),
+                                                between=_grasp_and_release(hand, clock, world) if grasping else None,
+                                                on_progress=tick)
         finally:
             hand.close()
         log.info("%s: mean %.3f s", name, results[name].mean_preshape_s)
@@ -115,5 +117,6 @@ def _text(r: dict[str, Any]) -> str:
 
 
 def _main(args: argparse.Namespace) -> int:
-    emit(args, evaluate(args.seed, args.transitions, args.strategy, args.tolerance, args.hand, args.grasping), _text)
+    emit(args, evaluate(args.seed, args.transitions, args.strategy, args.tolerance, args.hand, args.grasping,
+                        show_progress=not args.json), _text)
     return 0

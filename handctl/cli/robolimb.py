@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from ..errors import ConfigError
-from .common import add_common, emit, positive_int
+from .common import add_common, emit, positive_int, progress
 
 __all__ = ["register"]
 
@@ -43,7 +43,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         raise ConfigError("--trials must be positive")
     result = run_listener_experiment(args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation,
                                      speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate,
-                                     spurious=args.spurious, via_driver=args.via_driver)
+                                     spurious=args.spurious, via_driver=args.via_driver,
+                                     progress=lambda it, n, label: progress(it, n, label, enabled=not args.json))
     emit(args, result, _text)
     return 0
 

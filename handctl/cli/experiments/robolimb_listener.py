@@ -26,7 +26,7 @@ virtual bus gives the same frames but is slower to simulate.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -127,12 +127,14 @@ def _through_driver(seed: int, unit_variation: float, speed_jitter: float) -> tu
 def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | None = None, *,
                             unit_variation: float = 0.03, speed_jitter: float = 0.02, calibrate: bool = True,
                             calibration_repeats: int = 3, spurious: Sequence[str] = (), spurious_rate_hz: float = 0.5,
-                            via_driver: bool = False, digits: Sequence[str] = DIGITS) -> dict[str, Any]:
+                            via_driver: bool = False, digits: Sequence[str] = DIGITS,
+                            progress: Callable[[Iterable[int], int, str], Iterable[int]] | None = None) -> dict[str, Any]:
     """Run Experiment I; returns per-digit ``mae_deg`` and ``within_5deg`` (see the module docstring).
 
     :param via_driver: run through ``sim://robolimb`` (the real driver over a virtual bus,
         scoring ``HandState.closure``); the driver stops stalled digits and refuses to drive
         them further into a stall, and such refused commands are counted per digit.
+    :param progress: wraps the trial loop (``handctl.cli.common.progress``) to show a bar.
     :raises ValueError: for an unknown obstacle digit or a non-positive trial count.
     """
     if trials <= 0:
@@ -149,8 +151,11 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xE1]))
     errors: dict[str, list[float]] = {d: [] for d in digits}
     refused: dict[str, int] = {d: 0 for d in digits}
+    trial_numbers: Iterable[int] = range(trials)
+    if progress is not None:
+        trial_numbers = progress(trial_numbers, trials, "listener trials")
     try:
-        for _ in range(trials):
+        for _ in trial_numbers:
             if obstacle is not None and firmware.closure(obstacle) < 0.3:
                 firmware.set_obstacle(obstacle, Obstacle(float(rng.uniform(0.35, 0.75)), give=float(rng.uniform(0.0, 0.1)),
                                                          give_rate=0.3))
