@@ -55,8 +55,9 @@ def test_fmg_glove_session_runs_on_every_sim_fsr_and_glove(fsr: str, glove: str)
     assert "peak assistance level" in out.stdout
 
 
-def test_cursor_grasp_selects_with_one_emg_site_and_grasps() -> None:
-    out = subprocess.run([sys.executable, str(EXAMPLES / "cursor_grasp.py"), "--seed", "1"],
+@pytest.mark.parametrize("hand", VELOCITY_HANDS)
+def test_cursor_grasp_selects_with_one_emg_site_and_grasps(hand: str) -> None:
+    out = subprocess.run([sys.executable, str(EXAMPLES / "cursor_grasp.py"), "--seed", "1", "--hand", hand],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
