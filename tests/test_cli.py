@@ -174,3 +174,16 @@ def test_long_commands_draw_a_progress_bar_with_an_eta_on_a_terminal_only() -> N
     drawn = _stderr_on_a_terminal(argv)
     assert b"transitions: closed_loop" in drawn and b"/40 [" in drawn  # tqdm's count and its [elapsed<eta] field
     assert b"transitions: closed_loop" not in _stderr_on_a_terminal([*argv, "--json"])
+
+
+def test_text_output_rounds_floats_and_json_keeps_every_digit(capsys: pytest.CaptureFixture[str]) -> None:
+    import argparse
+    import json
+
+    from handctl.cli.common import emit
+
+    emit(argparse.Namespace(json=False), {"travel_s": 1.0150000000002066, "nested": [{"x": 0.1 + 0.2}]})
+    text = capsys.readouterr().out
+    assert "1.015" in text and "1.0150000000002066" not in text and "0.3" in text and "0.30000000000000004" not in text
+    emit(argparse.Namespace(json=True), {"travel_s": 1.0150000000002066})
+    assert json.loads(capsys.readouterr().out)["travel_s"] == 1.0150000000002066

@@ -63,6 +63,18 @@ def to_jsonable(value: Any) -> Any:
     return value
 
 
+def _rounded(value: Any) -> Any:
+    """Floats to 6 significant digits for a person to read (``1.0150000000002066`` -> ``1.015``);
+    ``--json`` keeps every digit."""
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    if isinstance(value, float):
+        return float(f"{value:.6g}")
+    return value
+
+
 def emit(args: argparse.Namespace, result: dict[str, Any], human: Callable[[dict[str, Any]], str] | None = None) -> None:
     """Print ``result``: one sorted JSON object with ``--json`` (byte-identical for the same
     inputs), otherwise ``human(result)`` or an indented listing."""
@@ -72,7 +84,7 @@ def emit(args: argparse.Namespace, result: dict[str, Any], human: Callable[[dict
     elif human is not None:
         sys.stdout.write(human(data).rstrip("\n") + "\n")
     else:
-        sys.stdout.write(json.dumps(data, sort_keys=True, indent=2) + "\n")
+        sys.stdout.write(json.dumps(_rounded(data), sort_keys=True, indent=2) + "\n")
     sys.stdout.flush()
 
 
