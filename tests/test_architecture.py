@@ -192,7 +192,7 @@ def test_errors_raised_are_handctl_errors() -> None:
     for path in PKG.rglob("*.py"):
         tree = ast.parse(path.read_text(encoding="utf-8"))
 
-        def visit(node: ast.AST, in_validator: bool) -> None:
+        def visit(node: ast.AST, in_validator: bool, path: Path = path) -> None:
             for child in ast.iter_child_nodes(node):
                 inside = in_validator
                 if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
@@ -200,7 +200,7 @@ def test_errors_raised_are_handctl_errors() -> None:
                 if (isinstance(child, ast.Raise) and isinstance(child.exc, ast.Call) and isinstance(child.exc.func, ast.Name)
                         and child.exc.func.id in {"ValueError", "RuntimeError", "Exception"} and not inside):
                     offenders.append(f"{path.relative_to(PKG)}:{child.lineno} raises {child.exc.func.id}")
-                visit(child, inside)
+                visit(child, inside, path)
 
         visit(tree, False)
     assert not offenders, "raise a handctl.errors class instead:\n" + "\n".join(sorted(offenders))
