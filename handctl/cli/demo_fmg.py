@@ -76,13 +76,13 @@ def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None
     if fsr_url is None or fsr_url.startswith("sim://"):
         from ..sim import SimWorld
         from ..sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach
+        from .experiments.fmg_trials import follow_cues
 
         world = SimWorld(seed=seed)
         subject = ForearmSubject.draw(world.rng("demo/subject"), name="S1")
         rng = world.rng("demo/script")
         script = TaskScript()
-        for _, posture, d in calibration_cues(timing):
-            script.cue(posture, d, subject, tone=1.0 if posture == "rest" else 1.4)
+        follow_cues(script, calibration_cues(timing), subject)
         script.cue("open", 1.5, subject)
         script.open_close_trials(3, subject, rng)
         for name in ("1.2kg", "2.3kg", "3.4kg"):

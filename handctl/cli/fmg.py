@@ -49,10 +49,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--subjects", type=positive_int, default=6, help="simulated subjects (default 6, as the paper)")
     p.add_argument("--repetitions", type=positive_int, default=6, help="open/close cycles and grasps per object (default 6)")
     p.add_argument("--placement-repetitions", type=positive_int, default=10, help="repetitions per placement (paper: 10)")
-    p.add_argument("--aggregation", choices=("all", "any", "majority", "mean"), default="mean",
-                   help="how per-sensor comparisons combine in the rules (default mean)")
-    p.add_argument("--undecided", choices=("hold", "rest"), default="hold", help="output when no rule holds")
-    p.add_argument("--k", type=float, default=1.0, help="threshold gain k of Eq. 7-10 (default 1.0, chosen on development seed 99)")
+    p.add_argument("--rules", choices=("paper", "improved"), default="improved",
+                   help="rule set (handctl.fmg.session.RULE_SETS): the paper's, or the improved one (default); "
+                        "both are always scored side by side in identification")
+    p.add_argument("--aggregation", choices=("all", "any", "majority", "mean"), default=None,
+                   help="how per-sensor comparisons combine in the rules (default: the rule set's, mean)")
+    p.add_argument("--undecided", choices=("hold", "rest"), default=None, help="output when no rule holds (default: the rule set's)")
+    p.add_argument("--k", type=float, default=None, help="threshold gain k of Eq. 7-10 (default: the rule set's, 1.0)")
     p.add_argument("--gain", type=float, default=0.1, help="assistance gain K, level per V of net SBe RMS")
     p.add_argument("--electrical-noise-v", type=float, default=0.003,
                    help="amplifier/ADC noise of the simulated bands, V RMS (default 0.003)")
@@ -84,22 +87,56 @@ def _slim(s: dict[str, Any], labels: tuple[str, ...]) -> dict[str, Any]:
             "confusion": s["confusion"]}
 
 
+#: each change of the improved rules measured alone: (name, rule set, overrides, truth at the window's end)
+ABLATIONS: tuple[tuple[str, str, dict[str, Any], bool], ...] = (
+    ("paper", "paper", {}, False),
+    ("paper + rest recorded with the arm lifted", "paper", {"rest_posture": "lifted"}, False),
+    ("paper + hysteresis (stay_fraction 0.7)", "paper", {"stay_fraction": 0.7}, False),
+    ("paper + no new grasp before a motion (regrasp after_motion)", "paper", {"regrasp": "after_motion"}, False),
+    ("paper + two-sided rest band", "paper", {"rest_band": "two_sided"}, False),
+    ("improved", "improved", {}, False),
+    ("improved - rest recorded on the table", "improved", {"rest_posture": "table"}, False),
+    ("improved - hysteresis (stay_fraction 1)", "improved", {"stay_fraction": 1.0}, False),
+    ("improved - regrasp rule (regrasp any)", "improved", {"regrasp": "any"}, False),
+    ("improved + two-sided rest band", "improved", {"rest_band": "two_sided"}, False),
+    ("improved + undecided rest", "improved", {"undecided": "rest"}, False),
+    ("paper, truth at the window's end instead of the slope's midpoint", "paper", {}, True),
+    ("improved, truth at the window's end instead of the slope's midpoint", "improved", {}, True),
+)
+#: issue 17 part 3's goals, seeds 0-3
+TARGETS = {"paper": {"accuracy": 0.98}, "improved": {"accuracy": 0.99, "overall_accuracy": 0.97}}
+
+
 def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repetitions: int = 10,
-             aggregation: str = "mean", undecided: str = "hold", k: float = 1.0, gain: float = 0.1,
-             electrical_noise_v: float = 0.003, show_progress: bool = True) -> dict[str, Any]:
-    """Run the three experiments; returns the JSON-ready figures."""
+             aggregation: str | None = None, undecided: str | None = None, k: float | None = None, gain: float = 0.1,
+             electrical_noise_v: float = 0.003, show_progress: bool = True, rules: str = "improved") -> dict[str, Any]:
+    """Run the three experiments; returns the JSON-ready figures.
+
+    Identification runs each subject twice, with the rest thresholds recorded on the table
+    (the paper's protocol) and with the arm lifted, so both rule sets and every ablation
+    are scored on the same cohort; placement and assistance use ``rules``.
+    """
     from ..fmg.classifier import AGGREGATIONS, LABELS
+    from ..fmg.session import RULE_SETS
     from .experiments.fmg_trials import PAYLOADS, rescore, run_trial
 
-    params = {"k": k, "aggregation": aggregation, "undecided": undecided, "gain_per_v": gain}
+    params: dict[str, Any] = dict(RULE_SETS[rules])
+    for key, v in (("aggregation", aggregation), ("undecided", undecided), ("k", k)):
+        if v is not None:
+            params[key] = v
+    params["gain_per_v"] = gain
     fsr = {"electrical_noise_v": electrical_noise_v}
     # 1. task identification
     ident, compare, nu = [], {a: [] for a in AGGREGATIONS}, {"SBw": [], "SBe": []}  # type: ignore[var-annotated]
+    by_posture: dict[str, list[Any]] = {"table": [], "lifted": []}
     for i in progress(range(subjects), subjects, "identification", enabled=show_progress):
-        trial = run_trial(seed, i, "identification", repetitions=repetitions, params=params, fsr_options=fsr)
-        ident.append(rescore(trial, aggregation, undecided))
+        for posture in by_posture:
+            by_posture[posture].append(run_trial(seed, i, "identification", repetitions=repetitions,
+                                                 params={**params, "rest_posture": posture}, fsr_options=fsr))
+        trial = by_posture[str(params["rest_posture"])][-1]
+        ident.append(rescore(trial, params=params))
         for a in AGGREGATIONS:
-            compare[a].append(rescore(trial, a, undecided))
+            compare[a].append(rescore(trial, a, params=params))
         cal = trial.session.calibration
         assert cal is not None
         for band, res in cal.results.items():
@@ -109,6 +146,20 @@ def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repet
     identification["per_subject"] = [{"subject": f"S{i + 1}", **_slim(s, LABELS)} for i, s in enumerate(ident)]
     identification["paper"] = PAPER["identification"]
     aggregation_table = {a: _summary(v, LABELS) for a, v in compare.items()}
+
+    def scored(name: str, over: dict[str, Any], at_end: bool) -> dict[str, Any]:
+        p = {**RULE_SETS[name], **over}
+        runs = [rescore(tr, params=p, truth=tr.forearm.labels(np.asarray(tr.log.t)) if at_end else None)
+                for tr in by_posture[str(p["rest_posture"])]]
+        v = _summary(runs, LABELS)
+        return {"accuracy": v["accuracy"], "overall_accuracy": v["overall_accuracy"], "macro_f1": v["macro"]["f1"],
+                "recall": {c: v["per_class"][c]["recall"] for c in LABELS},
+                "precision": {c: v["per_class"][c]["precision"] for c in LABELS}}
+
+    rules_table = {name: {**scored(name, {}, False), "params": dict(RULE_SETS[name]), "target": TARGETS[name]}
+                   for name in RULE_SETS}
+    ablation = [{"name": n, "rules": base, "overrides": over, "truth_at_window_end": end, **scored(base, over, end)}
+                for n, base, over, end in ABLATIONS]
     best = max(AGGREGATIONS, key=lambda a: aggregation_table[a]["macro"]["f1"] if np.isfinite(aggregation_table[a]["macro"]["f1"]) else -1)
     # 2. placement
     placement: dict[str, Any] = {}
@@ -125,10 +176,13 @@ def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repet
     assistance = _assistance(seed, subjects, params, fsr, show_progress)
     return {
         "seed": seed, "subjects": subjects, "repetitions": repetitions,
-        "classifier": {"aggregation": aggregation, "undecided": undecided, "k": k},
+        "rules": rules,
+        "classifier": {key: v for key, v in params.items() if key != "gain_per_v"},
         "electrical_noise_v": electrical_noise_v,
         "identification": identification,
-        "aggregation": {"chosen": aggregation, "best_by_macro_f1": best,
+        "rules_comparison": rules_table,
+        "ablation": ablation,
+        "aggregation": {"chosen": params["aggregation"], "best_by_macro_f1": best,
                         "comparison": {a: {"accuracy": v["accuracy"], "overall_accuracy": v["overall_accuracy"],
                                            "macro": v["macro"],
                                            "recall": {c: v["per_class"][c]["recall"] for c in LABELS},
@@ -208,8 +262,8 @@ def _assistance(seed: int, subjects: int, params: dict[str, Any], fsr: dict[str,
 
 def _text(r: dict[str, Any]) -> str:
     idn = r["identification"]
-    lines = [f"FMG evaluation, {r['subjects']} simulated subjects, seed {r['seed']}, aggregation {r['classifier']['aggregation']}, "
-             f"k {r['classifier']['k']}, undecided {r['classifier']['undecided']}",
+    lines = [f"FMG evaluation, {r['subjects']} simulated subjects, seed {r['seed']}, rules {r['rules']} "
+             f"({', '.join(f'{key} {v}' for key, v in r['classifier'].items())})",
              f"task identification: accuracy {idn['accuracy']:.3f} (mean one-vs-rest, as the paper's 0.98; "
              f"multi-class {idn['overall_accuracy']:.3f}), macro P/R/F1 "
              f"{idn['macro']['precision']:.3f}/{idn['macro']['recall']:.3f}/{idn['macro']['f1']:.3f} (paper 0.97/0.97/0.97)"]
@@ -218,6 +272,13 @@ def _text(r: dict[str, Any]) -> str:
     for s in idn["per_subject"]:
         m = s["macro"]
         lines.append(f"  {s['subject']}: P {m['precision']:.3f} R {m['recall']:.3f} F1 {m['f1']:.3f} acc {m['accuracy']:.3f}")
+    lines.append("rule sets and ablation (accuracy mean one-vs-rest, multi-class; recall rest/open/close/grasp):")
+    for name, v in r["rules_comparison"].items():
+        lines.append(f"  {name:<8} {v['accuracy']:.4f}  {v['overall_accuracy']:.4f}  "
+                     + "/".join(f"{x:.3f}" for x in v["recall"].values()) + f"  (goal {v['target']})")
+    for v in r["ablation"]:
+        lines.append(f"  {v['name']:<70} {v['accuracy']:.4f}  {v['overall_accuracy']:.4f}  "
+                     + "/".join(f"{x:.3f}" for x in v["recall"].values()))
     lines.append("aggregation of per-sensor comparisons (accuracy mean one-vs-rest, multi-class, macro F1):")
     for a, v in r["aggregation"]["comparison"].items():
         lines.append(f"  {a:<8} {v['accuracy']:.3f}  {v['overall_accuracy']:.3f}  {v['macro']['f1']:.3f}")
@@ -241,6 +302,7 @@ def _text(r: dict[str, Any]) -> str:
 
 def _main(args: argparse.Namespace) -> int:
     result = evaluate(args.seed, args.subjects, args.repetitions, args.placement_repetitions, args.aggregation,
-                      args.undecided, args.k, args.gain, args.electrical_noise_v)
+                      args.undecided, args.k, args.gain, args.electrical_noise_v, show_progress=not args.json,
+                      rules=args.rules)
     emit(args, result, _text)
     return 0

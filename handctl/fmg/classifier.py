@@ -25,6 +25,27 @@ complementary or disjoint, given ``k > 0`` and ``xi_min <= xi_max``). With ``any
 a motion the sensors do show beats the absence of one). When **no** rule holds (e.g. only
 the wrist band moves), ``undecided`` says what to report: ``"hold"`` repeats the previous
 decision (a controller keeps its mode), ``"rest"`` reports rest.
+
+Two further parameters are **not** in the paper; with their defaults the classifier is the
+paper's (``rules`` ``"paper"`` of :data:`handctl.fmg.session.RULE_SETS`):
+
+* ``rest_band="two_sided"`` reads "the slopes stay within what rest produced" literally,
+  ``k xi_min <= slope <= k xi_max`` on both bands, instead of Eq. 7's one-sided
+  ``slope <= k xi_max`` (under which both bands *falling*, e.g. the end of an opening or a
+  grip being loosened, reads as rest);
+* ``stay_fraction`` ``h`` in (0, 1] is hysteresis: a motion (open, close, grasp) is entered
+  when its rule holds with gain ``k`` and kept while the same rule holds with the smaller
+  gain ``h k``, so the decelerating last part of a movement, whose slopes shrink towards
+  the rest band, is not cut off by noise around one threshold (a Schmitt trigger).
+  ``h = 1`` is no hysteresis;
+* ``regrasp="after_motion"``: a grasp is not entered again before an open or a close has
+  been decided since the last one. Once an object is held the hand is static (rest, as the
+  paper defines it), but the held grip's force wobble (force fluctuation grows with the
+  force produced) moves both bands together, up and down, which the grasp rule alone
+  takes for new grasps; a new grasp needs the hand to let go or to move first.
+
+Decisions are made window by window from the current slopes and the previous decision
+only, so :meth:`predict` on a batch equals calling it row by row with ``previous``.
 """
 
 from __future__ import annotations
@@ -37,7 +58,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
 
-__all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "AGGREGATIONS", "ThresholdClassifier"]
+__all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "AGGREGATIONS", "REST_BANDS", "ThresholdClassifier"]
 
 #: decision labels, index = label code
 LABELS = ("rest", "open", "close", "grasp")
@@ -46,6 +67,8 @@ REST, OPEN, CLOSE, GRASP = range(4)
 UNDECIDED = -1
 AGGREGATIONS = ("all", "any", "majority", "mean")
 Aggregation = Literal["all", "any", "majority", "mean"]
+REST_BANDS = ("one_sided", "two_sided")
+RestBand = Literal["one_sided", "two_sided"]
 
 
 class ThresholdClassifier:
@@ -57,6 +80,9 @@ class ThresholdClassifier:
     :param aggregation: how per-sensor comparisons combine (module docstring).
     :param undecided: ``"hold"`` or ``"rest"``: the output when no rule holds.
     :param priority: label order used when several rules hold (only possible with ``any``).
+    :param rest_band: ``"one_sided"`` (Eq. 7) or ``"two_sided"`` (module docstring).
+    :param stay_fraction: hysteresis ``h`` in (0, 1]: a motion is kept while its rule holds
+        with gain ``h k`` (1: none, the paper).
 
     Learned by :meth:`fit`: ``xi_max_``, ``xi_min_`` ((C,) per-sensor rest slope extremes,
     signal unit / s) and ``n_rest_windows_``.
@@ -64,13 +90,17 @@ class ThresholdClassifier:
 
     def __init__(self, *, wrist_channels: Sequence[int] = (8, 9, 10, 11), elbow_channels: Sequence[int] = tuple(range(8)),
                  k: float = 1.0, aggregation: Aggregation = "mean", undecided: Literal["hold", "rest"] = "hold",
-                 priority: Sequence[str] = ("grasp", "open", "close", "rest")) -> None:
+                 priority: Sequence[str] = ("grasp", "open", "close", "rest"), rest_band: RestBand = "one_sided",
+                 stay_fraction: float = 1.0, regrasp: Literal["any", "after_motion"] = "any") -> None:
         self.wrist_channels = wrist_channels
         self.elbow_channels = elbow_channels
         self.k = k
         self.aggregation = aggregation
         self.undecided = undecided
         self.priority = priority
+        self.rest_band = rest_band
+        self.stay_fraction = stay_fraction
+        self.regrasp = regrasp
 
     @classmethod
     def for_bands(cls, band_of_channel: Sequence[int], bands: Sequence[str] = ("SBe", "SBw"),
@@ -83,7 +113,8 @@ class ThresholdClassifier:
 
     def get_params(self) -> dict[str, object]:
         return {"wrist_channels": tuple(self.wrist_channels), "elbow_channels": tuple(self.elbow_channels), "k": self.k,
-                "aggregation": self.aggregation, "undecided": self.undecided, "priority": tuple(self.priority)}
+                "aggregation": self.aggregation, "undecided": self.undecided, "priority": tuple(self.priority),
+                "rest_band": self.rest_band, "stay_fraction": self.stay_fraction, "regrasp": self.regrasp}
 
     def _check(self) -> None:
         if self.aggregation not in AGGREGATIONS:
@@ -92,6 +123,12 @@ class ThresholdClassifier:
             raise ConfigError(f"undecided must be 'hold' or 'rest', got {self.undecided!r}")
         if not (float(self.k) > 0):
             raise ConfigError(f"k must be positive, got {self.k!r}")
+        if self.rest_band not in REST_BANDS:
+            raise ConfigError(f"rest_band must be one of {REST_BANDS}, got {self.rest_band!r}")
+        if not (0 < float(self.stay_fraction) <= 1):
+            raise ConfigError(f"stay_fraction must be in (0, 1], got {self.stay_fraction!r}")
+        if self.regrasp not in ("any", "after_motion"):
+            raise ConfigError(f"regrasp must be 'any' or 'after_motion', got {self.regrasp!r}")
         if sorted(self.priority) != sorted(LABELS):
             raise ConfigError(f"priority must order every label {LABELS}, got {tuple(self.priority)!r}")
         if not self.wrist_channels or not self.elbow_channels:
@@ -134,25 +171,29 @@ class ThresholdClassifier:
         if self.aggregation == "majority":
             return passed[:, cols].sum(axis=1) * 2 > len(cols)
         m, lim = slopes[:, cols].mean(axis=1), limit[cols].mean()
-        return {"<=": m <= lim, ">": m > lim, "<": m < lim}[op]
+        return {"<=": m <= lim, ">=": m >= lim, ">": m > lim, "<": m < lim}[op]
 
-    def rules(self, slopes: ArrayLike) -> NDArray[np.bool_]:
+    def rules(self, slopes: ArrayLike, gain: float | None = None) -> NDArray[np.bool_]:
         """(n, 4) truth of H_R, H_O, H_C, H_G (columns in :data:`LABELS` order).
 
+        :param gain: threshold gain (default ``k``; hysteresis evaluates ``stay_fraction * k``).
         :raises ConfigError: before :meth:`fit` or for a wrong shape.
         """
         if not hasattr(self, "xi_max_"):
             raise ConfigError("ThresholdClassifier is not fitted: call fit(rest_slopes) first")
         self._check()
         x = self._rows(slopes)
-        hi, lo = self.k * self.xi_max_, self.k * self.xi_min_
+        g = float(self.k if gain is None else gain)
+        hi, lo = g * self.xi_max_, g * self.xi_min_
         w, e = list(self.wrist_channels), list(self.elbow_channels)
 
         def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
-            passed = {"<=": x <= limit, ">": x > limit, "<": x < limit}[op]
+            passed = {"<=": x <= limit, ">=": x >= limit, ">": x > limit, "<": x < limit}[op]
             return self._band(passed, x, limit, cols, op)
 
         h_r = band(w, "<=", hi) & band(e, "<=", hi)
+        if self.rest_band == "two_sided":
+            h_r &= band(w, ">=", lo) & band(e, ">=", lo)
         h_o = band(w, ">", hi) & band(e, "<", lo)
         h_c = band(w, "<", lo) & band(e, ">", hi)
         h_g = band(w, ">", hi) & band(e, ">", hi)
@@ -160,24 +201,51 @@ class ThresholdClassifier:
         out &= np.all(np.isfinite(x), axis=1)[:, None]  # a window without a slope decides nothing
         return out
 
-    def decide(self, slopes: ArrayLike) -> NDArray[np.int64]:
-        """Label code per row from the rules alone: :data:`UNDECIDED` where none holds."""
-        h = self.rules(slopes)
+    def _first(self, h: NDArray[np.bool_]) -> NDArray[np.int64]:
         out = np.full(h.shape[0], UNDECIDED, dtype=np.int64)
         for name in reversed(tuple(self.priority)):  # highest priority written last
             code = LABELS.index(name)
             out[h[:, code]] = code
         return out
 
-    def predict(self, slopes: ArrayLike, previous: int = REST) -> NDArray[np.int64]:
-        """Label code per row (index into :data:`LABELS`), ``undecided`` applied.
+    def decide(self, slopes: ArrayLike) -> NDArray[np.int64]:
+        """Label code per row from the rules alone (gain ``k``, no hysteresis): :data:`UNDECIDED` where none holds."""
+        return self._first(self.rules(slopes))
 
-        :param previous: the decision before the first row (for ``undecided="hold"``).
+    def predict(self, slopes: ArrayLike, previous: int = REST, last_motion: int | None = None) -> NDArray[np.int64]:
+        """Label code per row (index into :data:`LABELS`), hysteresis and ``undecided`` applied.
+
+        Per row, in order: a motion whose rule holds with gain ``k`` (by ``priority``; with
+        ``regrasp="after_motion"`` a grasp only if the last motion decided was not a grasp);
+        else the previous motion if its rule still holds with gain ``stay_fraction * k``;
+        else rest if the rest rule holds; else ``undecided`` (the previous decision, or rest).
+
+        :param previous: the decision before the first row.
+        :param last_motion: the last open/close/grasp decision before the first row (``None``:
+            none, or ``previous`` when that is a motion). Both follow from the decisions
+            themselves, so a live loop passes its own last outputs.
         """
         d = self.decide(slopes)
-        if self.undecided == "rest":
-            return np.where(d == UNDECIDED, REST, d)
-        # Forward-fill: each undecided row takes the last decided one before it.
-        idx = np.where(d != UNDECIDED, np.arange(d.size), -1)
-        last = np.maximum.accumulate(idx) if d.size else idx
-        return np.where(last >= 0, d[np.maximum(last, 0)], int(previous)).astype(np.int64)
+        if float(self.stay_fraction) >= 1.0 and self.regrasp == "any":
+            if self.undecided == "rest":
+                return np.where(d == UNDECIDED, REST, d)
+            # Forward-fill: each undecided row takes the last decided one before it.
+            idx = np.where(d != UNDECIDED, np.arange(d.size), -1)
+            last_idx = np.maximum.accumulate(idx) if d.size else idx
+            return np.where(last_idx >= 0, d[np.maximum(last_idx, 0)], int(previous)).astype(np.int64)
+        stay = self.rules(slopes, gain=float(self.stay_fraction) * float(self.k))
+        motion = (d != UNDECIDED) & (d != REST)
+        out = np.empty_like(d)
+        last = int(previous)
+        moved = last if last != REST else (UNDECIDED if last_motion is None else int(last_motion))
+        for i in range(d.size):  # the state is the previous decisions: a short sequential pass
+            if motion[i] and not (d[i] == GRASP and self.regrasp == "after_motion" and moved == GRASP and last != GRASP):
+                last = int(d[i])
+            elif last != REST and stay[i, last]:
+                pass
+            elif d[i] == REST or self.undecided == "rest":
+                last = REST
+            out[i] = last
+            if last != REST:
+                moved = last
+        return out

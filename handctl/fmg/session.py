@@ -25,7 +25,7 @@ from .calibration import BandCalibration, FMGCalibration, band_channels, calibra
 from .classifier import REST, ThresholdClassifier
 from .features import FeatureStream, WindowSpec
 
-__all__ = ["CueTiming", "calibration_cues", "FMGSession", "SessionLog"]
+__all__ = ["CueTiming", "REST_POSTURES", "RULE_SETS", "calibration_cues", "FMGSession", "SessionLog"]
 
 log = logging.getLogger(__name__)
 Cue = Callable[[str, float], None]
@@ -47,13 +47,40 @@ class CueTiming:
     rest_s: float = 5.0
 
 
-def calibration_cues(timing: CueTiming) -> list[tuple[str, str, float]]:
-    """The cue sequence ``(step, posture, duration_s)`` the session follows (and a simulated subject too)."""
+#: where the rest recording for the thresholds is taken: ``"table"`` is the paper's (Figure 4C,
+#: the hand relaxed on the table, cue posture ``"rest"``); ``"lifted"`` is the posture the tasks
+#: are done in (section 4.1: arm lifted off the table, hand open and still; cue posture
+#: ``"rest_lifted"``), where holding the arm up adds postural tremor the table posture lacks
+REST_POSTURES = ("table", "lifted")
+RestPosture = Literal["table", "lifted"]
+
+#: named protocols + classifier settings (``FMGSession(..., **RULE_SETS[name])``):
+#: ``"paper"`` is the SEM Glove paper's rest recording and rules (Eq. 4-10; the paper leaves
+#: the per-band aggregation and the no-rule case open: band mean and hold, as measured in
+#: docs/fmg.md); ``"improved"`` adds the changes measured one by one in docs/fmg.md
+#: ("Improved rules"), chosen on development seeds 96-99 only
+RULE_SETS: dict[str, dict[str, object]] = {
+    "paper": {"rest_posture": "table", "k": 1.0, "aggregation": "mean", "undecided": "hold", "rest_band": "one_sided",
+              "stay_fraction": 1.0, "regrasp": "any"},
+    "improved": {"rest_posture": "lifted", "k": 1.0, "aggregation": "mean", "undecided": "hold", "rest_band": "one_sided",
+                 "stay_fraction": 0.7, "regrasp": "after_motion"},
+}
+
+
+def calibration_cues(timing: CueTiming, rest_posture: RestPosture = "table") -> list[tuple[str, str, float]]:
+    """The cue sequence ``(step, posture, duration_s)`` the session follows (and a simulated subject too).
+
+    :param rest_posture: :data:`REST_POSTURES`; the rest step's posture is ``"rest"`` (table)
+        or ``"rest_lifted"`` (arm lifted, hand open).
+    :raises ConfigError: for an unknown ``rest_posture``.
+    """
+    if rest_posture not in REST_POSTURES:
+        raise ConfigError(f"rest_posture must be one of {REST_POSTURES}, got {rest_posture!r}")
     m = timing.settle_s + timing.measure_s
     return [("nu_before_open", "open", m), ("nu_before_close", "close", m),
             ("calibrate_SBw", "open", timing.calibrate_s), ("calibrate_SBe", "close", timing.calibrate_s),
             ("nu_after_open", "open", m), ("nu_after_close", "close", m),
-            ("rest", "rest", timing.settle_s + timing.rest_s)]
+            ("rest", "rest" if rest_posture == "table" else "rest_lifted", timing.settle_s + timing.rest_s)]
 
 
 @dataclass
@@ -86,19 +113,24 @@ class FMGSession:
 
     :param fsr: the open sensor bands. :param hand: an open, enabled assist-force hand, or ``None``.
     :param cue: called with ``(posture, duration_s)`` at each cue (print it for a person).
-    :param k: / :param aggregation: / :param undecided: classifier parameters.
+    :param k: / :param aggregation: / :param undecided: / :param rest_band: / :param stay_fraction: / :param regrasp:
+        classifier parameters (:class:`~handctl.fmg.classifier.ThresholdClassifier`).
     :param gain_per_v: assistance gain K, level per V of net SBe RMS.
+    :param rest_posture: where the rest thresholds are recorded (:data:`REST_POSTURES`).
     :param calibrate_kw: passed to :func:`~handctl.fmg.calibration.calibrate_band`.
     """
 
     def __init__(self, fsr: FSRBand, hand: Hand | None = None, *, timing: CueTiming | None = None, cue: Cue | None = None,
                  k: float = 1.0, aggregation: Literal["all", "any", "majority", "mean"] = "mean",
-                 undecided: Literal["hold", "rest"] = "hold", gain_per_v: float = 0.1,
+                 undecided: Literal["hold", "rest"] = "hold", rest_band: Literal["one_sided", "two_sided"] = "one_sided",
+                 stay_fraction: float = 1.0, regrasp: Literal["any", "after_motion"] = "any", gain_per_v: float = 0.1,
                  out_of_range: Literal["saturate", "refuse"] = "saturate",
-                 calibrate_kw: dict[str, float] | None = None) -> None:
+                 calibrate_kw: dict[str, float] | None = None, rest_posture: RestPosture = "table") -> None:
         self.fsr, self.hand = fsr, hand
         self.timing = timing or CueTiming()
         self.cue = cue or (lambda posture, duration: None)
+        calibration_cues(self.timing, rest_posture)  # validates it
+        self.rest_posture = rest_posture
         info = fsr.info
         if not info.sample_rate_hz:
             raise ConfigError(f"{info.backend} does not report sample_rate_hz; features need it")
@@ -106,7 +138,8 @@ class FMGSession:
         self.bands = list(info.extra["bands"])
         self.band_of_channel = [int(b) for b in info.extra["band_of_channel"]]
         self.classifier = ThresholdClassifier.for_bands(self.band_of_channel, self.bands, k=k, aggregation=aggregation,
-                                                        undecided=undecided)
+                                                        undecided=undecided, rest_band=rest_band,
+                                                        stay_fraction=stay_fraction, regrasp=regrasp)
         self.gain_per_v, self.out_of_range = gain_per_v, out_of_range
         self.calibrate_kw = dict(calibrate_kw or {})
         self.calibration: FMGCalibration | None = None
@@ -136,7 +169,7 @@ class FMGSession:
 
         :returns: the calibration (save it with ``.save(path)``).
         """
-        cues = {step: (posture, d) for step, posture, d in calibration_cues(self.timing)}
+        cues = {step: (posture, d) for step, posture, d in calibration_cues(self.timing, self.rest_posture)}
         info = self.fsr.info
         cols = {b: band_channels(self.band_of_channel, self.bands, b) for b in self.bands}
         before_o = self._measure(*cues["nu_before_open"])
@@ -213,7 +246,7 @@ class FMGSession:
     def _loop(self, duration_s: float, stream: FeatureStream, assistant: GraspAssistant | None, out: SessionLog,
               on_window: Callable[[float, int], None] | None) -> None:
         chunk = self.spec.block  # windows end on block boundaries: no added latency
-        previous = REST
+        previous, last_motion = REST, None
         first = self.fsr.read(timeout=1.0)
         stamps, rows = [first.timestamp], [first.voltage_v]
         end = first.timestamp + duration_s
@@ -226,8 +259,9 @@ class FMGSession:
             feats = stream.push(np.vstack(rows))
             for j in range(len(feats)):
                 t = float(stamps[int(feats.end_sample[j]) - 1 - base])
-                label = int(self.classifier.predict(feats.slope[j], previous=previous)[0])
+                label = int(self.classifier.predict(feats.slope[j], previous=previous, last_motion=last_motion)[0])
                 previous = label
+                last_motion = label if label != REST else last_motion
                 out.t.append(t)
                 out.label.append(label)
                 out.slope.append(feats.slope[j])

@@ -24,7 +24,7 @@ from ...sim.fakes.fsr import SimFSRBand
 from ...sim.fakes.glove import SimSEMGlove
 from ...sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach
 
-__all__ = ["TrialResult", "subject_of", "run_trial", "rescore", "PAYLOADS"]
+__all__ = ["TrialResult", "subject_of", "follow_cues", "run_trial", "rescore", "PAYLOADS"]
 
 PAYLOADS = ("1.2kg", "2.3kg", "3.4kg")
 
@@ -45,11 +45,24 @@ def subject_of(seed: int, index: int) -> ForearmSubject:
     return ForearmSubject.draw(SimWorld(seed=seed).rng(f"fmg/subject/{index}"), name=f"S{index + 1}")
 
 
+def follow_cues(script: TaskScript, cues: list[tuple[str, str, float]], subject: ForearmSubject) -> TaskScript:
+    """Append what a subject does for each calibration cue ``(step, posture, duration_s)``.
+
+    The calibration postures are held with the arm lifted (tone 1.4) except the paper's
+    rest, relaxed on the table (tone 1.0); ``"rest_lifted"`` is the open hand held still
+    with the arm lifted, the posture the tasks start from.
+    """
+    for _, posture, duration in cues:
+        if posture == "rest_lifted":
+            script.cue("open", duration, subject, tone=1.4)
+        else:
+            script.cue(posture, duration, subject, tone=1.0 if posture == "rest" else 1.4)
+    return script
+
+
 def _script(subject: ForearmSubject, timing: CueTiming, rng: np.random.Generator, experiment: str,
-            repetitions: int) -> TaskScript:
-    script = TaskScript(start_s=0.0)
-    for _, posture, duration in calibration_cues(timing):
-        script.cue(posture, duration, subject, tone=1.0 if posture == "rest" else 1.4)
+            repetitions: int, rest_posture: str = "table") -> TaskScript:
+    script = follow_cues(TaskScript(start_s=0.0), calibration_cues(timing, rest_posture), subject)  # type: ignore[arg-type]
     script.cue("open", 1.5, subject)  # lift the hand, open (section 4.1)
     if experiment == "identification":
         script.open_close_trials(repetitions, subject, rng)
@@ -80,7 +93,8 @@ def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", r
     subject = subject_of(seed, index)
     world = SimWorld(seed=seed)
     tag = f"fmg/{index}/{experiment}/{placement}"
-    script = _script(subject, timing, world.rng(tag + "/script"), experiment, repetitions)
+    script = _script(subject, timing, world.rng(tag + "/script"), experiment, repetitions,
+                     str(params.get("rest_posture", "table")))
     forearm = attach(world, Forearm(subject, script, world.rng(tag + "/donning"), placement=placement))
     fsr = SimFSRBand(world=world, seed=index, **(fsr_options or {}))
     hand = SimSEMGlove(world=world, seed=index) if glove else None
@@ -109,12 +123,21 @@ def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", r
     return TrialResult(log, truth, forearm, session, np.asarray(forces) if forces else None)
 
 
-def rescore(trial: TrialResult, aggregation: str, undecided: str = "hold", k: float | None = None) -> dict[str, Any]:
-    """Classify a trial's logged slopes again with other parameters (same thresholds' data)."""
+def rescore(trial: TrialResult, aggregation: str | None = None, undecided: str | None = None, k: float | None = None,
+            *, params: dict[str, Any] | None = None, truth: np.ndarray | None = None) -> dict[str, Any]:
+    """Classify a trial's logged slopes again with other parameters (same thresholds' data).
+
+    :param params: classifier parameters to override (e.g. ``stay_fraction``); the named
+        arguments override them in turn. Protocol keys (``rest_posture``) are ignored: the
+        thresholds are the trial's own.
+    :param truth: other truth labels per window (default the trial's).
+    """
     live = trial.session.classifier
-    clf = ThresholdClassifier(**{**live.get_params(), "aggregation": aggregation, "undecided": undecided,
-                                 "k": live.k if k is None else k})  # type: ignore[arg-type]
+    over = {key: v for key, v in (params or {}).items() if key in live.get_params()}
+    for key, v in (("aggregation", aggregation), ("undecided", undecided), ("k", k)):
+        if v is not None:
+            over[key] = v
+    clf = ThresholdClassifier(**{**live.get_params(), **over})  # type: ignore[arg-type]
     clf.xi_max_, clf.xi_min_ = live.xi_max_, live.xi_min_
     slopes = np.asarray(trial.log.slope)
-    return scores(trial.truth, clf.predict(slopes), LABELS)
-
+    return scores(trial.truth if truth is None else truth, clf.predict(slopes), LABELS)
