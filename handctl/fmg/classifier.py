@@ -83,6 +83,9 @@ class ThresholdClassifier:
     :param rest_band: ``"one_sided"`` (Eq. 7) or ``"two_sided"`` (module docstring).
     :param stay_fraction: hysteresis ``h`` in (0, 1]: a motion is kept while its rule holds
         with gain ``h k`` (1: none, the paper).
+    :param regrasp: ``"any"`` (the paper) or ``"after_motion"`` (module docstring).
+    :param onset: ``"both"`` bands past ``k xi`` to enter a motion (the paper) or ``"either"``
+        (module docstring).
 
     Learned by :meth:`fit`: ``xi_max_``, ``xi_min_`` ((C,) per-sensor rest slope extremes,
     signal unit / s) and ``n_rest_windows_``.
@@ -91,7 +94,8 @@ class ThresholdClassifier:
     def __init__(self, *, wrist_channels: Sequence[int] = (8, 9, 10, 11), elbow_channels: Sequence[int] = tuple(range(8)),
                  k: float = 1.0, aggregation: Aggregation = "mean", undecided: Literal["hold", "rest"] = "hold",
                  priority: Sequence[str] = ("grasp", "open", "close", "rest"), rest_band: RestBand = "one_sided",
-                 stay_fraction: float = 1.0, regrasp: Literal["any", "after_motion"] = "any") -> None:
+                 stay_fraction: float = 1.0, regrasp: Literal["any", "after_motion"] = "any",
+                 onset: Literal["both", "either"] = "both") -> None:
         self.wrist_channels = wrist_channels
         self.elbow_channels = elbow_channels
         self.k = k
@@ -101,6 +105,7 @@ class ThresholdClassifier:
         self.rest_band = rest_band
         self.stay_fraction = stay_fraction
         self.regrasp = regrasp
+        self.onset = onset
 
     @classmethod
     def for_bands(cls, band_of_channel: Sequence[int], bands: Sequence[str] = ("SBe", "SBw"),
@@ -114,7 +119,8 @@ class ThresholdClassifier:
     def get_params(self) -> dict[str, object]:
         return {"wrist_channels": tuple(self.wrist_channels), "elbow_channels": tuple(self.elbow_channels), "k": self.k,
                 "aggregation": self.aggregation, "undecided": self.undecided, "priority": tuple(self.priority),
-                "rest_band": self.rest_band, "stay_fraction": self.stay_fraction, "regrasp": self.regrasp}
+                "rest_band": self.rest_band, "stay_fraction": self.stay_fraction, "regrasp": self.regrasp,
+                "onset": self.onset}
 
     def _check(self) -> None:
         if self.aggregation not in AGGREGATIONS:
@@ -129,6 +135,8 @@ class ThresholdClassifier:
             raise ConfigError(f"stay_fraction must be in (0, 1], got {self.stay_fraction!r}")
         if self.regrasp not in ("any", "after_motion"):
             raise ConfigError(f"regrasp must be 'any' or 'after_motion', got {self.regrasp!r}")
+        if self.onset not in ("both", "either"):
+            raise ConfigError(f"onset must be 'both' or 'either', got {self.onset!r}")
         if sorted(self.priority) != sorted(LABELS):
             raise ConfigError(f"priority must order every label {LABELS}, got {tuple(self.priority)!r}")
         if not self.wrist_channels or not self.elbow_channels:
@@ -173,10 +181,11 @@ class ThresholdClassifier:
         m, lim = slopes[:, cols].mean(axis=1), limit[cols].mean()
         return {"<=": m <= lim, ">=": m >= lim, ">": m > lim, "<": m < lim}[op]
 
-    def rules(self, slopes: ArrayLike, gain: float | None = None) -> NDArray[np.bool_]:
+    def rules(self, slopes: ArrayLike, gain: float | None = None, elbow_gain: float | None = None) -> NDArray[np.bool_]:
         """(n, 4) truth of H_R, H_O, H_C, H_G (columns in :data:`LABELS` order).
 
         :param gain: threshold gain (default ``k``; hysteresis evaluates ``stay_fraction * k``).
+        :param elbow_gain: the elbow band's gain when it differs from the wrist band's (default ``gain``).
         :raises ConfigError: before :meth:`fit` or for a wrong shape.
         """
         if not hasattr(self, "xi_max_"):
@@ -184,7 +193,10 @@ class ThresholdClassifier:
         self._check()
         x = self._rows(slopes)
         g = float(self.k if gain is None else gain)
-        hi, lo = g * self.xi_max_, g * self.xi_min_
+        ge = g if elbow_gain is None else float(elbow_gain)
+        scale = np.full(self.xi_max_.shape, g)
+        scale[list(self.elbow_channels)] = ge
+        hi, lo = scale * self.xi_max_, scale * self.xi_min_
         w, e = list(self.wrist_channels), list(self.elbow_channels)
 
         def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -215,7 +227,8 @@ class ThresholdClassifier:
     def predict(self, slopes: ArrayLike, previous: int = REST, last_motion: int | None = None) -> NDArray[np.int64]:
         """Label code per row (index into :data:`LABELS`), hysteresis and ``undecided`` applied.
 
-        Per row, in order: a motion whose rule holds with gain ``k`` (by ``priority``; with
+        Per row, in order: a motion whose rule holds with gain ``k`` (or, with ``onset="either"``,
+        with ``k`` on one band and ``stay_fraction * k`` on the other; by ``priority``; with
         ``regrasp="after_motion"`` a grasp only if the last motion decided was not a grasp);
         else the previous motion if its rule still holds with gain ``stay_fraction * k``;
         else rest if the rest rule holds; else ``undecided`` (the previous decision, or rest).
@@ -226,14 +239,19 @@ class ThresholdClassifier:
             themselves, so a live loop passes its own last outputs.
         """
         d = self.decide(slopes)
-        if float(self.stay_fraction) >= 1.0 and self.regrasp == "any":
+        if float(self.stay_fraction) >= 1.0 and self.regrasp == "any" and self.onset == "both":
             if self.undecided == "rest":
                 return np.where(d == UNDECIDED, REST, d)
             # Forward-fill: each undecided row takes the last decided one before it.
             idx = np.where(d != UNDECIDED, np.arange(d.size), -1)
             last_idx = np.maximum.accumulate(idx) if d.size else idx
             return np.where(last_idx >= 0, d[np.maximum(last_idx, 0)], int(previous)).astype(np.int64)
-        stay = self.rules(slopes, gain=float(self.stay_fraction) * float(self.k))
+        k, hk = float(self.k), float(self.stay_fraction) * float(self.k)
+        stay = self.rules(slopes, gain=hk)
+        if self.onset == "either":  # one band past k xi, the other past h k xi, same pattern
+            h = self.rules(slopes, gain=k, elbow_gain=hk) | self.rules(slopes, gain=hk, elbow_gain=k)
+            h[:, REST] = False
+            d = np.where(d == UNDECIDED, self._first(h), d)
         motion = (d != UNDECIDED) & (d != REST)
         out = np.empty_like(d)
         last = int(previous)

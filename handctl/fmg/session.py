@@ -58,12 +58,12 @@ RestPosture = Literal["table", "lifted"]
 #: ``"paper"`` is the SEM Glove paper's rest recording and rules (Eq. 4-10; the paper leaves
 #: the per-band aggregation and the no-rule case open: band mean and hold, as measured in
 #: docs/fmg.md); ``"improved"`` adds the changes measured one by one in docs/fmg.md
-#: ("Improved rules"), chosen on development seeds 96-99 only
+#: ("Improved rules"), chosen on development seeds 98 and 99 only (never on 0-3)
 RULE_SETS: dict[str, dict[str, object]] = {
     "paper": {"rest_posture": "table", "k": 1.0, "aggregation": "mean", "undecided": "hold", "rest_band": "one_sided",
-              "stay_fraction": 1.0, "regrasp": "any"},
+              "stay_fraction": 1.0, "regrasp": "any", "onset": "both"},
     "improved": {"rest_posture": "lifted", "k": 1.0, "aggregation": "mean", "undecided": "hold", "rest_band": "one_sided",
-                 "stay_fraction": 0.7, "regrasp": "after_motion"},
+                 "stay_fraction": 0.6, "regrasp": "after_motion", "onset": "either"},
 }
 
 
@@ -114,6 +114,7 @@ class FMGSession:
     :param fsr: the open sensor bands. :param hand: an open, enabled assist-force hand, or ``None``.
     :param cue: called with ``(posture, duration_s)`` at each cue (print it for a person).
     :param k: / :param aggregation: / :param undecided: / :param rest_band: / :param stay_fraction: / :param regrasp:
+        / :param onset:
         classifier parameters (:class:`~handctl.fmg.classifier.ThresholdClassifier`).
     :param gain_per_v: assistance gain K, level per V of net SBe RMS.
     :param rest_posture: where the rest thresholds are recorded (:data:`REST_POSTURES`).
@@ -123,7 +124,8 @@ class FMGSession:
     def __init__(self, fsr: FSRBand, hand: Hand | None = None, *, timing: CueTiming | None = None, cue: Cue | None = None,
                  k: float = 1.0, aggregation: Literal["all", "any", "majority", "mean"] = "mean",
                  undecided: Literal["hold", "rest"] = "hold", rest_band: Literal["one_sided", "two_sided"] = "one_sided",
-                 stay_fraction: float = 1.0, regrasp: Literal["any", "after_motion"] = "any", gain_per_v: float = 0.1,
+                 stay_fraction: float = 1.0, regrasp: Literal["any", "after_motion"] = "any",
+                 onset: Literal["both", "either"] = "both", gain_per_v: float = 0.1,
                  out_of_range: Literal["saturate", "refuse"] = "saturate",
                  calibrate_kw: dict[str, float] | None = None, rest_posture: RestPosture = "table") -> None:
         self.fsr, self.hand = fsr, hand
@@ -139,7 +141,7 @@ class FMGSession:
         self.band_of_channel = [int(b) for b in info.extra["band_of_channel"]]
         self.classifier = ThresholdClassifier.for_bands(self.band_of_channel, self.bands, k=k, aggregation=aggregation,
                                                         undecided=undecided, rest_band=rest_band,
-                                                        stay_fraction=stay_fraction, regrasp=regrasp)
+                                                        stay_fraction=stay_fraction, regrasp=regrasp, onset=onset)
         self.gain_per_v, self.out_of_range = gain_per_v, out_of_range
         self.calibrate_kw = dict(calibrate_kw or {})
         self.calibration: FMGCalibration | None = None
