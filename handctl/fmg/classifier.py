@@ -251,7 +251,7 @@ class ThresholdClassifier:
         if self.onset == "either":  # one band past k xi, the other past h k xi, same pattern
             h = self.rules(slopes, gain=k, elbow_gain=hk) | self.rules(slopes, gain=hk, elbow_gain=k)
             h[:, REST] = False
-            d = np.where(d == UNDECIDED, self._first(h), d)
+            d = np.where((d == UNDECIDED) | (d == REST), np.where(h.any(axis=1), self._first(h), d), d)
         motion = (d != UNDECIDED) & (d != REST)
         out = np.empty_like(d)
         last = int(previous)

@@ -98,3 +98,80 @@ def test_for_bands_reads_a_device_layout() -> None:
 def test_rules_are_mutually_exclusive_unless_any(rest: np.ndarray, live: np.ndarray, k: float, aggregation: str) -> None:
     clf = ThresholdClassifier(wrist_channels=W, elbow_channels=E, k=k, aggregation=aggregation).fit(rest)  # type: ignore[arg-type]
     assert np.all(clf.rules(live).sum(axis=1) <= 1)
+
+
+# -- the improved rules (not in the paper): hysteresis, onset on either band, no regrasp --
+
+def minimum_jerk_slopes(n: int, peak: float) -> np.ndarray:
+    """Slope of a minimum-jerk move sampled at n window midpoints: 30 tau^2 (1 - tau)^2, scaled to ``peak``."""
+    tau = (np.arange(n) + 0.5) / n
+    return peak * (30 * tau**2 * (1 - tau) ** 2) / 1.875  # 1.875 = the profile's maximum, at tau = 0.5
+
+
+def test_hysteresis_keeps_the_decelerating_tail_of_a_movement() -> None:
+    # An opening: wrist rises, elbow falls with the minimum-jerk velocity profile, peak 5x the
+    # rest extreme (0.1). The paper's rule (k = 1) holds only while the speed exceeds 1/5 of
+    # its peak; with h = 0.6 the decision stays "open" down to 0.6/5 of the peak.
+    v = minimum_jerk_slopes(20, 0.5)
+    rows = np.column_stack([np.outer(-v, np.ones(4)), np.outer(v, np.ones(2))])
+    paper = fitted(undecided="rest").predict(rows)
+    improved = fitted(undecided="rest", stay_fraction=0.6).predict(rows)
+    fast = v > 0.1
+    assert np.array_equal(paper == OPEN, fast)
+    first = int(np.argmax(fast))
+    kept = np.zeros(v.size, dtype=bool)
+    kept[first:] = True
+    kept[first:] &= np.cumsum(v[first:] <= 0.06) == 0  # open until the speed first drops to h k xi
+    assert np.array_equal(improved == OPEN, kept)
+    assert (improved == OPEN).sum() > (paper == OPEN).sum()
+
+
+def test_onset_on_either_band_needs_the_whole_pattern() -> None:
+    clf = fitted(undecided="rest", stay_fraction=0.6, onset="either")
+    weak_wrist = row([-0.2] * 4, [0.07] * 2)   # elbow past k xi_min, wrist past 0.6 k xi_max: open
+    wrong_wrist = row([-0.2] * 4, [-0.07] * 2)  # elbow falls but the wrist falls too: no pattern
+    too_weak = row([-0.2] * 4, [0.05] * 2)      # wrist below 0.6 k xi_max
+    assert list(clf.predict(np.array([weak_wrist, wrong_wrist, too_weak]), previous=REST)) == [OPEN, REST, REST]
+    assert list(fitted(undecided="rest").predict(weak_wrist[None])) == [REST]  # the paper waits for both bands
+
+
+def test_no_new_grasp_while_holding_until_the_hand_moves() -> None:
+    grasp, quiet = row([1.0] * 4, [1.0] * 2), row([0.0] * 4, [0.0] * 2)
+    up, down = row([0.3] * 4, [0.3] * 2), row([-0.3] * 4, [-0.3] * 2)  # the held grip's wobble, both bands together
+    opening, closing = row([-1.0] * 4, [1.0] * 2), row([1.0] * 4, [-1.0] * 2)
+    rows = np.array([closing, grasp, quiet, up, down, up, quiet, opening, quiet, closing, grasp])
+    paper = fitted(undecided="rest").predict(rows)
+    improved = fitted(undecided="rest", regrasp="after_motion").predict(rows)
+    assert list(paper) == [CLOSE, GRASP, REST, GRASP, REST, GRASP, REST, OPEN, REST, CLOSE, GRASP]
+    assert list(improved) == [CLOSE, GRASP, REST, REST, REST, REST, REST, OPEN, REST, CLOSE, GRASP]
+    # a live loop passes its last motion: a hold that started before this batch is still a hold
+    assert list(fitted(regrasp="after_motion").predict(up[None], previous=REST, last_motion=GRASP)) == [REST]
+
+
+@settings(max_examples=100, deadline=None)
+@given(live=arrays(np.float64, (30, 6), elements=st.floats(-0.5, 0.5)), h=st.floats(0.2, 1.0),
+       undecided=st.sampled_from(["hold", "rest"]), regrasp=st.sampled_from(["any", "after_motion"]),
+       onset=st.sampled_from(["both", "either"]))
+def test_batch_prediction_equals_window_by_window(live: np.ndarray, h: float, undecided: str, regrasp: str,
+                                                  onset: str) -> None:
+    clf = fitted(undecided=undecided, stay_fraction=h, regrasp=regrasp, onset=onset)
+    batch = clf.predict(live)
+    previous, last_motion, one = REST, None, []
+    for r in live:
+        previous = int(clf.predict(r, previous=previous, last_motion=last_motion)[0])
+        last_motion = previous if previous != REST else last_motion
+        one.append(previous)
+    assert list(batch) == one
+
+
+def test_improved_parameters_are_checked() -> None:
+    for bad in ({"stay_fraction": 0.0}, {"stay_fraction": 1.5}, {"rest_band": "wide"}, {"regrasp": "never"},
+                {"onset": "one"}):
+        with pytest.raises(ConfigError, match=next(iter(bad))):
+            fitted(**bad)
+
+
+def test_two_sided_rest_band_refuses_both_bands_falling() -> None:
+    falling = row([-0.5] * 4, [-0.5] * 2)  # e.g. a grip being loosened
+    assert fitted().rules(falling[None])[0, REST]
+    assert not fitted(rest_band="two_sided").rules(falling[None])[0, REST]
