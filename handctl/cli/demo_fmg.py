@@ -27,6 +27,8 @@ def register(demos: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--glove", default=None, help="assist-force hand URL (default: sim://hand/glove; 'none' for no glove)")
     p.add_argument("--duration", type=positive_float, default=None, help="live seconds (default: the simulated task script)")
     p.add_argument("--gain", type=float, default=0.1, help="assistance gain K, level per V of net SBe RMS")
+    p.add_argument("--rules", choices=("paper", "improved"), default="improved",
+                   help="rule set (handctl.fmg.session.RULE_SETS; docs/fmg.md), default improved")
     p.set_defaults(func=_main)
 
 
@@ -65,14 +67,15 @@ def _summary(session: Any, log: Any, truth: np.ndarray | None) -> dict[str, Any]
 
 
 def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None, duration_s: float | None = None,
-             gain: float = 0.1) -> dict[str, Any]:
+             gain: float = 0.1, rules: str = "improved") -> dict[str, Any]:
     """Run the session; returns the JSON-ready summary."""
     import handctl
 
-    from ..fmg.session import CueTiming, FMGSession, calibration_cues
+    from ..fmg.session import RULE_SETS, CueTiming, FMGSession, calibration_cues
 
     timing = CueTiming()
-    result: dict[str, Any] = {"demo": "fmg", "seed": seed}
+    params: dict[str, Any] = dict(RULE_SETS[rules])
+    result: dict[str, Any] = {"demo": "fmg", "seed": seed, "rules": rules}
     if fsr_url is None or fsr_url.startswith("sim://"):
         from ..sim import SimWorld
         from ..sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach
@@ -82,7 +85,7 @@ def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None
         subject = ForearmSubject.draw(world.rng("demo/subject"), name="S1")
         rng = world.rng("demo/script")
         script = TaskScript()
-        follow_cues(script, calibration_cues(timing), subject)
+        follow_cues(script, calibration_cues(timing, params["rest_posture"]), subject)
         script.cue("open", 1.5, subject)
         script.open_close_trials(3, subject, rng)
         for name in ("1.2kg", "2.3kg", "3.4kg"):
@@ -100,10 +103,11 @@ def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None
 
     def cue(posture: str, d: float) -> None:
         if forearm is None:
-            print(f"cue: {posture} hand for {d:.1f} s", file=sys.stderr, flush=True)
+            what = "lift the arm, hold the hand open and still" if posture == "rest_lifted" else f"{posture} hand"
+            print(f"cue: {what} for {d:.1f} s", file=sys.stderr, flush=True)
 
     try:
-        session = FMGSession(fsr, glove, timing=timing, cue=cue, gain_per_v=gain)
+        session = FMGSession(fsr, glove, timing=timing, cue=cue, gain_per_v=gain, **params)
         session.calibrate()
         if glove is not None:
             glove.enable()  # only now: nothing refreshes a glove's watchdog during calibration
@@ -142,5 +146,5 @@ def _text(r: dict[str, Any]) -> str:
 
 
 def _main(args: argparse.Namespace) -> int:
-    emit(args, run_demo(args.seed, args.fsr, args.glove, args.duration, args.gain), _text)
+    emit(args, run_demo(args.seed, args.fsr, args.glove, args.duration, args.gain, args.rules), _text)
     return 0

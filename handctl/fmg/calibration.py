@@ -109,6 +109,8 @@ class FMGCalibration(VersionedModel):
     xi_max: list[float] | None = None
     xi_min: list[float] | None = None
     classifier: dict[str, object] | None = None
+    #: where the rest for the thresholds was recorded (``handctl.fmg.session.REST_POSTURES``)
+    rest_posture: str = "table"
 
     def excitation(self) -> dict[str, float]:
         """Vin per band, V, to re-apply with ``FSRBand.set_excitation``."""

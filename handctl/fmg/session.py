@@ -204,7 +204,7 @@ class FMGSession:
         self.calibration = FMGCalibration(
             backend=info.backend, channels=list(info.channels), bands=self.bands, band_of_channel=self.band_of_channel,
             target_v=float(kw.get("target_v", 1.5)), min_sensors=int(kw.get("min_sensors", 3)), results=results,
-            xi_max=self.classifier.xi_max_.tolist(), xi_min=self.classifier.xi_min_.tolist(),
+            xi_max=self.classifier.xi_max_.tolist(), xi_min=self.classifier.xi_min_.tolist(), rest_posture=self.rest_posture,
             classifier={k: (list(v) if isinstance(v, tuple) else v) for k, v in self.classifier.get_params().items()})
         return self.calibration
 

@@ -14,13 +14,15 @@ from handctl.cli.bench_fmg import run_bench
 from handctl.cli.experiments.fmg_trials import run_trial
 from handctl.errors import ConfigError
 from handctl.fmg import FMGCalibration, FMGSession
+from handctl.fmg.session import RULE_SETS
 from handctl.sim import SimWorld
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_live_decisions_equal_offline_classification_of_the_logged_slopes(tmp_path: Path) -> None:
-    trial = run_trial(5, 0, "placement", repetitions=2)
+@pytest.mark.parametrize("rules", ["paper", "improved"])
+def test_live_decisions_equal_offline_classification_of_the_logged_slopes(tmp_path: Path, rules: str) -> None:
+    trial = run_trial(5, 0, "placement", repetitions=2, params=RULE_SETS[rules])
     live = np.asarray(trial.log.label)
     assert np.array_equal(live, trial.session.classifier.predict(np.asarray(trial.log.slope)))
     assert set(live.tolist()) == {0, 1, 2, 3}  # every motion was seen at least once
@@ -29,6 +31,16 @@ def test_live_decisions_equal_offline_classification_of_the_logged_slopes(tmp_pa
     back = FMGCalibration.load(cal.save(tmp_path / "cal.json"))
     assert back.xi_max == cal.xi_max and back.classifier == cal.classifier
     assert all(r.reached for r in back.results.values())
+    assert back.rest_posture == RULE_SETS[rules]["rest_posture"] == trial.session.rest_posture
+
+
+def test_the_rest_cue_follows_the_rest_posture() -> None:
+    from handctl.fmg import CueTiming, calibration_cues
+
+    assert calibration_cues(CueTiming())[-1][:2] == ("rest", "rest")  # the paper's: relaxed on the table
+    assert calibration_cues(CueTiming(), "lifted")[-1][:2] == ("rest", "rest_lifted")
+    with pytest.raises(ConfigError, match="rest_posture"):
+        calibration_cues(CueTiming(), "standing")  # type: ignore[arg-type]
 
 
 def test_run_before_calibrate_is_refused() -> None:
@@ -72,6 +84,14 @@ def test_evaluate_prints_the_contract_keys(capsys: pytest.CaptureFixture[str]) -
     assert "one-vs-rest" in r["metric_definitions"]["accuracy"] and "multi-class" in r["metric_definitions"]["overall_accuracy"]
     assert 0 < ident["overall_accuracy"] <= ident["accuracy"]
     assert all(0 < v["overall_accuracy"] <= v["accuracy"] for v in r["aggregation"]["comparison"].values())
+    # both rule sets side by side, every change measured on its own, recall per class
+    assert r["rules"] == "improved" and set(r["rules_comparison"]) == {"paper", "improved"}
+    assert r["rules_comparison"]["improved"]["params"]["rest_posture"] == "lifted"
+    names = [a["name"] for a in r["ablation"]]
+    assert names[0] == "paper" and "improved" in names and len(names) == len(set(names))
+    assert all(set(a["recall"]) == {"rest", "open", "close", "grasp"} for a in r["ablation"])
+    paper = next(a for a in r["ablation"] if a["name"] == "paper")
+    assert paper["accuracy"] == r["rules_comparison"]["paper"]["accuracy"]
 
 
 def test_bench_checks_identity_and_counts_windows() -> None:
