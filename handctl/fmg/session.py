@@ -58,7 +58,7 @@ RestPosture = Literal["table", "lifted"]
 #: ``"paper"`` is the SEM Glove paper's rest recording and rules (Eq. 4-10; the paper leaves
 #: the per-band aggregation and the no-rule case open: band mean and hold, as measured in
 #: docs/fmg.md); ``"improved"`` adds the changes measured one by one in docs/fmg.md
-#: ("Improved rules"), chosen on development seeds 98 and 99 only (never on 0-3)
+#: ("Improved rules"), chosen on development seed 98 only (never on 0-3)
 RULE_SETS: dict[str, dict[str, object]] = {
     "paper": {"rest_posture": "table", "k": 1.0, "aggregation": "mean", "undecided": "hold", "rest_band": "one_sided",
               "stay_fraction": 1.0, "regrasp": "any", "onset": "both"},
