@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit, positive_float
+from .common import add_common, emit, positive_float, progress_counter
 
 __all__ = ["register", "run_demo"]
 
@@ -67,8 +67,8 @@ def _summary(session: Any, log: Any, truth: np.ndarray | None) -> dict[str, Any]
 
 
 def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None, duration_s: float | None = None,
-             gain: float = 0.1, rules: str = "improved") -> dict[str, Any]:
-    """Run the session; returns the JSON-ready summary."""
+             gain: float = 0.1, rules: str = "improved", show_progress: bool = False) -> dict[str, Any]:
+    """Run the session; returns the JSON-ready summary (a progress bar over the live run on a terminal)."""
     import handctl
 
     from ..fmg.session import RULE_SETS, CueTiming, FMGSession, calibration_cues
@@ -111,7 +111,15 @@ def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None
         session.calibrate()
         if glove is not None:
             glove.enable()  # only now: nothing refreshes a glove's watchdog during calibration
-        log = session.run(live_s)
+        windows = max(1, int(live_s / session.spec.step_s))
+        with progress_counter(windows, "classifying", enabled=show_progress) as tick:
+            done = {"n": 0}
+
+            def on_window(t: float, label: int) -> None:
+                tick(min(done["n"], windows - 1))
+                done["n"] += 1
+
+            log = session.run(live_s, on_window=on_window)
         # the session's reads took the faults of the run; the last read has the rest
         faults = [f.kind.value for f in (*log.faults, *glove.read().faults)] if glove is not None else []
     finally:
@@ -146,5 +154,6 @@ def _text(r: dict[str, Any]) -> str:
 
 
 def _main(args: argparse.Namespace) -> int:
-    emit(args, run_demo(args.seed, args.fsr, args.glove, args.duration, args.gain, args.rules), _text)
+    emit(args, run_demo(args.seed, args.fsr, args.glove, args.duration, args.gain, args.rules,
+                        show_progress=not args.json), _text)
     return 0
