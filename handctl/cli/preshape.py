@@ -20,6 +20,8 @@ __all__ = ["register", "evaluate"]
 
 log = logging.getLogger(__name__)
 THESIS = {"preprocessed_vs_open_first": 0.5258, "closed_loop_vs_open_first": 0.7164, "closed_loop_vs_preprocessed": 0.402}
+#: issue 17's goal for the faster closed loop (``overlapped``) against open first
+GOAL = {"overlapped_vs_open_first": 0.75, "correct_fraction": 1.0}
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -27,7 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     cmds = p.add_subparsers(dest="preshape_command", metavar="COMMAND", required=True)
     e = cmds.add_parser("evaluate-transitions", help="Experiment III: time and accuracy of the three strategies")
     add_common(e, seed=0)
-    e.add_argument("--strategy", default="all", choices=["all", "open_first", "preprocessed", "closed_loop"])
+    e.add_argument("--strategy", default="all", choices=["all", "open_first", "preprocessed", "closed_loop", "overlapped"],
+                   help="all (default) or one of the four strategies; overlapped is issue 17's faster closed loop")
     e.add_argument("--transitions", type=positive_int, default=900, help="transitions per strategy (default 900)")
     e.add_argument("--tolerance", type=float, default=0.05, help="closure error of a correct transition (default 0.05)")
     e.add_argument("--hand", default="sim://hand", help="hand URL (default sim://hand)")
@@ -68,7 +71,7 @@ def _grasp_and_release(hand: Any, clock: Any, world: Any) -> Any:
 def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance: float = 0.05,
              hand_url: str = "sim://hand", grasping: bool = False, show_progress: bool = False) -> dict[str, Any]:
     """Run the evaluation; returns the JSON-ready result (a progress bar per strategy on a terminal)."""
-    from handctl.cli.experiments.transitions import grip_sequence, reductions, run_transitions
+    from handctl.cli.experiments.transitions import grip_sequence, reductions, run_transitions, travel_bound_s
     from handctl.grips import load_library
     from handctl.grips.transitions import STRATEGIES, make_strategy
 
@@ -102,9 +105,20 @@ def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance
         "grips": [g.name for g in grips], "judged_on": truth_source,
         "strategies": {n: r.summary() for n, r in results.items()},
         "reduction": reductions(results),
+        "travel_bound": _bound(travel_bound_s(sequence), results),
+        "goal": GOAL,
         "thesis": {"reduction": THESIS, "correct_fraction_closed_loop": 1.0,
                    "correct_fraction_closed_loop_with_grasping": [0.857, 0.9444]},
     }
+
+
+def _bound(bound_s: float, results: dict[str, Any]) -> dict[str, Any]:
+    """The least mean pre-shape time any strategy can reach on the sequence (every digit at
+    once, exact distance, full speed, Table 3.2 travel) and the reduction it would give."""
+    out: dict[str, Any] = {"mean_preshape_s": bound_s}
+    if "open_first" in results:
+        out["reduction_vs_open_first"] = 1.0 - bound_s / results["open_first"].mean_preshape_s
+    return out
 
 
 def _text(r: dict[str, Any]) -> str:
@@ -112,7 +126,13 @@ def _text(r: dict[str, Any]) -> str:
     for name, s in r["strategies"].items():
         lines.append(f"  {name:13s} mean {s['mean_preshape_s']:.3f} s   correct {100 * s['correct_fraction']:.1f} %")
     for k, v in r["reduction"].items():
-        lines.append(f"  reduction {k}: {100 * v:.1f} % (thesis {100 * r['thesis']['reduction'][k]:.1f} %)")
+        ref = r["thesis"]["reduction"].get(k)
+        lines.append(f"  reduction {k}: {100 * v:.1f} %" + (f" (thesis {100 * ref:.1f} %)" if ref is not None else
+                                                             f" (goal {100 * r['goal'].get(k, float('nan')):.1f} %)"
+                                                             if k in r["goal"] else ""))
+    b = r["travel_bound"]
+    lines.append(f"  travel bound (all digits at once, exact distance): {b['mean_preshape_s']:.3f} s"
+                 + (f", {100 * b['reduction_vs_open_first']:.1f} % vs open first" if "reduction_vs_open_first" in b else ""))
     return "\n".join(lines)
 
 

@@ -12,6 +12,11 @@ fully open hand*. The strategies differ in what they assume about the starting s
 3. :class:`ClosedLoop`: move each digit by the difference between its target and the
    current closure estimate, ``HandState.closure`` (on the Robo-Limb the current listener
    fills it from the motor-current feedback; the fakes report their exact closure).
+4. :class:`Overlapped` (closed loop, issue 17): as 3, but every digit moves only the
+   remaining distance plus a pad sized to the estimate's uncertainty (no 1.2x margin on
+   end-stop moves), all digits start at once, and the one pair whose paths can cross (the
+   thumb flexing while the rotator swings it across the palm) is timed so that the thumb's
+   flexion never runs ahead of the rotator (:func:`thumb_lead`).
 
 Each strategy turns ``(grip, hand state)`` into a :class:`~handctl.grips.executor.MotionPlan`.
 """
@@ -28,8 +33,8 @@ from .executor import MotionPlan, TimedCommand
 from .model import Grip
 from .timing import DIGITS, V_MAX, DigitTravel
 
-__all__ = ["TransitionStrategy", "OpenFirst", "Preprocessed", "ClosedLoop", "STRATEGIES", "make_strategy",
-           "targets_of"]
+__all__ = ["TransitionStrategy", "OpenFirst", "Preprocessed", "ClosedLoop", "Overlapped", "STRATEGIES",
+           "make_strategy", "targets_of", "thumb_lead"]
 
 _EPS = 1e-6
 
@@ -150,11 +155,92 @@ class ClosedLoop(_Base):
         return MotionPlan(tuple(cmds))
 
 
-STRATEGIES: Mapping[str, type[_Base]] = {"open_first": OpenFirst, "preprocessed": Preprocessed, "closed_loop": ClosedLoop}
+class Overlapped(ClosedLoop):
+    """Strategy 4 (issue 17): closed loop with exact remaining distances and overlapped motions.
+
+    Every digit with an estimate starts at once and moves ``target - estimate``; a move
+    bound for an end stop gets ``pad`` closure of extra travel instead of
+    :class:`ClosedLoop`'s ``extreme_margin`` x travel + ``end_stop_pad_s`` (over-travel into
+    a stop is harmless, so the pad only has to cover the estimate's error, not a multiple of
+    the whole path). Collision rule: the four fingers flex in parallel planes side by side
+    and cannot touch one another; the only digit whose path crosses another's is the thumb,
+    which the rotator swings across the palm towards the fingers. So when the rotator
+    moves and the thumb *closes* in the same transition, the thumb's close is started late
+    enough that it arrives no earlier than the rotator: at every instant the thumb's
+    fraction of its flexion is at most the rotator's fraction of its swing
+    (:func:`thumb_lead` <= 0). A thumb that opens starts at once (opening moves it away
+    from the palm). Digits without an estimate fall back to the pre-processed plan.
+
+    :param pad: extra travel on moves bound for an end stop, closure (0..1); the default
+        0.05 is the correctness tolerance, a bound on the listener's estimate error
+        measured on ``sim://robolimb`` (max 0.040 without objects).
+    """
+
+    name = "overlapped"
+
+    def __init__(self, travel: DigitTravel | None = None, *, pad: float = 0.05, deadband: float = 0.01,
+                 **kwargs: float) -> None:
+        super().__init__(travel, deadband=deadband, **kwargs)
+        if not 0.0 <= pad <= 1.0:
+            raise ConfigError(f"pad must be a closure in 0..1, got {pad}")
+        self.pad = float(pad)
+
+    def plan(self, grip: Grip, state: HandState) -> MotionPlan:
+        cmds: dict[str, list[TimedCommand]] = {}
+        for d, target in targets_of(grip, self.travel).items():
+            if d not in state.digits:
+                continue
+            estimate = float(state.closure[state.digit(d)])
+            if estimate != estimate:  # nan: no estimate for this digit, fall back to open loop
+                cmds[d] = self._fallback.digit_plan(d, target)
+                continue
+            delta = target - estimate
+            end_stop = target >= 1 - _EPS or target <= _EPS
+            if end_stop and abs(delta) > _EPS:
+                cmd = self._to(d, delta, 0.0)
+                extra = self.pad * self.travel.full_s(d, cmd.motion, self.velocity)
+                cmds[d] = [TimedCommand(d, cmd.motion, cmd.velocity, 0.0, cmd.duration_s + extra)]
+            elif not end_stop and abs(delta) > self.deadband:
+                cmds[d] = [self._to(d, delta, 0.0)]
+        rot, thumb = cmds.get("rotator"), cmds.get("thumb")
+        if rot and thumb and len(rot) == 1 and len(thumb) == 1 and thumb[0].motion == DigitMotion.CLOSE:
+            # arrive with the rotator's command end: its pad only makes the real swing end
+            # sooner, so the thumb's lag behind the real swing is larger still (conservative)
+            t = thumb[0]
+            delay = max(0.0, rot[0].end_s - t.duration_s)
+            cmds["thumb"] = [TimedCommand(t.digit, t.motion, t.velocity, delay, t.duration_s)]
+        return MotionPlan(tuple(c for d in DIGITS if d in cmds for c in cmds[d]))
+
+
+def thumb_lead(plan: MotionPlan, *, samples: int = 200) -> float:
+    """Largest amount by which the thumb's flexion progress leads the rotator's swing progress.
+
+    Both progresses are fractions (0..1) of the plan's thumb *closing* and rotator command
+    durations, sampled over the rotator's command (a rotator command bound for a stop ends
+    with over-travel, so its real swing progress is at least the command's: conservative). A
+    value <= 0 means the thumb never flexes ahead of the rotator (the collision rule of
+    :class:`Overlapped`); 0 when the plan does not close the thumb while moving the rotator.
+    """
+    rot = [c for c in plan.commands if c.digit == "rotator" and c.motion != DigitMotion.STOP]
+    thumb = [c for c in plan.commands if c.digit == "thumb" and c.motion == DigitMotion.CLOSE]
+    if len(rot) != 1 or len(thumb) != 1:
+        return 0.0
+    r, f = rot[0], thumb[0]
+    lead = -1.0
+    for i in range(samples + 1):
+        t = r.start_s + r.duration_s * i / samples
+        p_rot = min(1.0, max(0.0, (t - r.start_s) / r.duration_s))
+        p_thumb = min(1.0, max(0.0, (t - f.start_s) / f.duration_s)) if f.duration_s > 0 else 1.0
+        lead = max(lead, p_thumb - p_rot)
+    return lead
+
+
+STRATEGIES: Mapping[str, type[_Base]] = {"open_first": OpenFirst, "preprocessed": Preprocessed, "closed_loop": ClosedLoop,
+                                         "overlapped": Overlapped}
 
 
 def make_strategy(name: str, travel: DigitTravel | None = None) -> TransitionStrategy:
-    """A strategy by name (``open_first``, ``preprocessed``, ``closed_loop``).
+    """A strategy by name (``open_first``, ``preprocessed``, ``closed_loop``, ``overlapped``).
 
     :raises ConfigError: naming the strategies.
     """

@@ -46,3 +46,19 @@ def test_closed_loop_transitions_on_the_robolimb_use_the_listener_estimate(capsy
     result = json.loads(capsys.readouterr().out)["strategies"]["closed_loop"]
     assert result["correct_fraction"] == 1.0
     assert 0 < result["estimate_error_max"] < 0.1  # a real estimate: not exact, not far off
+
+
+@pytest.mark.slow
+def test_overlapped_transitions_on_the_robolimb_are_all_correct(capsys):
+    """The faster closed loop on the emulator through the real driver: every transition of a
+    seeded sequence ends within tolerance of its target, judged on the emulator's truth."""
+    from handctl.cli import main
+
+    args = ["preshape", "evaluate-transitions", "--hand", "sim://robolimb", "--strategy", "overlapped",
+            "--transitions", "27", "--seed", "4", "--json"]
+    assert main(args) == 0
+    data = json.loads(capsys.readouterr().out)
+    result = data["strategies"]["overlapped"]
+    assert data["judged_on"] == "simulated truth"
+    assert result["correct_fraction"] == 1.0 and result["transitions"] == 27
+    assert 0 < result["estimate_error_max"] < 0.1

@@ -9,7 +9,8 @@ import pytest
 
 from handctl.cli.experiments.transitions import grip_sequence, open_hand_fully, reductions, run_transitions
 from handctl.grips import GripExecutor, load_library, make_strategy
-from handctl.grips.transitions import ClosedLoop, OpenFirst, Preprocessed, targets_of
+from handctl.grips.transitions import ClosedLoop, OpenFirst, Overlapped, Preprocessed, targets_of, thumb_lead
+from handctl.robolimb_table import TRAVEL_S
 from handctl.types import DigitMotion
 
 LIB = load_library()
@@ -50,7 +51,7 @@ def test_closed_loop_moves_by_the_difference_only(hand, world):
     assert {c.digit for c in again.commands} == set()  # already there
 
 
-@pytest.mark.parametrize("strategy", ["open_first", "preprocessed", "closed_loop"])
+@pytest.mark.parametrize("strategy", ["open_first", "preprocessed", "closed_loop", "overlapped"])
 def test_every_strategy_reaches_every_target_from_every_grip(strategy, hand, world):
     grips = LIB.with_objects()
     seq = [g for a in grips for g in (a, grips[(grips.index(a) + 4) % len(grips)])]
@@ -113,9 +114,88 @@ def test_evaluate_transitions_cli_json(capsys):
     assert main(["preshape", "evaluate-transitions", "--transitions", "27", "--seed", "4", "--json"]) == 0
     out = capsys.readouterr().out
     data = json.loads(out)
-    assert set(data["strategies"]) == {"open_first", "preprocessed", "closed_loop"}
+    assert set(data["strategies"]) == {"open_first", "preprocessed", "closed_loop", "overlapped"}
     for s in data["strategies"].values():
         assert 0 < s["mean_preshape_s"] < 5 and s["correct_fraction"] == 1.0
     assert 0 < data["reduction"]["closed_loop_vs_open_first"] < 1
+    red = data["reduction"]
+    assert red["overlapped_vs_open_first"] > red["closed_loop_vs_open_first"]
+    assert red["overlapped_vs_open_first"] == pytest.approx(
+        1 - data["strategies"]["overlapped"]["mean_preshape_s"] / data["strategies"]["open_first"]["mean_preshape_s"])
+    # no strategy beats the bound of every digit moving at once exactly its distance
+    assert data["travel_bound"]["mean_preshape_s"] <= data["strategies"]["overlapped"]["mean_preshape_s"]
+    assert data["goal"]["overlapped_vs_open_first"] == 0.75
     assert main(["preshape", "evaluate-transitions", "--transitions", "27", "--seed", "4", "--json"]) == 0
     assert capsys.readouterr().out == out
+
+
+def test_open_first_is_the_documented_baseline(hand, world):
+    """docs/grips.md: open every digit for 1.2x its Table 3.2 open time, wait 0.5 s, then the
+    file's closing commands; from any start that is 2 x 1.296 s + 0.5 s for a grip that closes
+    the rotator (1.08 s of Table 3.2 travel)."""
+    state = _state_after(hand, world, "lateral")
+    plan = OpenFirst().plan(LIB["index_point"], state)
+    opens = {c.digit: c.duration_s for c in plan.commands if c.motion == DigitMotion.OPEN}
+    assert opens == pytest.approx({d: 1.2 * TRAVEL_S[d][0] for d in TRAVEL_S})
+    assert plan.duration_s == pytest.approx(1.2 * 1.08 + 0.5 + 1.2 * 1.08, abs=1e-9)
+
+
+def _trajectory(plan, start, t):
+    """Closure of each digit at ``t`` s on an ideal hand (Table 3.2 speed, clamped at the stops):
+    an independent replay of the plan, not the strategy's own arithmetic."""
+    out = dict(start)
+    for c in plan.commands:
+        if c.motion == DigitMotion.STOP:
+            continue
+        ran = min(max(t - c.start_s, 0.0), c.duration_s)
+        open_s, close_s = TRAVEL_S[c.digit]
+        step = ran / (close_s if c.motion == DigitMotion.CLOSE else open_s)
+        out[c.digit] = min(1.0, max(0.0, out[c.digit] + (step if c.motion == DigitMotion.CLOSE else -step)))
+    return out
+
+
+def test_overlapped_never_lets_the_thumb_flex_ahead_of_the_rotator(hand, world):
+    """The collision rule: while the rotator swings the thumb across the palm, the thumb's
+    share of its flexion never exceeds the rotator's share of its swing, for every pair of
+    the nine Table 3.1 grips (the replay is an ideal hand integrating Table 3.2 speeds)."""
+    grips = LIB.with_objects()
+    checked = 0
+    for a in grips:
+        state = _state_after(hand, world, a.name)
+        start = {d: float(state.closure[state.digit(d)]) for d in state.digits}
+        for b in grips:
+            if a.name == b.name:
+                continue
+            plan = Overlapped().plan(b, state)
+            assert thumb_lead(plan) <= 1e-9, (a.name, b.name)
+            target = targets_of(b)
+            d_rot, d_thumb = target["rotator"] - start["rotator"], target["thumb"] - start["thumb"]
+            if abs(d_rot) > 0.01 and d_thumb > 0.01:
+                checked += 1
+                for i in range(201):
+                    t = plan.duration_s * i / 200
+                    pos = _trajectory(plan, start, t)
+                    thumb_share = (pos["thumb"] - start["thumb"]) / d_thumb
+                    rot_share = (pos["rotator"] - start["rotator"]) / d_rot
+                    assert thumb_share <= rot_share + 1e-9, (a.name, b.name, t)
+            end = _trajectory(plan, start, plan.duration_s)
+            assert all(abs(end[d] - target[d]) < 1e-6 for d in target), (a.name, b.name)
+    assert checked >= 5  # the rule was exercised: transitions that both flex the thumb and swing
+
+
+def test_overlapped_moves_only_the_remaining_distance(hand, world):
+    """From the thumb pinch opened (thumb 0.5, rotator 1) to the thumb pinch closed only the
+    middle, ring and little fingers move, each for its Table 3.2 close time plus the 0.05 pad."""
+    state = _state_after(hand, world, "thumb_pinch_opened")
+    plan = Overlapped().plan(LIB["thumb_pinch_closed"], state)
+    assert {c.digit: c.duration_s for c in plan.commands} == pytest.approx(
+        {d: 1.05 * TRAVEL_S[d][1] for d in ("middle", "ring", "little")})
+    assert all(c.start_s == 0 for c in plan.commands)
+
+
+def test_overlapped_is_faster_than_closed_loop_and_always_correct(hand, world):
+    seq = grip_sequence(LIB.with_objects(), 90, seed=5)
+    fast = run_transitions(hand, world.clock, make_strategy("overlapped"), seq, truth=hand.closure)
+    slow = run_transitions(hand, world.clock, make_strategy("closed_loop"), seq, truth=hand.closure)
+    assert fast.correct_fraction == 1.0
+    assert fast.mean_preshape_s < slow.mean_preshape_s

@@ -23,7 +23,7 @@ from ...grips.transitions import TransitionStrategy, targets_of
 from ...interfaces import Hand
 from ...types import DigitMotion
 
-__all__ = ["grip_sequence", "TransitionResult", "StrategyResult", "run_transitions", "reductions"]
+__all__ = ["grip_sequence", "TransitionResult", "StrategyResult", "run_transitions", "reductions", "travel_bound_s"]
 
 #: ``hand`` -> true closure per digit now (the fakes know it); ``None``: trust ``read()``
 TruthFn = Callable[[], Mapping[str, float]]
@@ -137,8 +137,23 @@ def run_transitions(hand: Hand, clock: Clock, strategy: TransitionStrategy, sequ
 def reductions(results: Mapping[str, StrategyResult]) -> dict[str, float]:
     """Fractional reduction of the mean pre-shape time between the strategies present."""
     out: dict[str, float] = {}
-    pairs = (("preprocessed", "open_first"), ("closed_loop", "open_first"), ("closed_loop", "preprocessed"))
+    pairs = (("preprocessed", "open_first"), ("closed_loop", "open_first"), ("closed_loop", "preprocessed"),
+             ("overlapped", "open_first"), ("overlapped", "closed_loop"))
     for new, old in pairs:
         if new in results and old in results:
             out[f"{new}_vs_{old}"] = 1.0 - results[new].mean_preshape_s / results[old].mean_preshape_s
     return out
+
+
+def travel_bound_s(sequence: Sequence[Grip], travel: DigitTravel | None = None) -> float:
+    """Mean pre-shape time no strategy can beat on ``sequence``, s: from a fully open hand,
+    each transition takes the longest single-digit path at full speed (every digit moving
+    at once, exactly its remaining distance, no margin, no ordering between digits)."""
+    tr = travel or DigitTravel()
+    prev = dict.fromkeys(DIGITS, 0.0)
+    times = []
+    for grip in sequence:
+        targets = targets_of(grip, tr)
+        times.append(max(tr.seconds_for(d, targets[d] - prev[d]) for d in DIGITS))
+        prev = targets
+    return float(np.mean(times)) if times else float("nan")
