@@ -48,7 +48,6 @@ def test_closed_loop_transitions_on_the_robolimb_use_the_listener_estimate(capsy
     assert 0 < result["estimate_error_max"] < 0.1  # a real estimate: not exact, not far off
 
 
-@pytest.mark.slow
 def test_overlapped_transitions_on_the_robolimb_are_all_correct(capsys):
     """The faster closed loop on the emulator through the real driver: every transition of a
     seeded sequence ends within tolerance of its target, judged on the emulator's truth."""
