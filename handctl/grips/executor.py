@@ -120,12 +120,22 @@ class GripExecutor:
     :param heartbeat_s: refresh the hand's watchdog at least this often while running, s.
     :param timed_motions: also pass each motion's duration to ``move_digit`` so the hand
         (or its driver) times the stop itself; the executor's own stop follows regardless.
+    :param stop_at_stall: while a digit moves, read the hand every ``stall_poll_s`` and stop
+        the digit as soon as the hand reports it stalled in that direction (it rests against
+        a stop or an object and cannot go further); the motion then counts as ended there.
+        Off by default: the thesis's strategies run their timed commands to the end.
+    :param stall_poll_s: how often to read the hand for stalls, s (the Robo-Limb reports
+        every 20 ms).
     """
 
-    def __init__(self, hand: Hand, clock: Clock, *, heartbeat_s: float = 0.1, timed_motions: bool = True) -> None:
+    def __init__(self, hand: Hand, clock: Clock, *, heartbeat_s: float = 0.1, timed_motions: bool = True,
+                 stop_at_stall: bool = False, stall_poll_s: float = 0.02) -> None:
         if not heartbeat_s > 0:
             raise ConfigError(f"heartbeat_s must be > 0, got {heartbeat_s!r}")
+        if not stall_poll_s > 0:
+            raise ConfigError(f"stall_poll_s must be > 0, got {stall_poll_s!r}")
         self.hand, self.clock, self.heartbeat_s, self.timed_motions = hand, clock, float(heartbeat_s), timed_motions
+        self.stop_at_stall, self.stall_poll_s = bool(stop_at_stall), float(stall_poll_s)
         self.state = ExecutorState.IDLE
         self._events: list[tuple[float, int, int, TimedCommand]] = []
         self._moving: dict[str, int] = {}
@@ -204,6 +214,8 @@ class GripExecutor:
                     self._sent += 1
                     self._finished_s = t
                     self._last_beat = now
+                if self.stop_at_stall and self._moving:
+                    self._stop_stalled(now)
                 if self._next >= len(self._events):
                     self.state = ExecutorState.DONE
                 elif now - self._last_beat >= self.heartbeat_s - _TIME_EPS:
@@ -213,6 +225,24 @@ class GripExecutor:
                 self._fail(exc)
                 raise
             return self.state
+
+    def _stop_stalled(self, now: float) -> None:
+        """Stop every moving digit the hand reports stalled in its direction; drop the plan's
+        events that only end those motions, so the plan is done when nothing else is left."""
+        state = self.hand.read()
+        motions = {seq: c for _, kind, seq, c in self._events if kind == _START}
+        for digit, seq in list(self._moving.items()):
+            c = motions.get(seq)
+            if c is not None and state.stalled(digit, c.motion):
+                self.hand.stop([digit])
+                self._moving.pop(digit)
+                self._sent += 1
+                self._finished_s = max(self._finished_s, now)
+                self._last_beat = now
+        pending = self._events[self._next:]
+        if all(kind == _STOP and c.motion != DigitMotion.STOP and self._moving.get(c.digit) != seq
+               for _, kind, seq, c in pending):
+            self._next = len(self._events)  # only ends of motions that already stopped remain
 
     def cancel(self) -> None:
         """Stop every digit and abandon the plan (no-op when nothing runs)."""
@@ -229,6 +259,8 @@ class GripExecutor:
         while self.state == ExecutorState.RUNNING:
             due = self.next_due_s()
             wake = self._last_beat + self.heartbeat_s if due is None else min(due, self._last_beat + self.heartbeat_s)
+            if self.stop_at_stall and self._moving:
+                wake = min(wake, self.clock.now() + self.stall_poll_s)
             self.clock.sleep(max(0.0, wake - self.clock.now()))
             self.poll()
         return self.report()

@@ -177,6 +177,9 @@ class Overlapped(ClosedLoop):
     """
 
     name = "overlapped"
+    #: run with ``GripExecutor(stop_at_stall=True)``: a digit that reached its stop is
+    #: stopped when the hand reports the stall, so the pad costs no time once it is not needed
+    stop_at_stall = True
 
     def __init__(self, travel: DigitTravel | None = None, *, pad: float = 0.05, deadband: float = 0.01,
                  **kwargs: float) -> None:

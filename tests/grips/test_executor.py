@@ -146,3 +146,23 @@ def test_any_step_ends_where_its_timing_says(step, start):
         actual = hand.closure()
         for d in DIGITS:
             assert actual[d] == pytest.approx(expected[d], abs=1e-9)
+
+
+def test_stop_at_stall_ends_a_motion_when_the_digit_reaches_its_stop(hand, world):
+    """A 2 s close of the ring finger (Table 3.2: 0.90 s from open to closed) stalls at the
+    stop after 0.90 s; with stop_at_stall the executor stops it within one stall poll (20 ms)
+    of that and the plan ends there, while the other digit's timed motion runs its course."""
+    plan = MotionPlan((TimedCommand("ring", DigitMotion.CLOSE, 297, 0.0, 2.0),
+                       TimedCommand("index", DigitMotion.CLOSE, 297, 0.0, 0.51)))
+    rec = RecordingHand(hand)
+    report = GripExecutor(rec, world.clock, stop_at_stall=True).run(plan)
+    assert report.state == ExecutorState.DONE
+    assert 0.90 <= report.duration_s <= 0.90 + 0.02 + 1e-9
+    stops = {d: t for t, kind, d, _ in rec.log if kind == "stop"}
+    assert stops[("index",)] == pytest.approx(0.51)
+    assert hand.closure()["ring"] == pytest.approx(1.0) and hand.closure()["index"] == pytest.approx(0.5)
+
+
+def test_without_stop_at_stall_a_timed_motion_runs_its_full_time(hand, world):
+    plan = MotionPlan((TimedCommand("ring", DigitMotion.CLOSE, 297, 0.0, 2.0),))
+    assert GripExecutor(hand, world.clock).run(plan).duration_s == pytest.approx(2.0)

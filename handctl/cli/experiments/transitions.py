@@ -109,7 +109,8 @@ def run_transitions(hand: Hand, clock: Clock, strategy: TransitionStrategy, sequ
         object, as in Experiment III part II).
     """
     open_hand_fully(hand, clock)
-    executor = GripExecutor(hand, clock)
+    # a strategy that relies on the hand's stall reports says so (``Overlapped.stop_at_stall``)
+    executor = GripExecutor(hand, clock, stop_at_stall=bool(getattr(strategy, "stop_at_stall", False)))
     result = StrategyResult(strategy.name)
     for i, grip in enumerate(sequence):
         if prepare is not None:
