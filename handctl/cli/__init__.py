@@ -56,6 +56,7 @@ BENCHES: tuple[str, ...] = (
     "handctl.cli.bench_lsl",
     "handctl.cli.bench_p2gi",
     "handctl.cli.bench_teleop",
+    "handctl.cli.bench_session",
 )
 
 

@@ -1,0 +1,44 @@
+"""``handctl bench session``: the replayed drivers see exactly what they saw on the emulators."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from handctl.cli import main
+from handctl.cli.experiments.session_bench import Tape, _frames_equal, fmg_session
+
+
+def test_fmg_replay_delivers_the_live_frames_bit_for_bit() -> None:
+    live = fmg_session(3, 0.5)
+    replay = fmg_session(3, 0.5, tapes=live["tapes"])
+    assert len(live["frames"]) >= 500 and len(live["states"]) >= 5  # 1 kHz bands, 100 Hz glove
+    assert _frames_equal(live["frames"], replay["frames"])
+    assert _frames_equal(live["states"], replay["states"])
+    assert live["labels"] == replay["labels"]
+    assert replay["span_s"] == live["span_s"]
+    # the host wrote the same commands to the replayed bridges as to the emulated ones
+    for name in ("fsrband", "semglove"):
+        assert isinstance(live["tapes"][name], Tape) and live["tapes"][name].bytes > 0
+
+
+def test_the_comparison_sees_one_changed_sample() -> None:
+    live = fmg_session(4, 0.2)
+    frames = list(live["frames"])
+    f = frames[7]
+    volts = np.array(f.voltage_v)
+    volts[3] = np.nextafter(volts[3], np.inf)
+    frames[7] = type(f)(**{**vars(f), "voltage_v": volts})
+    assert not _frames_equal(live["frames"], frames)
+    assert _frames_equal(live["frames"], list(live["frames"]))
+
+
+def test_json_has_the_figures(capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["bench", "session", "--json", "--seconds", "0.3", "--seed", "1"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for name in ("fmg",):
+        frac = out[f"{name}_session_cpu_fraction"]
+        assert 0.0 <= frac and out[f"{name}_replay_identical"] is True
+        assert out[f"{name}_baseline_live_emulated_cpu_fraction"] > 0
+        assert set(out[f"{name}_session_components"]) >= {"fsrband_driver", "semglove_driver", "classifier"}
