@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from handctl.cli import main
-from handctl.cli.experiments.session_bench import Tape, _frames_equal, fmg_session
+from handctl.cli.experiments.session_bench import ReplayI2CBus, Tape, _frames_equal, fmg_session, proximity_session
+from handctl.clock import SimClock
+from handctl.errors import ConfigError
 
 
 def test_fmg_replay_delivers_the_live_frames_bit_for_bit() -> None:
@@ -37,8 +40,28 @@ def test_the_comparison_sees_one_changed_sample() -> None:
 def test_json_has_the_figures(capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["bench", "session", "--json", "--seconds", "0.3", "--seed", "1"]) == 0
     out = json.loads(capsys.readouterr().out)
-    for name in ("fmg",):
+    for name in ("fmg", "proximity"):
         frac = out[f"{name}_session_cpu_fraction"]
         assert 0.0 <= frac and out[f"{name}_replay_identical"] is True
         assert out[f"{name}_baseline_live_emulated_cpu_fraction"] > 0
-        assert set(out[f"{name}_session_components"]) >= {"fsrband_driver", "semglove_driver", "classifier"}
+    assert set(out["fmg_session_components"]) >= {"fsrband_driver", "semglove_driver", "classifier"}
+    assert set(out["proximity_session_components"]) >= {"vl6180x_driver", "emg_driver", "pose", "controller"}
+
+
+def test_proximity_replay_delivers_the_live_frames_bit_for_bit() -> None:
+    live = proximity_session(5, 0.3)
+    replay = proximity_session(5, 0.3, tapes=live["tapes"])
+    assert len(live["frames"]) >= 14  # 16 VL6180X frames every 20 ms
+    assert len(live["emg"]) >= 15  # 16-sample packets at 1 kHz
+    assert len(live["decisions"]) == 12  # 40 Hz
+    assert _frames_equal(live["frames"], replay["frames"])
+    assert _frames_equal(live["emg"], replay["emg"])
+    assert live["decisions"] == replay["decisions"]
+
+
+def test_i2c_replay_refuses_a_transaction_it_did_not_record() -> None:
+    live = proximity_session(6, 0.05)
+    bus = ReplayI2CBus(live["tapes"]["i2c"], SimClock(), 400_000.0)
+    first = live["tapes"]["i2c"][0]
+    with pytest.raises(ConfigError, match="diverged"):
+        bus.write(first.address, first.written + b"\x00")

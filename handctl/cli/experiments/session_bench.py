@@ -195,9 +195,29 @@ class ReplaySerial(SerialBase):  # type: ignore[misc]
 
 # -- metering -------------------------------------------------------------------------------------
 class _Meter:
+    """CPU seconds charged to one component, exclusive of metered calls nested inside."""
+
     def __init__(self) -> None:
         self.cpu_s = 0.0
         self.calls = 0
+
+
+_open_calls: list[list[float]] = []  # per metered call in progress: [CPU time inside nested metered calls]
+
+
+def _charged(fn: Callable[..., Any], meter: _Meter, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
+    inner = [0.0]
+    _open_calls.append(inner)
+    t0 = time.process_time()
+    try:
+        return fn(*args, **kwargs)
+    finally:
+        elapsed = time.process_time() - t0
+        _open_calls.pop()
+        meter.cpu_s += elapsed - inner[0]
+        meter.calls += 1
+        if _open_calls:
+            _open_calls[-1][0] += elapsed
 
 
 class _Metered:
@@ -217,12 +237,7 @@ class _Metered:
         meter, frames = self._meter, (self.frames if name == "read" else None)
 
         def metered(*args: Any, **kwargs: Any) -> Any:
-            t0 = time.process_time()
-            try:
-                out = value(*args, **kwargs)
-            finally:
-                meter.cpu_s += time.process_time() - t0
-                meter.calls += 1
+            out = _charged(value, meter, args, kwargs)
             if frames is not None:
                 frames.append(out)
             return out
@@ -232,12 +247,7 @@ class _Metered:
 
 def _metered_function(fn: Callable[..., Any], meter: _Meter) -> Callable[..., Any]:
     def metered(*args: Any, **kwargs: Any) -> Any:
-        t0 = time.process_time()
-        try:
-            return fn(*args, **kwargs)
-        finally:
-            meter.cpu_s += time.process_time() - t0
-            meter.calls += 1
+        return _charged(fn, meter, args, kwargs)
     return metered
 
 
@@ -342,10 +352,211 @@ def fmg_figures(seed: int, seconds: float) -> dict[str, Any]:
     }
 
 
+# -- (b) the proximity session ---------------------------------------------------------------------
+class ReplayI2CBus:
+    """An :class:`~handctl.drivers.i2c.bus.I2CBus` answering from a recorded transaction log.
+
+    Each call must be the next recorded transaction (same kind, address and bytes written),
+    or the replay has diverged and :class:`ConfigError` says so. The answer (or the NACK) is
+    the recorded one, and the transaction's wire time passes on ``clock`` as it did on the
+    simulated bus (``clocks / bus_hz``).
+
+    :param log: ``SimI2CBus.log`` of the live run. :param clock: the session's clock.
+    :param bus_hz: SCL frequency of the recorded bus, Hz.
+    """
+
+    def __init__(self, log: list[Any], clock: Clock, bus_hz: float) -> None:
+        self._log, self._i, self.clock, self.bus_hz = log, 0, clock, float(bus_hz)
+
+    def _next(self, kind: str, address: int, data: bytes) -> Any:
+        if self._i >= len(self._log):
+            raise ConfigError("the I2C replay ran past the recorded transactions: record a longer session")
+        tr = self._log[self._i]
+        self._i += 1
+        if tr.kind != kind or tr.address != address or tr.written != bytes(data):
+            raise ConfigError(f"the I2C replay diverged at transaction {self._i - 1}: the driver did {kind} "
+                              f"0x{address:02x} {bytes(data).hex()}, the recording has {tr.kind} "
+                              f"0x{tr.address:02x} {tr.written.hex()}")
+        self.clock.sleep(tr.clocks / self.bus_hz)
+        if not tr.acked:
+            import errno
+            import os
+
+            raise OSError(errno.EREMOTEIO, os.strerror(errno.EREMOTEIO))
+        return tr
+
+    def write(self, address: int, data: bytes) -> None:
+        self._next("write", address, data)
+
+    def write_read(self, address: int, data: bytes, n: int) -> bytes:
+        return bytes(self._next("write_read", address, data).read)
+
+
+class _Latest:
+    """What the controller reads: the newest frame the session loop read from a device."""
+
+    def __init__(self, device: Any, first: Any) -> None:
+        self._device, self.frame = device, first
+
+    @property
+    def info(self) -> Any:
+        return self._device.info
+
+    def read(self, timeout: float | None = None) -> Any:
+        return self.frame
+
+
+class _PoseTape:
+    """Pose frames as read in the live run, handed back in order (the T265 has no
+    wire-level emulator here to record: see :func:`proximity_session`)."""
+
+    def __init__(self, frames: list[Any], info: Any) -> None:
+        self._frames, self._i, self.info = frames, 0, info
+
+    def read(self, timeout: float | None = None) -> Any:
+        f = self._frames[self._i]
+        self._i += 1
+        return f
+
+
+_PROX_TICK_S = 0.005  # the session loop: pose at 200 Hz; EMG and range frames read as they come
+
+
+def _pose_frames(seed: int, seconds: float) -> list[Any]:
+    """``sim://pose`` frames at 200 Hz on a world of their own (one spare at each end)."""
+    from ... import open_pose
+    from ...sim import SimWorld
+    from ...sim.world import wait_until
+
+    world = SimWorld(seed=seed)
+    pose = open_pose("sim://pose", world=world)
+    frames = []
+    try:
+        for k in range(int(round(seconds / _PROX_TICK_S)) + 2):
+            wait_until(world.clock, k * _PROX_TICK_S)
+            frames.append(pose.read())
+    finally:
+        pose.close()
+    return frames
+
+
+def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One proximity session: 16 VL6180X behind two TCA9548A on a 400 kHz bus
+    (``vl6180x+i2c``, 20 ms inter-measurement period: every frame read), EMG at 1 kHz
+    (``emg+serial``, 16-sample packets, drained at 200 Hz through the close/open trigger),
+    pose at 200 Hz, and the 40 Hz :class:`~handctl.p2gi.controller.P2GIController` with the
+    packaged decoders, driving ``sim://hand/allegro``.
+
+    The hand is an in-process fake: its calls are metered and left out of the session figure
+    (``excluded_cpu_s``). Pose frames are generated beforehand by ``sim://pose`` on a world of
+    their own and handed out from memory in both runs (there is no T265 wire-level emulator to
+    record, so the T265 driver's own cost is not in the figure).
+    """
+    from ... import open_hand
+    from ...drivers.emg.driver import EMGSerial
+    from ...drivers.vl6180x import VL6180XArray, VL6180XLayout
+    from ...errors import DeviceTimeoutError
+    from ...p2gi import EMGCloseOpen, P2GIController, load_baseline
+    from ...sim import SimWorld
+    from ...sim.world import wait_until
+
+    world = SimWorld(seed=seed)
+    clock = world.clock
+    muxes = (0x70, 0x71)
+    if tapes is None:
+        from ...sim.emgbridge.emulator import make_emg_port
+        from ...sim.i2c.bus import SimI2CBus
+        from ...sim.i2c.tca9548a import SimTCA9548A
+        from ...sim.vl6180x.model import SimVL6180X
+
+        bus: Any = SimI2CBus(400_000.0, clock=clock)
+        rng = np.random.default_rng(seed)
+        distances = rng.uniform(30.0, 150.0, 16)
+        chips = [bus.attach_device(SimTCA9548A(a)) for a in muxes]
+        for i in range(16):
+            chips[i // 8].attach(i % 8, SimVL6180X(clock, seed=seed * 1000 + i, distance_mm=float(distances[i])))
+        emg_port: Any = make_emg_port(world, channels=1, sample_rate_hz=1000.0, seed=seed)
+        recorded: dict[str, Any] = {"emg": record_port(emg_port), "i2c": bus.log,
+                                    "pose": _pose_frames(seed, seconds)}
+    else:
+        bus = ReplayI2CBus(tapes["i2c"], clock, 400_000.0)
+        emg_port = ReplaySerial(tapes["emg"], clock, name="replay-emg")
+        recorded = tapes
+    names = ("vl6180x_driver", "emg_driver", "pose", "trigger", "controller", "excluded_hand_fake")
+    meters = {name: _Meter() for name in names}
+    array = VL6180XArray(bus=bus, clock=clock, layout=VL6180XLayout.behind_muxes(16, muxes), period_ms=20)
+    emg = EMGSerial(port=emg_port, clock=clock, sample_rate_hz=1000.0)
+    hand = open_hand("sim://hand/allegro", world=world)
+    decoders = load_baseline()
+    try:
+        array.open()
+        emg.open()
+        hand.enable()
+        pose_dev = _PoseTape(recorded["pose"], None)
+        prox_m = _Metered(array, meters["vl6180x_driver"], keep=True)
+        emg_m = _Metered(emg, meters["emg_driver"], keep=True)
+        pose_m = _Metered(pose_dev, meters["pose"], keep=True)
+        trig = EMGCloseOpen(emg_m, on_v=8 * 5e-6, off_v=4 * 5e-6)  # type: ignore[arg-type]
+        trig_closing = _metered_function(trig.closing, meters["trigger"])
+        prox_latest = _Latest(array, prox_m.read(timeout=1.0))
+        pose_latest = _Latest(pose_m, pose_m.read())
+        ctl = P2GIController(_Metered(hand, meters["excluded_hand_fake"]), prox_latest, pose_latest,  # type: ignore[arg-type]
+                             trig, decoders=decoders, clock=clock, rate_hz=40.0, keep_records=False)
+        step = _metered_function(ctl.step, meters["controller"])
+        t0, cpu0 = clock.now(), time.process_time()
+        decisions = []
+        for k in range(1, int(round(seconds / _PROX_TICK_S)) + 1):
+            target = t0 + k * _PROX_TICK_S
+            if clock.now() < target:
+                wait_until(clock, target)
+            pose_latest.frame = pose_m.read()
+            trig_closing()  # at most one EMG packet per call: 200 calls/s drain 62.5 packets/s
+            try:  # every range frame (the sensors' 20 ms period) as soon as it is due
+                prox_latest.frame = prox_m.read(timeout=0.0)
+            except DeviceTimeoutError:
+                pass
+            if k % 5 == 0:  # 40 Hz
+                decisions.append(step())
+        cpu = time.process_time() - cpu0
+        span = clock.now() - t0
+    finally:
+        for dev in (emg, array, hand):
+            dev.close()
+    components = {k: m.cpu_s for k, m in meters.items()}
+    excluded = components.pop("excluded_hand_fake")
+    components["loop"] = max(0.0, cpu - excluded - sum(components.values()))
+    return {"cpu_s": cpu - excluded, "excluded_cpu_s": excluded, "span_s": span, "components_cpu_s": components,
+            "tapes": recorded, "frames": prox_m.frames, "emg": emg_m.frames,
+            "decisions": [(d.t, d.posture, d.phase, d.size_m, d.closing) for d in decisions]}
+
+
+def proximity_figures(seed: int, seconds: float) -> dict[str, Any]:
+    """The proximity session live (baseline) and replayed, with the comparison of their frames."""
+    live = proximity_session(seed, seconds)
+    replay = proximity_session(seed, seconds, tapes=live["tapes"])
+    identical = (_frames_equal(live["frames"], replay["frames"]) and _frames_equal(live["emg"], replay["emg"])
+                 and live["decisions"] == replay["decisions"])
+    fraction = replay["cpu_s"] / replay["span_s"]
+    baseline = live["cpu_s"] / live["span_s"]
+    return {
+        "proximity_session_cpu_fraction": fraction,
+        "proximity_session_components": _fractions(replay),
+        "proximity_baseline_live_emulated_cpu_fraction": baseline,
+        "proximity_live_over_replay": baseline / fraction if fraction > 0 else math.inf,
+        "proximity_replay_identical": identical,
+        "proximity_excluded_hand_fake_cpu_fraction": replay["excluded_cpu_s"] / replay["span_s"],
+        "proximity_session_s": replay["span_s"],
+        "proximity_range_frames": len(replay["frames"]),
+        "proximity_emg_chunks": len(replay["emg"]),
+        "proximity_decisions": len(replay["decisions"]),
+    }
+
+
 def run_bench(seed: int = 0, seconds: float = 10.0) -> dict[str, Any]:
     """Everything ``handctl bench session`` prints (CPU figures vary by machine and load)."""
     if not seconds > 0:
         raise ConfigError(f"seconds must be positive, got {seconds!r}")
     out: dict[str, Any] = {"seed": seed, "session_seconds": seconds, "target_cpu_fraction": 0.05}
     out.update(fmg_figures(seed, seconds))
+    out.update(proximity_figures(seed, seconds))
     return out
