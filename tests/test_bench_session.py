@@ -46,6 +46,8 @@ def test_json_has_the_figures(capsys) -> None:  # type: ignore[no-untyped-def]
         assert out[f"{name}_baseline_live_emulated_cpu_fraction"] > 0
     assert set(out["fmg_session_components"]) >= {"fsrband_driver", "semglove_driver", "classifier"}
     assert set(out["proximity_session_components"]) >= {"vl6180x_driver", "emg_driver", "pose", "controller"}
+    # the stated rates over 0.3 s of session time: 1 kHz bands, 40 Hz decisions
+    assert out["fmg_band_frames"] >= 300 and out["proximity_decisions"] == 12
 
 
 def test_proximity_replay_delivers_the_live_frames_bit_for_bit() -> None:

@@ -41,5 +41,5 @@ def _human(r: dict[str, Any]) -> str:
 def _main(args: argparse.Namespace) -> int:
     from .experiments.session_bench import run_bench
 
-    emit(args, run_bench(args.seed, args.seconds), _human)
+    emit(args, run_bench(args.seed, args.seconds, show_progress=not args.json), _human)
     return 0

@@ -552,11 +552,19 @@ def proximity_figures(seed: int, seconds: float) -> dict[str, Any]:
     }
 
 
-def run_bench(seed: int = 0, seconds: float = 10.0) -> dict[str, Any]:
-    """Everything ``handctl bench session`` prints (CPU figures vary by machine and load)."""
+def run_bench(seed: int = 0, seconds: float = 10.0, *, show_progress: bool = False) -> dict[str, Any]:
+    """Everything ``handctl bench session`` prints (CPU figures vary by machine and load;
+    the counts and ``*_replay_identical`` are the same for a seed).
+
+    :param seconds: session time measured per session, s (> 0).
+    :param show_progress: draw a progress bar over the two sessions on a terminal.
+    :raises ConfigError: for ``seconds <= 0``.
+    """
+    from ..common import progress
+
     if not seconds > 0:
         raise ConfigError(f"seconds must be positive, got {seconds!r}")
     out: dict[str, Any] = {"seed": seed, "session_seconds": seconds, "target_cpu_fraction": 0.05}
-    out.update(fmg_figures(seed, seconds))
-    out.update(proximity_figures(seed, seconds))
+    for figures in progress((fmg_figures, proximity_figures), 2, "sessions (live, then replayed)", enabled=show_progress):
+        out.update(figures(seed, seconds))
     return out
