@@ -20,8 +20,8 @@ def test_fmg_replay_delivers_the_live_frames_bit_for_bit() -> None:
     assert _frames_equal(live["frames"], replay["frames"])
     assert _frames_equal(live["states"], replay["states"])
     assert live["labels"] == replay["labels"]
+    assert live["written"] == replay["written"]  # the same commands, byte for byte
     assert replay["span_s"] == live["span_s"]
-    # the host wrote the same commands to the replayed bridges as to the emulated ones
     for name in ("fsrband", "semglove"):
         assert isinstance(live["tapes"][name], Tape) and live["tapes"][name].bytes > 0
 
@@ -59,6 +59,7 @@ def test_proximity_replay_delivers_the_live_frames_bit_for_bit() -> None:
     assert _frames_equal(live["frames"], replay["frames"])
     assert _frames_equal(live["emg"], replay["emg"])
     assert live["decisions"] == replay["decisions"]
+    assert live["written"] == replay["written"] and live["written"]
 
 
 def test_i2c_replay_refuses_a_transaction_it_did_not_record() -> None:

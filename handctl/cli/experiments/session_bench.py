@@ -306,7 +306,8 @@ def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = No
     components = {k: m.cpu_s for k, m in meters.items()}
     components["features_assistance_loop"] = max(0.0, cpu - sum(components.values()))
     return {"cpu_s": cpu, "span_s": span, "components_cpu_s": components, "tapes": recorded,
-            "frames": fsr.frames, "states": hand.frames, "labels": list(out.label)}
+            "frames": fsr.frames, "states": hand.frames, "labels": list(out.label),
+            "written": {"fsrband": bytes(band_port.host_written), "semglove": bytes(glove_port.host_written)}}
 
 
 def _frames_equal(a: list[Any], b: list[Any]) -> bool:
@@ -336,7 +337,7 @@ def fmg_figures(seed: int, seconds: float) -> dict[str, Any]:
     live = fmg_session(seed, seconds)
     replay = fmg_session(seed, seconds, tapes=live["tapes"])
     identical = (_frames_equal(live["frames"], replay["frames"]) and _frames_equal(live["states"], replay["states"])
-                 and live["labels"] == replay["labels"])
+                 and live["labels"] == replay["labels"] and live["written"] == replay["written"])
     fraction = replay["cpu_s"] / replay["span_s"]
     baseline = live["cpu_s"] / live["span_s"]
     return {
@@ -526,7 +527,7 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
     excluded = components.pop("excluded_hand_fake")
     components["loop"] = max(0.0, cpu - excluded - sum(components.values()))
     return {"cpu_s": cpu - excluded, "excluded_cpu_s": excluded, "span_s": span, "components_cpu_s": components,
-            "tapes": recorded, "frames": prox_m.frames, "emg": emg_m.frames,
+            "tapes": recorded, "frames": prox_m.frames, "emg": emg_m.frames, "written": bytes(emg_port.host_written),
             "decisions": [(d.t, d.posture, d.phase, d.size_m, d.closing) for d in decisions]}
 
 
@@ -535,7 +536,7 @@ def proximity_figures(seed: int, seconds: float) -> dict[str, Any]:
     live = proximity_session(seed, seconds)
     replay = proximity_session(seed, seconds, tapes=live["tapes"])
     identical = (_frames_equal(live["frames"], replay["frames"]) and _frames_equal(live["emg"], replay["emg"])
-                 and live["decisions"] == replay["decisions"])
+                 and live["decisions"] == replay["decisions"] and live["written"] == replay["written"])
     fraction = replay["cpu_s"] / replay["span_s"]
     baseline = live["cpu_s"] / live["span_s"]
     return {
