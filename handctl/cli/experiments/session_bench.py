@@ -16,9 +16,11 @@ run's fraction is the baseline measured in the same run (it includes the emulato
 the ratio says how much of it was emulation. The replayed frames must equal the live ones
 bit for bit (``replay_identical``), or the replay measured something else.
 
-Per-component figures come from wrapping each device in :class:`_Metered`, which charges
-the CPU time of its method calls to a meter (about 1 us of ``process_time`` per call, which
-the figure includes).
+Per-component figures come from a second replay with each device wrapped in
+:class:`_Metered`, which charges the CPU time of its method calls (exclusive of metered calls
+nested inside) to a meter; metering costs a few us per call, so ``*_session_cpu_fraction`` is
+taken from a third, unmetered replay and ``*_session_cpu_fraction_metered`` (the components'
+sum) shows what the metering added. The live baseline is metered.
 """
 
 from __future__ import annotations
@@ -197,15 +199,18 @@ class ReplaySerial(SerialBase):  # type: ignore[misc]
 class _Meter:
     """CPU seconds charged to one component, exclusive of metered calls nested inside."""
 
-    def __init__(self) -> None:
+    def __init__(self, on: bool = True) -> None:
         self.cpu_s = 0.0
         self.calls = 0
+        self.on = on  # off: calls pass straight through (to measure the session without metering)
 
 
 _open_calls: list[list[float]] = []  # per metered call in progress: [CPU time inside nested metered calls]
 
 
 def _charged(fn: Callable[..., Any], meter: _Meter, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
+    if not meter.on:
+        return fn(*args, **kwargs)
     inner = [0.0]
     _open_calls.append(inner)
     t0 = time.process_time()
@@ -255,7 +260,7 @@ def _metered_function(fn: Callable[..., Any], meter: _Meter) -> Callable[..., An
 _FMG_REST_S = 2.0  # rest recording that fits the classifier's thresholds before the timed span
 
 
-def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = None) -> dict[str, Any]:
+def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = None, metered: bool = True) -> dict[str, Any]:
     """One FMG session: both FSR bands (``fsrband+serial``, 12 sensors at 1 kHz) and the SEM
     Glove (``semglove+serial``, state at 100 Hz, an assist command per classified window),
     through :class:`~handctl.fmg.session.FMGSession` (streaming features, threshold
@@ -288,7 +293,7 @@ def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = No
         band_port = ReplaySerial(tapes["fsrband"], clock, name="replay-fsrband")
         glove_port = ReplaySerial(tapes["semglove"], clock, name="replay-semglove")
         recorded = tapes
-    meters = {name: _Meter() for name in ("fsrband_driver", "semglove_driver", "classifier")}
+    meters = {name: _Meter(metered) for name in ("fsrband_driver", "semglove_driver", "classifier")}
     bands = FSRBandSerial(port=band_port, clock=clock, sample_rate_hz=1000)
     glove = SEMGloveSerial(port=glove_port, clock=clock)
     with bands, glove:
@@ -336,12 +341,14 @@ def fmg_figures(seed: int, seconds: float) -> dict[str, Any]:
     """The FMG session live (baseline) and replayed, with the comparison of their frames."""
     live = fmg_session(seed, seconds)
     replay = fmg_session(seed, seconds, tapes=live["tapes"])
+    bare = fmg_session(seed, seconds, tapes=live["tapes"], metered=False)
     identical = (_frames_equal(live["frames"], replay["frames"]) and _frames_equal(live["states"], replay["states"])
                  and live["labels"] == replay["labels"] and live["written"] == replay["written"])
-    fraction = replay["cpu_s"] / replay["span_s"]
+    fraction = bare["cpu_s"] / bare["span_s"]
     baseline = live["cpu_s"] / live["span_s"]
     return {
         "fmg_session_cpu_fraction": fraction,
+        "fmg_session_cpu_fraction_metered": replay["cpu_s"] / replay["span_s"],
         "fmg_session_components": _fractions(replay),
         "fmg_baseline_live_emulated_cpu_fraction": baseline,
         "fmg_live_over_replay": baseline / fraction if fraction > 0 else math.inf,
@@ -441,7 +448,8 @@ def _pose_frames(seed: int, seconds: float) -> list[Any]:
     return frames
 
 
-def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None = None) -> dict[str, Any]:
+def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None = None,
+                      metered: bool = True) -> dict[str, Any]:
     """One proximity session: 16 VL6180X behind two TCA9548A on a 400 kHz bus
     (``vl6180x+i2c``, 20 ms inter-measurement period: every frame read), EMG at 1 kHz
     (``emg+serial``, 16-sample packets, drained at 200 Hz through the close/open trigger),
@@ -484,7 +492,7 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
         emg_port = ReplaySerial(tapes["emg"], clock, name="replay-emg")
         recorded = tapes
     names = ("vl6180x_driver", "emg_driver", "pose", "trigger", "controller", "excluded_hand_fake")
-    meters = {name: _Meter() for name in names}
+    meters = {name: _Meter(metered or name == "excluded_hand_fake") for name in names}
     array = VL6180XArray(bus=bus, clock=clock, layout=VL6180XLayout.behind_muxes(16, muxes), period_ms=20)
     emg = EMGSerial(port=emg_port, clock=clock, sample_rate_hz=1000.0)
     hand = open_hand("sim://hand/allegro", world=world)
@@ -535,12 +543,14 @@ def proximity_figures(seed: int, seconds: float) -> dict[str, Any]:
     """The proximity session live (baseline) and replayed, with the comparison of their frames."""
     live = proximity_session(seed, seconds)
     replay = proximity_session(seed, seconds, tapes=live["tapes"])
+    bare = proximity_session(seed, seconds, tapes=live["tapes"], metered=False)
     identical = (_frames_equal(live["frames"], replay["frames"]) and _frames_equal(live["emg"], replay["emg"])
                  and live["decisions"] == replay["decisions"] and live["written"] == replay["written"])
-    fraction = replay["cpu_s"] / replay["span_s"]
+    fraction = bare["cpu_s"] / bare["span_s"]
     baseline = live["cpu_s"] / live["span_s"]
     return {
         "proximity_session_cpu_fraction": fraction,
+        "proximity_session_cpu_fraction_metered": replay["cpu_s"] / replay["span_s"],
         "proximity_session_components": _fractions(replay),
         "proximity_baseline_live_emulated_cpu_fraction": baseline,
         "proximity_live_over_replay": baseline / fraction if fraction > 0 else math.inf,
