@@ -300,7 +300,10 @@ def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = No
         fsr = _Metered(bands, meters["fsrband_driver"], keep=True)
         hand = _Metered(glove, meters["semglove_driver"], keep=True)
         session = FMGSession(fsr, hand)  # type: ignore[arg-type]
-        rest = np.vstack([bands.read(timeout=1.0).voltage_v for _ in range(int(_FMG_REST_S * 1000))])
+        rows: list[Any] = []
+        while sum(len(r) for r in rows) < int(_FMG_REST_S * 1000):  # a frame of one sample or of a block
+            rows.append(np.atleast_2d(bands.read(timeout=1.0).voltage_v))
+        rest = np.vstack(rows)
         session.classifier.fit(extract(rest, session.spec).slope[1:])
         glove.enable()
         session.classifier.predict = _metered_function(session.classifier.predict, meters["classifier"])  # type: ignore[method-assign]
