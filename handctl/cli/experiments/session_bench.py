@@ -455,7 +455,8 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
                       metered: bool = True) -> dict[str, Any]:
     """One proximity session: 16 VL6180X behind two TCA9548A on a 400 kHz bus
     (``vl6180x+i2c``, 20 ms inter-measurement period: every frame read), EMG at 1 kHz
-    (``emg+serial``, 16-sample packets, drained at 200 Hz through the close/open trigger),
+    (``emg+serial``, 16-sample packets, drained at 200 Hz through the close/open trigger,
+    calibrated on 0.5 s of rest; the user contracts from half-way through),
     pose at 200 Hz, and the 40 Hz :class:`~handctl.p2gi.controller.P2GIController` with the
     packaged decoders, driving ``sim://hand/allegro``.
 
@@ -508,7 +509,12 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
         prox_m = _Metered(array, meters["vl6180x_driver"], keep=True)
         emg_m = _Metered(emg, meters["emg_driver"], keep=True)
         pose_m = _Metered(pose_dev, meters["pose"], keep=True)
-        trig = EMGCloseOpen(emg_m, on_v=8 * 5e-6, off_v=4 * 5e-6)  # type: ignore[arg-type]
+        trig = EMGCloseOpen(emg_m)  # type: ignore[arg-type]
+        # thresholds from 0.5 s of rest, before the timed span; the emulated subject's
+        # contraction raises its envelope by only ~25 %, hence factors this close to 1
+        trig.calibrate(0.5, on_factor=1.15, off_factor=1.05)
+        if tapes is None:  # the user contracts (close) from half-way through the session
+            world.extensions["emg_band_subject"].set_powers(clock.now() + seconds / 2, 1.0, 1.0)
         trig_closing = _metered_function(trig.closing, meters["trigger"])
         prox_latest = _Latest(array, prox_m.read(timeout=1.0))
         pose_latest = _Latest(pose_m, pose_m.read())
