@@ -569,6 +569,7 @@ def proximity_figures(seed: int, seconds: float) -> dict[str, Any]:
         "proximity_range_frames": len(replay["frames"]),
         "proximity_emg_chunks": len(replay["emg"]),
         "proximity_decisions": len(replay["decisions"]),
+        "proximity_decisions_closing": sum(1 for d in replay["decisions"] if d[4]),
     }
 
 
