@@ -38,7 +38,7 @@ def test_the_comparison_sees_one_changed_sample() -> None:
 
 
 def test_json_has_the_figures(capsys) -> None:  # type: ignore[no-untyped-def]
-    assert main(["bench", "session", "--json", "--seconds", "0.3", "--seed", "1"]) == 0
+    assert main(["bench", "session", "--json", "--seconds", "0.3", "--seed", "1", "--repeats", "1"]) == 0
     out = json.loads(capsys.readouterr().out)
     for name in ("fmg", "proximity"):
         frac = out[f"{name}_session_cpu_fraction"]

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import add_common, emit, positive_float
+from .common import add_common, emit, positive_float, positive_int
 
 __all__ = ["register"]
 
@@ -21,6 +21,8 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p = benches.add_parser("session", help="CPU fraction of one core a whole FMG / proximity session costs the host")
     add_common(p)
     p.add_argument("--seconds", type=positive_float, default=10.0, help="session time measured per session (default 10)")
+    p.add_argument("--repeats", type=positive_int, default=3,
+                   help="unmetered replays per session, the least CPU reported (default 3)")
     p.set_defaults(func=_main)
 
 
@@ -41,5 +43,5 @@ def _human(r: dict[str, Any]) -> str:
 def _main(args: argparse.Namespace) -> int:
     from .experiments.session_bench import run_bench
 
-    emit(args, run_bench(args.seed, args.seconds, show_progress=not args.json), _human)
+    emit(args, run_bench(args.seed, args.seconds, repeats=args.repeats, show_progress=not args.json), _human)
     return 0

@@ -19,7 +19,8 @@ bit for bit (``replay_identical``), or the replay measured something else.
 Per-component figures come from a second replay with each device wrapped in
 :class:`_Metered`, which charges the CPU time of its method calls (exclusive of metered calls
 nested inside) to a meter; metering costs a few us per call, so ``*_session_cpu_fraction`` is
-taken from a third, unmetered replay and ``*_session_cpu_fraction_metered`` (the components'
+taken from unmetered replays (the least of ``repeats``, as CPU time on a shared machine only
+ever grows with disturbance) and ``*_session_cpu_fraction_metered`` (the components'
 sum) shows what the metering added. The live baseline is metered.
 """
 
@@ -340,11 +341,12 @@ def _fractions(run: dict[str, Any]) -> dict[str, float]:
     return {k: v / span for k, v in sorted(run["components_cpu_s"].items())}
 
 
-def fmg_figures(seed: int, seconds: float) -> dict[str, Any]:
+def fmg_figures(seed: int, seconds: float, repeats: int = 3) -> dict[str, Any]:
     """The FMG session live (baseline) and replayed, with the comparison of their frames."""
     live = fmg_session(seed, seconds)
     replay = fmg_session(seed, seconds, tapes=live["tapes"])
-    bare = fmg_session(seed, seconds, tapes=live["tapes"], metered=False)
+    bare = min((fmg_session(seed, seconds, tapes=live["tapes"], metered=False) for _ in range(repeats)),
+               key=lambda r: r["cpu_s"])  # the least disturbed of the repeats (a shared machine)
     identical = (_frames_equal(live["frames"], replay["frames"]) and _frames_equal(live["states"], replay["states"])
                  and live["labels"] == replay["labels"] and live["written"] == replay["written"])
     fraction = bare["cpu_s"] / bare["span_s"]
@@ -548,11 +550,12 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
             "decisions": [(d.t, d.posture, d.phase, d.size_m, d.closing) for d in decisions]}
 
 
-def proximity_figures(seed: int, seconds: float) -> dict[str, Any]:
+def proximity_figures(seed: int, seconds: float, repeats: int = 3) -> dict[str, Any]:
     """The proximity session live (baseline) and replayed, with the comparison of their frames."""
     live = proximity_session(seed, seconds)
     replay = proximity_session(seed, seconds, tapes=live["tapes"])
-    bare = proximity_session(seed, seconds, tapes=live["tapes"], metered=False)
+    bare = min((proximity_session(seed, seconds, tapes=live["tapes"], metered=False) for _ in range(repeats)),
+               key=lambda r: r["cpu_s"])  # the least disturbed of the repeats (a shared machine)
     identical = (_frames_equal(live["frames"], replay["frames"]) and _frames_equal(live["emg"], replay["emg"])
                  and live["decisions"] == replay["decisions"] and live["written"] == replay["written"])
     fraction = bare["cpu_s"] / bare["span_s"]
@@ -573,19 +576,22 @@ def proximity_figures(seed: int, seconds: float) -> dict[str, Any]:
     }
 
 
-def run_bench(seed: int = 0, seconds: float = 10.0, *, show_progress: bool = False) -> dict[str, Any]:
+def run_bench(seed: int = 0, seconds: float = 10.0, *, repeats: int = 3, show_progress: bool = False) -> dict[str, Any]:
     """Everything ``handctl bench session`` prints (CPU figures vary by machine and load;
     the counts and ``*_replay_identical`` are the same for a seed).
 
     :param seconds: session time measured per session, s (> 0).
+    :param repeats: unmetered replays per session; the one with the least CPU is reported (>= 1).
     :param show_progress: draw a progress bar over the two sessions on a terminal.
-    :raises ConfigError: for ``seconds <= 0``.
+    :raises ConfigError: for ``seconds <= 0`` or ``repeats < 1``.
     """
     from ..common import progress
 
     if not seconds > 0:
         raise ConfigError(f"seconds must be positive, got {seconds!r}")
-    out: dict[str, Any] = {"seed": seed, "session_seconds": seconds, "target_cpu_fraction": 0.05}
+    if repeats < 1:
+        raise ConfigError(f"repeats must be at least 1, got {repeats!r}")
+    out: dict[str, Any] = {"seed": seed, "session_seconds": seconds, "repeats": repeats, "target_cpu_fraction": 0.05}
     for figures in progress((fmg_figures, proximity_figures), 2, "sessions (live, then replayed)", enabled=show_progress):
-        out.update(figures(seed, seconds))
+        out.update(figures(seed, seconds, repeats))
     return out
