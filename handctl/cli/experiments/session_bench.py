@@ -26,6 +26,7 @@ sum) shows what the metering added. The live baseline is metered.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections.abc import Callable
@@ -257,6 +258,15 @@ def _metered_function(fn: Callable[..., Any], meter: _Meter) -> Callable[..., An
     return metered
 
 
+def _quiet_heap() -> None:
+    """Before a timed span: collect, then exempt every object alive now from the garbage
+    collector's scans, so the tapes and the earlier runs' frames held by the benchmark do
+    not make the session's collections slower than a rig's would be (``gc.unfreeze()``
+    after the span)."""
+    gc.collect()
+    gc.freeze()
+
+
 # -- (a) the FMG session --------------------------------------------------------------------------
 _FMG_REST_S = 2.0  # rest recording that fits the classifier's thresholds before the timed span
 
@@ -308,9 +318,13 @@ def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = No
         session.classifier.fit(extract(rest, session.spec).slope[1:])
         glove.enable()
         session.classifier.predict = _metered_function(session.classifier.predict, meters["classifier"])  # type: ignore[method-assign]
+        _quiet_heap()
         t0, cpu0 = clock.now(), time.process_time()
-        out = session.run(seconds)
-        cpu = time.process_time() - cpu0
+        try:
+            out = session.run(seconds)
+        finally:
+            cpu = time.process_time() - cpu0
+            gc.unfreeze()
         span = clock.now() - t0
     components = {k: m.cpu_s for k, m in meters.items()}
     components["features_assistance_loop"] = max(0.0, cpu - sum(components.values()))
@@ -523,6 +537,7 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
         ctl = P2GIController(_Metered(hand, meters["excluded_hand_fake"]), prox_latest, pose_latest,  # type: ignore[arg-type]
                              trig, decoders=decoders, clock=clock, rate_hz=40.0, keep_records=False)
         step = _metered_function(ctl.step, meters["controller"])
+        _quiet_heap()
         t0, cpu0 = clock.now(), time.process_time()
         decisions = []
         for k in range(1, int(round(seconds / _PROX_TICK_S)) + 1):
@@ -540,6 +555,7 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
         cpu = time.process_time() - cpu0
         span = clock.now() - t0
     finally:
+        gc.unfreeze()
         for dev in (emg, array, hand):
             dev.close()
     components = {k: m.cpu_s for k, m in meters.items()}
