@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterable
 from typing import Any
 
 from ..errors import ConfigError
@@ -17,10 +18,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
     p = cmds.add_parser("evaluate-listener", help="estimated vs true digit angles over random pre-shapes, in emulation")
     add_common(p)
-    p.add_argument("--trials", type=positive_int, default=450, help="number of random pre-shapes (thesis: 450)")
+    p.add_argument("--trials", type=positive_int, default=450, help="number of pre-shapes (thesis: 450)")
+    p.add_argument("--profile", choices=["thesis", "ideal"], default="thesis",
+                   help="emulated hand: 'thesis' (Table 3.1 pre-shapes, the error sources the thesis names; "
+                        "default) or 'ideal' (random per-digit moves on a clean emulator); both are reported")
     p.add_argument("--obstacle", choices=["index"], default=None, help="put a compliant object in this digit's path")
-    p.add_argument("--unit-variation", type=float, default=0.03, help="relative s.d. of the unit's travel times")
-    p.add_argument("--speed-jitter", type=float, default=0.02, help="relative s.d. of each motion's speed")
+    p.add_argument("--unit-variation", type=float, default=None,
+                   help="relative s.d. of the unit's travel times (default: the profile's, 0.03)")
+    p.add_argument("--speed-jitter", type=float, default=None,
+                   help="relative s.d. of each motion's speed (default: the profile's, thesis 0.05, ideal 0.02)")
     p.add_argument("--no-calibrate", action="store_true", help="use Table 3.2 times instead of calibrating first")
     p.add_argument("--spurious", action="append", default=[], metavar="DIGIT",
                    help="inject sporadic current bursts at rest on this digit (repeatable)")
@@ -41,10 +47,17 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     if args.trials <= 0:
         raise ConfigError("--trials must be positive")
-    result = run_listener_experiment(args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation,
-                                     speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate,
-                                     spurious=args.spurious, via_driver=args.via_driver,
-                                     progress=lambda it, n, label: progress(it, n, label, enabled=not args.json))
+    runs: dict[str, dict[str, Any]] = {}
+    for name in (args.profile, *(p for p in ("thesis", "ideal") if p != args.profile)):
+        def bar(it: Iterable[int], n: int, label: str, name: str = name) -> Iterable[int]:
+            return progress(it, n, f"{label} ({name})", enabled=not args.json)
+
+        runs[name] = run_listener_experiment(
+            args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation, speed_jitter=args.speed_jitter,
+            calibrate=not args.no_calibrate, spurious=args.spurious, via_driver=args.via_driver, emulation=name,
+            progress=bar)
+    result = dict(runs[args.profile])
+    result["profiles"] = {name: {d: v["within_5deg"] for d, v in r["digits"].items()} for name, r in runs.items()}
     emit(args, result, _text)
     return 0
 
@@ -52,14 +65,22 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _text(r: dict[str, Any]) -> str:
     ob = r["obstacle"] or "none"
     path = "through the driver on a virtual bus" if r.get("via_driver") else "in-process"
-    lines = [f"current listener, {r['trials']} random pre-shapes, seed {r['seed']}, obstacle: {ob}, {path}",
-             f"{'digit':<8} {'moves':>6} {'MAE deg':>8} {'within 5 deg':>13} {'thesis':>7}"]
+    kind = "Table 3.1 pre-shapes" if r.get("preshapes") else "random pre-shapes"
+    others = [p for p in r.get("profiles", {}) if p != r.get("profile")]
+    lines = [f"current listener, {r['trials']} {kind}, seed {r['seed']}, obstacle: {ob}, {path}, "
+             f"profile {r.get('profile')}",
+             f"{'digit':<8} {'moves':>6} {'MAE deg':>8} {'within 5 deg':>13}"
+             + "".join(f" {p:>13}" for p in others) + f" {'thesis':>7}"]
     thesis = r.get("thesis_within_5deg", {})
+
+    def pct(x: float | None) -> str:
+        return "-" if x is None else f"{100 * x:.1f} %"
+
     for d, v in r["digits"].items():
-        ref = f"{100 * thesis[d]:.1f} %" if d in thesis else "-"
+        ref = pct(thesis[d]) if d in thesis else "-"
         mae = "-" if v["mae_deg"] is None else f"{v['mae_deg']:.2f}"
-        within = "-" if v["within_5deg"] is None else f"{100 * v['within_5deg']:.1f} %"
-        lines.append(f"{d:<8} {v['moves']:>6} {mae:>8} {within:>13} {ref:>7}")
+        lines.append(f"{d:<8} {v['moves']:>6} {mae:>8} {pct(v['within_5deg']):>13}"
+                     + "".join(f" {pct(r['profiles'][p].get(d)):>13}" for p in others) + f" {ref:>7}")
     return "\n".join(lines)
 
 

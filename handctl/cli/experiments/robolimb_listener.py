@@ -36,9 +36,10 @@ from ...drivers.robolimb import codec
 from ...errors import ConfigError, SafetyFaultError
 from ...listener import CurrentListener, ListenerCalibration, calibrate_hand
 from ...sim.robolimb.firmware import Obstacle, RoboLimbFirmware
+from ...sim.robolimb.profile import EmulationProfile, profile
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, HandState
 
-__all__ = ["run_listener_experiment", "THESIS_WITHIN_5DEG"]
+__all__ = ["run_listener_experiment", "THESIS_WITHIN_5DEG", "preshape_plan"]
 
 DIGITS = tuple(codec.DIGITS.values())
 #: thesis Table 4.1, share of moves within 5 degrees
@@ -124,12 +125,28 @@ def _through_driver(seed: int, unit_variation: float, speed_jitter: float) -> tu
     return hand, hand.emulator.firmware, world.clock, hand
 
 
+def preshape_plan() -> list[tuple[str, list[tuple[str, DigitMotion, float, float]]]]:
+    """The nine Table 3.1 pre-shapes as ``(name, [(digit, motion, start_s, duration_s), ...])``,
+    from the shipped grip library (each grip's pre-shape step)."""
+    from ...grips.catalog import load_library
+
+    return [(g.name, [(c.digit_name, c.state, c.start_ms / 1000.0, c.send_ms / 1000.0) for c in g.preshape.ordered()
+                      if c.state != DigitMotion.STOP])
+            for g in load_library().with_objects()]
+
+
 def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | None = None, *,
-                            unit_variation: float = 0.03, speed_jitter: float = 0.02, calibrate: bool = True,
+                            unit_variation: float | None = None, speed_jitter: float | None = None, calibrate: bool = True,
                             calibration_repeats: int = 3, spurious: Sequence[str] = (), spurious_rate_hz: float = 0.5,
                             via_driver: bool = False, digits: Sequence[str] = DIGITS,
-                            progress: Callable[[Iterable[int], int, str], Iterable[int]] | None = None) -> dict[str, Any]:
+                            progress: Callable[[Iterable[int], int, str], Iterable[int]] | None = None,
+                            emulation: str | EmulationProfile = "ideal") -> dict[str, Any]:
     """Run Experiment I; returns per-digit ``mae_deg`` and ``within_5deg`` (see the module docstring).
+
+    :param emulation: the emulation profile (:mod:`handctl.sim.robolimb.profile`): ``"ideal"``
+        (random per-digit moves on a clean emulator) or ``"thesis"`` (Table 3.1 pre-shapes on an
+        emulator with the error sources the thesis names); ``unit_variation``, ``speed_jitter``
+        and ``spurious`` given explicitly override the profile's.
 
     :param via_driver: run through ``sim://robolimb`` (the real driver over a virtual bus,
         scoring ``HandState.closure``); the driver stops stalled digits and refuses to drive
@@ -141,14 +158,27 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
         raise ConfigError(f"trials must be positive, got {trials}")
     if obstacle is not None and obstacle not in DIGITS:
         raise ConfigError(f"obstacle must be one of {DIGITS} or None, got {obstacle!r}")
+    prof = profile(emulation) if isinstance(emulation, str) else emulation
+    unit_variation = prof.unit_variation if unit_variation is None else unit_variation
+    speed_jitter = prof.speed_jitter if speed_jitter is None else speed_jitter
+    if not spurious and prof.spurious_digits:
+        spurious, spurious_rate_hz = prof.spurious_digits, prof.spurious_rate_hz
     make = _through_driver if via_driver else _in_process
     host, firmware, clock, driver = make(seed, unit_variation, speed_jitter)
+    firmware.battery_droop_per_h, firmware.load_slowdown, firmware.coast_s = (prof.battery_droop_per_h,
+                                                                              prof.load_slowdown, prof.coast_s)
     firmware.faults.spurious_digits = set(spurious)
     firmware.faults.spurious_rate_hz = spurious_rate_hz if spurious else 0.0
+    firmware.faults.delay_jitter_s = prof.feedback_lag_s
+    firmware.faults.drop_rate = prof.drop_rate
     calibration = calibrate_hand(host, clock=clock, repeats=calibration_repeats) if calibrate else ListenerCalibration.nominal()
     listener = CurrentListener(calibration)  # calibration leaves every digit fully open
     host.listener = listener
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xE1]))
+    truth_rng = np.random.default_rng(np.random.SeedSequence([seed, 0x9E]))  # the tracker's own error
+    truth_offset = {d: prof.truth_offset_deg * float(truth_rng.standard_normal()) for d in DIGITS}
+    plan = preshape_plan() if prof.preshape_trials else []
+    shown: dict[str, int] = {}
     errors: dict[str, list[float]] = {d: [] for d in digits}
     refused: dict[str, int] = {d: 0 for d in digits}
     trial_numbers: Iterable[int] = range(trials)
@@ -159,33 +189,50 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
             if obstacle is not None and firmware.closure(obstacle) < 0.3:
                 firmware.set_obstacle(obstacle, Obstacle(float(rng.uniform(0.35, 0.75)), give=float(rng.uniform(0.0, 0.1)),
                                                          give_rate=0.3))
+                if prof.soft_give != (0.0, 0.1):  # (the ideal draw is kept as it was, for its figures)
+                    firmware.set_obstacle(obstacle, Obstacle(float(rng.uniform(0.35, 0.75)),
+                                                             give=float(rng.uniform(*prof.soft_give)),
+                                                             give_rate=prof.soft_give_rate))
             moved: list[str] = []
             longest = 0.0
-            for d in DIGITS:
-                go, close, duration = rng.random() < 0.75, rng.random() < 0.5, float(rng.uniform(0.1, 1.5))
-                if not go:
-                    continue
+            if plan:
+                name, commands = plan[int(rng.integers(len(plan)))]
+                shown[name] = shown.get(name, 0) + 1
+                moves = [(d, m, start, duration) for d, m, start, duration in commands]
+            else:
+                moves = []
+                for d in DIGITS:
+                    go, close, duration = rng.random() < 0.75, rng.random() < 0.5, float(rng.uniform(0.1, 1.5))
+                    if go:
+                        moves.append((d, DigitMotion.CLOSE if close else DigitMotion.OPEN, 0.0, duration))
+            t_step = clock.now()
+            for d, motion, start, duration in sorted(moves, key=lambda m: m[2]):
+                if start > 0:
+                    clock.advance(max(0.0, t_step + start - clock.now()))
                 try:
-                    host.move_digit(d, DigitMotion.CLOSE if close else DigitMotion.OPEN, 297, duration)
+                    host.move_digit(d, motion, 297, duration)
                 except SafetyFaultError:
                     refused[d] = refused.get(d, 0) + 1
                     continue
                 moved.append(d)
-                longest = max(longest, duration)
-            end = clock.now() + longest + 0.6
+                longest = max(longest, start + duration)
+            end = t_step + longest + 0.6
             while clock.now() < end - 1e-9:  # a 50 Hz loop that keeps the driver's watchdog fed
                 clock.advance(min(0.02, end - clock.now()))
                 host.heartbeat()
             now = clock.now()
             for d in moved:
                 if d in errors:
-                    errors[d].append(abs(listener.angle_deg(d, now) - firmware.angle_deg(d)))
+                    measured = firmware.angle_deg(d) + truth_offset[d] + prof.truth_noise_deg * float(truth_rng.standard_normal())
+                    errors[d].append(abs(listener.angle_deg(d, now) - measured))
     finally:
         if driver is not None:
             driver.close()
         firmware.stop()
     result: dict[str, Any] = {"trials": trials, "seed": seed, "obstacle": obstacle, "digits": {},
-                              "spurious": sorted(spurious), "via_driver": via_driver}
+                              "spurious": sorted(spurious), "via_driver": via_driver, "profile": prof.name}
+    if plan:
+        result["preshapes"] = dict(sorted(shown.items()))
     for d, errs in errors.items():
         e = np.array(errs)
         result["digits"][d] = {"mae_deg": float(e.mean()) if e.size else None,
@@ -196,3 +243,4 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     result["calibration"] = {d: {"open_s": t.open_s, "close_s": t.close_s} for d, t in calibration.digits.items()}
     result["true_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in firmware.travel_s.items()}
     return result
+

@@ -79,6 +79,7 @@ class FirmwareFaults:
     :ivar spurious_rate_hz: rate of current bursts on resting ``spurious_digits`` (the
         "sporadic failure" the thesis saw on the thumb: current oscillating while the digit
         stands still and its status says stopped).
+    :ivar delay_jitter_s: each frame is delayed by a further uniform 0..this, s.
     :ivar spare_bits: set bits outside the documented feedback fields in every frame (edge
         byte bit 7, current bits 15..12 when right-aligned), as a firmware that uses them
         for something the public notes do not describe would.
@@ -92,6 +93,7 @@ class FirmwareFaults:
     spurious_rate_hz: float = 0.0
     spurious_digits: set[str] = field(default_factory=set)
     spare_bits: bool = False
+    delay_jitter_s: float = 0.0
 
 
 class RoboLimbFirmware:
@@ -104,11 +106,15 @@ class RoboLimbFirmware:
     :param speed_jitter: relative s.d. of the speed of each new motion.
     :param alignment: bit alignment of the current field on the wire.
     :param serial: the serial number this unit reports.
+    :param battery_droop_per_h: relative speed lost per hour of simulated time (capped at 0.3).
+    :param load_slowdown: relative speed lost per other digit moving when a motion starts.
+    :param coast_s: after a stop the current is cut at once but the digit moves on this long, s.
     """
 
     def __init__(self, clock: SimClock, transmit: Transmit, *, seed: int = 0, unit_variation: float = 0.0,
                  speed_jitter: float = 0.0, currents: CurrentModel | None = None, alignment: codec.Alignment = "right",
-                 serial: tuple[str, int] = ("TB", 1234), feedback_period_s: float = FEEDBACK_PERIOD_S) -> None:
+                 serial: tuple[str, int] = ("TB", 1234), feedback_period_s: float = FEEDBACK_PERIOD_S,
+                 battery_droop_per_h: float = 0.0, load_slowdown: float = 0.0, coast_s: float = 0.0) -> None:
         self.clock = clock
         self._transmit = transmit
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0x0B0]))
@@ -119,6 +125,11 @@ class RoboLimbFirmware:
         self.serial = serial
         self.period_s = feedback_period_s
         self.speed_jitter = speed_jitter
+        self.battery_droop_per_h = battery_droop_per_h
+        self.load_slowdown = load_slowdown
+        self.coast_s = coast_s
+        self._coasting: dict[str, TimerHandle] = {}
+        self._t0 = clock.now()
         self.faults = FirmwareFaults()
         self.range_deg = dict(ROBOLIMB_RANGE_DEG)
         scale = 1.0 + unit_variation * self._rng.standard_normal(len(ROBOLIMB_TRAVEL_S))
@@ -203,10 +214,32 @@ class RoboLimbFirmware:
             # documented range (a stop with velocity 0 included) is dropped, not obeyed
             self.rx_errors += 1
 
+    def speed_factor(self, digit: str, now: float) -> float:
+        """Battery and load factor on the speed of a motion of ``digit`` starting at ``now`` (no jitter)."""
+        battery = 1.0 - min(0.3, self.battery_droop_per_h * (now - self._t0) / 3600.0)
+        others = sum(1 for d, k in self.digits.items()
+                     if d != digit and k.status in (DigitStatus.CLOSING, DigitStatus.OPENING) and d not in self._coasting)
+        return battery * max(0.5, 1.0 - self.load_slowdown * others)
+
     def _command(self, digit: str, motion: DigitMotion, velocity: float, now: float) -> None:
         kin = self.digits[digit]
+        coast = self._coasting.pop(digit, None)
+        if coast is not None:
+            coast.cancel()
+            kin.command(DigitMotion.STOP, 0.0, now)  # a new command ends the coast
+        if motion == DigitMotion.STOP and self.coast_s > 0 and kin.status in (DigitStatus.CLOSING, DigitStatus.OPENING):
+            def halt() -> None:
+                self._sync(self.clock.now())
+                self._coasting.pop(digit, None)
+                kin.command(DigitMotion.STOP, 0.0, self.clock.now())
+
+            self._coasting[digit] = self.clock.call_later(self.coast_s, halt)
+            return
         if motion != DigitMotion.STOP and (motion != kin.motion or kin.status not in (DigitStatus.CLOSING, DigitStatus.OPENING)):
-            velocity = velocity * max(0.5, 1.0 + self.speed_jitter * float(self._rng.standard_normal()))
+            factor = 1.0 + self.speed_jitter * float(self._rng.standard_normal())
+            if self.battery_droop_per_h or self.load_slowdown:
+                factor *= self.speed_factor(digit, now)
+            velocity = velocity * max(0.5, factor)
         kin.command(motion, velocity, now)
 
     def _quick_grip(self, grip: codec.QuickGrip, now: float) -> None:
@@ -234,11 +267,13 @@ class RoboLimbFirmware:
         edge = rotator <= 1e-6 or rotator >= 1 - 1e-6
         for number, name in codec.DIGITS.items():
             kin = self.digits[name]
-            mean = self.currents.mean_current(kin, t)
+            coasting = name in self._coasting
+            mean = 0.0 if coasting else self.currents.mean_current(kin, t)
             if mean == 0.0 and name in self.faults.spurious_digits:
                 mean = self._spurious(name, t)
             current = max(0.0, mean + self.currents.noise_a * float(self._noise_rng.standard_normal())) if mean > 0 else 0.0
-            frame = codec.encode_feedback(number, kin.status, codec.current_to_raw(current),
+            status = DigitStatus.STOPPED if coasting else kin.status
+            frame = codec.encode_feedback(number, status, codec.current_to_raw(current),
                                           edge and name == "rotator", self.alignment)
             self._emit(name, frame)
 
@@ -264,13 +299,16 @@ class RoboLimbFirmware:
             frame_id, data = frame
             # alternate the two ways frames get mangled: a bad status byte, a short frame
             frame = (frame_id, data[:1] + b"\xee" + data[2:]) if self._fault_rng.random() < 0.5 else (frame_id, data[:3])
-        if f.delay_s > 0:
+        delay = f.delay_s
+        if f.delay_jitter_s > 0:
+            delay += float(self._fault_rng.uniform(0.0, f.delay_jitter_s))
+        if delay > 0:
             delayed = frame
 
             def send_late() -> None:
                 self._send(delayed)
 
-            self.clock.call_later(f.delay_s, send_late)
+            self.clock.call_later(delay, send_late)
         else:
             self._send(frame)
 
