@@ -241,12 +241,26 @@ class CurrentListener:
     :param calibration: full-travel times and thresholds; Table 3.2 values by default.
     :param initial_closure: assumed closure before the first motion (0: start the hand open).
     :param snap_margin: closure distance to the closed end within which a closing stall snaps to 1.
+    :param adapt_rate: 0..1; above 0, the motions that run in one direction from one end
+        stop into the other (both known from stalls; their unobstructed times summed) are a
+        fresh measurement of that full-travel time, and the
+        digit's time moves this fraction of the way to it (exponential average), so the
+        estimate follows a drifting speed (battery, wear) and averages out calibration
+        error. Measurements more than ``adapt_tolerance`` (relative) from the current time
+        are ignored (an obstacle or a missed stop, not a speed change). 0: the thesis's fixed times.
     """
 
     def __init__(self, calibration: ListenerCalibration | None = None, *, initial_closure: float = 0.0,
-                 snap_margin: float = 0.05) -> None:
+                 snap_margin: float = 0.05, adapt_rate: float = 0.0, adapt_tolerance: float = 0.1) -> None:
         self.calibration = calibration if calibration is not None else ListenerCalibration.nominal()
         self.snap_margin = snap_margin
+        self.adapt_rate, self.adapt_tolerance = float(adapt_rate), float(adapt_tolerance)
+        #: full-travel times in use, (open_s, close_s) per digit; start from the calibration
+        self.times: dict[str, tuple[float, float]] = {d: (t.open_s, t.close_s) for d, t in self.calibration.digits.items()}
+        #: the digit rests at an end stop it was seen to stall against (1: closed, 0: open, None: not known)
+        self._anchor: dict[str, float | None] = {d: (float(initial_closure) if initial_closure in (0.0, 1.0) else None)
+                                                 for d in self.calibration.digits}
+        self._run_s: dict[str, float] = {d: 0.0 for d in self.calibration.digits}
         self._segmenters: dict[str, MotionSegmenter] = {d: self.calibration.segmenter(d) for d in self.calibration.digits}
         self._closure: dict[str, float] = {d: float(initial_closure) for d in self.calibration.digits}
         self.estimates: list[MotionEstimate] = []
@@ -260,6 +274,8 @@ class CurrentListener:
         for d, seg in self._segmenters.items():
             seg.reset()
             self._closure[d] = float(closure)
+            self._anchor[d] = float(closure) if closure in (0.0, 1.0) else None
+            self._run_s[d] = 0.0
 
     def update(self, digit: str, t: float, status: int, current_a: float) -> MotionEstimate | None:
         """Feed one feedback sample of ``digit``; returns an estimate when a motion ends.
@@ -279,17 +295,42 @@ class CurrentListener:
 
     def _apply(self, seg: MotionSegment) -> MotionEstimate:
         timing = self.calibration.digits[seg.digit]
+        open_s, close_s = self.times[seg.digit]
         c = self._closure[seg.digit]
+        anchor, run_s = self._anchor[seg.digit], self._run_s[seg.digit]
+        # unobstructed time summed over motions in one direction away from a known end stop
+        away = (anchor == 0.0 and seg.direction == DigitMotion.CLOSE) or (anchor == 1.0 and seg.direction == DigitMotion.OPEN)
+        if seg.direction != DigitMotion.STOP:
+            if away:
+                run_s += seg.unobstructed_s
+            else:
+                anchor = None
         if seg.direction == DigitMotion.CLOSE:
-            c = min(1.0, c + seg.unobstructed_s / timing.close_s)
-            if seg.stalled and c >= 1.0 - self.snap_margin:
+            c = min(1.0, c + seg.unobstructed_s / close_s)
+            # a stall after a run from the open stop as long as a full close (within the
+            # tolerance) is the closed stop too, even when the estimate falls short of it
+            full_run = self.adapt_rate > 0 and anchor == 0.0 and abs(run_s / close_s - 1.0) <= self.adapt_tolerance
+            if seg.stalled and (c >= 1.0 - self.snap_margin or full_run):
                 c = 1.0
+                if anchor == 0.0:
+                    close_s = self._adapt(close_s, run_s)
+                anchor, run_s = 1.0, 0.0
         elif seg.direction == DigitMotion.OPEN:
-            c = max(0.0, c - seg.unobstructed_s / timing.open_s)
+            c = max(0.0, c - seg.unobstructed_s / open_s)
             if seg.stalled:
                 c = 0.0
+                if anchor == 1.0:
+                    open_s = self._adapt(open_s, run_s)
+                anchor, run_s = 0.0, 0.0
+        self._anchor[seg.digit], self._run_s[seg.digit] = anchor, run_s
+        self.times[seg.digit] = (open_s, close_s)
         self._closure[seg.digit] = c
-        return MotionEstimate(seg, c, c * timing.range_deg, (1.0 - c) * timing.close_s, c * timing.open_s)
+        return MotionEstimate(seg, c, c * timing.range_deg, (1.0 - c) * close_s, c * open_s)
+
+    def _adapt(self, current_s: float, measured_s: float) -> float:
+        if self.adapt_rate <= 0 or abs(measured_s / current_s - 1.0) > self.adapt_tolerance:
+            return current_s
+        return current_s + self.adapt_rate * (measured_s - current_s)
 
     def closure(self, digit: str, t: float | None = None) -> float:
         """Estimated closure of ``digit``; with ``t`` (s), including the motion in progress."""
@@ -297,13 +338,13 @@ class CurrentListener:
         seg = self._segmenters[digit]
         if t is None or not seg.active or seg.start_s is None:
             return c
-        timing = self.calibration.digits[digit]
+        open_s, close_s = self.times[digit]
         moved = max(0.0, t - seg.start_s - seg.contact_until(t))
         direction = seg.direction()
         if direction == DigitMotion.CLOSE:
-            return min(1.0, c + moved / timing.close_s)
+            return min(1.0, c + moved / close_s)
         if direction == DigitMotion.OPEN:
-            return max(0.0, c - moved / timing.open_s)
+            return max(0.0, c - moved / open_s)
         return c
 
     def angle_deg(self, digit: str, t: float | None = None) -> float:

@@ -27,6 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="relative s.d. of the unit's travel times (default: the profile's, 0.03)")
     p.add_argument("--speed-jitter", type=float, default=None,
                    help="relative s.d. of each motion's speed (default: the profile's, thesis 0.05, ideal 0.02)")
+    p.add_argument("--adapt-rate", type=float, default=0.0,
+                   help="listener re-estimates full-travel times from end-stop-to-end-stop motions at this rate "
+                        "(0..1; default 0: the thesis's fixed times)")
     p.add_argument("--no-calibrate", action="store_true", help="use Table 3.2 times instead of calibrating first")
     p.add_argument("--spurious", action="append", default=[], metavar="DIGIT",
                    help="inject sporadic current bursts at rest on this digit (repeatable)")
@@ -47,6 +50,8 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     if args.trials <= 0:
         raise ConfigError("--trials must be positive")
+    if not 0.0 <= args.adapt_rate <= 1.0:
+        raise ConfigError(f"--adapt-rate must be in 0..1, got {args.adapt_rate}")
     runs: dict[str, dict[str, Any]] = {}
     for name in (args.profile, *(p for p in ("thesis", "ideal") if p != args.profile)):
         def bar(it: Iterable[int], n: int, label: str, name: str = name) -> Iterable[int]:
@@ -55,7 +60,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         runs[name] = run_listener_experiment(
             args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation, speed_jitter=args.speed_jitter,
             calibrate=not args.no_calibrate, spurious=args.spurious, via_driver=args.via_driver, emulation=name,
-            progress=bar)
+            adapt_rate=args.adapt_rate, progress=bar)
     result = dict(runs[args.profile])
     result["profiles"] = {name: {d: v["within_5deg"] for d, v in r["digits"].items()} for name, r in runs.items()}
     emit(args, result, _text)

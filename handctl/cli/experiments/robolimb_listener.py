@@ -140,13 +140,15 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
                             calibration_repeats: int = 3, spurious: Sequence[str] = (), spurious_rate_hz: float = 0.5,
                             via_driver: bool = False, digits: Sequence[str] = DIGITS,
                             progress: Callable[[Iterable[int], int, str], Iterable[int]] | None = None,
-                            emulation: str | EmulationProfile = "ideal") -> dict[str, Any]:
+                            emulation: str | EmulationProfile = "ideal", adapt_rate: float = 0.0) -> dict[str, Any]:
     """Run Experiment I; returns per-digit ``mae_deg`` and ``within_5deg`` (see the module docstring).
 
     :param emulation: the emulation profile (:mod:`handctl.sim.robolimb.profile`): ``"ideal"``
         (random per-digit moves on a clean emulator) or ``"thesis"`` (Table 3.1 pre-shapes on an
         emulator with the error sources the thesis names); ``unit_variation``, ``speed_jitter``
         and ``spurious`` given explicitly override the profile's.
+    :param adapt_rate: the listener's online re-estimation of full-travel times from motions
+        between the end stops (:class:`~handctl.listener.CurrentListener`); 0: fixed times.
 
     :param via_driver: run through ``sim://robolimb`` (the real driver over a virtual bus,
         scoring ``HandState.closure``); the driver stops stalled digits and refuses to drive
@@ -172,7 +174,7 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     firmware.faults.delay_jitter_s = prof.feedback_lag_s
     firmware.faults.drop_rate = prof.drop_rate
     calibration = calibrate_hand(host, clock=clock, repeats=calibration_repeats) if calibrate else ListenerCalibration.nominal()
-    listener = CurrentListener(calibration)  # calibration leaves every digit fully open
+    listener = CurrentListener(calibration, adapt_rate=adapt_rate)  # calibration leaves every digit fully open
     host.listener = listener
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xE1]))
     truth_rng = np.random.default_rng(np.random.SeedSequence([seed, 0x9E]))  # the tracker's own error
@@ -230,7 +232,8 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
             driver.close()
         firmware.stop()
     result: dict[str, Any] = {"trials": trials, "seed": seed, "obstacle": obstacle, "digits": {},
-                              "spurious": sorted(spurious), "via_driver": via_driver, "profile": prof.name}
+                              "spurious": sorted(spurious), "via_driver": via_driver, "profile": prof.name,
+                              "adapt_rate": adapt_rate}
     if plan:
         result["preshapes"] = dict(sorted(shown.items()))
     for d, errs in errors.items():
@@ -241,6 +244,8 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
             result["digits"][d]["refused"] = refused[d]
     result["thesis_within_5deg"] = THESIS_WITHIN_5DEG.get(obstacle, {})
     result["calibration"] = {d: {"open_s": t.open_s, "close_s": t.close_s} for d, t in calibration.digits.items()}
+    if adapt_rate > 0:
+        result["adapted_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in listener.times.items()}
     result["true_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in firmware.travel_s.items()}
     return result
 
