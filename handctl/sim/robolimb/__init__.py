@@ -6,5 +6,6 @@
 
 from .currents import CurrentModel
 from .firmware import FirmwareFaults, Obstacle, RoboLimbFirmware
+from .profile import PROFILES, EmulationProfile
 
-__all__ = ["RoboLimbFirmware", "FirmwareFaults", "Obstacle", "CurrentModel"]
+__all__ = ["RoboLimbFirmware", "FirmwareFaults", "Obstacle", "CurrentModel", "EmulationProfile", "PROFILES"]
