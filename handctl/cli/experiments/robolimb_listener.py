@@ -16,6 +16,12 @@ the longest plus 0.6 s of rest, and scores each digit that moved. With ``obstacl
 a compliant object (contact closure 0.35..0.75, give 0..0.1 closure at 30 % speed) stands
 in the index's path; it is moved to a new random place only while the index is open.
 
+That is the ``ideal`` emulation profile. The ``thesis`` profile
+(:mod:`handctl.sim.robolimb.profile`) instead runs the pre-shape step of a random Table 3.1
+grip per trial, from whatever pose the hand is in, scores every digit it commanded, and
+turns on battery and load-dependent speed, 5 % per-motion speed variation, coasting after a
+stop, feedback lag and drops, thumb bursts, softer objects and tracker error.
+
 With ``spurious`` digits the firmware also shows the thesis's "sporadic failure": bursts
 of current while the digit rests and reports status 0.
 
