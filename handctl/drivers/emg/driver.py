@@ -19,7 +19,6 @@ delivered, unaltered, so a consumer (the cursor's guard) decides what to do.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from typing import Any, ClassVar
 
@@ -27,13 +26,14 @@ import numpy as np
 from pydantic import Field
 
 from ...clock import Clock
-from ...errors import ConfigError, DeviceError, DeviceTimeoutError, ProtocolError
+from ...errors import ConfigError, DeviceError, ProtocolError
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, EMGChunk, FaultKind, HandFault
 from ..bridge.codec import AckStatus
 from ..bridge.config import BridgeConfig
 from ..bridge.link import BridgeLink, SerialPort, TickMapper
+from ..bridge.stream import BridgeStreamReader
 from .codec import MAX_SAMPLE_VALUES, SAMPLE_PERIOD_US_RANGE, EMGConfigure, EMGLayout, EMGProtocol, EMGStatus, packets_to_counts
 
 __all__ = ["EMGSerial", "EMGSerialConfig"]
@@ -54,7 +54,7 @@ class EMGSerialConfig(BridgeConfig):
     rail_fraction: float = Field(0.25, gt=0, le=1, description="saturated: this fraction of a packet on a rail")
 
 
-class EMGSerial(SensorBase[EMGChunk]):
+class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
     """EMG channels over a serial bridge.
 
     :param config: options (or pass them as keywords).
@@ -68,6 +68,7 @@ class EMGSerial(SensorBase[EMGChunk]):
     """
 
     interface: ClassVar[str] = "EMGChannel"
+    _unit = "samples"
     url_form: ClassVar[str] = url_form_of("emg+serial")
     description: ClassVar[str] = "serial ADC sEMG front end behind a handctl serial bridge"
 
@@ -183,32 +184,7 @@ class EMGSerial(SensorBase[EMGChunk]):
 
     # -- reading -----------------------------------------------------------------------------
     def _read(self, timeout: float | None) -> EMGChunk:
-        deadline = math.inf if timeout is None else self.clock.now() + timeout
-        while not self._queue:
-            remaining = deadline - self.clock.now()
-            if not self._ensure_link(remaining):
-                if remaining <= 0:
-                    raise DeviceTimeoutError(f"{self._backend}: no samples within {timeout:g} s: serial port lost, "
-                                             "reconnecting")
-                wake = min(deadline, self.clock.now() + self.config.reconnect_interval_s)
-                self.clock.sleep(wake - self.clock.now())
-                continue
-            self._ingest(self.link.receive(max(0.0, min(remaining, 3600.0))))
-            if not self._queue and self.clock.now() >= deadline:
-                raise DeviceTimeoutError(f"{self._backend}: no samples within {timeout:g} s (bridge stalled?)")
-        return self._queue.popleft()
-
-    def _ensure_link(self, remaining: float) -> bool:
-        if not self.link.maintain(max(0.0, min(remaining, self.config.connect_timeout_s))):
-            return False
-        if self._configured != self.link.generation:
-            try:
-                assert self.link.hello is not None
-                self._adopt(self.link.hello.layout)
-                self._configure()
-            except DeviceError:
-                return self.link.connected
-        return True
+        return self._read_queued(timeout)
 
     def _ingest(self, frames: list[Any]) -> None:
         ticks = self._ticks

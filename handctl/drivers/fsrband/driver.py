@@ -14,7 +14,6 @@ the bands' excitation and the stream are configured again.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from typing import Any, ClassVar
 
@@ -22,7 +21,7 @@ import numpy as np
 from pydantic import Field
 
 from ...clock import Clock
-from ...errors import CommandRangeError, ConfigError, DeviceError, DeviceTimeoutError, ProtocolError
+from ...errors import CommandRangeError, ConfigError, DeviceError, ProtocolError
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, FSRFrame, HandFault
@@ -30,6 +29,7 @@ from ..bridge.codec import AckStatus
 from ..bridge.config import BridgeConfig
 from ..bridge.framing import HEADER_SIZE, TRAILER_SIZE
 from ..bridge.link import BridgeLink, SerialPort, TickMapper
+from ..bridge.stream import BridgeStreamReader
 from .codec import FSRBandLayout, FSRBandProtocol
 
 __all__ = ["FSRBandSerial", "FSRBandConfig", "BAND_NAMES"]
@@ -49,7 +49,7 @@ class FSRBandConfig(BridgeConfig):
     queue_s: float = Field(10.0, gt=0, description="frames kept for a slow reader, s of stream")
 
 
-class FSRBandSerial(SensorBase[FSRFrame]):
+class FSRBandSerial(BridgeStreamReader[FSRFrame], SensorBase[FSRFrame]):
     """SBe + SBw bands over a serial bridge.
 
     :param config: options (or pass them as keywords).
@@ -197,34 +197,7 @@ class FSRBandSerial(SensorBase[FSRFrame]):
 
     # -- reading -----------------------------------------------------------------------------
     def _read(self, timeout: float | None) -> FSRFrame:
-        deadline = math.inf if timeout is None else self.clock.now() + timeout
-        while not self._queue:
-            remaining = deadline - self.clock.now()
-            if not self._ensure_link(remaining):
-                if remaining <= 0:
-                    raise DeviceTimeoutError(f"{self._backend}: no frame within {timeout:g} s: serial port lost, "
-                                             "reconnecting")
-                wake = min(deadline, self.clock.now() + self.config.reconnect_interval_s)
-                self.clock.sleep(wake - self.clock.now())
-                continue
-            self._ingest(self.link.receive(max(0.0, min(remaining, 3600.0))))
-            if not self._queue and self.clock.now() >= deadline:
-                raise DeviceTimeoutError(f"{self._backend}: no frame within {timeout:g} s (device stalled?)")
-        return self._queue.popleft()
-
-    def _ensure_link(self, remaining: float) -> bool:
-        if not self.link.maintain(max(0.0, min(remaining, self.config.connect_timeout_s))):
-            return False
-        if self._configured != self.link.generation:
-            # a replug or a reboot: identify the bridge again (its HELLO may have been
-            # lost) and configure it as open() did
-            try:
-                hello = self.link.reidentify(self.config.connect_timeout_s)
-                self._adopt(hello.layout)
-                self._configure()
-            except DeviceError:
-                return self.link.connected
-        return True
+        return self._read_queued(timeout)
 
     def _ingest(self, frames: list[Any]) -> None:
         lay, ticks = self._layout, self._ticks

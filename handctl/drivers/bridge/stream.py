@@ -1,0 +1,86 @@
+"""The read loop of a streaming bridge driver (FSR bands, EMG): one copy for every device kind.
+
+A streaming driver decodes the bridge's sample frames into a queue (its ``_ingest``) and
+serves ``read()`` from it. Between reads the link may be lost and found again (a replug) or
+the bridge may reboot (a new generation of the link, announced or not by a HELLO); either way
+the driver identifies the bridge again and configures it as ``open()`` did before serving
+anything, so no sample from an unconfigured bridge is delivered.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any, Generic, TypeVar
+
+from ...clock import Clock
+from ...errors import DeviceError, DeviceTimeoutError
+from .link import BridgeLink
+
+__all__ = ["BridgeStreamReader"]
+
+F = TypeVar("F")
+
+
+class BridgeStreamReader(Generic[F]):
+    """Mixin for a driver whose frames arrive in a queue fed from a :class:`BridgeLink`.
+
+    The driver provides ``link``, ``clock``, ``config`` (a
+    :class:`~handctl.drivers.bridge.config.BridgeConfig`), ``_queue``, ``_backend``,
+    ``_configured`` (the link generation it last configured), and the hooks ``_adopt(layout)``
+    (check and take the layout a HELLO announces), ``_configure()`` (send the device's
+    configuration) and ``_ingest(frames)`` (decode received frames into ``_queue``).
+    ``_unit`` names what a frame carries, for the timeout message.
+    """
+
+    link: BridgeLink
+    clock: Clock
+    config: Any
+    _queue: deque[F]
+    _backend: str
+    _configured: int
+    _unit: str = "frame"
+
+    def _adopt(self, layout: Any) -> None:
+        raise NotImplementedError
+
+    def _configure(self) -> None:
+        raise NotImplementedError
+
+    def _ingest(self, frames: list[Any]) -> None:
+        raise NotImplementedError
+
+    def _read_queued(self, timeout: float | None) -> F:
+        """The next frame, waiting up to ``timeout`` s (``None``: forever) and keeping the link up.
+
+        :raises DeviceTimeoutError: nothing arrived in time (the port lost and being
+            reconnected, or the bridge stalled).
+        """
+        deadline = math.inf if timeout is None else self.clock.now() + timeout
+        while not self._queue:
+            remaining = deadline - self.clock.now()
+            if not self._ensure_link(remaining):
+                if remaining <= 0:
+                    raise DeviceTimeoutError(f"{self._backend}: no {self._unit} within {timeout:g} s: serial port lost, "
+                                             "reconnecting")
+                wake = min(deadline, self.clock.now() + self.config.reconnect_interval_s)
+                self.clock.sleep(wake - self.clock.now())
+                continue
+            self._ingest(self.link.receive(max(0.0, min(remaining, 3600.0))))
+            if not self._queue and self.clock.now() >= deadline:
+                raise DeviceTimeoutError(f"{self._backend}: no {self._unit} within {timeout:g} s (bridge stalled?)")
+        return self._queue.popleft()
+
+    def _ensure_link(self, remaining: float) -> bool:
+        """Keep the link up; after a replug or a reboot identify the bridge again (its HELLO
+        may have been lost) and configure it as ``open()`` did. False while it is down."""
+        if not self.link.maintain(max(0.0, min(remaining, self.config.connect_timeout_s))):
+            return False
+        if self._configured != self.link.generation:
+            try:
+                hello = self.link.reidentify(self.config.connect_timeout_s)
+                self._adopt(hello.layout)
+                self._configure()
+            except DeviceError:
+                return self.link.connected
+        return True
