@@ -26,12 +26,14 @@ def _env() -> dict[str, str]:
 
 def test_stream_command_is_mirrored_frame_for_frame(pylsl: Any, stream_name: str) -> None:
     url = "sim://fsr?sample_rate_hz=200&seed=4"
-    child = subprocess.Popen([sys.executable, "-m", "handctl", "stream", url, "--name", stream_name, "--seconds", "6",
+    # 20 s of stream: on a loaded machine the child can take several seconds to start publishing,
+    # and the mirror must still find it with 100 frames to go (6 s left too little under load)
+    child = subprocess.Popen([sys.executable, "-m", "handctl", "stream", url, "--name", stream_name, "--seconds", "20",
                               "--json"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=_env(), text=True)
     try:
         sid = "handctl:FSRBand:sim://fsr"  # derived from the device: known before the publisher runs
         mirror = None
-        for _ in range(20):  # the child takes a moment to start publishing
+        for _ in range(30):  # the child takes a moment to start publishing
             try:
                 mirror = handctl.open_fsr(f"lsl+fsr://{stream_name}?source_id={sid}&resolve_timeout_s=0.5")
                 break
