@@ -89,9 +89,11 @@ def test_layout_mismatch_is_refused() -> None:
     port = make_emg_port(world, channels=2)
     with pytest.raises(DeviceError, match="2 channels"):
         EMGSerial(port=port, clock=world.clock, channels=1).open()
+    assert not port.is_open  # a refused bridge's port is released, not left open
     port = make_emg_port(world, layout=EMGLayout(pga_gains=(1, 2)))
     with pytest.raises(DeviceError, match="PGA"):
         EMGSerial(port=port, clock=world.clock, pga_gain=8).open()
+    assert not port.is_open
 
 
 def test_corrupt_dropped_and_duplicated_bytes_never_pass_and_every_good_packet_does() -> None:

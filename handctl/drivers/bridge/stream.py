@@ -27,9 +27,10 @@ class BridgeStreamReader(Generic[F]):
 
     The driver provides ``link``, ``clock``, ``config`` (a
     :class:`~handctl.drivers.bridge.config.BridgeConfig`), ``_queue``, ``_backend``,
-    ``_configured`` (the link generation it last configured), and the hooks ``_adopt(layout)``
-    (check and take the layout a HELLO announces), ``_configure()`` (send the device's
-    configuration) and ``_ingest(frames)`` (decode received frames into ``_queue``).
+    ``_configured`` (the link generation it last configured), ``protocol`` (with
+    ``STOP_STREAM``), and the hooks ``_adopt(layout)`` (check and take the layout a HELLO
+    announces), ``_make_info(serial)``, ``_check_device()`` (optional), ``_configure()`` (send
+    the device's configuration) and ``_ingest(frames)`` (decode received frames into ``_queue``).
     ``_unit`` names what a frame carries, for the timeout message.
     """
 
@@ -39,6 +40,8 @@ class BridgeStreamReader(Generic[F]):
     _queue: deque[F]
     _backend: str
     _configured: int
+    _info: Any
+    protocol: Any
     _unit: str = "frame"
 
     def _adopt(self, layout: Any) -> None:
@@ -49,6 +52,37 @@ class BridgeStreamReader(Generic[F]):
 
     def _ingest(self, frames: list[Any]) -> None:
         raise NotImplementedError
+
+    def _make_info(self, serial: str | None) -> Any:
+        raise NotImplementedError
+
+    def _check_device(self) -> None:
+        """Hook: refuse a bridge whose announced limits the configuration does not fit."""
+
+    # -- lifecycle -----------------------------------------------------------------------------
+    def _open(self) -> None:
+        """Connect (HELLO), adopt the announced layout, check it, configure. Whatever fails
+        (the bridge, a check, an unexpected exception), the port is released before the error
+        leaves ``open()``."""
+        try:
+            hello = self.link.connect(self.config.connect_timeout_s)
+            self._adopt(hello.layout)
+            self._info = self._make_info(hello.serial_number)
+            self._check_device()
+            self._queue.clear()
+            self._configure()
+        except BaseException:
+            self.link.disconnect()
+            raise
+
+    def _close(self) -> None:
+        """Stop the stream if the bridge is still there (never raises), then release the port."""
+        if self.link.connected:
+            try:
+                self.link.request(self.protocol.STOP_STREAM)
+            except DeviceError:
+                pass  # closing a device that vanished must not raise
+        self.link.disconnect()
 
     def _read_queued(self, timeout: float | None) -> F:
         """The next frame, waiting up to ``timeout`` s (``None``: forever) and keeping the link up.

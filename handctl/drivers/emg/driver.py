@@ -125,26 +125,6 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
                    "protocol": self.protocol.NAME, "port": c.port},
         )
 
-    # -- lifecycle ---------------------------------------------------------------------------
-    def _open(self) -> None:
-        hello = self.link.connect(self.config.connect_timeout_s)
-        self._adopt(hello.layout)
-        self._info = self._make_info(hello.serial_number)
-        self._queue.clear()
-        try:
-            self._configure()
-        except DeviceError:
-            self.link.disconnect()
-            raise
-
-    def _close(self) -> None:
-        if self.link.connected:
-            try:
-                self.link.request(self.protocol.STOP_STREAM)
-            except DeviceError:
-                pass  # closing a device that vanished must not raise
-        self.link.disconnect()
-
     def _adopt(self, layout_bytes: bytes) -> None:
         c = self.config
         try:

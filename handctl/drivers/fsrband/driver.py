@@ -115,30 +115,11 @@ class FSRBandSerial(BridgeStreamReader[FSRFrame], SensorBase[FSRFrame]):
                               f"baud={c.baud} is too slow (lower sample_rate_hz or raise baud)")
 
     # -- lifecycle ---------------------------------------------------------------------------
-    def _open(self) -> None:
-        # whatever fails below (no HELLO, wrong layout, a refused or lost configuration,
-        # an unexpected exception), the port is released before the error leaves open()
-        try:
-            hello = self.link.connect(self.config.connect_timeout_s)
-            self._adopt(hello.layout)
-            self._info = self._make_info(hello.serial_number)
-            lo, hi = self._info.limit("excitation_v")
-            if not all(lo <= v <= hi for v in self._vin_v):
-                raise ConfigError(f"excitation_v={self.config.excitation_v} V is outside the bridge's DAC range "
-                                  f"[{lo}, {hi}] V")
-            self._queue.clear()
-            self._configure()
-        except BaseException:
-            self.link.disconnect()
-            raise
-
-    def _close(self) -> None:
-        if self.link.connected:
-            try:
-                self.link.request(self.protocol.STOP_STREAM)
-            except DeviceError:
-                pass  # closing a device that vanished must not raise
-        self.link.disconnect()
+    def _check_device(self) -> None:
+        lo, hi = self._info.limit("excitation_v")
+        if not all(lo <= v <= hi for v in self._vin_v):
+            raise ConfigError(f"excitation_v={self.config.excitation_v} V is outside the bridge's DAC range "
+                              f"[{lo}, {hi}] V")
 
     def _adopt(self, layout_bytes: bytes) -> None:
         try:
