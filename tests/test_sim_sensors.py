@@ -136,3 +136,17 @@ def test_device_streams_are_independent_of_each_other() -> None:
         return np.concatenate([emg.read().samples_v for _ in range(10)])
 
     np.testing.assert_array_equal(emg_only(False), emg_only(True))
+
+
+def test_counter_rng_streams_of_neighbouring_counters_do_not_overlap() -> None:
+    # Philox 4x64 yields four 64-bit words per counter step: with the index in the bottom
+    # word, stream k + 1 was stream k shifted by four values, so neighbouring blocks of a
+    # fake shared most of their noise. Look for any shared value across 64 neighbours.
+    from handctl.sim.fakes.base import counter_rng
+
+    draws = [counter_rng(1234, k).integers(0, 2**63, 256) for k in range(64)]
+    seen: set[int] = set()
+    for d in draws:
+        values = set(d.tolist())
+        assert not values & seen
+        seen |= values

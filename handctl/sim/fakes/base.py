@@ -28,8 +28,14 @@ def counter_rng(key: int, counter: int) -> np.random.Generator:
     """A generator for sample ``counter`` of a stream ``key`` (counter-based Philox).
 
     Sample k's noise then depends on k alone, not on how many samples a reader skipped.
+    ``counter`` goes in the top 64-bit word of Philox's 256-bit counter, and draws advance
+    the bottom word, so the streams of two counters never overlap (with ``counter`` in the
+    bottom word, stream k + 1 would be stream k shifted by one block of four values).
+
+    :param key: stream key, 0 <= key < 2**128.
+    :param counter: sample or block index, 0 <= counter < 2**64.
     """
-    return np.random.Generator(np.random.Philox(key=key, counter=counter))
+    return np.random.Generator(np.random.Philox(key=key, counter=int(counter) << 192))
 
 
 class SimConfig(BackendConfig):
