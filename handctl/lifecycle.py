@@ -22,7 +22,7 @@ from .clock import Clock, WallClock
 from .errors import CommandRangeError, ConfigError, NotEnabledError, NotOpenError, SafetyFaultError, UnsupportedCommandError
 from .types import LATCHING_FAULTS, ArmState, CommandMode, DeviceInfo, DigitMotion, FaultKind, HandFault, HandState
 
-__all__ = ["DeviceBase", "SensorBase", "HandBase", "ArmBase", "check_timeout", "DIAGNOSTIC_EVENTS_KEPT"]
+__all__ = ["DeviceBase", "SensorBase", "ActuatorBase", "HandBase", "ArmBase", "check_timeout", "DIAGNOSTIC_EVENTS_KEPT"]
 
 #: latched faults of the whole hand that also disable it (enable() acknowledges them)
 _DISABLING = frozenset({FaultKind.WATCHDOG, FaultKind.BRIDGE, FaultKind.OVER_CURRENT})
@@ -119,54 +119,46 @@ class SensorBase(DeviceBase, Generic[FrameT]):
             yield self.read()
 
 
-class HandBase(DeviceBase):
-    """Lifecycle, validation and command-mode dispatch for hands.
+class ActuatorBase(DeviceBase):
+    """The enable / disable / watchdog rules every actuator shares (hands and arms).
 
-    Subclasses implement ``_read``, ``_stop`` and the hooks of the modes they list in
-    ``info.command_modes``: ``_move_digit``, ``_set_joint_positions``,
-    ``_set_assist_level``; optionally ``_enable``/``_disable``/``_open_all``/``_close_all``.
-    Every accepted command refreshes the watchdog (``_last_command_s``).
+    A new device starts disabled; ``enable()`` engages it, ``disable()`` stops it first
+    (``_stop_all``) and then releases it, ``close()`` disables before closing. Every
+    accepted command and every :meth:`heartbeat` refreshes the watchdog's reference time
+    ``_last_command_s`` (seconds on :attr:`clock`). Subclasses implement ``_stop_all`` and
+    may override ``_enable``, ``_disable``, ``_catch_up`` and ``_on_enabled``.
     """
 
     def __init__(self, *, clock: Clock | None = None) -> None:
         super().__init__(clock=clock)
         self._is_enabled = False
         self._last_command_s = -math.inf
-        # the fault contract (see clear_faults): receive threads report, the caller reads
-        self._fault_lock = threading.RLock()
-        self._latched: dict[tuple[FaultKind, str | None], HandFault] = {}
-        self._stall_dir: dict[str, DigitMotion] = {}
-        self._safety_events: list[HandFault] = []
-        self._diagnostic_events: collections.deque[HandFault] = collections.deque(maxlen=DIAGNOSTIC_EVENTS_KEPT)
-        #: every fault reported since construction, by kind (diagnostic counters; never reset)
-        self.fault_counts: collections.Counter[FaultKind] = collections.Counter()
 
     @property
     def is_enabled(self) -> bool:
         return self._is_enabled
 
-    # -- lifecycle ---------------------------------------------------------------------
     def enable(self) -> None:
-        """Accept motion commands. Enabling acknowledges the latched faults of the whole
-        hand (a watchdog trip, a bridge reboot): they disabled it, and enabling again is
-        the operator's decision to resume (digit faults need :meth:`clear_faults`)."""
+        """Accept motion commands (no-op when enabled).
+
+        :raises NotOpenError: when not open.
+        """
         self._require_open()
         self._catch_up()
         if self._is_enabled:
             return
         self._enable()
-        with self._fault_lock:
-            for key in [k for k in self._latched if k[1] is None and not self._fault_persists(self._latched[k])]:
-                del self._latched[key]
+        self._on_enabled()
         self._is_enabled = True
-        self._last_command_s = self.clock.now()
+        self._touch()
 
     def disable(self) -> None:
+        """Stop every motion, then release the actuators (no-op when closed or disabled)."""
         if not self._is_open or not self._is_enabled:
             self._is_enabled = False
             return
         try:
-            self._stop(self._info.digits)
+            self._stop_all()
         finally:
             self._is_enabled = False
             self._disable()
@@ -178,11 +170,70 @@ class HandBase(DeviceBase):
             finally:
                 super().close()
 
+    def heartbeat(self) -> None:
+        """Refresh the watchdog without commanding anything.
+
+        :raises NotOpenError: when not open.
+        """
+        self._require_open()
+        self._catch_up()
+        self._touch()
+
     def _enable(self) -> None:
-        """Power actuators (hook)."""
+        """Power / engage the actuators (hook)."""
 
     def _disable(self) -> None:
-        """Unpower actuators after they were stopped (hook)."""
+        """Unpower / release the actuators after they were stopped (hook)."""
+
+    def _on_enabled(self) -> None:
+        """Bookkeeping once ``_enable`` succeeded, before commands are accepted (hook)."""
+
+    def _stop_all(self) -> None:
+        """Stop every motion (the first step of ``disable``)."""
+        raise NotImplementedError
+
+    def _catch_up(self) -> None:
+        """Bring a lazily simulated device up to now before the watchdog is refreshed (hook).
+
+        Simulations that integrate on demand override this, so a watchdog expiry that
+        already happened is applied before a heartbeat or command could erase it.
+        """
+
+    def _touch(self) -> None:
+        self._last_command_s = self.clock.now()
+
+
+class HandBase(ActuatorBase):
+    """Lifecycle, validation and command-mode dispatch for hands.
+
+    Subclasses implement ``_read``, ``_stop`` and the hooks of the modes they list in
+    ``info.command_modes``: ``_move_digit``, ``_set_joint_positions``,
+    ``_set_assist_level``; optionally ``_enable``/``_disable``/``_open_all``/``_close_all``.
+    Every accepted command refreshes the watchdog (``_last_command_s``).
+    """
+
+    def __init__(self, *, clock: Clock | None = None) -> None:
+        super().__init__(clock=clock)
+        # the fault contract (see clear_faults): receive threads report, the caller reads
+        self._fault_lock = threading.RLock()
+        self._latched: dict[tuple[FaultKind, str | None], HandFault] = {}
+        self._stall_dir: dict[str, DigitMotion] = {}
+        self._safety_events: list[HandFault] = []
+        self._diagnostic_events: collections.deque[HandFault] = collections.deque(maxlen=DIAGNOSTIC_EVENTS_KEPT)
+        #: every fault reported since construction, by kind (diagnostic counters; never reset)
+        self.fault_counts: collections.Counter[FaultKind] = collections.Counter()
+
+    # -- lifecycle ---------------------------------------------------------------------
+    def _on_enabled(self) -> None:
+        """Enabling acknowledges the latched faults of the whole hand (a watchdog trip, a
+        bridge reboot): they disabled it, and enabling again is the operator's decision to
+        resume (digit faults need :meth:`clear_faults`)."""
+        with self._fault_lock:
+            for key in [k for k in self._latched if k[1] is None and not self._fault_persists(self._latched[k])]:
+                del self._latched[key]
+
+    def _stop_all(self) -> None:
+        self._stop(self._info.digits)
 
     # -- state ---------------------------------------------------------------------------
     def read(self, timeout: float | None = None) -> HandState:
@@ -191,18 +242,6 @@ class HandBase(DeviceBase):
 
     def _read(self, timeout: float | None) -> HandState:
         raise NotImplementedError
-
-    def heartbeat(self) -> None:
-        self._require_open()
-        self._catch_up()
-        self._last_command_s = self.clock.now()
-
-    def _catch_up(self) -> None:
-        """Bring a lazily simulated hand up to now before the watchdog is refreshed (hook).
-
-        Simulations that integrate on demand override this, so a watchdog expiry that
-        already happened is applied before a heartbeat or command could erase it.
-        """
 
     # -- commands ------------------------------------------------------------------------
     def stop(self, digits: Sequence[str] | None = None) -> None:
@@ -396,9 +435,6 @@ class HandBase(DeviceBase):
         raise UnsupportedCommandError(f"{self._info.backend} has no assist force mode")
 
     # -- helpers -------------------------------------------------------------------------
-    def _touch(self) -> None:
-        self._last_command_s = self.clock.now()
-
     def _require_command(self, mode: CommandMode) -> None:
         self._require_open()
         # Before the enabled check: a lazily simulated hand may have tripped its watchdog
@@ -429,59 +465,19 @@ class HandBase(DeviceBase):
 ARM_WORKSPACE_LIMITS = ("x_m", "y_m", "z_m")
 
 
-class ArmBase(DeviceBase):
-    """Lifecycle and validation for Cartesian arms (the :class:`HandBase` rules).
+class ArmBase(ActuatorBase):
+    """Lifecycle and validation for Cartesian arms (the :class:`ActuatorBase` rules).
 
     Subclasses implement ``_read``, ``_stop`` and ``_set_cartesian_target``; optionally
-    ``_enable``/``_disable``/``_catch_up``. ``set_cartesian_target`` checks the position
-    against the workspace box ``info.limits["x_m"|"y_m"|"z_m"]`` and the quaternion's
-    norm, and raises rather than clamping. Every accepted command refreshes the watchdog.
+    ``_enable`` (engage the controller, set-point at the measured pose), ``_disable`` and
+    ``_catch_up``. ``set_cartesian_target`` checks the position against the workspace box
+    ``info.limits["x_m"|"y_m"|"z_m"]`` and the quaternion's norm, and raises rather than
+    clamping. Every accepted command refreshes the watchdog.
     """
 
-    def __init__(self, *, clock: Clock | None = None) -> None:
-        super().__init__(clock=clock)
-        self._is_enabled = False
-        self._last_command_s = -math.inf
-
-    @property
-    def is_enabled(self) -> bool:
-        return self._is_enabled
-
-    def enable(self) -> None:
-        self._require_open()
+    def _stop_all(self) -> None:
         self._catch_up()
-        if self._is_enabled:
-            return
-        self._enable()
-        self._is_enabled = True
-        self._last_command_s = self.clock.now()
-
-    def disable(self) -> None:
-        if not self._is_open or not self._is_enabled:
-            self._is_enabled = False
-            return
-        try:
-            self._catch_up()
-            self._stop()
-        finally:
-            self._is_enabled = False
-            self._disable()
-
-    def close(self) -> None:
-        if self._is_open:
-            try:
-                self.disable()
-            finally:
-                super().close()
-
-    def _enable(self) -> None:
-        """Engage the controller, set-point at the measured pose (hook)."""
-
-    def _disable(self) -> None:
-        """Release the controller after the arm was stopped (hook)."""
-
-    def _catch_up(self) -> None:
-        """Bring a lazily simulated arm up to now (hook; see :meth:`HandBase._catch_up`)."""
+        self._stop()
 
     def read(self, timeout: float | None = None) -> ArmState:
         self._require_open()
@@ -490,11 +486,6 @@ class ArmBase(DeviceBase):
 
     def _read(self, timeout: float | None) -> ArmState:
         raise NotImplementedError
-
-    def heartbeat(self) -> None:
-        self._require_open()
-        self._catch_up()
-        self._last_command_s = self.clock.now()
 
     def stop(self) -> None:
         self._require_open()
@@ -511,7 +502,7 @@ class ArmBase(DeviceBase):
         if not self._is_enabled:
             raise NotEnabledError(f"{self._info.backend} is not enabled: call enable() before commanding it")
         p, q = self._check_pose(position_m, orientation_xyzw)
-        self._last_command_s = self.clock.now()
+        self._touch()
         self._set_cartesian_target(p, q)
 
     def _set_cartesian_target(self, position_m: np.ndarray, orientation_xyzw: np.ndarray) -> None:
