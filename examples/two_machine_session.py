@@ -88,7 +88,7 @@ def publish(prefix: str, seed: int, speed: float, wait_s: float) -> dict[str, An
                                    on_frame=on_frame)
             cues.mark("session_end", session=prefix)
         emg.close()
-    return {"fsr_frames": results[0].frames, "emg_samples": results[1].samples,
+    return {"fsr_samples": results[0].samples, "emg_samples": results[1].samples,
             "device_s": round(results[0].device_s, 3)}
 
 
@@ -142,32 +142,27 @@ def control(prefix: str, seed: int, seconds: float) -> dict[str, Any]:
     emg_samples = 0
     try:
         first = fsr.read(timeout=30.0)  # the publisher starts once every stream has a subscriber
-        t0 = first.timestamp
-        rows, stamps = [first.voltage_v], [first.timestamp]
-        while stamps[-1] - t0 < REST_S - 0.5:  # rest: the thresholds' data
+        t0, newest, n_samples = first.timestamp, first.last_timestamp, first.n_samples
+        rows = [first.voltage_v]  # FSR frames are blocks: every sample received since the last read
+        while newest - t0 < REST_S - 0.5:  # rest: the thresholds' data
             f = fsr.read(timeout=2.0)
             rows.append(f.voltage_v)
-            stamps.append(f.timestamp)
+            newest, n_samples = f.last_timestamp, n_samples + f.n_samples
         classifier.fit(FeatureStream(len(band_of), spec).push(np.vstack(rows)).slope)
         glove.enable()
         assistant = GraspAssistant(glove, elbow_channels=elbow)
         stream = FeatureStream(len(band_of), spec)
         decided: list[tuple[float, int]] = []
         previous, peak = REST, 0.0
-        block: list[Any] = []
-        while stamps[-1] - t0 < seconds:
+        while newest - t0 < seconds:
             try:
                 f = fsr.read(timeout=2.0)
             except (DeviceError, DeviceTimeoutError):
                 break  # the publisher finished (or went away): every delivered frame was read
-            block.append(f)
-            stamps.append(f.timestamp)
-            if len(block) < spec.block:
-                continue
-            feats = stream.push(np.vstack([b.voltage_v for b in block]))
-            block_t = [b.timestamp for b in block]
-            base = stream.samples_seen - len(block)
-            block = []
+            newest, n_samples = f.last_timestamp, n_samples + f.n_samples
+            base = stream.samples_seen
+            feats = stream.push(f.voltage_v)
+            block_t = f.sample_times()
             for j in range(len(feats)):
                 t = float(block_t[int(feats.end_sample[j]) - 1 - base])
                 label = int(classifier.predict(feats.slope[j], previous=previous)[0])
@@ -198,7 +193,7 @@ def control(prefix: str, seed: int, seconds: float) -> dict[str, Any]:
     scored = [(label, _label_at(truth, t)) for t, label in decided]
     scored = [(LABELS[p], want) for p, want in scored if want is not None]
     correct = sum(p == want for p, want in scored)
-    return {"fsr_frames": len(stamps), "emg_samples": emg_samples, "windows": len(decided),
+    return {"fsr_samples": n_samples, "emg_samples": emg_samples, "windows": len(decided),
             "labels": dict(sorted(Counter(LABELS[x] for _, x in decided).items())),
             "cues": len(truth), "accuracy": round(correct / len(scored), 3) if scored else None,
             "peak_assist_level": round(peak, 3), "fsr_source_id": info.extra["source_id"]}

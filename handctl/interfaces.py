@@ -95,7 +95,10 @@ class EMGChannel(Sensor[EMGChunk], Protocol):
 
 @runtime_checkable
 class FSRBand(Sensor[FSRFrame], Protocol):
-    """Force-sensitive-resistor bands for force myography."""
+    """Force-sensitive-resistor bands for force myography; ``read()`` returns the samples
+    gathered since the last call (at least one) as one :class:`~handctl.types.FSRFrame`
+    block, cut where Vin changes or samples were lost; ``info.sample_rate_hz`` is the
+    sampling rate."""
 
     def set_excitation(self, band: str, volts: float) -> None:
         """Set the excitation voltage Vin of ``band`` (one of ``info.extra["bands"]``).

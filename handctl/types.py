@@ -378,25 +378,58 @@ class EMGChunk:
 
 @dataclass(frozen=True, eq=False)
 class FSRFrame:
-    """One reading of every force-sensitive resistor of one or more sensor bands.
+    """Consecutive readings of every force-sensitive resistor of one or more sensor bands.
 
-    :ivar timestamp: s.
-    :ivar voltage_v: (N,) amplifier output per sensor, V.
-    :ivar excitation_v: (N,) excitation voltage Vin feeding each sensor's amplifier, V
-        (sensors of one band share their band's Vin).
+    A block, as :class:`EMGChunk` is: the samples a device delivered at once, all taken at
+    the same excitation (a backend starts a new block where Vin changes, or where samples
+    were lost, so sample ``i`` is always at ``timestamp + i / sample_rate_hz``).
+
+    :ivar timestamp: s, time of the **first** sample.
+    :ivar voltage_v: (n_samples, n_channels) amplifier output per sample and sensor, V.
+    :ivar excitation_v: (n_channels,) excitation voltage Vin feeding each sensor's
+        amplifier over the whole block, V (sensors of one band share their band's Vin).
+    :ivar sample_rate_hz: sampling rate, Hz (> 0).
     """
 
     timestamp: float
     voltage_v: FloatArray
     excitation_v: FloatArray
+    sample_rate_hz: float
 
     def __post_init__(self) -> None:
-        v = frozen_array(self.voltage_v, np.float64, 1, "voltage_v")
+        v = frozen_array(self.voltage_v, np.float64, 2, "voltage_v")
         e = frozen_array(self.excitation_v, np.float64, 1, "excitation_v")
-        if v.shape != e.shape:
-            raise ConfigError(f"voltage_v and excitation_v must have one shape, got {v.shape} and {e.shape}")
+        if v.shape[1:] != e.shape:
+            raise ConfigError(f"voltage_v (n_samples, n_channels) and excitation_v (n_channels,) disagree on the "
+                              f"channels: shapes {v.shape} and {e.shape}")
+        if v.shape[0] < 1:
+            raise ConfigError("an FSRFrame holds at least one sample")
+        if not self.sample_rate_hz > 0:
+            raise ConfigError(f"sample_rate_hz must be positive, got {self.sample_rate_hz!r}")
         object.__setattr__(self, "voltage_v", v)
         object.__setattr__(self, "excitation_v", e)
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.voltage_v.shape[0])
+
+    @property
+    def n_channels(self) -> int:
+        return int(self.voltage_v.shape[1])
+
+    @property
+    def duration_s(self) -> float:
+        """n_samples / sample_rate_hz, s."""
+        return self.n_samples / self.sample_rate_hz
+
+    @property
+    def last_timestamp(self) -> float:
+        """Time of the newest (last) sample, s."""
+        return self.timestamp + (self.n_samples - 1) / self.sample_rate_hz
+
+    def sample_times(self) -> FloatArray:
+        """(n_samples,) time of every sample, s."""
+        return self.timestamp + np.arange(self.n_samples) / self.sample_rate_hz
 
 
 @dataclass(frozen=True, eq=False)

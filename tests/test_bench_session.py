@@ -16,7 +16,8 @@ from handctl.errors import ConfigError
 def test_fmg_replay_delivers_the_live_frames_bit_for_bit() -> None:
     live = fmg_session(3, 0.5)
     replay = fmg_session(3, 0.5, tapes=live["tapes"])
-    assert len(live["frames"]) >= 500 and len(live["states"]) >= 5  # 1 kHz bands, 100 Hz glove
+    assert sum(f.n_samples for f in live["frames"]) >= 500 and len(live["states"]) >= 5  # 1 kHz bands, 100 Hz glove
+    assert all(f.n_samples == 50 for f in live["frames"])  # the bands are read in 50-sample blocks
     assert _frames_equal(live["frames"], replay["frames"])
     assert _frames_equal(live["states"], replay["states"])
     assert live["labels"] == replay["labels"]
@@ -29,10 +30,10 @@ def test_fmg_replay_delivers_the_live_frames_bit_for_bit() -> None:
 def test_the_comparison_sees_one_changed_sample() -> None:
     live = fmg_session(4, 0.2)
     frames = list(live["frames"])
-    f = frames[7]
+    f = frames[2]
     volts = np.array(f.voltage_v)
-    volts[3] = np.nextafter(volts[3], np.inf)
-    frames[7] = type(f)(**{**vars(f), "voltage_v": volts})
+    volts[10, 3] = np.nextafter(volts[10, 3], np.inf)
+    frames[2] = type(f)(**{**vars(f), "voltage_v": volts})
     assert not _frames_equal(live["frames"], frames)
     assert _frames_equal(live["frames"], list(live["frames"]))
 
@@ -47,7 +48,7 @@ def test_json_has_the_figures(capsys) -> None:  # type: ignore[no-untyped-def]
     assert set(out["fmg_session_components"]) >= {"fsrband_driver", "semglove_driver", "classifier"}
     assert set(out["proximity_session_components"]) >= {"vl6180x_driver", "emg_driver", "pose", "controller"}
     # the stated rates over 0.3 s of session time: 1 kHz bands, 40 Hz decisions
-    assert out["fmg_band_frames"] >= 300 and out["proximity_decisions"] == 12
+    assert out["fmg_band_samples"] >= 300 and out["proximity_decisions"] == 12
 
 
 def test_proximity_replay_delivers_the_live_frames_bit_for_bit() -> None:

@@ -243,3 +243,32 @@ def test_record_several_devices_to_xdf_and_export_hrec(tmp_path: Path) -> None:
     assert main(["recording", "export", str(hrec), "--xdf"]) == 0
     (pose,) = read_xdf(hrec.with_suffix(".xdf"))
     np.testing.assert_array_equal(pose.timestamps, [f.timestamp for f in read_recording(hrec).frames])
+
+
+def _old_fsr_file(path: Path, info: dict) -> None:
+    """A recording as handctl wrote FSR frames before they were blocks: one sample each,
+    ``voltage_v`` (N,), no ``sample_rate_hz`` (the record layout of ``encode_frame``)."""
+    import json
+    import struct
+
+    from handctl.recording.format import RecordingHeader, encode_header
+
+    body = [encode_record(encode_header(RecordingHeader("FSRBand", "FSRFrame", info)))]
+    for k in range(3):
+        v, e = np.full(2, 1.0 + k), np.full(2, 0.1)
+        meta = json.dumps({"type": "FSRFrame", "scalars": {"timestamp": 0.001 * k},
+                           "arrays": [["voltage_v", "<f8", [2]], ["excitation_v", "<f8", [2]]]}).encode()
+        body.append(encode_record(struct.pack("<I", len(meta)) + meta + v.tobytes() + e.tobytes()))
+    path.write_bytes(MAGIC + b"".join(body))
+
+
+def test_fsr_recordings_from_before_blocks_still_load(tmp_path: Path) -> None:
+    old = tmp_path / "old.hrec"
+    _old_fsr_file(old, {"interface": "FSRBand", "backend": "sim://fsr", "sample_rate_hz": 1000.0, "channels": ["a", "b"]})
+    frames = read_recording(old).frames
+    assert [f.voltage_v.tolist() for f in frames] == [[[1.0, 1.0]], [[2.0, 2.0]], [[3.0, 3.0]]]
+    assert all(f.sample_rate_hz == 1000.0 for f in frames) and frames[2].timestamp == 0.002
+    no_rate = tmp_path / "no_rate.hrec"
+    _old_fsr_file(no_rate, {"interface": "FSRBand", "backend": "x", "channels": ["a", "b"]})
+    with pytest.raises(DataFileError, match="older handctl"):
+        read_recording(no_rate)

@@ -96,15 +96,16 @@ def test_fsr_voltage_rises_with_grip_and_excitation() -> None:
     script = TaskScript().hold(0.5).move(obj.closure, 0.4).grasp(obj, subject.grip_effort(obj.mass_kg), 0.5).hold(5.0)
     world.extensions["forearm"] = Forearm(subject, script, world.rng("donning"))
     fsr = handctl.open_fsr("sim://fsr?excitation_v=0.05", world=world)
-    rest = fsr.read().voltage_v
+    rest = fsr.read().voltage_v.mean(axis=0)
     world.advance(1.5)  # the isometric grip presses on every sensor of both bands
-    active = fsr.read().voltage_v
+    active = fsr.read().voltage_v[-10:].mean(axis=0)  # the newest block: everything since, in one read
     assert np.all(active > rest)
     fsr.set_excitation("SBe", 0.1)
     doubled = fsr.read()
     n_e = sum(1 for c in fsr.info.channels if c.startswith("SBe"))
     assert np.all(doubled.excitation_v[:n_e] == 0.1) and np.all(doubled.excitation_v[n_e:] == 0.05)
-    assert np.all(doubled.voltage_v[:n_e] >= np.minimum(1.8 * active[:n_e], 4.99))  # until the ADC saturates
+    volts = doubled.voltage_v.mean(axis=0)
+    assert np.all(volts[:n_e] >= np.minimum(1.8 * active[:n_e], 4.99))  # until the ADC saturates
 
 
 def test_pose_follows_the_wrist_path_with_small_error() -> None:

@@ -44,7 +44,16 @@ def test_hand_state_needs_one_value_per_digit() -> None:
 
 def test_fsr_and_image_shapes() -> None:
     with pytest.raises(ValueError):
-        FSRFrame(0.0, [1.0, 2.0], [1.0])
+        FSRFrame(0.0, [[1.0, 2.0]], [1.0], 1000.0)  # two sensors, one Vin
+    with pytest.raises(ValueError):
+        FSRFrame(0.0, [1.0, 2.0], [1.0, 1.0], 1000.0)  # a sample, not a block
+    with pytest.raises(ValueError):
+        FSRFrame(0.0, np.zeros((0, 2)), [1.0, 1.0], 1000.0)  # no sample
+    with pytest.raises(ValueError):
+        FSRFrame(0.0, [[1.0, 2.0]], [1.0, 1.0], 0.0)
+    block = FSRFrame(2.0, np.ones((4, 3)), [0.1, 0.1, 0.2], 500.0)
+    assert (block.n_samples, block.n_channels, block.duration_s, block.last_timestamp) == (4, 3, 0.008, 2.006)
+    np.testing.assert_array_equal(block.sample_times(), [2.0, 2.002, 2.004, 2.006])
     with pytest.raises(ValueError):
         ImageFrame(0.0, np.zeros((4, 4, 2), dtype=np.uint8))
 

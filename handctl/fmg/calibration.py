@@ -30,18 +30,17 @@ __all__ = ["record", "band_channels", "resolution", "BandCalibration", "FMGCalib
 
 
 def record(fsr: FSRBand, duration_s: float, *, timeout: float | None = 1.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Read frames for ``duration_s`` of device time.
+    """Read blocks until they span ``duration_s`` of device time (whole blocks are kept).
 
-    :returns: ``(timestamps (n,), volts (n, C))``.
-    :raises DeviceTimeoutError: when a frame does not arrive within ``timeout``.
+    :returns: ``(timestamps (n,), volts (n, C))``, every sample read.
+    :raises DeviceTimeoutError: when a block does not arrive within ``timeout``.
     """
-    first = fsr.read(timeout=timeout)
-    stamps, rows = [first.timestamp], [first.voltage_v]
-    while stamps[-1] - stamps[0] < duration_s - 1e-9:
+    frame = fsr.read(timeout=timeout)
+    start, frames = frame.timestamp, [frame]
+    while frame.last_timestamp - start < duration_s - 1e-9:
         frame = fsr.read(timeout=timeout)
-        stamps.append(frame.timestamp)
-        rows.append(frame.voltage_v)
-    return np.asarray(stamps), np.vstack(rows)
+        frames.append(frame)
+    return np.concatenate([f.sample_times() for f in frames]), np.vstack([f.voltage_v for f in frames])
 
 
 def band_channels(band_of_channel: Sequence[int], bands: Sequence[str], band: str) -> list[int]:

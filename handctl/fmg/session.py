@@ -152,11 +152,11 @@ class FMGSession:
         """Cue a posture; returns the device time at which it ends."""
         frame = self.fsr.read(timeout=1.0)
         self.cue(posture, duration_s)
-        return float(frame.timestamp) + duration_s
+        return float(frame.last_timestamp) + duration_s
 
     def _until(self, end_s: float) -> None:
         frame = self.fsr.read(timeout=1.0)
-        while frame.timestamp < end_s - 1e-9:
+        while frame.last_timestamp < end_s - 1e-9:
             frame = self.fsr.read(timeout=1.0)
 
     def _measure(self, posture: str, duration_s: float) -> np.ndarray:
@@ -247,20 +247,18 @@ class FMGSession:
 
     def _loop(self, duration_s: float, stream: FeatureStream, assistant: GraspAssistant | None, out: SessionLog,
               on_window: Callable[[float, int], None] | None) -> None:
-        chunk = self.spec.block  # windows end on block boundaries: no added latency
         previous, last_motion = REST, None
-        first = self.fsr.read(timeout=1.0)
-        stamps, rows = [first.timestamp], [first.voltage_v]
-        end = first.timestamp + duration_s
+        end = -np.inf
         while True:
-            while len(rows) < chunk:
-                frame = self.fsr.read(timeout=1.0)
-                stamps.append(frame.timestamp)
-                rows.append(frame.voltage_v)
+            frame = self.fsr.read(timeout=1.0)  # a block: every sample since the previous read
+            if not np.isfinite(end):
+                end = frame.timestamp + duration_s
             base = stream.samples_seen
-            feats = stream.push(np.vstack(rows))
+            feats = stream.push(frame.voltage_v)
+            times = frame.sample_times() if len(feats) else None
             for j in range(len(feats)):
-                t = float(stamps[int(feats.end_sample[j]) - 1 - base])
+                assert times is not None
+                t = float(times[int(feats.end_sample[j]) - 1 - base])  # the window's last sample
                 label = int(self.classifier.predict(feats.slope[j], previous=previous, last_motion=last_motion)[0])
                 previous = label
                 last_motion = label if label != REST else last_motion
@@ -276,6 +274,5 @@ class FMGSession:
                     out.level.append(float(state.assist_level if state.assist_level is not None else np.nan))
                 if on_window is not None:
                     on_window(t, label)
-            if stamps[-1] >= end:
+            if frame.last_timestamp >= end:
                 return
-            stamps, rows = [], []

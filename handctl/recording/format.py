@@ -128,10 +128,15 @@ def encode_frame(frame: Any) -> bytes:
     return _LEN.pack(len(meta)) + meta + b"".join(blobs)
 
 
-def decode_frame(payload: bytes, *, source: str = "<recording>") -> Any:
+def decode_frame(payload: bytes, *, source: str = "<recording>", sample_rate_hz: float | None = None) -> Any:
     """Rebuild a frame written by :func:`encode_frame`.
 
-    :raises DataFileError: for anything that is not a well-formed handctl frame.
+    An ``FSRFrame`` recorded before FSR frames became blocks (one sample: ``voltage_v``
+    (N,), no ``sample_rate_hz``) is read as a one-sample block at ``sample_rate_hz`` (the
+    recording header's ``info["sample_rate_hz"]``).
+
+    :raises DataFileError: for anything that is not a well-formed handctl frame, or an old
+        FSR frame without a ``sample_rate_hz`` to read it at.
     """
     try:
         (n,) = _LEN.unpack_from(payload, 0)
@@ -150,6 +155,12 @@ def decode_frame(payload: bytes, *, source: str = "<recording>") -> Any:
             offset += size
         if offset != len(payload):
             raise ConfigError("trailing bytes after the arrays")
+        if cls is FSRFrame and "sample_rate_hz" not in kwargs:  # a one-sample frame of before the blocks
+            if not sample_rate_hz:
+                raise DataFileError(f"{source}: an FSRFrame of an older handctl (one sample, no sample_rate_hz) and no "
+                                    "sample_rate_hz in the recording header to read it at")
+            kwargs["voltage_v"] = np.asarray(kwargs["voltage_v"])[None, :]
+            kwargs["sample_rate_hz"] = float(sample_rate_hz)
         if cls is HandState:
             kwargs["digits"] = tuple(kwargs["digits"])
             for key in ("faults", "latched"):  # recordings from before the latch rule have no "latched"

@@ -22,8 +22,10 @@ Hand               ``HandState``   ``<digit>_status``, ``_current`` (A), ``_clos
                                    (rad); ``assist_level``; ``enabled``
 =================  ==============  ====================================================
 
-An EMG chunk of *n* samples is *n* LSL samples (stamped ``timestamp + i / rate``); every
-other frame is one sample. Values are ``double64``; a value a frame does not have (a
+An EMG chunk or an FSR block of *n* samples is *n* LSL samples (stamped ``timestamp + i /
+rate``; an FSR sample carries its block's excitation); every other frame is one sample.
+Back from samples, :meth:`StreamLayout.fsr_blocks` cuts FSR rows into blocks wherever the
+excitation changes or the stamps leave the sampling period. Values are ``double64``; a value a frame does not have (a
 hand without force sensing) is NaN.
 """
 
@@ -111,6 +113,12 @@ class StreamLayout:
                 raise ConfigError(f"expected an EMGChunk, got {type(frame).__name__}")
             self._width(frame.n_channels, "EMG channels")
             return frame.samples_v * 1e6, frame.sample_times()
+        if self.interface == "FSRBand":
+            if not isinstance(frame, FSRFrame):
+                raise ConfigError(f"expected an FSRFrame, got {type(frame).__name__}")
+            self._width(2 * frame.n_channels, "values per sample")
+            excitation = np.broadcast_to(frame.excitation_v, frame.voltage_v.shape)
+            return np.concatenate([frame.voltage_v, excitation], axis=1), frame.sample_times()
         row = self._row(frame)
         if row.shape != (self.channel_count,):
             raise ConfigError(f"a {type(frame).__name__} of {row.size} values does not fit the {self.channel_count} "
@@ -122,8 +130,6 @@ class StreamLayout:
             raise ConfigError(f"frame has {n} {what}; the stream of {self.info.backend} has {self.channel_count}")
 
     def _row(self, frame: Any) -> NDArray[np.float64]:
-        if self.interface == "FSRBand" and isinstance(frame, FSRFrame):
-            return np.concatenate([frame.voltage_v, frame.excitation_v])
         if self.interface == "ProximityArray" and isinstance(frame, ProximityFrame):
             return np.concatenate([np.where(frame.valid, frame.distance_mm, np.nan), frame.status.astype(np.float64)])
         if self.interface == "PoseTracker" and isinstance(frame, Pose):
@@ -145,7 +151,8 @@ class StreamLayout:
 
     # -- samples -> frame ------------------------------------------------------------
     def frame(self, row: Sequence[float] | NDArray[np.float64], timestamp: float) -> Any:
-        """The frame one sample stands for (every interface but EMG, see :meth:`chunk`).
+        """The frame one sample stands for (every interface but EMG, see :meth:`chunk`; an
+        FSR sample becomes a one-sample block, see :meth:`fsr_blocks` for many).
 
         :raises ValueError: a sample of the wrong width.
         """
@@ -153,7 +160,7 @@ class StreamLayout:
         self._width(r.size, "values")
         if self.interface == "FSRBand":
             n = r.size // 2
-            return FSRFrame(timestamp, r[:n], r[n:])
+            return FSRFrame(timestamp, r[None, :n], r[n:], self._fsr_rate())
         if self.interface == "ProximityArray":
             n = r.size // 2
             status = np.nan_to_num(r[n:], nan=255.0).clip(0, 255).astype(np.uint8)
@@ -173,6 +180,34 @@ class StreamLayout:
                              force_n=None if np.isnan(per[:, 3]).all() else per[:, 3],
                              assist_level=None if math.isnan(assist) else float(assist), enabled=bool(enabled >= 0.5))
         raise ConfigError(f"{self.interface} samples are read as chunks")
+
+    def _fsr_rate(self) -> float:
+        if not self.sample_rate_hz > 0:
+            raise ConfigError(f"{self.info.backend}: an FSR stream without a nominal sample rate cannot be read as "
+                              "blocks (publish it with the device's sample_rate_hz)")
+        return self.sample_rate_hz
+
+    def fsr_blocks(self, rows: NDArray[np.float64], timestamps: NDArray[np.float64]) -> list[FSRFrame]:
+        """FSR blocks from consecutive samples ``rows`` (n, 2 * sensors) stamped ``timestamps`` (n,).
+
+        A new block starts wherever the excitation changes or a stamp step is off the
+        sampling period by more than half a period (a lost sample, a restart).
+
+        :raises ConfigError: rows of the wrong width, or a stream without a sample rate.
+        """
+        r = np.asarray(rows, dtype=np.float64)
+        ts = np.asarray(timestamps, dtype=np.float64)
+        if r.shape[0] == 0:
+            return []
+        self._width(r.shape[1], "values per sample")
+        rate = self._fsr_rate()
+        n = r.shape[1] // 2
+        period = 1.0 / rate
+        exc = r[:, n:]
+        changed = np.any((exc[1:] != exc[:-1]) & ~(np.isnan(exc[1:]) & np.isnan(exc[:-1])), axis=1)
+        cut = np.flatnonzero(changed | (np.abs(np.diff(ts) - period) > period / 2)) + 1
+        return [FSRFrame(float(ts[a]), r[a:b, :n], r[a, n:], rate)
+                for a, b in zip(np.r_[0, cut].astype(int), np.r_[cut, r.shape[0]].astype(int))]
 
     def chunk(self, rows: NDArray[np.float64], first_timestamp: float) -> EMGChunk:
         """An EMG chunk from consecutive samples (microvolts -> volts)."""

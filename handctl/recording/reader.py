@@ -49,13 +49,14 @@ def read_recording(path: str | os.PathLike[str]) -> Recording:
         if first is None:
             raise DataFileError(f"{p}: recording has no complete header")
         header = decode_header(first[0], str(p))
+        rate = header.info.get("sample_rate_hz")  # for the one-sample FSR frames of older recordings
         offset = first[1]
         frames = []
         while True:
             rec = split_record(data, offset)
             if rec is None:
                 break
-            frames.append(decode_frame(rec[0], source=f"{p} at byte {offset}"))
+            frames.append(decode_frame(rec[0], source=f"{p} at byte {offset}", sample_rate_hz=rate))
             offset = rec[1]
     except DataFileError as exc:
         raise DataFileError(f"{p}: {exc}" if str(p) not in str(exc) else str(exc)) from exc

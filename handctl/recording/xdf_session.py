@@ -12,6 +12,7 @@ offset, which leaves them unchanged.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -184,7 +185,7 @@ def xdf_frames(path: str | os.PathLike[str], *, stream: str | None = None,
     EMG streams of other programs (channel units from their description).
 
     :param stream: the stream's name; may be omitted when one stream qualifies.
-    :param chunk_s: EMG samples are cut into chunks of this length (and at every gap),
+    :param chunk_s: EMG samples and FSR blocks are cut into pieces of this length (and at every gap),
         since XDF does not keep the original chunking.
     :raises ConfigError: no such stream, several candidates, or one that cannot be replayed.
     :raises DataFileError: a malformed file.
@@ -216,10 +217,23 @@ def xdf_frames(path: str | os.PathLike[str], *, stream: str | None = None,
                           "it cannot be replayed as a device")
     if layout.channel_count != s.samples.shape[1]:
         raise DataFileError(f"{path}: stream {s.name!r} has {s.samples.shape[1]} channels, its description {layout.channel_count}")
+    if info.interface == "FSRBand":
+        return info, _fsr_blocks(layout, s.samples, s.timestamps, chunk_s)
     if info.interface != "EMGChannel":
         return info, [layout.frame(row, float(t)) for row, t in zip(s.samples, s.timestamps)]
     rows = s.samples if scale is None else s.samples * scale[None, :]
     return info, _emg_chunks(layout, rows, s.timestamps, chunk_s)
+
+
+def _fsr_blocks(layout: StreamLayout, rows: Any, ts: Any, chunk_s: float) -> list[Any]:
+    """FSR blocks of at most ``chunk_s`` each, cut where the excitation or the timing breaks."""
+    per = max(1, int(round(chunk_s * layout.sample_rate_hz))) if layout.sample_rate_hz > 0 else 1
+    out: list[Any] = []
+    for block in layout.fsr_blocks(rows, ts):
+        for a in range(0, block.n_samples, per):
+            out.append(dataclasses.replace(block, timestamp=block.timestamp + a / block.sample_rate_hz,
+                                           voltage_v=block.voltage_v[a:a + per]))
+    return out
 
 
 def _emg_chunks(layout: StreamLayout, rows: Any, ts: Any, chunk_s: float) -> list[EMGChunk]:

@@ -138,7 +138,11 @@ def _check_frame(info: DeviceInfo, frame: Any) -> None:  # frame: any of FRAME_T
         assert len(frame) == n, f"ProximityFrame has {len(frame)} sensors, info.channels lists {n}"
         assert not np.any(frame.valid & ~np.isfinite(frame.distance_mm)), "a valid distance must be finite"
     elif isinstance(frame, FSRFrame):
-        assert frame.voltage_v.shape == (n,), f"FSRFrame has {frame.voltage_v.shape[0]} sensors, info.channels lists {n}"
+        assert frame.n_channels == n, f"FSRFrame has {frame.n_channels} sensors, info.channels lists {n}"
+        assert frame.n_samples >= 1, "an FSRFrame must hold at least one sample"
+        assert frame.excitation_v.shape == (n,), "FSRFrame.excitation_v must give one Vin per sensor"
+        if info.sample_rate_hz:
+            assert abs(frame.sample_rate_hz - info.sample_rate_hz) < 1e-6 * info.sample_rate_hz, "block rate differs from info"
     elif isinstance(frame, EMGChunk):
         assert frame.n_channels == n, f"EMGChunk has {frame.n_channels} channels, info.channels lists {n}"
         assert frame.n_samples >= 1, "an EMGChunk must hold at least one sample"

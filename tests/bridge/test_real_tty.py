@@ -26,8 +26,8 @@ def test_fsrband_driver_on_a_pty_through_its_url() -> None:
             frames = [bands.read(timeout=2.0) for _ in range(40)]
     last = frames[-1]
     assert last.excitation_v[0] == pytest.approx(0.3, abs=1e-3)
-    assert last.voltage_v[0] == pytest.approx(11 * 0.3, abs=0.01)  # (1 + 100k / 10k) * Vin
-    steps = np.diff([f.timestamp for f in frames[-20:]])
+    assert last.voltage_v[-1, 0] == pytest.approx(11 * 0.3, abs=0.01)  # (1 + 100k / 10k) * Vin
+    steps = np.diff(np.concatenate([f.sample_times() for f in frames[-20:]]))
     assert np.all(steps > 0) and np.median(steps) == pytest.approx(0.005, abs=5e-4)
 
 

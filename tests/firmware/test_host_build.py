@@ -32,14 +32,14 @@ def test_fsr_bands_stream_the_adc_inputs_and_set_the_excitation(host_build, run_
         time.sleep(0.1)
         later = [bands.read(timeout=1.0) for _ in range(60)]
     last = frames[-1]
-    assert np.array_equal(np.rint(last.voltage_v / LSB_V), counts[:12])  # ADC0-11: SBe then SBw
+    assert np.array_equal(np.rint(last.voltage_v[-1] / LSB_V), counts[:12])  # ADC0-11: SBe then SBw
     # a 12-bit DAC over 5 V: code round(1.5 / 5 * 4095) = 1229 applies 1229 * 5 / 4095 = 1.5006 V
     assert last.excitation_v[8:] == pytest.approx(1.501, abs=1e-9) and last.excitation_v[:8] == pytest.approx(0.1)
-    assert np.array_equal(np.rint(later[-1].voltage_v / LSB_V), [4095 - c for c in counts[:12]])
+    assert np.array_equal(np.rint(later[-1].voltage_v[-1] / LSB_V), [4095 - c for c in counts[:12]])
     # stamped from the device's ticks at 200 Hz: on the 5 ms grid (a process the OS
     # descheduled skips samples rather than sending them late; the host's clock mapping
     # moves a stamp off the grid only when a frame arrived earlier than any before)
-    steps = np.diff([f.timestamp for f in frames + later])
+    steps = np.diff(np.concatenate([f.sample_times() for f in frames + later]))  # every sample of the blocks
     k = np.rint(steps / 0.005)
     assert np.all(steps > 0) and np.mean((k >= 1) & (np.abs(steps - 0.005 * k) < 5e-4)) > 0.8
 
@@ -66,7 +66,7 @@ def test_a_reboot_is_recovered_with_one_bridge_fault(host_build, run_bridge, tmp
     assert stats["reboots"] == 1
     if lose_hello:  # found by the silence probe (a loaded machine may probe more than once)
         assert stats["identify_probes"] >= 1
-    assert np.all(np.diff([f.timestamp for f in frames]) > 0)
+    assert np.all(np.diff(np.concatenate([f.sample_times() for f in frames])) > 0)
 
 
 def test_a_restarted_firmware_process_is_a_replug(host_build, run_bridge, tmp_path) -> None:

@@ -35,14 +35,14 @@ def test_the_avr_bridge_streams_fsr_frames_sets_vin_and_survives_a_reset(avr_bui
         faults = bands.take_faults()
     # what simavr's ADC model gives for mV at a 5 V reference: floor(mV * 1023 / 5000)
     expected = [mv * 1023 // 5000 for mv in millivolts[:12]]
-    assert np.array_equal(np.rint(frames[-1].voltage_v / LSB_V), expected)  # SBw on ADC8-11 too
+    assert np.array_equal(np.rint(frames[-1].voltage_v[-1] / LSB_V), expected)  # SBw on ADC8-11 too
     # the 10-bit PWM Vin: round(1500 * 1023 / 5000) = 307 -> 307 * 5000 / 1023 = 1500.5 mV
     assert frames[-1].excitation_v[0] == pytest.approx(1.5, abs=1e-3)
-    steps = np.diff([f.timestamp for f in frames])
+    steps = np.diff(np.concatenate([f.sample_times() for f in frames]))  # every sample of the blocks
     assert np.median(steps) == pytest.approx(0.01, abs=1e-3)  # 100 Hz of the MCU's 10 kHz ticks
     assert [f.kind for f in faults] == [FaultKind.BRIDGE] and "boot counter" in faults[0].detail
     assert after[-1].excitation_v[0] == pytest.approx(1.5, abs=1e-3)  # configured again after the reset
-    assert np.all(np.diff([f.timestamp for f in frames + after]) > 0)
+    assert np.all(np.diff(np.concatenate([f.sample_times() for f in frames + after])) > 0)
 
 
 def test_the_avr_glove_bridge_enables_assists_and_trips_its_watchdog(avr_build, run_bridge, tmp_path) -> None:

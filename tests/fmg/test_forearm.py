@@ -57,13 +57,16 @@ def test_sim_fsr_samples_do_not_depend_on_how_they_are_read() -> None:
     def sample(skip: bool) -> np.ndarray:
         world = SimWorld(seed=3)
         with handctl.open_fsr("sim://fsr", world=world) as fsr:
-            if skip:
+            if skip:  # nothing read for 1.2345 s, then everything in 10-sample blocks
                 world.advance(1.2345)
-                frame = fsr.read()
-                assert frame.timestamp == pytest.approx(1.234)
-                return frame.voltage_v
-            frames = [fsr.read() for _ in range(1234)]  # samples 1..1234; the skip lands on 1234
-            return frames[-1].voltage_v
+                first = fsr.read()
+                assert first.timestamp == pytest.approx(0.001) and first.n_samples == 1230
+                volts = np.vstack([first.voltage_v, fsr.read().voltage_v])
+                return volts[1233]  # sample 1234
+            fsr.close()
+        with handctl.open_fsr("sim://fsr?block_samples=1", world=SimWorld(seed=3)) as fsr:
+            frames = [fsr.read() for _ in range(1234)]  # samples 1..1234, one by one
+            return frames[-1].voltage_v[0]
 
     np.testing.assert_array_equal(sample(True), sample(False))
 
@@ -72,10 +75,10 @@ def test_excitation_changes_what_the_sensors_read() -> None:
     world = SimWorld(seed=2)
     world.extensions["forearm"] = forearm(TaskScript().hold(10.0))
     with handctl.open_fsr("sim://fsr?excitation_v=0.05", world=world) as fsr:
-        low = np.mean([fsr.read().voltage_v for _ in range(200)], axis=0)
+        low = np.vstack([fsr.read().voltage_v for _ in range(20)]).mean(axis=0)  # 200 samples
         fsr.set_excitation("SBe", 0.1)
         frame = fsr.read()
-        high = np.mean([frame.voltage_v] + [fsr.read().voltage_v for _ in range(199)], axis=0)
+        high = np.vstack([frame.voltage_v] + [fsr.read().voltage_v for _ in range(19)]).mean(axis=0)
         assert np.all(frame.excitation_v[:8] == 0.1) and np.all(frame.excitation_v[8:] == 0.05)
         np.testing.assert_allclose(high[:8], 2 * low[:8], rtol=0.03)  # Vout is proportional to Vin
         np.testing.assert_allclose(high[8:], low[8:], rtol=0.03)
@@ -94,7 +97,7 @@ def test_the_original_url_form_still_opens() -> None:
     url = "sim://fsr?sample_rate_hz=1000&excitation_v=0.1&seed=0"
     with handctl.open_fsr(url, world=SimWorld(seed=0)) as fsr:
         frame = fsr.read()
-    assert frame.voltage_v.shape == (12,) and np.all(frame.excitation_v == 0.1)
+    assert frame.voltage_v.shape == (10, 12) and np.all(frame.excitation_v == 0.1)
 
 
 def test_slow_motions_are_missed_more_often_as_the_paper_warns() -> None:
@@ -110,7 +113,9 @@ def test_slow_motions_are_missed_more_often_as_the_paper_warns() -> None:
         fa = Forearm(subject, script, np.random.default_rng(8))
         world.extensions["forearm"] = fa
         with handctl.open_fsr("sim://fsr?excitation_v=0.1", world=world) as fsr:
-            volts = np.array([fsr.read().voltage_v for _ in range(int(script.end_s * 1000) - 10)])
+            n = int(script.end_s * 1000) - 10
+            blocks = [fsr.read().voltage_v for _ in range(-(-n // 10))]
+            volts = np.vstack(blocks)[:n]
         f = extract(volts)
         t = (f.end_sample - 125) / 1000.0
         rest = (f.end_sample > 2000) & (f.end_sample <= 7000)

@@ -29,17 +29,24 @@ def _bands(forces=None, faults=None, rate=1000.0, **port_kw) -> tuple[FSRBandSer
     return FSRBandSerial(port=port, clock=world.clock, sample_rate_hz=rate), port, world
 
 
+def _samples(blocks: list) -> tuple[np.ndarray, np.ndarray]:
+    """Every sample of ``blocks``: times (n,) and volts (n, C)."""
+    return np.concatenate([b.sample_times() for b in blocks]), np.vstack([b.voltage_v for b in blocks])
+
+
 def test_voltages_follow_the_amplifier_equation_and_saturate_at_the_rail() -> None:
     # 1 N -> 10 kOhm (FSR-402 typical), 0.1 N is below actuation (open), 10 N -> 1 kOhm
     forces = np.array([1.0] * 4 + [0.1] * 4 + [10.0] * 4)
     bands, _, _ = _bands(lambda t: forces)
     with bands:
         f = bands.read(timeout=1)
+    assert f.voltage_v.shape == (1, 12)  # read as the first sample lands: a block of one
+    v = f.voltage_v[0]
     vin = 0.1
-    assert f.voltage_v[:4] == pytest.approx(np.full(4, 11 * vin), abs=LSB_V + 11 * DAC_LSB_V / 2)  # 1.1 V
-    assert f.voltage_v[4:8] == pytest.approx(np.full(4, 1.01 * vin), abs=LSB_V + DAC_LSB_V)  # open sensor: ~Vin
+    assert v[:4] == pytest.approx(np.full(4, 11 * vin), abs=LSB_V + 11 * DAC_LSB_V / 2)  # 1.1 V
+    assert v[4:8] == pytest.approx(np.full(4, 1.01 * vin), abs=LSB_V + DAC_LSB_V)  # open sensor: ~Vin
     # 101 * 0.1 V = 10.1 V is beyond the 5 V rail: full scale
-    assert np.all(f.voltage_v[8:] == 4095 * LSB_V)
+    assert np.all(v[8:] == 4095 * LSB_V)
 
 
 def test_raising_vin_saturates_where_the_equation_says() -> None:
@@ -50,8 +57,8 @@ def test_raising_vin_saturates_where_the_equation_says() -> None:
         bands.set_excitation("SBw", 0.3)
         f = bands.read(timeout=1)
         assert f.excitation_v[:8] == pytest.approx(0.2, abs=1e-3) and f.excitation_v[8:] == pytest.approx(0.3, abs=1e-3)
-        assert f.voltage_v[:8] == pytest.approx(np.full(8, 21 * 0.2), abs=LSB_V + 21 * DAC_LSB_V / 2)
-        assert np.all(f.voltage_v[8:] == 4095 * LSB_V)
+        assert f.voltage_v[:, :8] == pytest.approx(np.full((f.n_samples, 8), 21 * 0.2), abs=LSB_V + 21 * DAC_LSB_V / 2)
+        assert np.all(f.voltage_v[:, 8:] == 4095 * LSB_V)
 
 
 def test_frames_are_stamped_by_device_ticks_not_arrival() -> None:
@@ -59,7 +66,10 @@ def test_frames_are_stamped_by_device_ticks_not_arrival() -> None:
     with bands:
         t_open = world.clock.now()
         world.advance(0.05)  # reader falls behind: 50 frames wait in the port
-        stamps = [bands.read(timeout=1).timestamp for _ in range(60)]
+        first = bands.read(timeout=1)
+        assert first.n_samples == 50  # everything waiting, as one block
+        blocks = [first] + [bands.read(timeout=1) for _ in range(10)]
+    stamps = np.concatenate([b.sample_times() for b in blocks])
     steps = np.diff(stamps)
     assert steps == pytest.approx(np.full(59, 1e-3), abs=2e-6)
     assert stamps[0] == pytest.approx(np.ceil(t_open * 1000 + 1e-9) / 1000, abs=2e-6)
@@ -91,17 +101,18 @@ def test_corrupt_dropped_and_duplicated_bytes_never_pass_and_every_good_frame_do
     faults = WireFaults(corrupt_p=0.15, drop_p=0.1, duplicate_p=0.05)
     bands, port, _ = _bands(faults=faults)
     with bands:
-        got = []
-        while len(got) < 1500:
-            got.append(bands.read(timeout=1))
+        blocks = []
+        while sum(b.n_samples for b in blocks) < 1500:
+            blocks.append(bands.read(timeout=1))
         stats = bands.link_stats()
-        sent = [s for s in port.deliverable(PROTO.SAMPLES) if s.t <= got[-1].timestamp + 1e-9]
+        times, volts = _samples(blocks)
+        sent = [s for s in port.deliverable(PROTO.SAMPLES) if s.t <= times[-1] + 1e-9]
     layout = port.firmware.layout
     expected = [PROTO.decode_samples(s.payload, layout) for s in sent]
-    assert len(got) == len(expected)  # every deliverable frame, no more
-    for frame, want, s in zip(got, expected, sent):
-        assert frame.timestamp == pytest.approx(s.t, abs=2e-6)
-        assert np.array_equal(np.rint(frame.voltage_v / LSB_V), want.counts)
+    assert len(times) == len(expected)  # every deliverable frame, no more
+    for t, v, want, s in zip(times, volts, expected, sent):
+        assert t == pytest.approx(s.t, abs=2e-6)  # blocks break at every lost sample
+        assert np.array_equal(np.rint(v / LSB_V), want.counts)
     damaged = sum(1 for s in port.log if s.damaged)
     assert damaged > 100 and stats["crc_errors"] + stats["malformed"] > 100
     assert stats["duplicates"] > 10 and stats["sequence_gaps"] > 100
@@ -169,7 +180,7 @@ def test_other_counts_work_when_configured() -> None:
     port = make_fsrband_port(world, sensors=(6, 3))
     with FSRBandSerial(port=port, clock=world.clock, elbow_sensors=6, wrist_sensors=3) as bands:
         assert bands.info.channels == tuple(f"SBe{i}" for i in range(6)) + ("SBw0", "SBw1", "SBw2")
-        assert bands.read(timeout=1).voltage_v.shape == (9,)
+        assert bands.read(timeout=1).voltage_v.shape[1:] == (9,)
 
 
 def test_url_options_are_validated() -> None:
@@ -191,7 +202,7 @@ def test_sim_url_runs_the_real_driver() -> None:
     with handctl.open_fsr("sim://fsrband?seed=2&corrupt_p=0.1") as bands:
         assert isinstance(bands, FSRBandSerial) and bands.info.backend == "sim://fsrband"
         frames = [bands.read(timeout=1) for _ in range(100)]
-        assert all(f.voltage_v.shape == (12,) for f in frames)
+        assert all(f.voltage_v.shape[1:] == (12,) for f in frames)
         assert bands.link_stats()["crc_errors"] + bands.link_stats()["malformed"] > 0
 
 
@@ -228,7 +239,7 @@ def test_a_silent_port_times_out_on_open_and_is_released() -> None:
     assert not bands.is_open and not port.is_open
     port.firmware.stall(False, world.clock.now())
     with bands:  # a later open works
-        assert bands.read(timeout=1).voltage_v.shape == (12,)
+        assert bands.read(timeout=1).voltage_v.shape[1:] == (12,)
 
 
 def test_a_force_model_registered_on_the_world_drives_sim_fsrband() -> None:
@@ -236,7 +247,7 @@ def test_a_force_model_registered_on_the_world_drives_sim_fsrband() -> None:
     world.extensions["fsr_force_source"] = lambda t: np.full(12, 1.0)  # 10 kOhm on every sensor
     with handctl.open_fsr("sim://fsrband?excitation_v=0.2", world=world) as bands:
         f = bands.read(timeout=1)
-    assert f.voltage_v == pytest.approx(np.full(12, 11 * 0.2), abs=LSB_V + 11 * DAC_LSB_V / 2)
+    assert f.voltage_v[-1] == pytest.approx(np.full(12, 11 * 0.2), abs=LSB_V + 11 * DAC_LSB_V / 2)
 
 
 @settings(max_examples=8, deadline=None)
@@ -245,12 +256,13 @@ def test_property_delivered_frames_are_exactly_the_deliverable_ones(seed: int, c
     world = SimWorld(seed=seed)
     port = make_fsrband_port(world, faults=WireFaults(corrupt, drop, dup), seed=seed)
     with FSRBandSerial(port=port, clock=world.clock, connect_timeout_s=5.0, sample_rate_hz=500) as bands:
-        got = [bands.read(timeout=2.0) for _ in range(120)]
-    sent = [s for s in port.deliverable(PROTO.SAMPLES) if s.t <= got[-1].timestamp + 1e-9]
-    assert [round(f.timestamp, 6) for f in got] == [round(s.t, 6) for s in sent]
+        times, volts = _samples([bands.read(timeout=2.0) for _ in range(120)])
+    sent = [s for s in port.deliverable(PROTO.SAMPLES) if s.t <= times[-1] + 1e-9]
+    assert len(times) == len(sent)
+    np.testing.assert_allclose(times, [s.t for s in sent], rtol=0, atol=1e-6)
     layout = port.firmware.layout
-    for frame, s in zip(got, sent):
-        assert np.array_equal(np.rint(frame.voltage_v / LSB_V), PROTO.decode_samples(s.payload, layout).counts)
+    for v, s in zip(volts, sent):
+        assert np.array_equal(np.rint(v / LSB_V), PROTO.decode_samples(s.payload, layout).counts)
 
 
 def test_a_bridge_that_reboots_by_itself_is_configured_again() -> None:
@@ -270,4 +282,4 @@ def test_a_saturated_sensor_reads_exactly_the_voltage_limit() -> None:
     with bands:
         bands.set_excitation("SBe", 1.0)
         f = bands.read(timeout=1)
-        assert np.all(f.voltage_v[:8] == bands.info.limits["voltage_v"][1])
+        assert np.all(f.voltage_v[:, :8] == bands.info.limits["voltage_v"][1])

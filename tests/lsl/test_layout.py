@@ -20,13 +20,20 @@ times = st.floats(min_value=0, max_value=1e6, allow_nan=False)
 def test_fsr_and_proximity_frames_survive_the_layout(n: int, t: float, data: st.DataObject) -> None:
     names = tuple(f"s{i}" for i in range(n))
     fsr = layout_for(DeviceInfo("FSRBand", "x://", "m", channels=names, sample_rate_hz=1000.0))
-    v = data.draw(st.lists(finite, min_size=n, max_size=n))
+    m = data.draw(st.integers(1, 5))
+    block = np.array(data.draw(st.lists(st.lists(finite, min_size=n, max_size=n), min_size=m, max_size=m)))
+    v = block[0]
     e = data.draw(st.lists(finite, min_size=n, max_size=n))
-    rows, stamps = fsr.rows(FSRFrame(t, v, e))
-    back = fsr.frame(rows[0], float(stamps[0]))
-    np.testing.assert_array_equal(back.voltage_v, v)
+    rows, stamps = fsr.rows(FSRFrame(t, block, e, 1000.0))
+    assert rows.shape == (m, 2 * n) and np.array_equal(stamps, t + np.arange(m) / 1000.0)
+    back = fsr.frame(rows[0], float(stamps[0]))  # one sample: a block of one
+    np.testing.assert_array_equal(back.voltage_v, [v])
     np.testing.assert_array_equal(back.excitation_v, e)
     assert back.timestamp == t and fsr.labels[:n] == names and fsr.channel_count == 2 * n
+    (whole,) = fsr.fsr_blocks(rows, stamps)  # every sample at once: the block again
+    np.testing.assert_array_equal(whole.voltage_v, block)
+    np.testing.assert_array_equal(whole.excitation_v, e)
+    assert whole.timestamp == t
 
     prox = layout_for(DeviceInfo("ProximityArray", "x://", "m", channels=names))
     valid = np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n)))
@@ -92,3 +99,14 @@ def test_device_info_round_trips_and_cameras_have_no_layout() -> None:
         layout_for(DeviceInfo("Camera", "sim://camera", "cam"))
     with pytest.raises(ConfigError, match="not a handctl device description"):
         info_from_json("{}", source="stream X")
+
+
+def test_fsr_rows_are_cut_into_blocks_where_vin_or_timing_breaks() -> None:
+    fsr = layout_for(DeviceInfo("FSRBand", "x://", "m", channels=("a", "b"), sample_rate_hz=100.0))
+    ts = np.array([0.0, 0.01, 0.02, 0.03, 0.05, 0.06])  # a sample lost after 0.03
+    exc = np.array([[0.1, 0.2]] * 2 + [[0.3, 0.2]] * 4)  # band a's Vin changes at 0.02
+    rows = np.hstack([np.arange(12.0).reshape(6, 2), exc])
+    blocks = fsr.fsr_blocks(rows, ts)
+    assert [(b.timestamp, b.n_samples) for b in blocks] == [(0.0, 2), (0.02, 2), (0.05, 2)]
+    assert [b.excitation_v.tolist() for b in blocks] == [[0.1, 0.2], [0.3, 0.2], [0.3, 0.2]]
+    np.testing.assert_array_equal(np.vstack([b.voltage_v for b in blocks]), rows[:, :2])

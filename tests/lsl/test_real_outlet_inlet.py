@@ -29,16 +29,29 @@ def test_fsr_band_round_trip(pylsl: Any, stream_name: str) -> None:
             time.sleep(0.1)
             for f in sent:
                 out.push(f)
-            got = [mirror.read(timeout=2.0) for _ in sent]
+            got = _blocks(mirror, sum(f.n_samples for f in sent))
             assert mirror.info.channels == band.info.channels
             assert mirror.info.extra["source_id"] == out.source_id
             with pytest.raises(UnsupportedCommandError):
                 mirror.set_excitation(band.info.extra["bands"][0], 0.1)
-    for a, b in zip(sent, got):
-        np.testing.assert_array_equal(a.voltage_v, b.voltage_v)
-        np.testing.assert_array_equal(a.excitation_v, b.excitation_v)
+    np.testing.assert_array_equal(_samples(sent)[1], _samples(got)[1])
+    np.testing.assert_array_equal(_samples(sent)[2], _samples(got)[2])
     # same machine: time_correction is ~0, so the mapped spacing is the device's spacing
-    np.testing.assert_allclose(np.diff([g.timestamp for g in got]), np.diff([s.timestamp for s in sent]), atol=1e-6)
+    np.testing.assert_allclose(np.diff(_samples(got)[0]), np.diff(_samples(sent)[0]), atol=1e-6)
+
+
+def _blocks(mirror: Any, n: int, timeout: float = 2.0) -> list[Any]:
+    """FSR blocks read from ``mirror`` until they hold ``n`` samples."""
+    got = [mirror.read(timeout=timeout)]
+    while sum(g.n_samples for g in got) < n:
+        got.append(mirror.read(timeout=timeout))
+    return got
+
+
+def _samples(blocks: list[Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every sample of FSR ``blocks``: times, volts, and the excitation each was taken at."""
+    return (np.concatenate([b.sample_times() for b in blocks]), np.vstack([b.voltage_v for b in blocks]),
+            np.vstack([np.broadcast_to(b.excitation_v, b.voltage_v.shape) for b in blocks]))
 
 
 def _round_trip(url_scheme: str, device: Any, name: str, n: int = 4) -> tuple[list[Any], list[Any], Any]:
@@ -147,8 +160,8 @@ def test_same_name_from_another_source_is_ignored_and_logged(pylsl: Any, stream_
             mine = band.read()
             theirs.push(band.read())  # never seen by the mirror
             ours.push(mine)
-            got = mirror.read(timeout=2.0)
-            np.testing.assert_array_equal(got.voltage_v, mine.voltage_v)
+            got = _blocks(mirror, mine.n_samples)
+            np.testing.assert_array_equal(_samples(got)[1], mine.voltage_v)
             with pytest.raises(DeviceTimeoutError):
                 mirror.read(timeout=0.3)
             assert mirror.info.extra["source_id"] == "ours"
@@ -167,9 +180,8 @@ def test_dropped_publisher_loses_no_delivered_sample_and_restart_reconnects(pyls
                 out.push(f)
             time.sleep(0.3)  # delivered to the inlet's buffer
             out.close()  # the publisher crashes
-            got = [mirror.read(timeout=2.0) for _ in before]
-            for a, b in zip(before, got):
-                np.testing.assert_array_equal(a.voltage_v, b.voltage_v)
+            got = _blocks(mirror, sum(f.n_samples for f in before))
+            np.testing.assert_array_equal(_samples(got)[1], _samples(before)[1])
             with pytest.raises(DeviceError, match=rf"{stream_name}.*is gone: no publisher with its source id"):
                 mirror.read(timeout=0.5)
             # the publisher restarts on the same device: same default source id
@@ -187,7 +199,8 @@ def test_dropped_publisher_loses_no_delivered_sample_and_restart_reconnects(pyls
                             again.push(after)
                             pushed = True
                     assert time.monotonic() < deadline
-                np.testing.assert_array_equal(frame.voltage_v, after.voltage_v)
+                rest = _blocks(mirror, after.n_samples - frame.n_samples) if frame.n_samples < after.n_samples else []
+                np.testing.assert_array_equal(_samples([frame, *rest])[1], after.voltage_v)
                 assert mirror.losses == 1
         finally:
             mirror.close()

@@ -41,7 +41,9 @@ def test_stream_command_is_mirrored_frame_for_frame(pylsl: Any, stream_name: str
                 continue
         assert mirror is not None, "the publisher never appeared"
         with mirror:
-            got = [mirror.read(timeout=5.0) for _ in range(100)]
+            got = [mirror.read(timeout=5.0)]
+            while sum(g.n_samples for g in got) < 100:
+                got.append(mirror.read(timeout=5.0))
         out, _ = child.communicate(timeout=60)
     finally:
         if child.poll() is None:
@@ -53,12 +55,18 @@ def test_stream_command_is_mirrored_frame_for_frame(pylsl: Any, stream_name: str
     # the same simulated device, built here from the same URL, is the reference
     with handctl.open_fsr(url) as local:
         ref = [local.read() for _ in range(summary["frames"])]
-    first = next(i for i, f in enumerate(ref) if np.array_equal(f.voltage_v, got[0].voltage_v))
-    for f, g in zip(ref[first:], got):
-        np.testing.assert_array_equal(f.voltage_v, g.voltage_v)
-        np.testing.assert_array_equal(f.excitation_v, g.excitation_v)
+    ref_v, ref_e = np.vstack([f.voltage_v for f in ref]), np.vstack([_vin(f) for f in ref])
+    got_v, got_e = np.vstack([g.voltage_v for g in got]), np.vstack([_vin(g) for g in got])
+    first = next(i for i, row in enumerate(ref_v) if np.array_equal(row, got_v[0]))
+    np.testing.assert_array_equal(ref_v[first:first + len(got_v)], got_v)
+    np.testing.assert_array_equal(ref_e[first:first + len(got_v)], got_e)
     # the sender's 5 ms spacing survives the trip and the clock mapping (same host: no jitter to speak of)
-    np.testing.assert_allclose(np.diff([g.timestamp for g in got]), 0.005, atol=1e-6)
+    np.testing.assert_allclose(np.diff(np.concatenate([g.sample_times() for g in got])), 0.005, atol=1e-6)
+
+
+def _vin(block: Any) -> np.ndarray:
+    """The excitation of every sample of an FSR block."""
+    return np.broadcast_to(block.excitation_v, block.voltage_v.shape)
 
 
 @pytest.mark.slow
@@ -68,7 +76,7 @@ def test_two_machine_example_runs_and_loses_no_frame(pylsl: Any, stream_name: st
     assert proc.returncode == 0, proc.stderr[-2000:]
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     control, publish = result["control"], result["publish"]
-    assert control["fsr_frames"] == publish["fsr_frames"]  # every published band frame reached the hand machine
+    assert control["fsr_samples"] == publish["fsr_samples"]  # every published band sample reached the hand machine
     assert control["emg_samples"] == publish["emg_samples"]
     assert control["cues"] >= 10 and control["windows"] > 100
     assert control["labels"].get("grasp", 0) > 0 and control["peak_assist_level"] > 0

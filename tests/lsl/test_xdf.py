@@ -60,8 +60,8 @@ def test_pyxdf_reads_equal_samples_and_timestamps(tmp_path: Path) -> None:
     assert [c["label"][0] for c in channels] == list(frames["EMG_info"][0].channels)
     assert {c["unit"][0] for c in channels} == {"microvolts"}
     fsr = got["FSR"]
-    np.testing.assert_array_equal(fsr["time_series"][:, :12], np.stack([f.voltage_v for f in frames["FSR"]]))
-    np.testing.assert_array_equal(fsr["time_stamps"], [f.timestamp for f in frames["FSR"]])
+    np.testing.assert_array_equal(fsr["time_series"][:, :12], np.vstack([f.voltage_v for f in frames["FSR"]]))
+    np.testing.assert_array_equal(fsr["time_stamps"], np.concatenate([f.sample_times() for f in frames["FSR"]]))
     pose = got["Pose"]
     np.testing.assert_array_equal(pose["time_series"][:, 3:7], np.stack([p.orientation_xyzw for p in frames["Pose"]]))
     assert got["Markers"]["time_series"] == [[marker_text("cue", label="grasp")]]
@@ -70,7 +70,7 @@ def test_pyxdf_reads_equal_samples_and_timestamps(tmp_path: Path) -> None:
     synced, _ = pyxdf.load_xdf(str(path), dejitter_timestamps=False, synchronize_clocks=True)
     byname = {s["info"]["name"][0]: s for s in synced}
     np.testing.assert_array_equal(byname["FSR"]["time_stamps"], fsr["time_stamps"])
-    assert int(byname["FSR"]["footer"]["info"]["sample_count"][0]) == len(frames["FSR"])
+    assert int(byname["FSR"]["footer"]["info"]["sample_count"][0]) == sum(f.n_samples for f in frames["FSR"])
 
 
 def test_replay_of_an_xdf_stream_plays_the_recorded_frames(tmp_path: Path) -> None:
@@ -81,11 +81,9 @@ def test_replay_of_an_xdf_stream_plays_the_recorded_frames(tmp_path: Path) -> No
     with handctl.open_fsr(f"replay://{path}?stream=FSR") as replay:
         assert replay.info.channels == frames["FSR_info"][0].channels
         got = list(replay)  # iteration ends at the end of the file
-    assert len(got) == len(frames["FSR"])
-    for a, b in zip(frames["FSR"], got):
-        np.testing.assert_array_equal(a.voltage_v, b.voltage_v)
-    np.testing.assert_allclose(np.diff([g.timestamp for g in got]), np.diff([f.timestamp for f in frames["FSR"]]),
-                               atol=1e-12)
+    np.testing.assert_array_equal(np.vstack([g.voltage_v for g in got]), np.vstack([f.voltage_v for f in frames["FSR"]]))
+    np.testing.assert_allclose(np.diff(np.concatenate([g.sample_times() for g in got])),
+                               np.diff(np.concatenate([f.sample_times() for f in frames["FSR"]])), atol=1e-9)
     with handctl.open_emg(f"replay://{path}?stream=EMG") as emg:
         samples = np.concatenate([c.samples_v for c in emg])
     np.testing.assert_allclose(samples, np.concatenate([c.samples_v for c in frames["EMG"]]), rtol=1e-14, atol=0)

@@ -269,6 +269,7 @@ def _quiet_heap() -> None:
 
 # -- (a) the FMG session --------------------------------------------------------------------------
 _FMG_REST_S = 2.0  # rest recording that fits the classifier's thresholds before the timed span
+_FMG_BLOCK = 50  # samples per band read (the features' gcd(window, step) block)
 
 
 def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = None, metered: bool = True) -> dict[str, Any]:
@@ -305,15 +306,17 @@ def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = No
         glove_port = ReplaySerial(tapes["semglove"], clock, name="replay-semglove")
         recorded = tapes
     meters = {name: _Meter(metered) for name in ("fsrband_driver", "semglove_driver", "classifier")}
-    bands = FSRBandSerial(port=band_port, clock=clock, sample_rate_hz=1000)
+    # read() waits for a 50-sample block (the features' block, 50 ms) rather than returning
+    # each 1 ms sample as it lands: one read, one FSRFrame and one feature push per block
+    bands = FSRBandSerial(port=band_port, clock=clock, sample_rate_hz=1000, block_samples=_FMG_BLOCK)
     glove = SEMGloveSerial(port=glove_port, clock=clock)
     with bands, glove:
         fsr = _Metered(bands, meters["fsrband_driver"], keep=True)
         hand = _Metered(glove, meters["semglove_driver"], keep=True)
         session = FMGSession(fsr, hand)  # type: ignore[arg-type]
         rows: list[Any] = []
-        while sum(len(r) for r in rows) < int(_FMG_REST_S * 1000):  # a frame of one sample or of a block
-            rows.append(np.atleast_2d(bands.read(timeout=1.0).voltage_v))
+        while sum(len(r) for r in rows) < int(_FMG_REST_S * 1000):
+            rows.append(bands.read(timeout=1.0).voltage_v)
         rest = np.vstack(rows)
         session.classifier.fit(extract(rest, session.spec).slope[1:])
         glove.enable()
@@ -374,6 +377,7 @@ def fmg_figures(seed: int, seconds: float, repeats: int = 3) -> dict[str, Any]:
         "fmg_replay_identical": identical,
         "fmg_session_s": replay["span_s"],
         "fmg_band_frames": len(replay["frames"]),
+        "fmg_band_samples": sum(f.n_samples for f in replay["frames"]),
         "fmg_glove_states": len(replay["states"]),
         "fmg_windows": len(replay["labels"]),
     }

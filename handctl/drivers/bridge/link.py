@@ -17,6 +17,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import numpy as np
+from numpy.typing import NDArray
+
 from ...clock import Clock
 from ...errors import ConfigError, DeviceError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError
 from ...types import FaultKind, HandFault
@@ -140,6 +143,35 @@ class TickMapper:
         for device_s in extended:
             self._last_t = max(self._last_t, self._offset + device_s)
             out.append(self._last_t)
+        return out
+
+    def to_host_array(self, ticks: NDArray[np.int64], arrivals: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`to_host` for a whole batch at once, with numpy: bit-identical results
+        (``ticks`` and ``arrivals`` as arrays, the same state carried between calls)."""
+        ticks = np.asarray(ticks, dtype=np.int64)
+        if ticks.size == 0:
+            return np.zeros(0)
+        steps = np.empty(ticks.size, dtype=np.int64)
+        if self._last_tick is None:
+            steps[0] = ticks[0]
+            base = 0
+        else:
+            steps[0] = (int(ticks[0]) - self._last_tick) % self._modulus
+            base = self._ticks
+        steps[1:] = np.diff(ticks) % self._modulus
+        total = base + np.cumsum(steps)
+        self._ticks, self._last_tick = int(total[-1]), int(ticks[-1])
+        extended = total / self.tick_hz
+        arrivals = np.asarray(arrivals, dtype=np.float64)
+        candidate = float(np.min(arrivals - extended))
+        host_now = float(np.max(arrivals))
+        if self._offset is None:
+            self._offset = candidate
+        else:
+            self._offset = min(self._offset + self._drift * max(0.0, host_now - self._last_host), candidate)
+        self._last_host = host_now
+        out = np.maximum.accumulate(np.maximum(self._offset + extended, self._last_t))
+        self._last_t = float(out[-1])
         return out
 
 

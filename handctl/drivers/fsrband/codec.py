@@ -105,6 +105,24 @@ class FSRBandProtocol(BridgeProtocol):
             raise ProtocolError(f"SAMPLES count {int(counts.max())} exceeds the {layout.adc_bits}-bit ADC range")
         return FSRSamples(int(tick), words[:bands], counts)
 
+    def decode_samples_batch(self, payloads: bytes, layout: FSRBandLayout
+                             ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+        """Many SAMPLES payloads of ``layout``, joined end to end, decoded in one numpy pass.
+
+        The same numbers as :meth:`decode_samples` frame by frame; the ADC range is left to
+        the caller to check (a batch may hold one bad sample among good ones).
+
+        :returns: ``(tick (m,), vin_mv (m, bands), counts (m, sensors))``.
+        :raises ProtocolError: for a length that is not a whole number of payloads.
+        """
+        bands, n = len(layout.sensors), layout.n_sensors
+        size = 4 + 2 * bands + 2 * n
+        if len(payloads) % size:
+            raise ProtocolError(f"{len(payloads)} bytes are not whole {size}-byte SAMPLES payloads")
+        rows = np.frombuffer(payloads, np.dtype([("tick", "<u4"), ("words", "<u2", (bands + n,))]))
+        words = rows["words"].astype(np.int64)
+        return rows["tick"].astype(np.int64), words[:, :bands], words[:, bands:]
+
     def encode_set_excitation(self, band: int, vin_mv: int) -> bytes:
         return pack("<BH", band, vin_mv, what="SET_EXCITATION")
 

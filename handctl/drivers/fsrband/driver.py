@@ -3,9 +3,18 @@
 Two bands as in the SEM Glove FMG study: SBe (8 FSR-402 near the elbow) and SBw (4 near
 the wrist), each FSR in a non-inverting amplifier ``Vout = (1 + Rref / Rfsr) * Vin`` with
 ``Rref = 100 kOhm`` and ``Vin`` from the bridge's DAC (per band). The bridge streams every
-sensor's ADC counts with a tick timestamp; this driver turns them into
-:class:`~handctl.types.FSRFrame` s (amplifier output in volts, stamped on the injected
-clock) and sets each band's Vin with an acknowledged command.
+sensor's ADC counts with a tick timestamp, one sample per SAMPLES frame; this driver decodes
+whatever frames arrived together with one numpy pass (no per-sample Python) and delivers
+them as :class:`~handctl.types.FSRFrame` blocks (amplifier output in volts, stamped on the
+injected clock), and sets each band's Vin with an acknowledged command.
+
+``read()`` returns every sample received and not yet read, as one block, except where the
+stream breaks: a block never spans a change of Vin (each SAMPLES frame carries the Vin it
+was taken at) nor a lost sample (a tick step other than the sampling period), so sample
+``i`` of a block is always at ``timestamp + i / sample_rate_hz``. With ``block_samples=N``
+a read that finds fewer than N samples first waits the time the missing ones take to
+arrive (N / sample_rate_hz at most, never past its timeout), so a loop that consumes
+N-sample windows reads once per window instead of once per sample.
 
 Faults never crash a reader: corrupt bytes are skipped (counted in :meth:`link_stats`), a
 lost port is reported (:meth:`take_faults`) and reopened when it comes back, after which
@@ -18,6 +27,7 @@ from collections import deque
 from typing import Any, ClassVar
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import Field
 
 from ...clock import Clock
@@ -37,6 +47,35 @@ __all__ = ["FSRBandSerial", "FSRBandConfig", "BAND_NAMES"]
 BAND_NAMES: tuple[str, str] = ("SBe", "SBw")
 
 
+class _Run:
+    """Consecutive samples received at one Vin, not yet read: the first one's host time,
+    Vin per band (mV), the ADC counts (in the pieces they arrived in) and the last tick."""
+
+    __slots__ = ("t0", "vin_mv", "parts", "n", "last_tick")
+
+    def __init__(self, t0: float, vin_mv: tuple[int, ...], counts: NDArray[np.int64], last_tick: int) -> None:
+        self.t0, self.vin_mv, self.parts, self.n, self.last_tick = t0, vin_mv, [counts], int(counts.shape[0]), last_tick
+
+    def extend(self, counts: NDArray[np.int64], last_tick: int) -> None:
+        self.parts.append(counts)
+        self.n += int(counts.shape[0])
+        self.last_tick = last_tick
+
+    def drop(self, k: int, rate_hz: float) -> int:
+        """Forget the oldest ``min(k, n)`` samples; returns how many went."""
+        counts = np.concatenate(self.parts) if len(self.parts) > 1 else self.parts[0]
+        k = min(k, self.n)
+        self.parts, self.n = [counts[k:]], self.n - k
+        self.t0 += k / rate_hz
+        return k
+
+    def frame(self, lsb_v: float, band_of: NDArray[np.int64], rate_hz: float) -> FSRFrame:
+        counts = np.concatenate(self.parts) if len(self.parts) > 1 else self.parts[0]
+        vin = np.asarray(self.vin_mv, dtype=np.float64) / 1000.0
+        volts = np.multiply(counts, lsb_v, dtype=np.float64)
+        return FSRFrame(timestamp=self.t0, voltage_v=volts, excitation_v=vin[band_of], sample_rate_hz=rate_hz)
+
+
 class FSRBandConfig(BridgeConfig):
     """Options of the FSR band bridge (URL query fields; the port and link timing come
     from :class:`~handctl.drivers.bridge.config.BridgeConfig`)."""
@@ -46,10 +85,12 @@ class FSRBandConfig(BridgeConfig):
     elbow_sensors: int = Field(8, ge=1, le=32, description="sensors on band SBe")
     wrist_sensors: int = Field(4, ge=1, le=32, description="sensors on band SBw")
     excitation_v: float = Field(0.1, ge=0, description="Vin applied to both bands at open, V")
-    queue_s: float = Field(10.0, gt=0, description="frames kept for a slow reader, s of stream")
+    queue_s: float = Field(10.0, gt=0, description="samples kept for a slow reader, s of stream")
+    block_samples: int = Field(1, ge=1, le=10000,
+                               description="read() waits (at most block_samples / sample_rate_hz) for this many samples")
 
 
-class FSRBandSerial(BridgeStreamReader[FSRFrame], SensorBase[FSRFrame]):
+class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
     """SBe + SBw bands over a serial bridge.
 
     :param config: options (or pass them as keywords).
@@ -75,7 +116,9 @@ class FSRBandSerial(BridgeStreamReader[FSRFrame], SensorBase[FSRFrame]):
         self._backend = backend
         self._layout = FSRBandLayout(self._sensors)
         self._vin_v = [c.excitation_v, c.excitation_v]
-        self._queue: deque[FSRFrame] = deque(maxlen=max(1, int(c.queue_s * c.sample_rate_hz)))
+        self._queue: deque[_Run] = deque()
+        self._queued = 0  # samples in the queue
+        self._cap = max(1, int(c.queue_s * c.sample_rate_hz))
         self.dropped_by_reader = 0
         self._configured = -1
         self._ticks: TickMapper | None = None
@@ -95,7 +138,7 @@ class FSRBandSerial(BridgeStreamReader[FSRFrame], SensorBase[FSRFrame]):
         band_of = tuple(b for b, n in enumerate(lay.sensors) for _ in range(n))
         return DeviceInfo(
             interface="FSRBand", backend=self._backend, model="FSR-402 sensor bands (handctl bridge)",
-            channels=names, units="V", sample_rate_hz=self.config.sample_rate_hz,
+            channels=names, units="V", sample_rate_hz=self._rate,
             limits={"excitation_v": (0.0, lay.dac_full_scale_mv / 1000), "voltage_v": (0.0, lay.adc_full_scale_mv / 1000)},
             serial_number=serial_number,
             extra={"bands": BAND_NAMES, "band_of_channel": band_of, "r_ref_ohm": float(lay.r_ref_ohm),
@@ -145,6 +188,7 @@ class FSRBandSerial(BridgeStreamReader[FSRFrame], SensorBase[FSRFrame]):
             raise DeviceError(f"{self._backend}: the bridge refused {self.config.sample_rate_hz:g} Hz ({ack.status.name})")
         assert self.link.hello is not None
         self._ticks = TickMapper(self.link.hello.tick_hz)
+        self._queued = sum(r.n for r in self._queue)  # open() emptied the queue; a reboot keeps it
         self._configured = generation
 
     # -- commands ----------------------------------------------------------------------------
@@ -178,29 +222,78 @@ class FSRBandSerial(BridgeStreamReader[FSRFrame], SensorBase[FSRFrame]):
 
     # -- reading -----------------------------------------------------------------------------
     def _read(self, timeout: float | None) -> FSRFrame:
-        return self._read_queued(timeout)
+        c = self.config
+        start = self.clock.now()
+        if c.block_samples > 1 and self._queued < c.block_samples:
+            short = (c.block_samples - self._queued) / c.sample_rate_hz
+            self.clock.sleep(short if timeout is None else min(short, timeout))
+        if self._queue and self.link.connected:
+            self._ingest(self.link.receive(0.0))  # whatever else has arrived: read everything available
+        remaining = None if timeout is None else max(0.0, timeout - (self.clock.now() - start))
+        run = self._read_queued(remaining)
+        self._queued -= run.n
+        return run.frame(self._lsb, self._band_of, self._rate)
+
+    @property
+    def _rate(self) -> float:
+        """The sampling rate the bridge runs: a whole number of microseconds per sample."""
+        return 1e6 / round(1e6 / self.config.sample_rate_hz)
 
     def _ingest(self, frames: list[Any]) -> None:
         lay, ticks = self._layout, self._ticks
         if ticks is None:
             return
-        lsb = lay.adc_full_scale_mv / 1000 / ((1 << lay.adc_bits) - 1)
-        band_of = np.asarray(self._info.extra["band_of_channel"])
-        decoded, arrivals = [], []
+        bands, n = len(lay.sensors), lay.n_sensors
+        size = 4 + 2 * bands + 2 * n
+        samples, payloads, arrivals = self.protocol.SAMPLES, [], []
         for frame, arrived in frames:
-            if frame.type != self.protocol.SAMPLES:
-                continue
-            try:
-                decoded.append(self.protocol.decode_samples(frame.payload, lay))
-            except ProtocolError:
-                self.link.counters.bad_payloads += 1
-                continue
-            arrivals.append(arrived)
-        stamps = ticks.to_host([s.tick for s in decoded], arrivals)
-        for s, t in zip(decoded, stamps):
-            if len(self._queue) == self._queue.maxlen:
-                self.dropped_by_reader += 1
-            self._queue.append(FSRFrame(timestamp=t, voltage_v=(s.counts * lsb).astype(np.float64), excitation_v=(s.vin_mv / 1000.0)[band_of]))
+            if frame.type == samples:
+                if len(frame.payload) == size:
+                    payloads.append(frame.payload)
+                    arrivals.append(arrived)
+                else:
+                    self.link.counters.bad_payloads += 1
+        if not payloads:
+            return
+        tick, vin_mv, counts = self.protocol.decode_samples_batch(b"".join(payloads), lay)
+        good = counts.max(axis=1) < (1 << lay.adc_bits)  # a count beyond the ADC's range: a bad payload
+        if not good.all():
+            self.link.counters.bad_payloads += int(np.count_nonzero(~good))
+            tick, vin_mv, counts = tick[good], vin_mv[good], counts[good]
+            arrivals = [a for a, g in zip(arrivals, good) if g]
+            if not tick.size:
+                return
+        stamps = ticks.to_host_array(tick, np.asarray(arrivals))
+        # a new run wherever Vin changes or a sample is missing (a tick step off the period)
+        period = ticks.tick_hz / self._rate
+        step = np.diff(tick) % (1 << 32)
+        cut = np.flatnonzero((np.abs(step - period) > period / 2) | np.any(vin_mv[1:] != vin_mv[:-1], axis=1)) + 1
+        last = self._queue[-1] if self._queue else None
+        for a, b in zip(np.r_[0, cut], np.r_[cut, tick.size]):
+            a, b = int(a), int(b)
+            vin = tuple(int(v) for v in vin_mv[a])
+            if (last is not None and last.vin_mv == vin and a == 0
+                    and abs((int(tick[0]) - last.last_tick) % (1 << 32) - period) <= period / 2):
+                last.extend(counts[a:b], int(tick[b - 1]))
+            else:
+                last = _Run(float(stamps[a]), vin, counts[a:b], int(tick[b - 1]))
+                self._queue.append(last)
+            self._queued += b - a
+        while self._queued > self._cap:  # a slow reader: the oldest samples go
+            cut_n = self._queue[0].drop(self._queued - self._cap, self._rate)
+            if self._queue[0].n == 0:
+                self._queue.popleft()
+            self._queued -= cut_n
+            self.dropped_by_reader += cut_n
+
+    @property
+    def _lsb(self) -> float:
+        lay = self._layout
+        return lay.adc_full_scale_mv / 1000 / ((1 << lay.adc_bits) - 1)
+
+    @property
+    def _band_of(self) -> NDArray[np.int64]:
+        return np.asarray(self._info.extra["band_of_channel"], dtype=np.int64)
 
     # -- diagnostics -------------------------------------------------------------------------
     def take_faults(self) -> list[HandFault]:
@@ -208,7 +301,7 @@ class FSRBandSerial(BridgeStreamReader[FSRFrame], SensorBase[FSRFrame]):
         return self.link.take_faults()
 
     def link_stats(self) -> dict[str, Any]:
-        """Frames, CRC errors, malformed pieces, sequence gaps, reconnects... and frames a
+        """Frames, CRC errors, malformed pieces, sequence gaps, reconnects... and samples a
         slow reader lost (``dropped_by_reader``)."""
         return {**self.link.stats(), "dropped_by_reader": self.dropped_by_reader}
 

@@ -34,6 +34,7 @@ from collections.abc import Sequence
 from typing import Any, ClassVar
 from urllib.parse import quote, unquote
 
+import numpy as np
 from numpy.typing import ArrayLike
 from pydantic import Field, field_validator
 
@@ -301,12 +302,30 @@ class _LSLMirror(SensorBase[Any]):
 
 
 class LSLFSRBand(_LSLMirror):
-    """An :class:`~handctl.interfaces.FSRBand` mirrored from LSL (read-only)."""
+    """An :class:`~handctl.interfaces.FSRBand` mirrored from LSL (read-only).
+
+    ``read()`` returns the samples received since the previous read as one block, cut
+    where the excitation changes or the stamps leave the sampling period
+    (:meth:`~handctl.recording.layout.StreamLayout.fsr_blocks`).
+    """
 
     interface: ClassVar[str] = "FSRBand"
     url_key: ClassVar[str] = "lsl+fsr"
     url_form: ClassVar[str] = url_form_of("lsl+fsr")
     description: ClassVar[str] = "FSR bands published on LSL by another handctl, matched by name and source id"
+
+    def _drain(self, got: tuple[Sequence[Sequence[float]], Sequence[float]]) -> None:
+        samples, stamps = got
+        if not len(stamps):
+            return
+        layout = self._layout
+        assert layout is not None
+        rows = np.asarray(samples, dtype=np.float64)
+        ts = np.asarray(stamps, dtype=np.float64) + (self._tc + self._local_to_clock)
+        if self._queue:  # the newest unread block may go on with these samples
+            last_rows, last_ts = layout.rows(self._queue.pop())
+            rows, ts = np.vstack([last_rows, rows]), np.concatenate([last_ts, ts])
+        self._queue.extend(layout.fsr_blocks(rows, ts))
 
     def set_excitation(self, band: str, volts: float) -> None:
         """A mirror cannot drive the publisher's bands.

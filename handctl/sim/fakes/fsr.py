@@ -10,8 +10,18 @@ resistance, and the non-inverting amplifier gives ``Vout = (1 + Rref / Rfsr) * V
 ADC (:mod:`handctl.sim.fsr_physics`). ``set_excitation`` changes a band's Vin from the next
 sample on, so calibration works through the interface exactly as on the bench.
 
-Samples are computed in blocks of 100 whose noise depends only on the block number, so
-what a sample reads never depends on how (or whether) earlier samples were read.
+Delivery is in blocks (:class:`~handctl.types.FSRFrame`), as from the serial bridge:
+``read()`` returns every sample taken since the previous read, in whole native blocks of
+``block_samples`` (default 10, i.e. 10 ms at 1 kHz; a block is ready when its last sample
+is taken), waiting for the next block when none is complete. A block never spans a change
+of Vin: ``set_excitation`` applies from the first sample taken after the call, and a read
+whose samples straddle that instant returns the part before it (the rest comes with the
+next read, at once). Sample ``k`` (k >= 1; ``k = 0`` is the instant of ``open()``) is at
+``t_open + k / sample_rate_hz``, whatever the block size.
+
+Noise is computed in blocks of 100 samples that depend only on the block number, so what a
+sample reads never depends on how (or whether) earlier samples were read, nor on
+``block_samples``: the concatenated blocks are the same numbers for any block size.
 """
 
 from __future__ import annotations
@@ -23,19 +33,21 @@ from numpy.typing import NDArray
 from pydantic import Field
 
 from ...clock import Clock
-from ...errors import CommandRangeError, ConfigError
+from ...errors import CommandRangeError, ConfigError, DeviceTimeoutError
+from ...lifecycle import SensorBase
 from ...registry import url_form_of
 from ...types import DeviceInfo, FSRFrame
 from ..forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach, forearm_of
 from ..fsr_physics import Amplifier, fsr402_resistance_ohm
-from ..world import SimWorld
-from .base import SampledSensor, SimBackend, SimConfig, counter_rng
+from ..world import SimWorld, wait_until
+from .base import SimBackend, SimConfig, counter_rng
 
 __all__ = ["SimFSRBand", "SimFSRConfig", "default_forearm"]
 
 _AMP = Amplifier()
 ADC_FULL_SCALE_V = _AMP.full_scale_v
 _BLOCK = 100
+_EPS = 1e-9  # guards the floor() when the clock sits exactly on a sample instant
 
 
 class SimFSRConfig(SimConfig):
@@ -45,6 +57,7 @@ class SimFSRConfig(SimConfig):
     excitation_v: float = Field(0.05, gt=0, le=ADC_FULL_SCALE_V, description="power-on Vin of both bands, V")
     sensor_noise_n: float = Field(0.01, ge=0, description="per-sample force noise of each FSR, N (RMS)")
     electrical_noise_v: float = Field(0.003, ge=0, description="amplifier/ADC input noise, V (RMS)")
+    block_samples: int = Field(10, ge=1, le=10000, description="samples per native block (read() returns whole blocks)")
 
 
 def default_forearm(world: SimWorld, n_elbow: int = 8, n_wrist: int = 4) -> Forearm:
@@ -62,8 +75,9 @@ def default_forearm(world: SimWorld, n_elbow: int = 8, n_wrist: int = 4) -> Fore
     return Forearm(subject, script, world.rng("forearm/donning"), n_elbow=n_elbow, n_wrist=n_wrist)
 
 
-class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
-    """Fake SBe + SBw bands; ``set_excitation("SBe", volts)`` sets a band's Vin."""
+class SimFSRBand(SimBackend, SensorBase[FSRFrame]):
+    """Fake SBe + SBw bands; ``read()`` returns the blocks since the last read,
+    ``set_excitation("SBe", volts)`` sets a band's Vin."""
 
     interface: ClassVar[str] = "FSRBand"
     url_form: ClassVar[str] = url_form_of("sim://fsr")
@@ -83,17 +97,15 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
             channels=names, units="V", sample_rate_hz=c.sample_rate_hz,
             limits={"excitation_v": (0.0, ADC_FULL_SCALE_V), "voltage_v": (0.0, ADC_FULL_SCALE_V)},
             extra={"bands": ("SBe", "SBw"), "band_of_channel": tuple(int(b) for b in self._band_of),
-                   "r_ref_ohm": _AMP.r_ref_ohm, "adc_bits": _AMP.bits},
+                   "r_ref_ohm": _AMP.r_ref_ohm, "adc_bits": _AMP.bits, "block_samples": c.block_samples},
         )
         self.period_s = 1.0 / c.sample_rate_hz
         self._key = int(self.world.rng(f"sim://fsr/{c.seed}").integers(2**63))
         self._vin = np.array([c.excitation_v, c.excitation_v])
         self._cache_block = -1
-        self._vin_version = 0
-        self._volts_key: tuple[int, int] = (-1, -1)
-        self._volts = np.zeros((_BLOCK, len(names)))
-        self._vin_ch = self._vin[self._band_of]
         self._cache: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        # Vin history: (first sample index it applies to, Vin per channel), oldest first
+        self._vin_from: list[tuple[int, NDArray[np.float64]]] = []
 
     @property
     def forearm(self) -> Forearm:
@@ -108,10 +120,11 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
         return fa
 
     def _open(self) -> None:
-        super()._open()
+        self._t0 = self.clock.now()
+        self._next_k = 1  # the first sample read() delivers
         self.forearm  # noqa: B018 - attach (or check) the forearm now, not mid-session
         self._cache_block = -1
-        self._volts_key = (-1, -1)
+        self._vin_from = [(0, self._vin[self._band_of].copy())]
 
     def set_excitation(self, band: str, volts: float) -> None:
         self._require_open()
@@ -123,7 +136,11 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
         if not (lo < v <= hi):
             raise CommandRangeError(f"excitation {volts!r} V is outside ({lo}, {hi}] V")
         self._vin[bands.index(band)] = v
-        self._vin_version += 1
+        # samples already taken keep the old Vin; the next one is taken at the new Vin
+        taken = int((self.clock.now() - self._t0) / self.period_s + _EPS)
+        first = max(taken + 1, self._next_k)
+        self._vin_from = [e for e in self._vin_from if e[0] < first]
+        self._vin_from.append((first, self._vin[self._band_of].copy()))
 
     @property
     def excitation_v(self) -> dict[str, float]:
@@ -144,17 +161,38 @@ class SimFSRBand(SimBackend, SampledSensor[FSRFrame]):
             self._cache_block = b
         return self._cache
 
-    def _frame(self, k: int, t: float) -> FSRFrame:
-        b = k // _BLOCK
-        if self._volts_key != (b, self._vin_version):
-            # Convert the whole block at the present Vin; a set_excitation() bumps the
-            # version, so samples read after it are converted again at the new Vin.
-            gain, noise = self._block(b)
-            vin = self._vin[self._band_of]
+    def _read(self, timeout: float | None) -> FSRFrame:
+        c = self.config
+        per = c.block_samples
+        now = self.clock.now()
+        taken = int((now - self._t0) / self.period_s + _EPS)
+        ready = (taken - self._next_k + 1) // per  # whole native blocks complete
+        if ready < 1:
+            due = self._t0 + (self._next_k + per - 1) * self.period_s
+            if timeout is not None and due - now > timeout + _EPS:
+                wait_until(self.clock, now + timeout)
+                raise DeviceTimeoutError(f"sim://fsr: no block within {timeout:g} s (next one due in {due - now:.4f} s)")
+            wait_until(self.clock, due)
+            ready = 1
+        a, b = self._next_k, self._next_k + ready * per  # samples a .. b-1
+        # the Vin in force at sample a, and where the next change cuts the block
+        while len(self._vin_from) > 1 and self._vin_from[1][0] <= a:
+            self._vin_from.pop(0)
+        vin = self._vin_from[0][1]
+        if len(self._vin_from) > 1:
+            b = min(b, self._vin_from[1][0])
+        self._next_k = b
+        return FSRFrame(timestamp=self._t0 + a * self.period_s, voltage_v=self._samples(a, b, vin), excitation_v=vin,
+                        sample_rate_hz=c.sample_rate_hz)
+
+    def _samples(self, a: int, b: int, vin: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(b - a, C) ADC volts of samples ``a .. b-1`` at excitation ``vin`` (per channel)."""
+        parts = []
+        for blk in range(a // _BLOCK, (b - 1) // _BLOCK + 1):
+            lo, hi = max(a, blk * _BLOCK) - blk * _BLOCK, min(b, (blk + 1) * _BLOCK) - blk * _BLOCK
+            gain, noise = self._block(blk)
             # Amplifier output clipped at the rail, plus input noise, then the ADC (clip + quantise).
-            volts = np.minimum(gain * vin, _AMP.full_scale_v) + noise
+            volts = np.minimum(gain[lo:hi] * vin, _AMP.full_scale_v) + noise[lo:hi]
             counts = np.rint(np.minimum(np.maximum(volts, 0.0), _AMP.full_scale_v) / _AMP.lsb_v)
-            self._volts = counts * _AMP.lsb_v
-            self._vin_ch = vin
-            self._volts_key = (b, self._vin_version)
-        return FSRFrame(timestamp=t, voltage_v=self._volts[k % _BLOCK], excitation_v=self._vin_ch)
+            parts.append(counts * _AMP.lsb_v)
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
