@@ -146,6 +146,7 @@ class SimFSRBandBridgeConfig(SimConfig):
     excitation_v: float = Field(0.1, ge=0, le=5.0)
     corrupt_p: float = Field(0.0, ge=0, le=1, description="per-frame probability of a replaced byte")
     drop_p: float = Field(0.0, ge=0, le=1, description="per-frame probability of a dropped byte")
+    block_samples: int = Field(1, ge=1, le=10000, description="the driver's block_samples: read() waits for this many")
 
 
 class SimFSRBandBridge:
@@ -167,4 +168,4 @@ class SimFSRBandBridge:
                                  faults=faults, seed=c.seed)
         return FSRBandSerial(port=port, clock=world.clock, backend="sim://fsrband", sample_rate_hz=c.sample_rate_hz,
                              elbow_sensors=c.elbow_sensors, wrist_sensors=c.wrist_sensors, excitation_v=c.excitation_v,
-                             **kwargs)
+                             block_samples=c.block_samples, **kwargs)
