@@ -1,20 +1,25 @@
 """``handctl bench fmg``: FMG feature extraction speed, streaming against batch.
 
 12 channels (SBe + SBw), 150-sample windows advancing by 100 samples (the paper's 150 ms /
-100 ms at 1 kHz), 60 s of seeded data. The batch path (:func:`handctl.fmg.features.extract`
-over the whole recording) is the baseline; the streaming path (:class:`FeatureStream`) is
-timed fed in 50-sample chunks (what the live session pushes) and sample by sample. Both
-must give bit-identical features, which the benchmark checks.
+100 ms at 1 kHz), 60 s of seeded data. Timed: the batch path
+(:func:`handctl.fmg.features.extract` over the whole recording), the streaming path
+(:class:`FeatureStream`) fed in 50-sample chunks (what the live session pushes) and sample by
+sample, and, as the baseline measured in the same run, the straightforward code these
+replaced (:mod:`handctl.cli.experiments.fmg_features_reference`, handctl's features before the
+speed-ups). Every path must give features bit-identical to the reference's batch output,
+which the benchmark checks. Times are CPU time (``time.process_time``), the least of the
+repeats, so other jobs on a shared machine inflate them less than wall time.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from .common import add_common, best_time, emit, positive_float, positive_int
+from .common import add_common, emit, positive_float, positive_int
 
 __all__ = ["register", "run_bench"]
 
@@ -27,46 +32,80 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.set_defaults(func=_main)
 
 
+def _cpu_time(fn: Callable[[], object], repeats: int) -> float:
+    """The least CPU time of ``repeats`` calls of ``fn``, s (benchmark only)."""
+    import time
+
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.process_time()
+        fn()
+        best = min(best, time.process_time() - start)
+    return best
+
+
 def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5) -> dict[str, Any]:
     from ..fmg.features import FeatureBlock, FeatureStream, WindowSpec, extract
+    from .experiments import fmg_features_reference as reference
 
     spec = WindowSpec(sample_rate_hz=1000.0, window_s=0.150, step_s=0.100)
     n = int(round(seconds * spec.sample_rate_hz))
     rng = np.random.default_rng(seed)
     # FSR-like volts: a slow random walk per channel on a 1 V offset, with noise.
     data = 1.0 + np.cumsum(rng.normal(0.0, 0.002, (n, 12)), axis=0) + rng.normal(0.0, 0.003, (n, 12))
-    batch = extract(data, spec)
-    windows = len(batch)
+    ref_spec = reference.WindowSpec(sample_rate_hz=1000.0, window_s=0.150, step_s=0.100)
+    want = reference.extract(data, ref_spec)
+    windows = len(want)
 
     def streamed(chunk: int) -> FeatureBlock:
         s = FeatureStream(12, spec)
         return FeatureBlock.concat([s.push(data[i:i + chunk]) for i in range(0, n, chunk)], 12)
 
-    identical = all(np.array_equal(batch.rms, f.rms) and np.array_equal(batch.slope, f.slope, equal_nan=True)
-                    for f in (streamed(50), streamed(1)))
-    t_batch = best_time(lambda: extract(data, spec), repeats)
-    t_chunk = best_time(lambda: streamed(spec.block), repeats)
-    t_sample = best_time(lambda: streamed(1), max(1, repeats // 2))
+    def ref_streamed(chunk: int) -> Any:
+        s = reference.FeatureStream(12, ref_spec)
+        return reference.FeatureBlock.concat([s.push(data[i:i + chunk]) for i in range(0, n, chunk)], 12)
+
+    identical = all(np.array_equal(want.rms, f.rms) and np.array_equal(want.slope, f.slope, equal_nan=True)
+                    and np.array_equal(want.end_sample, f.end_sample)
+                    for f in (extract(data, spec), streamed(50), streamed(1)))
+    t_ref = _cpu_time(lambda: reference.extract(data, ref_spec), repeats)
+    t_batch = _cpu_time(lambda: extract(data, spec), repeats)
+    t_chunk = _cpu_time(lambda: streamed(spec.block), repeats)
+    t_ref_chunk = _cpu_time(lambda: ref_streamed(spec.block), max(1, repeats // 2))
+    t_sample = _cpu_time(lambda: streamed(1), max(1, repeats // 2))
+    t_ref_sample = _cpu_time(lambda: ref_streamed(1), max(1, repeats // 2))
     return {
         "seed": seed, "channels": 12, "window_samples": spec.window, "step_samples": spec.step,
-        "samples": n, "windows": windows, "identical_to_batch": identical,
+        "samples": n, "windows": windows, "identical_to_batch": identical, "timer": "process_time",
         "windows_per_s": windows / t_chunk,
         "streaming_chunk_samples": spec.block,
         "streaming_sample_by_sample_windows_per_s": windows / t_sample,
-        "baseline_batch_windows_per_s": windows / t_batch,
+        "batch_windows_per_s": windows / t_batch,
+        "baseline_batch_windows_per_s": windows / t_ref,
+        "batch_vs_baseline": t_ref / t_batch,
+        "baseline_streaming_windows_per_s": windows / t_ref_chunk,
+        "baseline_streaming_sample_by_sample_windows_per_s": windows / t_ref_sample,
+        "streaming_vs_baseline": t_ref_chunk / t_chunk,
+        "sample_by_sample_vs_baseline": t_ref_sample / t_sample,
         "streaming_vs_batch": t_batch / t_chunk,
         "realtime_factor": seconds / t_chunk,
+        "targets": {"windows_per_s": 50_000, "streaming_sample_by_sample_windows_per_s": 9_000, "batch_vs_baseline": 2.0},
     }
 
 
 def _text(r: dict[str, Any]) -> str:
     return "\n".join([
         f"FMG features: {r['channels']} channels, {r['window_samples']}-sample windows every {r['step_samples']} samples, "
-        f"{r['samples']} samples -> {r['windows']} windows (streaming identical to batch: {r['identical_to_batch']})",
+        f"{r['samples']} samples -> {r['windows']} windows (all paths identical to the reference batch: "
+        f"{r['identical_to_batch']}); CPU time",
         f"  streaming, {r['streaming_chunk_samples']}-sample chunks: {r['windows_per_s']:,.0f} windows/s "
-        f"({r['realtime_factor']:,.0f}x real time)",
-        f"  streaming, sample by sample:  {r['streaming_sample_by_sample_windows_per_s']:,.0f} windows/s",
-        f"  batch (baseline):             {r['baseline_batch_windows_per_s']:,.0f} windows/s",
+        f"(reference {r['baseline_streaming_windows_per_s']:,.0f}: {r['streaming_vs_baseline']:.2f}x; "
+        f"{r['realtime_factor']:,.0f}x real time; target 50,000)",
+        f"  streaming, sample by sample:  {r['streaming_sample_by_sample_windows_per_s']:,.0f} windows/s "
+        f"(reference {r['baseline_streaming_sample_by_sample_windows_per_s']:,.0f}: "
+        f"{r['sample_by_sample_vs_baseline']:.2f}x; target 9,000)",
+        f"  batch:                        {r['batch_windows_per_s']:,.0f} windows/s "
+        f"(reference {r['baseline_batch_windows_per_s']:,.0f}: {r['batch_vs_baseline']:.2f}x; target 2x)",
     ])
 
 

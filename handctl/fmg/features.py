@@ -103,16 +103,40 @@ class FeatureBlock:
                             np.concatenate([b.rms for b in blocks]), np.concatenate([b.slope for b in blocks]))
 
 
+_MANY_BLOCKS = 16  # from this many blocks on, add the rows of all blocks at once (below, numpy's reduce is faster)
+
+
 def _block_sums(squares: FloatArray, g: int) -> FloatArray:
     """(n // g, C) sums of ``g`` consecutive rows.
 
-    Each block is reduced on its own along the same C-contiguous (g, C) layout, so numpy
-    adds its values in the same order whether the block sits in a long recording or
-    arrived alone: the result is bit-identical across chunkings (property-tested).
+    With two channels or more, numpy's reduce along the block axis adds every block's rows
+    one after the other, first to last; for many blocks the same additions are done row
+    ``j`` of every block at once (``acc += rows j``): the same floating-point operations per
+    element, with fewer, longer vector loops. (With one channel the reduce runs along
+    contiguous memory and sums pairwise, so it is always used.) So the result is
+    bit-identical across chunkings (property-tested against the reference).
     """
     nb = squares.shape[0] // g
-    view = np.ascontiguousarray(squares[: nb * g]).reshape(nb, g, squares.shape[1])
-    return np.add.reduce(view, axis=1)
+    c = squares.shape[1]
+    if nb < _MANY_BLOCKS or g == 1 or c == 1:  # one channel: numpy's reduce runs along contiguous memory (pairwise)
+        view = np.ascontiguousarray(squares[: nb * g]).reshape(nb, g, c)
+        return np.add.reduce(view, axis=1)
+    rows = np.ascontiguousarray(squares[: nb * g]).reshape(nb, g * c)
+    acc = rows[:, :c].copy()
+    for j in range(1, g):
+        np.add(acc, rows[:, j * c:(j + 1) * c], out=acc)
+    return acc
+
+
+def _finite_sums(x: FloatArray, sums: FloatArray, tail: FloatArray) -> None:
+    """Refuse non-finite samples, checked on the block sums of squares (a nan or inf
+    sample makes its block's sum nan or inf) and on the samples of no complete block;
+    a non-finite sum from finite samples (squares overflowing) passes the exact check.
+
+    :raises ConfigError: a sample is nan or inf.
+    """
+    if not (np.isfinite(sums).all() and np.isfinite(tail).all()) and not np.isfinite(x).all():
+        raise ConfigError("samples contain nan or inf; drop or repair them before feature extraction")
 
 
 def _window_rms(block_sums: FloatArray, per_window: int, per_step: int, window: int) -> FloatArray:
@@ -148,9 +172,15 @@ def extract(samples: ArrayLike, spec: WindowSpec | None = None) -> FeatureBlock:
     :raises ConfigError: for a wrong shape or non-finite samples.
     """
     spec = spec or WindowSpec()
-    x = _as_samples(samples, None)
+    x = np.asarray(samples, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    if x.ndim != 2:
+        raise ConfigError(f"samples must be (n_samples, n_channels), got shape {x.shape}")
     g = spec.block
-    rms = _window_rms(_block_sums(x * x, g), spec.window // g, spec.step // g, spec.window)
+    sums = _block_sums(x * x, g)
+    _finite_sums(x, sums, x[sums.shape[0] * g:])
+    rms = _window_rms(sums, spec.window // g, spec.step // g, spec.window)
     slope = np.full_like(rms, np.nan)
     if rms.shape[0] > 1:
         slope[1:] = (rms[1:] - rms[:-1]) / spec.window_s
@@ -174,6 +204,7 @@ class FeatureStream:
         self._g, self._window = sp.block, sp.window
         self._per_window, self._per_step = sp.window // sp.block, sp.step // sp.block
         self._empty = FeatureBlock.concat([], self.n_channels)
+        self._shape_1d, self._shape_row = (self.n_channels,), (1, self.n_channels)
         self.reset()
 
     def reset(self) -> None:
@@ -199,61 +230,94 @@ class FeatureStream:
 
         :raises ConfigError: wrong channel count or non-finite values (nothing is consumed).
         """
-        x = np.asarray(samples, dtype=np.float64)
+        x = samples if type(samples) is np.ndarray and samples.dtype == np.float64 else np.asarray(samples, np.float64)
         g, c = self._g, self.n_channels
-        if x.shape == (c,):  # one sample: the hot path of a sample-by-sample driver
+        shape = x.shape
+        if shape == self._shape_1d or shape == self._shape_row:  # one sample: the hot path of a sample-by-sample feed
+            # the sum of squares is nan or inf when a value is (or, rarely, when finite values overflow)
+            if not np.vdot(x, x) < math.inf and not np.isfinite(x).all():
+                raise ConfigError("samples contain nan or inf; drop or repair them before feature extraction")
+            k = self._n_pending
+            self._pending[k] = x  # a (1, C) row goes in as (C,)
+            self.samples_seen += 1
+            if k + 1 < g:
+                self._n_pending = k + 1
+                return self._empty
+            self._n_pending = 0
+            return self._completed(_block_sums(self._pending * self._pending, g))
+        if len(shape) != 2 or shape[1] != c:
+            x = _as_samples(x[None, :] if x.ndim == 1 else x, c)  # a 1-D push is always one sample; raises
+        n = x.shape[0]
+        k = self._n_pending
+        if k + n < g:  # the block is still incomplete
             if not np.isfinite(x).all():
                 raise ConfigError("samples contain nan or inf; drop or repair them before feature extraction")
-            self._pending[self._n_pending] = x
-            self._n_pending += 1
-            self.samples_seen += 1
-            if self._n_pending < g:
-                return self._empty
-            whole = self._pending
-            self._n_pending = 0
-        else:
-            x = _as_samples(x[None, :] if x.ndim == 1 else x, c)  # a 1-D push is always one sample
-            n = x.shape[0]
+            self._pending[k:k + n] = x
+            self._n_pending = k + n
             self.samples_seen += n
-            if self._n_pending + n < g:  # the block is still incomplete
-                self._pending[self._n_pending:self._n_pending + n] = x
-                self._n_pending += n
-                return self._empty
-            buf = np.concatenate([self._pending[: self._n_pending], x]) if self._n_pending else x
-            nb = buf.shape[0] // g
-            rest = buf.shape[0] - nb * g
-            whole = buf[: nb * g]
-            self._pending[:rest] = buf[nb * g:]
-            self._n_pending = rest
-        self._append_sums(_block_sums(whole * whole, g))
-        per_window, per_step = self._per_window, self._per_step
+            return self._empty
+        if k == 0 and n == g:  # exactly one block (the live session's push): the fewest numpy calls
+            sq = x * x
+            sums = np.add.reduce(sq, axis=0)[None, :]  # the rows in order, as _block_sums adds them
+            if not sums.sum() < math.inf and not np.isfinite(x).all():  # nan/inf in, nan/inf out
+                raise ConfigError("samples contain nan or inf; drop or repair them before feature extraction")
+            self.samples_seen += n
+            return self._completed(sums)
+        buf = np.concatenate([self._pending[:k], x]) if k else x
+        nb = buf.shape[0] // g
+        sums = _block_sums(buf[: nb * g] * buf[: nb * g], g)
+        tail = buf[nb * g:]
+        _finite_sums(x, sums, tail)  # before anything changes: a refused push consumes nothing
+        self.samples_seen += n
+        self._pending[: tail.shape[0]] = tail
+        self._n_pending = tail.shape[0]
+        return self._completed(sums)
+
+    def _completed(self, sums: FloatArray) -> FeatureBlock:
+        """Take the block sums ``sums`` (nb, C) of newly completed blocks; the windows they complete."""
+        per_window, per_step, c = self._per_window, self._per_step, self.n_channels
+        nb = sums.shape[0]
+        n_s = self._n_sums
+        if nb == 1 and n_s < self._sums.shape[0]:
+            self._sums[n_s] = sums[0]
+            self._n_sums = n_s = n_s + 1
+        else:
+            self._append_sums(sums)
+            n_s = self._n_sums
         # Window w covers stream blocks [w * per_step, w * per_step + per_window).
         offset = self._next_window * per_step - self._first_block
-        available = self._n_sums - offset
+        available = n_s - offset
         if available < per_window:
             return self._empty
+        buf = self._sums
         if available < per_window + per_step:  # exactly one window: the live steady state
-            acc = self._sums[offset].copy()  # the same additions, in the same order, as _window_rms
-            for j in range(1, per_window):
-                acc += self._sums[offset + j]
+            # the same additions, in the same order, as _window_rms
+            acc = buf[offset] + buf[offset + 1] if per_window > 1 else buf[offset].copy()
+            for j in range(2, per_window):
+                acc += buf[offset + j]
             rms = np.sqrt(acc / self._window)[None, :]
-            prev = np.full((1, c), np.nan) if self._last_rms is None else self._last_rms[None, :]
-            slope = (rms - prev) / self.spec.window_s
+            prev = self._last_rms
+            slope = np.full((1, c), np.nan) if prev is None else (rms - prev) / self.spec.window_s
+            w = self._next_window
+            idx = np.array((w,), dtype=np.int64)
+            end = np.array((self._window + w * self.spec.step,), dtype=np.int64)
             m = 1
         else:
-            rms = _window_rms(self._sums[offset:self._n_sums], per_window, per_step, self._window)
+            rms = _window_rms(buf[offset:n_s], per_window, per_step, self._window)
             m = rms.shape[0]
-            prev = np.full((1, c), np.nan) if self._last_rms is None else self._last_rms[None, :]
-            slope = (rms - np.concatenate([prev, rms[:-1]])) / self.spec.window_s
-        idx = np.arange(self._next_window, self._next_window + m, dtype=np.int64)
+            prev_row = np.full((1, c), np.nan) if self._last_rms is None else self._last_rms
+            slope = (rms - np.concatenate([prev_row, rms[:-1]])) / self.spec.window_s
+            idx = np.arange(self._next_window, self._next_window + m, dtype=np.int64)
+            end = self._window + idx * self.spec.step
         self._next_window += m
-        self._last_rms = rms[-1].copy()
+        self._last_rms = rms[-1:].copy()
         drop = self._next_window * per_step - self._first_block
-        keep = self._n_sums - drop
-        self._sums[:keep] = self._sums[drop:self._n_sums]
+        keep = n_s - drop
+        if keep:
+            buf[:keep] = buf[drop:n_s]
         self._n_sums = keep
         self._first_block += drop
-        return FeatureBlock(idx, self._window + idx * self.spec.step, rms, slope)
+        return FeatureBlock(idx, end, rms, slope)
 
     def _append_sums(self, sums: FloatArray) -> None:
         need = self._n_sums + sums.shape[0]

@@ -61,3 +61,44 @@ def test_bad_input_is_refused_and_nothing_is_consumed() -> None:
         WindowSpec(1000.0, 0.1505, 0.1)
     with pytest.raises(ConfigError, match="must not exceed"):
         WindowSpec(1000.0, 0.1, 0.15)
+
+
+# -- the faster code against the code it replaced (tests/fmg/reference_features.py) --------------
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+@settings(max_examples=150, deadline=None)
+@given(n=st.integers(0, 2500), channels=st.integers(1, 12), cuts=st.lists(st.integers(0, 2500), max_size=40),
+       seed=st.integers(0, 2**31), scale=st.sampled_from([1e-3, 1.0, 1e150]),
+       geometry=st.sampled_from([(0.150, 0.100), (0.150, 0.150), (0.020, 0.007), (0.010, 0.001), (0.200, 0.050)]))
+def test_batch_and_any_chunking_are_bit_identical_to_the_reference(n: int, channels: int, cuts: list[int], seed: int,
+                                                                   scale: float, geometry: tuple[float, float]) -> None:
+    from handctl.cli.experiments import fmg_features_reference as ref
+
+    spec = WindowSpec(1000.0, *geometry)
+    data = np.random.default_rng(seed).normal(1.0, 0.5, (n, channels)) * scale  # 1e150: squares overflow to inf
+    want = ref.extract(data, ref.WindowSpec(1000.0, *geometry))
+    s = FeatureStream(channels, spec)
+    edges = [0, *sorted(set(min(c, n) for c in cuts)), n]
+    pieces = [data[a] if b - a == 1 and a % 2 else data[a:b] for a, b in zip(edges, edges[1:])]  # (C,) and (k, C)
+    for got in (extract(data, spec), FeatureBlock.concat([s.push(p) for p in pieces], channels)):
+        assert np.array_equal(want.index, got.index) and np.array_equal(want.end_sample, got.end_sample)
+        assert np.array_equal(want.rms, got.rms, equal_nan=True)
+        assert np.array_equal(want.slope, got.slope, equal_nan=True)
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+def test_one_sample_pushes_are_bit_identical_to_the_reference_and_refuse_nan() -> None:
+    from handctl.cli.experiments import fmg_features_reference as ref
+
+    data = np.random.default_rng(7).random((1234, 12))
+    want = ref.extract(data)
+    s = FeatureStream(12)
+    got = FeatureBlock.concat([s.push(data[i:i + 1]) for i in range(len(data))], 12)
+    assert np.array_equal(want.rms, got.rms) and np.array_equal(want.slope, got.slope, equal_nan=True)
+    seen = s.samples_seen
+    for bad in (np.array([np.nan] + [1.0] * 11), np.array([[np.inf] + [1.0] * 11]), np.full((3, 12), -np.inf)):
+        with pytest.raises(ConfigError, match="nan"):
+            s.push(bad)
+    assert s.samples_seen == seen
+    huge = np.full(12, 1e200)  # finite: its square overflows, which must not read as nan
+    s.push(huge)
+    assert s.samples_seen == seen + 1

@@ -97,7 +97,8 @@ def test_evaluate_prints_the_contract_keys(capsys: pytest.CaptureFixture[str]) -
 def test_bench_checks_identity_and_counts_windows() -> None:
     r = run_bench(0, seconds=5.0, repeats=1)
     assert r["identical_to_batch"] and r["windows"] == (5000 - 150) // 100 + 1
-    assert r["windows_per_s"] > 0 and r["baseline_batch_windows_per_s"] > 0
+    assert r["windows_per_s"] > 0 and r["baseline_batch_windows_per_s"] > 0 and r["batch_vs_baseline"] > 0
+    assert r["timer"] == "process_time" and r["baseline_streaming_windows_per_s"] > 0
 
 
 def test_example_runs_on_fakes() -> None:
