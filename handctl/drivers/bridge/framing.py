@@ -177,6 +177,25 @@ class CRCError(ProtocolError):
     """The frame's CRC does not match its bytes."""
 
 
+def _cobs_decode_clean(data: bytes) -> bytes:
+    """:func:`cobs_decode` for a non-empty block known to hold no 0x00: the same bytes, by
+    turning every code byte after the first into the zero it stands for (falls back to
+    :func:`cobs_decode`, for its exact error or 0xFF blocks, whenever that is not the case)."""
+    n = len(data)
+    out = bytearray(data)
+    i = data[0]
+    while i < n:
+        code = data[i]
+        if code == 0xFF or i + code > n:
+            return cobs_decode(data)
+        out[i] = 0
+        i += code
+    if i != n or data[0] == 0xFF:
+        return cobs_decode(data)
+    del out[0]
+    return bytes(out)
+
+
 def decode_frame(piece: bytes) -> Frame:
     """Decode the bytes between two delimiters (without the 0x00).
 
@@ -189,18 +208,17 @@ def decode_frame(piece: bytes) -> Frame:
         raise ProtocolError(f"{n}-byte piece is too short for a frame")
     if 0 in piece:
         raise ProtocolError("0x00 inside a frame")
-    trailer = piece[-TRAILER_SIZE:]
-    if any(b < 0x80 for b in trailer):
+    t0, t1, t2, t3 = piece[-TRAILER_SIZE:]
+    if not (t0 & t1 & t2 & t3 & 0x80):
         raise ProtocolError("malformed trailer (a byte without bit 7)")
-    value = 0
-    for b in trailer:
-        value = (value << 7) | (b & 0x7F)
+    value = ((t0 & 0x7F) << 21) | ((t1 & 0x7F) << 14) | ((t2 & 0x7F) << 7) | (t3 & 0x7F)
     stuffed = piece[:-TRAILER_SIZE]
     if (value & 0xFFF) != len(stuffed):
         raise ProtocolError(f"length mismatch: trailer says {value & 0xFFF} stuffed bytes, got {len(stuffed)} (truncated or merged frame)")
-    if (value >> 12) != crc16_ccitt_false(stuffed):
-        raise CRCError(f"CRC mismatch: trailer 0x{value >> 12:04X}, computed 0x{crc16_ccitt_false(stuffed):04X}")
-    body = cobs_decode(stuffed)
+    crc = binascii.crc_hqx(stuffed, 0xFFFF)
+    if (value >> 12) != crc:
+        raise CRCError(f"CRC mismatch: trailer 0x{value >> 12:04X}, computed 0x{crc:04X}")
+    body = _cobs_decode_clean(stuffed)
     if len(body) < HEADER_SIZE:
         raise ProtocolError(f"{len(body)}-byte body is shorter than the {HEADER_SIZE}-byte header")
     version, frame_type, seq_lo, seq_hi, boot, length = body[:HEADER_SIZE]
@@ -286,29 +304,34 @@ class FrameDecoder:
         """Consume ``data`` and return the frames it completed, in order."""
         self.stats.bytes += len(data)
         frames: list[Frame] = []
-        start = 0
-        view = bytes(data)
-        while True:
-            end = view.find(b"\x00", start)
-            chunk = view[start:] if end < 0 else view[start:end]
+        parts = bytes(data).split(b"\x00")  # the pieces between delimiters, split in C
+        last = len(parts) - 1
+        buffer = self._buffer
+        for k, part in enumerate(parts):
+            piece: bytes | None = None
             if not self._discarding:
-                self._buffer += chunk
-                if len(self._buffer) > MAX_WIRE_SIZE:
+                if buffer:
+                    buffer += part
+                    piece = bytes(buffer)
+                else:
+                    piece = part
+                if len(piece) > MAX_WIRE_SIZE:
                     # no delimiter for longer than any frame: line noise or a lost 0x00
                     self._reject(ProtocolError(f"more than {MAX_WIRE_SIZE} bytes without a delimiter"), oversize=True)
-                    self._buffer.clear()
+                    buffer.clear()
                     self._discarding = True
-            if end < 0:
+                    piece = None
+            if k == last:  # no delimiter after it yet: keep what is not being discarded
+                if piece is not None and not buffer:
+                    buffer += piece
                 return frames
-            piece = bytes(self._buffer)
-            self._buffer.clear()
-            discarded, self._discarding = self._discarding, False
-            start = end + 1
-            if discarded or not piece:
-                continue  # the tail of an oversize run, or idle delimiters
-            frame = self._accept(piece)
-            if frame is not None:
-                frames.append(frame)
+            buffer.clear()
+            self._discarding = False
+            if piece:  # None: the tail of an oversize run; b"": idle delimiters
+                frame = self._accept(piece)
+                if frame is not None:
+                    frames.append(frame)
+        return frames
 
     def _reject(self, error: ProtocolError, *, oversize: bool = False) -> None:
         if oversize:
