@@ -249,6 +249,7 @@ class FMGSession:
               on_window: Callable[[float, int], None] | None) -> None:
         previous, last_motion = REST, None
         end = -np.inf
+        g = self.spec.block
         while True:
             frame = self.fsr.read(timeout=1.0)  # a block: every sample since the previous read
             if not np.isfinite(end):
@@ -274,5 +275,8 @@ class FMGSession:
                     out.level.append(float(state.assist_level if state.assist_level is not None else np.nan))
                 if on_window is not None:
                     on_window(t, label)
-            if frame.last_timestamp >= end:
+            # stop at the first block boundary (g samples) whose last sample is at or past the
+            # end: windows end on block boundaries, so the run's last window is never cut off
+            boundary = (stream.samples_seen // g) * g - 1 - base  # its index in this frame
+            if 0 <= boundary and frame.timestamp + boundary / frame.sample_rate_hz >= end:
                 return

@@ -97,7 +97,9 @@ def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", r
     script = _script(subject, timing, world.rng(tag + "/script"), experiment, repetitions,
                      str(params.get("rest_posture", "table")))
     forearm = attach(world, Forearm(subject, script, world.rng(tag + "/donning"), placement=placement))
-    fsr = SimFSRBand(world=world, seed=index, **(fsr_options or {}))
+    # one-sample blocks: the session consumes exactly the samples it did before FSR frames were
+    # blocks, so the evaluation's figures are unchanged (pass block_samples to read bigger blocks)
+    fsr = SimFSRBand(world=world, seed=index, **{"block_samples": 1, **(fsr_options or {})})
     hand = SimSEMGlove(world=world, seed=index) if glove else None
     forces: list[np.ndarray] = []
     with fsr:
