@@ -349,7 +349,8 @@ class FrameDecoder:
             self._reject(exc)
             return None
         last = self._last_seq
-        if frame == self._last_frame:
+        previous = self._last_frame
+        if previous is not None and frame.seq == previous.seq and frame == previous:
             # an exact repeat of the previous frame, reset frames included (a repeated
             # HELLO must not look like a second reboot)
             self.stats.duplicates += 1
