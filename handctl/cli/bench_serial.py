@@ -57,20 +57,24 @@ def _driver_run(seed: int, frames: int, corrupt_p: float) -> dict[str, Any]:
     with FSRBandSerial(port=port, clock=world.clock, sample_rate_hz=1000) as bands:
         t0 = world.now()
         start = time.perf_counter()
-        got = [bands.read(timeout=1.0) for _ in range(frames)]
+        got, n = [], 0  # FSR frames are blocks: read until `frames` samples arrived
+        while n < frames:
+            got.append(bands.read(timeout=1.0))
+            n += got[-1].n_samples
         wall = time.perf_counter() - start
+        times = [float(t) for f in got for t in f.sample_times()]
         stats = bands.link_stats()
     sim_s = world.now() - t0
     samples = FSRBandProtocol.SAMPLES
-    sent = [s for s in port.log if s.type == samples and s.t <= got[-1].timestamp + 1e-9]
+    sent = [s for s in port.log if s.type == samples and s.t <= times[-1] + 1e-9]
     deliverable = [s for s in sent if s.deliverable]
     wanted = {round(s.t, 6) for s in deliverable}
-    accepted_wrong = sum(1 for f in got if round(f.timestamp, 6) not in wanted)
+    accepted_wrong = sum(1 for t in times if round(t, 6) not in wanted)
     return {
-        "frames_per_s": frames / wall, "realtime_factor_at_1khz": sim_s / wall,
+        "frames_per_s": len(times) / wall, "realtime_factor_at_1khz": sim_s / wall,
         "faults": {"corrupt_p": faults.corrupt_p, "drop_p": faults.drop_p, "duplicate_p": faults.duplicate_p},
         "sent": len(sent), "damaged": sum(1 for s in sent if s.damaged), "deliverable": len(deliverable),
-        "delivered": len(got), "delivered_not_deliverable": accepted_wrong,
+        "delivered": len(times), "delivered_not_deliverable": accepted_wrong, "reads": len(got),
         "crc_errors": stats["crc_errors"], "malformed": stats["malformed"], "duplicates": stats["duplicates"],
         "sequence_gaps": stats["sequence_gaps"],
     }
