@@ -258,7 +258,7 @@ class FeatureStream:
             return self._empty
         if k == 0 and n == g:  # exactly one block (the live session's push): the fewest numpy calls
             sq = x * x
-            sums = np.add.reduce(sq, axis=0)[None, :]  # the rows in order, as _block_sums adds them
+            sums = np.add.reduce(sq, axis=0, keepdims=True)  # the rows in order, as _block_sums adds them
             if not sums.sum() < math.inf and not np.isfinite(x).all():  # nan/inf in, nan/inf out
                 raise ConfigError("samples contain nan or inf; drop or repair them before feature extraction")
             self.samples_seen += n
@@ -292,10 +292,14 @@ class FeatureStream:
         buf = self._sums
         if available < per_window + per_step:  # exactly one window: the live steady state
             # the same additions, in the same order, as _window_rms
-            acc = buf[offset] + buf[offset + 1] if per_window > 1 else buf[offset].copy()
-            for j in range(2, per_window):
-                acc += buf[offset + j]
-            rms = np.sqrt(acc / self._window)[None, :]
+            if c > 1:  # reduce along rows of several channels adds them one after the other, in order
+                acc = np.add.reduce(buf[offset:offset + per_window], axis=0, keepdims=True)
+            else:
+                acc = buf[offset:offset + 1].copy()
+                for j in range(1, per_window):
+                    acc += buf[offset + j]
+            np.divide(acc, self._window, out=acc)
+            rms = np.sqrt(acc, out=acc)
             prev = self._last_rms
             slope = np.full((1, c), np.nan) if prev is None else (rms - prev) / self.spec.window_s
             w = self._next_window
