@@ -208,6 +208,12 @@ def decode_frame(piece: bytes) -> Frame:
         raise ProtocolError(f"{n}-byte piece is too short for a frame")
     if 0 in piece:
         raise ProtocolError("0x00 inside a frame")
+    return _decode_piece(piece)
+
+
+def _decode_piece(piece: bytes) -> Frame:
+    """:func:`decode_frame` for bytes already known to be long enough and free of 0x00
+    (what :meth:`FrameDecoder.feed` cuts at the delimiters)."""
     t0, t1, t2, t3 = piece[-TRAILER_SIZE:]
     if not (t0 & t1 & t2 & t3 & 0x80):
         raise ProtocolError("malformed trailer (a byte without bit 7)")
@@ -343,8 +349,8 @@ class FrameDecoder:
         self.errors.append(error)
 
     def _accept(self, piece: bytes) -> Frame | None:
-        try:
-            frame = decode_frame(piece)
+        try:  # a piece cut at the delimiters holds no 0x00: only the length is left to check
+            frame = _decode_piece(piece) if len(piece) >= TRAILER_SIZE + 2 else decode_frame(piece)
         except ProtocolError as exc:
             self._reject(exc)
             return None
