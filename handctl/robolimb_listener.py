@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -84,11 +85,17 @@ class MotionSegmenter:
     :param activity_a: current above this means the motor is driven, A.
     :param contact_a: current above this means the digit is blocked, A.
     :param rest_s: this long at or below ``activity_a`` ends a motion, s.
+    :param gate_stopped: current in a sample whose status byte says STOPPED (0) is not
+        motion: the firmware drives a digit only with status 1..4, so such current is the
+        sporadic oscillation of a resting digit the thesis saw on the thumb (section 4),
+        and it neither starts nor prolongs a motion. Off: the thesis's current-only rule.
     """
 
-    def __init__(self, digit: str, *, activity_a: float = 0.002, contact_a: float = 0.11, rest_s: float = 0.06) -> None:
+    def __init__(self, digit: str, *, activity_a: float = 0.002, contact_a: float = 0.11, rest_s: float = 0.06,
+                 gate_stopped: bool = False) -> None:
         self.digit = digit
         self.activity_a, self.contact_a, self.rest_s = activity_a, contact_a, rest_s
+        self.gate_stopped = gate_stopped
         self.reset()
 
     def reset(self) -> None:
@@ -119,7 +126,7 @@ class MotionSegmenter:
 
     def update(self, t: float, status: int, current_a: float) -> MotionSegment | None:
         """Feed one sample (time s, status byte, current A); returns a motion when one ends."""
-        moving = current_a > self.activity_a
+        moving = current_a > self.activity_a and not (self.gate_stopped and status == DigitStatus.STOPPED)
         if self._start is None:
             if not moving:
                 return None
@@ -235,6 +242,59 @@ class MotionEstimate:
         return self.segment.digit
 
 
+class TravelTimeFilter:
+    """Joint online estimate of every digit's full-travel times and the hand's coast.
+
+    Each end-stop-to-end-stop run of one digit in one direction is one linear measurement:
+    its summed unobstructed time = that full-travel time - (motions in it that ended on a
+    stop command) x coast. A Kalman filter over the constant parameters (open and close
+    time per digit, one coast for the hand) combines the runs: the calibration is the
+    prior, runs of a single motion pin a travel time, runs of several motions the coast,
+    and a small random walk on the times lets them follow battery droop.
+
+    :param times: prior (open_s, close_s) per digit (the calibration), s.
+    :param coast_s: prior coast, s.
+    :param time_sd: relative s.d. of the prior times (calibration error).
+    :param coast_sd: s.d. of the prior coast, s.
+    :param drift: relative s.d. of the times' random walk per measurement.
+    :param noise: relative s.d. of one run's summed time (per-motion speed variation).
+    :param gate: measurements further than this many s.d. from the prediction are ignored.
+    """
+
+    def __init__(self, times: dict[str, tuple[float, float]], coast_s: float = 0.0, *, time_sd: float = 0.03,
+                 coast_sd: float = 0.02, drift: float = 0.002, noise: float = 0.04, gate: float = 3.0) -> None:
+        self._index = {(d, k): 2 * i + k for i, d in enumerate(times) for k in (0, 1)}
+        prior = [t for d in times for t in times[d]]
+        self.state = np.array([*prior, coast_s], dtype=float)
+        self.cov = np.diag([(time_sd * t) ** 2 for t in prior] + [coast_sd ** 2])
+        self.drift, self.noise, self.gate = drift, noise, gate
+
+    @property
+    def coast_s(self) -> float:
+        return max(0.0, float(self.state[-1]))
+
+    def times(self, digit: str) -> tuple[float, float]:
+        return float(self.state[self._index[digit, 0]]), float(self.state[self._index[digit, 1]])
+
+    def observe(self, digit: str, closing: bool, run_s: float, coasted: int) -> bool:
+        """One run of ``digit`` (closing or opening) between the end stops: ``run_s`` summed
+        unobstructed time, ``coasted`` motions in it ended on a stop. False if gated out."""
+        i = self._index[digit, int(closing)]
+        n = len(self.state) - 1
+        self.cov[np.arange(n), np.arange(n)] += (self.drift * self.state[:n]) ** 2
+        h = np.zeros(len(self.state))
+        h[i], h[-1] = 1.0, -float(coasted)
+        predicted = float(h @ self.state)
+        s = float(h @ self.cov @ h) + (self.noise * run_s) ** 2 + 0.01 ** 2
+        innovation = run_s - predicted
+        if innovation * innovation > self.gate * self.gate * s:
+            return False
+        gain = self.cov @ h / s
+        self.state = self.state + gain * innovation
+        self.cov = self.cov - np.outer(gain, h @ self.cov)
+        return True
+
+
 class CurrentListener:
     """Per-digit closure estimates from (time, status, current) feedback samples.
 
@@ -248,22 +308,74 @@ class CurrentListener:
         estimate follows a drifting speed (battery, wear) and averages out calibration
         error. Measurements more than ``adapt_tolerance`` (relative) from the current time
         are ignored (an obstacle or a missed stop, not a speed change). 0: the thesis's fixed times.
+    :param gate_stopped: current while the status byte says STOPPED is not motion
+        (:class:`MotionSegmenter`); off: the thesis's rule.
+    :param coast_s: travel, in seconds at full speed, a digit adds after a stop command with
+        its current already cut (inertia, unseen in the current); added to every motion
+        that ends without a stall. Starting value when ``learn_coast``.
+    :param learn_coast: estimate the travel times and ``coast_s`` jointly from the
+        end-stop-to-end-stop runs (:class:`TravelTimeFilter`) instead of the exponential
+        average: a run of several motions covers the full travel time, so it measures the
+        coast lost by the motions in it that ended on a stop; the coast is pooled over all
+        digits (the hand's inertia, not one digit's). Needs ``adapt_rate`` > 0.
+    :param learn_yield: a soft object keeps giving while the current reads blocked (thesis
+        section 5.2), so contact time is not all standstill. With this on, the closure
+        gained in contact is a learned function of the contact exposure (contact time /
+        close time, summed since the digit was last seen open): yield = min(give,
+        ``yield_rate`` x exposure), an object that gives at a fraction of free speed until it
+        has given all it will. Both are fitted (least squares) to the episodes seen so
+        far: when the digit next opens into its open stop, the opening's unobstructed time
+        measures how closed it really was, and that minus the estimate without yield is the
+        episode's yield. A closing motion that ends at the closed stop adds none.
+    :param yield_rate: starting yield speed during contact, fraction of free speed (0: none).
+    :param yield_cap: starting limit of one episode's yield, closure.
     """
 
     def __init__(self, calibration: ListenerCalibration | None = None, *, initial_closure: float = 0.0,
-                 snap_margin: float = 0.05, adapt_rate: float = 0.0, adapt_tolerance: float = 0.1) -> None:
+                 snap_margin: float = 0.05, adapt_rate: float = 0.0, adapt_tolerance: float = 0.1,
+                 gate_stopped: bool = False, coast_s: float = 0.0, learn_coast: bool = False,
+                 learn_yield: bool = False, yield_rate: float = 0.0, yield_cap: float = 1.0) -> None:
         self.calibration = calibration if calibration is not None else ListenerCalibration.nominal()
         self.snap_margin = snap_margin
         self.adapt_rate, self.adapt_tolerance = float(adapt_rate), float(adapt_tolerance)
+        self.gate_stopped, self.learn_coast, self.learn_yield = gate_stopped, learn_coast, learn_yield
+        #: coast after a stop, s (see ``coast_s``); learned when ``learn_coast``
+        self.coast_s = float(coast_s)
+        #: yield speed in contact, fraction of free speed; learned when ``learn_yield``
+        self.yield_rate = float(yield_rate)
+        #: the most the contacts of one episode add, closure; learned when ``learn_yield``
+        self.yield_cap = float(yield_cap)
+        self._episodes: list[tuple[float, float]] = []  # (exposure, observed yield)
         #: full-travel times in use, (open_s, close_s) per digit; start from the calibration
         self.times: dict[str, tuple[float, float]] = {d: (t.open_s, t.close_s) for d, t in self.calibration.digits.items()}
+        names = tuple(self.calibration.digits)
         #: the digit rests at an end stop it was seen to stall against (1: closed, 0: open, None: not known)
         self._anchor: dict[str, float | None] = {d: (float(initial_closure) if initial_closure in (0.0, 1.0) else None)
-                                                 for d in self.calibration.digits}
-        self._run_s: dict[str, float] = {d: 0.0 for d in self.calibration.digits}
-        self._segmenters: dict[str, MotionSegmenter] = {d: self.calibration.segmenter(d) for d in self.calibration.digits}
-        self._closure: dict[str, float] = {d: float(initial_closure) for d in self.calibration.digits}
+                                                 for d in names}
+        self._run_s: dict[str, float] = {d: 0.0 for d in names}
+        self._run_m: dict[str, int] = {d: 0 for d in names}
+        #: contact exposure (contact s / close s) and yield added since the digit was last seen open
+        self._exposure: dict[str, float] = {d: 0.0 for d in names}
+        self._yielded: dict[str, float] = {d: 0.0 for d in names}
+        #: an opening run in progress: (closure estimate when it began, unobstructed s so far)
+        self._opening: dict[str, tuple[float, float] | None] = {d: None for d in names}
+        self._segmenters: dict[str, MotionSegmenter] = {}
+        for d in names:
+            seg = self.calibration.segmenter(d)
+            seg.gate_stopped = gate_stopped
+            self._segmenters[d] = seg
+        self._closure: dict[str, float] = {d: float(initial_closure) for d in names}
+        self._filter = TravelTimeFilter(self.times, self.coast_s) if learn_coast else None
         self.estimates: list[MotionEstimate] = []
+
+    @classmethod
+    def adaptive(cls, calibration: ListenerCalibration | None = None, **options: Any) -> CurrentListener:
+        """The listener with every online re-estimation on: travel times (``adapt_rate`` 0.2),
+        status-gated segmentation, coast and soft-object yield learned (chosen on the
+        evaluation's tuning seeds 3 and 4; ``docs/listener.md``). ``options`` override."""
+        settings: dict[str, Any] = {"adapt_rate": 0.2, "gate_stopped": True, "learn_coast": True, "learn_yield": True}
+        settings.update(options)
+        return cls(calibration, **settings)
 
     @property
     def digits(self) -> tuple[str, ...]:
@@ -275,7 +387,8 @@ class CurrentListener:
             seg.reset()
             self._closure[d] = float(closure)
             self._anchor[d] = float(closure) if closure in (0.0, 1.0) else None
-            self._run_s[d] = 0.0
+            self._run_s[d], self._run_m[d] = 0.0, 0
+            self._exposure[d], self._yielded[d], self._opening[d] = 0.0, 0.0, None
 
     def update(self, digit: str, t: float, status: int, current_a: float) -> MotionEstimate | None:
         """Feed one feedback sample of ``digit``; returns an estimate when a motion ends.
@@ -294,43 +407,94 @@ class CurrentListener:
         return est
 
     def _apply(self, seg: MotionSegment) -> MotionEstimate:
-        timing = self.calibration.digits[seg.digit]
-        open_s, close_s = self.times[seg.digit]
-        c = self._closure[seg.digit]
-        anchor, run_s = self._anchor[seg.digit], self._run_s[seg.digit]
+        d = seg.digit
+        timing = self.calibration.digits[d]
+        open_s, close_s = self.times[d]
+        c = self._closure[d]
+        anchor, run_s, run_m = self._anchor[d], self._run_s[d], self._run_m[d]
+        # a motion that ended on a stop command, not pushing on something, coasted on
+        coasted = not seg.stalled and seg.unobstructed_s > 0
+        moved_s = seg.unobstructed_s + (self.coast_s if coasted else 0.0)
         # unobstructed time summed over motions in one direction away from a known end stop
         away = (anchor == 0.0 and seg.direction == DigitMotion.CLOSE) or (anchor == 1.0 and seg.direction == DigitMotion.OPEN)
         if seg.direction != DigitMotion.STOP:
             if away:
                 run_s += seg.unobstructed_s
+                run_m += int(coasted)
             else:
                 anchor = None
         if seg.direction == DigitMotion.CLOSE:
-            c = min(1.0, c + seg.unobstructed_s / close_s)
+            self._opening[d] = None
+            c = min(1.0, c + moved_s / close_s)
             # a stall after a run from the open stop as long as a full close (within the
             # tolerance) is the closed stop too, even when the estimate falls short of it
-            full_run = self.adapt_rate > 0 and anchor == 0.0 and abs(run_s / close_s - 1.0) <= self.adapt_tolerance
+            full = run_s + run_m * self.coast_s
+            full_run = self.adapt_rate > 0 and anchor == 0.0 and abs(full / close_s - 1.0) <= self.adapt_tolerance
             if seg.stalled and (c >= 1.0 - self.snap_margin or full_run):
                 c = 1.0
                 if anchor == 0.0:
-                    close_s = self._adapt(close_s, run_s)
-                anchor, run_s = 1.0, 0.0
+                    close_s = self._adapt(d, True, close_s, run_s, run_m)
+                anchor, run_s, run_m = 1.0, 0.0, 0
+            elif seg.contact_s > 0 and self.learn_yield:
+                # pushing on something that is not the closed stop: a soft object gives
+                before = self._yield_of(self._exposure[d])
+                self._exposure[d] += seg.contact_s / close_s
+                added = min(1.0 - c, max(0.0, self._yield_of(self._exposure[d]) - before))
+                c += added
+                self._yielded[d] += added
         elif seg.direction == DigitMotion.OPEN:
-            c = max(0.0, c - seg.unobstructed_s / open_s)
+            start_c, opened_s = self._opening[d] if self._opening[d] is not None else (c, 0.0)
+            opened_s += moved_s
+            self._opening[d] = (start_c, opened_s)
+            c = max(0.0, c - moved_s / open_s)
             if seg.stalled:
+                if self.learn_yield and self._exposure[d] > 0:
+                    # the opening into the stop measured where the digit really was
+                    observed = self._yielded[d] + min(1.0, opened_s / open_s) - start_c
+                    self._learn_yield(max(0.0, observed), self._exposure[d])
                 c = 0.0
                 if anchor == 1.0:
-                    open_s = self._adapt(open_s, run_s)
-                anchor, run_s = 0.0, 0.0
-        self._anchor[seg.digit], self._run_s[seg.digit] = anchor, run_s
-        self.times[seg.digit] = (open_s, close_s)
-        self._closure[seg.digit] = c
+                    open_s = self._adapt(d, False, open_s, run_s, run_m)
+                anchor, run_s, run_m = 0.0, 0.0, 0
+                self._exposure[d], self._yielded[d], self._opening[d] = 0.0, 0.0, None
+        self._anchor[d], self._run_s[d], self._run_m[d] = anchor, run_s, run_m
+        self.times[d] = (open_s, close_s)
+        self._closure[d] = c
         return MotionEstimate(seg, c, c * timing.range_deg, (1.0 - c) * close_s, c * open_s)
 
-    def _adapt(self, current_s: float, measured_s: float) -> float:
+    def _adapt(self, digit: str, closing: bool, current_s: float, run_s: float, coasted: int) -> float:
+        """A new full-travel time from one end-stop-to-end-stop run of ``digit``."""
+        measured_s = run_s + coasted * self.coast_s
         if self.adapt_rate <= 0 or abs(measured_s / current_s - 1.0) > self.adapt_tolerance:
             return current_s
-        return current_s + self.adapt_rate * (measured_s - current_s)
+        if self._filter is None:
+            return current_s + self.adapt_rate * (measured_s - current_s)
+        self._filter.observe(digit, closing, run_s, coasted)
+        for d in self.times:
+            if d != digit:
+                self.times[d] = self._filter.times(d)
+        self.coast_s = self._filter.coast_s
+        return self._filter.times(digit)[int(closing)]
+
+    def _yield_of(self, exposure: float) -> float:
+        return min(self.yield_cap, self.yield_rate * exposure)
+
+    def _learn_yield(self, observed: float, exposure: float) -> None:
+        self._episodes.append((exposure, observed))
+        del self._episodes[:-200]
+        if len(self._episodes) < 3:
+            return
+        x, y = np.array(self._episodes).T
+        rates, caps = np.linspace(0.0, 1.0, 41), np.linspace(0.0, 0.4, 41)
+        fitted = np.minimum(caps[None, :, None], rates[:, None, None] * x[None, None, :])
+        loss = ((fitted - y) ** 2).sum(axis=2)
+        i, j = np.unravel_index(int(np.argmin(loss)), loss.shape)
+        self.yield_rate, self.yield_cap = float(rates[i]), float(caps[j])
+
+    def credit(self, digit: str, closure: float) -> None:
+        """Move ``digit``'s estimate by ``closure`` known from elsewhere (a fingertip sensor, or
+        the evaluation's oracle that is told each contact's true yield), kept in 0..1."""
+        self._closure[digit] = min(1.0, max(0.0, self._closure[digit] + float(closure)))
 
     def closure(self, digit: str, t: float | None = None) -> float:
         """Estimated closure of ``digit``; with ``t`` (s), including the motion in progress."""

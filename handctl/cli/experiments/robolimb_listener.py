@@ -40,7 +40,7 @@ import numpy as np
 from ...clock import SimClock
 from ...drivers.robolimb import codec
 from ...errors import ConfigError, SafetyFaultError
-from ...listener import CurrentListener, ListenerCalibration, calibrate_hand
+from ...listener import CurrentListener, ListenerCalibration, MotionEstimate, calibrate_hand
 from ...sim.robolimb.firmware import Obstacle, RoboLimbFirmware
 from ...sim.robolimb.profile import EmulationProfile, profile
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, HandState
@@ -60,6 +60,8 @@ class _FirmwareHost:
         self.clock = clock
         self.firmware = firmware
         self.listener: CurrentListener | None = None
+        #: called with each estimate the listener makes (the yield oracle listens here)
+        self.on_motion: Callable[[MotionEstimate], None] | None = None
         self._last: dict[int, tuple[float, codec.DigitFeedback]] = {}
         self.info = DeviceInfo(interface="Hand", backend="experiment", model="emulator", digits=DIGITS,
                                command_modes=frozenset({CommandMode.DIGIT_VELOCITY}), limits={"velocity": (10, 297)})
@@ -72,7 +74,9 @@ class _FirmwareHost:
         t = self.clock.now()
         self._last[fb.digit] = (t, fb)
         if self.listener is not None:
-            self.listener.update(fb.name, t, int(fb.status), fb.current_a)
+            est = self.listener.update(fb.name, t, int(fb.status), fb.current_a)
+            if est is not None and self.on_motion is not None:
+                self.on_motion(est)
 
     def move_digit(self, digit: str, motion: DigitMotion, velocity: float | None = None,
                    duration_s: float | None = None) -> None:
@@ -131,6 +135,23 @@ def _through_driver(seed: int, unit_variation: float, speed_jitter: float) -> tu
     return hand, hand.emulator.firmware, world.clock, hand
 
 
+def _yield_oracle(firmware: RoboLimbFirmware, listener: CurrentListener, digit: str) -> Callable[[MotionEstimate], None]:
+    """Credit ``listener`` with the closure ``digit`` truly gained past its obstacle in each closing motion."""
+    credited = [0.0]
+
+    def tell(est: MotionEstimate) -> None:
+        if est.digit != digit:
+            return
+        kin = firmware.digits[digit]
+        closure = firmware.closure(digit)
+        given = max(0.0, closure - kin.obstacle) if kin.obstacle is not None else 0.0
+        if est.segment.direction == DigitMotion.CLOSE:
+            listener.credit(digit, given - credited[0])
+        credited[0] = given
+
+    return tell
+
+
 def preshape_plan() -> list[tuple[str, list[tuple[str, DigitMotion, float, float]]]]:
     """The nine Table 3.1 pre-shapes as ``(name, [(digit, motion, start_s, duration_s), ...])``,
     from the shipped grip library (each grip's pre-shape step)."""
@@ -146,7 +167,9 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
                             calibration_repeats: int = 3, spurious: Sequence[str] = (), spurious_rate_hz: float = 0.5,
                             via_driver: bool = False, digits: Sequence[str] = DIGITS,
                             progress: Callable[[Iterable[int], int, str], Iterable[int]] | None = None,
-                            emulation: str | EmulationProfile = "ideal", adapt_rate: float = 0.0) -> dict[str, Any]:
+                            emulation: str | EmulationProfile = "ideal", adapt_rate: float | None = None,
+                            listener: str = "thesis", listener_options: dict[str, Any] | None = None,
+                            yield_oracle: bool = False) -> dict[str, Any]:
     """Run Experiment I; returns per-digit ``mae_deg`` and ``within_5deg`` (see the module docstring).
 
     :param emulation: the emulation profile (:mod:`handctl.sim.robolimb.profile`): ``"ideal"``
@@ -156,6 +179,11 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     :param adapt_rate: the listener's online re-estimation of full-travel times from motions
         between the end stops (:class:`~handctl.listener.CurrentListener`); 0: fixed times.
 
+    :param listener: ``"thesis"`` (:class:`~handctl.listener.CurrentListener` with
+        ``listener_options``) or ``"adaptive"`` (``CurrentListener.adaptive``).
+    :param yield_oracle: a bound, not a listener: after each closing motion of the obstacle
+        digit the listener is told how far the object truly gave in it
+        (``CurrentListener.credit``), so what is left is every error except the yield.
     :param via_driver: run through ``sim://robolimb`` (the real driver over a virtual bus,
         scoring ``HandState.closure``); the driver stops stalled digits and refuses to drive
         them further into a stall, and such refused commands are counted per digit.
@@ -177,11 +205,22 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
                                                                               prof.load_slowdown, prof.coast_s)
     firmware.faults.spurious_digits = set(spurious)
     firmware.faults.spurious_rate_hz = spurious_rate_hz if spurious else 0.0
+    firmware.contact_stall_s = prof.contact_stall_s
     firmware.faults.delay_jitter_s = prof.feedback_lag_s
     firmware.faults.drop_rate = prof.drop_rate
     calibration = calibrate_hand(host, clock=clock, repeats=calibration_repeats) if calibrate else ListenerCalibration.nominal()
-    listener = CurrentListener(calibration, adapt_rate=adapt_rate)  # calibration leaves every digit fully open
-    host.listener = listener
+    options = dict(listener_options or {})
+    if adapt_rate is not None:
+        options["adapt_rate"] = adapt_rate
+    # calibration leaves every digit fully open
+    est = (CurrentListener.adaptive(calibration, **options) if listener == "adaptive"
+           else CurrentListener(calibration, **options))
+    adapt_rate = est.adapt_rate
+    host.listener = est
+    if yield_oracle:
+        if via_driver or obstacle is None:
+            raise ConfigError("the yield oracle runs in-process with an obstacle")
+        host.on_motion = _yield_oracle(firmware, est, obstacle)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xE1]))
     truth_rng = np.random.default_rng(np.random.SeedSequence([seed, 0x9E]))  # the tracker's own error
     truth_offset = {d: prof.truth_offset_deg * float(truth_rng.standard_normal()) for d in DIGITS}
@@ -232,26 +271,31 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
             for d in moved:
                 if d in errors:
                     measured = firmware.angle_deg(d) + truth_offset[d] + prof.truth_noise_deg * float(truth_rng.standard_normal())
-                    errors[d].append(abs(listener.angle_deg(d, now) - measured))
+                    errors[d].append(est.angle_deg(d, now) - measured)
     finally:
         if driver is not None:
             driver.close()
         firmware.stop()
     result: dict[str, Any] = {"trials": trials, "seed": seed, "obstacle": obstacle, "digits": {},
                               "spurious": sorted(spurious), "via_driver": via_driver, "profile": prof.name,
-                              "adapt_rate": adapt_rate}
+                              "adapt_rate": adapt_rate, "listener": listener,
+                              "yield_oracle": yield_oracle}
     if plan:
         result["preshapes"] = dict(sorted(shown.items()))
     for d, errs in errors.items():
-        e = np.array(errs)
+        signed = np.array(errs)
+        e = np.abs(signed)
         result["digits"][d] = {"mae_deg": float(e.mean()) if e.size else None,
-                               "within_5deg": float(np.mean(e <= 5.0)) if e.size else None, "moves": int(e.size)}
+                               "within_5deg": float(np.mean(e <= 5.0)) if e.size else None, "moves": int(e.size),
+                               "bias_deg": float(signed.mean()) if e.size else None}
         if via_driver:
             result["digits"][d]["refused"] = refused[d]
     result["thesis_within_5deg"] = THESIS_WITHIN_5DEG.get(obstacle, {})
     result["calibration"] = {d: {"open_s": t.open_s, "close_s": t.close_s} for d, t in calibration.digits.items()}
+    if est.learn_coast or est.learn_yield:
+        result["learned"] = {"coast_s": est.coast_s, "yield_rate": est.yield_rate, "yield_cap": est.yield_cap}
     if adapt_rate > 0:
-        result["adapted_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in listener.times.items()}
+        result["adapted_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in est.times.items()}
     result["true_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in firmware.travel_s.items()}
     return result
 

@@ -109,12 +109,17 @@ class RoboLimbFirmware:
     :param battery_droop_per_h: relative speed lost per hour of simulated time (capped at 0.3).
     :param load_slowdown: relative speed lost per other digit moving when a motion starts.
     :param coast_s: after a stop the current is cut at once but the digit moves on this long, s.
+    :param contact_stall_s: ``None``: the status byte follows the kinematics (STALLED_CLOSED
+        only once a compliant object has given all it will). A number: the firmware, which
+        judges a stall from the current (thesis section 2.3.1), reports STALLED_CLOSED once
+        the digit has pushed on an object this long, s, while a soft object may still give.
     """
 
     def __init__(self, clock: SimClock, transmit: Transmit, *, seed: int = 0, unit_variation: float = 0.0,
                  speed_jitter: float = 0.0, currents: CurrentModel | None = None, alignment: codec.Alignment = "right",
                  serial: tuple[str, int] = ("TB", 1234), feedback_period_s: float = FEEDBACK_PERIOD_S,
-                 battery_droop_per_h: float = 0.0, load_slowdown: float = 0.0, coast_s: float = 0.0) -> None:
+                 battery_droop_per_h: float = 0.0, load_slowdown: float = 0.0, coast_s: float = 0.0,
+                 contact_stall_s: float | None = None) -> None:
         self.clock = clock
         self._transmit = transmit
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0x0B0]))
@@ -128,6 +133,7 @@ class RoboLimbFirmware:
         self.battery_droop_per_h = battery_droop_per_h
         self.load_slowdown = load_slowdown
         self.coast_s = coast_s
+        self.contact_stall_s = contact_stall_s
         self._coasting: dict[str, TimerHandle] = {}
         self._t0 = clock.now()
         self.faults = FirmwareFaults()
@@ -273,6 +279,9 @@ class RoboLimbFirmware:
                 mean = self._spurious(name, t)
             current = max(0.0, mean + self.currents.noise_a * float(self._noise_rng.standard_normal())) if mean > 0 else 0.0
             status = DigitStatus.STOPPED if coasting else kin.status
+            if (self.contact_stall_s is not None and status == DigitStatus.CLOSING and kin.contact_s is not None
+                    and t - kin.contact_s >= self.contact_stall_s - 1e-9):
+                status = DigitStatus.STALLED_CLOSED  # high current: a stall to the firmware, yielding or not
             frame = codec.encode_feedback(number, status, codec.current_to_raw(current),
                                           edge and name == "rotator", self.alignment)
             self._emit(name, frame)

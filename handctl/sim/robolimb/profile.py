@@ -23,7 +23,11 @@ tied to the passage that names the effect (section numbers of seed 001):
   bursts of 0.1..0.4 s on the resting thumb at 0.5 per second.
 * **soft objects** (section 5.2: "it can still move slightly, since the material does not
   fully stop its motion"): an obstacle yields 0.05..0.2 closure at 30 % speed while the
-  current reads as blocked (``ideal``: 0..0.1).
+  current reads as blocked (``ideal``: 0..0.1). The firmware judges a stall from the
+  current (section 2.3.1: "Touch Bionics uses the current load for stopping the motion of
+  the fingers when hitting an obstacle"), so its status byte says stalled closed one
+  feedback period (20 ms) after contact whether or not the object still gives: the status
+  byte does not reveal the yield (``ideal``: the status follows the kinematics, as before).
 * **ground truth error** (section 4, Polhemus Liberty on the thumb and index proximal
   phalanx): the scored "true" angle carries a per-session sensor-mounting offset of
   1 degree s.d. per digit and 1 degree s.d. of noise per reading.
@@ -59,6 +63,8 @@ class EmulationProfile:
     :ivar truth_offset_deg: s.d. of the per-digit offset of the ground-truth angle, degrees.
     :ivar truth_noise_deg: s.d. of the per-reading noise of the ground-truth angle, degrees.
     :ivar preshape_trials: trials are Table 3.1 pre-shapes (else random per-digit moves).
+    :ivar contact_stall_s: the status byte reports a stall this long after contact, s
+        (``None``: only when the digit truly stops).
     """
 
     name: str
@@ -76,6 +82,7 @@ class EmulationProfile:
     truth_offset_deg: float = 0.0
     truth_noise_deg: float = 0.0
     preshape_trials: bool = False
+    contact_stall_s: float | None = None
 
 
 PROFILES: dict[str, EmulationProfile] = {
@@ -83,7 +90,8 @@ PROFILES: dict[str, EmulationProfile] = {
     "thesis": EmulationProfile(
         "thesis", unit_variation=0.03, speed_jitter=0.05, battery_droop_per_h=0.08, load_slowdown=0.015,
         coast_s=0.02, feedback_lag_s=0.008, drop_rate=0.01, spurious_digits=("thumb",), spurious_rate_hz=0.5,
-        soft_give=(0.05, 0.2), soft_give_rate=0.3, truth_offset_deg=1.0, truth_noise_deg=1.0, preshape_trials=True),
+        soft_give=(0.05, 0.2), soft_give_rate=0.3, truth_offset_deg=1.0, truth_noise_deg=1.0, preshape_trials=True,
+        contact_stall_s=0.02),
 }
 
 
