@@ -106,6 +106,8 @@ def evaluate(seed: int, transitions: int = 900, strategy: str = "all", tolerance
         "strategies": {n: r.summary() for n, r in results.items()},
         "reduction": reductions(results),
         "travel_bound": _bound(travel_bound_s(sequence), results),
+        # the same with every digit allowed to stop ``tolerance`` short (what gaming the tolerance could reach)
+        "travel_bound_at_tolerance": _bound(travel_bound_s(sequence, slack=tolerance), results),
         "goal": GOAL,
         "thesis": {"reduction": THESIS, "correct_fraction_closed_loop": 1.0,
                    "correct_fraction_closed_loop_with_grasping": [0.857, 0.9444]},

@@ -27,9 +27,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="relative s.d. of the unit's travel times (default: the profile's, 0.03)")
     p.add_argument("--speed-jitter", type=float, default=None,
                    help="relative s.d. of each motion's speed (default: the profile's, thesis 0.05, ideal 0.02)")
-    p.add_argument("--adapt-rate", type=float, default=0.0,
-                   help="listener re-estimates full-travel times from end-stop-to-end-stop motions at this rate "
-                        "(0..1; default 0: the thesis's fixed times)")
+    p.add_argument("--listener", choices=["adaptive", "thesis"], default="adaptive",
+                   help="'adaptive' (online re-estimation of travel times, coast and soft-object yield, "
+                        "status-gated segmentation; default) or 'thesis' (fixed calibrated times); both are reported")
+    p.add_argument("--adapt-rate", type=float, default=None,
+                   help="override the listener's travel-time re-estimation rate (0..1; thesis listener "
+                        "default 0: fixed times; adaptive 0.2)")
     p.add_argument("--no-calibrate", action="store_true", help="use Table 3.2 times instead of calibrating first")
     p.add_argument("--spurious", action="append", default=[], metavar="DIGIT",
                    help="inject sporadic current bursts at rest on this digit (repeatable)")
@@ -50,19 +53,36 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     if args.trials <= 0:
         raise ConfigError("--trials must be positive")
-    if not 0.0 <= args.adapt_rate <= 1.0:
+    if args.adapt_rate is not None and not 0.0 <= args.adapt_rate <= 1.0:
         raise ConfigError(f"--adapt-rate must be in 0..1, got {args.adapt_rate}")
-    runs: dict[str, dict[str, Any]] = {}
-    for name in (args.profile, *(p for p in ("thesis", "ideal") if p != args.profile)):
-        def bar(it: Iterable[int], n: int, label: str, name: str = name) -> Iterable[int]:
-            return progress(it, n, f"{label} ({name})", enabled=not args.json)
+    runs: dict[tuple[str, str], dict[str, Any]] = {}
+    order = [(args.profile, args.listener)] + [(p, ls) for p in ("thesis", "ideal") for ls in ("adaptive", "thesis")
+                                               if (p, ls) != (args.profile, args.listener)]
+    for name, kind in order:
+        def bar(it: Iterable[int], n: int, label: str, name: str = name, kind: str = kind) -> Iterable[int]:
+            return progress(it, n, f"{label} ({name} profile, {kind} listener)", enabled=not args.json)
 
-        runs[name] = run_listener_experiment(
+        runs[name, kind] = run_listener_experiment(
             args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation, speed_jitter=args.speed_jitter,
             calibrate=not args.no_calibrate, spurious=args.spurious, via_driver=args.via_driver, emulation=name,
-            adapt_rate=args.adapt_rate, progress=bar)
-    result = dict(runs[args.profile])
-    result["profiles"] = {name: {d: v["within_5deg"] for d, v in r["digits"].items()} for name, r in runs.items()}
+            adapt_rate=args.adapt_rate, listener=kind, progress=bar)
+    result = dict(runs[args.profile, args.listener])
+
+    def shares(r: dict[str, Any]) -> dict[str, float | None]:
+        return {d: v["within_5deg"] for d, v in r["digits"].items()}
+
+    result["profiles"] = {name: shares(r) for (name, kind), r in runs.items() if kind == args.listener}
+    result["listeners"] = {kind: {name: shares(r) for (name, k), r in runs.items() if k == kind}
+                           for kind in ("adaptive", "thesis")}
+    if args.obstacle is not None and not args.via_driver:
+        def oracle_bar(it: Iterable[int], n: int, label: str) -> Iterable[int]:
+            return progress(it, n, f"{label} (yield oracle)", enabled=not args.json)
+
+        oracle = run_listener_experiment(
+            args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation, speed_jitter=args.speed_jitter,
+            calibrate=not args.no_calibrate, spurious=args.spurious, emulation=args.profile, adapt_rate=args.adapt_rate,
+            listener=args.listener, listener_options={"learn_yield": False}, yield_oracle=True, progress=oracle_bar)
+        result["yield_oracle_within_5deg"] = shares(oracle)
     emit(args, result, _text)
     return 0
 

@@ -199,3 +199,17 @@ def test_overlapped_is_faster_than_closed_loop_and_always_correct(hand, world):
     slow = run_transitions(hand, world.clock, make_strategy("closed_loop"), seq, truth=hand.closure)
     assert fast.correct_fraction == 1.0
     assert fast.mean_preshape_s < slow.mean_preshape_s
+
+
+def test_travel_bound_is_the_longest_path_and_slack_shortens_it_by_the_tolerance():
+    from handctl.cli.experiments.transitions import travel_bound_s
+
+    grips = {g.name: g for g in load_library().with_objects()}
+    # open palm -> cylindrical swings the rotator across its whole range: Table 3.2 gives 1.08 s,
+    # longer than any other digit's path in that transition (every finger's full travel is <= 1.04 s)
+    sequence = [grips["open_palm"], grips["cylindrical"]]
+    assert targets_of(grips["cylindrical"])["rotator"] == pytest.approx(1.0)
+    assert travel_bound_s(sequence) == pytest.approx((0.0 + TRAVEL_S["rotator"][1]) / 2, abs=1e-9)
+    # stopping 0.05 short of every target (the correctness tolerance) saves 5 % of that swing
+    assert travel_bound_s(sequence, slack=0.05) == pytest.approx(0.95 * TRAVEL_S["rotator"][1] / 2, abs=1e-9)
+    assert travel_bound_s(sequence, slack=1.0) == 0.0

@@ -146,15 +146,20 @@ def reductions(results: Mapping[str, StrategyResult]) -> dict[str, float]:
     return out
 
 
-def travel_bound_s(sequence: Sequence[Grip], travel: DigitTravel | None = None) -> float:
+def travel_bound_s(sequence: Sequence[Grip], travel: DigitTravel | None = None, *, slack: float = 0.0) -> float:
     """Mean pre-shape time no strategy can beat on ``sequence``, s: from a fully open hand,
     each transition takes the longest single-digit path at full speed (every digit moving
-    at once, exactly its remaining distance, no margin, no ordering between digits)."""
+    at once, exactly its remaining distance, no margin, no ordering between digits).
+
+    :param slack: closure (0..1) each digit may stop short of its target and still count as
+        correct (the evaluation's tolerance): the bound of a strategy that games the tolerance.
+    """
     tr = travel or DigitTravel()
     prev = dict.fromkeys(DIGITS, 0.0)
     times = []
     for grip in sequence:
         targets = targets_of(grip, tr)
-        times.append(max(tr.seconds_for(d, targets[d] - prev[d]) for d in DIGITS))
+        times.append(max(tr.seconds_for(d, float(np.sign(targets[d] - prev[d])) * max(0.0, abs(targets[d] - prev[d]) - slack))
+                         for d in DIGITS))
         prev = targets
     return float(np.mean(times)) if times else float("nan")
