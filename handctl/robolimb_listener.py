@@ -276,14 +276,15 @@ class TravelTimeFilter:
     def times(self, digit: str) -> tuple[float, float]:
         return float(self.state[self._index[digit, 0]]), float(self.state[self._index[digit, 1]])
 
-    def observe(self, digit: str, closing: bool, run_s: float, coasted: int) -> bool:
-        """One run of ``digit`` (closing or opening) between the end stops: ``run_s`` summed
-        unobstructed time, ``coasted`` motions in it ended on a stop. False if gated out."""
+    def observe(self, digit: str, closing: bool, run_s: float, coasted: int, share: float = 1.0) -> bool:
+        """One run of ``digit`` (closing or opening) over ``share`` of its full travel (1:
+        between the end stops): ``run_s`` summed unobstructed time, ``coasted`` motions in
+        it ended on a stop. False if gated out."""
         i = self._index[digit, int(closing)]
         n = len(self.state) - 1
         self.cov[np.arange(n), np.arange(n)] += (self.drift * self.state[:n]) ** 2
         h = np.zeros(len(self.state))
-        h[i], h[-1] = 1.0, -float(coasted)
+        h[i], h[-1] = float(share), -float(coasted)
         predicted = float(h @ self.state)
         s = float(h @ self.cov @ h) + (self.noise * run_s) ** 2 + 0.01 ** 2
         innovation = run_s - predicted
@@ -345,7 +346,8 @@ class CurrentListener:
         self.yield_rate = float(yield_rate)
         #: the most the contacts of one episode add, closure; learned when ``learn_yield``
         self.yield_cap = float(yield_cap)
-        self._episodes: list[tuple[float, float]] = []  # (exposure, observed yield)
+        #: (digit, contact s, opening s, free closing s) per episode; re-read with the current times
+        self._episodes: list[tuple[str, float, float, float]] = []
         #: full-travel times in use, (open_s, close_s) per digit; start from the calibration
         self.times: dict[str, tuple[float, float]] = {d: (t.open_s, t.close_s) for d, t in self.calibration.digits.items()}
         names = tuple(self.calibration.digits)
@@ -357,6 +359,9 @@ class CurrentListener:
         #: contact exposure (contact s / close s) and yield added since the digit was last seen open
         self._exposure: dict[str, float] = {d: 0.0 for d in names}
         self._yielded: dict[str, float] = {d: 0.0 for d in names}
+        #: closing since the digit was last at its open stop, free of contact: (unobstructed s, motions that coasted)
+        self._closed: dict[str, tuple[float, int] | None] = {d: ((0.0, 0) if initial_closure == 0.0 else None)
+                                                            for d in names}
         #: an opening run in progress: (closure estimate when it began, unobstructed s so far)
         self._opening: dict[str, tuple[float, float] | None] = {d: None for d in names}
         self._segmenters: dict[str, MotionSegmenter] = {}
@@ -389,6 +394,7 @@ class CurrentListener:
             self._anchor[d] = float(closure) if closure in (0.0, 1.0) else None
             self._run_s[d], self._run_m[d] = 0.0, 0
             self._exposure[d], self._yielded[d], self._opening[d] = 0.0, 0.0, None
+            self._closed[d] = (0.0, 0) if closure == 0.0 else None
 
     def update(self, digit: str, t: float, status: int, current_a: float) -> MotionEstimate | None:
         """Feed one feedback sample of ``digit``; returns an estimate when a motion ends.
@@ -424,7 +430,13 @@ class CurrentListener:
             else:
                 anchor = None
         if seg.direction == DigitMotion.CLOSE:
+            if self._opening[d] is not None:  # reversed before reaching the open stop: position unknown
+                self._closed[d] = None
             self._opening[d] = None
+            closed = self._closed[d]
+            if closed is not None:
+                # contact (an object or the closed stop) ends the free record
+                self._closed[d] = None if seg.contact_s > 0 else (closed[0] + seg.unobstructed_s, closed[1] + int(coasted))
             c = min(1.0, c + moved_s / close_s)
             # a stall after a run from the open stop as long as a full close (within the
             # tolerance) is the closed stop too, even when the estimate falls short of it
@@ -432,6 +444,7 @@ class CurrentListener:
             full_run = self.adapt_rate > 0 and anchor == 0.0 and abs(full / close_s - 1.0) <= self.adapt_tolerance
             if seg.stalled and (c >= 1.0 - self.snap_margin or full_run):
                 c = 1.0
+                self._closed[d] = None
                 if anchor == 0.0:
                     close_s = self._adapt(d, True, close_s, run_s, run_m)
                 anchor, run_s, run_m = 1.0, 0.0, 0
@@ -448,15 +461,25 @@ class CurrentListener:
             self._opening[d] = (start_c, opened_s)
             c = max(0.0, c - moved_s / open_s)
             if seg.stalled:
+                closed = self._closed[d]
+                share = min(1.0, opened_s / open_s)
+                if self._filter is not None and closed is not None and share > 0.15 and anchor != 1.0:
+                    # closes from the open stop, then an opening into it that measured how far
+                    # they went: a measurement of the close time (drift correction at the stop)
+                    self._filter.observe(d, True, closed[0], closed[1], share)
+                    self._sync_filter(d)
+                    close_s = self._filter.times(d)[1]
                 if self.learn_yield and self._exposure[d] > 0:
                     # the opening into the stop measured where the digit really was
-                    observed = self._yielded[d] + min(1.0, opened_s / open_s) - start_c
-                    self._learn_yield(max(0.0, observed), self._exposure[d])
+                    # (kept in seconds, so a later correction of the times re-reads it)
+                    free_s = max(0.0, start_c - self._yielded[d]) * close_s
+                    self._learn_yield(d, self._exposure[d] * close_s, opened_s, free_s)
                 c = 0.0
                 if anchor == 1.0:
                     open_s = self._adapt(d, False, open_s, run_s, run_m)
                 anchor, run_s, run_m = 0.0, 0.0, 0
                 self._exposure[d], self._yielded[d], self._opening[d] = 0.0, 0.0, None
+                self._closed[d] = (0.0, 0)
         self._anchor[d], self._run_s[d], self._run_m[d] = anchor, run_s, run_m
         self.times[d] = (open_s, close_s)
         self._closure[d] = c
@@ -470,21 +493,28 @@ class CurrentListener:
         if self._filter is None:
             return current_s + self.adapt_rate * (measured_s - current_s)
         self._filter.observe(digit, closing, run_s, coasted)
+        self._sync_filter(digit)
+        return self._filter.times(digit)[int(closing)]
+
+    def _sync_filter(self, skip: str) -> None:
+        """Take the filter's times for every digit but ``skip`` (whose caller stores them) and its coast."""
+        assert self._filter is not None
         for d in self.times:
-            if d != digit:
+            if d != skip:
                 self.times[d] = self._filter.times(d)
         self.coast_s = self._filter.coast_s
-        return self._filter.times(digit)[int(closing)]
 
     def _yield_of(self, exposure: float) -> float:
         return min(self.yield_cap, self.yield_rate * exposure)
 
-    def _learn_yield(self, observed: float, exposure: float) -> None:
-        self._episodes.append((exposure, observed))
+    def _learn_yield(self, digit: str, contact_s: float, opened_s: float, free_s: float) -> None:
+        self._episodes.append((digit, contact_s, opened_s, free_s))
         del self._episodes[:-200]
         if len(self._episodes) < 3:
             return
-        x, y = np.array(self._episodes).T
+        # exposure and observed yield of each episode with the travel times known now
+        x = np.array([c / self.times[d][1] for d, c, _, _ in self._episodes])
+        y = np.array([min(1.0, o / self.times[d][0]) - f / self.times[d][1] for d, _, o, f in self._episodes])
         rates, caps = np.linspace(0.0, 1.0, 41), np.linspace(0.0, 0.4, 41)
         fitted = np.minimum(caps[None, :, None], rates[:, None, None] * x[None, None, :])
         loss = ((fitted - y) ** 2).sum(axis=2)

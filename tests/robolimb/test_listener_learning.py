@@ -133,3 +133,19 @@ def test_firmware_judging_stalls_by_current_reports_a_stall_while_a_soft_object_
     assert last.status == DigitStatus.STALLED_CLOSED and last.current_a > 0.11
     clock.advance(0.1)
     assert fw.closure("index") > yielding  # still moving although the status says stalled
+
+
+@pytest.mark.slow
+def test_on_the_thesis_profile_the_yield_oracle_bounds_the_listeners_with_an_obstacle() -> None:
+    from handctl.cli.experiments.robolimb_listener import run_listener_experiment
+
+    def index_share(**kwargs: object) -> float:
+        r = run_listener_experiment(120, 7, "index", emulation="thesis", **kwargs)  # type: ignore[arg-type]
+        return float(r["digits"]["index"]["within_5deg"])
+
+    thesis = index_share(listener="thesis")
+    adaptive = index_share(listener="adaptive")
+    oracle = index_share(listener="adaptive", listener_options={"learn_yield": False}, yield_oracle=True)
+    assert thesis < adaptive <= oracle
+    with pytest.raises(Exception, match="oracle"):
+        run_listener_experiment(5, 7, None, emulation="thesis", yield_oracle=True)
