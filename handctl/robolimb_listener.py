@@ -456,7 +456,8 @@ class CurrentListener:
                 c += added
                 self._yielded[d] += added
         elif seg.direction == DigitMotion.OPEN:
-            start_c, opened_s = self._opening[d] if self._opening[d] is not None else (c, 0.0)
+            opening = self._opening[d]
+            start_c, opened_s = opening if opening is not None else (c, 0.0)
             opened_s += moved_s
             self._opening[d] = (start_c, opened_s)
             c = max(0.0, c - moved_s / open_s)

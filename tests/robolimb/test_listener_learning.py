@@ -149,3 +149,25 @@ def test_on_the_thesis_profile_the_yield_oracle_bounds_the_listeners_with_an_obs
     assert thesis < adaptive <= oracle
     with pytest.raises(Exception, match="oracle"):
         run_listener_experiment(5, 7, None, emulation="thesis", yield_oracle=True)
+
+
+def test_openings_into_the_stop_correct_a_close_time_no_closed_stop_ever_measures() -> None:
+    cal = ListenerCalibration.nominal()
+    wrong = cal.model_copy(update={"digits": {**cal.digits, "index": cal.digits["index"].model_copy(update={"close_s": 1.10})}})
+    listener = CurrentListener.adaptive(wrong)
+    rng = np.random.default_rng(8)
+    t = 0.0
+    for _ in range(40):
+        # partial closes of the true 1.02 s digit that never reach the closed stop, then a
+        # full open (open time 1.00 s) that stalls at the open stop
+        closes = [int(n) for n in rng.integers(8, 18, size=int(rng.integers(1, 3)))]
+        for n in closes:
+            t = feed(listener, t, n, 0, 1, 1)
+        true_closure = sum(closes) * P / 1.02  # (no coast here: the digit stops with its current)
+        t = feed(listener, t, round(true_closure * 1.00 / P), 5, 2, 4)
+    assert abs(listener.times["index"][1] - 1.02) < 0.5 * (1.10 - 1.02)
+    # what matters is the estimate: a fresh 0.3 s close from the open stop (truth 0.3 / 1.02;
+    # with the wrong time it reads 0.3 / 1.10 = 0.273). Runs that never reach the closed stop
+    # leave the close time and the coast partly confounded, and this fixes their combination.
+    feed(listener, t, 15, 0, 1, 1)
+    assert listener.closure("index") == pytest.approx(0.3 / 1.02, abs=0.008)
