@@ -22,6 +22,11 @@ grip per trial, from whatever pose the hand is in, scores every digit it command
 turns on battery and load-dependent speed, 5 % per-motion speed variation, coasting after a
 stop, feedback lag and drops, thumb bursts, softer objects and tracker error.
 
+The thesis profile's firmware also judges a stall from the current, so its status byte
+says stalled while a soft object still gives. ``listener="adaptive"`` scores
+``CurrentListener.adaptive`` instead of the thesis's fixed-time listener, and
+``yield_oracle`` turns a run into a bound: the listener is told each contact's true yield.
+
 With ``spurious`` digits the firmware also shows the thesis's "sporadic failure": bursts
 of current while the digit rests and reports status 0.
 
