@@ -99,7 +99,8 @@ class SimClock:
         if not math.isfinite(start):
             raise ConfigError(f"start must be a finite number of seconds, got {start!r}")
         self._now = float(start)
-        self._timers: list[TimerHandle] = []
+        # heap of (when, seq, handle): tuples compare in C, the dataclass's __lt__ in Python
+        self._timers: list[tuple[float, int, TimerHandle]] = []
         self._seq = itertools.count()
         # Emulator threads (e.g. a python-can Notifier) may schedule while another thread
         # advances; the lock keeps the heap consistent.
@@ -117,7 +118,7 @@ class SimClock:
             raise ConfigError(f"when must be a finite time in seconds, got {when!r}")
         with self._lock:
             handle = TimerHandle(max(float(when), self._now), next(self._seq), callback)
-            heapq.heappush(self._timers, handle)
+            heapq.heappush(self._timers, (handle.when, handle.seq, handle))
             return handle
 
     def call_later(self, delay: float, callback: Callable[[], None]) -> TimerHandle:
@@ -142,8 +143,9 @@ class SimClock:
         if not math.isfinite(when):
             raise ConfigError(f"can only advance to a finite time in seconds, got {when!r}")
         with self._lock:
-            while self._timers and self._timers[0].when <= when:
-                handle = heapq.heappop(self._timers)
+            timers = self._timers
+            while timers and timers[0][0] <= when:
+                handle = heapq.heappop(timers)[2]
                 if handle.cancelled:
                     continue
                 self._now = max(self._now, handle.when)
@@ -153,9 +155,9 @@ class SimClock:
     def next_timer(self) -> float | None:
         """Time of the earliest pending callback, or ``None``."""
         with self._lock:
-            while self._timers and self._timers[0].cancelled:
+            while self._timers and self._timers[0][2].cancelled:
                 heapq.heappop(self._timers)
-            return self._timers[0].when if self._timers else None
+            return self._timers[0][0] if self._timers else None
 
     def sleep(self, seconds: float) -> None:
         if seconds > 0:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from typing import Any
 
@@ -22,8 +23,6 @@ def run_bench(seed: int, frames: int, show_progress: bool = False) -> dict[str, 
     import handctl
     from handctl.sim import SimWorld
 
-    from .demo_controller import run_demo
-
     result: dict[str, Any] = {"seed": seed, "frames": frames, "fakes": {}}
     urls = ("sim://emg", "sim://fsr", "sim://proximity", "sim://pose", "sim://camera", "sim://hand")
     for url in progress(urls, len(urls), "bench core: fakes", enabled=show_progress):
@@ -37,12 +36,45 @@ def run_bench(seed: int, frames: int, show_progress: bool = False) -> dict[str, 
             wall = time.perf_counter() - start
         sim_s = world.now()
         result["fakes"][url] = {"frames_per_s": frames / wall, "realtime_factor": sim_s / wall if wall > 0 else None}
-    start = time.perf_counter()
-    run_demo(seed, 20.0)
-    wall = time.perf_counter() - start
-    # Baseline: a controller on real hardware runs at exactly real time (factor 1).
-    result["demo_controller"] = {"sim_s": 20.0, "wall_s": wall, "realtime_factor": 20.0 / wall, "baseline_realtime_factor": 1.0}
+    result["demo_controller"] = _demo_figures(seed, show_progress)
     return result
+
+
+def _demo_figures(seed: int, show_progress: bool, sim_s: float = 20.0, repeats: int = 3) -> dict[str, Any]:
+    """The controller demo on the library's classes and on the reference chain
+    (:mod:`handctl.cli.experiments.core_reference`), interleaved in this process; the
+    best of ``repeats`` runs each (the least disturbed by other jobs on the machine)."""
+    from .demo_controller import run_demo
+
+    cpu: dict[bool, list[float]] = {False: [], True: []}
+    wall: dict[bool, list[float]] = {False: [], True: []}
+    outputs: dict[bool, str] = {}
+    runs = [ref for _ in range(repeats) for ref in (False, True)]
+    for ref in progress(runs, len(runs), "bench core: controller demo", enabled=show_progress):
+        w0, c0 = time.perf_counter(), time.process_time()
+        summary = run_demo(seed, sim_s, reference=ref)
+        cpu[ref].append(time.process_time() - c0)
+        wall[ref].append(time.perf_counter() - w0)
+        outputs[ref] = json.dumps(summary, sort_keys=True)
+    fast_cpu, ref_cpu = min(cpu[False]), min(cpu[True])
+    fast_wall, ref_wall = min(wall[False]), min(wall[True])
+    return {
+        "sim_s": sim_s,
+        "wall_s": fast_wall,
+        "realtime_factor": sim_s / fast_wall,
+        # baseline: the same demo on the straightforward fakes, envelope and trigger (same run)
+        "baseline_realtime_factor": sim_s / ref_wall,
+        "baseline": "the same demo on core_reference's EMG fake, hand fake, envelope and trigger",
+        "cpu_s": fast_cpu,
+        "realtime_factor_cpu": sim_s / fast_cpu,
+        "baseline_cpu_s": ref_cpu,
+        "baseline_realtime_factor_cpu": sim_s / ref_cpu,
+        "speedup_cpu": ref_cpu / fast_cpu,
+        "identical_to_baseline": outputs[False] == outputs[True],
+        "goal_realtime_factor": 100.0,
+        "hardware_realtime_factor": 1.0,
+        "repeats": repeats,
+    }
 
 
 def _text(r: dict[str, Any]) -> str:
@@ -50,7 +82,11 @@ def _text(r: dict[str, Any]) -> str:
     for url, v in r["fakes"].items():
         lines.append(f"{url:<18} {v['frames_per_s']:>12.0f} {v['realtime_factor'] or 0:>12.1f}")
     d = r["demo_controller"]
-    lines.append(f"demo controller: 20 s simulated in {d['wall_s']:.3f} s ({d['realtime_factor']:.0f}x real time; hardware: 1x)")
+    lines.append(f"demo controller: {d['sim_s']:g} s simulated in {d['cpu_s']:.3f} s of CPU: "
+                 f"{d['realtime_factor_cpu']:.0f}x real time (goal {d['goal_realtime_factor']:.0f}x; wall "
+                 f"{d['realtime_factor']:.0f}x)")
+    lines.append(f"  baseline, reference chain in the same run: {d['baseline_realtime_factor_cpu']:.0f}x; "
+                 f"speed-up {d['speedup_cpu']:.2f}x; outputs identical: {d['identical_to_baseline']}")
     return "\n".join(lines)
 
 

@@ -24,16 +24,31 @@ def register(demos: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.set_defaults(func=_main)
 
 
-def run_demo(seed: int, duration_s: float = 20.0) -> dict[str, Any]:
-    """Run the session on a fresh :class:`~handctl.sim.SimWorld`; returns the summary."""
+def run_demo(seed: int, duration_s: float = 20.0, *, reference: bool = False) -> dict[str, Any]:
+    """Run the session on a fresh :class:`~handctl.sim.SimWorld`; returns the summary.
+
+    ``reference=True`` runs it on the straightforward fake EMG, fake hand, envelope and
+    trigger of :mod:`handctl.cli.experiments.core_reference` (``bench core``'s baseline);
+    the summary is the same.
+    """
     import handctl
     from handctl.control import EMGGraspController
     from handctl.sim import SimWorld
 
     world = SimWorld(seed=seed)
-    with handctl.open_hand("sim://hand", world=world) as hand, handctl.open_emg("sim://emg", world=world) as emg:
+    if reference:
+        from .experiments import core_reference as ref
+
+        hand_cm: Any = ref.ReferenceSimHand(world=world)
+        emg_cm: Any = ref.ReferenceSimEMG(world=world)
+        controller_type: type[EMGGraspController] = ref.ReferenceEMGGraspController
+    else:
+        hand_cm = handctl.open_hand("sim://hand", world=world)
+        emg_cm = handctl.open_emg("sim://emg", world=world)
+        controller_type = EMGGraspController
+    with hand_cm as hand, emg_cm as emg:
         hand.enable()
-        controller = EMGGraspController(hand, emg)
+        controller = controller_type(hand, emg)
         rest_v = controller.calibrate(rest_s=0.8)
         controller.run(duration_s - world.now())
         final = hand.read()

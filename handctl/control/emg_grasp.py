@@ -46,6 +46,10 @@ class EMGGraspController:
     :param velocity: digit velocity in the hand's units (``None``: its maximum).
     """
 
+    #: the envelope and trigger classes (a subclass may swap in other implementations)
+    detector_type: type[EnvelopeDetector] = EnvelopeDetector
+    trigger_type: type[HysteresisTrigger] = HysteresisTrigger
+
     def __init__(self, hand: Hand, emg: EMGChannel, *, channel: int = 0, on_factor: float = 8.0,
                  off_factor: float = 4.0, cutoff_hz: float = 4.0, min_hold_s: float = 0.2,
                  velocity: float | None = None) -> None:
@@ -56,7 +60,7 @@ class EMGGraspController:
         self.min_hold_s, self.velocity = min_hold_s, velocity
         self.events: list[ControllerEvent] = []
         self.rest_envelope_v_: float | None = None
-        self._detector = EnvelopeDetector(emg.info.sample_rate_hz or 1000.0, cutoff_hz)
+        self._detector = self.detector_type(emg.info.sample_rate_hz or 1000.0, cutoff_hz)
         self._trigger: HysteresisTrigger | None = None
         self._processed_s = 0.0
 
@@ -75,7 +79,7 @@ class EMGGraspController:
         if not rest > 0:
             raise DeviceError("resting EMG envelope is zero: is the electrode connected?")
         self.rest_envelope_v_ = rest
-        self._trigger = HysteresisTrigger(self.on_factor * rest, self.off_factor * rest, self.min_hold_s)
+        self._trigger = self.trigger_type(self.on_factor * rest, self.off_factor * rest, self.min_hold_s)
         return rest
 
     def step(self) -> list[ControllerEvent]:

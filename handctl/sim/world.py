@@ -96,7 +96,12 @@ class SimSubject:
         if times.size == 0:
             return out
         edge = self.edge_s
-        for c in self.contractions_until(float(times.max())):
+        t_lo, t_hi = float(times.min()), float(times.max())
+        for c in self.contractions_until(t_hi):
+            # A contraction that ends before the first time or starts after the last adds
+            # exactly 0 there (its shape clips to 0); skipping it changes no bit.
+            if c.offset_s <= t_lo or c.onset_s >= t_hi:
+                continue
             rise = np.clip((times - c.onset_s) / edge, 0.0, 1.0)
             fall = np.clip((c.offset_s - times) / edge, 0.0, 1.0)
             shape = np.minimum(rise, fall)

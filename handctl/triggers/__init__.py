@@ -5,6 +5,7 @@ Algorithms here depend only on :mod:`handctl.types` and :mod:`handctl.interfaces
 
 from .envelope import EnvelopeDetector, HysteresisTrigger, TriggerEvent
 from .grip import EMGGripTrigger, GripCommand, GripTrigger, GripTriggerEvent, KeyboardEMGSimulator
+from .sosstream import SOSStream
 
 __all__ = ["EnvelopeDetector", "HysteresisTrigger", "TriggerEvent", "EMGGripTrigger", "GripCommand", "GripTrigger",
-           "GripTriggerEvent", "KeyboardEMGSimulator"]
+           "GripTriggerEvent", "KeyboardEMGSimulator", "SOSStream"]

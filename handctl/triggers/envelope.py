@@ -17,6 +17,7 @@ from scipy import signal
 
 from ..errors import ConfigError
 from ..types import EMGChunk
+from .sosstream import SOSStream
 
 __all__ = ["EnvelopeDetector", "HysteresisTrigger", "TriggerEvent", "TriggerState"]
 
@@ -36,15 +37,17 @@ class EnvelopeDetector:
         self.cutoff_hz = float(cutoff_hz)
         self.order = int(order)
         self._sos = signal.butter(self.order, self.cutoff_hz, btype="low", fs=self.sample_rate_hz, output="sos")
-        self._zi: NDArray[np.float64] | None = None
+        self._filter: SOSStream | None = None  # made on the first chunk, for its channel count
 
     def reset(self) -> None:
-        self._zi = None
+        """Forget the filter state (the next chunk starts from rest, any channel count)."""
+        self._filter = None
 
     def process(self, chunk: EMGChunk | NDArray[np.float64]) -> NDArray[np.float64]:
         """Envelope of ``chunk`` (n_samples, n_channels), V; same shape as the input.
 
-        :raises ValueError: when the chunk's rate differs from ``sample_rate_hz``.
+        :raises ConfigError: when the chunk's rate differs from ``sample_rate_hz``, or its
+            channel count from the chunks before (call :meth:`reset` to change it).
         """
         if isinstance(chunk, EMGChunk):
             if abs(chunk.sample_rate_hz - self.sample_rate_hz) > 1e-9:
@@ -54,10 +57,15 @@ class EnvelopeDetector:
             x = np.asarray(chunk, dtype=np.float64)
             if x.ndim == 1:
                 x = x[:, None]
-        if self._zi is None:
-            self._zi = np.zeros((self._sos.shape[0], 2, x.shape[1]))
-        y, self._zi = signal.sosfilt(self._sos, np.abs(x), axis=0, zi=self._zi)
-        return np.asarray(y)
+        if x.ndim != 2:
+            raise ConfigError(f"chunk must be (n_samples, n_channels), got shape {x.shape}")
+        if self._filter is None:
+            self._filter = SOSStream(self._sos, x.shape[1])
+        elif self._filter.n_signals != x.shape[1]:
+            raise ConfigError(f"chunk has {x.shape[1]} channels, the detector was fed {self._filter.n_signals}; "
+                              "call reset() first")
+        rows = np.abs(x.T, order="C")  # (n_channels, n_samples), C-contiguous: filtered in place
+        return self._filter.filter_rows(rows).T
 
 
 class TriggerState(enum.Enum):
@@ -98,16 +106,24 @@ class HysteresisTrigger:
         """Feed envelope samples (1-D) with their times; return the crossings, in order."""
         env = np.asarray(envelope_v, dtype=np.float64).ravel()
         times = np.asarray(times_s, dtype=np.float64).ravel()
+        n = min(env.size, times.size)  # as zip() pairs them
+        env, times = env[:n], times[:n]
         events: list[TriggerEvent] = []
-        for value, t in zip(env, times):
-            if t - self._last_event_s < self.min_hold_s:
-                continue
-            if self.state is TriggerState.LOW and value > self.on_v:
-                self.state = TriggerState.HIGH
-            elif self.state is TriggerState.HIGH and value < self.off_v:
-                self.state = TriggerState.LOW
-            else:
-                continue
-            self._last_event_s = float(t)
-            events.append(TriggerEvent(float(t), self.state is TriggerState.HIGH, float(value)))
+        i = 0
+        # Sample by sample in meaning, but each search for the next crossing is one array
+        # operation: the state only changes at a crossing, so between crossings every sample
+        # is tested against the same threshold and the same hold-off.
+        while i < n:
+            seg_t, seg_v = times[i:], env[i:]
+            rising = self.state is TriggerState.LOW
+            crosses = seg_v > self.on_v if rising else seg_v < self.off_v
+            crosses &= ~(seg_t - self._last_event_s < self.min_hold_s)  # the refractory time
+            hits = np.flatnonzero(crosses)
+            if hits.size == 0:
+                break
+            j = i + int(hits[0])
+            self.state = TriggerState.HIGH if rising else TriggerState.LOW
+            self._last_event_s = float(times[j])
+            events.append(TriggerEvent(float(times[j]), rising, float(env[j])))
+            i = j + 1
         return events

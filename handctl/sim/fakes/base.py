@@ -14,7 +14,7 @@ from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url
 from ..world import SimWorld, wait_until
 
-__all__ = ["SimConfig", "SimBackend", "SampledSensor", "counter_rng"]
+__all__ = ["SimConfig", "SimBackend", "SampledSensor", "counter_rng", "CounterStreams"]
 
 FrameT = TypeVar("FrameT")
 _S = TypeVar("_S", bound="SimBackend")
@@ -36,6 +36,33 @@ def counter_rng(key: int, counter: int) -> np.random.Generator:
     :param counter: sample or block index, 0 <= counter < 2**64.
     """
     return np.random.Generator(np.random.Philox(key=key, counter=int(counter) << 192))
+
+
+class CounterStreams:
+    """:func:`counter_rng` for one ``key`` without building a generator per counter.
+
+    ``at(k)`` rewinds one shared Philox to the state ``counter_rng(key, k)`` starts in
+    (counter ``k << 192``, empty output buffer) and returns its generator, so the draws
+    that follow are bit for bit those of ``counter_rng(key, k)``. Constructing a Philox
+    and a Generator costs about three times as much as setting the state, and a fake
+    draws one short block per counter. The returned generator is valid until the next
+    ``at`` call on the same object.
+
+    :param key: stream key, 0 <= key < 2**128.
+    """
+
+    def __init__(self, key: int) -> None:
+        self._bits = np.random.Philox(key=key)
+        self._gen = np.random.Generator(self._bits)
+        self._state = self._bits.state  # a template: the counter words are rewritten per call
+        self._counter = self._state["state"]["counter"]
+
+    def at(self, counter: int) -> np.random.Generator:
+        """The generator positioned at the start of stream ``counter`` (0 <= counter < 2**64)."""
+        self._counter[:3] = 0
+        self._counter[3] = counter
+        self._bits.state = self._state  # buffer_pos 4, no cached uint32: as freshly built
+        return self._gen
 
 
 class SimConfig(BackendConfig):

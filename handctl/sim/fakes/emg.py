@@ -32,15 +32,17 @@ from ...clock import Clock
 from ...errors import ConfigError, DeviceTimeoutError
 from ...lifecycle import SensorBase
 from ...registry import url_form_of
+from ...triggers.sosstream import SOSStream
 from ...types import DeviceInfo, EMGChunk
 from ..world import SimWorld, wait_until
-from .base import SimBackend, SimConfig, counter_rng
+from .base import CounterStreams, SimBackend, SimConfig
 
 __all__ = ["SimEMG", "SimEMGConfig", "BandPowerSubject", "EQUATION_1"]
 
 #: Equation 1 of seed 002: (x, y) = M @ (P1/g1, P2/g2)
 EQUATION_1 = np.array([[1.75, -0.75], [-0.75, 1.75]])
 _NOISE_BLOCK = 256  # white noise is drawn per block of this many samples: counter k -> block k
+_BLOCKS_AHEAD = 16  # band-power noise is made this many blocks at a time (4 s at 1 kHz)
 
 
 class BandPowerSubject:
@@ -93,12 +95,14 @@ class BandPowerSubject:
                      signal.butter(2, [128.0, 152.0], "bandpass", fs=self.fs, output="sos"),
                      signal.butter(2, [20.0, min(450.0, 0.45 * self.fs)], "bandpass", fs=self.fs, output="sos")]
         assert nyq > 152
-        self._zi = [np.zeros((s.shape[0], 2)) for s in self._sos]
+        self._filters = [SOSStream(s) for s in self._sos]
         self._lag_state = np.array([rest_power, rest_power])
         self._schedule: list[tuple[int, float, float]] = [(0, rest_power, rest_power)]
         self._faults: list[tuple[int, str | None]] = [(0, None)]
         self._buffer = np.zeros((0, 3 + channels))
+        self._buffer_pos = 0  # samples of _buffer already handed out
         self._next_block = 0
+        self._hum_w = [2 * math.pi * h * self.mains_hz for h in range(1, len(self.hum_v) + 1)]
         self.sample_index = 0
 
     # -- commands ------------------------------------------------------------------------
@@ -124,10 +128,17 @@ class BandPowerSubject:
     # -- samples -------------------------------------------------------------------------
     def generate(self, n: int) -> NDArray[np.float64]:
         """The next ``n`` samples, (n, channels) V at the electrode."""
-        while self._buffer.shape[0] < n:
-            self._buffer = np.concatenate([self._buffer, self._make_block(self._next_block)])
-            self._next_block += 1
-        out, self._buffer = self._buffer[:n], self._buffer[n:]
+        have = self._buffer.shape[0] - self._buffer_pos
+        if have < n:
+            # noise for many blocks at once (block b still depends only on the seed and b,
+            # and the filters' state runs on across blocks as it did block by block)
+            count = max(_BLOCKS_AHEAD, -(-(n - have) // _NOISE_BLOCK))
+            fresh = self._make_blocks(self._next_block, count)
+            self._next_block += count
+            self._buffer = np.concatenate([self._buffer[self._buffer_pos:], fresh])
+            self._buffer_pos = 0
+        out = self._buffer[self._buffer_pos:self._buffer_pos + n]
+        self._buffer_pos += n
         start = self.sample_index
         self.sample_index += n
         samples = self._apply(out, start)
@@ -135,14 +146,16 @@ class BandPowerSubject:
         self._faults = _prune(self._faults, self.sample_index)
         return samples
 
-    def _make_block(self, b: int) -> NDArray[np.float64]:
+    def _make_blocks(self, first: int, count: int) -> NDArray[np.float64]:
+        """Blocks ``first .. first + count - 1`` of filtered noise, (count * 256, 3 + channels)."""
         # one independent stream per block (SeedSequence): Philox streams at consecutive
         # counters (counter_rng) overlap, shifted by four values, which would repeat the noise
-        rng = np.random.default_rng(np.random.SeedSequence([self._key, b]))
-        white = rng.standard_normal((_NOISE_BLOCK, 3 + self.channels))
+        white = np.concatenate([
+            np.random.default_rng(np.random.SeedSequence([self._key, b])).standard_normal((_NOISE_BLOCK, 3 + self.channels))
+            for b in range(first, first + count)])
         out = np.empty_like(white)
-        for i, sos in enumerate(self._sos):
-            out[:, i], self._zi[i] = signal.sosfilt(sos, white[:, i], zi=self._zi[i])
+        for i, filt in enumerate(self._filters):
+            out[:, i] = filt.filter_rows(np.ascontiguousarray(white[:, i])[None, :])[0]
         # unit RMS after filtering: the band-pass keeps 2 * bandwidth / fs of white power
         out[:, 0] /= math.sqrt(2 * 24.0 / self.fs)
         out[:, 1] /= math.sqrt(2 * 24.0 / self.fs)
@@ -154,8 +167,11 @@ class BandPowerSubject:
         n = parts.shape[0]
         idx = start + np.arange(n)
         t = idx / self.fs
-        keys = np.array([e[0] for e in self._schedule])
-        targets = np.array([[e[1], e[2]] for e in self._schedule])[np.searchsorted(keys, idx, side="right") - 1]
+        if len(self._schedule) == 1:  # one intent in force (the usual case): no search
+            targets = np.tile(np.array([self._schedule[0][1:]]), (n, 1))
+        else:
+            keys = np.array([e[0] for e in self._schedule])
+            targets = np.array([[e[1], e[2]] for e in self._schedule])[np.searchsorted(keys, idx, side="right") - 1]
         # first-order muscle lag, exact per sample (lfilter with carried state)
         a = math.exp(-1.0 / (self.tau_s * self.fs))
         if n == 0:
@@ -168,11 +184,13 @@ class BandPowerSubject:
         site = (amp[:, 0] * parts[:, 0] + amp[:, 1] * parts[:, 1]
                 + self.broadband_v * np.sqrt(effort) * fatigue * parts[:, 2])
         hum = np.zeros(n)
-        for h, (peak, phase) in enumerate(zip(self.hum_v, self._hum_phase), start=1):
+        for h, (peak, phase, w) in enumerate(zip(self.hum_v, self._hum_phase, self._hum_w), start=1):
             if h * self.mains_hz < self.fs / 2:
-                hum += peak * np.sin(2 * math.pi * h * self.mains_hz * t + phase)
+                hum += peak * np.sin(w * t + phase)  # w = 2 pi h mains_hz, the same product
         out = self.baseline_noise_v * parts[:, 3:] + hum[:, None]
         out[:, 0] += site
+        if all(kind is None for _, kind in self._faults):
+            return np.asarray(np.clip(out, -self.range_v, self.range_v))
         fkeys = np.array([e[0] for e in self._faults])
         fault_at = np.searchsorted(fkeys, idx, side="right") - 1
         for i, (_, kind) in enumerate(self._faults):
@@ -235,6 +253,8 @@ class SimEMG(SimBackend, SensorBase[EMGChunk]):
         self._key = int(self.world.rng(f"sim://emg/{c.seed}").integers(2**63))
         # Each channel sees the activation with its own fixed weight.
         self._weights = 0.6 + 0.4 * self.world.rng(f"sim://emg/{c.seed}/weights").random(c.channels)
+        self._noise = CounterStreams(self._key)  # block k's noise: counter_rng(key, k)
+        self._offsets = np.arange(c.block_samples)
         self.subject: BandPowerSubject | None = None
 
     def _open(self) -> None:
@@ -286,14 +306,15 @@ class SimEMG(SimBackend, SensorBase[EMGChunk]):
         blocks = [self._block(k) for k in range(self._blocks_done, ready)]
         first = self._t0 + self._blocks_done * c.block_samples / c.sample_rate_hz
         self._blocks_done = ready
-        return EMGChunk(timestamp=first, samples_v=np.concatenate(blocks, axis=0), sample_rate_hz=c.sample_rate_hz)
+        samples = blocks[0] if len(blocks) == 1 else np.concatenate(blocks, axis=0)  # EMGChunk copies it
+        return EMGChunk(timestamp=first, samples_v=samples, sample_rate_hz=c.sample_rate_hz)
 
     def _block(self, k: int) -> np.ndarray:
         c = self.config
         n = c.block_samples
         if self.subject is not None:
             return self.subject.generate(n)
-        t = self._t0 + (k * n + np.arange(n)) / c.sample_rate_hz
+        t = self._t0 + (k * n + self._offsets) / c.sample_rate_hz
         amplitude = c.noise_floor_v + c.gain_v * self.world.subject.activation(t)
-        noise = counter_rng(self._key, k).standard_normal((n, c.channels))
+        noise = self._noise.at(k).standard_normal((n, c.channels))
         return noise * amplitude[:, None] * self._weights[None, :]

@@ -31,7 +31,7 @@ from ...registry import url_form_of
 from ...types import CommandMode, DeviceInfo, DigitStatus, FaultKind, HandState
 from ..forearm import fingertip_force_n, forearm_of
 from ..world import SimWorld
-from .base import SimBackend, SimConfig, counter_rng
+from .base import CounterStreams, SimBackend, SimConfig
 
 __all__ = ["SimSEMGlove", "SimSEMGloveConfig", "GLOVE_DIGITS"]
 
@@ -70,6 +70,7 @@ class SimSEMGlove(SimBackend, HandBase):
             extra={"watchdog_s": c.watchdog_s, "ramp_per_s": c.ramp_per_s, "tau_s": c.tau_s, "assist_n": c.assist_n},
         )
         self._key = int(self.world.rng(f"sim://hand/glove/{c.name}/{c.seed}").integers(2**63))
+        self._noise = CounterStreams(self._key)  # tick k's force noise: counter_rng(key, k)
         self._target = 0.0
         self._level = 0.0
         self._synced_s = 0.0
@@ -149,7 +150,7 @@ class SimSEMGlove(SimBackend, HandBase):
         k = int(math.floor(now / FEEDBACK_PERIOD_S + 1e-9))
         held, mass = self._held(now)
         force = fingertip_force_n(held, mass, self._level, self.config.assist_n) \
-            + counter_rng(self._key, k).normal(0.0, self.config.noise_n, 3)
+            + self._noise.at(k).normal(0.0, self.config.noise_n, 3)
         faults, latched = self._take_faults()
         moving = abs(self._target - self._level) > 1e-3
         status = DigitStatus.CLOSING if moving and self._target > self._level else (

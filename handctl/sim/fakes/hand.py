@@ -26,7 +26,7 @@ from ...robolimb_table import DIGITS, RANGE_DEG, TRAVEL_S, VELOCITY_MAX, VELOCIT
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, DigitTravel, FaultKind, HandState
 from ..digits import DigitKinematics
 from ..world import SimWorld
-from .base import SimBackend, SimConfig, counter_rng
+from .base import CounterStreams, SimBackend, SimConfig
 
 __all__ = ["SimHand", "SimHandConfig", "ROBOLIMB_DIGITS", "ROBOLIMB_TRAVEL_S", "ROBOLIMB_RANGE_DEG"]
 
@@ -64,6 +64,7 @@ class SimHand(SimBackend, HandBase):
             travel=DigitTravel(),  # the dynamics below integrate exactly these times
         )
         self._noise_key = int(self.world.rng(f"sim://hand/{self.config.name}/{self.config.seed}").integers(2**63))
+        self._noise = CounterStreams(self._noise_key)  # tick k's current noise: counter_rng(key, k)
         self._digits = {d: DigitKinematics(close_s=c, open_s=o, v_max=V_MAX) for d, (o, c) in ROBOLIMB_TRAVEL_S.items()}
         self._stop_at: dict[str, float] = {}
         self._synced_s = 0.0
@@ -117,8 +118,7 @@ class SimHand(SimBackend, HandBase):
         now = self.clock.now()
         k = int(math.floor(now / FEEDBACK_PERIOD_S + 1e-9))
         tick = k * FEEDBACK_PERIOD_S
-        rng = counter_rng(self._noise_key, k)
-        noise = rng.normal(0.0, 0.002, len(ROBOLIMB_DIGITS))
+        noise = self._noise.at(k).normal(0.0, 0.002, len(ROBOLIMB_DIGITS))
         current = np.array([self._current(self._digits[d], tick) for d in ROBOLIMB_DIGITS])
         current = np.where(current > 0, np.maximum(current + noise, 0.0), 0.0)
         faults, latched = self._take_faults()
@@ -172,6 +172,9 @@ class SimHand(SimBackend, HandBase):
 
     def _advance(self, t: float) -> None:
         if t <= self._synced_s:
+            return
+        if all(kin.status is DigitStatus.STOPPED for kin in self._digits.values()):
+            self._synced_s = t  # nothing moves and nothing can stall: the loop below is a no-op
             return
         for d, kin in self._digits.items():
             kin.advance(self._synced_s, t)

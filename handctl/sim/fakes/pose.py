@@ -28,7 +28,7 @@ from ...clock import Clock
 from ...registry import url_form_of
 from ...types import DeviceInfo, Pose
 from ..world import SimWorld
-from .base import SampledSensor, SimBackend, SimConfig, counter_rng
+from .base import CounterStreams, SampledSensor, SimBackend, SimConfig, counter_rng
 
 __all__ = ["SimPoseTracker", "SimPoseConfig"]
 
@@ -89,6 +89,8 @@ class SimPoseTracker(SimBackend, SampledSensor[Pose]):
         self._heading = np.array([[ch, -sh, 0.0], [sh, ch, 0.0], [0.0, 0.0, 1.0]])
         self._drift = np.zeros(3)
         self._drift_k = 0
+        # counter_rng(key, k) and counter_rng(key ^ 0x5A5A, k) without a generator per sample
+        self._noise, self._walk = CounterStreams(self._key), CounterStreams(self._key ^ 0x5A5A)
 
     def _open(self) -> None:
         super()._open()
@@ -104,12 +106,12 @@ class SimPoseTracker(SimBackend, SampledSensor[Pose]):
         step = c.drift_m_per_sqrt_s * np.sqrt(self.period_s)
         while self._drift_k < k:
             self._drift_k += 1
-            self._drift = self._drift + counter_rng(self._key ^ 0x5A5A, self._drift_k).normal(0.0, step, 3)
+            self._drift = self._drift + self._walk.at(self._drift_k).normal(0.0, step, 3)
         pos, quat = self.world.wrist_path(t)
         pos = np.asarray(pos, dtype=np.float64)
         h = 1e-3
         vel = (self.world.wrist_path(t + h)[0] - self.world.wrist_path(t - h)[0]) / (2 * h)
-        rng = counter_rng(self._key, k)
+        rng = self._noise.at(k)
         noise = rng.normal(0.0, c.noise_m, 3)
         if self.model == "t265":
             pos = self._origin + self._scale * (self._heading @ (pos - self._origin))
