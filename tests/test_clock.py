@@ -1,6 +1,8 @@
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from handctl.clock import SimClock, WallClock
 
@@ -73,3 +75,22 @@ def test_advance_to_rejects_non_finite_times(bad: float) -> None:
     with pytest.raises(ValueError):
         clock.advance_to(bad)
     assert clock.now() == 0.0
+
+
+@settings(max_examples=50, deadline=None)
+@given(times=st.lists(st.sampled_from([0.0, 0.5, 1.0, 1.0, 2.5, 3.0]), min_size=1, max_size=30),
+       cancel=st.lists(st.booleans(), min_size=30, max_size=30), stops=st.lists(st.floats(0.0, 4.0), max_size=5))
+def test_sim_clock_runs_timers_in_time_then_scheduling_order(times: list[float], cancel: list[bool],
+                                                              stops: list[float]) -> None:
+    # the reference order: sorted by (time, order of call_at), cancelled ones left out
+    clock = SimClock()
+    ran: list[tuple[int, float]] = []
+    handles = [clock.call_at(t, lambda i=i: ran.append((i, clock.now()))) for i, t in enumerate(times)]
+    for h, c in zip(handles, cancel):
+        if c:
+            h.cancel()
+    for stop in sorted(stops) + [4.0]:
+        clock.advance_to(stop)
+    want = sorted((t, i) for i, (t, c) in enumerate(zip(times, cancel)) if not c)
+    assert ran == [(i, t) for t, i in want]
+    assert clock.next_timer() is None

@@ -8,6 +8,7 @@ import pytest
 import handctl
 from handctl.errors import CommandRangeError, NotEnabledError, SafetyFaultError, UnsupportedCommandError
 from handctl.sim import SimWorld
+from handctl.sim.fakes.hand import V_MAX, V_MIN
 from handctl.types import DigitMotion, DigitStatus, FaultKind
 
 
@@ -206,3 +207,46 @@ def test_state_and_faults_print_as_names(world: SimWorld) -> None:
     state = hand.read()
     assert state.status_names()[1] == "STOPPED" and str(DigitStatus.STALLED_CLOSED) == "STALLED_CLOSED"
     assert "latched=[stall (index) at 0.408 s: index stalled closing against an obstacle" in repr(state)
+
+
+def _state_bytes(s: object) -> tuple:  # type: ignore[type-arg]
+    return (s.timestamp, s.status.tobytes(), s.current_a.tobytes(), s.closure.tobytes(),  # type: ignore[attr-defined]
+            s.feedback_age_s.tobytes(), s.enabled, repr(s.faults), repr(s.latched))  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_idle_fast_path_is_the_full_integration(seed: int) -> None:
+    # reference: the fake integrating and stall-checking every digit on every call
+    from handctl.cli.experiments.core_reference import ReferenceSimHand
+    from handctl.sim.fakes.hand import SimHand
+
+    def run(kind: type[SimHand]) -> list[tuple]:  # type: ignore[type-arg]
+        world = SimWorld(seed=seed)
+        world.obstacles["index"] = 0.4
+        script = np.random.default_rng(100 + seed)
+        out = []
+        with kind(world=world) as hand:
+            hand.enable()
+            for _ in range(400):
+                world.advance(float(script.choice([0.005, 0.02, 0.13, 0.7])))  # 0.7 s: the watchdog lapses
+                action, velocity = int(script.integers(8)), float(script.uniform(V_MIN, V_MAX))
+                try:
+                    if action == 0:
+                        hand.close_all()
+                    elif action == 1:
+                        hand.open_all(velocity)
+                    elif action == 2:
+                        hand.move_digit("thumb", DigitMotion.CLOSE, duration_s=0.05)
+                    elif action == 3:
+                        hand.clear_faults()
+                    else:
+                        hand.heartbeat()
+                except NotEnabledError:  # the watchdog disabled it meanwhile
+                    out.append(("not enabled", world.now()))
+                    hand.enable()
+                except SafetyFaultError as e:  # driven again into a latched stall
+                    out.append(("refused", world.now(), str(e)))
+                out.append(_state_bytes(hand.read()))
+        return out
+
+    assert run(SimHand) == run(ReferenceSimHand)
