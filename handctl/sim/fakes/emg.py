@@ -99,7 +99,8 @@ class BandPowerSubject:
         self._lag_state = np.array([rest_power, rest_power])
         self._schedule: list[tuple[int, float, float]] = [(0, rest_power, rest_power)]
         self._faults: list[tuple[int, str | None]] = [(0, None)]
-        self._buffer = np.zeros((0, 3 + channels))
+        # columns: band 1, band 2, broadband, channels' white noise, mains hum, fatigue factor
+        self._buffer = np.zeros((0, 5 + channels))
         self._buffer_pos = 0  # samples of _buffer already handed out
         self._next_block = 0
         self._hum_w = [2 * math.pi * h * self.mains_hz for h in range(1, len(self.hum_v) + 1)]
@@ -147,26 +148,34 @@ class BandPowerSubject:
         return samples
 
     def _make_blocks(self, first: int, count: int) -> NDArray[np.float64]:
-        """Blocks ``first .. first + count - 1`` of filtered noise, (count * 256, 3 + channels)."""
+        """Blocks ``first .. first + count - 1``: filtered noise, white noise, and the
+        mains hum and fatigue factor of their samples (functions of the sample index
+        alone), (count * 256, 5 + channels)."""
         # one independent stream per block (SeedSequence): Philox streams at consecutive
         # counters (counter_rng) overlap, shifted by four values, which would repeat the noise
         white = np.concatenate([
             np.random.default_rng(np.random.SeedSequence([self._key, b])).standard_normal((_NOISE_BLOCK, 3 + self.channels))
             for b in range(first, first + count)])
-        out = np.empty_like(white)
+        out = np.empty((white.shape[0], white.shape[1] + 2))
         for i, filt in enumerate(self._filters):
             out[:, i] = filt.filter_rows(np.ascontiguousarray(white[:, i])[None, :])[0]
         # unit RMS after filtering: the band-pass keeps 2 * bandwidth / fs of white power
         out[:, 0] /= math.sqrt(2 * 24.0 / self.fs)
         out[:, 1] /= math.sqrt(2 * 24.0 / self.fs)
         out[:, 2] /= math.sqrt(2 * (min(450.0, 0.45 * self.fs) - 20.0) / self.fs)
-        out[:, 3:] = white[:, 3:]
+        out[:, 3:-2] = white[:, 3:]
+        t = (first * _NOISE_BLOCK + np.arange(white.shape[0])) / self.fs
+        hum = np.zeros(t.size)
+        for h, (peak, phase, w) in enumerate(zip(self.hum_v, self._hum_phase, self._hum_w), start=1):
+            if h * self.mains_hz < self.fs / 2:
+                hum += peak * np.sin(w * t + phase)  # w = 2 pi h mains_hz, the same product
+        out[:, -2] = hum
+        out[:, -1] = 1.0 - self.fatigue_depth * (1.0 - np.exp(-t / self.fatigue_tau_s))
         return out
 
     def _apply(self, parts: NDArray[np.float64], start: int) -> NDArray[np.float64]:
         n = parts.shape[0]
         idx = start + np.arange(n)
-        t = idx / self.fs
         if len(self._schedule) == 1:  # one intent in force (the usual case): no search
             targets = np.tile(np.array([self._schedule[0][1:]]), (n, 1))
         else:
@@ -178,16 +187,12 @@ class BandPowerSubject:
             return np.zeros((0, self.channels))
         power, _ = signal.lfilter([1 - a], [1, -a], targets, axis=0, zi=(a * self._lag_state)[None, :])
         self._lag_state = power[-1].copy()
-        fatigue = 1.0 - self.fatigue_depth * (1.0 - np.exp(-t / self.fatigue_tau_s))
+        fatigue = parts[:, -1]
         amp = self.band_v * np.sqrt(np.maximum(power, 0.0)) * self.band_scale * fatigue[:, None]
         effort = np.clip(power.sum(axis=1) / 2, 0, None)
         site = (amp[:, 0] * parts[:, 0] + amp[:, 1] * parts[:, 1]
                 + self.broadband_v * np.sqrt(effort) * fatigue * parts[:, 2])
-        hum = np.zeros(n)
-        for h, (peak, phase, w) in enumerate(zip(self.hum_v, self._hum_phase, self._hum_w), start=1):
-            if h * self.mains_hz < self.fs / 2:
-                hum += peak * np.sin(w * t + phase)  # w = 2 pi h mains_hz, the same product
-        out = self.baseline_noise_v * parts[:, 3:] + hum[:, None]
+        out = self.baseline_noise_v * parts[:, 3:-2] + parts[:, -2:-1]  # + the mains hum
         out[:, 0] += site
         if all(kind is None for _, kind in self._faults):
             return np.asarray(np.clip(out, -self.range_v, self.range_v))
