@@ -16,10 +16,18 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p = benches.add_parser("core", help="frames per second of every fake and the demo's real-time factor")
     add_common(p)
     p.add_argument("--frames", type=positive_int, default=2000, help="frames read per fake")
+    p.add_argument("--repeats", type=positive_int, default=3,
+                   help="controller-demo runs on each chain, interleaved; the least CPU is reported (default 3)")
     p.set_defaults(func=_main)
 
 
-def run_bench(seed: int, frames: int, show_progress: bool = False) -> dict[str, Any]:
+def run_bench(seed: int, frames: int, show_progress: bool = False, repeats: int = 3) -> dict[str, Any]:
+    """Every figure ``handctl bench core`` prints (wall and CPU times vary with the machine
+    and its load; ``identical_to_baseline`` is the same for a seed).
+
+    :param frames: frames read per fake (>= 1). :param repeats: controller-demo runs per
+        chain (>= 1). :param show_progress: progress bars on a terminal.
+    """
     import handctl
     from handctl.sim import SimWorld
 
@@ -36,7 +44,7 @@ def run_bench(seed: int, frames: int, show_progress: bool = False) -> dict[str, 
             wall = time.perf_counter() - start
         sim_s = world.now()
         result["fakes"][url] = {"frames_per_s": frames / wall, "realtime_factor": sim_s / wall if wall > 0 else None}
-    result["demo_controller"] = _demo_figures(seed, show_progress)
+    result["demo_controller"] = _demo_figures(seed, show_progress, repeats=repeats)
     return result
 
 
@@ -91,5 +99,5 @@ def _text(r: dict[str, Any]) -> str:
 
 
 def _main(args: argparse.Namespace) -> int:
-    emit(args, run_bench(args.seed, args.frames, show_progress=not args.json), _text)
+    emit(args, run_bench(args.seed, args.frames, show_progress=not args.json, repeats=args.repeats), _text)
     return 0
