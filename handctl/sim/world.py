@@ -102,6 +102,11 @@ class SimSubject:
             # exactly 0 there (its shape clips to 0); skipping it changes no bit.
             if c.offset_s <= t_lo or c.onset_s >= t_hi:
                 continue
+            if t_lo - c.onset_s >= edge and c.offset_s - t_hi >= edge:
+                # every time on the plateau: rise and fall both clip to exactly 1 (the
+                # division is monotonic), so every sample gets the shape-1 value below
+                out = np.maximum(out, c.level * 0.5 * (1.0 - np.cos(np.float64(math.pi))))
+                continue
             rise = np.clip((times - c.onset_s) / edge, 0.0, 1.0)
             fall = np.clip((c.offset_s - times) / edge, 0.0, 1.0)
             shape = np.minimum(rise, fall)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import signal
@@ -52,14 +53,19 @@ def test_activation_mode_is_the_reference_however_it_is_read(seed: int, steps: l
     assert n > 0 and np.array_equal(got[:n], want[:n])
 
 
-def test_activation_skipping_contractions_changes_no_bit() -> None:
-    world = SimWorld(seed=4)
+@pytest.mark.parametrize("seed", [4, 11])
+def test_activation_shortcuts_change_no_bit(seed: int) -> None:
+    # blocks at rest, on an edge and on a plateau (the two shortcuts) against the loop
+    # that weighs every contraction at every time
+    world = SimWorld(seed=seed)
     t = np.arange(0.0, 30.0, 0.001)
     whole = reference_activation(world.subject, t)
-    for a in range(0, t.size, 20):  # the fake's 20-sample blocks, and odd slices
-        assert np.array_equal(world.subject.activation(t[a:a + 20]), whole[a:a + 20])
+    for size in (1, 20, 73):
+        for a in range(0, t.size, size):
+            assert np.array_equal(world.subject.activation(t[a:a + size]), whole[a:a + size])
     assert np.array_equal(world.subject.activation(t[4990:7013]), whole[4990:7013])
     assert np.array_equal(world.subject.activation(t), whole)
+    assert np.array_equal(world.subject.activation(t[::-1][:50]), whole[::-1][:50])  # any order
 
 
 class _ReferenceSubject(BandPowerSubject):
