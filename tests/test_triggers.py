@@ -83,6 +83,19 @@ def test_sos_stream_is_scipy_sosfilt_bit_for_bit(cuts: list[int], seed: int, cha
     assert np.array_equal(np.concatenate(theirs), whole)
 
 
+def test_sos_stream_fallback_without_the_private_kernel_gives_the_same_bits(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the path taken if a SciPy release moves its private sosfilt kernel
+    import handctl.triggers.sosstream as mod
+
+    sos = signal.butter(4, [20.0, 150.0], "bandpass", fs=1000.0, output="sos")
+    x = np.random.default_rng(9).standard_normal((200, 3)) * 1e-4
+    whole = signal.sosfilt(sos, x, axis=0)
+    monkeypatch.setattr(mod, "_kernel", None)
+    stream = SOSStream(sos, 3)
+    got = np.concatenate([stream.process(x[a:b]) for a, b in _pieces(200, [7, 20, 21, 150])])
+    assert np.array_equal(got, whole)
+
+
 def test_sos_stream_one_d_and_reset() -> None:
     sos = signal.butter(2, 4.0, fs=1000.0, output="sos")
     x = np.random.default_rng(3).standard_normal(100)

@@ -62,7 +62,7 @@ class SOSStream:
                               f"got {rows.dtype} {rows.shape}")
         if _kernel is not None:
             _kernel(self.sos, rows, self.zi)
-        else:  # pragma: no cover - only when SciPy moved its kernel
+        else:  # only when SciPy moved its kernel (tested by patching it away)
             y, zf = signal.sosfilt(self.sos, rows, axis=-1, zi=np.moveaxis(self.zi, 1, 0))
             rows[...] = y
             self.zi[...] = np.moveaxis(zf, 0, 1)
