@@ -59,9 +59,10 @@ def run_bench(seed: int, frames: int) -> dict[str, Any]:
         scene.true_distances(float(times[i % frames]))
 
     raycast = _rate(one_frame, frames)  # the default model: objects and table
-    from .experiments.raycast_reference import reference_true_distances
+    from .experiments.raycast_reference import ReferenceScene, reference_true_distances_by_sensor
 
-    reference = _rate(lambda i: reference_true_distances(scene, float(times[i % frames])), max(frames // 4, 50))
+    ref = ReferenceScene(scene)
+    reference = _rate(lambda i: reference_true_distances_by_sensor(ref, float(times[i % frames])), max(frames // 4, 50))
     scene.self_occlusion = True
     with_hand = _rate(one_frame, frames)
     scene.self_occlusion = False

@@ -126,7 +126,7 @@ def test_table_is_a_solid_half_space() -> None:
 
 
 def test_the_benchmark_reference_gives_the_same_distances_bit_for_bit():
-    from handctl.cli.experiments.raycast_reference import reference_true_distances
+    from handctl.cli.experiments.raycast_reference import ReferenceScene, reference_true_distances_by_sensor
     from handctl.sim import SimWorld
     from handctl.sim.scene import GraspPosture, Scene, SubjectStyle, parse_object, plan_reach
 
@@ -134,8 +134,9 @@ def test_the_benchmark_reference_gives_the_same_distances_bit_for_bit():
     scene = Scene([obj], table_z=0.0).attach(SimWorld(seed=0))
     trial = plan_reach(obj, GraspPosture.POWER, style=SubjectStyle.draw(0, 0, seed=0))
     trial.play(scene)
+    ref = ReferenceScene(scene)
     for t in np.linspace(trial.t0, trial.close_start_s + trial.close_s, 25):
-        np.testing.assert_array_equal(reference_true_distances(scene, float(t)), scene.true_distances(float(t)))
+        np.testing.assert_array_equal(reference_true_distances_by_sensor(ref, float(t)), scene.true_distances(float(t)))
 
 
 # -- the straightforward version, kept as the reference of the fast paths -----------------

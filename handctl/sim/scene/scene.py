@@ -112,7 +112,7 @@ class Scene:
         self._cone = cones  # (S, C, 3) in link frames
         self._cone_t = np.ascontiguousarray(cones.transpose(0, 2, 1))  # (S, 3, C)
         self.self_occlusion = bool(self_occlusion)
-        self._occluders = HandOccluders(self.kinematics, self.mounts, 1 + self.cone_rays)
+        self._occluders = HandOccluders(self.kinematics, self.mounts, cones.shape[1])  # rays per sensor (one for a 0-degree cone)
 
     # -- wiring -------------------------------------------------------------------------
     @property
