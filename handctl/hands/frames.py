@@ -90,7 +90,15 @@ def quat_from_matrix(r: ArrayLike) -> NDArray[np.float64]:
 
 def matrix_from_quat(q: ArrayLike) -> Mat3:
     """Rotation matrix of a quaternion ``(x, y, z, w)`` (normalised here)."""
-    x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
+    a = np.asarray(q)
+    if a.dtype == np.float64:
+        # np.linalg.norm's own steps (a dot product of the raveled vector, then its square
+        # root), and the products in Python floats: the same doubles, a fifth of the time
+        flat = a.ravel(order="K")
+        n = math.sqrt(flat.dot(flat))
+    else:
+        n = float(np.linalg.norm(a))
+    x, y, z, w = (np.asarray(a, dtype=np.float64) / n).tolist()
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],

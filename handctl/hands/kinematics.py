@@ -84,6 +84,11 @@ class AllegroKinematics:
                             np.stack([a[..., 2], z, -a[..., 0]], -1),
                             np.stack([-a[..., 1], a[..., 0], z], -1)], -2)  # (4, 4, 3, 3)
         self._kk = self._k @ self._k
+        self._eye = np.eye(3)
+        # the offset of each frame from the previous one in that frame's parent link:
+        # origins of joints 1..3, then the fingertip centre, as column vectors (4, 4, 3, 1)
+        self._offsets = np.ascontiguousarray(
+            np.concatenate([self.origins[:, 1:], self.tip_offset[:, None]], axis=1)[..., None])
 
     @property
     def n_joints(self) -> int:
@@ -141,25 +146,29 @@ class AllegroKinematics:
         Joint values are used as given (limits are the caller's business, see
         :meth:`check`), so the reference can be evaluated anywhere.
         """
-        qa = np.asarray(q, dtype=np.float64)
-        qb = qa.reshape(-1, 4, 4)  # (B, finger, joint)
+        qb = np.asarray(q, dtype=np.float64).reshape(-1, 4, 4)  # (B, finger, joint)
         bsz = qb.shape[0]
         c = np.cos(qb)[..., None, None]
         s = np.sin(qb)[..., None, None]
-        # Rodrigues: R = I + sin q K + (1 - cos q) K^2, for all joints at once
-        rj = np.eye(3) + s * self._k + (1.0 - c) * self._kk  # (B, 4, 4, 3, 3)
+        # Rodrigues: R = I + sin q K + (1 - cos q) K^2, for all joints at once (evaluated in
+        # that order, in place: the same roundings as the textbook expression)
+        rj = s * self._k
+        rj += self._eye
+        rj += (1.0 - c) * self._kk  # (B, 4, 4, 3, 3)
         rot = np.empty((bsz, 4, N_FRAMES, 3, 3))
         pos = np.empty((bsz, 4, N_FRAMES, 3))
-        r_acc = np.broadcast_to(self.base_rot, (bsz, 4, 3, 3))
-        p_acc = np.broadcast_to(self.base_pos, (bsz, 4, 3))
-        for j in range(4):
-            if j > 0:
-                p_acc = p_acc + (r_acc @ self.origins[:, j, :, None])[..., 0]
-            r_acc = r_acc @ rj[:, :, j]
-            rot[:, :, j] = r_acc
-            pos[:, :, j] = p_acc
-        rot[:, :, 4] = r_acc
-        pos[:, :, 4] = p_acc + (r_acc @ self.tip_offset[:, :, None])[..., 0]
+        # the chain of rotations, each product written straight into its frame (one batched
+        # 3x3 product per joint; the same matmul calls as one joint at a time, so the same bits)
+        np.matmul(self.base_rot, rj[:, :, 0], out=rot[:, :, 0])
+        for j in range(1, 4):
+            np.matmul(rot[:, :, j - 1], rj[:, :, j], out=rot[:, :, j])
+        rot[:, :, 4] = rot[:, :, 3]
+        # link offsets rotated into the palm frame, all four in one matrix-vector product,
+        # then summed along each finger in chain order (accumulate adds left to right)
+        step = np.empty((bsz, 4, N_FRAMES, 3, 1))
+        step[:, :, 0, :, 0] = self.base_pos
+        np.matmul(rot[:, :, :4], self._offsets, out=step[:, :, 1:])
+        np.add.accumulate(step[..., 0], axis=2, out=pos)
         return HandFrames(rot=rot, pos=pos)
 
     def fingertips(self, q: ArrayLike) -> NDArray[np.float64]:

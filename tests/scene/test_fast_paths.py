@@ -32,6 +32,7 @@ from handctl.sim.scene import (
     GraspPosture,
     Scene,
     SceneObject,
+    SensorRays,
     Sphere,
     SubjectStyle,
     parse_object,
@@ -39,6 +40,10 @@ from handctl.sim.scene import (
 )
 
 KIN = default_kinematics()
+
+
+class _OwnSphere(Sphere):
+    """A primitive kind the stacked casters do not know: cast through its own method."""
 
 
 def _random_rot(rng: np.random.Generator) -> np.ndarray:
@@ -128,6 +133,34 @@ def test_flat_ray_casting_equals_the_reference(seed: int) -> None:
         assert np.array_equal(obj.cast(*args), reference_cast(one, *args))
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_bundles_with_rays_parallel_to_faces_and_axes_equal_the_reference(seed: int) -> None:
+    """Hand-made bundles through the stacked casters, including the rays that send a stack
+    back to the per-ray functions (a direction component below EPS, a ray along an axis)."""
+    rng = np.random.default_rng(3000 + seed)
+    upright = [Sphere(radius=0.03, pos=np.array([0.3, 0.0, 0.0])),
+               Cylinder(radius=0.03, height=0.1, pos=np.array([0.3, 0.05, 0.0])),
+               Box(size=(0.05, 0.04, 0.1), pos=np.array([0.3, -0.05, 0.0])),
+               _OwnSphere(radius=0.02, pos=np.array([0.25, 0.0, 0.05]))]
+    scene = Scene([SceneObject("upright", tuple(upright)), *_random_scene(rng, occlusion=False).objects],
+                  table_z=-0.02)
+    b, s, c = 3, 5, 4
+    org = np.array([0.3, 0.0, 0.05])[:, None, None] + rng.normal(0.0, 0.06, (3, b, s))
+    d = rng.normal(size=(3, c, b, s))
+    if seed % 2:  # every bundle of this seed has exact axis / face parallels in it
+        d[:2, 0] = 0.0  # along z: the cylinder's axis, parallel to four faces of the box
+        d[2, 1] = 0.0  # parallel to the caps, the table and the box's top
+        d[0, 2, 0] = 1e-13  # below EPS
+    d /= np.linalg.norm(d, axis=0, keepdims=True)
+    _, t = scene.cast_sensors(SensorRays.bundle(org, d))
+    shape = (b, s, c)
+    flat = [np.broadcast_to(org[i][..., None], shape).reshape(-1) for i in range(3)]
+    flat += [np.ascontiguousarray(d[i].transpose(1, 2, 0)).reshape(-1) for i in range(3)]
+    ref = reference_cast(scene, *flat).reshape(shape)
+    assert np.array_equal(t, ref)
+    assert np.isfinite(ref).sum() > 10
+
+
 @pytest.mark.parametrize("spec,posture,occlusion", [("MC", GraspPosture.POWER, False),
                                                     ("jar", GraspPosture.PRECISION, True),
                                                     ("card", GraspPosture.LATERAL, False),
@@ -162,3 +195,5 @@ def test_matrix_from_quat_equals_the_reference_formula() -> None:
     strided = rng.normal(size=(4, 2))[:, 0]
     assert np.array_equal(matrix_from_quat(strided), _matrix_from_quat(strided))
     assert np.array_equal(matrix_from_quat([0.0, 0.0, 0.0, 2.0]), np.eye(3))
+    for other in (np.float32(rng.normal(size=4)), [1, 2, 3, 4]):
+        assert np.array_equal(matrix_from_quat(other), _matrix_from_quat(other))

@@ -22,12 +22,12 @@ from numpy.typing import ArrayLike, NDArray
 from ...errors import ConfigError
 from ...hands import SensorMount, p2gi_layout
 from ...hands.frames import matrix_from_quat
-from ...hands.kinematics import AllegroKinematics, HandFrames, default_kinematics
+from ...hands.kinematics import N_FRAMES, AllegroKinematics, HandFrames, default_kinematics
 from .catalogue import parse_object
 from .cone import cone_directions
 from .occlusion import HandOccluders
 from .raycast import ray_halfspace_z
-from .shapes import SceneObject
+from .shapes import PartCaster, SceneObject
 
 if TYPE_CHECKING:
     from ..world import SimWorld
@@ -41,21 +41,58 @@ JointSource = Callable[[float], ArrayLike]
 
 class SensorRays:
     """Rays of every sensor cone for a batch of hand poses: arrays of shape (B, S, C)
-    (batch, sensor, cone ray) for the origin and direction components, m."""
+    (batch, sensor, cone ray) for the origin and direction components, m.
+
+    Built by :meth:`Scene.sensor_rays`, the rays keep a compact form from which these
+    arrays are views made on first use: the origins by component (3, B, S), one per sensor
+    (a cone's rays share it), and the directions by component (3, C, B, S).
+    """
 
     def __init__(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F, *, frames: HandFrames | None = None,
                  rot: F | None = None, pos: F | None = None) -> None:
-        self.ox, self.oy, self.oz, self.dx, self.dy, self.dz = ox, oy, oz, dx, dy, dz
+        self._components: tuple[F, F, F, F, F, F] | None = (ox, oy, oz, dx, dy, dz)
         #: the hand's link frames and pose these rays came from (for self-occlusion)
         self.frames, self.rot, self.pos = frames, rot, pos
+        #: compact form (set by :meth:`bundle`): origins (3, B, S) and directions (3, C, B, S)
+        self.origins: F | None = None
+        self.directions: F | None = None
+
+    @classmethod
+    def bundle(cls, origins: F, directions: F, *, frames: HandFrames | None = None, rot: F | None = None,
+               pos: F | None = None) -> SensorRays:
+        """Rays from origins (3, B, S) and directions (3, C, B, S) by component, m."""
+        self = cls.__new__(cls)
+        self._components = None
+        self.frames, self.rot, self.pos = frames, rot, pos
+        self.origins, self.directions = origins, directions
+        return self
+
+    def _arrays(self) -> tuple[F, F, F, F, F, F]:
+        if self._components is None:
+            assert self.origins is not None and self.directions is not None
+            o, d = self.origins, self.directions
+            shape = d.shape[2:] + d.shape[1:2]
+            ox, oy, oz = (np.broadcast_to(o[i][..., None], shape) for i in range(3))
+            dx, dy, dz = (d[i].transpose(1, 2, 0) for i in range(3))
+            self._components = (ox, oy, oz, dx, dy, dz)
+        return self._components
+
+    ox = property(lambda self: self._arrays()[0], doc="origin x (B, S, C), m")
+    oy = property(lambda self: self._arrays()[1], doc="origin y (B, S, C), m")
+    oz = property(lambda self: self._arrays()[2], doc="origin z (B, S, C), m")
+    dx = property(lambda self: self._arrays()[3], doc="direction x (B, S, C)")
+    dy = property(lambda self: self._arrays()[4], doc="direction y (B, S, C)")
+    dz = property(lambda self: self._arrays()[5], doc="direction z (B, S, C)")
 
     @property
     def shape(self) -> tuple[int, ...]:
-        return tuple(self.dx.shape)
+        if self.directions is not None:
+            d = self.directions
+            return tuple(d.shape[2:] + d.shape[1:2])
+        return tuple(self._arrays()[3].shape)
 
     def flat(self) -> tuple[F, F, F, F, F, F]:
-        return tuple(np.ascontiguousarray(a).reshape(-1) for a in  # type: ignore[return-value]
-                     (self.ox, self.oy, self.oz, self.dx, self.dy, self.dz))
+        return tuple(np.ascontiguousarray(a).reshape(-1) for a in self._arrays())  # type: ignore[return-value]
 
 
 class Scene:
@@ -107,11 +144,14 @@ class Scene:
         self._finger = np.array([f for f, _ in where])
         self._frame = np.array([k for _, k in where])
         self._mpos = np.array([s.position_m for s in m], dtype=np.float64)  # (S, 3) in link frames
+        self._mpos_col = self._mpos[:, :, None]  # (S, 3, 1) column vectors
+        self._link = self._finger * N_FRAMES + self._frame  # index into a hand's (4 x 5) frames
         cones = np.stack([cone_directions(np.array(s.beam_direction), self.cone_angle_deg, self.cone_rays)
                           for s in m])
         self._cone = cones  # (S, C, 3) in link frames
         self._cone_t = np.ascontiguousarray(cones.transpose(0, 2, 1))  # (S, 3, C)
         self.self_occlusion = bool(self_occlusion)
+        self._caster: PartCaster | None = None
         self._occluders = HandOccluders(self.kinematics, self.mounts, cones.shape[1])  # rays per sensor (one for a 0-degree cone)
 
     # -- wiring -------------------------------------------------------------------------
@@ -142,23 +182,29 @@ class Scene:
         return self.posture.copy()
 
     # -- geometry -----------------------------------------------------------------------
+    def _bundle(self, r_wh: F, p_wh: F, q: ArrayLike) -> tuple[HandFrames, F, F]:
+        """``(frames, origins (3, B, S), directions (3, C, B, S))`` by component for hand
+        poses ``r_wh`` (B, 3, 3), ``p_wh`` (B, 3) and joints ``q`` ((16,) or (B, 16))."""
+        frames = self.kinematics.forward(q)
+        bsz = frames.rot.shape[0]
+        r_l = frames.rot.reshape(bsz, -1, 3, 3)[:, self._link]  # (B, S, 3, 3) link in palm
+        p_l = frames.pos.reshape(bsz, -1, 3)[:, self._link]  # (B, S, 3)
+        rw = r_wh[:, None]
+        m = rw @ r_l  # (B, S, 3, 3) link in world
+        org = (m @ self._mpos_col)[..., 0]  # (B, S, 3): mount offset, then link origin, then pose
+        org += (rw @ p_l[..., None])[..., 0]
+        org += p_wh[:, None, :]
+        d = m @ self._cone_t  # (B, S, 3, C): every cone ray of every sensor in one product
+        # component-major copies: each component a contiguous block for the casting
+        return frames, np.ascontiguousarray(org.transpose(2, 0, 1)), np.ascontiguousarray(d.transpose(2, 3, 0, 1))
+
     def sensor_rays(self, rot: ArrayLike, pos: ArrayLike, q: ArrayLike) -> SensorRays:
         """Cone rays of every sensor for hand poses ``rot`` ((3, 3) or (B, 3, 3)), ``pos``
         ((3,) or (B, 3), m) and joints ``q`` ((16,) or (B, 16), rad)."""
         r_wh = np.asarray(rot, dtype=np.float64).reshape(-1, 3, 3)
         p_wh = np.asarray(pos, dtype=np.float64).reshape(-1, 3)
-        frames = self.kinematics.forward(q)
-        r_l = frames.rot[:, self._finger, self._frame]  # (B, S, 3, 3) link in palm
-        p_l = frames.pos[:, self._finger, self._frame]  # (B, S, 3)
-        m = r_wh[:, None] @ r_l  # (B, S, 3, 3) link in world
-        org = (m @ self._mpos[:, :, None])[..., 0] + (r_wh[:, None] @ p_l[..., None])[..., 0] + p_wh[:, None, :]
-        d = m @ self._cone_t  # (B, S, 3, C): every cone ray of every sensor in one product
-        dx, dy, dz = d[:, :, 0], d[:, :, 1], d[:, :, 2]
-        shape = dx.shape
-        ox = np.broadcast_to(org[:, :, 0, None], shape)
-        oy = np.broadcast_to(org[:, :, 1, None], shape)
-        oz = np.broadcast_to(org[:, :, 2, None], shape)
-        return SensorRays(ox, oy, oz, dx, dy, dz, frames=frames, rot=r_wh, pos=p_wh)
+        frames, org, d = self._bundle(r_wh, p_wh, q)
+        return SensorRays.bundle(org, d, frames=frames, rot=r_wh, pos=p_wh)
 
     def cast(self, ox: F, oy: F, oz: F, dx: F, dy: F, dz: F) -> F:
         """Nearest hit over the table and every object per ray, m (``inf``: nothing)."""
@@ -167,21 +213,38 @@ class Scene:
             t = np.minimum(t, obj.cast(ox, oy, oz, dx, dy, dz))
         return t
 
+    def _parts(self) -> PartCaster:
+        objects = tuple(self.objects)
+        if self._caster is None or self._caster.objects != objects:  # identity: objects compare by id
+            self._caster = PartCaster(objects)
+        return self._caster
+
+    def _nearest(self, org: F, d: F) -> F:
+        """Per-ray ``t`` (C, B, S) over the table and the objects for a ray bundle (origins
+        (3, B, S), directions (3, C, B, S)), m: the values of :meth:`cast` on the same rays."""
+        t = ray_halfspace_z(org[2], d[2], self.table_z)
+        return self._parts().nearest(t, org, d)
+
     def cast_sensors(self, rays: SensorRays) -> tuple[F, F]:
         """``(distance (B, S), per-ray t (B, S, C))`` in m: each sensor's nearest cone hit."""
-        flat = rays.flat()
-        t = self.cast(*flat).reshape(rays.shape)
+        if rays.origins is not None and rays.directions is not None:
+            t = self._nearest(rays.origins, rays.directions).transpose(1, 2, 0)
+        else:
+            t = self.cast(*rays.flat()).reshape(rays.shape)
         if self.self_occlusion and rays.frames is not None and rays.rot is not None and rays.pos is not None:
             b = rays.shape[0]
-            t_hand = self._occluders.cast(rays.frames, rays.rot, rays.pos, *(a.reshape(b, -1) for a in flat))
-            t = np.minimum(t, t_hand.reshape(rays.shape))
+            t_hand = self._occluders.cast(rays.frames, rays.rot, rays.pos, *(a.reshape(b, -1) for a in rays.flat()))
+            np.minimum(t, t_hand.reshape(rays.shape), out=t)
         return t.min(axis=-1), t
 
     def true_distances(self, t: float) -> F:
         """(S,) noise-free distance of every sensor at time ``t`` s, m (``inf``: no target)."""
         rot, pos = self.hand_pose(t)
-        d, _ = self.cast_sensors(self.sensor_rays(rot, pos, self.joint_angles(t)))
-        return d[0]
+        if self.self_occlusion:
+            d, _ = self.cast_sensors(self.sensor_rays(rot, pos, self.joint_angles(t)))
+            return d[0]
+        _, org, dirs = self._bundle(rot[None], pos[None], self.joint_angles(t))
+        return self._nearest(org, dirs).min(axis=0)[0]
 
     def sdf(self, points: ArrayLike) -> F:
         """Signed distance of world points to the objects (not the table), m."""

@@ -17,9 +17,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...errors import ConfigError
-from .raycast import F, ray_box, ray_capped_cylinder, ray_sphere
+from .raycast import F, ray_box, ray_boxes, ray_capped_cylinder, ray_capped_cylinders, ray_sphere, ray_spheres
 
-__all__ = ["Primitive", "Sphere", "Cylinder", "Box", "SceneObject"]
+__all__ = ["Primitive", "Sphere", "Cylinder", "Box", "SceneObject", "PartCaster"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,3 +175,107 @@ class SceneObject:
     def placed(self, rot: ArrayLike, pos: ArrayLike) -> SceneObject:
         """The object moved rigidly by ``(rot, pos)``."""
         return replace(self, parts=tuple(p.placed(rot, pos) for p in self.parts))
+
+
+def _local_bundle(rot: F, pos: F, org: F, d: F) -> tuple[F, F]:
+    """Ray bundles in the frames of P primitives at once.
+
+    :param rot: (P, 3, 3) and ``pos`` (P, 3): the primitives' frames in the world.
+    :param org: origins by component, (3, B, S): one per sensor (a cone's rays share it).
+    :param d: directions by component, (3, C, B, S).
+    :returns: local origins (3, P, B, S) and directions (3, P, C, B, S). Component ``i``
+        is ``(r0i a0 + r1i a1) + r2i a2`` with ``a = o - pos``: the roundings of
+        :meth:`Primitive._local_rays`, evaluated on contiguous blocks.
+    """
+    coef = rot.transpose(1, 2, 0)  # (k, i, P): r[k, i] of each primitive
+    a = org[:, None] - pos.T[:, :, None, None]  # (k, P, B, S)
+    ta = a[:, None] * coef[..., None, None]  # (k, i, P, B, S)
+    lo = ta[0] + ta[1]
+    lo += ta[2]
+    td = d[:, None, None] * coef[..., None, None, None]  # (k, i, P, C, B, S)
+    ld = td[0] + td[1]
+    ld += td[2]
+    return lo, ld
+
+
+class PartCaster:
+    """Every part of some objects grouped by kind, with the kind's parameters stacked, so
+    that a bundle of rays meets all spheres in one broadcast, all cylinders in another and
+    all boxes in a third (the fast path of :meth:`Scene.cast_sensors
+    <handctl.sim.scene.scene.Scene.cast_sensors>`). The distances are those of each part's
+    :meth:`~Primitive.cast`, bit for bit: the same formulas evaluated on the same numbers,
+    each ray origin once per sensor rather than once per cone ray.
+
+    Arrays are component-major with the cone ray before batch and sensor, ``(3, C, B, S)``,
+    so that every operand is contiguous and an origin (one per sensor) meets its cone's
+    rays along an outer axis.
+
+    Parts are taken as immutable (frozen dataclasses); a new object list needs a new caster.
+    A part of an unknown kind is cast through its own :meth:`~Primitive.cast`.
+    """
+
+    def __init__(self, objects: tuple[SceneObject, ...]) -> None:
+        self.objects = objects
+        #: (kind, index within the kind) of every part, in object and part order
+        self.order: list[tuple[str, int]] = []
+        sph: list[Sphere] = []
+        cyl: list[Cylinder] = []
+        box: list[Box] = []
+        other: list[Primitive] = []
+        for part in (p for o in objects for p in o.parts):
+            if type(part) is Sphere:
+                self.order.append(("sphere", len(sph)))
+                sph.append(part)
+            elif type(part) is Cylinder:
+                self.order.append(("cylinder", len(cyl)))
+                cyl.append(part)
+            elif type(part) is Box:
+                self.order.append(("box", len(box)))
+                box.append(part)
+            else:  # a kind of its own (or a subclass): cast through its own method
+                self.order.append(("other", len(other)))
+                other.append(part)
+        col = (slice(None), None, None, None)  # a (P,) parameter against (P, C, B, S)
+        self._sph = None
+        if sph:
+            centre = np.array([p.center for p in sph])  # (P, 3), as Sphere.center computes it
+            self._sph = (np.ascontiguousarray(centre.T)[:, :, None, None], np.array([p.radius for p in sph])[col])
+        self._cyl = None
+        if cyl:
+            h = np.array([p.height for p in cyl])
+            self._cyl = (np.array([p.rot for p in cyl]), np.array([p.pos for p in cyl]),
+                         np.array([p.radius for p in cyl])[col], np.stack([np.zeros_like(h), h])[:, :, None, None, None])
+        self._box = None
+        if box:
+            half = np.array([(0.5 * p.size[0], 0.5 * p.size[1]) for p in box]).T  # (2, P)
+            top = np.array([p.size[2] for p in box])
+            self._box = (np.array([p.rot for p in box]), np.array([p.pos for p in box]),
+                         np.stack([-half[0], -half[1], np.zeros_like(top)])[:, :, None, None, None],
+                         np.stack([half[0], half[1], top])[:, :, None, None, None])
+        self._other = other
+
+    def nearest(self, t: F, org: F, d: F) -> F:
+        """``t`` (C, B, S) lowered in place to the nearest part hit of each ray, m.
+
+        :param org: ray origins by component (3, B, S), one per sensor, m.
+        :param d: unit directions by component (3, C, B, S).
+        """
+        hits: dict[str, F] = {}
+        if self._sph is not None:
+            centre, r = self._sph
+            hits["sphere"] = ray_spheres((org[:, None] - centre)[:, :, None], d[:, None], r)  # (3, P, 1, B, S)
+        if self._cyl is not None:
+            rot, pos, r, caps = self._cyl
+            lo, ld = _local_bundle(rot, pos, org, d)
+            hits["cylinder"] = ray_capped_cylinders(lo[:, :, None], ld, r, caps)
+        if self._box is not None:
+            rot, pos, lo_b, hi_b = self._box
+            lo, ld = _local_bundle(rot, pos, org, d)
+            hits["box"] = ray_boxes(lo[:, :, None], ld, lo_b, hi_b)
+        if self._other:
+            shape = d.shape[1:]
+            flat = [np.broadcast_to(org[i], shape).reshape(-1) for i in range(3)] + [c.reshape(-1) for c in d]
+            hits["other"] = np.stack([p.cast(*flat).reshape(shape) for p in self._other])
+        for kind, i in self.order:  # in part order, as SceneObject.cast and Scene.cast take them
+            np.minimum(t, hits[kind][i], out=t)
+        return t
