@@ -31,6 +31,7 @@ FINGERS = ("index", "middle", "ring", "thumb")
 N_FRAMES = 5  # frames per finger: after joints 0..3, then the fingertip centre
 #: link name suffix of frames 0..4 of a finger: ``index_0`` .. ``index_3``, ``index_tip``
 LINK_SUFFIXES = ("0", "1", "2", "3", "tip")
+_CHUNK = 64  # joint vectors per pass of a long batch
 
 
 @lru_cache(maxsize=1)
@@ -148,6 +149,16 @@ class AllegroKinematics:
         """
         qb = np.asarray(q, dtype=np.float64).reshape(-1, 4, 4)  # (B, finger, joint)
         bsz = qb.shape[0]
+        rot = np.empty((bsz, 4, N_FRAMES, 3, 3))
+        pos = np.empty((bsz, 4, N_FRAMES, 3))
+        # a long batch in chunks, so that the temporaries stay small (and in cache); every
+        # value depends on its own joint vector only, so the chunking changes nothing
+        for b in range(0, bsz, _CHUNK):
+            self._chain(qb[b:b + _CHUNK], rot[b:b + _CHUNK], pos[b:b + _CHUNK])
+        return HandFrames(rot=rot, pos=pos)
+
+    def _chain(self, qb: NDArray[np.float64], rot: NDArray[np.float64], pos: NDArray[np.float64]) -> None:
+        """Fill ``rot`` (B, 4, 5, 3, 3) and ``pos`` (B, 4, 5, 3) from joints ``qb`` (B, 4, 4)."""
         c = np.cos(qb)[..., None, None]
         s = np.sin(qb)[..., None, None]
         # Rodrigues: R = I + sin q K + (1 - cos q) K^2, for all joints at once (evaluated in
@@ -155,8 +166,6 @@ class AllegroKinematics:
         rj = s * self._k
         rj += self._eye
         rj += (1.0 - c) * self._kk  # (B, 4, 4, 3, 3)
-        rot = np.empty((bsz, 4, N_FRAMES, 3, 3))
-        pos = np.empty((bsz, 4, N_FRAMES, 3))
         # the chain of rotations, each product written straight into its frame (one batched
         # 3x3 product per joint; the same matmul calls as one joint at a time, so the same bits)
         np.matmul(self.base_rot, rj[:, :, 0], out=rot[:, :, 0])
@@ -165,11 +174,10 @@ class AllegroKinematics:
         rot[:, :, 4] = rot[:, :, 3]
         # link offsets rotated into the palm frame, all four in one matrix-vector product,
         # then summed along each finger in chain order (accumulate adds left to right)
-        step = np.empty((bsz, 4, N_FRAMES, 3, 1))
+        step = np.empty((qb.shape[0], 4, N_FRAMES, 3, 1))
         step[:, :, 0, :, 0] = self.base_pos
         np.matmul(rot[:, :, :4], self._offsets, out=step[:, :, 1:])
         np.add.accumulate(step[..., 0], axis=2, out=pos)
-        return HandFrames(rot=rot, pos=pos)
 
     def fingertips(self, q: ArrayLike) -> NDArray[np.float64]:
         """(B, 4, 3) fingertip sphere centres in the palm frame, m."""

@@ -115,6 +115,23 @@ def test_batched_casting_equals_the_reference_on_random_scenes(seed: int, occlus
         assert np.array_equal(d1[0], d_ref[i]) and np.array_equal(t1[0], t_ref[i])
 
 
+def test_a_long_batch_cast_in_chunks_equals_the_reference() -> None:
+    """Batches longer than a chunk (forward kinematics, ray bundles and casting each go
+    through them in pieces) give every frame the values it has on its own."""
+    rng = np.random.default_rng(77)
+    scene = _random_scene(rng, occlusion=False)
+    while not scene.objects:
+        scene = _random_scene(rng, occlusion=False)
+    ref = ReferenceScene(scene)
+    rot, pos = _random_poses(rng, 230)
+    q = _random_joints(rng, 230)
+    d, t = scene.cast_sensors(scene.sensor_rays(rot, pos, q))
+    d_ref, t_ref = reference_cast_sensors(ref, rot, pos, q)
+    assert np.array_equal(d, d_ref) and np.array_equal(t, t_ref)
+    got = KIN.forward(q)
+    assert np.array_equal(got.rot, reference_forward(KIN, q)[0]) and np.array_equal(got.pos, reference_forward(KIN, q)[1])
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_flat_ray_casting_equals_the_reference(seed: int) -> None:
     rng = np.random.default_rng(2000 + seed)

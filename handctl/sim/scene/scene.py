@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 __all__ = ["Scene", "SensorRays", "scene_of", "default_scene", "EXTENSION_KEY"]
 
 EXTENSION_KEY = "scene"
+_CHUNK_RAYS = 8192  # rays cast per chunk of a long batch (about 70 frames of 16 x 7)
 F = NDArray[np.float64]
 JointSource = Callable[[float], ArrayLike]
 
@@ -187,16 +188,32 @@ class Scene:
         poses ``r_wh`` (B, 3, 3), ``p_wh`` (B, 3) and joints ``q`` ((16,) or (B, 16))."""
         frames = self.kinematics.forward(q)
         bsz = frames.rot.shape[0]
-        r_l = frames.rot.reshape(bsz, -1, 3, 3)[:, self._link]  # (B, S, 3, 3) link in palm
-        p_l = frames.pos.reshape(bsz, -1, 3)[:, self._link]  # (B, S, 3)
+        step = max(1, _CHUNK_RAYS // max(1, self._cone_t.shape[0] * self._cone_t.shape[2]))
+        if bsz <= step:
+            org, d = self._rays_of(frames.rot, frames.pos, r_wh, p_wh)
+            # component-major copies: each component a contiguous block for the casting
+            return frames, np.ascontiguousarray(org.transpose(2, 0, 1)), np.ascontiguousarray(d.transpose(2, 3, 0, 1))
+        # a long batch in chunks of frames: small temporaries (every value is per frame)
+        org3 = np.empty((3, bsz, self._cone_t.shape[0]))
+        d3 = np.empty((3, self._cone_t.shape[2], bsz, self._cone_t.shape[0]))
+        for b in range(0, bsz, step):
+            e = b + step
+            org, d = self._rays_of(frames.rot[b:e], frames.pos[b:e], r_wh[b:e], p_wh[b:e])
+            org3[:, b:e] = org.transpose(2, 0, 1)
+            d3[:, :, b:e] = d.transpose(2, 3, 0, 1)
+        return frames, org3, d3
+
+    def _rays_of(self, f_rot: F, f_pos: F, r_wh: F, p_wh: F) -> tuple[F, F]:
+        """Origins (B, S, 3) and directions (B, S, 3, C) from link frames (B, 4, 5, ...) and poses."""
+        bsz = f_rot.shape[0]
+        r_l = f_rot.reshape(bsz, -1, 3, 3)[:, self._link]  # (B, S, 3, 3) link in palm
+        p_l = f_pos.reshape(bsz, -1, 3)[:, self._link]  # (B, S, 3)
         rw = r_wh[:, None]
         m = rw @ r_l  # (B, S, 3, 3) link in world
         org = (m @ self._mpos_col)[..., 0]  # (B, S, 3): mount offset, then link origin, then pose
         org += (rw @ p_l[..., None])[..., 0]
         org += p_wh[:, None, :]
-        d = m @ self._cone_t  # (B, S, 3, C): every cone ray of every sensor in one product
-        # component-major copies: each component a contiguous block for the casting
-        return frames, np.ascontiguousarray(org.transpose(2, 0, 1)), np.ascontiguousarray(d.transpose(2, 3, 0, 1))
+        return org, m @ self._cone_t  # (B, S, 3, C): every cone ray of every sensor in one product
 
     def sensor_rays(self, rot: ArrayLike, pos: ArrayLike, q: ArrayLike) -> SensorRays:
         """Cone rays of every sensor for hand poses ``rot`` ((3, 3) or (B, 3, 3)), ``pos``
@@ -222,8 +239,18 @@ class Scene:
     def _nearest(self, org: F, d: F) -> F:
         """Per-ray ``t`` (C, B, S) over the table and the objects for a ray bundle (origins
         (3, B, S), directions (3, C, B, S)), m: the values of :meth:`cast` on the same rays."""
-        t = ray_halfspace_z(org[2], d[2], self.table_z)
-        return self._parts().nearest(t, org, d)
+        parts = self._parts()
+        bsz = org.shape[1]
+        step = max(1, _CHUNK_RAYS // max(1, d.shape[1] * d.shape[3]))
+        if bsz <= step:
+            return parts.nearest(ray_halfspace_z(org[2], d[2], self.table_z), org, d)
+        # a long batch in chunks of frames: the temporaries stay in cache (element-wise
+        # work, so the values do not depend on the chunking)
+        t = np.empty(d.shape[1:])
+        for b in range(0, bsz, step):
+            o, dc = org[:, b:b + step], d[:, :, b:b + step]
+            t[:, b:b + step] = parts.nearest(ray_halfspace_z(o[2], dc[2], self.table_z), o, dc)
+        return t
 
     def cast_sensors(self, rays: SensorRays) -> tuple[F, F]:
         """``(distance (B, S), per-ray t (B, S, C))`` in m: each sensor's nearest cone hit."""
