@@ -31,6 +31,9 @@ class ChannelSelector:
         # None = unknown (after a bus error or at start): the next select writes.
         self._state: dict[int, int | None] = {m: None for m in self.muxes}
         self.writes = 0
+        # (mux, channel) when that is connected and every other multiplexer known to have
+        # nothing connected: selecting it again writes nothing, so it returns at once
+        self._selected: tuple[int, int] | None = None
 
     def select(self, mux: int, channel: int) -> None:
         """Connect ``channel`` (0..7) of ``mux`` and disconnect everything else.
@@ -38,6 +41,8 @@ class ChannelSelector:
         :raises OSError: when ``mux`` does not acknowledge (its state is then forgotten); a
             NACK from another multiplexer while disconnecting it is not an error.
         """
+        if self._selected == (mux, channel):
+            return
         if mux not in self._state:
             raise ConfigError(f"multiplexer {mux:#x} is not one of {[hex(m) for m in self.muxes]}")
         if not 0 <= channel <= 7:
@@ -47,6 +52,8 @@ class ChannelSelector:
                 self._disconnect(other)
         if self._state[mux] != 1 << channel:
             self._write(mux, 1 << channel)
+        if all(self._state[m] == 0 for m in self.muxes if m != mux):
+            self._selected = (mux, channel)
 
     def _disconnect(self, mux: int) -> None:
         # A TCA9548A that does not acknowledge is unpowered or held in reset, and then
@@ -72,10 +79,12 @@ class ChannelSelector:
 
     def forget(self) -> None:
         """Assume nothing about the multiplexers (after an error or a reset)."""
+        self._selected = None
         for m in self.muxes:
             self._state[m] = None
 
     def _write(self, mux: int, value: int) -> None:
+        self._selected = None
         self._state[mux] = None
         self.bus.write(mux, bytes([value]))
         self.writes += 1

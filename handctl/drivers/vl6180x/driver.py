@@ -388,16 +388,21 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                 self._early[i] = not self._early[i]
             elif not slot.up:
                 self._early[i] = False
-        n = len(self._slots)
-        distance = np.full(n, np.nan)
-        valid = np.zeros(n, dtype=bool)
-        status = np.full(n, NO_ANSWER, dtype=np.uint8)
-        for i, slot in enumerate(self._slots):
-            if slot.up and slot.last is not None:
-                status[i] = int(slot.last.status)
-                valid[i] = slot.last.valid
-                distance[i] = slot.last.distance_mm if slot.last.valid else np.nan
-        return ProximityFrame(timestamp=self.clock.now(), distance_mm=distance, valid=valid, status=status)
+        # the frame from Python lists, one array each (element-wise numpy stores cost more)
+        distance, valid, status = [], [], []
+        for slot in self._slots:
+            last = slot.last
+            if slot.up and last is not None:
+                ok = last.status is RangeStatus.VALID
+                distance.append(last.distance_mm if ok else math.nan)
+                valid.append(ok)
+                status.append(int(last.status))
+            else:
+                distance.append(math.nan)
+                valid.append(False)
+                status.append(NO_ANSWER)
+        return ProximityFrame(timestamp=self.clock.now(), distance_mm=np.array(distance, dtype=np.float64),
+                              valid=np.array(valid, dtype=bool), status=np.array(status, dtype=np.uint8))
 
     def _visit(self, slot: _Slot) -> bool:
         """Poll (or retry) one sensor; True when it is up and had nothing new."""

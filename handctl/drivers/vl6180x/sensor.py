@@ -59,6 +59,12 @@ _BOOT_POLL_S = 2.5e-4
 # A measurement never takes less than pre-calibration + readout averaging (~7.6 ms at the
 # recommended averaging period), so a single shot sleeps that long before polling.
 _MIN_MEASUREMENT_S = 3.2e-3 + 1.3e-3 + 64.5e-6 * 48
+# The bytes of the polling transactions, made once (a poll runs for every sensor every frame).
+_IDX_INT_STATUS = index_bytes(Reg.RESULT__INTERRUPT_STATUS_GPIO)
+_IDX_RANGE_VAL = index_bytes(Reg.RESULT__RANGE_VAL)
+_WRITE_CLEAR_ALL = encode_write(Reg.SYSTEM__INTERRUPT_CLEAR, [INT_CLEAR_ALL])
+_RANGE_SHIFT, _RANGE_MAX = INT_RANGE.lowest_bit, INT_RANGE.max
+_ERROR_SHIFT, _ERROR_MAX = INT_ERROR.lowest_bit, INT_ERROR.max
 
 
 class VL6180X:
@@ -249,19 +255,30 @@ class VL6180X:
         the underflows 12 and 14 (AN4545 Table 1), so any other value is a valid range.
         """
         self.select()
+        bus, address = self.bus, self.address
         errors = 0
         if ready is None:
-            status = self.read(Reg.RESULT__INTERRUPT_STATUS_GPIO)[0]
-            errors = INT_ERROR.get(status)
-            ready = bool(INT_RANGE.get(status) or errors)
+            data = bus.write_read(address, _IDX_INT_STATUS, 1)
+            if len(data) != 1:
+                raise ProtocolError(f"asked 1 byte from {Reg.RESULT__INTERRUPT_STATUS_GPIO:#05x}, got {len(data)}")
+            status = data[0]
+            errors = (status >> _ERROR_SHIFT) & _ERROR_MAX  # INT_ERROR.get(status)
+            ready = bool((status >> _RANGE_SHIFT) & _RANGE_MAX or errors)  # INT_RANGE.get(status)
         if not ready:
             return None
-        value = self.read(Reg.RESULT__RANGE_VAL)[0]
-        code = RangeStatus.VALID
+        data = bus.write_read(address, _IDX_RANGE_VAL, 1)
+        if len(data) != 1:
+            raise ProtocolError(f"asked 1 byte from {Reg.RESULT__RANGE_VAL:#05x}, got {len(data)}")
+        value = data[0]
         if value in (0, 255) or errors:
             code = RangeStatus(RANGE_ERROR_CODE.get(self.read(Reg.RESULT__RANGE_STATUS)[0]))
-        self.write(Reg.SYSTEM__INTERRUPT_CLEAR, [INT_CLEAR_ALL])
-        return decode_reading(code, value, self.scale, self.clock.now())
+            bus.write(address, _WRITE_CLEAR_ALL)
+            return decode_reading(code, value, self.scale, self.clock.now())
+        bus.write(address, _WRITE_CLEAR_ALL)
+        scale = self.scale
+        if scale not in SCALER_VALUES:  # what decode_reading checks (the value is a byte)
+            return decode_reading(RangeStatus.VALID, value, scale, self.clock.now())
+        return RangeReading(float(value * scale), value, RangeStatus.VALID, self.clock.now())
 
     def poll_status_block(self) -> RangeReading | None:
         """Like :meth:`poll` but reading the three status bytes 0x04D..0x04F every time
