@@ -8,7 +8,7 @@ fake does; ``..._self_occlusion`` adds the hand's own 17 boxes and 4 fingertips.
 figures compute many frames per call, as offline data generation can.
 
 Each figure is measured next to a reference in the same run, on the same frames, in CPU
-time (``time.process_time``, best of three: the machine is shared and its load varies),
+time (``time.process_time``, timed in turns with its reference, best of five rounds: the load of a shared machine varies),
 with the ratio: :mod:`~handctl.cli.experiments.raycast_reference` holds the scene's code
 as it was before its speed work (``reference_*``: a frame vectorised over its sensors) and
 the same rays cast sensor by sensor (``baseline_raycast_frames_per_s``, the per-primitive
@@ -66,7 +66,7 @@ def _text(r: dict[str, Any]) -> str:
         f"(target {r['target_raycast_frames_per_s_batched']:.0f}; reference "
         f"{r['reference_raycast_frames_per_s_batched']:.0f}, {r['raycast_speedup_vs_reference_batched']:.2f}x)",
         f"  distances bit-identical to the reference: {'yes' if r['raycast_identical_to_reference'] else 'NO'} "
-        f"(CPU time, best of 3)",
+        f"(CPU time; each figure timed in turns with its reference)",
         f"forward kinematics : {r['fk_frames_per_s']:10.0f} frames/s one per call (reference "
         f"{r['reference_fk_frames_per_s']:.0f}, {r['fk_speedup_vs_reference']:.2f}x), "
         f"{r['fk_frames_per_s_batched']:.0f} batched (reference {r['reference_fk_frames_per_s_batched']:.0f})",

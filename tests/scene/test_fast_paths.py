@@ -203,6 +203,28 @@ def test_a_scene_without_world_or_objects_equals_the_reference() -> None:
     assert np.array_equal(scene.true_distances(0.0), reference_true_distances(ref, 0.0))
 
 
+def test_repeated_poses_and_joints_reuse_nothing_stale() -> None:
+    """A hand holding still reuses its kinematics and its orientation's rotation; a change
+    of either (however small) is seen, and what the scene hands out stays the caller's."""
+    world = SimWorld(seed=3)
+    scene = Scene([parse_object("MC")]).attach(world)
+    ref = ReferenceScene(scene)
+    q = scene.posture.copy()
+    scene.script = lambda t: q
+    base = world.wrist_path
+    for step in range(6):
+        t = 0.1 * step
+        if step == 3:
+            q = q.copy()
+            q[5] = np.nextafter(q[5], 1.0)  # one ulp: a new joint vector
+        if step == 4:
+            world.wrist_path = lambda t: (base(t)[0], Rotation.from_euler("z", 1e-9).as_quat())
+        assert np.array_equal(scene.true_distances(t), reference_true_distances(ref, t))
+    rot, _ = scene.hand_pose(0.0)
+    rot[:] = 0.0  # the caller's copy
+    assert np.array_equal(scene.true_distances(0.0), reference_true_distances(ref, 0.0))
+
+
 def test_matrix_from_quat_equals_the_reference_formula() -> None:
     from handctl.cli.experiments.raycast_reference import _matrix_from_quat
 

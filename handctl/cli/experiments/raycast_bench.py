@@ -1,8 +1,10 @@
 """The measurements of ``handctl bench proximity``: the scene's ray casting and forward
 kinematics next to their references (:mod:`.raycast_reference`) in the same run.
 
-Rates are frames per CPU second (``time.process_time``, best of three runs: the machine is
-shared and its load varies), so a figure is the work of this process, not the load of others.
+Rates are frames per CPU second (``time.process_time``), so a figure is the work of this
+process. The machine is shared and its load varies from second to second, so a figure and
+its reference are timed in turns (five rounds, each figure its best round), not one after
+the other.
 """
 
 from __future__ import annotations
@@ -13,19 +15,29 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["raycast_figures", "cpu_rate"]
+__all__ = ["raycast_figures", "cpu_rate", "interleaved_rates"]
 
 
 def cpu_rate(fn: Callable[[int], object], n: int) -> float:
     """Calls of ``fn(i)`` per CPU second, best of three runs of ``n`` calls."""
-    fn(0)  # warm-up
-    best = 0.0
-    for _ in range(3):  # best of three: the machine is shared
-        start = time.process_time()
-        for i in range(n):
-            fn(i)
-        cpu = time.process_time() - start
-        best = max(best, n / cpu if cpu > 0 else float("inf"))
+    return interleaved_rates([(fn, n)], rounds=3)[0]
+
+
+def interleaved_rates(jobs: list[tuple[Callable[[int], object], int]], rounds: int = 5) -> list[float]:
+    """Calls per CPU second of each ``(fn, n)``, measured in turns: every round runs each
+    ``fn`` for ``n // rounds`` calls (``i`` counting on across rounds), so a candidate and
+    its reference see the same moments of a shared machine; each figure is its best round."""
+    for fn, _ in jobs:
+        fn(0)  # warm-up
+    best = [0.0] * len(jobs)
+    for r in range(rounds):
+        for j, (fn, n) in enumerate(jobs):
+            calls = max(1, n // rounds)
+            start = time.process_time()
+            for i in range(r * calls, (r + 1) * calls):
+                fn(i)
+            cpu = time.process_time() - start
+            best[j] = max(best[j], calls / cpu if cpu > 0 else float("inf"))
     return best
 
 
@@ -52,10 +64,10 @@ def raycast_figures(seed: int, frames: int, *, progress: Callable[..., Any] | No
     kin = scene.kinematics
     qs = np.array([trial.joints(t) for t in times])
     batch = min(256, frames)
-    poses = [scene.hand_pose(t) for t in times[:batch]]
-    rot = np.stack([p[0] for p in poses])
-    pos = np.stack([p[1] for p in poses])
-    n_batches = max(3, frames // batch)
+    poses = [scene.hand_pose(t) for t in times]
+    rot = np.stack([p[0] for p in poses[:batch]])
+    pos = np.stack([p[1] for p in poses[:batch]])
+    n_batches = max(10, 2 * frames // batch)
 
     def with_hand(i: int) -> None:
         scene.self_occlusion = True
@@ -65,26 +77,26 @@ def raycast_figures(seed: int, frames: int, *, progress: Callable[..., Any] | No
             scene.self_occlusion = False
 
     def with_hand_ref(i: int) -> None:
-        reference_cast_sensors(ref, *poses[i % batch], qs[i % batch], self_occlusion=True)
+        reference_cast_sensors(ref, *poses[i % frames], qs[i % frames], self_occlusion=True)
 
-    # (figure, what is timed, calls per run, frames per call)
-    stages: list[tuple[str, Callable[[int], object], int, int]] = [
-        ("raycast", lambda i: scene.true_distances(times[i % frames]), frames, 1),
-        ("reference", lambda i: reference_true_distances(ref, times[i % frames]), n_ref, 1),
-        ("by_sensor", lambda i: reference_true_distances_by_sensor(ref, times[i % frames]), n_ref, 1),
-        ("self_occlusion", with_hand, frames // 2, 1),
-        ("self_occlusion_reference", with_hand_ref, n_ref, 1),
-        ("fk", lambda i: kin.forward(qs[i % frames]), frames, 1),
-        ("fk_reference", lambda i: reference_forward(kin, qs[i % frames]), frames, 1),
-        ("batched", lambda _: scene.cast_sensors(scene.sensor_rays(rot, pos, qs[:batch])), n_batches, batch),
-        ("batched_reference", lambda _: reference_cast_sensors(ref, rot, pos, qs[:batch]), n_batches, batch),
-        ("fk_batched", lambda _: kin.forward(qs[:batch]), n_batches, batch),
-        ("fk_batched_reference", lambda _: reference_forward(kin, qs[:batch]), n_batches, batch),
+    # groups measured in turns: (figure, what is timed, calls in all, frames per call)
+    groups: list[list[tuple[str, Callable[[int], object], int, int]]] = [
+        [("raycast", lambda i: scene.true_distances(times[i % frames]), frames, 1),
+         ("reference", lambda i: reference_true_distances(ref, times[i % frames]), n_ref, 1),
+         ("by_sensor", lambda i: reference_true_distances_by_sensor(ref, times[i % frames]), n_ref, 1)],
+        [("self_occlusion", with_hand, n_ref, 1), ("self_occlusion_reference", with_hand_ref, n_ref, 1)],
+        [("fk", lambda i: kin.forward(qs[i % frames]), frames, 1),
+         ("fk_reference", lambda i: reference_forward(kin, qs[i % frames]), frames, 1)],
+        [("batched", lambda _: scene.cast_sensors(scene.sensor_rays(rot, pos, qs[:batch])), n_batches, batch),
+         ("batched_reference", lambda _: reference_cast_sensors(ref, rot, pos, qs[:batch]), n_batches, batch)],
+        [("fk_batched", lambda _: kin.forward(qs[:batch]), n_batches, batch),
+         ("fk_batched_reference", lambda _: reference_forward(kin, qs[:batch]), n_batches, batch)],
     ]
     rate: dict[str, float] = {}
-    staged = stages if progress is None else progress(stages, len(stages), "bench proximity")
-    for name, fn, n, per_call in staged:
-        rate[name] = cpu_rate(fn, n) * per_call
+    staged = groups if progress is None else progress(groups, len(groups), "bench proximity")
+    for group in staged:
+        rates = interleaved_rates([(fn, n) for _, fn, n, _ in group])
+        rate.update({name: r * per_call for (name, _, _, per_call), r in zip(group, rates)})
     # the optimised path must give the reference's distances bit for bit on every frame timed
     identical = all(np.array_equal(scene.true_distances(t), reference_true_distances(ref, t)) for t in times)
     d_fast, t_fast = scene.cast_sensors(scene.sensor_rays(rot, pos, qs[:batch]))

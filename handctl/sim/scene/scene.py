@@ -153,6 +153,9 @@ class Scene:
         self._cone_t = np.ascontiguousarray(cones.transpose(0, 2, 1))  # (S, 3, C)
         self.self_occlusion = bool(self_occlusion)
         self._caster: PartCaster | None = None
+        # the newest single-frame results worth keeping (see _pose and _frames)
+        self._rot_cache: tuple[bytes, F] | None = None
+        self._fk_cache: tuple[bytes, HandFrames] | None = None
         self._occluders = HandOccluders(self.kinematics, self.mounts, cones.shape[1])  # rays per sensor (one for a 0-degree cone)
 
     # -- wiring -------------------------------------------------------------------------
@@ -169,10 +172,27 @@ class Scene:
     def hand_pose(self, t: float) -> tuple[F, F]:
         """``(R (3, 3), p (3,))`` of the palm frame in the world at time ``t`` s (the world's
         wrist path; identity at the origin when the scene has no world)."""
+        rot, pos = self._pose(t)
+        return rot.copy(), pos
+
+    def _pose(self, t: float) -> tuple[F, F]:
+        # The rotation of the newest orientation is kept (read-only): a reach keeps the
+        # hand's orientation, so most frames ask for the same quaternion again. The key is
+        # the quaternion's bytes, so a hit returns exactly what matrix_from_quat would.
         if self.world is None:
             return np.eye(3), np.zeros(3)
         pos, quat = self.world.wrist_path(t)
-        return matrix_from_quat(quat), np.asarray(pos, dtype=np.float64)
+        q = np.asarray(quat)
+        key = q.tobytes() if q.dtype == np.float64 else None
+        cached = self._rot_cache
+        if key is not None and cached is not None and cached[0] == key:
+            rot = cached[1]
+        else:
+            rot = matrix_from_quat(q)
+            rot.setflags(write=False)
+            if key is not None:
+                self._rot_cache = (key, rot)
+        return rot, np.asarray(pos, dtype=np.float64)
 
     def joint_angles(self, t: float) -> F:
         """(16,) joint angles at ``t`` s: the attached hand's, else the script's, else the posture."""
@@ -186,7 +206,7 @@ class Scene:
     def _bundle(self, r_wh: F, p_wh: F, q: ArrayLike) -> tuple[HandFrames, F, F]:
         """``(frames, origins (3, B, S), directions (3, C, B, S))`` by component for hand
         poses ``r_wh`` (B, 3, 3), ``p_wh`` (B, 3) and joints ``q`` ((16,) or (B, 16))."""
-        frames = self.kinematics.forward(q)
+        frames = self._frames(q)
         bsz = frames.rot.shape[0]
         step = max(1, _CHUNK_RAYS // max(1, self._cone_t.shape[0] * self._cone_t.shape[2]))
         if bsz <= step:
@@ -202,6 +222,22 @@ class Scene:
             org3[:, b:e] = org.transpose(2, 0, 1)
             d3[:, :, b:e] = d.transpose(2, 3, 0, 1)
         return frames, org3, d3
+
+    def _frames(self, q: ArrayLike) -> HandFrames:
+        """Forward kinematics of ``q``; one joint vector equal (byte for byte) to the previous
+        one gets the previous frames (read-only), as a hand holding still does every frame."""
+        qa = np.asarray(q)
+        if qa.shape != (self.kinematics.n_joints,) or qa.dtype != np.float64:
+            return self.kinematics.forward(qa)
+        key = qa.tobytes()
+        cached = self._fk_cache
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        frames = self.kinematics.forward(qa)
+        frames.rot.setflags(write=False)
+        frames.pos.setflags(write=False)
+        self._fk_cache = (key, frames)
+        return frames
 
     def _rays_of(self, f_rot: F, f_pos: F, r_wh: F, p_wh: F) -> tuple[F, F]:
         """Origins (B, S, 3) and directions (B, S, 3, C) from link frames (B, 4, 5, ...) and poses."""
@@ -266,7 +302,7 @@ class Scene:
 
     def true_distances(self, t: float) -> F:
         """(S,) noise-free distance of every sensor at time ``t`` s, m (``inf``: no target)."""
-        rot, pos = self.hand_pose(t)
+        rot, pos = self._pose(t)
         if self.self_occlusion:
             d, _ = self.cast_sensors(self.sensor_rays(rot, pos, self.joint_angles(t)))
             return d[0]
