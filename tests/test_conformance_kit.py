@@ -8,6 +8,7 @@ import pytest
 
 from handctl.sim import SimWorld
 from handctl.sim.fakes.allegro import SimAllegroHand
+from handctl.sim.fakes.base import CounterStreams
 from handctl.sim.fakes.camera import SimCamera
 from handctl.sim.fakes.emg import SimEMG
 from handctl.sim.fakes.fsr import SimFSRBand
@@ -37,6 +38,7 @@ class UnseededEMG(SimEMG):
         super().__init__(*args, **kwargs)
         UnseededEMG.counter += 1
         self._key += UnseededEMG.counter  # a different stream each time: not reproducible
+        self._noise = CounterStreams(self._key)
 
 
 class EnabledByOpenHand(SimHand):
