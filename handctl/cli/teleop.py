@@ -62,6 +62,9 @@ def _text(r: dict[str, Any]) -> str:
             f"{m} " + " ".join(f"{t} {r['nmse_holdout'][m][t]:.3f}" for t in _TARGETS) for m in ("NTA", "TA")))
     lines.append("NMSE on a later session (electrodes put on again): " + "; ".join(
         f"{m} " + " ".join(f"{t} {r['nmse_next_session'][m][t]:.3f}" for t in _TARGETS) for m in ("NTA", "TA")))
+    lines.append("NMSE, both modalities on the same task-oriented test recording: " + "; ".join(
+        f"{m} " + " ".join(f"{t} {r['nmse_task'][m][t]:.3f}" for t in _TARGETS) for m in ("NTA", "TA"))
+        + f"; TA < NTA for {r['ta_better_task_targets']}/7")
     cm = r["position_rmse_cm"]["TA"]
     lines.append("TA position RMSE, cm: " + ", ".join(f"{t} {cm[t]:.2f} (paper {r['paper_ta_position_rmse_cm'][t]['mean']})"
                                                        for t in ("x", "y", "z")))

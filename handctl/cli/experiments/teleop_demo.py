@@ -11,6 +11,7 @@ and the arm's pedestal are virtual walls, plus the arm's workspace box.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -31,7 +32,16 @@ from ...teleop import (
 )
 from ...types import EMGChunk
 from .teleop_eval import prepare
-from .teleop_subject import ELECTRODES, EMG_RATE_HZ, HOME_HUMAN_M, OBJECTS_HUMAN_M, pick_and_place_script, record_session
+from .teleop_closed_loop import BallWorld, ClosedLoopSubject, FeedbackParams
+from .teleop_subject import (
+    ELECTRODES,
+    EMG_RATE_HZ,
+    HOME_HUMAN_M,
+    OBJECTS_HUMAN_M,
+    Session,
+    pick_and_place_script,
+    record_session,
+)
 
 __all__ = ["run_demo", "ROBOT_HOME_M", "TABLE_Z_M", "PEDESTAL_X_M"]
 
@@ -55,14 +65,18 @@ def _hand(kind: str, clock: SimClock, seed: int) -> Any:
 
 
 def run_demo(seed: int, subject: int = 0, hand_kind: str = "glove", grid: str = "quick", n_train: int = 750,
-             scale: float = 1.0, close_above_n: float = 5.0, open_below_n: float = 3.0) -> dict[str, Any]:
-    """Train, teleoperate, and return the JSON-ready report (sim time only)."""
+             scale: float = 1.0, close_above_n: float = 5.0, open_below_n: float = 3.0, closed_loop: bool = True,
+             feedback: FeedbackParams | None = None, max_task_s: float = 60.0) -> dict[str, Any]:
+    """Train, teleoperate, and return the JSON-ready report (sim time only).
+
+    ``closed_loop`` (default): the subject watches the arm and corrects
+    (:class:`~.teleop_closed_loop.ClosedLoopSubject`), for at most ``max_task_s`` s;
+    otherwise it replays the fixed pick-and-place script without looking.
+    """
     training = record_session(seed, subject, 0, "TA")
     _, x, y = prepare(training)
     idx = sequential_subsample(len(x), n_train)
     model = TeleopModel(grid=GRIDS[grid]).fit(x[idx], y[idx], features=ELECTRODES)
-    task = pick_and_place_script(seed, subject, 0)
-
     clock = SimClock()
     arm = SimArm(clock=clock, seed=seed)
     arm.open()
@@ -73,22 +87,69 @@ def run_demo(seed: int, subject: int = 0, hand_kind: str = "glove", grid: str = 
     grasp = GraspController(hand, close_above_n=close_above_n, open_below_n=open_below_n)
     ctl = TeleopController(model, arm, mapping=mapping, walls=walls, grasp=grasp, clock=clock)
     ctl.start()
-    n_ticks = int(round(task.t_s[-1] * 1000.0))
-    measured = np.empty((n_ticks, 3))
-    measured_v = np.empty(n_ticks)
-    measured_w = np.empty(n_ticks)
+    ball_m = mapping.position(OBJECTS_HUMAN_M["ball"])
+    place_m = mapping.position(OBJECTS_HUMAN_M["place"])
+    world = BallWorld(ball_m.copy(), place_m.copy(), capture_m=SUCCESS_RADIUS_M)
+    measured_l: list[np.ndarray] = []
+    speed_l: list[float] = []
+    rate_l: list[float] = []
+    subject_ = None
+    if closed_loop:
+        fb = feedback or FeedbackParams()
+        subject_ = ClosedLoopSubject(seed, subject, 0, world, lambda r: (r - ROBOT_HOME_M) / scale + HOME_HUMAN_M, fb)
+        n_ticks = int(round(max_task_s * 1000.0))
+        emg_t: list[float] = []
+        emg_rows: list[np.ndarray] = []
+    else:
+        script = pick_and_place_script(seed, subject, 0)
+        n_ticks = int(round(script.t_s[-1] * 1000.0))
     k_emg = 0
+    n_events = 0
+    ball_at_event: list[np.ndarray] = []
+    placed_t: float | None = None
+    arm_now = np.asarray(arm.truth()[0])
+    stop_at = n_ticks
     for tick in range(n_ticks):
         clock.advance(0.001)
         now = clock.now()
-        # the electrodes' DAQ: every sample taken up to now arrives (100 Hz)
-        k_end = int(np.searchsorted(task.t_s, now + 1e-9, side="right"))
-        if k_end > k_emg:
-            ctl.push_emg(EMGChunk(float(task.t_s[k_emg]), task.emg_v[k_emg:k_end], EMG_RATE_HZ))
-            k_emg = k_end
+        if subject_ is not None:
+            if tick % 10 == 9:  # the electrodes' DAQ: one 100 Hz sample every 10 ms, seen the arm as it is now
+                row = subject_.step(arm_now, grasp.holding)
+                t_k = round(now, 6)
+                emg_t.append(t_k)
+                emg_rows.append(row)
+                ctl.push_emg(EMGChunk(t_k, row[None, :], EMG_RATE_HZ))
+                if subject_.done_t is not None and stop_at == n_ticks:
+                    stop_at = tick + 2000  # two more seconds after the subject is done
+        else:
+            k_end = int(np.searchsorted(script.t_s, now + 1e-9, side="right"))
+            if k_end > k_emg:
+                ctl.push_emg(EMGChunk(float(script.t_s[k_emg]), script.emg_v[k_emg:k_end], EMG_RATE_HZ))
+                k_emg = k_end
         ctl.tick()
-        measured[tick], speed, rate = arm.truth()
-        measured_v[tick], measured_w[tick] = speed[0], rate[0]
+        arm_now, speed, rate_ = arm.truth()
+        for ev in grasp.events[n_events:]:
+            ball_at_event.append(world.position_m.copy())
+            (world.on_grasp if ev.kind == "grasp" else world.on_release)(arm_now)
+            if world.placed and placed_t is None:
+                placed_t = ev.timestamp
+        n_events = len(grasp.events)
+        world.follow(arm_now)
+        measured_l.append(arm_now)
+        speed_l.append(float(speed[0]))
+        rate_l.append(float(rate_[0]))
+        if tick + 1 >= stop_at:
+            break
+    n_ticks = len(measured_l)
+    measured = np.array(measured_l)
+    measured_v, measured_w = np.array(speed_l), np.array(rate_l)
+    if subject_ is not None:
+        t_arr = np.array(emg_t)
+        pose = np.array(subject_.log_pose)
+        force = np.array(subject_.log_force)
+        task = Session(t_arr, np.array(emg_rows), pose, force, force, "closed-loop")
+    else:
+        task = script
     hand_state = hand.read()
     hand.close()
     arm.close()
@@ -104,9 +165,9 @@ def run_demo(seed: int, subject: int = 0, hand_kind: str = "glove", grid: str = 
     ball = mapping.position(OBJECTS_HUMAN_M["ball"])
     place = mapping.position(OBJECTS_HUMAN_M["place"])
     events = []
-    for ev in grasp.events:
+    for ev, ball_then in zip(grasp.events, ball_at_event):
         i = min(int(round(ev.timestamp * 1000.0)) - 1, n_ticks - 1)
-        spot = ball if ev.kind == "grasp" else place
+        spot = ball_then if ev.kind == "grasp" else place
         events.append({"event": ev.kind, "t_s": round(ev.timestamp, 3), "decoded_force_n": ev.force_n,
                        "arm_position_m": measured[i], "distance_to_" + ("ball" if ev.kind == "grasp" else "place") + "_m":
                        float(np.linalg.norm(measured[i] - spot))})
@@ -116,8 +177,8 @@ def run_demo(seed: int, subject: int = 0, hand_kind: str = "glove", grid: str = 
     decoded_pos = np.array([mapping.position(p) for p in a["decoded"][:, :3]])
     grasps = [e for e in events if e["event"] == "grasp"]
     releases = [e for e in events if e["event"] == "release"]
-    placed = bool(grasps and releases and grasps[0]["distance_to_ball_m"] <= SUCCESS_RADIUS_M
-                  and releases[0]["t_s"] > grasps[0]["t_s"] and releases[0]["distance_to_place_m"] <= SUCCESS_RADIUS_M)
+    placed = bool(world.placed)
+    placement_error = float(np.linalg.norm(world.drops[-1][:2] - place[:2])) if world.drops else None
     pulled = np.linalg.norm(a["target_m"] - decoded_pos, axis=1) > 1e-9
     task_nmse = {t: float(v) for t, v in zip(TARGETS, _task_nmse(task, a))}
     return {
@@ -134,6 +195,12 @@ def run_demo(seed: int, subject: int = 0, hand_kind: str = "glove", grid: str = 
         "arm_peak_speed_m_s": float(measured_v.max()), "arm_peak_rate_rad_s": float(measured_w.max()),
         "arm_saturated_steps": arm.saturated_steps,
         "events": events, "grasps": len(grasps), "releases": len(releases), "ball_placed": placed,
+        "subject_mode": "closed_loop" if subject_ is not None else "script",
+        "placement_error_m": placement_error, "time_to_place_s": placed_t,
+        "subject_done_s": None if subject_ is None else subject_.done_t,
+        "grasp_attempts": None if subject_ is None else subject_.attempts,
+        "ball_drops_m": [d for d in world.drops],
+        "feedback": None if subject_ is None else dataclasses.asdict(subject_.fb),
         "true_grasp_s": _crossings(a["decode_t"], true_force, close_above_n, open_below_n),
         "position_rmse_m": float(np.sqrt(np.mean(np.sum((decoded_pos - true_pos) ** 2, axis=1)))),
         "task_nmse": task_nmse,

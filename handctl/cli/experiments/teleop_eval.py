@@ -7,6 +7,9 @@ For every subject, modality (NTA, TA) and model: record a session (4 min at 100 
 the training set (normalised with the training statistics) by NMSE per target, as the
 paper did. Those test samples interleave with the training ones; the stricter figure
 ``nmse_holdout`` trains on the first 70 % of the session only and tests on the last 30 %.
+``nmse_task`` scores every model of a subject, NTA and TA alike, on one shared
+task-oriented test recording (the question Table I's TA/NTA comparison asks: which
+training serves the task better), so both are divided by the same test variance.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import numpy as np
 from ...teleop.metrics import nmse
 from ...teleop.model import TARGETS, TeleopModel, sequential_subsample
 from ...teleop.pipeline import process_recording
-from .teleop_subject import ELECTRODES, OBJECTS_HUMAN_M, Session, record_session
+from .teleop_subject import ELECTRODES, OBJECTS_HUMAN_M, Session, record_session, record_task_test
 
 #: "near an object": the zone the paper's Fig. 7 shows TA models predicting best, m
 NEAR_OBJECT_M = 0.08
@@ -46,6 +49,8 @@ class ModelResult:
     rmse: dict[str, float]  # per target in its unit (m, rad, N)
     rmse_near_objects_m: float  # wrist position RMSE on test samples within 8 cm of an object
     nmse_next_session: dict[str, float]  # the same model on another session: the electrodes were put on again
+    nmse_task: dict[str, float]  # on the subject's shared task-oriented test recording (same electrodes)
+    rmse_task: dict[str, float]  # the same, in each target's unit
     n_samples: int
     model: TeleopModel
 
@@ -75,6 +80,11 @@ def run_model(seed: int, subject: int, session: int, modality: str, n_train: int
     # a later session of the same subject and modality: new trajectories, bands put on again
     _, x2, y2 = prepare(record_session(seed, subject, session + 1000, modality, duration_s))
     nxt = {t: float(v) for t, v in zip(TARGETS, nmse(y2, model.predict(x2)))}
+    # the subject's shared task-oriented test motion, with this session's electrodes still on
+    _, x3, y3 = prepare(record_task_test(seed, subject, session))
+    p3 = model.predict(x3)
+    task = {t: float(v) for t, v in zip(TARGETS, nmse(y3, p3))}
+    task_rmse = {t: float(v) for t, v in zip(TARGETS, np.sqrt(np.mean((y3 - p3) ** 2, axis=0)))}
     hold: dict[str, float] = {}
     if holdout:
         cut = int(0.7 * len(x))
@@ -83,7 +93,7 @@ def run_model(seed: int, subject: int, session: int, modality: str, n_train: int
         hs = nmse(y[cut:], hmodel.predict(x[cut:]))
         hold = {t: float(v) for t, v in zip(TARGETS, hs)}
     return ModelResult({t: float(v) for t, v in zip(TARGETS, scores)}, hold,
-                       {t: float(v) for t, v in zip(TARGETS, rmse)}, rmse_near, nxt, len(x), model)
+                       {t: float(v) for t, v in zip(TARGETS, rmse)}, rmse_near, nxt, task, task_rmse, len(x), model)
 
 
 def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, grid: str = "small",
@@ -98,7 +108,8 @@ def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, 
         # session numbers differ per modality so NTA and TA sessions wear the bands differently too
         r = run_model(seed, s, 2 * k + (m == "TA"), m, n_train, GRIDS[grid], duration_s, holdout)
         rows.append({"subject": s, "modality": m, "model": k, "samples": r.n_samples, "nmse": r.nmse,
-                     "nmse_holdout": r.nmse_holdout, "nmse_next_session": r.nmse_next_session, "rmse": r.rmse, "rmse_near_objects_m": r.rmse_near_objects_m,
+                     "nmse_holdout": r.nmse_holdout, "nmse_next_session": r.nmse_next_session,
+                     "nmse_task": r.nmse_task, "rmse_task": r.rmse_task, "rmse": r.rmse, "rmse_near_objects_m": r.rmse_near_objects_m,
                      "hyperparameters": {t: {"C": f.C, "gamma": f.gamma, "epsilon": f.epsilon}
                                          for t, f in zip(TARGETS, r.model.fits_)}})
 
@@ -108,6 +119,8 @@ def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, 
 
     mean, std = stat("nmse", np.mean), stat("nmse", np.std)
     ta_better = {t: bool(mean["TA"][t] < mean["NTA"][t]) for t in TARGETS}
+    task_mean = stat("nmse_task", np.mean)
+    ta_better_task = {t: bool(task_mean["TA"][t] < task_mean["NTA"][t]) for t in TARGETS}
     paper_better = {t: PAPER_TABLE_I["TA"][t][0] < PAPER_TABLE_I["NTA"][t][0] for t in TARGETS}
     rmse_cm = {m: {t: 100.0 * float(np.mean([r["rmse"][t] for r in rows if r["modality"] == m])) for t in ("x", "y", "z")}
                for m in ("NTA", "TA")}
@@ -118,6 +131,11 @@ def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, 
         "nmse": mean, "nmse_std": std,
         "nmse_holdout": stat("nmse_holdout", np.mean) if holdout else None,
         "nmse_next_session": stat("nmse_next_session", np.mean),
+        "nmse_task": task_mean, "nmse_task_std": stat("nmse_task", np.std),
+        "ta_better_task": ta_better_task, "ta_better_task_targets": sum(ta_better_task.values()),
+        "ta_lt_nta_reproduced_task": all(ta_better_task.values()),
+        "position_rmse_task_cm": {m: {t: 100.0 * float(np.mean([r["rmse_task"][t] for r in rows if r["modality"] == m]))
+                                      for t in ("x", "y", "z")} for m in ("NTA", "TA")},
         "paper_table_i": {m: {t: {"mean": v[0], "std": v[1]} for t, v in PAPER_TABLE_I[m].items()} for m in ("NTA", "TA")},
         "ta_better": ta_better, "ta_better_targets": sum(ta_better.values()),
         "ta_lt_nta_reproduced": all(ta_better.values()), "paper_ta_better_targets": sum(paper_better.values()),
@@ -127,6 +145,8 @@ def evaluate(seed: int, subjects: int = 3, models: int = 2, n_train: int = 750, 
                                                                    for t, v in PAPER_TA_RMSE_CM.items()},
         "protocol": "test = every sample not in the sequential training subsample (the paper's); "
                     "holdout = train on the first 70 % of the session, test on the last 30 %; "
-                    "next_session = the model on a later session of the same subject (electrodes put on again)",
+                    "next_session = the model on a later session of the same subject (electrodes put on again); "
+                    "task = every model of a subject, NTA and TA, on the same 120 s task-oriented test recording "
+                    "(shared trajectory and targets, the model's own electrodes), one test variance for both",
         "per_model": rows,
     }

@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 
 from ...errors import ConfigError
 
-__all__ = ["SubjectParams", "Session", "record_session", "pick_and_place_script", "OBJECTS_HUMAN_M", "HOME_HUMAN_M",
+__all__ = ["SubjectParams", "Session", "record_session", "record_task_test", "pick_and_place_script", "OBJECTS_HUMAN_M", "HOME_HUMAN_M",
            "EMG_RATE_HZ", "ELECTRODES"]
 
 F = NDArray[np.float64]
@@ -104,7 +104,7 @@ class Session:
     :ivar pose: (n, 6) x, y, z (m, shoulder frame) and alpha, beta, gamma (rad).
     :ivar force_n: (n,) grasp force as the FSR ball measured it, N.
     :ivar true_force_n: (n,) the force actually exerted, N.
-    :ivar modality: ``"NTA"``, ``"TA"`` or ``"script"``.
+    :ivar modality: ``"NTA"``, ``"TA"``, ``"TA-test"`` or ``"script"``.
     """
 
     t_s: F
@@ -301,6 +301,27 @@ def record_session(seed: int, subject: int, session: int, modality: str, duratio
     holding = (force > 1.0).astype(np.float64) if modality == "TA" else np.zeros(t.size)
     emg = _emg(pose, force, holding, t, params, mix, rng)
     return Session(t, emg, pose, _fsr_measure(force, rng), force, modality)
+
+
+def record_task_test(seed: int, subject: int, session: int, duration_s: float = 120.0) -> Session:
+    """A task-oriented test recording with the electrodes of training ``session``.
+
+    The wrist trajectory and the FSR reading depend on ``(seed, subject)`` only, so every
+    model of a subject (NTA or TA) is scored on the same task-relevant motion (TA-style
+    waypoints around the ball and the place spot, grasp at the ball, release at the spot)
+    and the same test-target variance; only the electrodes (``session``'s band shift and
+    gains, the bands are not put on again) and the EMG noise belong to the session.
+    """
+    params = SubjectParams.draw(seed, subject)
+    shared = np.random.default_rng([seed, subject, 5005])
+    mix = _mixing(params, np.random.default_rng([seed, subject, session, 77]))
+    t = np.arange(int(round(duration_s * EMG_RATE_HZ))) / EMG_RATE_HZ
+    stops = _waypoints(shared, "TA", duration_s, params)
+    pose, force = _path(stops, t, HOME_HUMAN_M)
+    holding = (force > 1.0).astype(np.float64)
+    measured = _fsr_measure(force, shared)
+    emg = _emg(pose, force, holding, t, params, mix, np.random.default_rng([seed, subject, session, 3]))
+    return Session(t, emg, pose, measured, force, "TA-test")
 
 
 def pick_and_place_script(seed: int, subject: int, session: int, grasp_force_n: float = 12.0) -> Session:
