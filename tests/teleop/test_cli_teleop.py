@@ -26,6 +26,10 @@ def test_demo_is_safe_and_grasps(capsys: pytest.CaptureFixture[str]) -> None:
     assert r["arm_peak_speed_m_s"] <= 0.25 + 1e-6  # the arm follows without exceeding the set-point speed
     assert r["grasps"] >= 1 and r["releases"] >= 1
     assert [e["event"] for e in r["events"]][:2] == ["grasp", "release"]
+    assert r["subject_mode"] == "closed_loop" and r["feedback"]["delay_s"] == 0.2
+    # placed means: the hand closed within 6 cm of the ball and let it fall within 6 cm of the spot
+    if r["ball_placed"]:
+        assert r["placement_error_m"] <= 0.06 and r["time_to_place_s"] <= r["duration_s"]
 
 
 @pytest.mark.slow
@@ -47,6 +51,9 @@ def test_evaluate_reports_table_i_next_to_ours(capsys: pytest.CaptureFixture[str
             assert "mean" in r["paper_table_i"][m][t]
     assert r["paper_table_i"]["NTA"]["x"]["mean"] == 0.1101 and r["paper_table_i"]["TA"]["force"]["mean"] == 0.0223
     assert isinstance(r["ta_lt_nta_reproduced"], bool) and r["paper_ta_better_targets"] == 7
+    for m in ("NTA", "TA"):  # the shared task-oriented test: a score per target, and a verdict on it
+        assert all(0.0 < r["nmse_task"][m][t] < 5.0 for t in TARGETS)
+    assert r["ta_better_task_targets"] == sum(r["ta_better_task"].values())
 
 
 @pytest.mark.slow

@@ -9,8 +9,10 @@ arm it sees, not with a script:
   *arm's* frame (the ball, the spot); the subject's intended wrist position is the goal
   mapped back through the 1:1 mapping plus a **correction** it learns while watching.
 * **Visual feedback**: the subject sees the arm's measured position ``delay_s`` late
-  (default 0.20 s, a human visuomotor reaction time) and, while its own wrist and the arm
-  it sees are both nearly still, integrates the seen error into the correction at
+  (default 0.20 s, a human visuomotor reaction time), judges it over ``average_s`` (a
+  running mean: the decoded arm jitters), and, once its own wrist has reached its
+  intention and both it and the arm it sees are nearly still, integrates the seen error
+  (goal minus seen arm) into the correction at
   ``gain_per_s`` (default 1.5 /s: a corrective-movement time constant of ~0.7 s). It does
   not integrate while either is moving (people wait for a slow, lagging robot to settle
   before correcting it; integrating the transit lag would wind up), and the correction is
@@ -35,6 +37,7 @@ they are in the open-loop replay: the subject can only move its own arm.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -112,7 +115,7 @@ class ClosedLoopSubject:
     :param to_human: arm-frame position -> the human wrist position that maps onto it.
     """
 
-    def __init__(self, seed: int, subject: int, session: int, ball: BallWorld, to_human: object,
+    def __init__(self, seed: int, subject: int, session: int, ball: BallWorld, to_human: Callable[[F], F],
                  feedback: FeedbackParams | None = None) -> None:
         self.params = SubjectParams.draw(seed, subject)
         self.mix = _mixing(self.params, np.random.default_rng([seed, subject, session, 77]))
@@ -216,12 +219,14 @@ class ClosedLoopSubject:
         goal, euler, force = self._goal()
         self._decide(seen_m, seen_speed, seen_closed, goal)
         goal, euler, force = self._goal()
-        # correct the intention while the wrist and the seen arm are nearly still
+        # correct the intention once the wrist has got there and the arm it sees is nearly still
+        home_p = np.asarray(self.to_human(goal), dtype=np.float64)
         wrist_speed = float(np.linalg.norm(self.vel[:3]))
-        if seen_speed < fb.still_m_s and wrist_speed < fb.still_m_s:
+        arrived = float(np.linalg.norm(home_p + self.correction - self.future[-1][:3])) < 0.02
+        if arrived and seen_speed < fb.still_m_s and wrist_speed < fb.still_m_s:
             self.correction += fb.gain_per_s * self.dt * (goal - seen_m)
             np.clip(self.correction, -fb.max_correction_m, fb.max_correction_m, out=self.correction)
-        intent_p = np.asarray(self.to_human(goal), dtype=np.float64) + self.correction  # type: ignore[operator]
+        intent_p = home_p + self.correction
         if not _reachable(intent_p, self.params):
             r = float(np.linalg.norm(intent_p))
             hi = 0.95 * (self.params.l_upper_m + self.params.l_fore_m) - 1e-3
@@ -244,7 +249,7 @@ class ClosedLoopSubject:
         self.future.popleft()
         self.pose = self.future[0]  # where the wrist is now; the muscles already act for 40 ms later
         window = np.array(list(self.future)[_LEAD - 2:_LEAD + 3])  # centred on the pose 40 ms ahead
-        tw = np.arange(window.shape[0]) * self.dt
+        tw = np.arange(window.shape[0], dtype=np.float64) * self.dt
         held = np.full(window.shape[0], 1.0 if self.ball.in_hand else 0.0)
         act = _activations(window, np.full(window.shape[0], self.force), held, self.params, tw)[2]
         phi = np.exp(-1.0 / (EMG_RATE_HZ * 0.03))

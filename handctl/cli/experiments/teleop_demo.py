@@ -31,8 +31,8 @@ from ...teleop import (
     sequential_subsample,
 )
 from ...types import EMGChunk
-from .teleop_eval import prepare
 from .teleop_closed_loop import BallWorld, ClosedLoopSubject, FeedbackParams
+from .teleop_eval import prepare
 from .teleop_subject import (
     ELECTRODES,
     EMG_RATE_HZ,
