@@ -103,11 +103,19 @@ ABLATIONS: tuple[tuple[str, str, dict[str, Any], bool], ...] = (
     ("improved - regrasp rule (regrasp any)", "improved", {"regrasp": "any"}, False),
     ("improved + two-sided rest band", "improved", {"rest_band": "two_sided"}, False),
     ("improved + undecided rest", "improved", {"undecided": "rest"}, False),
+    ("paper + one-window onset look-back (delays every decision 100 ms)", "paper", {"lookback_windows": 1}, False),
+    ("improved + one-window onset look-back (delays every decision 100 ms)", "improved", {"lookback_windows": 1}, False),
     ("paper, truth at the window's end instead of the slope's midpoint", "paper", {}, True),
     ("improved, truth at the window's end instead of the slope's midpoint", "improved", {}, True),
 )
 #: issue 17 part 3's goals, seeds 0-3
 TARGETS = {"paper": {"accuracy": 0.98}, "improved": {"accuracy": 0.99, "overall_accuracy": 0.97}}
+#: the previous session's figures (accuracy, overall_accuracy) per evaluation seed, measured
+#: before main's counter_rng fix changed every seeded fake output (kept for comparison only)
+LAST_SESSION = {
+    "paper": {0: (0.9787, 0.9575), 1: (0.9713, 0.9426), 2: (0.9712, 0.9424), 3: (0.9735, 0.9470)},
+    "improved": {0: (0.9867, 0.9734), 1: (0.9841, 0.9682), 2: (0.9867, 0.9734), 3: (0.9820, 0.9639)},
+}
 
 
 def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repetitions: int = 10,
@@ -159,7 +167,12 @@ def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repet
                 "recall": {c: v["per_class"][c]["recall"] for c in LABELS},
                 "precision": {c: v["per_class"][c]["precision"] for c in LABELS}}
 
-    rules_table = {name: {**scored(name, {}, False), "params": dict(RULE_SETS[name]), "target": TARGETS[name]}
+    def before(name: str) -> dict[str, float] | None:
+        old = LAST_SESSION.get(name, {}).get(seed)
+        return None if old is None else {"accuracy": old[0], "overall_accuracy": old[1]}
+
+    rules_table = {name: {**scored(name, {}, False), "params": dict(RULE_SETS[name]), "target": TARGETS[name],
+                          "paper_accuracy": PAPER["identification"]["accuracy"], "last_session": before(name)}
                    for name in RULE_SETS}
     ablation = [{"name": n, "rules": base, "overrides": over, "truth_at_window_end": end, **scored(base, over, end)}
                 for n, base, over, end in ABLATIONS]

@@ -58,7 +58,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
 
-__all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "AGGREGATIONS", "REST_BANDS", "ThresholdClassifier"]
+__all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "AGGREGATIONS", "REST_BANDS", "ThresholdClassifier",
+           "onset_lookback"]
 
 #: decision labels, index = label code
 LABELS = ("rest", "open", "close", "grasp")
@@ -267,3 +268,34 @@ class ThresholdClassifier:
             if last != REST:
                 moved = last
         return out
+
+
+def onset_lookback(labels: ArrayLike, windows: int = 1) -> NDArray[np.int64]:
+    """Relabel the rest decisions just before each detected onset with the motion detected.
+
+    Where the decision changes from rest to a motion at window ``i``, the up to ``windows``
+    rest decisions immediately before ``i`` (back to the previous non-rest decision) take
+    that motion: a movement's first windows change too little to cross the rest extremes,
+    so they are called rest until the movement shows. **This uses the future**: window
+    ``i - windows`` is only final once window ``i`` is seen, so a live loop applying it
+    delays every decision by ``windows`` steps (100 ms each with the paper's windows).
+    It is measured as an ablation, not used by any rule set.
+
+    :param labels: (n,) label codes in time order (:data:`LABELS` indices).
+    :param windows: how many windows to look back (>= 1).
+    :returns: (n,) relabelled codes (a new array).
+    :raises ConfigError: ``windows`` < 1 or labels not 1-D.
+    """
+    if int(windows) < 1:
+        raise ConfigError(f"windows must be >= 1, got {windows!r}")
+    src = np.asarray(labels, dtype=np.int64)
+    if src.ndim != 1:
+        raise ConfigError(f"labels must be 1-D, got shape {src.shape}")
+    out = src.copy()
+    onsets = np.nonzero((src[1:] != REST) & (src[:-1] == REST))[0] + 1
+    for i in onsets:
+        j = i - 1
+        while j >= max(0, i - int(windows)) and src[j] == REST:
+            out[j] = src[i]
+            j -= 1
+    return out

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from handctl.errors import ConfigError
-from handctl.fmg.classifier import CLOSE, GRASP, OPEN, REST, UNDECIDED, ThresholdClassifier
+from handctl.fmg.classifier import CLOSE, GRASP, OPEN, REST, UNDECIDED, ThresholdClassifier, onset_lookback
 
 W, E = (4, 5), (0, 1, 2, 3)  # 4 elbow, 2 wrist sensors
 
@@ -175,3 +175,21 @@ def test_two_sided_rest_band_refuses_both_bands_falling() -> None:
     falling = row([-0.5] * 4, [-0.5] * 2)  # e.g. a grip being loosened
     assert fitted().rules(falling[None])[0, REST]
     assert not fitted(rest_band="two_sided").rules(falling[None])[0, REST]
+
+
+def test_onset_lookback_catches_the_slow_start_of_a_movement() -> None:
+    # An opening whose first window is too slow to cross the rest extreme (minimum jerk: the
+    # first fifth of the move covers 6 % of the travel), then a hold, a grasp after one rest window.
+    v = minimum_jerk_slopes(6, 0.5)
+    assert v[0] < 0.1 < v[1]  # window 0 of the move is below the rest extreme, window 1 above it
+    rows = np.column_stack([np.outer(-v, np.ones(4)), np.outer(v, np.ones(2))])
+    live = fitted(undecided="rest").predict(rows)
+    assert live[0] == REST and live[1] == OPEN
+    relabelled = onset_lookback(live, 1)
+    assert relabelled[0] == OPEN and np.array_equal(relabelled[1:], live[1:])
+    # only rest decisions right before an onset change, never a motion, and never further back than asked
+    seq = np.array([REST, REST, REST, CLOSE, CLOSE, REST, GRASP, REST, OPEN])
+    assert list(onset_lookback(seq, 1)) == [REST, REST, CLOSE, CLOSE, CLOSE, GRASP, GRASP, OPEN, OPEN]
+    assert list(onset_lookback(seq, 2)) == [REST, CLOSE, CLOSE, CLOSE, CLOSE, GRASP, GRASP, OPEN, OPEN]
+    with pytest.raises(ConfigError, match="windows"):
+        onset_lookback(seq, 0)

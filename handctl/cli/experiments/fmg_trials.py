@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import ConfigError
-from ...fmg.classifier import LABELS, ThresholdClassifier
+from ...fmg.classifier import LABELS, ThresholdClassifier, onset_lookback
 from ...fmg.metrics import scores
 from ...fmg.session import CueTiming, FMGSession, SessionLog, calibration_cues
 from ...sim import SimWorld
@@ -130,7 +130,9 @@ def rescore(trial: TrialResult, aggregation: str | None = None, undecided: str |
 
     :param params: classifier parameters to override (e.g. ``stay_fraction``); the named
         arguments override them in turn. Protocol keys (``rest_posture``) are ignored: the
-        thresholds are the trial's own.
+        thresholds are the trial's own. ``lookback_windows`` n applies
+        :func:`~handctl.fmg.classifier.onset_lookback` to the decisions (an offline
+        relabelling that would delay a live decision by n windows).
     :param truth: other truth labels per window (default the trial's).
     """
     live = trial.session.classifier
@@ -141,4 +143,8 @@ def rescore(trial: TrialResult, aggregation: str | None = None, undecided: str |
     clf = ThresholdClassifier(**{**live.get_params(), **over})  # type: ignore[arg-type]
     clf.xi_max_, clf.xi_min_ = live.xi_max_, live.xi_min_
     slopes = np.asarray(trial.log.slope)
-    return scores(trial.truth if truth is None else truth, clf.predict(slopes), LABELS)
+    predicted = clf.predict(slopes)
+    lookback = int((params or {}).get("lookback_windows", 0))
+    if lookback:
+        predicted = onset_lookback(predicted, lookback)
+    return scores(trial.truth if truth is None else truth, predicted, LABELS)
