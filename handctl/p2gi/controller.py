@@ -36,7 +36,7 @@ from ..hands.frames import matrix_from_quat
 from ..interfaces import EMGChannel, Hand, PoseTracker, ProximityArray
 from ..triggers.envelope import EnvelopeDetector, HysteresisTrigger, TriggerState
 from ..types import Pose
-from .features import FeatureSchema, cloud_pca, posture_features, shape_features
+from .features import FeatureSchema, posture_features, shape_features
 from .mapping import MapConfig, PointCloudMap
 from .mlp import MLP
 from .output import output_for
@@ -234,10 +234,8 @@ class P2GIController:
             centre_w, size_tracked = rot @ np.array([0.06, 0.0, 0.06]) + pos, self.default_size_m
         centre_h = rot.T @ (centre_w - pos)
         axis = None
-        if have_cloud:
-            _, vecs, sds = cloud_pca(view.object_hand_m)
-            if sds[0] > 1.8 * max(sds[1], 1e-6):
-                axis = vecs[0]
+        if have_cloud and pin[6] > 1.8 * max(pin[10], 1e-6):  # the first principal axis, from the input
+            axis = pin[3:6]
         plan = self.planner.plan(posture, centre_h, size_tracked, axis)
         latency = (self.timer() - t0) if self.timer is not None else float("nan")
         closing = self.trigger.closing()

@@ -15,10 +15,19 @@ refine it:
    side and one on the radial (lateral) side of the index, can be the target; the rest
    (a neighbour passed on the way in) are rejected when acquired, and stored points that
    leave the boxes as the hand moves no longer count.
-3. **Floor**: a flat horizontal band at the bottom of the cloud is the support surface.
-   When the lowest ``floor_band_m`` of the cloud holds at least ``floor_min_points``
-   points spread over ``floor_min_extent_m`` horizontally with a vertical normal, those
-   points are labelled floor, not object.
+3. **Floor**: a flat horizontal layer at the bottom of the cloud is the support surface.
+   A sensor sees the nearest surface anywhere in its field-of-view cone, not only on its
+   axis, so the point placed on the axis at the measured distance sits *above* a floor
+   seen obliquely (by ``d (cos(theta - alpha) - cos(theta))`` for a beam ``theta`` off the
+   downward vertical and a cone of half angle ``alpha``: up to ~20 mm at 100 mm). Each
+   point therefore also keeps its *floor height*: the height of the lowest point of the
+   cone's cap at the measured distance, ``o_z - d cos(max(theta - alpha, 0))``, which is
+   exactly the floor's height when the floor made the reading (the nearest point of a
+   plane in a cone lies on the ray closest to the plane's normal). The floor is the
+   lowest layer ``floor_band_m`` thick of those heights holding at least
+   ``floor_min_points`` points spread over ``floor_min_extent_m`` horizontally and flat
+   (its thinnest direction vertical); every point whose floor height lies below the
+   layer's top is labelled floor, not object.
 
 Memory is bounded: at most ``max_points`` points, and when full the oldest is overwritten
 (a ring buffer; the object's newest view matters most at grasp time). Each update costs
@@ -62,7 +71,10 @@ class MapConfig(BaseModel):
     lateral_box_m: tuple[tuple[float, float, float], tuple[float, float, float]] = (
         (-0.04, 0.0, 0.0), (0.08, 0.14, 0.17))
     floor_band_m: float = Field(default=0.008, gt=0.0)
+    cone_half_angle_deg: float = Field(default=12.5, ge=0.0, lt=90.0,
+                                       description="half the sensor's field-of-view cone (VL6180X: 25 deg full)")
     floor_min_points: int = Field(default=6, ge=3)
+    floor_search_m: float = Field(default=0.04, gt=0.0, description="how far above the lowest floor height to look")
     floor_min_extent_m: float = Field(default=0.04, gt=0.0)
     rejected_keep: int = Field(default=256, ge=0, description="rejected points kept for plotting")
 
@@ -94,9 +106,23 @@ class CloudView:
     floor_height_m: float
 
 
-def _in_box(p: F, box: tuple[tuple[float, float, float], tuple[float, float, float]]) -> NDArray[np.bool_]:
-    lo, hi = np.asarray(box[0]), np.asarray(box[1])
+def _in_box(p: F, lo: F, hi: F) -> NDArray[np.bool_]:
     return np.asarray(np.all((p >= lo) & (p <= hi), axis=-1))
+
+
+class _PoseCache:
+    """The rotation of the last pose seen (a step reads one pose and uses it several times)."""
+
+    def __init__(self) -> None:
+        self._key: bytes = b""
+        self._rot = np.eye(3)
+
+    def rot(self, pose: Pose) -> F:
+        q = np.asarray(pose.orientation_xyzw, dtype=np.float64)
+        key = q.tobytes()
+        if key != self._key:
+            self._key, self._rot = key, matrix_from_quat(q)
+        return self._rot
 
 
 class PointCloudMap:
@@ -109,17 +135,24 @@ class PointCloudMap:
     def __init__(self, hand: HandDescription, config: MapConfig | None = None) -> None:
         self.hand = hand
         self.config = config if config is not None else MapConfig()
+        c = self.config
+        self._boxes = [(np.asarray(b[0], dtype=np.float64), np.asarray(b[1], dtype=np.float64))
+                       for b in (c.palmar_box_m, c.lateral_box_m)]
+        self._poses = _PoseCache()
         self.reset()
 
     def reset(self) -> None:
         """Forget every point (a new reach)."""
         n = self.config.max_points
         self._pts = np.zeros((n, 3))
+        self._zfloor = np.zeros(n)
         self._count = 0
         self._next = 0
         self._last_ts = -np.inf
         self._rejected = np.zeros((self.config.rejected_keep, 3))
         self._n_rejected = 0
+        self._version = 0  # bumped when a point is stored; the floor is recomputed only then
+        self._floor_cache: tuple[int, NDArray[np.bool_], float] | None = None
 
     @property
     def n_points(self) -> int:
@@ -133,6 +166,13 @@ class PointCloudMap:
         return np.roll(self._pts, -self._next, axis=0)
 
     @property
+    def floor_heights_m(self) -> F:
+        """(N,) each stored point's floor height (rule 3), same order as :attr:`world_points_m`."""
+        if self._count < self.config.max_points:
+            return self._zfloor[: self._count].copy()
+        return np.roll(self._zfloor, -self._next)
+
+    @property
     def rejected_world_m(self) -> F:
         """Up to ``rejected_keep`` of the newest points rejected as outside the graspable space."""
         k = min(self._n_rejected, self.config.rejected_keep)
@@ -141,13 +181,15 @@ class PointCloudMap:
     def graspable(self, points_hand_m: ArrayLike) -> NDArray[np.bool_]:
         """Which hand-frame points lie in the graspable space (rule 2)."""
         p = np.asarray(points_hand_m, dtype=np.float64)
-        return _in_box(p, self.config.palmar_box_m) | _in_box(p, self.config.lateral_box_m)
+        (lo0, hi0), (lo1, hi1) = self._boxes
+        return _in_box(p, lo0, hi0) | _in_box(p, lo1, hi1)
 
     def readings_to_hand(self, distance_mm: ArrayLike, valid: ArrayLike, joints_rad: ArrayLike) -> tuple[F, NDArray[np.bool_]]:
         """Hand-frame points (N, 3) m of every sensor and which readings are usable."""
         d = np.asarray(distance_mm, dtype=np.float64)
         ok = np.asarray(valid, dtype=bool) & np.isfinite(d) & (d < self.config.max_range_mm) & (d >= 0)
         org, beam = self.hand.sensor_poses(joints_rad)
+        self._last_rays = (org[0], beam[0])
         pts = org[0] + np.where(ok, d, 0.0)[:, None] * 1e-3 * beam[0]
         return pts, ok
 
@@ -167,53 +209,93 @@ class PointCloudMap:
         pts_h, ok = self.readings_to_hand(frame.distance_mm, frame.valid, joints_rad)
         invalid = int(np.count_nonzero(~ok))
         inside = ok & self.graspable(pts_h)
-        rot = matrix_from_quat(pose.orientation_xyzw)
+        rot = self._poses.rot(pose)
         pos = np.asarray(pose.position_m, dtype=np.float64)
         world = pts_h @ rot.T + pos
+        org, beam = self._last_rays
+        beam_z = beam @ rot[2]  # world z of each beam
+        theta = np.arccos(np.clip(-beam_z, -1.0, 1.0))
+        phi = np.maximum(theta - np.radians(self.config.cone_half_angle_deg), 0.0)
+        zfloor = (org @ rot[2] + pos[2]) - np.asarray(frame.distance_mm, dtype=np.float64) * 1e-3 * np.cos(phi)
         outside = ok & ~inside
-        for p in world[outside]:
-            if self.config.rejected_keep:
-                self._rejected[self._n_rejected % self.config.rejected_keep] = p
-            self._n_rejected += 1
+        n_out = int(np.count_nonzero(outside))
+        keep = self.config.rejected_keep
+        if n_out and keep:
+            slots = (self._n_rejected + np.arange(n_out)) % keep
+            self._rejected[slots[-keep:]] = world[outside][-keep:]
+        self._n_rejected += n_out
         added = too_close = 0
         spacing2 = self.config.min_spacing_m ** 2
-        for p in world[inside]:
+        cand, cand_zf = world[inside], zfloor[inside]
+        if len(cand):
+            # one (K, N) distance table against the stored points, then the few candidates
+            # of this frame against each other: O(K N) numpy work, no per-point scan
             stored = self._pts[: self._count]
-            if self._count and float(np.min(np.sum((stored - p) ** 2, axis=1))) < spacing2:
-                too_close += 1
-                continue
-            self._pts[self._next] = p
-            self._next = (self._next + 1) % self.config.max_points
-            self._count = min(self._count + 1, self.config.max_points)
-            added += 1
-        return MapUpdate(added, too_close, int(np.count_nonzero(outside)), invalid, False)
+            near = (np.min(np.sum((cand[:, None, :] - stored[None, :, :]) ** 2, axis=-1), axis=1) < spacing2
+                    if self._count else np.zeros(len(cand), dtype=bool))
+            pair = (np.sum((cand[:, None, :] - cand[None, :, :]) ** 2, axis=-1) < spacing2).tolist()
+            kept: list[int] = []
+            for i, (ni, row) in enumerate(zip(near.tolist(), pair, strict=True)):
+                if ni or any(row[j] for j in kept):
+                    too_close += 1
+                    continue
+                kept.append(i)
+            for i in kept:
+                self._pts[self._next] = cand[i]
+                self._zfloor[self._next] = cand_zf[i]
+                self._next = (self._next + 1) % self.config.max_points
+                self._count = min(self._count + 1, self.config.max_points)
+                added += 1
+            if kept:
+                self._version += 1
+        return MapUpdate(added, too_close, n_out, invalid, False)
 
-    def floor_mask(self, world_m: F) -> tuple[NDArray[np.bool_], float]:
-        """Rule 3 on world points: ``(is_floor, floor_height_m)`` (``nan`` when no floor)."""
+    def floor_mask(self, world_m: F, floor_heights_m: F | None = None) -> tuple[NDArray[np.bool_], float]:
+        """Rule 3 on world points: ``(is_floor, floor_height_m)`` (``nan`` when no floor).
+
+        :param floor_heights_m: each point's floor height (see the module docstring); the
+            points' own heights when not given (points known to lie on their surfaces).
+        """
         c = self.config
+        none = np.zeros(len(world_m), dtype=bool), float("nan")
         if len(world_m) < c.floor_min_points:
-            return np.zeros(len(world_m), dtype=bool), float("nan")
-        z = world_m[:, 2]
-        band = z < float(z.min()) + c.floor_band_m
-        cand = world_m[band]
-        if len(cand) < c.floor_min_points:
-            return np.zeros(len(world_m), dtype=bool), float("nan")
+            return none
+        z = world_m[:, 2] if floor_heights_m is None else np.asarray(floor_heights_m, dtype=np.float64)
+        zs = np.sort(z)
+        # the lowest window floor_band_m tall that holds floor_min_points heights and at
+        # least half as many as the densest window of the bottom floor_search_m; a few
+        # stray low points (at most a quarter of the layer's count) may lie below it
+        counts = np.searchsorted(zs, zs + c.floor_band_m, side="right") - np.arange(len(zs))
+        low = zs <= zs[0] + c.floor_search_m
+        need = max(c.floor_min_points, int(np.ceil(0.5 * int(counts[low].max()))))
+        full = np.flatnonzero(counts >= need)
+        if full.size == 0:
+            return none
+        lo = float(zs[full[0]])
+        band = (z >= lo) & (z <= lo + c.floor_band_m)
+        if np.count_nonzero(z < lo) > 0.25 * np.count_nonzero(band):
+            return none  # much of the cloud lies below the layer: a band around an object, not its support
+        cand = np.column_stack([world_m[band, :2], z[band]])
         xy = cand[:, :2]
         extent = float(np.max(np.linalg.norm(xy - xy.mean(axis=0), axis=1))) * 2.0
         if extent < c.floor_min_extent_m:
-            return np.zeros(len(world_m), dtype=bool), float("nan")
+            return none
         evals, evecs = np.linalg.eigh(np.cov(cand.T))
         if abs(float(evecs[2, 0])) < 0.9:  # the flattest direction is not vertical: not a floor
-            return np.zeros(len(world_m), dtype=bool), float("nan")
+            return none
         height = float(np.median(cand[:, 2]))
-        return np.asarray(z < height + c.floor_band_m), height
+        return np.asarray(z <= lo + c.floor_band_m), height
 
     def view(self, pose: Pose) -> CloudView:
         """The stored points split into object / floor / outside, in the hand frame of ``pose``."""
         world = self._pts[: self._count]
-        rot = matrix_from_quat(pose.orientation_xyzw)
+        rot = self._poses.rot(pose)
         pos = np.asarray(pose.position_m, dtype=np.float64)
         hand = (world - pos) @ rot
-        floor, height = self.floor_mask(world)
+        cached = self._floor_cache
+        if cached is None or cached[0] != self._version:  # the floor is in the world: unchanged without new points
+            cached = (self._version, *self.floor_mask(world, self._zfloor[: self._count]))
+            self._floor_cache = cached
+        _, floor, height = cached
         inside = self.graspable(hand)
         return CloudView(hand[inside & ~floor], hand[floor], hand[~inside & ~floor], height)

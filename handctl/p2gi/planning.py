@@ -12,7 +12,13 @@ its axis — it models the object as a ball or a rod of that diameter and, per f
   estimated centre;
 * **aperture**: the last closure before contact that leaves ``aperture_margin_m`` of
   clearance (the hand opens as much as the object's estimated size asks, no more);
-* **target**: contact plus ``squeeze`` of the closing path (the grip presses).
+* **target**: contact plus ``squeeze`` of the closing path (the grip presses), and at
+  least as far as the closure that would put the finger ``press_depth_m`` inside the
+  estimated surface: the tracked centre and size carry errors of several millimetres,
+  and a finger commanded only just past the estimated surface stops short of a real
+  surface that lies a little further. Commanding a position-controlled finger beyond
+  the contact only makes it press (the fingers stop at the object); the aperture, not
+  the target, keeps the hand from hitting the object.
 
 The planned closing runs from the aperture to the target; the grasp phase 0..1 (driven by
 the user's EMG) is the progress along it.
@@ -94,12 +100,16 @@ class FingerPlanner:
     :param hand: the hand (its kinematics are tabulated along every posture path).
     :param aperture_margin_m: clearance left between the open fingers and the estimated surface, m.
     :param squeeze: closing beyond the planned contact, in units of the finger's path (0..1).
+    :param press_depth_m: the target closes at least until the finger would be this deep
+        inside the estimated surface, m (covers the estimate's error).
     """
 
-    def __init__(self, hand: HandDescription, *, aperture_margin_m: float = 0.02, squeeze: float = 0.06) -> None:
+    def __init__(self, hand: HandDescription, *, aperture_margin_m: float = 0.02, squeeze: float = 0.06,
+                 press_depth_m: float = 0.012) -> None:
         self.hand = hand
         self.aperture_margin_m = float(aperture_margin_m)
         self.squeeze = float(squeeze)
+        self.press_depth_m = float(press_depth_m)
         kin = hand.kinematics
         self._c = np.linspace(0.0, 1.0, PATH_SAMPLES)
         self._paths: dict[GraspPosture, tuple[F, F]] = {}
@@ -160,7 +170,9 @@ class FingerPlanner:
             contacts[f] = foot + r / (np.linalg.norm(r) or 1.0) * 0.5 * max(float(size_m), 0.0)
             free = np.flatnonzero(gap[: k + 1, f] >= self.aperture_margin_m)
             c_open[f] = float(self._c[free[-1]]) if free.size else 0.0
-        c_target = np.minimum(closure + self.squeeze, 1.0)
+        deep = gap <= -self.press_depth_m  # (K, 4)
+        c_deep = np.where(deep.any(axis=0), self._c[deep.argmax(axis=0)], 1.0)
+        c_target = np.minimum(np.maximum(closure + self.squeeze, c_deep), 1.0)
         c_target = np.where(k_hit < 0, 1.0, c_target)
         c4o = np.repeat(c_open, 4)
         c4t = np.repeat(c_target, 4)

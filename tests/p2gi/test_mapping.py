@@ -106,3 +106,29 @@ def test_memory_is_capped_and_forgets_the_oldest() -> None:
     m2.update(_frame(1.0, d + 8), _pose(), Q)
     m2.update(_frame(2.0, d + 9), _pose(), Q)
     np.testing.assert_allclose(newest, m2.world_points_m)
+
+
+def test_floor_height_of_a_cone_reading_is_the_floor_seen_obliquely() -> None:
+    """The scene's ray caster (a 25 degree cone of 72 edge rays, nearest hit, table only)
+    reads the table from tilted hand poses; the point on the beam axis sits well above
+    the table, its floor height lies on it (the cone's closest ray to the normal)."""
+    from handctl.hands.frames import quat_from_matrix, rot_y
+
+    scene = Scene([], table_z=0.0, cone_angle_deg=25.0, cone_rays=72)
+    m = PointCloudMap(HAND, MapConfig(min_spacing_m=0.0, palmar_box_m=((-1, -1, -1), (1, 1, 1)),
+                                      cone_half_angle_deg=12.5))
+    above, heights = [], []
+    for k, tilt in enumerate((2.0, 2.3, 2.6)):  # palm facing down and forward, beams 25..70 deg off vertical
+        rot, pos = rot_y(tilt), np.array([0.0, 0.0, 0.19])
+        rays = scene.sensor_rays(rot, pos, Q)
+        d_mm = 1e3 * scene.cast_sensors(rays)[0][0]
+        d_mm = np.where((d_mm > 1.0) & (d_mm < 99.0), d_mm, np.nan)
+        m.reset()
+        m.update(_frame(0.01 * (k + 1), d_mm), Pose(timestamp=0.0, position_m=pos,
+                                                     orientation_xyzw=quat_from_matrix(rot)), Q)
+        above.append(m.world_points_m[:, 2])
+        heights.append(m.floor_heights_m)
+    z, h = np.concatenate(above), np.concatenate(heights)
+    assert len(z) >= 6
+    assert np.max(z) > 0.005  # on the axis: well above the table
+    np.testing.assert_allclose(h, 0.0, atol=0.0015)  # the cone's nearest ray: on it
