@@ -2,7 +2,9 @@
 
 A decision is what :meth:`~handctl.p2gi.P2GIController.step` does between reading the
 devices and commanding the hand: map update, features, both decoders, tracking and finger
-planning (``decision_latency_ms_p50`` / ``_p99``, from closed-loop trials of the 16 tasks).
+planning (``decision_latency_ms_p50`` / ``_p99``, from closed-loop trials of the 16 tasks),
+timed with ``time.process_time`` (this process's CPU time, so other processes on a loaded
+machine do not count; ``_wall`` variants: the same trials on ``time.perf_counter``).
 Its parts are timed alone on the frames those trials recorded: ``map_updates_per_s``
 (:meth:`~handctl.p2gi.PointCloudMap.update`), ``decoders_us`` (both perceptrons on one
 input) and ``plan_us``. The baseline measured in the same run is the decoders evaluated by
@@ -78,9 +80,14 @@ def run_bench(seed: int, trials: int, quiet: bool) -> dict[str, Any]:
     recs = []
     jobs = [(s, p, k) for s, p in P2GI_TASKS for k in range(trials)]
     for spec, p, k in progress(jobs, len(jobs), "p2gi trials", enabled=not quiet):
-        r = run_trial(spec, p, dec, subject=1, trial=k, seed=seed, timer=time.perf_counter)
+        r = run_trial(spec, p, dec, subject=1, trial=k, seed=seed, timer=time.process_time)
         lat += [rec.latency_s * 1e3 for rec in r.records]
         recs += r.records
+    # the same decisions timed on the wall clock (one more trial per task: waits for the CPU count here)
+    wall: list[float] = []
+    for spec, p, k in jobs:
+        r = run_trial(spec, p, dec, subject=1, trial=k, seed=seed, timer=time.perf_counter)
+        wall += [rec.latency_s * 1e3 for rec in r.records]
     mid = [r for r in recs if r.n_points >= 3]
     rec = mid[len(mid) // 2]
     decoders_us = _best_us(lambda: (dec.posture.predict_proba(rec.posture_input),  # type: ignore[union-attr]
@@ -109,6 +116,8 @@ def run_bench(seed: int, trials: int, quiet: bool) -> dict[str, Any]:
     p50, p99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
     out: dict[str, Any] = {
         "decision_latency_ms_p50": round(p50, 4), "decision_latency_ms_p99": round(p99, 4),
+        "decision_latency_ms_p50_wall": round(float(np.percentile(wall, 50)), 4),
+        "decision_latency_ms_p99_wall": round(float(np.percentile(wall, 99)), 4),
         "decisions": len(lat), "paper_budget_ms": 25.0, "p99_over_paper_budget": round(p99 / 25.0, 4),
         "map_updates_per_s": round(1e6 / map_us, 1), "map_points": cloud.n_points,
         "decoders_us": round(decoders_us, 2), "plan_us": round(plan_us, 2),

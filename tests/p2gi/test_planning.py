@@ -66,3 +66,19 @@ def test_tracker_of_a_still_object_converges_to_the_measurement_mean() -> None:
     # with no process noise the filter is the running mean of the measurements
     np.testing.assert_allclose(centre, meas.mean(axis=0), atol=1e-4)
     assert size == pytest.approx(0.05, abs=0.002)
+
+
+@pytest.mark.parametrize("posture,finger,size", [("power", 1, 0.05), ("precision", 0, 0.03)])
+def test_the_target_presses_past_the_estimated_surface(posture: str, finger: int, size: float) -> None:
+    """An object a few mm further than estimated is still reached: at the target the
+    touching fingers' tips (forward kinematics, not the planner's table) are at least
+    ``press_depth_m`` minus a path sample inside the estimated ball, unless fully closed."""
+    centre = _between_digits(posture, 0.6, finger)
+    plan = PLANNER.plan(posture, centre, size)
+    lo, hi = PLANNER.path(GraspPosture(posture))
+    tips = allegro_p2gi().kinematics.fingertips(plan.q_target)[0]
+    tip_r = allegro_p2gi().kinematics.tip_radius_m
+    for f in np.flatnonzero(np.isfinite(plan.contacts_hand_m[:, 0])):
+        fully = np.allclose(plan.q_target[4 * f:4 * f + 4], hi[4 * f:4 * f + 4])
+        depth = size / 2 + tip_r - float(np.linalg.norm(tips[f] - centre))
+        assert fully or depth >= PLANNER.press_depth_m - 0.006, (f, depth)

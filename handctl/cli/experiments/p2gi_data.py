@@ -69,9 +69,9 @@ class TrainConfig:
     """How much the staged protocol records and trains (``quick``: a reduced, documented
     configuration for tests)."""
 
-    stage1_trials: int = 2
-    stage2_trials: int = 2
-    max_iter: int = 120
+    stage1_trials: int = 4
+    stage2_trials: int = 4
+    max_iter: int = 200
 
     @classmethod
     def quick(cls) -> TrainConfig:

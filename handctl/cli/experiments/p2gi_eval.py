@@ -13,7 +13,8 @@ Per trial (``metric_definitions`` in the JSON says the same):
 * task success: see :mod:`.p2gi_sim` (correct posture, closed, opposed contacts, aperture
   wide enough);
 * decision latency: map update + features + both decoders + tracking + plan per step,
-  measured with ``time.perf_counter`` (wall clock; the only non-deterministic figures).
+  measured with ``time.process_time`` (CPU time of this process; the only non-deterministic
+  figures).
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ METRIC_DEFINITIONS = {
                     "within 20 mm; normals >= 180 - 2 atan(0.8) deg apart) and no finger > 5 mm inside the "
                     "object at the planned aperture (0..1)",
     "decision_latency_ms": "per controller step: map update, features, both decoders, tracking and planning "
-                           "(wall clock, time.perf_counter)",
+                           "(this process's CPU time, time.process_time: other load on the machine does not count)",
 }
 
 
@@ -115,7 +116,7 @@ def evaluate_object(spec: str, posture: GraspPosture | str, *, trials: int, subj
     p = GraspPosture(posture)
     figs = []
     for k in progress(range(trials), trials, f"{spec} {p.value}", enabled=not quiet):
-        r = run_trial(spec, p, dec, subject=subject, trial=k, seed=seed, timer=time.perf_counter)
+        r = run_trial(spec, p, dec, subject=subject, trial=k, seed=seed, timer=time.process_time)
         f = _trial_figures(r)
         f["detail"] = r.success_detail
         figs.append(f)
@@ -133,7 +134,7 @@ def _session(tasks: Sequence[tuple[str, GraspPosture]], dec: Decoders, subject: 
     per_task: dict[str, list[dict[str, Any]]] = {}
     jobs = [(s, p, k) for s, p in tasks for k in trials]
     for spec, p, k in progress(jobs, len(jobs), label, enabled=not quiet):
-        r = run_trial(spec, p, dec, subject=subject, trial=k, seed=seed, timer=time.perf_counter)
+        r = run_trial(spec, p, dec, subject=subject, trial=k, seed=seed, timer=time.process_time)
         if data is not None:
             data.add_trial(r)
         per_task.setdefault(f"{spec}/{p.value}", []).append(_trial_figures(r))
