@@ -14,12 +14,11 @@ repeats, so other jobs on a shared machine inflate them less than wall time.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from .common import add_common, emit, positive_float, positive_int
+from .common import add_common, best_time, emit, positive_float, positive_int
 
 __all__ = ["register", "run_bench"]
 
@@ -30,18 +29,6 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--seconds", type=positive_float, default=60.0, help="recording length at 1 kHz (default 60)")
     p.add_argument("--repeats", type=positive_int, default=5, help="timed repeats; the best is reported (default 5)")
     p.set_defaults(func=_main)
-
-
-def _cpu_time(fn: Callable[[], object], repeats: int) -> float:
-    """The least CPU time of ``repeats`` calls of ``fn``, s (benchmark only)."""
-    import time
-
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.process_time()
-        fn()
-        best = min(best, time.process_time() - start)
-    return best
 
 
 def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5) -> dict[str, Any]:
@@ -68,12 +55,12 @@ def run_bench(seed: int, seconds: float = 60.0, repeats: int = 5) -> dict[str, A
     identical = all(np.array_equal(want.rms, f.rms) and np.array_equal(want.slope, f.slope, equal_nan=True)
                     and np.array_equal(want.end_sample, f.end_sample)
                     for f in (extract(data, spec), streamed(50), streamed(1)))
-    t_ref = _cpu_time(lambda: reference.extract(data, ref_spec), repeats)
-    t_batch = _cpu_time(lambda: extract(data, spec), repeats)
-    t_chunk = _cpu_time(lambda: streamed(spec.block), repeats)
-    t_ref_chunk = _cpu_time(lambda: ref_streamed(spec.block), max(1, repeats // 2))
-    t_sample = _cpu_time(lambda: streamed(1), max(1, repeats // 2))
-    t_ref_sample = _cpu_time(lambda: ref_streamed(1), max(1, repeats // 2))
+    t_ref = best_time(lambda: reference.extract(data, ref_spec), repeats, cpu=True)
+    t_batch = best_time(lambda: extract(data, spec), repeats, cpu=True)
+    t_chunk = best_time(lambda: streamed(spec.block), repeats, cpu=True)
+    t_ref_chunk = best_time(lambda: ref_streamed(spec.block), max(1, repeats // 2), cpu=True)
+    t_sample = best_time(lambda: streamed(1), max(1, repeats // 2), cpu=True)
+    t_ref_sample = best_time(lambda: ref_streamed(1), max(1, repeats // 2), cpu=True)
     return {
         "seed": seed, "channels": 12, "window_samples": spec.window, "step_samples": spec.step,
         "samples": n, "windows": windows, "identical_to_batch": identical, "timer": "process_time",

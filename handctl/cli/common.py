@@ -132,14 +132,17 @@ def pyplot() -> Any:
     return plt
 
 
-def best_time(fn: Callable[[], object], repeats: int) -> float:
-    """The shortest wall-clock time of ``repeats`` calls of ``fn``, s: the benchmarks' figure
-    (the least disturbed run on a shared machine). Benchmarks only; never in library code."""
+def best_time(fn: Callable[[], object], repeats: int, *, cpu: bool = False) -> float:
+    """The shortest time of ``repeats`` calls of ``fn``, s: the benchmarks' figure (the least
+    disturbed run on a shared machine). Wall clock (``time.perf_counter``) by default; with
+    ``cpu=True`` this process's CPU time (``time.process_time``), which other jobs on the
+    machine disturb less. Benchmarks only; never in library code."""
     import time
 
+    timer = time.process_time if cpu else time.perf_counter
     best = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = timer()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, timer() - start)
     return best
