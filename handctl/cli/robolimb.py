@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 from ..errors import ConfigError
@@ -49,40 +49,22 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from .experiments.robolimb_listener import run_listener_experiment
+    from .experiments.robolimb_listener import evaluate_listeners
 
     if args.trials <= 0:
         raise ConfigError("--trials must be positive")
     if args.adapt_rate is not None and not 0.0 <= args.adapt_rate <= 1.0:
         raise ConfigError(f"--adapt-rate must be in 0..1, got {args.adapt_rate}")
-    runs: dict[tuple[str, str], dict[str, Any]] = {}
-    order = [(args.profile, args.listener)] + [(p, ls) for p in ("thesis", "ideal") for ls in ("adaptive", "thesis")
-                                               if (p, ls) != (args.profile, args.listener)]
-    for name, kind in order:
-        def bar(it: Iterable[int], n: int, label: str, name: str = name, kind: str = kind) -> Iterable[int]:
-            return progress(it, n, f"{label} ({name} profile, {kind} listener)", enabled=not args.json)
 
-        runs[name, kind] = run_listener_experiment(
-            args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation, speed_jitter=args.speed_jitter,
-            calibrate=not args.no_calibrate, spurious=args.spurious, via_driver=args.via_driver, emulation=name,
-            adapt_rate=args.adapt_rate, listener=kind, progress=bar)
-    result = dict(runs[args.profile, args.listener])
+    def bars(suffix: str) -> Callable[[Iterable[int], int, str], Iterable[int]]:
+        def bar(it: Iterable[int], n: int, label: str) -> Iterable[int]:
+            return progress(it, n, f"{label} ({suffix})", enabled=not args.json)
+        return bar
 
-    def shares(r: dict[str, Any]) -> dict[str, float | None]:
-        return {d: v["within_5deg"] for d, v in r["digits"].items()}
-
-    result["profiles"] = {name: shares(r) for (name, kind), r in runs.items() if kind == args.listener}
-    result["listeners"] = {kind: {name: shares(r) for (name, k), r in runs.items() if k == kind}
-                           for kind in ("adaptive", "thesis")}
-    if args.obstacle is not None and not args.via_driver:
-        def oracle_bar(it: Iterable[int], n: int, label: str) -> Iterable[int]:
-            return progress(it, n, f"{label} (yield oracle)", enabled=not args.json)
-
-        oracle = run_listener_experiment(
-            args.trials, args.seed, args.obstacle, unit_variation=args.unit_variation, speed_jitter=args.speed_jitter,
-            calibrate=not args.no_calibrate, spurious=args.spurious, emulation=args.profile, adapt_rate=args.adapt_rate,
-            listener=args.listener, listener_options={"learn_yield": False}, yield_oracle=True, progress=oracle_bar)
-        result["yield_oracle_within_5deg"] = shares(oracle)
+    result = evaluate_listeners(
+        args.trials, args.seed, args.obstacle, profile_name=args.profile, listener=args.listener, bars=bars,
+        unit_variation=args.unit_variation, speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate,
+        spurious=args.spurious, via_driver=args.via_driver, adapt_rate=args.adapt_rate)
     emit(args, result, _text)
     return 0
 

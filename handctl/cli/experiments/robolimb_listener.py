@@ -304,3 +304,45 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     result["true_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in firmware.travel_s.items()}
     return result
 
+
+
+#: a progress-bar factory: ``bar(label_suffix)`` gives the ``progress`` callable of one run
+BarFactory = Callable[[str], Callable[[Iterable[int], int, str], Iterable[int]] | None]
+
+
+def evaluate_listeners(trials: int, seed: int, obstacle: str | None, *, profile_name: str = "thesis",
+                       listener: str = "adaptive", bars: BarFactory = lambda suffix: None,
+                       **options: Any) -> dict[str, Any]:
+    """``handctl robolimb evaluate-listener``: Experiment I on both emulation profiles with both
+    listeners, the chosen pair's full result at the top level.
+
+    :param profile_name: the profile whose result is reported in full (``"thesis"`` or ``"ideal"``).
+    :param listener: the listener reported in full (``"adaptive"`` or ``"thesis"``).
+    :param bars: gives each run's progress callable from a label suffix.
+    :param options: passed to :func:`run_listener_experiment` (``unit_variation``,
+        ``speed_jitter``, ``calibrate``, ``spurious``, ``via_driver``, ``adapt_rate``).
+    :returns: the chosen run's result plus ``profiles`` (per-digit share within 5 deg per profile,
+        chosen listener), ``listeners`` (the same per listener) and, with an obstacle and not via
+        the driver, ``yield_oracle_within_5deg`` (the listener told each contact's true give).
+    """
+    runs: dict[tuple[str, str], dict[str, Any]] = {}
+    order = [(profile_name, listener)] + [(p, ls) for p in ("thesis", "ideal") for ls in ("adaptive", "thesis")
+                                          if (p, ls) != (profile_name, listener)]
+    for name, kind in order:
+        runs[name, kind] = run_listener_experiment(trials, seed, obstacle, emulation=name, listener=kind,
+                                                   progress=bars(f"{name} profile, {kind} listener"), **options)
+    result = dict(runs[profile_name, listener])
+
+    def shares(r: dict[str, Any]) -> dict[str, float | None]:
+        return {d: v["within_5deg"] for d, v in r["digits"].items()}
+
+    result["profiles"] = {name: shares(r) for (name, kind), r in runs.items() if kind == listener}
+    result["listeners"] = {kind: {name: shares(r) for (name, k), r in runs.items() if k == kind}
+                           for kind in ("adaptive", "thesis")}
+    if obstacle is not None and not options.get("via_driver", False):
+        oracle_options = {k: v for k, v in options.items() if k != "via_driver"}
+        oracle = run_listener_experiment(trials, seed, obstacle, emulation=profile_name, listener=listener,
+                                         listener_options={"learn_yield": False}, yield_oracle=True,
+                                         progress=bars("yield oracle"), **oracle_options)
+        result["yield_oracle_within_5deg"] = shares(oracle)
+    return result
