@@ -10,6 +10,7 @@ The digests cover the raw float64 distances (every bit), the batched per-ray ``t
 from __future__ import annotations
 
 import hashlib
+from typing import Any
 
 import numpy as np
 import pytest
@@ -64,6 +65,14 @@ def digest_batched_rays() -> str:
     return h.hexdigest()
 
 
+def _hash_frame(h: Any, f: Any) -> None:
+    """Feed every bit of a ProximityFrame to ``h``: time, distances, validity, status."""
+    h.update(np.float64(f.timestamp).tobytes())
+    h.update(np.ascontiguousarray(f.distance_mm).tobytes())
+    h.update(np.ascontiguousarray(f.valid).tobytes())
+    h.update(np.ascontiguousarray(f.status).tobytes())
+
+
 def digest_sim_proximity() -> str:
     h = hashlib.sha256()
     for spec, posture, subject, occl in _REACHES:
@@ -71,11 +80,7 @@ def digest_sim_proximity() -> str:
         with handctl.open_proximity("sim://proximity?seed=5", world=world) as prox:
             for _ in range(180):
                 world.advance(0.01)
-                f = prox.read()
-                h.update(np.float64(f.timestamp).tobytes())
-                h.update(np.ascontiguousarray(f.distance_mm).tobytes())
-                h.update(np.ascontiguousarray(f.valid).tobytes())
-                h.update(np.ascontiguousarray(f.status).tobytes())
+                _hash_frame(h, prox.read())
     return h.hexdigest()
 
 
@@ -84,11 +89,7 @@ def digest_sim_vl6180x() -> str:
     world, _, _ = _scene("MC", GraspPosture.POWER, 0, False)
     with handctl.open_proximity("sim://vl6180x?seed=5", world=world) as prox:
         for _ in range(40):
-            f = prox.read()
-            h.update(np.float64(f.timestamp).tobytes())
-            h.update(np.ascontiguousarray(f.distance_mm).tobytes())
-            h.update(np.ascontiguousarray(f.valid).tobytes())
-            h.update(np.ascontiguousarray(f.status).tobytes())
+            _hash_frame(h, prox.read())
     return h.hexdigest()
 
 
