@@ -358,12 +358,21 @@ def _fractions(run: dict[str, Any]) -> dict[str, float]:
     return {k: v / span for k, v in sorted(run["components_cpu_s"].items())}
 
 
+def _three_runs(session: Callable[..., dict[str, Any]], seed: int, seconds: float,
+               repeats: int) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """``session`` live on the emulators (recording the tapes), replayed from them once metered
+    per component, and replayed ``repeats`` times unmetered, keeping the least disturbed run
+    (a shared machine): ``(live, replay, bare)``."""
+    live = session(seed, seconds)
+    replay = session(seed, seconds, tapes=live["tapes"])
+    bare = min((session(seed, seconds, tapes=live["tapes"], metered=False) for _ in range(repeats)),
+               key=lambda r: r["cpu_s"])
+    return live, replay, bare
+
+
 def fmg_figures(seed: int, seconds: float, repeats: int = 3) -> dict[str, Any]:
     """The FMG session live (baseline) and replayed, with the comparison of their frames."""
-    live = fmg_session(seed, seconds)
-    replay = fmg_session(seed, seconds, tapes=live["tapes"])
-    bare = min((fmg_session(seed, seconds, tapes=live["tapes"], metered=False) for _ in range(repeats)),
-               key=lambda r: r["cpu_s"])  # the least disturbed of the repeats (a shared machine)
+    live, replay, bare = _three_runs(fmg_session, seed, seconds, repeats)
     identical = (_frames_equal(live["frames"], replay["frames"]) and _frames_equal(live["states"], replay["states"])
                  and live["labels"] == replay["labels"] and live["written"] == replay["written"])
     fraction = bare["cpu_s"] / bare["span_s"]
@@ -572,10 +581,7 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
 
 def proximity_figures(seed: int, seconds: float, repeats: int = 3) -> dict[str, Any]:
     """The proximity session live (baseline) and replayed, with the comparison of their frames."""
-    live = proximity_session(seed, seconds)
-    replay = proximity_session(seed, seconds, tapes=live["tapes"])
-    bare = min((proximity_session(seed, seconds, tapes=live["tapes"], metered=False) for _ in range(repeats)),
-               key=lambda r: r["cpu_s"])  # the least disturbed of the repeats (a shared machine)
+    live, replay, bare = _three_runs(proximity_session, seed, seconds, repeats)
     identical = (_frames_equal(live["frames"], replay["frames"]) and _frames_equal(live["emg"], replay["emg"])
                  and live["decisions"] == replay["decisions"] and live["written"] == replay["written"])
     fraction = bare["cpu_s"] / bare["span_s"]
