@@ -93,6 +93,7 @@ class FeatureBlock:
     @staticmethod
     def concat(blocks: list[FeatureBlock], n_channels: int) -> FeatureBlock:
         """Join blocks in order (an empty list gives an empty block of ``n_channels``)."""
+        blocks = [b for b in blocks if b.index.shape[0]]  # a stream fed sample by sample returns mostly empty ones
         if not blocks:
             idx, end = np.zeros(0, np.int64), np.zeros(0, np.int64)
             rms, slope = np.zeros((0, n_channels)), np.zeros((0, n_channels))
@@ -188,6 +189,18 @@ def extract(samples: ArrayLike, spec: WindowSpec | None = None) -> FeatureBlock:
     return FeatureBlock(idx, np.asarray(spec.window_end(idx), dtype=np.int64), rms, slope)
 
 
+_F64 = np.dtype(np.float64)
+_NAN_MESSAGE = "samples contain nan or inf; drop or repair them before feature extraction"
+
+
+def _new_block(index: NDArray[np.int64], end: NDArray[np.int64], rms: FloatArray, slope: FloatArray) -> FeatureBlock:
+    """A :class:`FeatureBlock` without the dataclass ``__init__`` (the streaming hot path
+    makes one per window; its fields are set exactly as ``__init__`` would set them)."""
+    block = object.__new__(FeatureBlock)
+    block.__dict__.update(index=index, end_sample=end, rms=rms, slope=slope)
+    return block
+
+
 class FeatureStream:
     """The streaming path: push samples as they arrive, get the windows they complete.
 
@@ -195,31 +208,44 @@ class FeatureStream:
     :param spec: window geometry (paper defaults).
     """
 
+    _RING_WINDOWS = 64  # block sums kept before the ring is compacted, in windows
+
     def __init__(self, n_channels: int, spec: WindowSpec | None = None) -> None:
         if n_channels < 1:
             raise ConfigError(f"n_channels must be >= 1, got {n_channels}")
         self.n_channels = int(n_channels)
         self.spec = spec or WindowSpec()
         sp = self.spec
-        self._g, self._window = sp.block, sp.window
+        self._g, self._window, self._step, self._window_s = sp.block, sp.window, sp.step, sp.window_s
         self._per_window, self._per_step = sp.window // sp.block, sp.step // sp.block
         self._empty = FeatureBlock.concat([], self.n_channels)
         self._shape_1d, self._shape_row = (self.n_channels,), (1, self.n_channels)
+        self._nan_row = np.full((1, self.n_channels), np.nan)
+        self._nan_row.flags.writeable = False
         self.reset()
 
     def reset(self) -> None:
         """Forget every sample (the next one starts window 0)."""
         g, c = self._g, self.n_channels
         self._pending = np.zeros((g, c))  # samples not yet forming a whole block
-        self._n_pending = 0
-        # Block sums still needed by future windows, in a buffer that is compacted (not
-        # reallocated) as windows complete: at most one window plus one push of blocks.
-        self._sums = np.zeros((2 * self._per_window, c))
+        self._rows = list(self._pending)  # a view of each of its rows: the one-sample push writes one
+        self._views = [memoryview(r) for r in self._rows]  # type: ignore[arg-type]  # read back as Python floats
+        self._k = 0  # rows of _pending in use
+        self._blocks = 0  # whole blocks taken
+        # Block sums still needed by future windows: a ring that is compacted (not
+        # reallocated) once every _RING_WINDOWS windows in the steady state.
+        self._sums = np.zeros((self._RING_WINDOWS * self._per_step + self._per_window, c))
         self._n_sums = 0
-        self._first_block = 0  # stream block number of self._sums[0]
+        self._offset = 0  # row of self._sums where the next window starts
         self._next_window = 0
         self._last_rms: FloatArray | None = None
-        self.samples_seen = 0
+        self._numbers_from = -1  # window number of self._index_cache[0]
+        self._index_cache = self._end_cache = np.zeros(0, np.int64)
+
+    @property
+    def samples_seen(self) -> int:
+        """Samples taken so far (a refused push adds none)."""
+        return self._blocks * self._g + self._k
 
     def push(self, samples: ArrayLike) -> FeatureBlock:
         """Add ``samples`` ((n, C), or (C,) for one sample) and return the windows now complete.
@@ -227,107 +253,143 @@ class FeatureStream:
         The work is done once per completed block of ``g`` samples and once per completed
         window, not per sample, and nothing is reallocated in the steady state; the
         arithmetic is the batch path's, so the output is bit-identical to :func:`extract`.
+        The arrays returned are the caller's (the stream keeps no reference to them), but
+        those of windows that complete nothing are one shared, read-only empty block.
 
         :raises ConfigError: wrong channel count or non-finite values (nothing is consumed).
         """
-        x = samples if type(samples) is np.ndarray and samples.dtype == np.float64 else np.asarray(samples, np.float64)
-        g, c = self._g, self.n_channels
-        shape = x.shape
-        if shape == self._shape_1d or shape == self._shape_row:  # one sample: the hot path of a sample-by-sample feed
-            # the sum of squares is nan or inf when a value is (or, rarely, when finite values overflow)
-            if not np.vdot(x, x) < math.inf and not np.isfinite(x).all():
-                raise ConfigError("samples contain nan or inf; drop or repair them before feature extraction")
-            k = self._n_pending
-            self._pending[k] = x  # a (1, C) row goes in as (C,)
-            self.samples_seen += 1
-            if k + 1 < g:
-                self._n_pending = k + 1
+        shape = getattr(samples, "shape", None)
+        if shape == self._shape_row or shape == self._shape_1d:  # one sample: a sample-by-sample feed
+            k = self._k
+            self._rows[k][...] = samples  # written (as float64), not taken until checked: a refused push consumes nothing
+            # a nan or inf value makes the sum nan or inf, so ``total - total`` is not 0 (finite
+            # values whose sum overflows pass the exact check); summing the row's buffer as
+            # Python floats is the cheapest check there is for a dozen values
+            total = sum(self._views[k])
+            if total - total != 0.0 and not np.isfinite(self._rows[k]).all():
+                raise ConfigError(_NAN_MESSAGE)
+            if k + 1 < self._g:
+                self._k = k + 1
                 return self._empty
-            self._n_pending = 0
-            return self._completed(_block_sums(self._pending * self._pending, g))
+            self._k = 0
+            self._blocks += 1
+            if self.n_channels > 1:  # the rows in order, as _block_sums adds a block's rows
+                return self._take(np.add.reduce(self._pending * self._pending, axis=0))
+            return self._take(_block_sums(self._pending * self._pending, self._g)[0])
+        x = samples if type(samples) is np.ndarray and samples.dtype == _F64 else np.asarray(samples, np.float64)
+        shape = x.shape
+        g, c = self._g, self.n_channels
         if len(shape) != 2 or shape[1] != c:
             x = _as_samples(x[None, :] if x.ndim == 1 else x, c)  # a 1-D push is always one sample; raises
         n = x.shape[0]
-        k = self._n_pending
+        k = self._k
         if k + n < g:  # the block is still incomplete
             if not np.isfinite(x).all():
-                raise ConfigError("samples contain nan or inf; drop or repair them before feature extraction")
+                raise ConfigError(_NAN_MESSAGE)
             self._pending[k:k + n] = x
-            self._n_pending = k + n
-            self.samples_seen += n
+            self._k = k + n
             return self._empty
-        if k == 0 and n == g:  # exactly one block (the live session's push): the fewest numpy calls
-            sq = x * x
-            sums = np.add.reduce(sq, axis=0, keepdims=True)  # the rows in order, as _block_sums adds them
-            if not sums.sum() < math.inf and not np.isfinite(x).all():  # nan/inf in, nan/inf out
-                raise ConfigError("samples contain nan or inf; drop or repair them before feature extraction")
-            self.samples_seen += n
-            return self._completed(sums)
+        if k == 0 and n == g and c > 1:  # exactly one block (the live session's push): the fewest numpy calls
+            sums = np.add.reduce(x * x, axis=0)  # the rows in order, as _block_sums adds them
+            total = sum(sums.tolist())  # nan/inf in, nan/inf out (see the one-sample check)
+            if total - total != 0.0 and not np.isfinite(x).all():
+                raise ConfigError(_NAN_MESSAGE)
+            self._blocks += 1
+            return self._take(sums)
         buf = np.concatenate([self._pending[:k], x]) if k else x
         nb = buf.shape[0] // g
-        sums = _block_sums(buf[: nb * g] * buf[: nb * g], g)
+        block_sums = _block_sums(buf[: nb * g] * buf[: nb * g], g)
         tail = buf[nb * g:]
-        _finite_sums(x, sums, tail)  # before anything changes: a refused push consumes nothing
-        self.samples_seen += n
+        _finite_sums(x, block_sums, tail)  # before anything changes: a refused push consumes nothing
         self._pending[: tail.shape[0]] = tail
-        self._n_pending = tail.shape[0]
-        return self._completed(sums)
+        self._k = tail.shape[0]
+        self._blocks += nb
+        return self._take_many(block_sums)
 
-    def _completed(self, sums: FloatArray) -> FeatureBlock:
-        """Take the block sums ``sums`` (nb, C) of newly completed blocks; the windows they complete."""
-        per_window, per_step, c = self._per_window, self._per_step, self.n_channels
-        nb = sums.shape[0]
-        n_s = self._n_sums
-        if nb == 1 and n_s < self._sums.shape[0]:
-            self._sums[n_s] = sums[0]
-            self._n_sums = n_s = n_s + 1
-        else:
-            self._append_sums(sums)
-            n_s = self._n_sums
-        # Window w covers stream blocks [w * per_step, w * per_step + per_window).
-        offset = self._next_window * per_step - self._first_block
-        available = n_s - offset
-        if available < per_window:
-            return self._empty
-        buf = self._sums
-        if available < per_window + per_step:  # exactly one window: the live steady state
-            # the same additions, in the same order, as _window_rms
-            if c > 1:  # reduce along rows of several channels adds them one after the other, in order
-                acc = np.add.reduce(buf[offset:offset + per_window], axis=0, keepdims=True)
-            else:
-                acc = buf[offset:offset + 1].copy()
-                for j in range(1, per_window):
-                    acc += buf[offset + j]
-            np.divide(acc, self._window, out=acc)
-            rms = np.sqrt(acc, out=acc)
-            prev = self._last_rms
-            slope = np.full((1, c), np.nan) if prev is None else (rms - prev) / self.spec.window_s
-            w = self._next_window
-            idx = np.array((w,), dtype=np.int64)
-            end = np.array((self._window + w * self.spec.step,), dtype=np.int64)
-            m = 1
-        else:
-            rms = _window_rms(buf[offset:n_s], per_window, per_step, self._window)
-            m = rms.shape[0]
-            prev_row = np.full((1, c), np.nan) if self._last_rms is None else self._last_rms
-            slope = (rms - np.concatenate([prev_row, rms[:-1]])) / self.spec.window_s
-            idx = np.arange(self._next_window, self._next_window + m, dtype=np.int64)
-            end = self._window + idx * self.spec.step
-        self._next_window += m
-        self._last_rms = rms[-1:].copy()
-        drop = self._next_window * per_step - self._first_block
-        keep = n_s - drop
-        if keep:
-            buf[:keep] = buf[drop:n_s]
-        self._n_sums = keep
-        self._first_block += drop
-        return FeatureBlock(idx, end, rms, slope)
+    def _numbers(self, w: int, m: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """(index, end_sample) of windows ``w .. w+m-1``: read-only views of cached ranges."""
+        lo = w - self._numbers_from
+        if lo < 0 or lo + m > self._index_cache.shape[0]:
+            self._numbers_from, lo = w, 0
+            self._index_cache = np.arange(w, w + max(m, 1024), dtype=np.int64)
+            self._end_cache = self._window + self._index_cache * self._step
+            self._index_cache.flags.writeable = self._end_cache.flags.writeable = False
+        return self._index_cache[lo:lo + m], self._end_cache[lo:lo + m]
 
-    def _append_sums(self, sums: FloatArray) -> None:
-        need = self._n_sums + sums.shape[0]
-        if need > self._sums.shape[0]:  # a push of many samples at once: grow, then keep the size
-            grown = np.zeros((max(need, 2 * self._sums.shape[0]), self.n_channels))
-            grown[: self._n_sums] = self._sums[: self._n_sums]
+    def _room(self, rows: int) -> None:
+        """Make room for ``rows`` more block sums: drop those no window needs any more, then grow if need be."""
+        drop = self._offset
+        keep = self._n_sums - drop
+        if drop:
+            self._sums[:keep] = self._sums[drop:self._n_sums]
+            self._n_sums, self._offset = keep, 0
+        if keep + rows > self._sums.shape[0]:  # a push of many samples at once: grow, then keep the size
+            grown = np.zeros((keep + rows + self._sums.shape[0], self.n_channels))
+            grown[:keep] = self._sums[:keep]
             self._sums = grown
-        self._sums[self._n_sums:need] = sums
-        self._n_sums = need
+
+    def _take(self, sums: FloatArray) -> FeatureBlock:
+        """Take the (C,) sums of one newly completed block; the window it completes, if any."""
+        buf, n_s = self._sums, self._n_sums
+        if n_s == buf.shape[0]:
+            self._room(1)
+            buf, n_s = self._sums, self._n_sums
+        buf[n_s] = sums
+        n_s += 1
+        self._n_sums = n_s
+        # Window w covers stream blocks [w * per_step, w * per_step + per_window); one new
+        # block completes at most one window.
+        o, per_window = self._offset, self._per_window
+        if n_s - o < per_window:
+            return self._empty
+        # the same additions, in the same order, as _window_rms
+        if per_window == 1:
+            acc = buf[o:o + 1].copy()
+        else:
+            acc = buf[o:o + 1] + buf[o + 1]
+            for j in range(2, per_window):
+                acc += buf[o + j]
+        acc /= self._window
+        rms = np.sqrt(acc, out=acc)
+        prev = self._last_rms
+        if prev is None:
+            slope = self._nan_row.copy()
+        else:
+            slope = rms - prev
+            slope /= self._window_s
+        self._last_rms = rms.copy()  # the caller may change the returned array
+        self._offset = o + self._per_step
+        w = self._next_window
+        self._next_window = w + 1
+        lo = w - self._numbers_from
+        if lo < 0 or lo >= self._index_cache.shape[0]:
+            self._numbers(w, 1)
+            lo = 0
+        block = object.__new__(FeatureBlock)  # as _new_block, inlined: one per window
+        block.__dict__.update(index=self._index_cache[lo:lo + 1], end_sample=self._end_cache[lo:lo + 1], rms=rms,
+                              slope=slope)
+        return block
+
+    def _take_many(self, sums: FloatArray) -> FeatureBlock:
+        """Take the (nb, C) sums of newly completed blocks; the windows they complete."""
+        nb = sums.shape[0]
+        if not nb:
+            return self._empty
+        if self._n_sums + nb > self._sums.shape[0]:
+            self._room(nb)
+        n_s = self._n_sums + nb
+        self._sums[self._n_sums:n_s] = sums
+        self._n_sums = n_s
+        o = self._offset
+        rms = _window_rms(self._sums[o:n_s], self._per_window, self._per_step, self._window)
+        m = rms.shape[0]
+        if not m:
+            return self._empty
+        prev_row = self._nan_row if self._last_rms is None else self._last_rms
+        slope = (rms - np.concatenate([prev_row, rms[:-1]])) / self._window_s
+        w = self._next_window
+        self._next_window = w + m
+        self._offset = o + m * self._per_step
+        self._last_rms = rms[-1:].copy()
+        index, end = self._numbers(w, m)
+        return _new_block(index.copy(), end.copy(), rms, slope)

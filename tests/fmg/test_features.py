@@ -102,3 +102,30 @@ def test_one_sample_pushes_are_bit_identical_to_the_reference_and_refuse_nan() -
     huge = np.full(12, 1e200)  # finite: its square overflows, which must not read as nan
     s.push(huge)
     assert s.samples_seen == seen + 1
+
+
+def test_what_a_caller_does_with_pushed_and_returned_arrays_changes_nothing_after() -> None:
+    """The stream copies what it keeps: a driver reusing its buffer, or a caller scaling the
+    features it got, leaves the next windows as the reference computes them."""
+    from handctl.cli.experiments import fmg_features_reference as ref
+
+    data = np.random.default_rng(11).integers(0, 4096, (1000, 3)).astype(np.float64)
+    want = ref.extract(data)
+    s = FeatureStream(3)
+    got = []
+    reused = np.empty((1, 3))
+    for i, row in enumerate(data):
+        if i % 3 == 0:
+            reused[0] = row
+            f = s.push(reused)  # the same buffer every time
+        elif i % 3 == 1:
+            f = s.push(row.astype(np.int64))  # integer counts, converted exactly
+        else:
+            f = s.push(row.tolist())  # a plain list
+        if len(f):
+            got.append((f.rms.copy(), f.slope.copy()))
+            f.rms[:] = -1.0  # the caller's to change
+            f.slope[:] = -1.0
+        reused[0] = np.nan  # and the buffer is overwritten after the push
+    assert np.array_equal(np.vstack([r for r, _ in got]), want.rms)
+    assert np.array_equal(np.vstack([sl for _, sl in got]), want.slope, equal_nan=True)
