@@ -66,6 +66,16 @@ def _summary(session: Any, log: Any, truth: np.ndarray | None) -> dict[str, Any]
     return out
 
 
+def _read_bigger_blocks(fsr: Any, block: int) -> None:
+    """On ``sim://fsr``, read the live run in blocks of the feature block ``block`` (50) when its
+    blocks divide it: every window still ends on a block's last sample, so each decision and
+    glove command happens at the device time it did with the smaller blocks; only fewer reads."""
+    from ..sim.fakes.fsr import SimFSRBand
+
+    if isinstance(fsr, SimFSRBand) and block % fsr.block_samples == 0:
+        fsr.set_block_samples(block)
+
+
 def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None, duration_s: float | None = None,
              gain: float = 0.1, rules: str = "improved", show_progress: bool = False) -> dict[str, Any]:
     """Run the session; returns the JSON-ready summary (a progress bar over the live run on a terminal)."""
@@ -111,6 +121,7 @@ def run_demo(seed: int, fsr_url: str | None = None, glove_url: str | None = None
         session.calibrate()
         if glove is not None:
             glove.enable()  # only now: nothing refreshes a glove's watchdog during calibration
+        _read_bigger_blocks(fsr, session.spec.block)
         windows = max(1, int(live_s / session.spec.step_s))
         with progress_counter(windows, "classifying", enabled=show_progress) as tick:
             done = {"n": 0}

@@ -28,6 +28,10 @@ from ...sim.forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach
 __all__ = ["TrialResult", "subject_of", "follow_cues", "run_trial", "rescore", "PAYLOADS"]
 
 PAYLOADS = ("1.2kg", "2.3kg", "3.4kg")
+#: samples per ``sim://fsr`` block in a trial's live run: the feature block g = gcd(window,
+#: step) (50 at the paper's 150/100 ms and 1 kHz), the most that still ends a block on every
+#: window's last sample
+LIVE_BLOCK_SAMPLES = 50
 
 
 @dataclass
@@ -97,9 +101,14 @@ def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", r
     script = _script(subject, timing, world.rng(tag + "/script"), experiment, repetitions,
                      str(params.get("rest_posture", "table")))
     forearm = attach(world, Forearm(subject, script, world.rng(tag + "/donning"), placement=placement))
-    # one-sample blocks: the session consumes exactly the samples it did before FSR frames were
-    # blocks, so the evaluation's figures are unchanged (pass block_samples to read bigger blocks)
-    fsr = SimFSRBand(world=world, seed=index, **{"block_samples": 1, **(fsr_options or {})})
+    # Calibration reads one-sample blocks: it stops, records and steps Vin at single samples,
+    # as it did before FSR frames were blocks, so its figures are unchanged. The live run then
+    # reads LIVE_BLOCK_SAMPLES at a time: its windows end on block ends, so every decision (and
+    # every glove command and read) happens at the device time it did sample by sample.
+    # (fsr_options' block_samples, if given, is used throughout instead.)
+    options = dict(fsr_options or {})
+    live_block = options.get("block_samples", LIVE_BLOCK_SAMPLES)
+    fsr = SimFSRBand(world=world, seed=index, **{"block_samples": 1, **options})
     hand = SimSEMGlove(world=world, seed=index) if glove else None
     forces: list[np.ndarray] = []
     with fsr:
@@ -109,6 +118,7 @@ def run_trial(seed: int, index: int, experiment: str, *, placement: str = "A", r
         session.calibrate()
         if hand is not None:
             hand.enable()
+        fsr.set_block_samples(int(live_block))
         on_window = None
         if glove == "passive" and hand is not None:
             glove_hand = hand

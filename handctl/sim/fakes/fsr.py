@@ -21,11 +21,14 @@ next read, at once). Sample ``k`` (k >= 1; ``k = 0`` is the instant of ``open()`
 
 Noise is computed in blocks of 100 samples that depend only on the block number, so what a
 sample reads never depends on how (or whether) earlier samples were read, nor on
-``block_samples``: the concatenated blocks are the same numbers for any block size.
+``block_samples``: the concatenated blocks are the same numbers for any block size. A simulation may change the
+block size between reads (:meth:`SimFSRBand.set_block_samples`); the next block is counted
+from the first sample not yet delivered.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -48,6 +51,18 @@ _AMP = Amplifier()
 ADC_FULL_SCALE_V = _AMP.full_scale_v
 _BLOCK = 100
 _EPS = 1e-9  # guards the floor() when the clock sits exactly on a sample instant
+_LSB_V = _AMP.lsb_v
+
+
+def _frame(timestamp: float, voltage_v: NDArray[np.float64], excitation_v: NDArray[np.float64],
+           sample_rate_hz: float) -> FSRFrame:
+    """An :class:`FSRFrame` of arrays the fake made read-only and never changes, without
+    ``__post_init__``'s copies and checks (one frame per read: at one-sample blocks this
+    is most of a read's cost). The fields are what ``FSRFrame(...)`` would hold."""
+    frame = object.__new__(FSRFrame)
+    frame.__dict__.update(timestamp=timestamp, voltage_v=voltage_v, excitation_v=excitation_v,
+                          sample_rate_hz=sample_rate_hz)
+    return frame
 
 
 class SimFSRConfig(SimConfig):
@@ -104,6 +119,10 @@ class SimFSRBand(SimBackend, SensorBase[FSRFrame]):
         self._vin = np.array([c.excitation_v, c.excitation_v])
         self._cache_block = -1
         self._cache: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        # ADC volts of one 100-sample block at one Vin (read-only; frames hold views of it)
+        self._volts_key: tuple[int, NDArray[np.float64] | None] = (-1, None)
+        self._volts: NDArray[np.float64] = np.zeros((0, 0))
+        self._per = c.block_samples
         # Vin history: (first sample index it applies to, Vin per channel), oldest first
         self._vin_from: list[tuple[int, NDArray[np.float64]]] = []
 
@@ -124,7 +143,29 @@ class SimFSRBand(SimBackend, SensorBase[FSRFrame]):
         self._next_k = 1  # the first sample read() delivers
         self.forearm  # noqa: B018 - attach (or check) the forearm now, not mid-session
         self._cache_block = -1
-        self._vin_from = [(0, self._vin[self._band_of].copy())]
+        self._volts_key = (-1, None)
+        self._vin_from = [(0, self._frozen_vin())]
+
+    def _frozen_vin(self) -> NDArray[np.float64]:
+        vin = self._vin[self._band_of].copy()
+        vin.flags.writeable = False  # frames hold it as their excitation_v
+        return vin
+
+    @property
+    def block_samples(self) -> int:
+        """Samples per native block now (``read()`` returns whole blocks of this many)."""
+        return self._per
+
+    def set_block_samples(self, n: int) -> None:
+        """Deliver blocks of ``n`` samples from the next read on, counted from the first
+        sample not yet delivered (a simulation's knob: the samples themselves do not change).
+
+        :raises ConfigError: ``n`` outside 1..10000.
+        """
+        if not (isinstance(n, int) and 1 <= n <= 10000):
+            raise ConfigError(f"block_samples must be an integer in 1..10000, got {n!r}")
+        self._per = n
+        self._info = replace(self._info, extra={**self._info.extra, "block_samples": n})
 
     def set_excitation(self, band: str, volts: float) -> None:
         self._require_open()
@@ -140,7 +181,7 @@ class SimFSRBand(SimBackend, SensorBase[FSRFrame]):
         taken = int((self.clock.now() - self._t0) / self.period_s + _EPS)
         first = max(taken + 1, self._next_k)
         self._vin_from = [e for e in self._vin_from if e[0] < first]
-        self._vin_from.append((first, self._vin[self._band_of].copy()))
+        self._vin_from.append((first, self._frozen_vin()))
 
     @property
     def excitation_v(self) -> dict[str, float]:
@@ -162,37 +203,50 @@ class SimFSRBand(SimBackend, SensorBase[FSRFrame]):
         return self._cache
 
     def _read(self, timeout: float | None) -> FSRFrame:
-        c = self.config
-        per = c.block_samples
+        per, period = self._per, self.period_s
         now = self.clock.now()
-        taken = int((now - self._t0) / self.period_s + _EPS)
-        ready = (taken - self._next_k + 1) // per  # whole native blocks complete
+        first = self._next_k
+        taken = int((now - self._t0) / period + _EPS)
+        ready = (taken - first + 1) // per  # whole native blocks complete
         if ready < 1:
-            due = self._t0 + (self._next_k + per - 1) * self.period_s
+            due = self._t0 + (first + per - 1) * period
             if timeout is not None and due - now > timeout + _EPS:
                 wait_until(self.clock, now + timeout)
                 raise DeviceTimeoutError(f"sim://fsr: no block within {timeout:g} s (next one due in {due - now:.4f} s)")
             wait_until(self.clock, due)
             ready = 1
-        a, b = self._next_k, self._next_k + ready * per  # samples a .. b-1
+        a, b = first, first + ready * per  # samples a .. b-1
         # the Vin in force at sample a, and where the next change cuts the block
-        while len(self._vin_from) > 1 and self._vin_from[1][0] <= a:
-            self._vin_from.pop(0)
-        vin = self._vin_from[0][1]
-        if len(self._vin_from) > 1:
-            b = min(b, self._vin_from[1][0])
+        vin_from = self._vin_from
+        while len(vin_from) > 1 and vin_from[1][0] <= a:
+            vin_from.pop(0)
+        vin = vin_from[0][1]
+        if len(vin_from) > 1:
+            b = min(b, vin_from[1][0])
         self._next_k = b
-        return FSRFrame(timestamp=self._t0 + a * self.period_s, voltage_v=self._samples(a, b, vin), excitation_v=vin,
-                        sample_rate_hz=c.sample_rate_hz)
+        return _frame(self._t0 + a * period, self._samples(a, b, vin), vin, self.config.sample_rate_hz)
+
+    def _block_volts(self, blk: int, vin: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(100, C) read-only ADC volts of samples ``blk*100 .. blk*100+99`` at excitation ``vin``."""
+        key_blk, key_vin = self._volts_key
+        if key_blk != blk or key_vin is not vin:
+            gain, noise = self._block(blk)
+            # Amplifier output clipped at the rail, plus input noise, then the ADC (clip + quantise):
+            # element by element, so a whole block gives each sample the numbers a slice of it would
+            volts = np.minimum(gain * vin, _AMP.full_scale_v) + noise
+            counts = np.rint(np.minimum(np.maximum(volts, 0.0), _AMP.full_scale_v) / _LSB_V)
+            self._volts = counts * _LSB_V
+            self._volts.flags.writeable = False
+            self._volts_key = (blk, vin)
+        return self._volts
 
     def _samples(self, a: int, b: int, vin: NDArray[np.float64]) -> NDArray[np.float64]:
-        """(b - a, C) ADC volts of samples ``a .. b-1`` at excitation ``vin`` (per channel)."""
-        parts = []
-        for blk in range(a // _BLOCK, (b - 1) // _BLOCK + 1):
-            lo, hi = max(a, blk * _BLOCK) - blk * _BLOCK, min(b, (blk + 1) * _BLOCK) - blk * _BLOCK
-            gain, noise = self._block(blk)
-            # Amplifier output clipped at the rail, plus input noise, then the ADC (clip + quantise).
-            volts = np.minimum(gain[lo:hi] * vin, _AMP.full_scale_v) + noise[lo:hi]
-            counts = np.rint(np.minimum(np.maximum(volts, 0.0), _AMP.full_scale_v) / _AMP.lsb_v)
-            parts.append(counts * _AMP.lsb_v)
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+        """(b - a, C) read-only ADC volts of samples ``a .. b-1`` at excitation ``vin`` (per channel)."""
+        first, last = a // _BLOCK, (b - 1) // _BLOCK
+        if first == last:
+            return self._block_volts(first, vin)[a - first * _BLOCK:b - first * _BLOCK]
+        parts = [self._block_volts(blk, vin)[max(a, blk * _BLOCK) - blk * _BLOCK:min(b, (blk + 1) * _BLOCK) - blk * _BLOCK]
+                 for blk in range(first, last + 1)]
+        out = np.concatenate(parts)
+        out.flags.writeable = False
+        return out
