@@ -35,12 +35,17 @@ def record(fsr: FSRBand, duration_s: float, *, timeout: float | None = 1.0) -> t
     :returns: ``(timestamps (n,), volts (n, C))``, every sample read.
     :raises DeviceTimeoutError: when a block does not arrive within ``timeout``.
     """
-    frame = fsr.read(timeout=timeout)
+    read = fsr.read
+    frame = read(timeout=timeout)
     start, frames = frame.timestamp, [frame]
-    while frame.last_timestamp - start < duration_s - 1e-9:
-        frame = fsr.read(timeout=timeout)
+    limit = duration_s - 1e-9
+    while frame.last_timestamp - start < limit:
+        frame = read(timeout=timeout)
         frames.append(frame)
-    return np.concatenate([f.sample_times() for f in frames]), np.vstack([f.voltage_v for f in frames])
+    volts = np.vstack([f.voltage_v for f in frames])
+    if volts.shape[0] == len(frames):  # one sample per frame: its time is the frame's timestamp (+ 0 / rate)
+        return np.array([f.timestamp + 0.0 for f in frames]), volts
+    return np.concatenate([f.sample_times() for f in frames]), volts
 
 
 def band_channels(band_of_channel: Sequence[int], bands: Sequence[str], band: str) -> list[int]:

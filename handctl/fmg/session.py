@@ -155,9 +155,10 @@ class FMGSession:
         return float(frame.last_timestamp) + duration_s
 
     def _until(self, end_s: float) -> None:
-        frame = self.fsr.read(timeout=1.0)
-        while frame.last_timestamp < end_s - 1e-9:
-            frame = self.fsr.read(timeout=1.0)
+        read, limit = self.fsr.read, end_s - 1e-9
+        frame = read(timeout=1.0)
+        while frame.last_timestamp < limit:
+            frame = read(timeout=1.0)
 
     def _measure(self, posture: str, duration_s: float) -> np.ndarray:
         end = self._phase(posture, duration_s)

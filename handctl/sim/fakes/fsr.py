@@ -19,7 +19,8 @@ whose samples straddle that instant returns the part before it (the rest comes w
 next read, at once). Sample ``k`` (k >= 1; ``k = 0`` is the instant of ``open()``) is at
 ``t_open + k / sample_rate_hz``, whatever the block size.
 
-Noise is computed in blocks of 100 samples that depend only on the block number, so what a
+Noise is computed in blocks of 100 samples that depend only on the block number (made ten
+at a time, each from its own counter, with the forearm's force for the ten), so what a
 sample reads never depends on how (or whether) earlier samples were read, nor on
 ``block_samples``: the concatenated blocks are the same numbers for any block size. A simulation may change the
 block size between reads (:meth:`SimFSRBand.set_block_samples`); the next block is counted
@@ -43,13 +44,14 @@ from ...types import DeviceInfo, FSRFrame
 from ..forearm import OBJECTS, Forearm, ForearmSubject, TaskScript, attach, forearm_of
 from ..fsr_physics import Amplifier, fsr402_resistance_ohm
 from ..world import SimWorld, wait_until
-from .base import SimBackend, SimConfig, counter_rng
+from .base import CounterStreams, SimBackend, SimConfig
 
 __all__ = ["SimFSRBand", "SimFSRConfig", "default_forearm"]
 
 _AMP = Amplifier()
 ADC_FULL_SCALE_V = _AMP.full_scale_v
 _BLOCK = 100
+_SPAN = 10  # noise blocks made at once: the forearm's force is computed for 1 s of samples per call
 _EPS = 1e-9  # guards the floor() when the clock sits exactly on a sample instant
 _LSB_V = _AMP.lsb_v
 
@@ -116,6 +118,7 @@ class SimFSRBand(SimBackend, SensorBase[FSRFrame]):
         )
         self.period_s = 1.0 / c.sample_rate_hz
         self._key = int(self.world.rng(f"sim://fsr/{c.seed}").integers(2**63))
+        self._streams = CounterStreams(self._key)  # noise block b: counter_rng(key, b)'s draws
         self._vin = np.array([c.excitation_v, c.excitation_v])
         self._cache_block = -1
         self._cache: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
@@ -188,18 +191,25 @@ class SimFSRBand(SimBackend, SensorBase[FSRFrame]):
         """Current Vin per band, V."""
         return {b: float(v) for b, v in zip(self._info.extra["bands"], self._vin)}
 
-    def _block(self, b: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(amplifier gain 1 + Rref / Rfsr, electrical noise V) of samples ``b*100 .. b*100+99``."""
-        if b != self._cache_block or self._cache is None:
+    def _span(self, first: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(amplifier gain 1 + Rref / Rfsr, electrical noise V) of the _SPAN noise blocks from
+        block ``first``: samples ``first*100 ..``. Every operation is element by element (the
+        force's two small matrix products give each row the same bits whatever the rows
+        around it, checked by the fake's hash), so a sample's numbers do not depend on the span."""
+        if first != self._cache_block or self._cache is None:
             c = self.config
-            k = b * _BLOCK + np.arange(_BLOCK)
+            k = first * _BLOCK + np.arange(_SPAN * _BLOCK)
             t = self._t0 + k * self.period_s
-            rng = counter_rng(self._key, b)
             n = len(self._band_of)
-            force = np.maximum(self.forearm.force_n(t) + rng.normal(0.0, c.sensor_noise_n, (_BLOCK, n)), 0.0)
+            sensor, electrical = np.empty((_SPAN * _BLOCK, n)), np.empty((_SPAN * _BLOCK, n))
+            for j in range(_SPAN):  # each noise block from its own counter, in the order one block drew them
+                rng = self._streams.at(first + j)
+                sensor[j * _BLOCK:(j + 1) * _BLOCK] = rng.normal(0.0, c.sensor_noise_n, (_BLOCK, n))
+                electrical[j * _BLOCK:(j + 1) * _BLOCK] = rng.normal(0.0, c.electrical_noise_v, (_BLOCK, n))
+            force = np.maximum(self.forearm.force_n(t) + sensor, 0.0)
             gain = 1.0 + _AMP.r_ref_ohm / fsr402_resistance_ohm(force)  # Eq. 1 without Vin
-            self._cache = (gain, rng.normal(0.0, c.electrical_noise_v, (_BLOCK, n)))
-            self._cache_block = b
+            self._cache = (gain, electrical)
+            self._cache_block = first
         return self._cache
 
     def _read(self, timeout: float | None) -> FSRFrame:
@@ -226,27 +236,29 @@ class SimFSRBand(SimBackend, SensorBase[FSRFrame]):
         self._next_k = b
         return _frame(self._t0 + a * period, self._samples(a, b, vin), vin, self.config.sample_rate_hz)
 
-    def _block_volts(self, blk: int, vin: NDArray[np.float64]) -> NDArray[np.float64]:
-        """(100, C) read-only ADC volts of samples ``blk*100 .. blk*100+99`` at excitation ``vin``."""
-        key_blk, key_vin = self._volts_key
-        if key_blk != blk or key_vin is not vin:
-            gain, noise = self._block(blk)
+    def _span_volts(self, first: int, vin: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(_SPAN * 100, C) read-only ADC volts of the span from noise block ``first`` at excitation ``vin``."""
+        key_first, key_vin = self._volts_key
+        if key_first != first or key_vin is not vin:
+            gain, noise = self._span(first)
             # Amplifier output clipped at the rail, plus input noise, then the ADC (clip + quantise):
-            # element by element, so a whole block gives each sample the numbers a slice of it would
+            # element by element, so a whole span gives each sample the numbers a slice of it would
             volts = np.minimum(gain * vin, _AMP.full_scale_v) + noise
             counts = np.rint(np.minimum(np.maximum(volts, 0.0), _AMP.full_scale_v) / _LSB_V)
             self._volts = counts * _LSB_V
             self._volts.flags.writeable = False
-            self._volts_key = (blk, vin)
+            self._volts_key = (first, vin)
         return self._volts
 
     def _samples(self, a: int, b: int, vin: NDArray[np.float64]) -> NDArray[np.float64]:
         """(b - a, C) read-only ADC volts of samples ``a .. b-1`` at excitation ``vin`` (per channel)."""
-        first, last = a // _BLOCK, (b - 1) // _BLOCK
-        if first == last:
-            return self._block_volts(first, vin)[a - first * _BLOCK:b - first * _BLOCK]
-        parts = [self._block_volts(blk, vin)[max(a, blk * _BLOCK) - blk * _BLOCK:min(b, (blk + 1) * _BLOCK) - blk * _BLOCK]
-                 for blk in range(first, last + 1)]
+        per = _SPAN * _BLOCK
+        lo_span, hi_span = a // per, (b - 1) // per
+        if lo_span == hi_span:
+            base = lo_span * per
+            return self._span_volts(lo_span * _SPAN, vin)[a - base:b - base]
+        parts = [self._span_volts(sp * _SPAN, vin)[max(a, sp * per) - sp * per:min(b, (sp + 1) * per) - sp * per]
+                 for sp in range(lo_span, hi_span + 1)]
         out = np.concatenate(parts)
         out.flags.writeable = False
         return out
