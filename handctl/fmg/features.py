@@ -104,29 +104,33 @@ class FeatureBlock:
                             np.concatenate([b.rms for b in blocks]), np.concatenate([b.slope for b in blocks]))
 
 
-_MANY_BLOCKS = 16  # from this many blocks on, add the rows of all blocks at once (below, numpy's reduce is faster)
-
-
 def _block_sums(squares: FloatArray, g: int) -> FloatArray:
-    """(n // g, C) sums of ``g`` consecutive rows.
+    """(n // g, C) sums of ``g`` consecutive rows (used for one channel or one-row blocks).
 
-    With two channels or more, numpy's reduce along the block axis adds every block's rows
-    one after the other, first to last; for many blocks the same additions are done row
-    ``j`` of every block at once (``acc += rows j``): the same floating-point operations per
-    element, with fewer, longer vector loops. (With one channel the reduce runs along
-    contiguous memory and sums pairwise, so it is always used.) So the result is
-    bit-identical across chunkings (property-tested against the reference).
+    Each block is reduced on its own along the same C-contiguous (g, C) layout, so numpy
+    adds its values in the same order whether the block sits in a long recording or
+    arrived alone (with one channel it sums a block pairwise, also whatever surrounds it).
     """
     nb = squares.shape[0] // g
-    c = squares.shape[1]
-    if nb < _MANY_BLOCKS or g == 1 or c == 1:  # one channel: numpy's reduce runs along contiguous memory (pairwise)
-        view = np.ascontiguousarray(squares[: nb * g]).reshape(nb, g, c)
-        return np.add.reduce(view, axis=1)
-    rows = np.ascontiguousarray(squares[: nb * g]).reshape(nb, g * c)
-    acc = rows[:, :c].copy()
-    for j in range(1, g):
-        np.add(acc, rows[:, j * c:(j + 1) * c], out=acc)
-    return acc
+    view = np.ascontiguousarray(squares[: nb * g]).reshape(nb, g, squares.shape[1])
+    return np.add.reduce(view, axis=1)
+
+
+def _sums_of_squares(x: FloatArray, g: int) -> FloatArray:
+    """(n // g, C) sums of the squares of ``g`` consecutive rows of ``x`` (whole blocks only).
+
+    With two channels or more and blocks of two rows or more, ``einsum`` multiplies and adds
+    along each block's rows, first to last, with the channels as its inner loop: the same
+    products and the same additions, in the same order, as squaring and then reducing the
+    block (no fused multiply-add: property-tested against the reference), without a
+    squared copy of the signal. Otherwise :func:`_block_sums` of the squares.
+    """
+    nb, c = x.shape[0] // g, x.shape[1]
+    if c > 1 and g > 1:
+        blocks = np.ascontiguousarray(x[: nb * g]).reshape(nb, g, c)
+        return np.einsum("bjc,bjc->bc", blocks, blocks)
+    whole = x[: nb * g]
+    return _block_sums(whole * whole, g)
 
 
 def _finite_sums(x: FloatArray, sums: FloatArray, tail: FloatArray) -> None:
@@ -179,7 +183,7 @@ def extract(samples: ArrayLike, spec: WindowSpec | None = None) -> FeatureBlock:
     if x.ndim != 2:
         raise ConfigError(f"samples must be (n_samples, n_channels), got shape {x.shape}")
     g = spec.block
-    sums = _block_sums(x * x, g)
+    sums = _sums_of_squares(x, g)
     _finite_sums(x, sums, x[sums.shape[0] * g:])
     rms = _window_rms(sums, spec.window // g, spec.step // g, spec.window)
     slope = np.full_like(rms, np.nan)
@@ -273,9 +277,7 @@ class FeatureStream:
                 return self._empty
             self._k = 0
             self._blocks += 1
-            if self.n_channels > 1:  # the rows in order, as _block_sums adds a block's rows
-                return self._take(np.add.reduce(self._pending * self._pending, axis=0))
-            return self._take(_block_sums(self._pending * self._pending, self._g)[0])
+            return self._take(_sums_of_squares(self._pending, self._g)[0])
         x = samples if type(samples) is np.ndarray and samples.dtype == _F64 else np.asarray(samples, np.float64)
         shape = x.shape
         g, c = self._g, self.n_channels
@@ -289,8 +291,8 @@ class FeatureStream:
             self._pending[k:k + n] = x
             self._k = k + n
             return self._empty
-        if k == 0 and n == g and c > 1:  # exactly one block (the live session's push): the fewest numpy calls
-            sums = np.add.reduce(x * x, axis=0)  # the rows in order, as _block_sums adds them
+        if k == 0 and n == g and c > 1 and g > 1:  # exactly one block (the live session's push): the fewest calls
+            sums = np.einsum("jc,jc->c", x, x)  # as _sums_of_squares adds a block
             total = sum(sums.tolist())  # nan/inf in, nan/inf out (see the one-sample check)
             if total - total != 0.0 and not np.isfinite(x).all():
                 raise ConfigError(_NAN_MESSAGE)
@@ -298,7 +300,7 @@ class FeatureStream:
             return self._take(sums)
         buf = np.concatenate([self._pending[:k], x]) if k else x
         nb = buf.shape[0] // g
-        block_sums = _block_sums(buf[: nb * g] * buf[: nb * g], g)
+        block_sums = _sums_of_squares(buf, g)
         tail = buf[nb * g:]
         _finite_sums(x, block_sums, tail)  # before anything changes: a refused push consumes nothing
         self._pending[: tail.shape[0]] = tail

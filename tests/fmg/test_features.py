@@ -68,7 +68,8 @@ def test_bad_input_is_refused_and_nothing_is_consumed() -> None:
 @settings(max_examples=150, deadline=None)
 @given(n=st.integers(0, 2500), channels=st.integers(1, 12), cuts=st.lists(st.integers(0, 2500), max_size=40),
        seed=st.integers(0, 2**31), scale=st.sampled_from([1e-3, 1.0, 1e150]),
-       geometry=st.sampled_from([(0.150, 0.100), (0.150, 0.150), (0.020, 0.007), (0.010, 0.001), (0.200, 0.050)]))
+       geometry=st.sampled_from([(0.150, 0.100), (0.150, 0.150), (0.020, 0.007), (0.010, 0.001), (0.200, 0.050),
+                                 (0.015, 0.010), (0.060, 0.040)]))
 def test_batch_and_any_chunking_are_bit_identical_to_the_reference(n: int, channels: int, cuts: list[int], seed: int,
                                                                    scale: float, geometry: tuple[float, float]) -> None:
     from handctl.cli.experiments import fmg_features_reference as ref
