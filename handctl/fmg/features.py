@@ -224,6 +224,8 @@ class FeatureStream:
         self._per_window, self._per_step = sp.window // sp.block, sp.step // sp.block
         self._empty = FeatureBlock.concat([], self.n_channels)
         self._shape_1d, self._shape_row = (self.n_channels,), (1, self.n_channels)
+        # a push of exactly one block takes the einsum path (as _sums_of_squares, which needs C, g > 1)
+        self._shape_block = (self._g, self.n_channels) if self._g > 1 and self.n_channels > 1 else None
         self._nan_row = np.full((1, self.n_channels), np.nan)
         self._nan_row.flags.writeable = False
         self.reset()
@@ -278,6 +280,14 @@ class FeatureStream:
             self._k = 0
             self._blocks += 1
             return self._take(_sums_of_squares(self._pending, self._g)[0])
+        if shape == self._shape_block and self._k == 0 and type(samples) is np.ndarray and samples.dtype == _F64:
+            # exactly one block (the live session's push): the fewest calls
+            sums = np.einsum("jc,jc->c", samples, samples)  # as _sums_of_squares adds a block
+            total = sum(sums.tolist())  # nan/inf in, nan/inf out (see the one-sample check)
+            if total - total != 0.0 and not np.isfinite(samples).all():
+                raise ConfigError(_NAN_MESSAGE)
+            self._blocks += 1
+            return self._take(sums)
         x = samples if type(samples) is np.ndarray and samples.dtype == _F64 else np.asarray(samples, np.float64)
         shape = x.shape
         g, c = self._g, self.n_channels
@@ -291,13 +301,6 @@ class FeatureStream:
             self._pending[k:k + n] = x
             self._k = k + n
             return self._empty
-        if k == 0 and n == g and c > 1 and g > 1:  # exactly one block (the live session's push): the fewest calls
-            sums = np.einsum("jc,jc->c", x, x)  # as _sums_of_squares adds a block
-            total = sum(sums.tolist())  # nan/inf in, nan/inf out (see the one-sample check)
-            if total - total != 0.0 and not np.isfinite(x).all():
-                raise ConfigError(_NAN_MESSAGE)
-            self._blocks += 1
-            return self._take(sums)
         buf = np.concatenate([self._pending[:k], x]) if k else x
         nb = buf.shape[0] // g
         block_sums = _sums_of_squares(buf, g)
