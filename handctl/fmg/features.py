@@ -259,8 +259,9 @@ class FeatureStream:
         The work is done once per completed block of ``g`` samples and once per completed
         window, not per sample, and nothing is reallocated in the steady state; the
         arithmetic is the batch path's, so the output is bit-identical to :func:`extract`.
-        The arrays returned are the caller's (the stream keeps no reference to them), but
-        those of windows that complete nothing are one shared, read-only empty block.
+        The ``rms`` and ``slope`` returned are the caller's (the stream keeps no reference to
+        them); ``index`` and ``end_sample`` of a one-window result are read-only views, and a
+        push that completes no window returns one shared, read-only empty block.
 
         :raises ConfigError: wrong channel count or non-finite values (nothing is consumed).
         """
