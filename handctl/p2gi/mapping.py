@@ -106,10 +106,6 @@ class CloudView:
     floor_height_m: float
 
 
-def _in_box(p: F, lo: F, hi: F) -> NDArray[np.bool_]:
-    return np.asarray(np.all((p >= lo) & (p <= hi), axis=-1))
-
-
 class _PoseCache:
     """The rotation of the last pose seen (a step reads one pose and uses it several times)."""
 
@@ -138,7 +134,13 @@ class PointCloudMap:
         c = self.config
         self._boxes = [(np.asarray(b[0], dtype=np.float64), np.asarray(b[1], dtype=np.float64))
                        for b in (c.palmar_box_m, c.lateral_box_m)]
+        # both boxes at once, (2, 3) corners: graspable() is one broadcast comparison
+        self._box_lo = np.stack([b[0] for b in self._boxes])
+        self._box_hi = np.stack([b[1] for b in self._boxes])
+        self._cone_half_rad = np.radians(c.cone_half_angle_deg)
         self._poses = _PoseCache()
+        # the sensor rays of the last joint vector (a hand holding still repeats it)
+        self._rays_key: bytes | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -146,6 +148,7 @@ class PointCloudMap:
         n = self.config.max_points
         self._pts = np.zeros((n, 3))
         self._zfloor = np.zeros(n)
+        self._sq = np.zeros(n)  # each stored point's squared norm, for the spacing test's bound
         self._count = 0
         self._next = 0
         self._last_ts = -np.inf
@@ -180,17 +183,22 @@ class PointCloudMap:
 
     def graspable(self, points_hand_m: ArrayLike) -> NDArray[np.bool_]:
         """Which hand-frame points lie in the graspable space (rule 2)."""
-        p = np.asarray(points_hand_m, dtype=np.float64)
-        (lo0, hi0), (lo1, hi1) = self._boxes
-        return _in_box(p, lo0, hi0) | _in_box(p, lo1, hi1)
+        p = np.asarray(points_hand_m, dtype=np.float64)[..., None, :]
+        inside = (p >= self._box_lo) & (p <= self._box_hi)  # (..., box, axis)
+        return np.asarray(np.logical_and.reduce(inside, axis=-1).any(axis=-1))
 
     def readings_to_hand(self, distance_mm: ArrayLike, valid: ArrayLike, joints_rad: ArrayLike) -> tuple[F, NDArray[np.bool_]]:
         """Hand-frame points (N, 3) m of every sensor and which readings are usable."""
         d = np.asarray(distance_mm, dtype=np.float64)
         ok = np.asarray(valid, dtype=bool) & np.isfinite(d) & (d < self.config.max_range_mm) & (d >= 0)
-        org, beam = self.hand.sensor_poses(joints_rad)
-        self._last_rays = (org[0], beam[0])
-        pts = org[0] + np.where(ok, d, 0.0)[:, None] * 1e-3 * beam[0]
+        q = np.asarray(joints_rad, dtype=np.float64)
+        key = q.tobytes()
+        if key != self._rays_key:  # forward kinematics only when the joints moved
+            org, beam = self.hand.sensor_poses(q)
+            self._last_rays = (org[0], beam[0])
+            self._rays_key = key
+        org0, beam0 = self._last_rays
+        pts = org0 + np.where(ok, d, 0.0)[:, None] * 1e-3 * beam0
         return pts, ok
 
     def update(self, frame: ProximityFrame, pose: Pose, joints_rad: ArrayLike) -> MapUpdate:
@@ -201,54 +209,101 @@ class PointCloudMap:
         :param joints_rad: the joint angles when the frame was taken, rad.
         :raises ValueError: when the frame's size is not the hand's sensor count.
         """
-        if len(frame) != self.hand.n_sensors:
-            raise ConfigError(f"frame has {len(frame)} readings, the hand description {self.hand.n_sensors} sensors")
+        n_sensors = self.hand.n_sensors
+        if len(frame) != n_sensors:
+            raise ConfigError(f"frame has {len(frame)} readings, the hand description {n_sensors} sensors")
         if frame.timestamp <= self._last_ts:
             return MapUpdate(0, 0, 0, 0, True)
         self._last_ts = frame.timestamp
         pts_h, ok = self.readings_to_hand(frame.distance_mm, frame.valid, joints_rad)
-        invalid = int(np.count_nonzero(~ok))
+        n_ok = int(np.count_nonzero(ok))
         inside = ok & self.graspable(pts_h)
+        n_in = int(np.count_nonzero(inside))
+        n_out = n_ok - n_in
+        keep = self.config.rejected_keep
+        if not n_in and not (n_out and keep):  # nothing to store or to keep for the plot
+            self._n_rejected += n_out
+            return MapUpdate(0, 0, n_out, n_sensors - n_ok, False)
         rot = self._poses.rot(pose)
         pos = np.asarray(pose.position_m, dtype=np.float64)
         world = pts_h @ rot.T + pos
-        org, beam = self._last_rays
-        beam_z = beam @ rot[2]  # world z of each beam
-        theta = np.arccos(np.clip(-beam_z, -1.0, 1.0))
-        phi = np.maximum(theta - np.radians(self.config.cone_half_angle_deg), 0.0)
-        zfloor = (org @ rot[2] + pos[2]) - np.asarray(frame.distance_mm, dtype=np.float64) * 1e-3 * np.cos(phi)
-        outside = ok & ~inside
-        n_out = int(np.count_nonzero(outside))
-        keep = self.config.rejected_keep
         if n_out and keep:
+            outside = ok & ~inside
             slots = (self._n_rejected + np.arange(n_out)) % keep
             self._rejected[slots[-keep:]] = world[outside][-keep:]
         self._n_rejected += n_out
         added = too_close = 0
-        spacing2 = self.config.min_spacing_m ** 2
-        cand, cand_zf = world[inside], zfloor[inside]
-        if len(cand):
-            # one (K, N) distance table against the stored points, then the few candidates
-            # of this frame against each other: O(K N) numpy work, no per-point scan
-            stored = self._pts[: self._count]
-            near = (np.min(np.sum((cand[:, None, :] - stored[None, :, :]) ** 2, axis=-1), axis=1) < spacing2
-                    if self._count else np.zeros(len(cand), dtype=bool))
-            pair = (np.sum((cand[:, None, :] - cand[None, :, :]) ** 2, axis=-1) < spacing2).tolist()
+        if n_in:
+            org, beam = self._last_rays
+            # rule 3's floor height (on every sensor, as the products and the vectorised
+            # trigonometry give the same bits only on the same array shapes)
+            beam_z = beam @ rot[2]  # world z of each beam
+            theta = np.arccos(np.minimum(np.maximum(-beam_z, -1.0), 1.0))
+            phi = np.maximum(theta - self._cone_half_rad, 0.0)
+            d = np.asarray(frame.distance_mm, dtype=np.float64)
+            cand_zf = ((org @ rot[2] + pos[2]) - d * 1e-3 * np.cos(phi))[inside]
+            cand = world[inside]
+            spacing2 = self.config.min_spacing_m ** 2
+            near = self._near_stored(cand, spacing2)
+            pair = (np.add.reduce((cand[:, None, :] - cand[None, :, :]) ** 2, axis=-1) < spacing2).tolist()
             kept: list[int] = []
-            for i, (ni, row) in enumerate(zip(near.tolist(), pair, strict=True)):
-                if ni or any(row[j] for j in kept):
+            for i, ni in enumerate(near.tolist()):
+                if ni:
                     too_close += 1
                     continue
-                kept.append(i)
-            for i in kept:
-                self._pts[self._next] = cand[i]
-                self._zfloor[self._next] = cand_zf[i]
-                self._next = (self._next + 1) % self.config.max_points
-                self._count = min(self._count + 1, self.config.max_points)
-                added += 1
+                row = pair[i]
+                for j in kept:
+                    if row[j]:
+                        too_close += 1
+                        break
+                else:
+                    kept.append(i)
             if kept:
-                self._version += 1
-        return MapUpdate(added, too_close, n_out, invalid, False)
+                self._store(cand[kept], cand_zf[kept])
+                added = len(kept)
+        return MapUpdate(added, too_close, n_out, n_sensors - n_ok, False)
+
+    def _near_stored(self, cand: F, spacing2: float) -> NDArray[np.bool_]:
+        """Per candidate: is a stored point closer than the spacing, i.e. exactly
+        ``min_j sum((c - s_j) ** 2) < spacing2`` over the stored points.
+
+        The (K, N) table of squared distances comes from one matrix product
+        (``|c|^2 + |s|^2 - 2 c.s``), whose rounding error is far below ``tol``; only a
+        candidate whose nearest distance lies within ``tol`` of the threshold is decided by
+        the element-wise sum (the rare case), so the answer is that sum's.
+        """
+        n = self._count
+        if not n:
+            return np.zeros(len(cand), dtype=bool)
+        stored = self._pts[:n]
+        sq_s = self._sq[:n]
+        sq_c = np.add.reduce(cand * cand, axis=1)
+        approx = (sq_c[:, None] + sq_s[None, :]) - 2.0 * (cand @ stored.T)
+        nearest = np.minimum.reduce(approx, axis=1)
+        tol = 1e-9 * (1.0 + float(sq_c.max()) + float(sq_s.max()))
+        near = nearest < spacing2 - tol
+        unsure = ~near & (nearest < spacing2 + tol)
+        if unsure.any():
+            rows = np.flatnonzero(unsure)
+            exact = np.min(np.sum((cand[rows][:, None, :] - stored[None, :, :]) ** 2, axis=-1), axis=1) < spacing2
+            near[rows] = exact
+        return near
+
+    def _store(self, pts: F, zfloor: F) -> None:
+        """Write points (oldest first) into the ring buffer."""
+        cap = self.config.max_points
+        m = len(pts)
+        if m > cap:  # only the newest cap of them survive, as one at a time would leave
+            self._next = (self._next + m - cap) % cap
+            self._count = cap
+            pts, zfloor, m = pts[-cap:], zfloor[-cap:], cap
+        slots = (self._next + np.arange(m)) % cap
+        self._pts[slots] = pts
+        self._zfloor[slots] = zfloor
+        self._sq[slots] = np.add.reduce(pts * pts, axis=1)
+        self._next = (self._next + m) % cap
+        self._count = min(self._count + m, cap)
+        self._version += 1
 
     def floor_mask(self, world_m: F, floor_heights_m: F | None = None) -> tuple[NDArray[np.bool_], float]:
         """Rule 3 on world points: ``(is_floor, floor_height_m)`` (``nan`` when no floor).
