@@ -125,10 +125,14 @@ class MLP:
 
     # -- inference ------------------------------------------------------------------
     def _forward(self, x: F) -> F:
-        h = (x - self._x_mean) / self._x_scale
+        # the same ufunc calls as ``h @ w + b`` then ReLU, written in place into the
+        # product's own result (no new array per operation)
+        h = np.subtract(x, self._x_mean)
+        np.divide(h, self._x_scale, out=h)
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            h = h @ w + b
+            h = np.matmul(h, w)
+            np.add(h, b, out=h)
             if i < last:
                 np.maximum(h, 0.0, out=h)
         return h
@@ -136,15 +140,18 @@ class MLP:
     def predict_proba(self, x: ArrayLike) -> F:
         """Class probabilities (B, C) (softmax; a binary sklearn output is expanded)."""
         z = self._forward(np.atleast_2d(np.asarray(x, dtype=np.float64)))
-        z = z - z.max(axis=1, keepdims=True)
-        e = np.exp(z)
-        return np.asarray(e / e.sum(axis=1, keepdims=True))
+        np.subtract(z, np.maximum.reduce(z, axis=1, keepdims=True), out=z)
+        e = np.exp(z)  # out of place, as before: a vectorised exp may take another path in place
+        np.divide(e, np.add.reduce(e, axis=1, keepdims=True), out=e)
+        return e
 
     def predict(self, x: ArrayLike) -> F:
         """A regressor's outputs (B, K) in their units."""
         z = self._forward(np.atleast_2d(np.asarray(x, dtype=np.float64)))
         assert self._y_mean is not None and self._y_scale is not None
-        return np.asarray(z * self._y_scale + self._y_mean)
+        np.multiply(z, self._y_scale, out=z)
+        np.add(z, self._y_mean, out=z)
+        return z
 
     def check_schema(self, expected: FeatureSchema, *, source: str = "<memory>") -> None:
         """:raises ModelFileError: when the model's feature schema is not ``expected``."""

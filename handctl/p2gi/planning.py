@@ -32,6 +32,7 @@ close at full speed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,7 +92,7 @@ class GraspPlan:
         s = float(np.clip(phase, 0.0, 1.0))
         q = self.q_open + s * (self.q_target - self.q_open)
         # never past either end by a rounding error (the ends are within the joint limits)
-        return np.asarray(np.clip(q, np.minimum(self.q_open, self.q_target), np.maximum(self.q_open, self.q_target)))
+        return np.minimum(np.maximum(q, np.minimum(self.q_open, self.q_target)), np.maximum(self.q_open, self.q_target))
 
 
 class FingerPlanner:
@@ -117,15 +118,24 @@ class FingerPlanner:
         r_link, r_tip = kin.link_half_thickness_m, kin.tip_radius_m
         # probes per finger: mid-points of links 1..3 and the fingertip centre
         self._radii = np.array([r_link, r_link, r_link, r_tip])
+        self._span: dict[GraspPosture, tuple[F, F, F]] = {}
+        self._probes_c: dict[GraspPosture, F] = {}
         for posture, (q0, q1) in POSTURE_PATHS.items():
             lo, hi = kin.clamp(q0), kin.clamp(q1)
             self._paths[posture] = (lo, hi)
+            self._span[posture] = (hi - lo, np.minimum(lo, hi), np.maximum(lo, hi))
             qs = lo[None, :] + self._c[:, None] * (hi - lo)[None, :]
             fr = kin.forward(qs)
             pos = fr.pos  # (K, 4, 5, 3)
             probes = np.stack([0.5 * (pos[:, :, 1] + pos[:, :, 2]), 0.5 * (pos[:, :, 2] + pos[:, :, 3]),
                                0.5 * (pos[:, :, 3] + pos[:, :, 4]), pos[:, :, 4]], axis=2)  # (K, 4, 4, 3)
             self._probes[posture] = probes
+            # component by component, probe-major (3, P, K, 4): the ball case's arithmetic on
+            # contiguous blocks, the minimum over probes along the first axis
+            self._probes_c[posture] = np.ascontiguousarray(probes.transpose(3, 2, 0, 1))
+        self._c_list: list[float] = self._c.tolist()
+        self._radii_c = self._radii[:, None, None]
+        self._thresholds = np.array([0.0, -self.press_depth_m])[:, None, None]
 
     def path(self, posture: GraspPosture) -> tuple[F, F]:
         """The posture's (widest, closed) joint vectors, within the hand's limits, rad."""
@@ -135,51 +145,73 @@ class FingerPlanner:
              axis_hand: ArrayLike | None = None) -> GraspPlan:
         """Plan the closing onto an object of diameter ``size_m`` at ``centre_hand_m``
         (hand frame, m), a rod along ``axis_hand`` when given, else a ball."""
+        # The array work is the same numpy calls on the same shapes as the straightforward
+        # version; the per-finger search and interpolation run on Python floats, which round
+        # exactly as numpy's float64 scalars (IEEE double, one operation at a time).
         p = GraspPosture(posture)
-        probes = self._probes[p]
         c = np.asarray(centre_hand_m, dtype=np.float64)
-        rel = probes - c
         if axis_hand is not None:
+            rel = self._probes[p] - c
             a = np.asarray(axis_hand, dtype=np.float64)
             a = a / (np.linalg.norm(a) or 1.0)
-            rel = rel - (rel @ a)[..., None] * a
-        clearance = np.linalg.norm(rel, axis=-1) - 0.5 * max(float(size_m), 0.0) - self._radii  # (K, 4, P)
-        gap = clearance.min(axis=-1)  # (K, 4) per finger
-        touching = gap <= 0.0
-        k_hit = np.where(touching.any(axis=0), touching.argmax(axis=0), -1)  # (4,)
-        lo, hi = self._paths[p]
-        closure = np.ones(4)
+            rel = rel - (rel @ a)[..., None] * a  # (K, 4, P, 3)
+            rx, ry, rz = (rel[..., i].transpose(2, 0, 1) for i in range(3))  # (P, K, 4) views
+        else:
+            pc = self._probes_c[p]
+            rx, ry, rz = pc[0] - c[0], pc[1] - c[1], pc[2] - c[2]
+        size = max(float(size_m), 0.0)
+        # np.linalg.norm(rel, axis=-1) is sqrt(add.reduce(rel * rel)), which adds the three
+        # squares left to right
+        clearance = np.sqrt((rx * rx + ry * ry) + rz * rz) - 0.5 * size - self._radii_c  # (P, K, 4)
+        gap = np.minimum.reduce(clearance, axis=0)  # (K, 4) per finger
+        below = gap <= self._thresholds  # (2, K, 4): touching, and pressed in by press_depth_m
+        first = np.argmax(below, axis=1).tolist()
+        reached = below.any(axis=1).tolist()
+        cs = self._c_list
+        margin = self.aperture_margin_m
+        probes_c = self._probes_c[p]
+        closure = [1.0] * 4
+        c_open = [0.0] * 4
+        c_deep = [cs[first[1][f]] if reached[1][f] else 1.0 for f in range(4)]
+        hit = reached[0]
         contacts = np.full((4, 3), np.nan)
-        c_open = np.zeros(4)
         for f in range(4):
-            k = int(k_hit[f])
-            if k < 0:  # never reaches the object: open widest, close fully (out of the way)
+            if not hit[f]:  # never reaches the object: open widest, close fully (out of the way)
                 continue
-            j = int(np.argmin(clearance[k, f]))
+            k = first[0][f]
+            row = clearance[:, k, f].tolist()
+            j = row.index(min(row))  # np.argmin: the first of the smallest
+            r1 = [float(rx[j, k, f]), float(ry[j, k, f]), float(rz[j, k, f])]
+            g = gap[: k + 1, f].tolist()
             if k == 0:
                 ck, w = 0.0, 1.0
+                r = r1
             else:  # linear interpolation of the touching instant between samples
-                g0, g1 = gap[k - 1, f], gap[k, f]
-                w = float(g0 / (g0 - g1))
-                ck = float(self._c[k - 1] + (self._c[k] - self._c[k - 1]) * w)
+                g0, g1 = g[k - 1], g[k]
+                w = g0 / (g0 - g1)
+                ck = cs[k - 1] + (cs[k] - cs[k - 1]) * w
+                r0 = [float(rx[j, k - 1, f]), float(ry[j, k - 1, f]), float(rz[j, k - 1, f])]
+                r = [r0[i] + w * (r1[i] - r0[i]) for i in range(3)]
             closure[f] = ck
             # the touching probe's direction from the centre (or axis), interpolated to the
             # touching instant; the contact is where that direction meets the surface
-            r = rel[k, f, j] if k == 0 else rel[k - 1, f, j] + w * (rel[k, f, j] - rel[k - 1, f, j])
-            foot = probes[k, f, j] - rel[k, f, j]  # the centre, or the axis point of the probe
-            contacts[f] = foot + r / (np.linalg.norm(r) or 1.0) * 0.5 * max(float(size_m), 0.0)
-            free = np.flatnonzero(gap[: k + 1, f] >= self.aperture_margin_m)
-            c_open[f] = float(self._c[free[-1]]) if free.size else 0.0
-        deep = gap <= -self.press_depth_m  # (K, 4)
-        c_deep = np.where(deep.any(axis=0), self._c[deep.argmax(axis=0)], 1.0)
-        c_target = np.minimum(np.maximum(closure + self.squeeze, c_deep), 1.0)
-        c_target = np.where(k_hit < 0, 1.0, c_target)
-        c4o = np.repeat(c_open, 4)
+            pr = probes_c[:, j, k, f].tolist()
+            n = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) or 1.0
+            contacts[f] = [(pr[i] - r1[i]) + r[i] / n * 0.5 * size for i in range(3)]
+            i = k
+            while i >= 0 and not g[i] >= margin:  # the last sample before contact with the margin free
+                i -= 1
+            c_open[f] = cs[i] if i >= 0 else 0.0
+        closure_a = np.array(closure)
+        c_target = np.minimum(np.maximum(closure_a + self.squeeze, np.array(c_deep)), 1.0)
+        c_target = np.where(np.array(hit), c_target, 1.0)
+        lo, _ = self._paths[p]
+        span, box_lo, box_hi = self._span[p]
+        c4o = np.repeat(np.array(c_open), 4)
         c4t = np.repeat(c_target, 4)
-        box_lo, box_hi = np.minimum(lo, hi), np.maximum(lo, hi)
-        q_open = np.clip(lo + c4o * (hi - lo), box_lo, box_hi)
-        q_target = np.clip(lo + c4t * (hi - lo), box_lo, box_hi)
-        return GraspPlan(p, q_open, q_target, contacts, closure)
+        q_open = np.minimum(np.maximum(lo + c4o * span, box_lo), box_hi)
+        q_target = np.minimum(np.maximum(lo + c4t * span, box_lo), box_hi)
+        return GraspPlan(p, q_open, q_target, contacts, closure_a)
 
 
 class VelocityRamp:
