@@ -191,15 +191,24 @@ class PointCloudMap:
         """Hand-frame points (N, 3) m of every sensor and which readings are usable."""
         d = np.asarray(distance_mm, dtype=np.float64)
         ok = np.asarray(valid, dtype=bool) & np.isfinite(d) & (d < self.config.max_range_mm) & (d >= 0)
+        org, beam = self.sensor_rays(joints_rad)
+        pts = org + np.where(ok, d, 0.0)[:, None] * 1e-3 * beam
+        return pts, ok
+
+    def sensor_rays(self, joints_rad: ArrayLike) -> tuple[F, F]:
+        """Sensor origins (N, 3) m and unit beams (N, 3) in the hand frame for joints
+        ``joints_rad`` (M,) rad: :meth:`HandDescription.sensor_poses`, computed again only
+        when the joints differ from the previous call's (read-only arrays)."""
         q = np.asarray(joints_rad, dtype=np.float64)
         key = q.tobytes()
         if key != self._rays_key:  # forward kinematics only when the joints moved
             org, beam = self.hand.sensor_poses(q)
-            self._last_rays = (org[0], beam[0])
+            org0, beam0 = org[0], beam[0]
+            org0.setflags(write=False)
+            beam0.setflags(write=False)
+            self._last_rays = (org0, beam0)
             self._rays_key = key
-        org0, beam0 = self._last_rays
-        pts = org0 + np.where(ok, d, 0.0)[:, None] * 1e-3 * beam0
-        return pts, ok
+        return self._last_rays
 
     def update(self, frame: ProximityFrame, pose: Pose, joints_rad: ArrayLike) -> MapUpdate:
         """Add the points of one frame.

@@ -139,9 +139,11 @@ class TrialResult:
         return [i for i, r in enumerate(self.records) if r.moving]
 
 
-def _sensor_mean_world(description: object, rot: F, pos: F, q: F) -> F:
-    org, _ = allegro_p2gi().sensor_poses(q)
-    return rot @ org[0].mean(axis=0) + pos
+def _sensor_mean_world(ctl: P2GIController, rot: F, pos: F, q: F) -> F:
+    # the controller's map has just computed the sensors for these joints (its description
+    # is the default allegro_p2gi(), as built here)
+    org, _ = ctl.map.sensor_rays(q)
+    return rot @ org.mean(axis=0) + pos
 
 
 def run_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *, subject: int = 0, trial: int = 0,
@@ -177,7 +179,7 @@ def run_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *, sub
                 on_step(ctl)
             rot, pos = scene.hand_pose(world.now())
             q = scene.joint_angles(world.now())
-            toward = _sensor_mean_world(None, rot, pos, q)
+            toward = _sensor_mean_world(ctl, rot, pos, q)
             offsets.append(1e3 * (rot.T @ offset_label(obj, toward)))
             centres.append(1e3 * (rot.T @ (grasp_centre(obj, toward) - pos)))
         ok, detail = grasp_success(scene, obj, reach, ctl.records[-1], p)

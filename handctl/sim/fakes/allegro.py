@@ -52,15 +52,16 @@ class SimAllegroConfig(SimConfig):
 class _Segment:
     """From ``t0`` every joint moves from ``q0`` toward ``target`` at ``v`` rad/s."""
 
-    __slots__ = ("t0", "q0", "target")
+    __slots__ = ("t0", "q0", "target", "delta")
 
     def __init__(self, t0: float, q0: F, target: F) -> None:
         self.t0, self.q0, self.target = t0, q0, target
+        self.delta = target - q0
 
     def at(self, t: float, v: float) -> F:
         step = v * max(0.0, t - self.t0)
-        delta = self.target - self.q0
-        return np.asarray(self.q0 + np.clip(delta, -step, step))
+        # np.clip(delta, -step, step) (no NaN here: targets pass the limit check)
+        return np.asarray(self.q0 + np.minimum(np.maximum(self.delta, -step), step))
 
     def settled_s(self, v: float) -> float:
         return self.t0 + float(np.max(np.abs(self.target - self.q0))) / v
@@ -89,6 +90,7 @@ class SimAllegroHand(SimBackend, HandBase):
                    "joint_order": "index 0-3, middle 4-7, ring 8-11, thumb 12-15"},
         )
         self._v = self.config.max_velocity_rad_s
+        self._range = k.upper - k.lower
         self._history: list[_Segment] = []
         self._watchdog_fired = False
 
@@ -127,20 +129,22 @@ class SimAllegroHand(SimBackend, HandBase):
     def joint_angles_at(self, t: float) -> F:
         """(16,) joint angles at time ``t`` s (exact for the last ``2 s``), rad."""
         self._sync()
-        seg = self._history[0]
-        for s in self._history:
-            if s.t0 <= t:
-                seg = s
-            else:
-                break
-        return seg.at(t, self._v)
+        # the newest segment started by t (segments start in time order, and a query is
+        # nearly always about the last one or two)
+        hist = self._history
+        i = len(hist) - 1
+        while i > 0 and not hist[i].t0 <= t:
+            i -= 1
+        return hist[i].at(t, self._v)
 
     def closure(self) -> dict[str, float]:
         """Per digit, the mean flexion of its joints 1..3 scaled to 0 (lower) .. 1 (upper limit)."""
-        q = self.joint_angles_at(self.clock.now())
-        lo, hi = self.kinematics.lower, self.kinematics.upper
-        frac = (q - lo) / (hi - lo)
-        return {d: float(np.mean(frac[4 * i + 1: 4 * i + 4])) for i, d in enumerate(FINGERS)}
+        return dict(zip(FINGERS, self._closure(self.joint_angles_at(self.clock.now())), strict=True))
+
+    def _closure(self, q: F) -> list[float]:
+        frac = ((q - self.kinematics.lower) / self._range).tolist()
+        # np.mean of three: their sum left to right, over 3
+        return [((frac[4 * i + 1] + frac[4 * i + 2]) + frac[4 * i + 3]) / 3 for i in range(len(FINGERS))]
 
     # -- hooks ---------------------------------------------------------------------------------
     def _set_joint_positions(self, positions_rad: np.ndarray) -> None:
@@ -164,19 +168,18 @@ class SimAllegroHand(SimBackend, HandBase):
         now = self.clock.now()
         q = self.joint_angles_at(now)
         seg = self._history[-1]
-        remaining = seg.target - q
+        remaining = (seg.target - q).tolist()
         status = []
         for i in range(len(FINGERS)):
             r = remaining[4 * i: 4 * i + 4]
-            if np.all(np.abs(r) < 1e-12):
+            if all(abs(x) < 1e-12 for x in r):
                 status.append(DigitStatus.STOPPED)
-            else:
-                status.append(DigitStatus.CLOSING if float(np.sum(r[1:])) > 0 else DigitStatus.OPENING)
-        closure = self.closure()
+            else:  # the sign of np.sum(r[1:]): three terms left to right
+                status.append(DigitStatus.CLOSING if (r[1] + r[2]) + r[3] > 0 else DigitStatus.OPENING)
         faults, latched = self._take_faults()
         n = len(FINGERS)
         return HandState(timestamp=now, digits=FINGERS, status=np.array(status, dtype=np.uint8),
-                         current_a=np.full(n, np.nan), closure=np.array([closure[d] for d in FINGERS]),
+                         current_a=np.full(n, np.nan), closure=np.array(self._closure(q)),
                          feedback_age_s=np.zeros(n), joint_angles_rad=q, enabled=self.is_enabled, faults=faults,
                          latched=latched)
 

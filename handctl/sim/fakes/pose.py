@@ -44,20 +44,31 @@ class SimPoseConfig(SimConfig):
 
 
 def _small_rotation_quat(rv: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(rv))
+    return np.array(_small_rotation(rv.tolist()))
+
+
+def _small_rotation(rv: list[float]) -> list[float]:
+    # on Python floats, which round as numpy's float64 one operation at a time; the norm
+    # adds the squares left to right, as np.linalg.norm does
+    x, y, z = rv
+    angle = math.sqrt((x * x + y * y) + z * z)
     if angle == 0.0:
-        return np.array([0.0, 0.0, 0.0, 1.0])
-    axis = rv / angle
-    return np.concatenate([axis * math.sin(angle / 2), [math.cos(angle / 2)]])
+        return [0.0, 0.0, 0.0, 1.0]
+    s = math.sin(angle / 2)
+    return [x / angle * s, y / angle * s, z / angle * s, math.cos(angle / 2)]
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.array(_quat_mul_f(list(map(float, a)), list(map(float, b))))
+
+
+def _quat_mul_f(a: list[float], b: list[float]) -> list[float]:
     ax, ay, az, aw = a
     bx, by, bz, bw = b
-    return np.array([aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw,
-                     aw * bw - ax * bx - ay * by - az * bz])
+    return [aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz]
 
 
 class SimPoseTracker(SimBackend, SampledSensor[Pose]):
@@ -116,8 +127,9 @@ class SimPoseTracker(SimBackend, SampledSensor[Pose]):
         if self.model == "t265":
             pos = self._origin + self._scale * (self._heading @ (pos - self._origin))
             jitter = rng.normal(0.0, math.radians(c.orientation_noise_deg), 3)
-            quat = _quat_mul(_small_rotation_quat(jitter), np.asarray(quat, dtype=np.float64))
-            quat = quat / np.linalg.norm(quat)
+            qx, qy, qz, qw = _quat_mul_f(_small_rotation(jitter.tolist()), np.asarray(quat, dtype=np.float64).tolist())
+            norm = math.sqrt(((qx * qx + qy * qy) + qz * qz) + qw * qw)  # np.linalg.norm: left to right
+            quat = np.array([qx / norm, qy / norm, qz / norm, qw / norm])
             vel = self._scale * (self._heading @ vel)
         noisy = pos + self._drift + noise
         return Pose(timestamp=t, position_m=noisy, orientation_xyzw=quat, velocity_m_s=vel,

@@ -29,7 +29,7 @@ from ...clock import Clock
 from ...registry import url_form_of
 from ...types import DeviceInfo, ProximityFrame
 from ..world import SimWorld
-from .base import SampledSensor, SimBackend, SimConfig, counter_rng
+from .base import CounterStreams, SampledSensor, SimBackend, SimConfig
 
 __all__ = ["SimProximityArray", "SimProximityConfig", "NO_TARGET"]
 
@@ -91,6 +91,7 @@ class SimProximityArray(SimBackend, SampledSensor[ProximityFrame]):
             limits={"distance_mm": (0.0, self.max_range_mm)}, extra=extra,
         )
         self._key = int(self.world.rng(f"sim://proximity/{c.seed}").integers(2**63))
+        self._noise = CounterStreams(self._key)  # counter_rng(key, k)'s draws, one Philox rewound
 
     def _choose_model(self) -> str:
         if self.config.model != "auto":
@@ -102,7 +103,7 @@ class SimProximityArray(SimBackend, SampledSensor[ProximityFrame]):
 
     def _frame(self, k: int, t: float) -> ProximityFrame:
         c = self.config
-        rng = counter_rng(self._key, k)
+        rng = self._noise.at(k)
         if self.model == "scene":
             true = 1e3 * self.scene.true_distances(t)[: c.sensors]
             with np.errstate(invalid="ignore"):

@@ -53,6 +53,14 @@ def minimum_jerk(tau: F | float) -> F:
     return np.asarray(x**3 * (10.0 - 15.0 * x + 6.0 * x * x))
 
 
+def _minimum_jerk_1(tau: float) -> float:
+    """:func:`minimum_jerk` of one number, on Python floats (the same IEEE operations in
+    the same order, without a 0-d array per operation: the wrist path is asked for it
+    several times per simulated step)."""
+    x = min(max(float(tau), 0.0), 1.0) if tau == tau else float(tau)  # NaN stays NaN, as np.clip
+    return x**3 * (10.0 - 15.0 * x + 6.0 * x * x)
+
+
 @dataclass(frozen=True)
 class SubjectStyle:
     """How one (simulated) subject reaches; :meth:`draw` makes one from a seed.
@@ -128,9 +136,11 @@ class ReachTrial:
     table_clear: bool = True
     _quat: F = field(default_factory=lambda: np.zeros(4))  # set from rot after construction
     _closing: tuple[F, F] | None = None
+    _travel: F = field(default_factory=lambda: np.zeros(3), repr=False)  # grasp_m - start_m, set after construction
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_quat", quat_from_matrix(self.rot))
+        object.__setattr__(self, "_travel", self.grasp_m - self.start_m)
 
     @property
     def duration_s(self) -> float:
@@ -143,12 +153,12 @@ class ReachTrial:
 
     def wrist_path(self, t: float) -> tuple[F, F]:
         """``(position_m, orientation_xyzw)`` of the palm frame at ``t`` s (world)."""
-        s = float(minimum_jerk((t - self.t0) / self.reach_s))
-        return self.start_m + s * (self.grasp_m - self.start_m), self._quat
+        s = _minimum_jerk_1((t - self.t0) / self.reach_s)
+        return self.start_m + s * self._travel, self._quat
 
     def grasp_phase(self, t: float) -> float:
         """0 fully open .. 1 closed on the object (the P2GI grasp phase variable)."""
-        return float(minimum_jerk((t - self.close_start_s) / self.close_s))
+        return _minimum_jerk_1((t - self.close_start_s) / self.close_s)
 
     def joints(self, t: float) -> F:
         """(16,) joint angles at ``t`` s: rest -> max aperture at 2/3 of the reach, held,
