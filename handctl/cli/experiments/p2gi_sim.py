@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ... import open_emg, open_hand, open_pose, open_proximity
-from ...hands import AllegroKinematics, GraspPosture, allegro_p2gi
+from ...hands import AllegroKinematics, GraspPosture
 from ...hands.frames import matrix_from_quat
 from ...p2gi import Decoders, EMGCloseOpen, P2GIController, StepRecord
 from ...sim import SimWorld
@@ -149,9 +149,12 @@ def _sensor_mean_world(ctl: P2GIController, rot: F, pos: F, q: F) -> F:
 def run_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *, subject: int = 0, trial: int = 0,
               seed: int = 0, assigned: GraspPosture | str | None = None, rate_hz: float = 40.0,
               timer: Callable[[], float] | None = None, self_occlusion: bool = False,
-              on_step: Callable[[P2GIController], None] | None = None) -> TrialResult:
+              on_step: Callable[[P2GIController], None] | None = None,
+              controller: type[P2GIController] = P2GIController) -> TrialResult:
     """Run one reach and grasp in closed loop (see the module docstring); ``on_step`` is
-    called with the controller after every step (to look at its map)."""
+    called with the controller after every step (to look at its map); ``controller`` is
+    the class to run (the straightforward reference of ``p2gi_reference``, for the bench
+    and the exactness tests)."""
     p = GraspPosture(posture)
     obj, reach = reach_for(spec, p.value, subject, trial, seed)
     world = SimWorld(seed=(seed * 1_000_003 + subject * 7919 + trial * 104_729 + hash_spec(spec)) % (2**31))
@@ -167,7 +170,7 @@ def run_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *, sub
     try:
         hand.enable()
         trig = EMGCloseOpen(emg, on_v=8 * 5e-6 * 0.8, off_v=4 * 5e-6 * 0.8)
-        ctl = P2GIController(hand, prox, pose, trig, decoders=decoders, clock=world.clock, rate_hz=rate_hz,
+        ctl = controller(hand, prox, pose, trig, decoders=decoders, clock=world.clock, rate_hz=rate_hz,
                              assigned=assigned, timer=timer)
         offsets: list[F] = []
         centres: list[F] = []

@@ -43,10 +43,6 @@ class SimPoseConfig(SimConfig):
     model: Literal["auto", "t265", "simple"] = "auto"
 
 
-def _small_rotation_quat(rv: np.ndarray) -> np.ndarray:
-    return np.array(_small_rotation(rv.tolist()))
-
-
 def _small_rotation(rv: list[float]) -> list[float]:
     # on Python floats, which round as numpy's float64 one operation at a time; the norm
     # adds the squares left to right, as np.linalg.norm does
@@ -56,10 +52,6 @@ def _small_rotation(rv: list[float]) -> list[float]:
         return [0.0, 0.0, 0.0, 1.0]
     s = math.sin(angle / 2)
     return [x / angle * s, y / angle * s, z / angle * s, math.cos(angle / 2)]
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.array(_quat_mul_f(list(map(float, a)), list(map(float, b))))
 
 
 def _quat_mul_f(a: list[float], b: list[float]) -> list[float]:
