@@ -24,9 +24,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from handctl.cli.experiments.p2gi_reference import (ReferenceController, ReferencePlanner,
-                                                    ReferencePointCloudMap, reference_joints_at,
-                                                    reference_predict, reference_predict_proba)
+from handctl.cli.experiments.p2gi_reference import (
+    ReferenceController,
+    ReferencePlanner,
+    ReferencePointCloudMap,
+    reference_joints_at,
+    reference_predict,
+    reference_predict_proba,
+)
 from handctl.cli.experiments.p2gi_sim import TrialResult, run_trial
 from handctl.hands import GraspPosture, allegro_p2gi
 from handctl.p2gi import Decoders, FingerPlanner, MapConfig, P2GIController, PointCloudMap, load_baseline
