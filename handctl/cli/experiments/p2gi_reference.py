@@ -326,6 +326,7 @@ def reference_predict_proba(model: MLP, x: ArrayLike) -> F:
 def reference_predict(model: MLP, x: ArrayLike) -> F:
     """Main's ``MLP.predict``."""
     z = _reference_forward(model, np.atleast_2d(np.asarray(x, dtype=np.float64)))
+    assert model._y_mean is not None and model._y_scale is not None
     return np.asarray(z * model._y_scale + model._y_mean)
 
 
