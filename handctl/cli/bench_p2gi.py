@@ -4,13 +4,19 @@ A decision is what :meth:`~handctl.p2gi.P2GIController.step` does between readin
 devices and commanding the hand: map update, features, both decoders, tracking and finger
 planning (``decision_latency_ms_p50`` / ``_p99``, from closed-loop trials of the 16 tasks),
 timed with ``time.process_time`` (this process's CPU time, so other processes on a loaded
-machine do not count; ``_wall`` variants: the same trials on ``time.perf_counter``).
-Its parts are timed alone on the frames those trials recorded: ``map_updates_per_s``
-(:meth:`~handctl.p2gi.PointCloudMap.update`), ``decoders_us`` (both perceptrons on one
-input) and ``plan_us``. The baseline measured in the same run is the decoders evaluated by
-scikit-learn's own ``predict_proba`` / ``predict`` on the same weights (when the ``learn``
-extra is installed), next to the paper's budget of 25 ms per decision (seed 000, an
-i5-4690 PC). Wall-clock figures: they vary with the machine's load.
+machine count less; ``_wall`` variants: the same trials on ``time.perf_counter``).
+Its parts are timed alone on the frames those trials recorded, best of three rounds of CPU
+time: ``map_updates_per_s`` (:meth:`~handctl.p2gi.PointCloudMap.update`), ``decoders_us``
+(both perceptrons on one input) and ``plan_us``.
+
+Baselines measured in the same run: every figure also for the straightforward code these
+replaced (``handctl.cli.experiments.p2gi_reference``: main's map, planner, tracker,
+forward pass and step), the trials of the two interleaved task by task, with the ratio
+(``*_reference``, ``*_speedup``) and ``identical_to_reference`` (every step's record of the
+two equal bit for bit); the decoders also in scikit-learn's own ``predict_proba`` /
+``predict`` on the same weights (when the ``learn`` extra is installed); and the paper's
+budget of 25 ms per decision (seed 000, an i5-4690 PC). Wall-clock figures vary with the
+machine's load.
 """
 
 from __future__ import annotations
@@ -34,14 +40,30 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
 
 
 def _best_us(fn: Any, n: int) -> float:
+    from .common import best_time
+
     fn()
-    best = float("inf")
-    for _ in range(3):  # best of three: the machine is shared
-        start = time.perf_counter()
+
+    def batch() -> None:
         for _ in range(n):
             fn()
-        best = min(best, (time.perf_counter() - start) / n)
-    return best * 1e6
+
+    return best_time(batch, 3, cpu=True) / n * 1e6  # best of three rounds: the machine is shared
+
+
+def _same_records(a: list[Any], b: list[Any]) -> bool:
+    if len(a) != len(b):
+        return False
+    for x, y in zip(a, b, strict=True):
+        if (x.t, x.n_points, x.posture, x.size_m, x.phase, x.moving) != (y.t, y.n_points, y.posture, y.size_m,
+                                                                          y.phase, y.moving):
+            return False
+        pairs = ((x.probabilities, y.probabilities), (x.centre_hand_m, y.centre_hand_m),
+                 (x.shape_input, y.shape_input), (x.plan.q_open, y.plan.q_open),
+                 (x.plan.q_target, y.plan.q_target), (x.plan.contacts_hand_m, y.plan.contacts_hand_m))
+        if not all(np.array_equal(u, v, equal_nan=True) for u, v in pairs):
+            return False
+    return True
 
 
 def _sklearn_baseline(dec: Any, xp: np.ndarray, xs: np.ndarray) -> float | None:
@@ -69,19 +91,34 @@ def _sklearn_baseline(dec: Any, xp: np.ndarray, xs: np.ndarray) -> float | None:
 
 
 def run_bench(seed: int, trials: int, quiet: bool) -> dict[str, Any]:
-    from ..p2gi import load_baseline
+    from ..hands import allegro_p2gi
+    from ..p2gi import FingerPlanner, PointCloudMap, load_baseline
     from ..sim.scene import P2GI_TASKS
+    from ..types import Pose, ProximityFrame
     from .common import progress
+    from .experiments.p2gi_reference import (
+        ReferenceController,
+        ReferencePlanner,
+        ReferencePointCloudMap,
+        reference_predict,
+        reference_predict_proba,
+    )
     from .experiments.p2gi_sim import run_trial
 
     dec = load_baseline()
     assert dec.posture is not None and dec.shape is not None
     lat: list[float] = []
+    lat_ref: list[float] = []
     recs = []
+    identical = True
     jobs = [(s, p, k) for s, p in P2GI_TASKS for k in range(trials)]
-    for spec, p, k in progress(jobs, len(jobs), "p2gi trials", enabled=not quiet):
+    for spec, p, k in progress(jobs, len(jobs), "p2gi trials (and the reference)", enabled=not quiet):
         r = run_trial(spec, p, dec, subject=1, trial=k, seed=seed, timer=time.process_time)
+        ref = run_trial(spec, p, dec, subject=1, trial=k, seed=seed, timer=time.process_time,
+                        controller=ReferenceController)
         lat += [rec.latency_s * 1e3 for rec in r.records]
+        lat_ref += [rec.latency_s * 1e3 for rec in ref.records]
+        identical = identical and _same_records(r.records, ref.records)
         recs += r.records
     # the same decisions timed on the wall clock (one more trial per task: waits for the CPU count here)
     wall: list[float] = []
@@ -90,37 +127,49 @@ def run_bench(seed: int, trials: int, quiet: bool) -> dict[str, Any]:
         wall += [rec.latency_s * 1e3 for rec in r.records]
     mid = [r for r in recs if r.n_points >= 3]
     rec = mid[len(mid) // 2]
-    decoders_us = _best_us(lambda: (dec.posture.predict_proba(rec.posture_input),  # type: ignore[union-attr]
-                                    dec.shape.predict(rec.shape_input)), 300)  # type: ignore[union-attr]
-    from ..hands import allegro_p2gi
-    from ..p2gi import FingerPlanner, PointCloudMap
-    from ..types import Pose, ProximityFrame
-
-    planner = FingerPlanner(allegro_p2gi())
+    posture, shape = dec.posture, dec.shape
+    decoders_us = _best_us(lambda: (posture.predict_proba(rec.posture_input), shape.predict(rec.shape_input)), 300)
+    decoders_ref_us = _best_us(lambda: (reference_predict_proba(posture, rec.posture_input),
+                                        reference_predict(shape, rec.shape_input)), 300)
+    planner, planner_ref = FingerPlanner(allegro_p2gi()), ReferencePlanner(allegro_p2gi())
     plan_us = _best_us(lambda: planner.plan(rec.posture, rec.centre_hand_m, rec.size_m), 300)
+    plan_ref_us = _best_us(lambda: planner_ref.plan(rec.posture, rec.centre_hand_m, rec.size_m), 300)
     # map updates on a steady stream of fresh frames (each one a new timestamp)
-    cloud = PointCloudMap(allegro_p2gi())
     q = rec.plan.q_open
     pose = Pose(timestamp=0.0, position_m=np.zeros(3), orientation_xyzw=np.array([0.0, 0.0, 0.0, 1.0]))
     d = np.clip(rec.posture_input[15:31], 0.0, 99.0)
-    counter = [0]
 
-    def one_update() -> None:
-        counter[0] += 1
-        jitter = (counter[0] % 37) * 0.3
-        cloud.update(ProximityFrame(timestamp=counter[0] * 0.01, distance_mm=d + jitter, valid=np.ones(16, bool),
-                                    status=np.zeros(16, np.uint8)), pose, q)
+    def updates(cloud: Any) -> Any:
+        counter = [0]
 
-    map_us = _best_us(one_update, 500)
+        def one_update() -> None:
+            counter[0] += 1
+            jitter = (counter[0] % 37) * 0.3
+            cloud.update(ProximityFrame(timestamp=counter[0] * 0.01, distance_mm=d + jitter, valid=np.ones(16, bool),
+                                        status=np.zeros(16, np.uint8)), pose, q)
+        return one_update
+
+    cloud, cloud_ref = PointCloudMap(allegro_p2gi()), ReferencePointCloudMap(allegro_p2gi())
+    map_us = _best_us(updates(cloud), 500)
+    map_ref_us = _best_us(updates(cloud_ref), 500)
+    identical = identical and np.array_equal(cloud.world_points_m, cloud_ref.world_points_m)
     sk = _sklearn_baseline(dec, rec.posture_input, rec.shape_input)
     p50, p99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
+    r50, r99 = float(np.percentile(lat_ref, 50)), float(np.percentile(lat_ref, 99))
     out: dict[str, Any] = {
         "decision_latency_ms_p50": round(p50, 4), "decision_latency_ms_p99": round(p99, 4),
         "decision_latency_ms_p50_wall": round(float(np.percentile(wall, 50)), 4),
         "decision_latency_ms_p99_wall": round(float(np.percentile(wall, 99)), 4),
+        "decision_latency_ms_p50_reference": round(r50, 4), "decision_latency_ms_p99_reference": round(r99, 4),
+        "decision_speedup_p50": round(r50 / p50, 2), "decision_speedup_p99": round(r99 / p99, 2),
+        "identical_to_reference": bool(identical),
         "decisions": len(lat), "paper_budget_ms": 25.0, "p99_over_paper_budget": round(p99 / 25.0, 4),
-        "map_updates_per_s": round(1e6 / map_us, 1), "map_points": cloud.n_points,
-        "decoders_us": round(decoders_us, 2), "plan_us": round(plan_us, 2),
+        "map_updates_per_s": round(1e6 / map_us, 1), "map_updates_per_s_reference": round(1e6 / map_ref_us, 1),
+        "map_update_speedup": round(map_ref_us / map_us, 2), "map_points": cloud.n_points,
+        "decoders_us": round(decoders_us, 2), "decoders_us_reference": round(decoders_ref_us, 2),
+        "decoders_speedup": round(decoders_ref_us / decoders_us, 2),
+        "plan_us": round(plan_us, 2), "plan_us_reference": round(plan_ref_us, 2),
+        "plan_speedup": round(plan_ref_us / plan_us, 2),
         "decoders_us_sklearn_baseline": None if sk is None else round(sk, 2),
         "sklearn_over_numpy": None if sk is None else round(sk / decoders_us, 2),
         "seed": seed,

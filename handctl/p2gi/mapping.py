@@ -156,6 +156,7 @@ class PointCloudMap:
         self._n_rejected = 0
         self._version = 0  # bumped when a point is stored; the floor is recomputed only then
         self._floor_cache: tuple[int, NDArray[np.bool_], float] | None = None
+        self._layer_cache: tuple[bytes, bool] | None = None  # the last floor layer's flatness verdict
 
     @property
     def n_points(self) -> int:
@@ -336,19 +337,36 @@ class PointCloudMap:
         if full.size == 0:
             return none
         lo = float(zs[full[0]])
-        band = (z >= lo) & (z <= lo + c.floor_band_m)
-        if np.count_nonzero(z < lo) > 0.25 * np.count_nonzero(band):
+        top = lo + c.floor_band_m
+        band = (z >= lo) & (z <= top)
+        # the band in sorted order is zs[i0:i1] (counts, not a scan of z)
+        i0 = int(np.searchsorted(zs, lo, side="left"))
+        i1 = int(np.searchsorted(zs, top, side="right"))
+        if i0 > 0.25 * (i1 - i0):
             return none  # much of the cloud lies below the layer: a band around an object, not its support
         cand = np.column_stack([world_m[band, :2], z[band]])
-        xy = cand[:, :2]
-        extent = float(np.max(np.linalg.norm(xy - xy.mean(axis=0), axis=1))) * 2.0
-        if extent < c.floor_min_extent_m:
+        key = cand.tobytes()
+        cached = self._layer_cache
+        if cached is not None and cached[0] == key:  # the same layer as last time: the same verdict
+            flat = cached[1]
+        else:
+            xy = cand[:, :2]
+            extent = float(np.max(np.linalg.norm(xy - xy.mean(axis=0), axis=1))) * 2.0
+            flat = extent >= c.floor_min_extent_m
+            if flat:
+                evals, evecs = np.linalg.eigh(np.cov(cand.T))
+                flat = abs(float(evecs[2, 0])) >= 0.9  # else the flattest direction is not vertical: not a floor
+            self._layer_cache = (key, flat)
+        if not flat:
             return none
-        evals, evecs = np.linalg.eigh(np.cov(cand.T))
-        if abs(float(evecs[2, 0])) < 0.9:  # the flattest direction is not vertical: not a floor
-            return none
-        height = float(np.median(cand[:, 2]))
-        return np.asarray(z <= lo + c.floor_band_m), height
+        m = i1 - i0  # np.median of the band: the middle one, or the mean of the middle two
+        if not np.isfinite(zs[i1 - 1]):
+            height = float(np.median(cand[:, 2]))
+        elif m % 2:
+            height = float(zs[i0 + m // 2])
+        else:
+            height = (float(zs[i0 + m // 2 - 1]) + float(zs[i0 + m // 2])) / 2
+        return np.asarray(z <= top), height
 
     def view(self, pose: Pose) -> CloudView:
         """The stored points split into object / floor / outside, in the hand frame of ``pose``."""

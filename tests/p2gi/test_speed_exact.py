@@ -175,6 +175,27 @@ def test_map_updates_and_views_equal_the_reference(stream: list[tuple[np.ndarray
     assert np.array_equal(fast.rejected_world_m, ref.rejected_world_m)
 
 
+@FAST
+@given(n_plane=st.integers(0, 40), n_obj=st.integers(0, 40), tilt=st.sampled_from([0.0, 0.0, 0.3, 1.2]),
+       noise=st.sampled_from([0.0, 0.001, 0.004]), seed=st.integers(0, 2**16), ties=st.booleans())
+def test_floor_layer_equals_the_reference(n_plane: int, n_obj: int, tilt: float, noise: float, seed: int,
+                                          ties: bool) -> None:
+    # a (possibly tilted) table patch under an object; repeated calls and a changed point
+    # exercise the layer cache
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-0.06, 0.06, (n_plane, 2))
+    zp = 0.01 + tilt * xy[:, 0] + rng.normal(0, noise, n_plane)
+    if ties:
+        zp = np.round(zp, 3)
+    obj = rng.uniform([-0.03, -0.03, 0.012], [0.03, 0.03, 0.08], (n_obj, 3))
+    pts = np.vstack([np.column_stack([xy, zp]), obj])
+    fast, ref = PointCloudMap(HAND), ReferencePointCloudMap(HAND)
+    for world in (pts, pts, pts[::-1], np.vstack([pts, [[0.0, 0.0, 0.0105]]])):
+        for heights in (None, world[:, 2] - 0.002):
+            (ma, ha), (mb, hb) = fast.floor_mask(world, heights), ref.floor_mask(world, heights)
+            assert np.array_equal(ma, mb) and np.array_equal(ha, hb, equal_nan=True)
+
+
 def _reference_near(cand: np.ndarray, stored: np.ndarray, spacing2: float) -> np.ndarray:
     return np.asarray(np.min(np.sum((cand[:, None, :] - stored[None, :, :]) ** 2, axis=-1), axis=1) < spacing2)
 
