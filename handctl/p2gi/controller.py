@@ -32,7 +32,6 @@ from numpy.typing import NDArray
 from ..clock import Clock
 from ..errors import ConfigError, DeviceStateError, DeviceTimeoutError
 from ..hands import GraspPosture, HandDescription, allegro_p2gi
-from ..hands.frames import matrix_from_quat
 from ..interfaces import EMGChannel, Hand, PoseTracker, ProximityArray
 from ..triggers.envelope import EnvelopeDetector, HysteresisTrigger, TriggerState
 from ..types import Pose
@@ -224,7 +223,7 @@ class P2GIController:
             size_m, offset = max(float(est[0]) * 1e-3, 0.0), est[1:4] * 1e-3
         else:
             size_m, offset = self.default_size_m, np.zeros(3)
-        rot = matrix_from_quat(pose.orientation_xyzw)
+        rot = self.map.rotation(pose)  # matrix_from_quat, as the map computed it for this pose
         pos = np.asarray(pose.position_m, dtype=np.float64)
         if have_cloud:
             centre_w, size_tracked = self.tracker.update(t, rot @ (cloud_c + offset) + pos, size_m)

@@ -117,7 +117,9 @@ class _PoseCache:
         q = np.asarray(pose.orientation_xyzw, dtype=np.float64)
         key = q.tobytes()
         if key != self._key:
-            self._key, self._rot = key, matrix_from_quat(q)
+            rot = matrix_from_quat(q)
+            rot.setflags(write=False)  # shared by the map and the controller
+            self._key, self._rot = key, rot
         return self._rot
 
 
@@ -181,6 +183,11 @@ class PointCloudMap:
         """Up to ``rejected_keep`` of the newest points rejected as outside the graspable space."""
         k = min(self._n_rejected, self.config.rejected_keep)
         return self._rejected[:k].copy()
+
+    def rotation(self, pose: Pose) -> F:
+        """``matrix_from_quat`` of the pose's orientation (hand to world; read-only, kept
+        for the pose the map last saw, as a step asks for it several times)."""
+        return self._poses.rot(pose)
 
     def graspable(self, points_hand_m: ArrayLike) -> NDArray[np.bool_]:
         """Which hand-frame points lie in the graspable space (rule 2)."""
