@@ -135,7 +135,6 @@ class FingerPlanner:
             self._probes_c[posture] = np.ascontiguousarray(probes.transpose(3, 2, 0, 1))
         self._c_list: list[float] = self._c.tolist()
         self._radii_c = self._radii[:, None, None]
-        self._thresholds = np.array([0.0, -self.press_depth_m])[:, None, None]
 
     def path(self, posture: GraspPosture) -> tuple[F, F]:
         """The posture's (widest, closed) joint vectors, within the hand's limits, rad."""
@@ -145,9 +144,11 @@ class FingerPlanner:
              axis_hand: ArrayLike | None = None) -> GraspPlan:
         """Plan the closing onto an object of diameter ``size_m`` at ``centre_hand_m``
         (hand frame, m), a rod along ``axis_hand`` when given, else a ball."""
-        # The array work is the same numpy calls on the same shapes as the straightforward
-        # version; the per-finger search and interpolation run on Python floats, which round
-        # exactly as numpy's float64 scalars (IEEE double, one operation at a time).
+        # Element-wise arithmetic (exact in any layout) on probes stored component by
+        # component; the product with a rod's axis keeps the straightforward version's
+        # shapes (a BLAS product rounds by its own order). The per-finger search and
+        # interpolation run on Python floats, which round exactly as numpy's float64
+        # scalars (IEEE double, one operation at a time).
         p = GraspPosture(posture)
         c = np.asarray(centre_hand_m, dtype=np.float64)
         if axis_hand is not None:
@@ -164,7 +165,8 @@ class FingerPlanner:
         # squares left to right
         clearance = np.sqrt((rx * rx + ry * ry) + rz * rz) - 0.5 * size - self._radii_c  # (P, K, 4)
         gap = np.minimum.reduce(clearance, axis=0)  # (K, 4) per finger
-        below = gap <= self._thresholds  # (2, K, 4): touching, and pressed in by press_depth_m
+        thresholds = np.array([0.0, -self.press_depth_m])[:, None, None]
+        below = gap <= thresholds  # (2, K, 4): touching, and pressed in by press_depth_m
         first = np.argmax(below, axis=1).tolist()
         reached = below.any(axis=1).tolist()
         cs = self._c_list

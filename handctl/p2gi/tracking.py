@@ -40,11 +40,11 @@ class ObjectTracker:
         self.process_sd = float(process_sd_m_per_sqrt_s)
         self.initial_sd = float(initial_sd_m)
         self._eye = np.eye(4)
-        self._r = np.diag(self.measurement_sd_m ** 2)
         self.reset()
 
     def reset(self) -> None:
         """Forget the object."""
+        self._r = np.diag(self.measurement_sd_m ** 2)
         self._x = np.zeros((4, 1))
         self._p = np.eye(4) * self.initial_sd ** 2
         self._t: float | None = None
