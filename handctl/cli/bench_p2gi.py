@@ -5,8 +5,8 @@ devices and commanding the hand: map update, features, both decoders, tracking a
 planning (``decision_latency_ms_p50`` / ``_p99``, from closed-loop trials of the 16 tasks),
 timed with ``time.process_time`` (this process's CPU time, so other processes on a loaded
 machine count less; ``_wall`` variants: the same trials on ``time.perf_counter``).
-Its parts are timed alone on the frames those trials recorded, best of three rounds of CPU
-time: ``map_updates_per_s`` (:meth:`~handctl.p2gi.PointCloudMap.update`), ``decoders_us``
+Its parts are timed alone on the frames those trials recorded, best of five rounds of CPU
+time alternating with the reference's: ``map_updates_per_s`` (:meth:`~handctl.p2gi.PointCloudMap.update`), ``decoders_us``
 (both perceptrons on one input) and ``plan_us``.
 
 Baselines measured in the same run: every figure also for the straightforward code these
@@ -40,15 +40,27 @@ def register(benches: argparse._SubParsersAction) -> None:  # type: ignore[type-
 
 
 def _best_us(fn: Any, n: int) -> float:
-    from .common import best_time
+    return _paired_us(fn, None, n)[0]
 
-    fn()
 
-    def batch() -> None:
-        for _ in range(n):
-            fn()
+def _paired_us(fn: Any, ref: Any, n: int, rounds: int = 5) -> tuple[float, float]:
+    """Best CPU time per call, us, of ``fn`` and of ``ref`` (None: ``fn`` only), in
+    alternating rounds of ``n`` calls, so that a change in the machine's load hits both."""
+    import time
 
-    return best_time(batch, 3, cpu=True) / n * 1e6  # best of three rounds: the machine is shared
+    best = [float("inf"), float("inf")]
+    for f in (fn, ref):
+        if f is not None:
+            f()
+    for _ in range(rounds):
+        for i, f in enumerate((fn, ref)):
+            if f is None:
+                continue
+            start = time.process_time()
+            for _ in range(n):
+                f()
+            best[i] = min(best[i], time.process_time() - start)
+    return best[0] / n * 1e6, best[1] / n * 1e6
 
 
 def _same_records(a: list[Any], b: list[Any]) -> bool:
@@ -128,12 +140,12 @@ def run_bench(seed: int, trials: int, quiet: bool) -> dict[str, Any]:
     mid = [r for r in recs if r.n_points >= 3]
     rec = mid[len(mid) // 2]
     posture, shape = dec.posture, dec.shape
-    decoders_us = _best_us(lambda: (posture.predict_proba(rec.posture_input), shape.predict(rec.shape_input)), 300)
-    decoders_ref_us = _best_us(lambda: (reference_predict_proba(posture, rec.posture_input),
-                                        reference_predict(shape, rec.shape_input)), 300)
+    decoders_us, decoders_ref_us = _paired_us(
+        lambda: (posture.predict_proba(rec.posture_input), shape.predict(rec.shape_input)),
+        lambda: (reference_predict_proba(posture, rec.posture_input), reference_predict(shape, rec.shape_input)), 300)
     planner, planner_ref = FingerPlanner(allegro_p2gi()), ReferencePlanner(allegro_p2gi())
-    plan_us = _best_us(lambda: planner.plan(rec.posture, rec.centre_hand_m, rec.size_m), 300)
-    plan_ref_us = _best_us(lambda: planner_ref.plan(rec.posture, rec.centre_hand_m, rec.size_m), 300)
+    plan_us, plan_ref_us = _paired_us(lambda: planner.plan(rec.posture, rec.centre_hand_m, rec.size_m),
+                                      lambda: planner_ref.plan(rec.posture, rec.centre_hand_m, rec.size_m), 300)
     # map updates on a steady stream of fresh frames (each one a new timestamp)
     q = rec.plan.q_open
     pose = Pose(timestamp=0.0, position_m=np.zeros(3), orientation_xyzw=np.array([0.0, 0.0, 0.0, 1.0]))
@@ -150,8 +162,7 @@ def run_bench(seed: int, trials: int, quiet: bool) -> dict[str, Any]:
         return one_update
 
     cloud, cloud_ref = PointCloudMap(allegro_p2gi()), ReferencePointCloudMap(allegro_p2gi())
-    map_us = _best_us(updates(cloud), 500)
-    map_ref_us = _best_us(updates(cloud_ref), 500)
+    map_us, map_ref_us = _paired_us(updates(cloud), updates(cloud_ref), 500)
     identical = identical and np.array_equal(cloud.world_points_m, cloud_ref.world_points_m)
     sk = _sklearn_baseline(dec, rec.posture_input, rec.shape_input)
     p50, p99 = float(np.percentile(lat, 50)), float(np.percentile(lat, 99))
