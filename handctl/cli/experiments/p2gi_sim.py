@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ... import open_emg, open_hand, open_pose, open_proximity
-from ...hands import AllegroKinematics, GraspPosture, allegro_p2gi
+from ...hands import AllegroKinematics, GraspPosture
 from ...hands.frames import matrix_from_quat
 from ...p2gi import Decoders, EMGCloseOpen, P2GIController, StepRecord
 from ...sim import SimWorld
@@ -139,17 +139,22 @@ class TrialResult:
         return [i for i, r in enumerate(self.records) if r.moving]
 
 
-def _sensor_mean_world(description: object, rot: F, pos: F, q: F) -> F:
-    org, _ = allegro_p2gi().sensor_poses(q)
-    return rot @ org[0].mean(axis=0) + pos
+def _sensor_mean_world(ctl: P2GIController, rot: F, pos: F, q: F) -> F:
+    # the controller's map has just computed the sensors for these joints (its description
+    # is the default allegro_p2gi(), as built here)
+    org, _ = ctl.map.sensor_rays(q)
+    return rot @ org.mean(axis=0) + pos
 
 
 def run_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *, subject: int = 0, trial: int = 0,
               seed: int = 0, assigned: GraspPosture | str | None = None, rate_hz: float = 40.0,
               timer: Callable[[], float] | None = None, self_occlusion: bool = False,
-              on_step: Callable[[P2GIController], None] | None = None) -> TrialResult:
+              on_step: Callable[[P2GIController], None] | None = None,
+              controller: type[P2GIController] = P2GIController) -> TrialResult:
     """Run one reach and grasp in closed loop (see the module docstring); ``on_step`` is
-    called with the controller after every step (to look at its map)."""
+    called with the controller after every step (to look at its map); ``controller`` is
+    the class to run (the straightforward reference of ``p2gi_reference``, for the bench
+    and the exactness tests)."""
     p = GraspPosture(posture)
     obj, reach = reach_for(spec, p.value, subject, trial, seed)
     world = SimWorld(seed=(seed * 1_000_003 + subject * 7919 + trial * 104_729 + hash_spec(spec)) % (2**31))
@@ -165,7 +170,7 @@ def run_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *, sub
     try:
         hand.enable()
         trig = EMGCloseOpen(emg, on_v=8 * 5e-6 * 0.8, off_v=4 * 5e-6 * 0.8)
-        ctl = P2GIController(hand, prox, pose, trig, decoders=decoders, clock=world.clock, rate_hz=rate_hz,
+        ctl = controller(hand, prox, pose, trig, decoders=decoders, clock=world.clock, rate_hz=rate_hz,
                              assigned=assigned, timer=timer)
         offsets: list[F] = []
         centres: list[F] = []
@@ -177,7 +182,7 @@ def run_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *, sub
                 on_step(ctl)
             rot, pos = scene.hand_pose(world.now())
             q = scene.joint_angles(world.now())
-            toward = _sensor_mean_world(None, rot, pos, q)
+            toward = _sensor_mean_world(ctl, rot, pos, q)
             offsets.append(1e3 * (rot.T @ offset_label(obj, toward)))
             centres.append(1e3 * (rot.T @ (grasp_centre(obj, toward) - pos)))
         ok, detail = grasp_success(scene, obj, reach, ctl.records[-1], p)
