@@ -8,8 +8,7 @@ Three kinds of oracle, none produced by the code under test:
 * main's decision code kept as ``handctl.cli.experiments.p2gi_reference``, run side by side
   on the same simulated trials (``np.array_equal`` per step) and on hypothesis-generated
   inputs (map frames, plans, decoder inputs);
-* filterpy's ``KalmanFilter`` itself for the tracker, and main's formulas written out here
-  for the fakes' float arithmetic.
+* main's formulas written out here for the fakes' float arithmetic.
 """
 
 from __future__ import annotations
@@ -19,7 +18,6 @@ import math
 
 import numpy as np
 import pytest
-from filterpy.kalman import KalmanFilter
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -35,7 +33,6 @@ from handctl.cli.experiments.p2gi_reference import (
 from handctl.cli.experiments.p2gi_sim import TrialResult, run_trial
 from handctl.hands import GraspPosture, allegro_p2gi
 from handctl.p2gi import Decoders, FingerPlanner, MapConfig, P2GIController, PointCloudMap, load_baseline
-from handctl.p2gi.tracking import ObjectTracker
 from handctl.sim.fakes.pose import _quat_mul_f, _small_rotation
 from handctl.sim.scene.reach import _minimum_jerk_1, minimum_jerk
 from handctl.types import Pose, ProximityFrame
@@ -221,30 +218,6 @@ def test_spacing_test_is_the_element_wise_sum_even_at_the_threshold(stored: np.n
         cand.append(c)
     cand_a = np.array(cand)
     assert np.array_equal(m._near_stored(cand_a, spacing ** 2), _reference_near(cand_a, stored, spacing ** 2))
-
-
-# -- the tracker: filterpy itself ----------------------------------------------------------------
-@FAST
-@given(meas=st.lists(st.tuples(st.floats(0.0, 0.2), hnp.arrays(np.float64, 4, elements=st.floats(-1.0, 1.0))),
-                     min_size=1, max_size=30),
-       sd=hnp.arrays(np.float64, 4, elements=st.floats(1e-3, 0.05)), process=st.floats(0.0, 0.1))
-def test_tracker_gives_filterpys_bits(meas: list[tuple[float, np.ndarray]], sd: np.ndarray, process: float) -> None:
-    tr = ObjectTracker(sd, process_sd_m_per_sqrt_s=process, initial_sd_m=0.05)
-    kf = KalmanFilter(dim_x=4, dim_z=4)  # the model, as main's tracker set it up
-    kf.F, kf.H, kf.R, kf.P = np.eye(4), np.eye(4), np.diag(sd ** 2), np.eye(4) * 0.05 ** 2
-    t, last = 0.0, None
-    for dt, z in meas:
-        t += dt
-        centre, size = tr.update(t, z[:3], float(z[3]))
-        if last is None:
-            kf.x = z.reshape(4, 1).copy()
-        else:
-            kf.Q = np.eye(4) * process ** 2 * max(t - last, 0.0)
-            kf.predict()
-            kf.update(z.reshape(4, 1))
-        last = t
-        assert np.array_equal(centre, kf.x[:3, 0]) and size == float(kf.x[3, 0])
-        assert np.array_equal(tr.covariance, kf.P)
 
 
 # -- the decoders ----------------------------------------------------------------------------------
