@@ -41,8 +41,12 @@ from __future__ import annotations
 import binascii
 from collections import deque
 from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING
 
 from ...errors import ProtocolError
+
+if TYPE_CHECKING:
+    from .batch import FrameRun
 
 __all__ = [
     "PROTOCOL_VERSION",
@@ -283,11 +287,14 @@ class FrameDecoder:
         host's IDENTIFY: a host has no boot counter, and a new host process starts at 0);
         a change of the header's boot counter always starts a new sequence.
     :param keep_errors: how many recent errors to keep.
+    :param run_types: frame types :meth:`feed_runs` may return as runs (a streaming
+        bridge's sample frames); empty: frames one by one, as :meth:`feed` returns them.
     """
 
     reset_types: frozenset[int] = frozenset()
     keep_errors: int = 32
     stats: LinkStats = field(default_factory=LinkStats)
+    run_types: frozenset[int] = frozenset()
     errors: deque[ProtocolError] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -297,6 +304,7 @@ class FrameDecoder:
         self._last_seq: int | None = None
         self._last_boot: int | None = None
         self._last_frame: Frame | None = None
+        self._trailers: dict[int, bytes] = {}  # per piece length, for decode_run
 
     def reset(self) -> None:
         """Forget buffered bytes and the sequence state (e.g. after reopening a port)."""
@@ -308,36 +316,106 @@ class FrameDecoder:
 
     def feed(self, data: bytes) -> list[Frame]:
         """Consume ``data`` and return the frames it completed, in order."""
-        self.stats.bytes += len(data)
+        out = self.feed_runs(data)
+        if not self.run_types:
+            return out  # type: ignore[return-value]  # runs come only of run_types
         frames: list[Frame] = []
-        parts = bytes(data).split(b"\x00")  # the pieces between delimiters, split in C
-        last = len(parts) - 1
-        buffer = self._buffer
-        for k, part in enumerate(parts):
-            piece: bytes | None = None
-            if not self._discarding:
-                if buffer:
-                    buffer += part
-                    piece = bytes(buffer)
-                else:
-                    piece = part
-                if len(piece) > MAX_WIRE_SIZE:
-                    # no delimiter for longer than any frame: line noise or a lost 0x00
-                    self._reject(ProtocolError(f"more than {MAX_WIRE_SIZE} bytes without a delimiter"), oversize=True)
-                    buffer.clear()
-                    self._discarding = True
-                    piece = None
-            if k == last:  # no delimiter after it yet: keep what is not being discarded
-                if piece is not None and not buffer:
-                    buffer += piece
-                return frames
-            buffer.clear()
-            self._discarding = False
-            if piece:  # None: the tail of an oversize run; b"": idle delimiters
-                frame = self._accept(piece)
-                if frame is not None:
-                    frames.append(frame)
+        for item in out:
+            if isinstance(item, Frame):
+                frames.append(item)
+            else:
+                frames += item.frames()
         return frames
+
+    def feed_runs(self, data: bytes) -> list[Frame | FrameRun]:
+        """:meth:`feed`, except that consecutive frames of one of :attr:`run_types` (same
+        size, same boot, each ahead of the last) may come as one
+        :class:`~.batch.FrameRun`, decoded together with numpy. Expanded, the runs are
+        exactly the frames :meth:`feed` returns, with the same counters and errors."""
+        self.stats.bytes += len(data)
+        out: list[Frame | FrameRun] = []
+        parts = bytes(data).split(b"\x00")  # the pieces between delimiters, split in C
+        buffer = self._buffer
+        if len(parts) == 1:  # no delimiter yet
+            self._hold(parts[0])
+            return out
+        # the first part ends a piece begun in an earlier chunk (or in the discarded tail
+        # of an oversize run)
+        first: bytes | None = None
+        if not self._discarding:
+            if buffer:
+                buffer += parts[0]
+                first = bytes(buffer)
+            else:
+                first = parts[0]
+            if len(first) > MAX_WIRE_SIZE:
+                self._reject(ProtocolError(f"more than {MAX_WIRE_SIZE} bytes without a delimiter"), oversize=True)
+                first = None
+        buffer.clear()
+        self._discarding = False
+        pieces = [first] if first else []
+        pieces += filter(None, parts[1:-1])  # b"": idle delimiters
+        if pieces:
+            self._accept_all(pieces, out)
+        self._hold(parts[-1])
+        return out
+
+    def _hold(self, part: bytes) -> None:
+        """Keep ``part``, the bytes after the last delimiter, for the next chunk."""
+        if self._discarding:
+            return
+        buffer = self._buffer
+        if len(buffer) + len(part) > MAX_WIRE_SIZE:
+            # no delimiter for longer than any frame: line noise or a lost 0x00
+            self._reject(ProtocolError(f"more than {MAX_WIRE_SIZE} bytes without a delimiter"), oversize=True)
+            buffer.clear()
+            self._discarding = True
+        else:
+            buffer += part
+
+    def _accept_all(self, pieces: list[bytes], out: list[Frame | FrameRun]) -> None:
+        """Decode the complete ``pieces`` in order into ``out``: a piece longer than any
+        frame is counted oversize, runs of one length go to :func:`~.batch.decode_run`
+        when :attr:`run_types` asks for runs, everything else one by one."""
+        from .batch import MIN_RUN, decode_run, trailers_for  # here: batch.py builds on this module
+
+        if not self.run_types or len(pieces) < MIN_RUN:
+            for piece in pieces:
+                self._accept_one(piece, out)
+            return
+        lengths = list(map(len, pieces))
+        if min(lengths) == max(lengths):
+            spans = [(0, len(pieces))]
+        else:  # runs of one length
+            cuts = [i for i in range(1, len(lengths)) if lengths[i] != lengths[i - 1]]
+            spans = list(zip([0, *cuts], [*cuts, len(pieces)]))
+        for lo, hi in spans:
+            group = pieces[lo:hi]
+            decoded = None
+            if hi - lo >= MIN_RUN and lengths[lo] <= MAX_WIRE_SIZE:
+                trailers = self._trailers.get(lengths[lo])
+                if trailers is None:
+                    trailers = self._trailers[lengths[lo]] = trailers_for(lengths[lo] - TRAILER_SIZE)
+                decoded = decode_run(group, self._last_seq, self._last_boot, self.reset_types, self.run_types,
+                                     trailers)
+            if decoded is None:
+                for piece in group:
+                    self._accept_one(piece, out)
+                continue
+            run, gaps = decoded
+            self.stats.sequence_gaps += gaps
+            self.stats.frames += len(run)
+            self._last_seq, self._last_boot = run.seq[-1], run.boot
+            self._last_frame = Frame(run.type, run.seq[-1], run.payload(len(run) - 1), run.boot, run.version)
+            out.append(run)
+
+    def _accept_one(self, piece: bytes, out: list[Frame | FrameRun]) -> None:
+        if len(piece) > MAX_WIRE_SIZE:
+            self._reject(ProtocolError(f"more than {MAX_WIRE_SIZE} bytes without a delimiter"), oversize=True)
+            return
+        frame = self._accept(piece)
+        if frame is not None:
+            out.append(frame)
 
     def _reject(self, error: ProtocolError, *, oversize: bool = False) -> None:
         if oversize:

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from ...clock import Clock
 from ...errors import ConfigError, DeviceError, DeviceNotFoundError, DeviceTimeoutError, ProtocolError
 from ...types import FaultKind, HandFault
+from .batch import FrameRun
 from .codec import Ack, BridgeProtocol, Hello
 from .config import BridgeConfig
 from .framing import Frame, FrameDecoder, encode_frame
@@ -201,6 +202,9 @@ class BridgeLink:
     :param silence_s: a configured bridge silent for this long is sent IDENTIFY (again
         every ``silence_s``); its answer tells a hung bridge from a rebooted one, s.
     :param port_name: the port as the user named it (shown in errors).
+    :param run_types: frame types (a streaming bridge's samples) that :meth:`receive` may
+        hand over as :class:`~.batch.FrameRun` batches rather than one
+        :class:`~.framing.Frame` each (never HELLO or ACK); empty: frames only.
 
     Restart evidence is the bridge's own: every frame carries its boot counter, so a
     frame from another boot means the bridge rebooted (whether or not its HELLO got
@@ -211,7 +215,8 @@ class BridgeLink:
 
     def __init__(self, make_port: Callable[[], SerialPort], protocol: BridgeProtocol, clock: Clock, *, name: str,
                  poll_s: float = 0.01, ack_timeout_s: float = 0.1, retries: int = 2,
-                 reconnect_interval_s: float = 0.2, silence_s: float = 0.25, port_name: str = "") -> None:
+                 reconnect_interval_s: float = 0.2, silence_s: float = 0.25, port_name: str = "",
+                 run_types: frozenset[int] = frozenset()) -> None:
         self._make_port = make_port
         self._port: SerialPort | None = None
         self.protocol = protocol
@@ -221,7 +226,8 @@ class BridgeLink:
         self.reconnect_interval_s = reconnect_interval_s
         self.silence_s = silence_s
         self.port_name = port_name or name
-        self.decoder = FrameDecoder(reset_types=protocol.reset_types)
+        self.decoder = FrameDecoder(reset_types=protocol.reset_types,
+                                    run_types=frozenset(run_types) - {protocol.HELLO, protocol.ACK})
         self.counters = LinkCounters()
         self.hello: Hello | None = None
         #: the bridge's boot counter (from its frames' headers); None before the first HELLO
@@ -234,14 +240,14 @@ class BridgeLink:
         #: bumped on every successful (re)connection, so a driver knows to re-configure
         self.generation = 0
         self._seq = 0
-        self._pending: deque[tuple[Frame, float]] = deque()
+        self._pending: deque[tuple[Frame | FrameRun, float]] = deque()
         self._faults: list[HandFault] = []
         self._next_attempt = -math.inf
         self._port_timeout: float | None = None
 
     @classmethod
     def for_config(cls, config: Any, port: SerialPort | None, protocol: BridgeProtocol, clock: Clock, *,
-                   backend: str, url_form: str) -> BridgeLink:
+                   backend: str, url_form: str, run_types: frozenset[int] = frozenset()) -> BridgeLink:
         """The link a bridge driver needs: on ``port`` when given, else on ``config.port``
         opened with pyserial (``config`` has ``port``, ``baud``, ``poll_s``, ``ack_timeout_s``
         and ``reconnect_interval_s``, as :class:`~.config.BridgeConfig` does; a config
@@ -257,7 +263,7 @@ class BridgeLink:
                    poll_s=config.poll_s, ack_timeout_s=config.ack_timeout_s,
                    reconnect_interval_s=config.reconnect_interval_s,
                    silence_s=getattr(config, "silence_s", BridgeConfig.model_fields["silence_s"].default),
-                   port_name=port_name)
+                   port_name=port_name, run_types=run_types)
 
     # -- connection ------------------------------------------------------------------------
     def connect(self, timeout: float) -> Hello:
@@ -406,7 +412,7 @@ class BridgeLink:
             deadline = self.clock.now() + self.ack_timeout_s
             while True:
                 for i, (frame, _) in enumerate(self._pending):
-                    if frame.type == self.protocol.ACK:
+                    if frame.type == self.protocol.ACK and isinstance(frame, Frame):  # (never a run)
                         try:
                             ack = self.protocol.decode_ack(frame.payload)
                         except ProtocolError:
@@ -424,9 +430,10 @@ class BridgeLink:
         raise DeviceTimeoutError(f"{self.name}: no ACK for frame type 0x{frame_type:02X} after {tries} tries")
 
     # -- receiving -------------------------------------------------------------------------
-    def receive(self, timeout: float) -> list[tuple[Frame, float]]:
+    def receive(self, timeout: float) -> list[tuple[Frame | FrameRun, float]]:
         """Frames received so far (oldest first, with their host arrival time), waiting up
-        to ``timeout`` s for the first one. Acknowledgements are left for :meth:`request`.
+        to ``timeout`` s for the first one; consecutive frames of ``run_types`` may come as
+        one :class:`~.batch.FrameRun`. Acknowledgements are left for :meth:`request`.
 
         :raises DeviceError: when the port is gone.
         """
@@ -482,8 +489,10 @@ class BridgeLink:
             return
         now = self.clock.now()
         restarts = self.decoder.stats.restarts
-        frames = self.decoder.feed(data)
+        frames = self.decoder.feed_runs(data)
         rebased = self.decoder.stats.restarts > restarts
+        # a FrameRun is handled as its first frame: its frames share type and boot, and its
+        # type is never HELLO, so the ones after the first change nothing here
         for frame in frames:
             self._last_rx = now
             is_hello = frame.type == self.protocol.HELLO
@@ -495,7 +504,7 @@ class BridgeLink:
                 rebased = False
             elif self.boot is None:
                 self.boot = frame.boot
-            if is_hello:
+            if is_hello and isinstance(frame, Frame):  # (never a run)
                 try:
                     self.hello = self.protocol.decode_hello(frame.payload)
                 except ProtocolError:
@@ -505,7 +514,7 @@ class BridgeLink:
                 continue
             self._pending.append((frame, now))
 
-    def _rebooted(self, frame: Frame, is_hello: bool) -> None:
+    def _rebooted(self, frame: Frame | FrameRun, is_hello: bool) -> None:
         how = "its HELLO" if is_hello else f"a frame of type 0x{frame.type:02X}; its HELLO was lost"
         self.fault(FaultKind.BRIDGE, f"bridge rebooted (boot counter {self.boot} -> {frame.boot}, seen in {how}); "
                                      "configuring it again")

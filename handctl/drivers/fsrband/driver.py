@@ -35,6 +35,7 @@ from ...errors import CommandRangeError, ConfigError, DeviceError, ProtocolError
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, FSRFrame, HandFault
+from ..bridge.batch import FrameRun
 from ..bridge.codec import AckStatus
 from ..bridge.config import BridgeConfig
 from ..bridge.framing import HEADER_SIZE, TRAILER_SIZE
@@ -110,7 +111,9 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         super().__init__(clock=clock)
         self.config = c = config if config is not None else FSRBandConfig(**options)
         self.protocol = protocol or FSRBandProtocol()
-        self.link = BridgeLink.for_config(c, port, self.protocol, self.clock, backend=backend, url_form=self.url_form)
+        # SAMPLES frames that arrive together come as one run, decoded in one pass
+        self.link = BridgeLink.for_config(c, port, self.protocol, self.clock, backend=backend, url_form=self.url_form,
+                                          run_types=frozenset({self.protocol.SAMPLES}))
         self._sensors = (c.elbow_sensors, c.wrist_sensors)
         self._check_bandwidth()
         self._backend = backend
@@ -247,12 +250,19 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         size = 4 + 2 * bands + 2 * n
         samples, payloads, arrivals = self.protocol.SAMPLES, [], []
         for frame, arrived in frames:
-            if frame.type == samples:
-                if len(frame.payload) == size:
-                    payloads.append(frame.payload)
-                    arrivals.append(arrived)
+            if frame.type != samples:
+                continue
+            if isinstance(frame, FrameRun):
+                if frame.payload_size == size:
+                    payloads.append(frame.payloads)
+                    arrivals += [arrived] * len(frame)
                 else:
-                    self.link.counters.bad_payloads += 1
+                    self.link.counters.bad_payloads += len(frame)
+            elif len(frame.payload) == size:
+                payloads.append(frame.payload)
+                arrivals.append(arrived)
+            else:
+                self.link.counters.bad_payloads += 1
         if not payloads:
             return
         tick, vin_mv, counts = self.protocol.decode_samples_batch(b"".join(payloads), lay)

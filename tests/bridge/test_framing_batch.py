@@ -1,0 +1,155 @@
+"""The batch path of the framing (``FrameDecoder(run_types=...)``, ``batch.decode_run``) against
+the frame-by-frame code it replaced (``framing_reference.py``, unchanged): the same frames,
+sequence-gap, CRC-error, duplicate, stale, restart and oversize counts, and the same errors in
+the same order, for streams of sample frames with every kind of damage, in any chunking."""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from handctl.drivers.bridge import batch
+from handctl.drivers.bridge import framing as fast
+
+from . import framing_reference as ref
+
+SAMPLES, OTHER, HELLO = 0x20, 0x21, 0x02
+
+
+def _stream(rng: random.Random, n: int, size: int, damage: float) -> bytes:
+    """``n`` frames of ``size``-byte payloads, mostly one type in sequence (a bridge's
+    sample train); with probability ``damage`` per frame one fault: a bit flip, a byte
+    lost, a lost delimiter, garbage before it, a repeat, a sequence jump or step back, a
+    frame of another type of the same size, a HELLO, a new boot counter."""
+    out = bytearray()
+    seq, boot = rng.randrange(65536), rng.randrange(256)
+    for _ in range(n):
+        # payloads with many zeros and 0xFF bytes, so the COBS chains vary frame to frame
+        payload = bytes(rng.choice([0, 0, 1, 0x7F, 0x80, 0xFF, rng.randrange(256)]) for _ in range(size))
+        kind = SAMPLES
+        roll = rng.random() if rng.random() < damage else 1.0
+        if roll < 0.05:
+            kind = OTHER
+        elif roll < 0.08:
+            kind = HELLO
+        elif roll < 0.11:
+            boot = (boot + rng.choice([1, 200])) % 256
+        elif roll < 0.16:
+            seq = (seq + rng.choice([2, 5, 300, 40000, 65535 - 3])) % 65536
+        wire = bytearray(ref.encode_frame(kind, seq, payload, boot=boot))
+        if roll < 0.16:
+            pass  # (the fault was in the header fields)
+        elif roll < 0.2:
+            wire[rng.randrange(len(wire))] ^= 1 << rng.randrange(8)
+        elif roll < 0.23:
+            del wire[rng.randrange(len(wire))]
+        elif roll < 0.26:
+            wire = wire[:-1]  # the delimiter lost: two frames merge
+        elif roll < 0.29:
+            wire = wire * 2  # a repeat
+        elif roll < 0.31:
+            wire = bytearray(rng.randrange(1, 256) for _ in range(rng.randrange(1, 700))) + wire
+        elif roll < 0.33:
+            wire += b"\x00" * rng.randrange(1, 4)  # idle delimiters
+        out += wire
+        seq = (seq + 1) % 65536
+    return bytes(out)
+
+
+def _expand(items: list[object]) -> list[dict[str, object]]:
+    frames: list[dict[str, object]] = []
+    for item in items:
+        if isinstance(item, batch.FrameRun):
+            frames += [vars(f) for f in item.frames()]
+        else:
+            frames.append(vars(item))
+    return frames
+
+
+def _same_as_reference(wire: bytes, cuts: list[int]) -> int:
+    """Feed ``wire`` cut at ``cuts`` to the reference and to the batch decoder (both
+    ``feed`` and ``feed_runs``); assert they agree; return how many runs were formed."""
+    edges = [0, *sorted(min(c, len(wire)) for c in cuts), len(wire)]
+    a = ref.FrameDecoder(reset_types=frozenset({HELLO}))
+    b = fast.FrameDecoder(reset_types=frozenset({HELLO}), run_types=frozenset({SAMPLES}))
+    c = fast.FrameDecoder(reset_types=frozenset({HELLO}), run_types=frozenset({SAMPLES}))
+    runs = 0
+    for lo, hi in zip(edges, edges[1:]):
+        want = [vars(f) for f in a.feed(wire[lo:hi])]
+        assert [vars(f) for f in b.feed(wire[lo:hi])] == want
+        items = c.feed_runs(wire[lo:hi])
+        runs += sum(isinstance(i, batch.FrameRun) for i in items)
+        assert _expand(items) == want
+    for d in (b, c):
+        assert d.stats.as_dict() == a.stats.as_dict()
+        assert [(type(e).__name__, str(e)) for e in d.errors] == [(type(e).__name__, str(e)) for e in a.errors]
+    return runs
+
+
+@settings(max_examples=120, deadline=None)
+@given(seed=st.integers(0, 2**32), n=st.integers(0, 150), size=st.sampled_from([0, 1, 7, 32, 40, 120, 247, 248, 255]),
+       damage=st.sampled_from([0.0, 0.02, 0.1, 0.5]), cuts=st.lists(st.integers(0, 40000), max_size=12))
+def test_runs_are_the_reference_for_damaged_streams_in_any_chunking(seed: int, n: int, size: int, damage: float,
+                                                                   cuts: list[int]) -> None:
+    _same_as_reference(_stream(random.Random(seed), n, size, damage), cuts)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32), size=st.sampled_from([8, 32, 44]), chunk=st.integers(1, 5000))
+def test_an_undamaged_train_is_decoded_as_runs(seed: int, size: int, chunk: int) -> None:
+    wire = _stream(random.Random(seed), 200, size, 0.0)
+    runs = _same_as_reference(wire, list(range(chunk, len(wire), chunk)))
+    frame_bytes = len(wire) // 200
+    if chunk >= batch.MIN_RUN * frame_bytes + 2 * frame_bytes:  # room for a whole run in a chunk
+        assert runs >= 1
+
+
+def test_a_run_is_the_frames_of_the_reference_decoder() -> None:
+    """A hand-made train with a sequence gap and a wrap: one run, its gap counted as the
+    reference counts it, its payloads byte for byte."""
+    payloads = [bytes([k, 0, 0xFF, k ^ 0x55]) * 5 for k in range(12)]
+    seqs = [65530 + k for k in range(6)] + [(65536 + 3 + k) % 65536 for k in range(6)]  # wraps, skips 65536..65538
+    wire = b"".join(ref.encode_frame(SAMPLES, s % 65536, p, boot=9) for s, p in zip(seqs, payloads))
+    dec = fast.FrameDecoder(run_types=frozenset({SAMPLES}))
+    (run,) = dec.feed_runs(wire)
+    assert isinstance(run, batch.FrameRun)
+    assert run.seq == tuple(s % 65536 for s in seqs) and run.boot == 9 and run.type == SAMPLES
+    assert [run.payload(i) for i in range(len(run))] == payloads
+    reference = ref.FrameDecoder()
+    assert [vars(f) for f in reference.feed(wire)] == [vars(f) for f in run.frames()]
+    assert dec.stats.as_dict() == reference.stats.as_dict()
+    assert dec.stats.sequence_gaps == 3
+
+
+def test_trailer_table_matches_the_reference_encoder() -> None:
+    """Each table entry is the trailer docs/backends/serial-bridge.md specifies for that CRC
+    and length (28-bit ``(crc16 << 12) | len(E)``, four 7-bit groups, MSB first, bit 7 set)."""
+    for stuffed_n in (8, 39, 300):
+        table = batch.trailers_for(stuffed_n)
+        for crc in (0, 1, 0x29B1, 0xFFFF, *np.random.default_rng(stuffed_n).integers(0, 65536, 20).tolist()):
+            value = (crc << 12) | stuffed_n
+            want = bytes(0x80 | ((value >> shift) & 0x7F) for shift in (21, 14, 7, 0))
+            assert table[4 * crc:4 * crc + 4] == want
+
+
+@settings(max_examples=40, deadline=None)
+@given(boots=st.lists(st.integers(0, 255), min_size=2, max_size=5), jumps=st.lists(st.integers(0, 65535), min_size=5,
+                                                                                    max_size=5))
+def test_a_train_after_a_new_boot_or_a_far_jump_is_judged_as_the_reference_does(boots: list[int], jumps: list[int]) -> None:
+    """Trains that each arrive in a chunk of their own, under another boot counter (a
+    restart, or an old boot: stale) or after a sequence jump (gap, duplicate or stale):
+    the first frame of each chunk is where the batch path must defer to the reference."""
+    chunks, seq = [], 0
+    for k, boot in enumerate(boots):
+        seq = (seq + jumps[k]) % 65536
+        chunks.append(b"".join(ref.encode_frame(SAMPLES, (seq + i) % 65536, bytes([i, 0, 7]) * 4, boot=boot)
+                               for i in range(2 * batch.MIN_RUN)))
+    wire = b"".join(chunks)
+    cuts, at = [], 0
+    for c in chunks:
+        at += len(c)
+        cuts.append(at)
+    _same_as_reference(wire, cuts)
