@@ -19,6 +19,7 @@ delivered, unaltered, so a consumer (the cursor's guard) decides what to do.
 
 from __future__ import annotations
 
+import struct
 from collections import deque
 from typing import Any, ClassVar
 
@@ -30,13 +31,19 @@ from ...errors import ConfigError, DeviceError, ProtocolError
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, EMGChunk, FaultKind, HandFault
+from ..bridge.batch import FrameRun
 from ..bridge.codec import AckStatus
 from ..bridge.config import BridgeConfig
 from ..bridge.link import BridgeLink, SerialPort, TickMapper
 from ..bridge.stream import BridgeStreamReader
-from .codec import MAX_SAMPLE_VALUES, SAMPLE_PERIOD_US_RANGE, EMGConfigure, EMGLayout, EMGProtocol, EMGStatus, packets_to_counts
+from .codec import MAX_SAMPLE_VALUES, SAMPLE_PERIOD_US_RANGE, EMGConfigure, EMGLayout, EMGProtocol, EMGStatus
 
 __all__ = ["EMGSerial", "EMGSerialConfig"]
+
+_PACKET_HEAD = struct.Struct("<IIBB")  # tick, first_sample, status, n (docs/backends/emg.md)
+_COUNTS_LE = np.dtype("<i2")
+_LEAD_OFF, _CLIPPED = int(EMGStatus.LEAD_OFF), int(EMGStatus.CLIPPED)
+_RESERVED_STATUS = 0xFF & ~(_CLIPPED | _LEAD_OFF)
 
 
 class EMGSerialConfig(BridgeConfig):
@@ -90,7 +97,9 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
         if need > 0.9 * c.baud:
             raise ConfigError(f"{c.sample_rate_hz:g} Hz x {c.channels} channels needs about {need:,.0f} baud; "
                               f"baud={c.baud} is too slow (more samples_per_packet, or a faster link)")
-        self.link = BridgeLink.for_config(c, port, self.protocol, self.clock, backend=backend, url_form=self.url_form)
+        # packets that pile up for a slow reader come as one run, decoded in one pass
+        self.link = BridgeLink.for_config(c, port, self.protocol, self.clock, backend=backend, url_form=self.url_form,
+                                          run_types=frozenset({self.protocol.EMG_SAMPLES}))
         self._backend = backend
         self._layout = EMGLayout(channels=c.channels)
         self._queue: deque[EMGChunk] = deque(maxlen=max(1, int(c.queue_s * c.sample_rate_hz / c.samples_per_packet)))
@@ -171,65 +180,91 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
         if ticks is None:
             return
         lay, c = self._layout, self.config
-        size = 10 + 2 * c.samples_per_packet * lay.channels
+        channels, spp = lay.channels, c.samples_per_packet
+        size = 10 + 2 * spp * channels
+        kind = self.protocol.EMG_SAMPLES
         payloads, arrivals = [], []
         for frame, arrived in frames:
-            if frame.type != self.protocol.EMG_SAMPLES:
+            if frame.type != kind:
                 continue
-            if len(frame.payload) != size:
+            if isinstance(frame, FrameRun):
+                if frame.payload_size == size:
+                    payloads += [frame.payload(i) for i in range(len(frame))]
+                    arrivals += [arrived] * len(frame)
+                else:
+                    self.link.counters.bad_payloads += len(frame)
+            elif len(frame.payload) == size:
+                payloads.append(frame.payload)
+                arrivals.append(arrived)
+            else:
                 self.link.counters.bad_payloads += 1
-                continue
-            payloads.append(frame.payload)
-            arrivals.append(arrived)
         if not payloads:
             return
-        head, counts = packets_to_counts(payloads, lay.channels)
+        # headers with struct (a read usually brings one packet), counts with one numpy view
+        heads = [_PACKET_HEAD.unpack_from(p) for p in payloads]
+        counts = np.frombuffer(b"".join(payloads) if len(payloads) > 1 else payloads[0], _COUNTS_LE,
+                               count=len(payloads) * (size // 2)).reshape(len(payloads), size // 2)[:, 5:]
+        counts = counts.reshape(len(payloads), spp, channels)
         lo, hi = lay.count_range
-        good = (head[:, 3] == c.samples_per_packet) & ((head[:, 2] & ~int(EMGStatus.CLIPPED | EMGStatus.LEAD_OFF)) == 0)
-        good &= (counts.min(axis=(1, 2)) >= lo) & (counts.max(axis=(1, 2)) <= hi)
-        self.link.counters.bad_payloads += int(np.count_nonzero(~good))
-        head, counts = head[good], counts[good]
-        arrivals = [a for a, g in zip(arrivals, good) if g]
+        good = [n == spp and not status & _RESERVED_STATUS for _, _, status, n in heads]
+        if lay.adc_bits < 16:  # an i16 count is always inside a 16-bit ADC's range
+            low, high = counts.min(axis=(1, 2)).tolist(), counts.max(axis=(1, 2)).tolist()
+            good = [g and low[k] >= lo and high[k] <= hi for k, g in enumerate(good)]
+        if not all(good):
+            self.link.counters.bad_payloads += good.count(False)
+            keep = [k for k, g in enumerate(good) if g]
+            heads, counts, arrivals = [heads[k] for k in keep], counts[keep], [arrivals[k] for k in keep]
+            if not heads:
+                return
         # map the tick of each packet's *last* sample (the earliest the packet can leave the
         # bridge, so the mapper's smallest-offset rule sees no buffering delay), then step
         # back to the first sample
-        span_s = (c.samples_per_packet - 1) / c.sample_rate_hz
+        span_s = (spp - 1) / c.sample_rate_hz
         span_ticks = round(span_s * ticks.tick_hz)
-        stamps = [t - span_s for t in ticks.to_host([(int(t) + span_ticks) % (1 << 32) for t in head[:, 0]], arrivals)]
+        stamps = [t - span_s for t in ticks.to_host([(h[0] + span_ticks) % (1 << 32) for h in heads], arrivals)]
         volts = counts.astype(np.float64) * lay.volts_per_count(c.pga_gain)
-        for k in range(head.shape[0]):
-            first = int(head[k, 1])
+        self._watch_electrodes(counts, [h[2] for h in heads], stamps)
+        queue, rate = self._queue, c.sample_rate_hz
+        for k, (_, first, _, _) in enumerate(heads):
             if self._next_sample is not None:
                 self.samples_lost += (first - self._next_sample) % (1 << 32)
-            self._next_sample = (first + c.samples_per_packet) % (1 << 32)
-            self._watch_electrodes(counts[k], int(head[k, 2]), stamps[k])
-            if len(self._queue) == self._queue.maxlen:
+            self._next_sample = (first + spp) % (1 << 32)
+            if len(queue) == queue.maxlen:
                 self.dropped_by_reader += 1
-            self._queue.append(EMGChunk(timestamp=stamps[k], samples_v=volts[k], sample_rate_hz=c.sample_rate_hz))
+            queue.append(EMGChunk(timestamp=stamps[k], samples_v=volts[k], sample_rate_hz=rate))
 
-    def _watch_electrodes(self, counts: np.ndarray, status: int, t: float) -> None:
+    def _watch_electrodes(self, counts: np.ndarray, statuses: list[int], stamps: list[float]) -> None:
+        """Electrode state of every channel after each of the packets ``counts`` (packets,
+        n, channels) with their status bytes and first-sample times; a fault per change to
+        a bad state. The per-packet numbers are computed for all packets at once."""
         c, lay = self.config, self._layout
         lo, hi = lay.count_range
-        n = counts.shape[0]
-        ptp = counts.max(axis=0).astype(np.int64) - counts.min(axis=0)
-        self._flat_run = np.where(ptp <= c.flat_counts, self._flat_run + n, 0)
-        on_rail = np.maximum(np.count_nonzero(counts >= hi, axis=0), np.count_nonzero(counts <= lo, axis=0))
+        n = counts.shape[1]
+        ptp = (counts.max(axis=1).astype(np.int64) - counts.min(axis=1)).tolist()
+        on_rail = np.maximum(np.count_nonzero(counts >= hi, axis=1), np.count_nonzero(counts <= lo, axis=1)).tolist()
         flat_needed = max(1, int(c.flat_window_s * c.sample_rate_hz))
-        for ch in range(lay.channels):
-            if status & EMGStatus.LEAD_OFF:
-                state = "lead_off"
-            elif on_rail[ch] >= max(1, c.rail_fraction * n) or (status & EMGStatus.CLIPPED and on_rail[ch]):
-                state = "saturated"
-            elif self._flat_run[ch] >= flat_needed:
-                state = "flat_line"
-            else:
-                state = "ok"
-            if state != self._electrode[ch]:
-                if state != "ok":
-                    what = "electrode-off: flat line" if state == "flat_line" else (
-                        "electrode-off: lead-off detector" if state == "lead_off" else "saturation")
-                    self._faults.append(HandFault(FaultKind.SENSOR, t, None, f"{what} on emg{ch}"))
-                self._electrode[ch] = state
+        rail_needed = max(1, c.rail_fraction * n)
+        flat_run = self._flat_run.tolist()
+        for k, status in enumerate(statuses):
+            lead_off, clipped = status & _LEAD_OFF, status & _CLIPPED
+            for ch in range(lay.channels):
+                flat_run[ch] = flat_run[ch] + n if ptp[k][ch] <= c.flat_counts else 0
+                rail = on_rail[k][ch]
+                if lead_off:
+                    state = "lead_off"
+                elif rail >= rail_needed or (clipped and rail):
+                    state = "saturated"
+                elif flat_run[ch] >= flat_needed:
+                    state = "flat_line"
+                else:
+                    state = "ok"
+                if state != self._electrode[ch]:
+                    if state != "ok":
+                        what = "electrode-off: flat line" if state == "flat_line" else (
+                            "electrode-off: lead-off detector" if state == "lead_off" else "saturation")
+                        self._faults.append(HandFault(FaultKind.SENSOR, stamps[k], None, f"{what} on emg{ch}"))
+                    self._electrode[ch] = state
+        self._flat_run = np.asarray(flat_run, dtype=np.int64)
 
     # -- diagnostics -------------------------------------------------------------------------
     def electrode_status(self) -> dict[str, str]:
