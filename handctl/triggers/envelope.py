@@ -109,6 +109,10 @@ class HysteresisTrigger:
         n = min(env.size, times.size)  # as zip() pairs them
         env, times = env[:n], times[:n]
         events: list[TriggerEvent] = []
+        # Most chunks cross nothing: one reduction proves it (a NaN fails the comparison
+        # and takes the full search), and the refractory time only ever removes crossings.
+        if n == 0 or (env.max() <= self.on_v if self.state is TriggerState.LOW else env.min() >= self.off_v):
+            return events
         i = 0
         # Sample by sample in meaning, but each search for the next crossing is one array
         # operation: the state only changes at a crossing, so between crossings every sample
