@@ -159,13 +159,13 @@ class TickMapper:
         else:
             steps[0] = (int(ticks[0]) - self._last_tick) % self._modulus
             base = self._ticks
-        steps[1:] = np.diff(ticks) % self._modulus
+        steps[1:] = (ticks[1:] - ticks[:-1]) % self._modulus
         total = base + np.cumsum(steps)
         self._ticks, self._last_tick = int(total[-1]), int(ticks[-1])
         extended = total / self.tick_hz
         arrivals = np.asarray(arrivals, dtype=np.float64)
-        candidate = float(np.min(arrivals - extended))
-        host_now = float(np.max(arrivals))
+        candidate = float((arrivals - extended).min())
+        host_now = float(arrivals.max())
         if self._offset is None:
             self._offset = candidate
         else:

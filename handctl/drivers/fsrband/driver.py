@@ -70,11 +70,11 @@ class _Run:
         self.t0 += k / rate_hz
         return k
 
-    def frame(self, lsb_v: float, band_of: NDArray[np.int64], rate_hz: float) -> FSRFrame:
+    def frame(self, lsb_v: float, excitation_v: NDArray[np.float64], rate_hz: float) -> FSRFrame:
+        """The run as one block; ``excitation_v``: its Vin per channel, V."""
         counts = np.concatenate(self.parts) if len(self.parts) > 1 else self.parts[0]
-        vin = np.asarray(self.vin_mv, dtype=np.float64) / 1000.0
         volts = np.multiply(counts, lsb_v, dtype=np.float64)
-        return FSRFrame(timestamp=self.t0, voltage_v=volts, excitation_v=vin[band_of], sample_rate_hz=rate_hz)
+        return FSRFrame(timestamp=self.t0, voltage_v=volts, excitation_v=excitation_v, sample_rate_hz=rate_hz)
 
 
 class FSRBandConfig(BridgeConfig):
@@ -126,6 +126,7 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         self._configured = -1
         self._ticks: TickMapper | None = None
         self._info = self._make_info(None)
+        self._excitation_cache: tuple[tuple[int, ...], NDArray[np.float64]] | None = None
 
     @classmethod
     def from_url(cls, url: BackendURL, **kwargs: Any) -> FSRBandSerial:
@@ -178,6 +179,7 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
             raise DeviceError(f"{self._backend}: the bridge has bands of {layout.sensors} sensors, the configuration "
                               f"expects {self._sensors} (elbow_sensors, wrist_sensors)")
         self._layout = layout
+        self._excitation_cache = None
 
     def _configure(self) -> None:
         """Apply both bands' Vin and start the stream (at open and after every reboot)."""
@@ -235,7 +237,16 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         remaining = None if timeout is None else max(0.0, timeout - (self.clock.now() - start))
         run = self._read_queued(remaining)
         self._queued -= run.n
-        return run.frame(self._lsb, self._band_of, self._rate)
+        return run.frame(self._lsb, self._excitation_of(run.vin_mv), self._rate)
+
+    def _excitation_of(self, vin_mv: tuple[int, ...]) -> NDArray[np.float64]:
+        """Vin per channel (V) for the bands' Vin ``vin_mv`` (mV); the last one is kept, as
+        it changes only when a band's Vin is set (FSRFrame takes its own copy)."""
+        cached = self._excitation_cache
+        if cached is None or cached[0] != vin_mv:
+            vin = np.asarray(vin_mv, dtype=np.float64) / 1000.0
+            cached = self._excitation_cache = (vin_mv, vin[self._band_of])
+        return cached[1]
 
     @property
     def _rate(self) -> float:
@@ -266,8 +277,8 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         if not payloads:
             return
         tick, vin_mv, counts = self.protocol.decode_samples_batch(b"".join(payloads), lay)
-        good = counts.max(axis=1) < (1 << lay.adc_bits)  # a count beyond the ADC's range: a bad payload
-        if not good.all():
+        if counts.size and counts.max() >= 1 << lay.adc_bits:  # a count beyond the ADC's range: a bad payload
+            good = counts.max(axis=1) < (1 << lay.adc_bits)
             self.link.counters.bad_payloads += int(np.count_nonzero(~good))
             tick, vin_mv, counts = tick[good], vin_mv[good], counts[good]
             arrivals = [a for a, g in zip(arrivals, good) if g]
@@ -276,12 +287,11 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         stamps = ticks.to_host_array(tick, np.asarray(arrivals))
         # a new run wherever Vin changes or a sample is missing (a tick step off the period)
         period = ticks.tick_hz / self._rate
-        step = np.diff(tick) % (1 << 32)
-        cut = np.flatnonzero((np.abs(step - period) > period / 2) | np.any(vin_mv[1:] != vin_mv[:-1], axis=1)) + 1
+        step = (tick[1:] - tick[:-1]) % (1 << 32)
+        cut = (np.flatnonzero((np.abs(step - period) > period / 2) | (vin_mv[1:] != vin_mv[:-1]).any(axis=1)) + 1).tolist()
         last = self._queue[-1] if self._queue else None
-        for a, b in zip(np.r_[0, cut], np.r_[cut, tick.size]):
-            a, b = int(a), int(b)
-            vin = tuple(int(v) for v in vin_mv[a])
+        for a, b in zip([0, *cut], [*cut, int(tick.size)]):
+            vin = tuple(vin_mv[a].tolist())
             if (last is not None and last.vin_mv == vin and a == 0
                     and abs((int(tick[0]) - last.last_tick) % (1 << 32) - period) <= period / 2):
                 last.extend(counts[a:b], int(tick[b - 1]))
