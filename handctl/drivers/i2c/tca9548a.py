@@ -13,6 +13,8 @@ from .bus import I2CBus, is_nack
 
 __all__ = ["ChannelSelector"]
 
+_CONTROL_BYTE = [bytes((value,)) for value in range(256)]  # the one-byte writes, made once
+
 
 class ChannelSelector:
     """Selects ``(mux address, channel)`` on one bus, with at most one channel connected
@@ -47,12 +49,17 @@ class ChannelSelector:
             raise ConfigError(f"multiplexer {mux:#x} is not one of {[hex(m) for m in self.muxes]}")
         if not 0 <= channel <= 7:
             raise ConfigError(f"TCA9548A channels are 0..7, got {channel}")
+        state = self._state
+        others_off = True
         for other in self.muxes:
-            if other != mux and self._state[other] != 0:
+            if other != mux and state[other] != 0:
                 self._disconnect(other)
-        if self._state[mux] != 1 << channel:
+        if state[mux] != 1 << channel:
             self._write(mux, 1 << channel)
-        if all(self._state[m] == 0 for m in self.muxes if m != mux):
+        for other in self.muxes:  # (a multiplexer that NACKed twice stays unknown)
+            if other != mux and state[other] != 0:
+                others_off = False
+        if others_off:
             self._selected = (mux, channel)
 
     def _disconnect(self, mux: int) -> None:
@@ -86,6 +93,6 @@ class ChannelSelector:
     def _write(self, mux: int, value: int) -> None:
         self._selected = None
         self._state[mux] = None
-        self.bus.write(mux, bytes([value]))
+        self.bus.write(mux, _CONTROL_BYTE[value])
         self.writes += 1
         self._state[mux] = value
