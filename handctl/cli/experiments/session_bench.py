@@ -249,6 +249,9 @@ class _Metered:
                 frames.append(out)
             return out
 
+        # a bound method does not change: keep the wrapper, so the session loop does not
+        # pay for a new one (charged to "loop") on every call
+        self.__dict__[name] = metered
         return metered
 
 

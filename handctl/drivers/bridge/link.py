@@ -467,7 +467,11 @@ class BridgeLink:
             pass  # the port is gone: reported by _lost, reopened by maintain()
 
     def _has_data(self) -> bool:
-        return any(f.type != self.protocol.ACK for f, _ in self._pending)
+        ack = self.protocol.ACK
+        for f, _ in self._pending:
+            if f.type != ack:
+                return True
+        return False
 
     def _pump(self, wait_s: float) -> None:
         """Read what the port has, waiting up to ``wait_s`` for the first byte."""

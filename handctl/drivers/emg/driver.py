@@ -177,7 +177,7 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
 
     def _ingest(self, frames: list[Any]) -> None:
         ticks = self._ticks
-        if ticks is None:
+        if ticks is None or not frames:
             return
         lay, c = self._layout, self.config
         channels, spp = lay.channels, c.samples_per_packet
