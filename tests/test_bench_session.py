@@ -49,6 +49,9 @@ def test_json_has_the_figures(capsys) -> None:  # type: ignore[no-untyped-def]
     assert set(out["proximity_session_components"]) >= {"vl6180x_driver", "emg_driver", "pose", "controller"}
     # the stated rates over 0.3 s of session time: 1 kHz bands, 40 Hz decisions
     assert out["fmg_band_samples"] >= 300 and out["proximity_decisions"] == 12
+    # the band driver with runs and frame by frame, in the same run, on the same tape
+    assert out["fmg_band_driver_runs_identical"] is True
+    assert out["fmg_band_driver_cpu_fraction"] > 0 and out["fmg_band_driver_frame_by_frame_cpu_fraction"] > 0
 
 
 def test_proximity_replay_delivers_the_live_frames_bit_for_bit() -> None:

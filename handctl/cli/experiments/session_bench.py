@@ -22,6 +22,10 @@ nested inside) to a meter; metering costs a few us per call, so ``*_session_cpu_
 taken from unmetered replays (the least of ``repeats``, as CPU time on a shared machine only
 ever grows with disturbance) and ``*_session_cpu_fraction_metered`` (the components'
 sum) shows what the metering added. The live baseline is metered.
+
+The band driver is also replayed with its framing one frame at a time (runs off, the path
+before a read's sample frames were framed together), alternated with the default, so
+``fmg_band_driver_runs_speedup`` compares the two in the same run on the same tape.
 """
 
 from __future__ import annotations
@@ -275,7 +279,8 @@ _FMG_REST_S = 2.0  # rest recording that fits the classifier's thresholds before
 _FMG_BLOCK = 50  # samples per band read (the features' gcd(window, step) block)
 
 
-def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = None, metered: bool = True) -> dict[str, Any]:
+def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = None, metered: bool = True,
+                runs: bool = True) -> dict[str, Any]:
     """One FMG session: both FSR bands (``fsrband+serial``, 12 sensors at 1 kHz) and the SEM
     Glove (``semglove+serial``, state at 100 Hz, an assist command per classified window),
     through :class:`~handctl.fmg.session.FMGSession` (streaming features, threshold
@@ -283,7 +288,9 @@ def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = No
     recording that fits the thresholds.
 
     Without ``tapes`` the drivers run on the emulators and the wire traffic is recorded
-    (returned as ``"tapes"``); with them the drivers are fed from memory.
+    (returned as ``"tapes"``); with them the drivers are fed from memory. ``runs=False``
+    makes the band driver's framing decode frame by frame (the path before sample frames
+    were framed as runs), for the comparison in :func:`fmg_figures`.
 
     :returns: CPU seconds per component over the timed span, the span, and what the
         drivers delivered (``"frames"``: band frames, ``"states"``: glove states, ``"labels"``).
@@ -312,6 +319,8 @@ def fmg_session(seed: int, seconds: float, *, tapes: dict[str, Tape] | None = No
     # read() waits for a 50-sample block (the features' block, 50 ms) rather than returning
     # each 1 ms sample as it lands: one read, one FSRFrame and one feature push per block
     bands = FSRBandSerial(port=band_port, clock=clock, sample_rate_hz=1000, block_samples=_FMG_BLOCK)
+    if not runs:
+        bands.link.decoder.run_types = frozenset()
     glove = SEMGloveSerial(port=glove_port, clock=clock)
     with bands, glove:
         fsr = _Metered(bands, meters["fsrband_driver"], keep=True)
@@ -378,6 +387,12 @@ def fmg_figures(seed: int, seconds: float, repeats: int = 3) -> dict[str, Any]:
     live, replay, bare = _three_runs(fmg_session, seed, seconds, repeats)
     identical = (_frames_equal(live["frames"], replay["frames"]) and _frames_equal(live["states"], replay["states"])
                  and live["labels"] == replay["labels"] and live["written"] == replay["written"])
+    # the band driver with its framing one frame at a time, in the same run: the least of
+    # ``repeats`` metered replays each way, alternated
+    pairs = [(fmg_session(seed, seconds, tapes=live["tapes"], runs=False),
+              fmg_session(seed, seconds, tapes=live["tapes"])) for _ in range(repeats)]
+    by_frame = min(p[0]["components_cpu_s"]["fsrband_driver"] / p[0]["span_s"] for p in pairs)
+    by_run = min(p[1]["components_cpu_s"]["fsrband_driver"] / p[1]["span_s"] for p in pairs)
     fraction = bare["cpu_s"] / bare["span_s"]
     baseline = live["cpu_s"] / live["span_s"]
     return {
@@ -387,6 +402,10 @@ def fmg_figures(seed: int, seconds: float, repeats: int = 3) -> dict[str, Any]:
         "fmg_baseline_live_emulated_cpu_fraction": baseline,
         "fmg_live_over_replay": baseline / fraction if fraction > 0 else math.inf,
         "fmg_replay_identical": identical,
+        "fmg_band_driver_cpu_fraction": by_run,
+        "fmg_band_driver_frame_by_frame_cpu_fraction": by_frame,
+        "fmg_band_driver_runs_speedup": by_frame / by_run if by_run > 0 else math.inf,
+        "fmg_band_driver_runs_identical": all(_frames_equal(a["frames"], b["frames"]) for a, b in pairs),
         "fmg_session_s": replay["span_s"],
         "fmg_band_frames": len(replay["frames"]),
         "fmg_band_samples": sum(f.n_samples for f in replay["frames"]),
