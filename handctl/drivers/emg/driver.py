@@ -109,7 +109,7 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
         self._configured = -1
         self._ticks: TickMapper | None = None
         self._electrode = ["ok"] * c.channels
-        self._flat_run = np.zeros(c.channels, np.int64)
+        self._flat_run = [0] * c.channels  # samples each channel has been flat for
         self._faults: list[HandFault] = []
         self._info = self._make_info(None)
 
@@ -240,11 +240,15 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
         c, lay = self.config, self._layout
         lo, hi = lay.count_range
         n = counts.shape[1]
-        ptp = (counts.max(axis=1).astype(np.int64) - counts.min(axis=1)).tolist()
-        on_rail = np.maximum(np.count_nonzero(counts >= hi, axis=1), np.count_nonzero(counts <= lo, axis=1)).tolist()
+        high, low = counts.max(axis=1), counts.min(axis=1)
+        ptp = (high.astype(np.int64) - low).tolist()
+        if high.max() >= hi or low.min() <= lo:  # something on a rail: count how much
+            on_rail = np.maximum((counts >= hi).sum(axis=1), (counts <= lo).sum(axis=1)).tolist()
+        else:
+            on_rail = [[0] * lay.channels] * len(statuses)
         flat_needed = max(1, int(c.flat_window_s * c.sample_rate_hz))
         rail_needed = max(1, c.rail_fraction * n)
-        flat_run = self._flat_run.tolist()
+        flat_run = self._flat_run
         for k, status in enumerate(statuses):
             lead_off, clipped = status & _LEAD_OFF, status & _CLIPPED
             for ch in range(lay.channels):
@@ -264,7 +268,6 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
                             "electrode-off: lead-off detector" if state == "lead_off" else "saturation")
                         self._faults.append(HandFault(FaultKind.SENSOR, stamps[k], None, f"{what} on emg{ch}"))
                     self._electrode[ch] = state
-        self._flat_run = np.asarray(flat_run, dtype=np.int64)
 
     # -- diagnostics -------------------------------------------------------------------------
     def electrode_status(self) -> dict[str, str]:
