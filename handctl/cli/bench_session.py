@@ -37,6 +37,10 @@ def _human(r: dict[str, Any]) -> str:
                      f"({r[f'{name}_live_over_replay']:.1f}x); replay identical: {r[f'{name}_replay_identical']}")
         for comp, frac in r[f"{name}_session_components"].items():
             lines.append(f"  {comp:28s} {100 * frac:6.2f} %")
+        if name == "fmg" and "fmg_band_driver_runs_speedup" in r:
+            lines.append(f"  band driver, frames as runs {100 * r['fmg_band_driver_cpu_fraction']:.2f} % vs frame by frame "
+                         f"{100 * r['fmg_band_driver_frame_by_frame_cpu_fraction']:.2f} % "
+                         f"({r['fmg_band_driver_runs_speedup']:.2f}x); identical: {r['fmg_band_driver_runs_identical']}")
     return "\n".join(lines)
 
 

@@ -306,6 +306,18 @@ class FrameDecoder:
         self._last_frame: Frame | None = None
         self._trailers: dict[int, bytes] = {}  # per piece length, for decode_run
 
+    def prepare_run(self, payload_size: int) -> None:
+        """Build now, not at the first run, the table that checks runs of frames with
+        ``payload_size``-byte payloads (~1-5 ms once; below 248 bytes, where the frame's
+        length does not depend on its bytes). Nothing changes in what is decoded."""
+        from .batch import trailers_for
+
+        body = HEADER_SIZE + payload_size
+        if self.run_types and 0 <= payload_size and body < 254:  # COBS adds exactly one byte
+            width = body + 1 + TRAILER_SIZE
+            if width not in self._trailers:
+                self._trailers[width] = trailers_for(width - TRAILER_SIZE)
+
     def reset(self) -> None:
         """Forget buffered bytes and the sequence state (e.g. after reopening a port)."""
         self._buffer.clear()

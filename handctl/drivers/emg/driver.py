@@ -168,6 +168,7 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
             raise DeviceError(f"{self._backend}: the bridge refused to stream ({ack.status.name})")
         assert self.link.hello is not None
         self._ticks = TickMapper(self.link.hello.tick_hz)
+        self.link.decoder.prepare_run(10 + 2 * self.config.samples_per_packet * self._layout.channels)
         self._next_sample = None
         self._configured = generation
 

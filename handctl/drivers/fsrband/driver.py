@@ -193,6 +193,7 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
             raise DeviceError(f"{self._backend}: the bridge refused {self.config.sample_rate_hz:g} Hz ({ack.status.name})")
         assert self.link.hello is not None
         self._ticks = TickMapper(self.link.hello.tick_hz)
+        self.link.decoder.prepare_run(4 + 2 * len(self._layout.sensors) + 2 * self._layout.n_sensors)
         self._queued = sum(r.n for r in self._queue)  # open() emptied the queue; a reboot keeps it
         self._configured = generation
 
