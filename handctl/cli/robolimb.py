@@ -34,6 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="override the listener's travel-time re-estimation rate (0..1; thesis listener "
                         "default 0: fixed times; adaptive 0.2)")
     p.add_argument("--no-calibrate", action="store_true", help="use Table 3.2 times instead of calibrating first")
+    p.add_argument("--calibration-repeats", type=positive_int, default=3,
+                   help="close/open pairs per digit in the calibration before the trials (default 3)")
+    p.add_argument("--calibration-average", choices=["median", "trimmed"], default="median",
+                   help="combine the calibration's motions by their median (default) or the mean of their middle half")
     p.add_argument("--spurious", action="append", default=[], metavar="DIGIT",
                    help="inject sporadic current bursts at rest on this digit (repeatable)")
     p.add_argument("--via-driver", action="store_true",
@@ -64,7 +68,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     result = evaluate_listeners(
         args.trials, args.seed, args.obstacle, profile_name=args.profile, listener=args.listener, bars=bars,
         unit_variation=args.unit_variation, speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate,
-        spurious=args.spurious, via_driver=args.via_driver, adapt_rate=args.adapt_rate)
+        spurious=args.spurious, via_driver=args.via_driver, adapt_rate=args.adapt_rate,
+        calibration_repeats=args.calibration_repeats, calibration_average=args.calibration_average)
     emit(args, result, _text)
     return 0
 

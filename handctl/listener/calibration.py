@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..clock import Clock
-from ..errors import DeviceTimeoutError
+from ..errors import ConfigError, DeviceTimeoutError
 from ..interfaces import Hand
 from ..robolimb_listener import NOMINAL_TIMING, DigitTiming, ListenerCalibration, MotionSegment, MotionSegmenter
 from ..types import DigitMotion
@@ -45,21 +45,35 @@ def _sample_stream(hand: Hand, clock: Clock, digit: str, until_s: float, period_
     return found
 
 
+def _average(values: list[float], how: str) -> float:
+    if how == "median":
+        return float(np.median(values))
+    v = np.sort(np.asarray(values, dtype=float))
+    k = len(v) // 4  # drop the lowest and highest quarter (a dropped frame, a missed stop)
+    return float(v[k:len(v) - k].mean())
+
+
 def calibrate_hand(hand: Hand, *, clock: Clock, digits: Sequence[str] | None = None,
                    nominal: ListenerCalibration | None = None, factor: float = 1.5, rest_s: float = 0.6,
-                   poll_s: float = 0.01, repeats: int = 1) -> ListenerCalibration:
+                   poll_s: float = 0.01, repeats: int = 1, average: str = "median") -> ListenerCalibration:
     """Measure each digit's full open and close times on an enabled hand (thesis section 3.4.3).
 
     Per digit: open for ``factor`` x the nominal open time (to start from the end stop),
     then close and open again for ``factor`` x the nominal times, each followed by
     ``rest_s`` of rest; the unobstructed time of each motion is the full-travel time.
-    With ``repeats`` > 1 the close/open pair is repeated and the median time kept.
+    With ``repeats`` > 1 the close/open pair is repeated and the times are combined by
+    ``average``: ``"median"``, or ``"trimmed"`` (the mean of the middle half: the lowest and
+    highest quarter dropped, so a dropped frame or a missed stop cannot pull it, while it
+    averages per-motion speed variation better than the median does).
     The digit ends fully open. Needs ``state.current_a`` and ``feedback_age_s`` from the hand.
 
     :param clock: the clock the hand runs on (a SimClock is advanced while waiting).
+    :raises ConfigError: for an unknown ``average``.
     :raises DeviceTimeoutError: when a motion shows no current (no feedback, or the digit did not move).
     :raises SafetyFaultError: when the hand refuses a motion (a digit without feedback).
     """
+    if average not in ("median", "trimmed"):
+        raise ConfigError(f"average must be 'median' or 'trimmed', got {average!r}")
     base = nominal if nominal is not None else ListenerCalibration.nominal()
     clk = clock
     names = list(digits) if digits is not None else [d for d in hand.info.digits if d in base.digits]
@@ -81,6 +95,8 @@ def calibrate_hand(hand: Hand, *, clock: Clock, digits: Sequence[str] | None = N
             if not moves:
                 raise DeviceTimeoutError(f"calibration: no current seen while {digit} was commanded to {motion.name.lower()}")
             times[motion].append(moves[-1].unobstructed_s)
-        measured[digit] = DigitTiming(open_s=float(np.median(times[DigitMotion.OPEN])),
-                                      close_s=float(np.median(times[DigitMotion.CLOSE])), range_deg=nom.range_deg)
-    return base.model_copy(update={"digits": measured, "source": f"measured with {factor:g}x commands, {repeats} repeat(s)"})
+        measured[digit] = DigitTiming(open_s=_average(times[DigitMotion.OPEN], average),
+                                      close_s=_average(times[DigitMotion.CLOSE], average), range_deg=nom.range_deg)
+    how = "" if average == "median" else ", trimmed mean"
+    return base.model_copy(update={"digits": measured,
+                                   "source": f"measured with {factor:g}x commands, {repeats} repeat(s){how}"})

@@ -169,12 +169,12 @@ def preshape_plan() -> list[tuple[str, list[tuple[str, DigitMotion, float, float
 
 def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | None = None, *,
                             unit_variation: float | None = None, speed_jitter: float | None = None, calibrate: bool = True,
-                            calibration_repeats: int = 3, spurious: Sequence[str] = (), spurious_rate_hz: float = 0.5,
+                            calibration_repeats: int = 3, calibration_average: str = "median", spurious: Sequence[str] = (), spurious_rate_hz: float = 0.5,
                             via_driver: bool = False, digits: Sequence[str] = DIGITS,
                             progress: Callable[[Iterable[int], int, str], Iterable[int]] | None = None,
                             emulation: str | EmulationProfile = "ideal", adapt_rate: float | None = None,
                             listener: str = "thesis", listener_options: dict[str, Any] | None = None,
-                            yield_oracle: bool = False) -> dict[str, Any]:
+                            yield_oracle: bool = False, trace: list[dict[str, Any]] | None = None) -> dict[str, Any]:
     """Run Experiment I; returns per-digit ``mae_deg`` and ``within_5deg`` (see the module docstring).
 
     :param emulation: the emulation profile (:mod:`handctl.sim.robolimb.profile`): ``"ideal"``
@@ -192,6 +192,11 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     :param via_driver: run through ``sim://robolimb`` (the real driver over a virtual bus,
         scoring ``HandState.closure``); the driver stops stalled digits and refuses to drive
         them further into a stall, and such refused commands are counted per digit.
+    :param calibration_repeats: close/open pairs per digit in the calibration (:func:`~handctl.listener.calibrate_hand`).
+    :param calibration_average: how the calibration combines them, ``"median"`` or ``"trimmed"``
+        (mean of the middle half).
+    :param trace: if given, one dict per scored move is appended (digit, error, true angle, time,
+        pre-shape, the obstacle's contact closure and give): for diagnosing where errors come from.
     :param progress: wraps the trial loop (``handctl.cli.common.progress``) to show a bar.
     :raises ValueError: for an unknown obstacle digit or a non-positive trial count.
     """
@@ -213,7 +218,8 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     firmware.contact_stall_s = prof.contact_stall_s
     firmware.faults.delay_jitter_s = prof.feedback_lag_s
     firmware.faults.drop_rate = prof.drop_rate
-    calibration = calibrate_hand(host, clock=clock, repeats=calibration_repeats) if calibrate else ListenerCalibration.nominal()
+    calibration = (calibrate_hand(host, clock=clock, repeats=calibration_repeats, average=calibration_average)
+                   if calibrate else ListenerCalibration.nominal())
     options = dict(listener_options or {})
     if adapt_rate is not None:
         options["adapt_rate"] = adapt_rate
@@ -277,6 +283,10 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
                 if d in errors:
                     measured = firmware.angle_deg(d) + truth_offset[d] + prof.truth_noise_deg * float(truth_rng.standard_normal())
                     errors[d].append(est.angle_deg(d, now) - measured)
+                    if trace is not None:
+                        trace.append({"digit": d, "error_deg": errors[d][-1], "true_deg": firmware.angle_deg(d),
+                                      "t_s": now, "preshape": name if plan else None,
+                                      "obstacle": firmware.digits[d].obstacle, "give": firmware.digits[d].obstacle_give})
     finally:
         if driver is not None:
             driver.close()
@@ -302,6 +312,13 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     if adapt_rate > 0:
         result["adapted_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in est.times.items()}
     result["true_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in firmware.travel_s.items()}
+    # the calibration against the unit's true times (at full battery, unloaded), relative
+    rel = np.array([[t.open_s / firmware.travel_s[d][0] - 1.0, t.close_s / firmware.travel_s[d][1] - 1.0]
+                    for d, t in calibration.digits.items()])
+    result["calibration_error"] = {"repeats": calibration_repeats if calibrate else 0, "average": calibration_average,
+                                   "mean_rel": float(rel.mean()), "max_abs_rel": float(np.abs(rel).max()),
+                                   "index_rel": {"open": float(rel[DIGITS.index("index"), 0]),
+                                                 "close": float(rel[DIGITS.index("index"), 1])}}
     return result
 
 
