@@ -144,7 +144,8 @@ def render_view(payload: str | None, cond: ViewConditions, rng: np.random.Genera
     scene = np.full((height, width), 0.55, dtype=np.float64)  # a mid-grey table, reflectance 0..1
     # a faint texture on the table, drawn coarse and enlarged (cheap, still seeded)
     coarse = rng.standard_normal((height // 16 + 1, width // 16 + 1))
-    scene += 0.02 * np.kron(coarse, np.ones((16, 16)))[:height, :width]
+    # (np.repeat gives np.kron(coarse, np.ones((16, 16)))'s values, without the multiplications)
+    scene += 0.02 * np.repeat(np.repeat(coarse, 16, axis=0), 16, axis=1)[:height, :width]
     if payload is not None:
         modules = _damage(np.asarray(qr_modules(payload)), cond.damage, rng)
         modules.flags.writeable = False
@@ -173,18 +174,26 @@ def render_view(payload: str | None, cond: ViewConditions, rng: np.random.Genera
                 vi = np.clip(v.astype(int), 0, m - 1)
                 # paper white 0.9, ink 0.08 (reflectance)
                 label = np.where(modules[vi, ui] == 1, 0.08, 0.9)
-                hi_res = np.kron(scene[y0:y1, x0:x1], np.ones((s, s)))
+                hi_res = np.repeat(np.repeat(scene[y0:y1, x0:x1], s, axis=0), s, axis=1)  # = np.kron(.., ones((s, s)))
                 hi_res = np.where(inside, label, hi_res)
                 scene[y0:y1, x0:x1] = hi_res.reshape(y1 - y0, s, x1 - x0, s).mean(axis=(1, 3))
     xs_norm = (np.arange(width) - width / 2.0) / (width / 2.0)
     light = cond.light * (1.0 + cond.light_gradient * xs_norm)[None, :]
-    img = scene * light * 255.0
+    img = scene * light
+    img *= 255.0
     if cond.blur_px > 0:
         img = ndimage.gaussian_filter(img, cond.blur_px)
     if cond.noise > 0:
-        img = img + cond.noise * rng.standard_normal(img.shape, dtype=np.float32)
-    grey = np.clip(np.round(img), 0, 255).astype(np.uint8)
-    return np.repeat(grey[:, :, None], 3, axis=2), modules
+        noise = rng.standard_normal(img.shape, dtype=np.float32)
+        noise *= np.float32(cond.noise)  # float32 x float32, as the expression it replaces computed it
+        img += noise
+    np.round(img, out=img)
+    np.clip(img, 0, 255, out=img)
+    out = np.empty((height, width, 3), dtype=np.uint8)
+    out[:, :, 0] = img  # exact: integers in 0..255
+    out[:, :, 1] = out[:, :, 0]
+    out[:, :, 2] = out[:, :, 0]
+    return out, modules
 
 
 def _function_modules_v1() -> NDArray[np.bool_]:

@@ -53,6 +53,11 @@ class QRDecoder(Protocol):
 
 def _grey(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
     img = np.asarray(image, dtype=np.uint8)
+    if img.ndim == 3 and img.shape[2] == 3 and np.array_equal(img[..., 0], img[..., 1]) \
+            and np.array_equal(img[..., 0], img[..., 2]):
+        # a grey frame stored as BGR: the weights below sum to 1, and for every level 0..255 the
+        # rounded weighted sum is the level itself (checked for all 256 in tests/vision)
+        return np.ascontiguousarray(img[..., 0])
     if img.ndim == 3:
         # BGR -> luma (ITU-R 601 weights), without needing cv2 for the pyzbar path
         img = np.round(img[..., 0] * 0.114 + img[..., 1] * 0.587 + img[..., 2] * 0.299).astype(np.uint8)
@@ -196,17 +201,28 @@ def _wiener_filter(shape: tuple[int, int], sigma_px: float, snr: float) -> NDArr
     return otf / (otf * otf + 1.0 / snr)
 
 
+def _centred_spectrum(grey: NDArray[np.uint8]) -> tuple[NDArray[np.complex128], float]:
+    """The real FFT of ``grey`` minus its mean, and the mean (the part of :func:`wiener_deblur`
+    that does not depend on the blur width, so the cascade computes it once per frame)."""
+    g = grey.astype(np.float64)
+    mean = g.mean()
+    return np.fft.rfft2(g - mean), float(mean)
+
+
+def _wiener_apply(spectrum: NDArray[np.complex128], mean: float, shape: tuple[int, int], sigma_px: float,
+                  snr: float) -> NDArray[np.uint8]:
+    restored = np.fft.irfft2(spectrum * _wiener_filter(shape, float(sigma_px), float(snr)), s=shape) + mean
+    return np.clip(np.round(restored), 0, 255).astype(np.uint8)
+
+
 def wiener_deblur(grey: NDArray[np.uint8], sigma_px: float = 2.0, snr: float = 100.0) -> NDArray[np.uint8]:
     """Undo a Gaussian blur of ``sigma_px`` by Wiener deconvolution (FFT, noise-to-signal 1/``snr``).
 
     A defocused close-up is the common failure of a wrist camera; the blur's width is not
     known, so the cascade tries this at typical widths after the cheaper stages failed.
     """
-    g = grey.astype(np.float64)
-    mean = g.mean()
-    spectrum = np.fft.rfft2(g - mean) * _wiener_filter(g.shape, float(sigma_px), float(snr))
-    restored = np.fft.irfft2(spectrum, s=g.shape) + mean
-    return np.clip(np.round(restored), 0, 255).astype(np.uint8)
+    spectrum, mean = _centred_spectrum(grey)
+    return _wiener_apply(spectrum, mean, grey.shape, sigma_px, snr)
 
 
 #: the cascade's stages after the raw frame, cheapest first; each runs only when every earlier
@@ -221,6 +237,9 @@ CASCADE_STAGES: tuple[tuple[str, str, Callable[[NDArray[np.uint8]], NDArray[np.u
 # with seeds 123 and 321, not on the evaluation's seed 0: for a 2 px blur snr 100 decodes 12 of 12,
 # for 3 px, sigma 3 with snr 3000 and an upscale 14 of 24 (sigma 2.75: at most 8; snr 30000: 0).
 _UPSCALED = {"upscale2", "deblur3"}
+#: the deblur stages of CASCADE_STAGES as (sigma px, snr, upscaled afterwards), so the cascade can
+#: share one FFT of the frame between them (tests check the result against CASCADE_STAGES' functions)
+_DEBLURS: dict[str, tuple[float, float, bool]] = {"deblur2": (2.0, 100.0, False), "deblur3": (3.0, 3000.0, True)}
 
 
 class CascadeDecoder:
@@ -254,9 +273,20 @@ class CascadeDecoder:
         if found:
             self.last_stage = "raw"
             return found
-        frames = {"grey": _grey(image)}
+        grey = _grey(image)
+        frames = {"grey": grey}
+        spectrum: tuple[NDArray[np.complex128], float] | None = None
         for stage, source, prepare in self._stages:
-            frames[stage] = prepare(frames[source])
+            deblur = _DEBLURS.get(stage)
+            if deblur is not None and source == "grey":
+                # the deblur stages share the frame's spectrum (same bits as wiener_deblur)
+                if spectrum is None:
+                    spectrum = _centred_spectrum(grey)
+                sigma, snr, upscaled = deblur
+                restored = _wiener_apply(spectrum[0], spectrum[1], grey.shape, sigma, snr)
+                frames[stage] = upscale2(restored) if upscaled else restored
+            else:
+                frames[stage] = prepare(frames[source])
             found = self._zxing.decode(frames[stage])
             if found:
                 self.last_stage = stage
