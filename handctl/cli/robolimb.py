@@ -49,6 +49,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--url", default="sim://robolimb?unit_variation=0.03", help="hand to calibrate (default: the emulator)")
     p.add_argument("--out", required=True, help="JSON file to write")
     p.add_argument("--repeats", type=positive_int, default=1, help="close/open pairs per digit (median kept)")
+    p.add_argument("--average", choices=["median", "trimmed"], default="median",
+                   help="combine the repeats by their median (default) or the mean of their middle half")
     p.set_defaults(func=_calibrate)
 
 
@@ -113,7 +115,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         kwargs["world"], clock = world, world.clock
     with handctl.open_hand(url, **kwargs) as hand:
         hand.enable()
-        calibration = calibrate_hand(hand, clock=clock, repeats=args.repeats)
+        calibration = calibrate_hand(hand, clock=clock, repeats=args.repeats, average=args.average)
     calibration.save(args.out)
     emit(args, {"url": url, "out": args.out, "source": calibration.source,
                 "digits": {d: {"open_s": t.open_s, "close_s": t.close_s, "range_deg": t.range_deg}
