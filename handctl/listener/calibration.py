@@ -24,9 +24,10 @@ from ..types import DigitMotion
 __all__ = ["DigitTiming", "ListenerCalibration", "calibrate_hand", "NOMINAL_TIMING"]
 
 
-def _sample_stream(hand: Hand, clock: Clock, digit: str, until_s: float, period_s: float) -> list[MotionSegment]:
+def _sample_stream(hand: Hand, clock: Clock, digit: str, until_s: float, period_s: float,
+                   gate_stopped: bool = True) -> list[MotionSegment]:
     """Poll ``hand`` until ``until_s`` (clock time), segmenting ``digit``'s current."""
-    seg = MotionSegmenter(digit)
+    seg = MotionSegmenter(digit, gate_stopped=gate_stopped)
     found: list[MotionSegment] = []
     last_sample = -math.inf
     while clock.now() < until_s:
@@ -66,6 +67,10 @@ def calibrate_hand(hand: Hand, *, clock: Clock, digits: Sequence[str] | None = N
     highest quarter dropped, so a dropped frame or a missed stop cannot pull it, while it
     averages per-motion speed variation better than the median does).
     The digit ends fully open. Needs ``state.current_a`` and ``feedback_age_s`` from the hand.
+    Current in a sample whose status byte says STOPPED is not taken for motion (as
+    :class:`~handctl.robolimb_listener.MotionSegmenter` ``gate_stopped``): the thumb's sporadic
+    bursts at rest (thesis section 4) would otherwise lengthen a calibration motion or keep it
+    from ending inside its window.
 
     :param clock: the clock the hand runs on (a SimClock is advanced while waiting).
     :raises ConfigError: for an unknown ``average``.

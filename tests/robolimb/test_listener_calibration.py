@@ -41,3 +41,24 @@ def test_evaluation_reports_the_calibration_against_the_units_true_times() -> No
     assert err["index_rel"]["close"] == pytest.approx(cal["close_s"] / true["close_s"] - 1.0)
     assert err["index_rel"]["open"] == pytest.approx(cal["open_s"] / true["open_s"] - 1.0)
     assert err["max_abs_rel"] >= abs(err["index_rel"]["close"])
+
+
+def test_calibration_survives_the_thumbs_bursts_at_rest() -> None:
+    # seed 9 of the thesis profile: a burst on the resting thumb starts as an opening ends, so
+    # with the current-only rule the motion did not end inside its window and nothing was measured
+    from handctl.cli.experiments.robolimb_listener import _in_process
+    from handctl.sim.robolimb.profile import profile
+
+    prof = profile("thesis")
+    host, firmware, clock, _ = _in_process(9, prof.unit_variation, prof.speed_jitter)
+    firmware.faults.spurious_digits = set(prof.spurious_digits)
+    firmware.faults.spurious_rate_hz = prof.spurious_rate_hz
+    firmware.faults.delay_jitter_s, firmware.faults.drop_rate = prof.feedback_lag_s, prof.drop_rate
+    firmware.battery_droop_per_h, firmware.load_slowdown, firmware.coast_s = (prof.battery_droop_per_h,
+                                                                              prof.load_slowdown, prof.coast_s)
+    firmware.contact_stall_s = prof.contact_stall_s
+    cal = calibrate_hand(host, clock=clock, digits=["thumb"], repeats=3)
+    open_s, close_s = firmware.travel_s["thumb"]
+    # within the 5 % per-motion speed variation of the true times (plus the ~1 % end-of-travel delay)
+    assert abs(cal.digits["thumb"].open_s / open_s - 1.0) < 0.12
+    assert abs(cal.digits["thumb"].close_s / close_s - 1.0) < 0.12
