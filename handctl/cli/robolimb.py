@@ -34,6 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="override the listener's travel-time re-estimation rate (0..1; thesis listener "
                         "default 0: fixed times; adaptive 0.2)")
     p.add_argument("--no-calibrate", action="store_true", help="use Table 3.2 times instead of calibrating first")
+    p.add_argument("--calibration-repeats", type=positive_int, default=3,
+                   help="close/open pairs per digit in the calibration before the trials (default 3)")
+    p.add_argument("--calibration-average", choices=["median", "trimmed"], default="median",
+                   help="combine the calibration's motions by their median (default) or the mean of their middle half")
     p.add_argument("--spurious", action="append", default=[], metavar="DIGIT",
                    help="inject sporadic current bursts at rest on this digit (repeatable)")
     p.add_argument("--via-driver", action="store_true",
@@ -45,6 +49,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--url", default="sim://robolimb?unit_variation=0.03", help="hand to calibrate (default: the emulator)")
     p.add_argument("--out", required=True, help="JSON file to write")
     p.add_argument("--repeats", type=positive_int, default=1, help="close/open pairs per digit (median kept)")
+    p.add_argument("--average", choices=["median", "trimmed"], default="median",
+                   help="combine the repeats by their median (default) or the mean of their middle half")
     p.set_defaults(func=_calibrate)
 
 
@@ -64,7 +70,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     result = evaluate_listeners(
         args.trials, args.seed, args.obstacle, profile_name=args.profile, listener=args.listener, bars=bars,
         unit_variation=args.unit_variation, speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate,
-        spurious=args.spurious, via_driver=args.via_driver, adapt_rate=args.adapt_rate)
+        spurious=args.spurious, via_driver=args.via_driver, adapt_rate=args.adapt_rate,
+        calibration_repeats=args.calibration_repeats, calibration_average=args.calibration_average)
     emit(args, result, _text)
     return 0
 
@@ -108,7 +115,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         kwargs["world"], clock = world, world.clock
     with handctl.open_hand(url, **kwargs) as hand:
         hand.enable()
-        calibration = calibrate_hand(hand, clock=clock, repeats=args.repeats)
+        calibration = calibrate_hand(hand, clock=clock, repeats=args.repeats, average=args.average)
     calibration.save(args.out)
     emit(args, {"url": url, "out": args.out, "source": calibration.source,
                 "digits": {d: {"open_s": t.open_s, "close_s": t.close_s, "range_deg": t.range_deg}
