@@ -1,0 +1,86 @@
+"""A diagnostic of the P2GI object estimate (not part of the package, not an evaluation).
+
+:func:`diagnose_trial` runs one closed-loop trial and, at every step in which the fingers
+moved, looks at the map's object cloud with the simulator's knowledge: which primitive each
+point lies nearest (the grasped part, a support such as a post or a holder, or the table).
+That knowledge is used **here only**, to count how much of the cloud belongs to something
+other than the grasped part; the algorithm never sees it. It also reports the tracked
+centre and size errors and the posture accuracy of the trial, the figures the support rule
+(:mod:`handctl.p2gi.segment`) is meant to improve.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ...hands import GraspPosture
+from ...hands.frames import matrix_from_quat
+from ...p2gi import Decoders, P2GIController
+from ...p2gi.segment import object_mask
+from .p2gi_sim import reach_for, run_trial
+
+__all__ = ["diagnose_trial", "point_owners"]
+
+
+def point_owners(spec: str, posture: str, subject: int, trial: int, seed: int, world_m: np.ndarray) -> np.ndarray:
+    """Per point: 0 the grasped part, 1 another part (a support), 2 the table (ground truth
+    from the scene's signed distances; diagnostic use only)."""
+    obj, _ = reach_for(spec, posture, subject, trial, seed)
+    p = np.asarray(world_m, dtype=np.float64).reshape(-1, 3)
+    if len(p) == 0:
+        return np.zeros(0, dtype=int)
+    d = np.stack([np.abs(part.sdf(p)) for part in obj.parts] + [np.abs(p[:, 2])], axis=1)
+    owner = np.argmin(d, axis=1)
+    out = np.where(owner == obj.grasp_part, 0, 1)
+    return np.where(owner == len(obj.parts), 2, out)
+
+
+def diagnose_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *, subject: int, trial: int,
+                   seed: int) -> dict[str, Any]:
+    """Figures of one trial (see the module docstring); ``clouds`` holds, per moving step,
+    the map's object cloud before the support rule (world, m), the hand pose and the floor
+    height, for offline study of a support rule; ``*_kept_last`` count the points of each
+    owner the controller's support rule keeps at the last moving step."""
+    p = GraspPosture(posture)
+    snaps: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    ctl_rule: list = [None]
+
+    def grab(ctl: P2GIController) -> None:
+        rec = ctl.records[-1]
+        if not rec.moving or ctl.last_pose is None:
+            return
+        ctl_rule[0] = ctl.support_rule
+        view = ctl.map.view(ctl.last_pose)
+        rot = matrix_from_quat(ctl.last_pose.orientation_xyzw)
+        pos = np.asarray(ctl.last_pose.position_m, dtype=np.float64)
+        snaps.append((view.object_hand_m @ rot.T + pos, rot, pos, np.array([view.floor_height_m])))
+
+    r = run_trial(spec, p, decoders, subject=subject, trial=trial, seed=seed, on_step=grab)
+    idx = r.moving or [len(r.records) - 1]
+    recs = [r.records[i] for i in idx]
+    centre_err = [float(np.linalg.norm(rec.centre_hand_m * 1e3 - r.centre_true_hand_mm[i])) for rec, i in
+                  zip(recs, idx, strict=True)]
+    cloud_err = [float(np.linalg.norm(rec.cloud_centre_hand_m * 1e3 + r.offset_true_hand_mm[i]
+                                      - r.centre_true_hand_mm[i])) for rec, i in zip(recs, idx, strict=True)]
+    owners = [point_owners(spec, p.value, subject, trial, seed, s[0]) for s in snaps]
+    last = owners[-1] if owners else np.zeros(0, dtype=int)
+    # the support rule on the map's cloud (world frame: up is +z), as the controller applies it
+    cut = object_mask(snaps[-1][0], np.array([0.0, 0.0, 1.0]), ctl_rule[0]) if snaps else np.zeros(0, dtype=bool)
+    return {
+        "task": f"{spec}/{p.value}", "subject": subject, "trial": trial,
+        "posture_accuracy": float(np.mean([rec.posture == p for rec in recs])),
+        "centre_err_mm_last": centre_err[-1], "centre_err_mm_mean": float(np.mean(centre_err)),
+        # the cloud centre plus the *true* offset against the true centre: what a perfect
+        # offset regressor could reach from this cloud
+        "cloud_plus_true_offset_err_mm": float(np.mean(cloud_err)),
+        "size_err_mm": float(np.mean([rec.size_m for rec in recs])) * 1e3 - r.size_true_mm,
+        "points_last": int(len(last)), "support_points_last": int(np.count_nonzero(last == 1)),
+        "table_points_last": int(np.count_nonzero(last == 2)),
+        "object_points_kept_last": int(np.count_nonzero(cut & (last == 0))),
+        "support_points_kept_last": int(np.count_nonzero(cut & (last == 1))),
+        "table_points_kept_last": int(np.count_nonzero(cut & (last == 2))),
+        "success": bool(r.success),
+        "clouds": snaps, "owners": owners, "result": r,
+    }
