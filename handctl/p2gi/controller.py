@@ -41,6 +41,7 @@ from .mapping import MapConfig, PointCloudMap
 from .mlp import MLP
 from .output import output_for
 from .planning import FingerPlanner, GraspPlan, VelocityRamp
+from .segment import SupportRule, object_mask
 from .tracking import ObjectTracker
 
 __all__ = ["P2GIController", "StepRecord", "EMGCloseOpen", "Decoders"]
@@ -141,6 +142,8 @@ class P2GIController:
     :param open_rate_per_s: grasp phase speed while opening, 1/s.
     :param timer: a monotonic clock in s to measure decision latency (e.g.
         ``time.perf_counter``; library code never reads the wall clock itself).
+    :param support_rule: which part of the cloud is the object (:mod:`handctl.p2gi.segment`);
+        ``SupportRule(enabled=False)`` keeps the whole cloud.
     """
 
     def __init__(self, hand: Hand, proximity: ProximityArray, pose: PoseTracker, trigger: EMGCloseOpen, *,
@@ -148,7 +151,8 @@ class P2GIController:
                  rate_hz: float = 40.0, assigned: GraspPosture | str | None = None,
                  map_config: MapConfig | None = None, close_rate_per_s: float = 2.0, open_rate_per_s: float = 2.0,
                  ramp_decisions: int = 8, default_size_m: float = 0.05, min_points: int = 3,
-                 timer: Callable[[], float] | None = None, keep_records: bool = True) -> None:
+                 timer: Callable[[], float] | None = None, keep_records: bool = True,
+                 support_rule: SupportRule | None = None) -> None:
         if rate_hz <= 0:
             raise ConfigError(f"rate_hz must be > 0, got {rate_hz}")
         self.hand, self.proximity, self.pose, self.trigger = hand, proximity, pose, trigger
@@ -168,6 +172,7 @@ class P2GIController:
         self.period_s = 1.0 / rate_hz
         self.assigned = GraspPosture(assigned) if assigned is not None else None
         self.map = PointCloudMap(d, map_config)
+        self.support_rule = support_rule if support_rule is not None else SupportRule()  # see segment.py
         self.planner = FingerPlanner(d)
         self.ramp = VelocityRamp(ramp_decisions)
         sd = (0.004, 0.004, 0.004, 0.006)
@@ -208,7 +213,9 @@ class P2GIController:
         t0 = self.timer() if self.timer is not None else 0.0
         self.map.update(frame, pose, q)
         view = self.map.view(pose)
-        pin = posture_features(view.object_hand_m, frame.distance_mm, self.phase, self.map.config.max_range_mm)
+        pts = view.object_hand_m[object_mask(view.object_hand_m, matrix_from_quat(pose.orientation_xyzw)[2],
+                                             self.support_rule)]  # the support rule (segment.py)
+        pin = posture_features(pts, frame.distance_mm, self.phase, self.map.config.max_range_mm)
         sin = shape_features(pin, q)
         if self.decoders.posture is not None:
             probs = self.decoders.posture.predict_proba(pin)[0]
@@ -218,7 +225,7 @@ class P2GIController:
             decided = POSTURES[0]
         posture = self.assigned if self.assigned is not None else decided
         cloud_c = pin[:3] * 1e-3
-        have_cloud = len(view.object_hand_m) >= self.min_points
+        have_cloud = len(pts) >= self.min_points
         if self.decoders.shape is not None:
             est = self.decoders.shape.predict(sin)[0]
             size_m, offset = max(float(est[0]) * 1e-3, 0.0), est[1:4] * 1e-3
@@ -248,7 +255,7 @@ class P2GIController:
         else:
             self.phase = max(0.0, self.phase - self.open_rate_per_s * dt)
         self.output.command(plan, self.phase, state)
-        rec = StepRecord(t=t, n_points=len(view.object_hand_m), posture=posture, probabilities=probs,
+        rec = StepRecord(t=t, n_points=len(pts), posture=posture, probabilities=probs,
                          size_m=size_tracked, offset_hand_m=np.asarray(offset), centre_hand_m=centre_h,
                          cloud_centre_hand_m=cloud_c, phase=self.phase, moving=self.phase != before,
                          closing=closing, ramp_gain=gain, plan=plan, posture_input=pin, shape_input=sin,

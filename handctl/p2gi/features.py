@@ -13,6 +13,8 @@ Shape input (``3 + 12 + N + 1 + M``; 48): the posture input then the M joint ang
 The joint angles never enter the posture decoder: they follow its own earlier decisions,
 so a posture decoder fed them learns to repeat itself (seed 000).
 
+The cloud is the map's object cloud after the support rule (:mod:`handctl.p2gi.segment`):
+schema version 2; version 1 models were trained on the uncut cloud and are refused.
 An empty cloud gives a zero centre and zero principal values (so does a single point).
 :class:`FeatureSchema` names every column; it is stored with every model and checked
 against the hand it is used on.
@@ -29,7 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field
 __all__ = ["FeatureSchema", "cloud_pca", "posture_features", "shape_features", "FEATURE_SCHEMA_VERSION"]
 
 F = NDArray[np.float64]
-FEATURE_SCHEMA_VERSION = 1
+FEATURE_SCHEMA_VERSION = 2
 
 
 class FeatureSchema(BaseModel):

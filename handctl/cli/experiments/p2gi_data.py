@@ -13,6 +13,22 @@ protocol of seed 000 (section II-E, Supplementary Note 8):
 
 A sample is taken at every controller step whose cloud holds at least one object point (the
 posture input), or ``MIN_SHAPE_POINTS`` (the shape input).
+
+The shape regressor's offset target (:data:`OFFSET_LABEL`):
+
+* ``"cloud"`` (the default): the true grasp centre minus the centre of the cloud the
+  decoder was given, in the hand frame: literally the "offset between the center of the
+  point cloud and the exact center position of the object" that seed 000's estimator
+  outputs (section II-D), so cloud centre + estimate is the object centre when the
+  estimate is right;
+* ``"note7"``: the grasp centre minus the centroid of the half surface facing the sensors
+  (Supplementary Note 7), i.e. the same quantity *under the assumption* that the cloud's
+  centre is that centroid. On the simulated VL6180X clouds the assumption does not hold:
+  the 25-degree cone puts points up to ~20 mm off the surface, the reach covers only part
+  of the facing half, and on a cylinder the cloud's height is not the hand's; even an
+  exact Note 7 offset added to the cloud centre left the centre 13-20 mm from the truth on
+  the power grasps and 45-50 mm on the lateral pinches (seed 11-13 diagnostic,
+  ``p2gi_diagnose.py``). The evaluation reports the offset error against both.
 """
 
 from __future__ import annotations
@@ -31,12 +47,25 @@ from ...sim.scene import P2GI_TASKS
 from ..common import progress
 from .p2gi_sim import TrialResult, run_trial
 
-__all__ = ["Dataset", "collect", "train_staged", "TRAINING_TASKS", "TrainConfig", "fit", "MIN_SHAPE_POINTS"]
+__all__ = ["Dataset", "collect", "train_staged", "TRAINING_TASKS", "TrainConfig", "fit", "MIN_SHAPE_POINTS",
+           "OFFSET_LABEL", "offset_target"]
 
 F = NDArray[np.float64]
 MIN_SHAPE_POINTS = 3
 TRAINING_TASKS: tuple[tuple[str, GraspPosture], ...] = P2GI_TASKS
 EXPERIMENTER = 0
+#: which offset the shape regressor learns (see the module docstring): "cloud" or "note7"
+OFFSET_LABEL = "cloud"
+
+
+def offset_target(r: TrialResult, i: int, label: str | None = None) -> F:
+    """The offset target (3,) mm of step ``i`` of a trial (hand frame; see the module docstring)."""
+    kind = OFFSET_LABEL if label is None else label
+    if kind == "note7":
+        return np.asarray(r.offset_true_hand_mm[i], dtype=np.float64)
+    if kind == "cloud":
+        return np.asarray(r.centre_true_hand_mm[i] - r.records[i].cloud_centre_hand_m * 1e3, dtype=np.float64)
+    raise ValueError(f"offset label {kind!r}: expected 'cloud' or 'note7'")
 
 
 @dataclass
@@ -49,13 +78,13 @@ class Dataset:
     ys: list[F] = field(default_factory=list)
 
     def add_trial(self, r: TrialResult) -> None:
-        for rec, off in zip(r.records, r.offset_true_hand_mm, strict=True):
+        for i, rec in enumerate(r.records):
             if rec.n_points >= 1:
                 self.xp.append(rec.posture_input)
                 self.yp.append(r.posture.value)
             if rec.n_points >= MIN_SHAPE_POINTS:
                 self.xs.append(rec.shape_input)
-                self.ys.append(np.concatenate([[r.size_true_mm], off]))
+                self.ys.append(np.concatenate([[r.size_true_mm], offset_target(r, i)]))
 
     def __add__(self, other: Dataset) -> Dataset:
         return Dataset(self.xp + other.xp, self.yp + other.yp, self.xs + other.xs, self.ys + other.ys)
@@ -96,7 +125,7 @@ def fit(data: Dataset, *, seed: int, max_iter: int, stage: str) -> Decoders:
     """Both decoders on ``data``."""
     ps, ss = schemas_for()
     xp, yp, xs, ys = data.arrays()
-    extra: dict[str, str | int | float] = {"stage": stage}
+    extra: dict[str, str | int | float] = {"stage": stage, "offset_label": OFFSET_LABEL}
     posture = fit_posture_decoder(xp, yp, ps, seed=seed, max_iter=max_iter, extra=extra)
     shape = fit_shape_estimator(xs, ys, ss, seed=seed, max_iter=max_iter, extra=extra)
     return Decoders(posture, shape)

@@ -62,6 +62,8 @@ METRIC_DEFINITIONS = {
     "size_rmse_mm": "RMSE over trials of (mean tracked size over the moving steps - true diameter/thickness), mm",
     "offset_rmse_mm": "RMSE over trials of |mean estimated offset - mean label offset| over the moving steps; "
                       "label = object centre - centroid of the half surface facing the sensors (hand frame), mm",
+    "offset_cloud_rmse_mm": "RMSE over trials of |mean estimated offset - mean (true centre - cloud centre)| over "
+                            "the moving steps: the offset the tracker needs (the regressor's target, p2gi_data), mm",
     "centre_rmse_mm": "RMSE over trials of |tracked object centre - true centre| at the last moving step, mm",
     "task_success": "share of trials where the executed posture at the end is the intended one, the grasp phase "
                     "reached 1 and closing the fingers along the final plan at the final palm pose (fingers stop "
@@ -80,9 +82,11 @@ def _trial_figures(r: TrialResult) -> dict[str, Any]:
     size_err = float(np.mean([rec.size_m for rec in recs])) * 1e3 - r.size_true_mm
     off_est = np.mean([rec.offset_hand_m * 1e3 for rec in recs], axis=0)
     off_true = np.mean([r.offset_true_hand_mm[i] for i in idx], axis=0)
+    off_cloud = np.mean([r.centre_true_hand_mm[i] - r.records[i].cloud_centre_hand_m * 1e3 for i in idx], axis=0)
     centre_err = float(np.linalg.norm(recs[-1].centre_hand_m * 1e3 - r.centre_true_hand_mm[idx[-1]]))
     return {"decisions": len(recs), "correct": int(correct), "size_err_mm": size_err,
-            "offset_err_mm": float(np.linalg.norm(off_est - off_true)), "centre_err_mm": centre_err,
+            "offset_err_mm": float(np.linalg.norm(off_est - off_true)),
+            "offset_cloud_err_mm": float(np.linalg.norm(off_est - off_cloud)), "centre_err_mm": centre_err,
             "success": bool(r.success), "latency_s": [rec.latency_s for rec in r.records]}
 
 
@@ -95,6 +99,7 @@ def score(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "posture_accuracy": round(sum(t["correct"] for t in trials) / max(dec, 1), 4),
         "size_rmse_mm": round(float(np.sqrt(np.mean([t["size_err_mm"] ** 2 for t in trials]))), 2),
         "offset_rmse_mm": round(float(np.sqrt(np.mean([t["offset_err_mm"] ** 2 for t in trials]))), 2),
+        "offset_cloud_rmse_mm": round(float(np.sqrt(np.mean([t["offset_cloud_err_mm"] ** 2 for t in trials]))), 2),
         "centre_rmse_mm": round(float(np.sqrt(np.mean([t["centre_err_mm"] ** 2 for t in trials]))), 2),
         "task_success": round(float(np.mean([t["success"] for t in trials])), 4),
         "trials": len(trials),
