@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from ...errors import ConfigError
 from ...hands import GraspPosture
 from ...p2gi import MLP, Decoders, schemas_for
 from ...p2gi.training import fit_posture_decoder, fit_shape_estimator
@@ -65,7 +66,7 @@ def offset_target(r: TrialResult, i: int, label: str | None = None) -> F:
         return np.asarray(r.offset_true_hand_mm[i], dtype=np.float64)
     if kind == "cloud":
         return np.asarray(r.centre_true_hand_mm[i] - r.records[i].cloud_centre_hand_m * 1e3, dtype=np.float64)
-    raise ValueError(f"offset label {kind!r}: expected 'cloud' or 'note7'")
+    raise ConfigError(f"offset label {kind!r}: expected 'cloud' or 'note7'")
 
 
 @dataclass

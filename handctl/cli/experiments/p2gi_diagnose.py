@@ -84,3 +84,19 @@ def diagnose_trial(spec: str, posture: GraspPosture | str, decoders: Decoders, *
         "success": bool(r.success),
         "clouds": snaps, "owners": owners, "result": r,
     }
+
+
+def fitted_diameter_mm(points_m: np.ndarray, shape: str) -> float:
+    """A closed-form size from the cloud (the alternative to the regressor that the
+    diagnostic measures): the diameter of the least-squares (Kasa) sphere through the points
+    (``shape="sphere"``), or of the circle through their horizontal coordinates
+    (``"upright"``: a standing cylinder or box), mm; ``nan`` with fewer than 4 points.
+    The shape is the task's (an oracle choice: a real rig would have to decide it)."""
+    p = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+    if len(p) < 4:
+        return float("nan")
+    q = p if shape == "sphere" else p[:, :2]
+    a = np.column_stack([2.0 * q, np.ones(len(q))])
+    c, *_ = np.linalg.lstsq(a, (q ** 2).sum(axis=1), rcond=None)
+    r2 = float(c[-1] + np.sum(c[:-1] ** 2))
+    return 2e3 * float(np.sqrt(max(r2, 0.0)))
