@@ -140,7 +140,9 @@ def _session(tasks: Sequence[tuple[str, GraspPosture]], dec: Decoders, subject: 
     jobs = [(s, p, k) for s, p in tasks for k in trials]
     for spec, p, k in progress(jobs, len(jobs), label, enabled=not quiet):
         r = run_trial(spec, p, dec, subject=subject, trial=k, seed=seed, timer=time.process_time)
-        if data is not None:
+        if data is not None and (spec, p) in P2GI_TASKS:
+            # personalisation data come from the seven training objects only (seed 000:
+            # "using seven basic objects"); the unknown objects stay unknown
             data.add_trial(r)
         per_task.setdefault(f"{spec}/{p.value}", []).append(_trial_figures(r))
     return per_task
@@ -157,7 +159,8 @@ def evaluate_paper(*, subjects: int, trials: int, seed: int, decoders: Decoders 
                    fine_tune_epochs: int = 20, quiet: bool = False,
                    ablation: Callable[..., dict[str, Any]] | None = None) -> dict[str, Any]:
     """``--protocol paper``: per subject a baseline session (16 tasks + six unknown objects)
-    then a personalised session on new trials with decoders fine-tuned on the first."""
+    then a personalised session on new trials with decoders fine-tuned on the first
+    session's training-task trials (never on the unknown objects)."""
     base = decoders if decoders is not None else load_baseline()
     assert base.posture is not None and base.shape is not None
     tasks = list(P2GI_TASKS) + list(UNKNOWN_TASKS)
