@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from ...p2gi import P2GIController, cloud_pca, load_baseline
+from ...p2gi.segment import object_mask
 from .p2gi_sim import reach_for, run_trial
 
 __all__ = ["draw_p2gi"]
@@ -16,8 +17,9 @@ def draw_p2gi(plt: Any, spec: str, posture: str, seed: int, subject: int, out: s
     """Run one trial with the baseline decoders and draw it to ``out``; returns a summary.
 
     Left: the map in the hand frame at the last decision taken while the fingers moved
-    (object points, floor, stored points now outside the graspable space, points rejected
-    on the way in), the principal axes (2 sd), the tracked centre with a ball of the
+    (object points, points the support rule cut as a support or strays, floor, stored points
+    now outside the graspable space, points rejected on the way in), the principal axes of
+    the object points (2 sd), the tracked centre with a ball of the
     estimated size, the planned contacts and the true grasp centre. Right: the posture
     probabilities and the grasp phase, the estimated and true size over the reach.
     """
@@ -30,19 +32,23 @@ def draw_p2gi(plt: Any, spec: str, posture: str, seed: int, subject: int, out: s
 
             pose = ctl.last_pose  # not a new read: that would change the trial
             v = ctl.map.view(pose)
-            rej = (ctl.map.rejected_world_m - pose.position_m) @ matrix_from_quat(pose.orientation_xyzw)
+            rot = matrix_from_quat(pose.orientation_xyzw)
+            rej = (ctl.map.rejected_world_m - pose.position_m) @ rot
+            cut = object_mask(v.object_hand_m, rot[2], ctl.support_rule)
             views.clear()
-            views[rec.t] = (v.object_hand_m, v.floor_hand_m, np.vstack([v.outside_hand_m, rej]))
+            views[rec.t] = (v.object_hand_m[cut], v.floor_hand_m, np.vstack([v.outside_hand_m, rej]),
+                            v.object_hand_m[~cut])
 
     r = run_trial(spec, posture, load_baseline(), subject=subject, trial=0, seed=seed, on_step=keep)
     _, reach = reach_for(spec, r.posture.value, subject, 0, seed)
     t_view = next(iter(views))
     k = next(i for i, x in enumerate(r.records) if x.t == t_view)
     rec = r.records[k]
-    obj_pts, floor, rejected = views[t_view]
+    obj_pts, floor, rejected, support = views[t_view]
     fig = plt.figure(figsize=(14, 6.5))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
-    for pts, col, mark, label in ((obj_pts, "tab:blue", "o", "object"), (floor, "tab:brown", "o", "floor"),
+    for pts, col, mark, label in ((obj_pts, "tab:blue", "o", "object"), (support, "tab:orange", "o", "support (cut)"),
+                                  (floor, "tab:brown", "o", "floor"),
                                   (rejected, "0.6", "x", "rejected / outside graspable space")):
         if len(pts):
             ax.scatter(*(1e3 * pts).T, s=6, c=col, marker=mark, label=f"{label} ({len(pts)})")
