@@ -212,8 +212,8 @@ class P2GIController:
         t0 = self.timer() if self.timer is not None else 0.0
         self.map.update(frame, pose, q)
         view = self.map.view(pose)
-        pts = view.object_hand_m[object_mask(view.object_hand_m, matrix_from_quat(pose.orientation_xyzw)[2],
-                                             self.support_rule)]  # the support rule (segment.py)
+        rot = self.map.rotation(pose)  # matrix_from_quat, as the map computed it for this pose
+        pts = view.object_hand_m[object_mask(view.object_hand_m, rot[2], self.support_rule)]  # segment.py
         pin = posture_features(pts, frame.distance_mm, self.phase, self.map.config.max_range_mm)
         sin = shape_features(pin, q)
         if self.decoders.posture is not None:
@@ -230,7 +230,6 @@ class P2GIController:
             size_m, offset = max(float(est[0]) * 1e-3, 0.0), est[1:4] * 1e-3
         else:
             size_m, offset = self.default_size_m, np.zeros(3)
-        rot = self.map.rotation(pose)  # matrix_from_quat, as the map computed it for this pose
         pos = np.asarray(pose.position_m, dtype=np.float64)
         if have_cloud:
             centre_w, size_tracked = self.tracker.update(t, rot @ (cloud_c + offset) + pos, size_m)

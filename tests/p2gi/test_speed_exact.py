@@ -2,8 +2,8 @@
 
 Three kinds of oracle, none produced by the code under test:
 
-* digests of six closed-loop trials recorded with main's code (38abe63) before any of the
-  speed work: every record (decisions, probabilities, estimates, plans, inputs) and the
+* digests of six closed-loop trials recorded with the reference step (main's code at 38abe63
+  before any of the speed work; re-recorded from it once the support rule was added): every record (decisions, probabilities, estimates, plans, inputs) and the
   trial's labels and success detail;
 * main's decision code kept as ``handctl.cli.experiments.p2gi_reference``, run side by side
   on the same simulated trials (``np.array_equal`` per step) and on hypothesis-generated
@@ -42,15 +42,17 @@ KIN = HAND.kinematics
 DEC = load_baseline()
 FAST = settings(max_examples=60, deadline=None)
 
-#: (object, posture, subject, trial, seed, self_occlusion, assigned) -> sha256 of the trial,
-#: recorded on main at 38abe63 with the digest below
+#: (object, posture, subject, trial, seed, self_occlusion, assigned) -> sha256 of the trial.
+#: First recorded on main at 38abe63 before any speed work; re-recorded once when the support
+#: rule and the retrained baseline changed the algorithm (merge of p2giacc), from
+#: ReferenceController (main's straightforward step plus the support rule), not the fast path.
 RECORDED = [
-    ("SS", "precision", 2, 1, 5, False, False, "56a552906bde01d3c82eb2381b2ab7ae49f869a87c9dd7e924c26f5ee72a44c8"),
-    ("MC", "lateral", 1, 0, 0, False, False, "ec5a6b8b3cdf5a1a12b18ef2db7d7cc3dd29045eec472bd6837848dba482511f"),
-    ("pencil", "power", 0, 0, 3, False, False, "283b10d059a076f2b1053aa7662c516675586290791bfd760ce48cd9c767ca60"),
-    ("PL", "precision", 3, 2, 1, False, False, "36fac79514df40c83fdf83f6a4b6838a1312227c050f0013ce12b2c02410d214"),
-    ("LS", "power", 1, 0, 2, True, False, "01df98feca269729e80339b70f7478e8e226a8f39fbd1bfbbc0daed9f7de10bd"),
-    ("MC", "power", 1, 0, 0, False, True, "84d695176cfc27784209af5a39c28f7439a9ca44a38a7921af118c73d60e77e7"),
+    ("SS", "precision", 2, 1, 5, False, False, "956551c3986e638c3fccf698f4804f539743aec5ced65a81be19b053be5e9882"),
+    ("MC", "lateral", 1, 0, 0, False, False, "3956afb4503a9e80d9c32ef9a8fe64f15ea3eb9ed2f5fad96f242aa63af22541"),
+    ("pencil", "power", 0, 0, 3, False, False, "fb2080ee389c83897f533356d987081c42cc23d801e8b0ba2dea92888ede64c3"),
+    ("PL", "precision", 3, 2, 1, False, False, "27a9a76e010c4e2f5268644825ea704682e75099ee2ad21967b11ad976ce4817"),
+    ("LS", "power", 1, 0, 2, True, False, "3dcdc32d9f46f57b6285fd9de7613751ef8111f6d8e8130434f47015e30a9c12"),
+    ("MC", "power", 1, 0, 0, False, True, "5704c2d7a895cdf64331829471a3afa9c28d3c3e0e226545abe464640223d083"),
 ]
 
 
@@ -82,7 +84,7 @@ def _run(case: tuple[object, ...], controller: type[P2GIController] = P2GIContro
 
 
 @pytest.mark.parametrize("case", RECORDED, ids=[f"{c[0]}-{c[1]}-s{c[4]}" for c in RECORDED])
-def test_closed_loop_trials_reproduce_mains_recorded_digests(case: tuple[object, ...]) -> None:
+def test_closed_loop_trials_reproduce_the_recorded_digests(case: tuple[object, ...]) -> None:
     assert _digest(_run(case)) == case[7]
 
 

@@ -28,6 +28,7 @@ from ...p2gi.features import posture_features, shape_features
 from ...p2gi.mapping import CloudView, MapConfig, MapUpdate, _PoseCache
 from ...p2gi.mlp import MLP
 from ...p2gi.planning import GraspPlan
+from ...p2gi.segment import object_mask
 from ...types import Pose, ProximityFrame
 
 __all__ = ["ReferencePointCloudMap", "ReferencePlanner", "ReferenceTracker", "ReferenceController",
@@ -363,7 +364,9 @@ class ReferenceController(P2GIController):
         t0 = self.timer() if self.timer is not None else 0.0
         self.map.update(frame, pose, q)
         view = self.map.view(pose)
-        pin = posture_features(view.object_hand_m, frame.distance_mm, self.phase, self.map.config.max_range_mm)
+        rot = matrix_from_quat(pose.orientation_xyzw)
+        pts = view.object_hand_m[object_mask(view.object_hand_m, rot[2], self.support_rule)]
+        pin = posture_features(pts, frame.distance_mm, self.phase, self.map.config.max_range_mm)
         sin = shape_features(pin, q)
         if self.decoders.posture is not None:
             probs = reference_predict_proba(self.decoders.posture, pin)[0]
@@ -373,13 +376,12 @@ class ReferenceController(P2GIController):
             decided = POSTURES[0]
         posture = self.assigned if self.assigned is not None else decided
         cloud_c = pin[:3] * 1e-3
-        have_cloud = len(view.object_hand_m) >= self.min_points
+        have_cloud = len(pts) >= self.min_points
         if self.decoders.shape is not None:
             est = reference_predict(self.decoders.shape, sin)[0]
             size_m, offset = max(float(est[0]) * 1e-3, 0.0), est[1:4] * 1e-3
         else:
             size_m, offset = self.default_size_m, np.zeros(3)
-        rot = matrix_from_quat(pose.orientation_xyzw)
         pos = np.asarray(pose.position_m, dtype=np.float64)
         if have_cloud:
             centre_w, size_tracked = self.tracker.update(t, rot @ (cloud_c + offset) + pos, size_m)
@@ -403,7 +405,7 @@ class ReferenceController(P2GIController):
         else:
             self.phase = max(0.0, self.phase - self.open_rate_per_s * dt)
         self.output.command(plan, self.phase, state)
-        rec = StepRecord(t=t, n_points=len(view.object_hand_m), posture=posture, probabilities=probs,
+        rec = StepRecord(t=t, n_points=len(pts), posture=posture, probabilities=probs,
                          size_m=size_tracked, offset_hand_m=np.asarray(offset), centre_hand_m=centre_h,
                          cloud_centre_hand_m=cloud_c, phase=self.phase, moving=self.phase != before,
                          closing=closing, ramp_gain=gain, plan=plan, posture_input=pin, shape_input=sin,
