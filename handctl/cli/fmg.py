@@ -105,16 +105,26 @@ ABLATIONS: tuple[tuple[str, str, dict[str, Any], bool], ...] = (
     ("improved + undecided rest", "improved", {"undecided": "rest"}, False),
     ("paper + one-window onset look-back (delays every decision 100 ms)", "paper", {"lookback_windows": 1}, False),
     ("improved + one-window onset look-back (delays every decision 100 ms)", "improved", {"lookback_windows": 1}, False),
+    ("improved - grasp ends at its peak (grasp_exit 0)", "improved", {"grasp_exit": 0.0}, False),
+    ("improved - elbow band keeps a movement (elbow_stay off)", "improved", {"elbow_stay": None}, False),
+    ("improved - both (last session's improved rules)", "improved", {"grasp_exit": 0.0, "elbow_stay": None}, False),
+    ("paper + grasp ends at its peak (grasp_exit 0.15)", "paper", {"grasp_exit": 0.15}, False),
+    ("paper + elbow band keeps a movement (elbow_stay 0.8)", "paper", {"elbow_stay": 0.8}, False),
+    ("improved + one-window look-back where the rule holds at 0.2 k (delays every decision 100 ms)", "improved",
+     {"lookback_windows": 1, "lookback_gain": 0.2}, False),
+    ("paper + one-window look-back where the rule holds at 0.2 k (delays every decision 100 ms)", "paper",
+     {"lookback_windows": 1, "lookback_gain": 0.2}, False),
     ("paper, truth at the window's end instead of the slope's midpoint", "paper", {}, True),
     ("improved, truth at the window's end instead of the slope's midpoint", "improved", {}, True),
 )
 #: issue 17 part 3's goals, seeds 0-3
 TARGETS = {"paper": {"accuracy": 0.98}, "improved": {"accuracy": 0.99, "overall_accuracy": 0.97}}
-#: the previous session's figures (accuracy, overall_accuracy) per evaluation seed, measured
-#: before main's counter_rng fix changed every seeded fake output (kept for comparison only)
+#: the previous session's figures (accuracy, overall_accuracy) per evaluation seed, on the same
+#: simulator (after main's counter_rng fix), before grasp_exit and elbow_stay joined the improved
+#: rules (kept for comparison only; the paper rules did not change)
 LAST_SESSION = {
-    "paper": {0: (0.9787, 0.9575), 1: (0.9713, 0.9426), 2: (0.9712, 0.9424), 3: (0.9735, 0.9470)},
-    "improved": {0: (0.9867, 0.9734), 1: (0.9841, 0.9682), 2: (0.9867, 0.9734), 3: (0.9820, 0.9639)},
+    "paper": {0: (0.9788, 0.9576), 1: (0.9717, 0.9434), 2: (0.9714, 0.9427), 3: (0.9734, 0.9468)},
+    "improved": {0: (0.9863, 0.9726), 1: (0.9837, 0.9675), 2: (0.9864, 0.9729), 3: (0.9816, 0.9632)},
 }
 
 

@@ -42,15 +42,28 @@ paper's (``rules`` ``"paper"`` of :data:`handctl.fmg.session.RULE_SETS`):
   been decided since the last one. Once an object is held the hand is static (rest, as the
   paper defines it), but the held grip's force wobble (force fluctuation grows with the
   force produced) moves both bands together, up and down, which the grasp rule alone
-  takes for new grasps; a new grasp needs the hand to let go or to move first.
+  takes for new grasps; a new grasp needs the hand to let go or to move first;
+* ``grasp_exit`` r in [0, 1): a grasp ends once the elbow band's mean slope has fallen below
+  r times its largest value since the grasp began. An isometric rise ends as smoothly as
+  it starts, and a strong grip's slope stays above the rest extremes well into the hold
+  that follows; judged against the grasp's own peak, its end is found where the force
+  stops rising, whatever the object's weight (0: off, the paper);
+* ``elbow_stay`` s: an opening or a closing is also kept while the elbow band alone is still
+  past ``s k xi`` in the movement's direction and the wrist band does not move against it
+  (open: wrist slope > 0; close: < 0). SBe over the muscle bellies carries most of the
+  movement, so the last part of a movement is still plain on it when SBw's share has sunk
+  into its noise (``None``: off, the paper).
 
-Decisions are made window by window from the current slopes and the previous decision
-only, so :meth:`predict` on a batch equals calling it row by row with ``previous``.
+Decisions are made window by window from the current slopes and a small state (the
+previous decision, the last motion, the grasp's peak elbow slope: :class:`DecisionState`),
+so :meth:`predict` on a batch equals calling it row by row with one ``state``.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -58,8 +71,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
 
-__all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "AGGREGATIONS", "REST_BANDS", "ThresholdClassifier",
-           "onset_lookback"]
+__all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "AGGREGATIONS", "REST_BANDS", "DecisionState",
+           "ThresholdClassifier", "onset_lookback"]
 
 #: decision labels, index = label code
 LABELS = ("rest", "open", "close", "grasp")
@@ -70,6 +83,21 @@ AGGREGATIONS = ("all", "any", "majority", "mean")
 Aggregation = Literal["all", "any", "majority", "mean"]
 REST_BANDS = ("one_sided", "two_sided")
 RestBand = Literal["one_sided", "two_sided"]
+
+
+@dataclass
+class DecisionState:
+    """What a live loop carries from one window to the next (:meth:`ThresholdClassifier.predict` updates it).
+
+    :ivar previous: the last decision (label code).
+    :ivar last_motion: the last open/close/grasp decided, ``None`` before any.
+    :ivar grasp_peak: the largest band-mean elbow slope since the current grasp began
+        (signal unit / s; ``nan`` outside a grasp).
+    """
+
+    previous: int = 0
+    last_motion: int | None = None
+    grasp_peak: float = math.nan
 
 
 class ThresholdClassifier:
@@ -87,6 +115,10 @@ class ThresholdClassifier:
     :param regrasp: ``"any"`` (the paper) or ``"after_motion"`` (module docstring).
     :param onset: ``"both"`` bands past ``k xi`` to enter a motion (the paper) or ``"either"``
         (module docstring).
+    :param grasp_exit: in [0, 1): end a grasp when the elbow slope falls below this fraction of
+        its peak in the grasp (0: off, the paper).
+    :param elbow_stay: > 0 or ``None`` (off, the paper): keep an opening/closing while the elbow
+        band alone is past ``elbow_stay k xi`` and the wrist band does not oppose it.
 
     Learned by :meth:`fit`: ``xi_max_``, ``xi_min_`` ((C,) per-sensor rest slope extremes,
     signal unit / s) and ``n_rest_windows_``.
@@ -96,7 +128,8 @@ class ThresholdClassifier:
                  k: float = 1.0, aggregation: Aggregation = "mean", undecided: Literal["hold", "rest"] = "hold",
                  priority: Sequence[str] = ("grasp", "open", "close", "rest"), rest_band: RestBand = "one_sided",
                  stay_fraction: float = 1.0, regrasp: Literal["any", "after_motion"] = "any",
-                 onset: Literal["both", "either"] = "both") -> None:
+                 onset: Literal["both", "either"] = "both", grasp_exit: float = 0.0,
+                 elbow_stay: float | None = None) -> None:
         self.wrist_channels = wrist_channels
         self.elbow_channels = elbow_channels
         self.k = k
@@ -107,6 +140,8 @@ class ThresholdClassifier:
         self.stay_fraction = stay_fraction
         self.regrasp = regrasp
         self.onset = onset
+        self.grasp_exit = grasp_exit
+        self.elbow_stay = elbow_stay
 
     @classmethod
     def for_bands(cls, band_of_channel: Sequence[int], bands: Sequence[str] = ("SBe", "SBw"),
@@ -121,7 +156,7 @@ class ThresholdClassifier:
         return {"wrist_channels": tuple(self.wrist_channels), "elbow_channels": tuple(self.elbow_channels), "k": self.k,
                 "aggregation": self.aggregation, "undecided": self.undecided, "priority": tuple(self.priority),
                 "rest_band": self.rest_band, "stay_fraction": self.stay_fraction, "regrasp": self.regrasp,
-                "onset": self.onset}
+                "onset": self.onset, "grasp_exit": self.grasp_exit, "elbow_stay": self.elbow_stay}
 
     def _check(self) -> None:
         if self.aggregation not in AGGREGATIONS:
@@ -138,6 +173,10 @@ class ThresholdClassifier:
             raise ConfigError(f"regrasp must be 'any' or 'after_motion', got {self.regrasp!r}")
         if self.onset not in ("both", "either"):
             raise ConfigError(f"onset must be 'both' or 'either', got {self.onset!r}")
+        if not (0 <= float(self.grasp_exit) < 1):
+            raise ConfigError(f"grasp_exit must be in [0, 1), got {self.grasp_exit!r}")
+        if self.elbow_stay is not None and not (float(self.elbow_stay) > 0):
+            raise ConfigError(f"elbow_stay must be positive or None, got {self.elbow_stay!r}")
         if sorted(self.priority) != sorted(LABELS):
             raise ConfigError(f"priority must order every label {LABELS}, got {tuple(self.priority)!r}")
         if not self.wrist_channels or not self.elbow_channels:
@@ -225,52 +264,98 @@ class ThresholdClassifier:
         """Label code per row from the rules alone (gain ``k``, no hysteresis): :data:`UNDECIDED` where none holds."""
         return self._first(self.rules(slopes))
 
-    def predict(self, slopes: ArrayLike, previous: int = REST, last_motion: int | None = None) -> NDArray[np.int64]:
+    def predict(self, slopes: ArrayLike, previous: int = REST, last_motion: int | None = None,
+                state: DecisionState | None = None) -> NDArray[np.int64]:
         """Label code per row (index into :data:`LABELS`), hysteresis and ``undecided`` applied.
 
         Per row, in order: a motion whose rule holds with gain ``k`` (or, with ``onset="either"``,
         with ``k`` on one band and ``stay_fraction * k`` on the other; by ``priority``; with
         ``regrasp="after_motion"`` a grasp only if the last motion decided was not a grasp);
-        else the previous motion if its rule still holds with gain ``stay_fraction * k``;
-        else rest if the rest rule holds; else ``undecided`` (the previous decision, or rest).
+        else the previous motion if its rule still holds with gain ``stay_fraction * k`` (or,
+        for open/close, the ``elbow_stay`` rule holds); a grasp kept either way ends when the
+        ``grasp_exit`` rule says so; else rest if the rest rule holds; else ``undecided``
+        (the previous decision, or rest).
 
         :param previous: the decision before the first row.
         :param last_motion: the last open/close/grasp decision before the first row (``None``:
             none, or ``previous`` when that is a motion). Both follow from the decisions
-            themselves, so a live loop passes its own last outputs.
+            themselves.
+        :param state: a live loop's :class:`DecisionState`, read instead of ``previous`` /
+            ``last_motion`` and updated in place, so that row-by-row calls equal one batch
+            call (``grasp_exit`` needs the grasp's peak, which the decisions do not show).
         """
+        if state is not None:
+            previous, last_motion = state.previous, state.last_motion
         d = self.decide(slopes)
-        if float(self.stay_fraction) >= 1.0 and self.regrasp == "any" and self.onset == "both":
+        plain = (float(self.stay_fraction) >= 1.0 and self.regrasp == "any" and self.onset == "both"
+                 and float(self.grasp_exit) == 0.0 and self.elbow_stay is None)
+        if plain:
             if self.undecided == "rest":
-                return np.where(d == UNDECIDED, REST, d)
-            # Forward-fill: each undecided row takes the last decided one before it.
-            idx = np.where(d != UNDECIDED, np.arange(d.size), -1)
-            last_idx = np.maximum.accumulate(idx) if d.size else idx
-            return np.where(last_idx >= 0, d[np.maximum(last_idx, 0)], int(previous)).astype(np.int64)
+                out = np.where(d == UNDECIDED, REST, d).astype(np.int64)
+            else:
+                # Forward-fill: each undecided row takes the last decided one before it.
+                idx = np.where(d != UNDECIDED, np.arange(d.size), -1)
+                last_idx = np.maximum.accumulate(idx) if d.size else idx
+                out = np.where(last_idx >= 0, d[np.maximum(last_idx, 0)], int(previous)).astype(np.int64)
+            if state is not None and out.size:
+                state.previous = int(out[-1])
+                motions = out[out != REST]
+                state.last_motion = int(motions[-1]) if motions.size else state.last_motion
+            return out
+        x = self._rows(slopes)
         k, hk = float(self.k), float(self.stay_fraction) * float(self.k)
-        stay = self.rules(slopes, gain=hk)
+        stay = self.rules(x, gain=hk)
         if self.onset == "either":  # one band past k xi, the other past h k xi, same pattern
-            h = self.rules(slopes, gain=k, elbow_gain=hk) | self.rules(slopes, gain=hk, elbow_gain=k)
+            h = self.rules(x, gain=k, elbow_gain=hk) | self.rules(x, gain=hk, elbow_gain=k)
             h[:, REST] = False
             d = np.where((d == UNDECIDED) | (d == REST), np.where(h.any(axis=1), self._first(h), d), d)
+        if self.elbow_stay is not None:  # the strong band alone, the wrist not against it
+            w, e = list(self.wrist_channels), list(self.elbow_channels)
+            g, zero = float(self.elbow_stay) * k, np.zeros(self.xi_max_.shape)
+
+            def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
+                passed = {">": x > limit, "<": x < limit}[op]
+                return self._band(passed, x, limit, cols, op)
+
+            stay[:, OPEN] |= band(e, "<", g * self.xi_min_) & band(w, ">", zero)
+            stay[:, CLOSE] |= band(e, ">", g * self.xi_max_) & band(w, "<", zero)
+        elbow = x[:, list(self.elbow_channels)].mean(axis=1)
+        exit_r = float(self.grasp_exit)
         motion = (d != UNDECIDED) & (d != REST)
         out = np.empty_like(d)
         last = int(previous)
         moved = last if last != REST else (UNDECIDED if last_motion is None else int(last_motion))
+        peak = state.grasp_peak if state is not None else math.nan
         for i in range(d.size):  # the state is the previous decisions: a short sequential pass
-            if motion[i] and not (d[i] == GRASP and self.regrasp == "after_motion" and moved == GRASP and last != GRASP):
-                last = int(d[i])
-            elif last != REST and stay[i, last]:
-                pass
-            elif d[i] == REST or self.undecided == "rest":
-                last = REST
+            m = int(d[i])
+            entering = bool(motion[i]) and not (m == GRASP and self.regrasp == "after_motion" and moved == GRASP
+                                                and last != GRASP)
+            if entering and m != last:
+                last = m
+                peak = float(elbow[i]) if m == GRASP else math.nan
+            elif last != REST and (entering or stay[i, last]):
+                if last == GRASP and exit_r > 0:
+                    if not math.isfinite(peak):  # a grasp carried in from before: its peak starts here
+                        peak = float(elbow[i])
+                    if elbow[i] < exit_r * peak:  # the grip's rise is over: a hold (rest)
+                        last, peak = REST, math.nan
+                    else:
+                        peak = max(peak, float(elbow[i]))
+            elif m == REST or self.undecided == "rest":
+                last, peak = REST, math.nan
             out[i] = last
             if last != REST:
                 moved = last
+            if last != GRASP:
+                peak = math.nan
+        if state is not None:
+            state.previous = last
+            state.last_motion = None if moved == UNDECIDED else moved
+            state.grasp_peak = peak
         return out
 
 
-def onset_lookback(labels: ArrayLike, windows: int = 1) -> NDArray[np.int64]:
+def onset_lookback(labels: ArrayLike, windows: int = 1, confirm: NDArray[np.bool_] | None = None) -> NDArray[np.int64]:
     """Relabel the rest decisions just before each detected onset with the motion detected.
 
     Where the decision changes from rest to a motion at window ``i``, the up to ``windows``
@@ -283,6 +368,10 @@ def onset_lookback(labels: ArrayLike, windows: int = 1) -> NDArray[np.int64]:
 
     :param labels: (n,) label codes in time order (:data:`LABELS` indices).
     :param windows: how many windows to look back (>= 1).
+    :param confirm: optional (n, 4) rule truth per window (e.g. :meth:`ThresholdClassifier.rules`
+        at a low gain): a window is relabelled only where the motion's own rule holds on it
+        (its slopes already show the movement's pattern), and a close just before a grasp
+        onset takes the grasp where the grasp rule holds on it.
     :returns: (n,) relabelled codes (a new array).
     :raises ConfigError: ``windows`` < 1 or labels not 1-D.
     """
@@ -295,7 +384,11 @@ def onset_lookback(labels: ArrayLike, windows: int = 1) -> NDArray[np.int64]:
     onsets = np.nonzero((src[1:] != REST) & (src[:-1] == REST))[0] + 1
     for i in onsets:
         j = i - 1
-        while j >= max(0, i - int(windows)) and src[j] == REST:
+        while j >= max(0, i - int(windows)) and src[j] == REST and (confirm is None or confirm[j, src[i]]):
             out[j] = src[i]
             j -= 1
+    if confirm is not None:
+        for i in np.nonzero((src[1:] == GRASP) & (src[:-1] == CLOSE))[0] + 1:
+            if confirm[i - 1, GRASP]:
+                out[i - 1] = GRASP
     return out

@@ -22,7 +22,7 @@ from ..interfaces import FSRBand, Hand
 from ..types import HandFault
 from .assistance import AssistStep, GraspAssistant
 from .calibration import BandCalibration, FMGCalibration, band_channels, calibrate_band, record, resolution
-from .classifier import REST, ThresholdClassifier
+from .classifier import DecisionState, ThresholdClassifier
 from .features import FeatureStream, WindowSpec
 
 __all__ = ["CueTiming", "REST_POSTURES", "RULE_SETS", "calibration_cues", "FMGSession", "SessionLog"]
@@ -58,12 +58,14 @@ RestPosture = Literal["table", "lifted"]
 #: ``"paper"`` is the SEM Glove paper's rest recording and rules (Eq. 4-10; the paper leaves
 #: the per-band aggregation and the no-rule case open: band mean and hold, as measured in
 #: docs/fmg.md); ``"improved"`` adds the changes measured one by one in docs/fmg.md
-#: ("Improved rules"), chosen on development seed 98 only (never on 0-3)
+#: ("Improved rules"), chosen on development seed 98 only (never on 0-3); ``grasp_exit`` and
+#: ``elbow_stay`` were added later, chosen on tuning seeds 90-93
 RULE_SETS: dict[str, dict[str, object]] = {
     "paper": {"rest_posture": "table", "k": 1.0, "aggregation": "mean", "undecided": "hold", "rest_band": "one_sided",
-              "stay_fraction": 1.0, "regrasp": "any", "onset": "both"},
+              "stay_fraction": 1.0, "regrasp": "any", "onset": "both", "grasp_exit": 0.0, "elbow_stay": None},
     "improved": {"rest_posture": "lifted", "k": 1.0, "aggregation": "mean", "undecided": "hold", "rest_band": "one_sided",
-                 "stay_fraction": 0.6, "regrasp": "after_motion", "onset": "either"},
+                 "stay_fraction": 0.6, "regrasp": "after_motion", "onset": "either", "grasp_exit": 0.15,
+                 "elbow_stay": 0.8},
 }
 
 
@@ -114,7 +116,7 @@ class FMGSession:
     :param fsr: the open sensor bands. :param hand: an open, enabled assist-force hand, or ``None``.
     :param cue: called with ``(posture, duration_s)`` at each cue (print it for a person).
     :param k: / :param aggregation: / :param undecided: / :param rest_band: / :param stay_fraction: / :param regrasp:
-        / :param onset:
+        / :param onset: / :param grasp_exit: / :param elbow_stay:
         classifier parameters (:class:`~handctl.fmg.classifier.ThresholdClassifier`).
     :param gain_per_v: assistance gain K, level per V of net SBe RMS.
     :param rest_posture: where the rest thresholds are recorded (:data:`REST_POSTURES`).
@@ -125,7 +127,8 @@ class FMGSession:
                  k: float = 1.0, aggregation: Literal["all", "any", "majority", "mean"] = "mean",
                  undecided: Literal["hold", "rest"] = "hold", rest_band: Literal["one_sided", "two_sided"] = "one_sided",
                  stay_fraction: float = 1.0, regrasp: Literal["any", "after_motion"] = "any",
-                 onset: Literal["both", "either"] = "both", gain_per_v: float = 0.1,
+                 onset: Literal["both", "either"] = "both", grasp_exit: float = 0.0, elbow_stay: float | None = None,
+                 gain_per_v: float = 0.1,
                  out_of_range: Literal["saturate", "refuse"] = "saturate",
                  calibrate_kw: dict[str, float] | None = None, rest_posture: RestPosture = "table") -> None:
         self.fsr, self.hand = fsr, hand
@@ -141,7 +144,8 @@ class FMGSession:
         self.band_of_channel = [int(b) for b in info.extra["band_of_channel"]]
         self.classifier = ThresholdClassifier.for_bands(self.band_of_channel, self.bands, k=k, aggregation=aggregation,
                                                         undecided=undecided, rest_band=rest_band,
-                                                        stay_fraction=stay_fraction, regrasp=regrasp, onset=onset)
+                                                        stay_fraction=stay_fraction, regrasp=regrasp, onset=onset,
+                                                        grasp_exit=grasp_exit, elbow_stay=elbow_stay)
         self.gain_per_v, self.out_of_range = gain_per_v, out_of_range
         self.calibrate_kw = dict(calibrate_kw or {})
         self.calibration: FMGCalibration | None = None
@@ -247,7 +251,7 @@ class FMGSession:
 
     def _loop(self, duration_s: float, stream: FeatureStream, assistant: GraspAssistant | None, out: SessionLog,
               on_window: Callable[[float, int], None] | None) -> None:
-        previous, last_motion = REST, None
+        decisions = DecisionState()
         end = -np.inf
         g = self.spec.block
         while True:
@@ -260,9 +264,7 @@ class FMGSession:
             for j in range(len(feats)):
                 assert times is not None
                 t = float(times[int(feats.end_sample[j]) - 1 - base])  # the window's last sample
-                label = int(self.classifier.predict(feats.slope[j], previous=previous, last_motion=last_motion)[0])
-                previous = label
-                last_motion = label if label != REST else last_motion
+                label = int(self.classifier.predict(feats.slope[j], state=decisions)[0])
                 out.t.append(t)
                 out.label.append(label)
                 out.slope.append(feats.slope[j])

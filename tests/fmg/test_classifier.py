@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from handctl.errors import ConfigError
-from handctl.fmg.classifier import CLOSE, GRASP, OPEN, REST, UNDECIDED, ThresholdClassifier, onset_lookback
+from handctl.fmg.classifier import CLOSE, GRASP, OPEN, REST, UNDECIDED, DecisionState, ThresholdClassifier, onset_lookback
 
 W, E = (4, 5), (0, 1, 2, 3)  # 4 elbow, 2 wrist sensors
 
@@ -151,22 +151,76 @@ def test_no_new_grasp_while_holding_until_the_hand_moves() -> None:
 @settings(max_examples=100, deadline=None)
 @given(live=arrays(np.float64, (30, 6), elements=st.floats(-0.5, 0.5)), h=st.floats(0.2, 1.0),
        undecided=st.sampled_from(["hold", "rest"]), regrasp=st.sampled_from(["any", "after_motion"]),
-       onset=st.sampled_from(["both", "either"]))
+       onset=st.sampled_from(["both", "either"]), grasp_exit=st.sampled_from([0.0, 0.15, 0.5]),
+       elbow_stay=st.sampled_from([None, 0.5, 0.8]))
 def test_batch_prediction_equals_window_by_window(live: np.ndarray, h: float, undecided: str, regrasp: str,
-                                                  onset: str) -> None:
-    clf = fitted(undecided=undecided, stay_fraction=h, regrasp=regrasp, onset=onset)
+                                                  onset: str, grasp_exit: float, elbow_stay: float | None) -> None:
+    clf = fitted(undecided=undecided, stay_fraction=h, regrasp=regrasp, onset=onset, grasp_exit=grasp_exit,
+                 elbow_stay=elbow_stay)
     batch = clf.predict(live)
-    previous, last_motion, one = REST, None, []
-    for r in live:
-        previous = int(clf.predict(r, previous=previous, last_motion=last_motion)[0])
-        last_motion = previous if previous != REST else last_motion
-        one.append(previous)
+    state = DecisionState()
+    one = [int(clf.predict(r, state=state)[0]) for r in live]
     assert list(batch) == one
+    if grasp_exit == 0.0:  # without the grasp's peak, the decisions themselves are the whole state
+        previous, last_motion, old = REST, None, []
+        for r in live:
+            previous = int(clf.predict(r, previous=previous, last_motion=last_motion)[0])
+            last_motion = previous if previous != REST else last_motion
+            old.append(previous)
+        assert old == one
+
+
+def test_grasp_ends_where_its_rise_stops_not_where_it_sinks_into_the_rest_band() -> None:
+    # An isometric rise of a heavy grip: both bands rise with the minimum-jerk speed profile,
+    # peak 20x the rest extreme (0.1), then the hold (slopes 0). The rest-based rule (h = 0.6)
+    # keeps "grasp" while the speed exceeds 0.06, i.e. 0.3 % of the peak: well into the
+    # profile's last, nearly still, windows. Judged against the grasp's own peak (r = 0.15),
+    # the grasp ends at the first window below 15 % of the largest speed seen so far.
+    v = minimum_jerk_slopes(16, 2.0)
+    rows = np.vstack([np.outer(v, np.ones(6)), np.zeros((3, 6))])
+    closing = row([1.0] * 4, [-1.0] * 2)
+    rows = np.vstack([closing, rows])
+    kept = fitted(stay_fraction=0.6, regrasp="after_motion").predict(rows)
+    ends = fitted(stay_fraction=0.6, regrasp="after_motion", grasp_exit=0.15).predict(rows)
+    speed = np.concatenate([[np.nan], v, np.zeros(3)])
+    grasp = speed > 0.1
+    first = int(np.argmax(grasp))
+    running_peak = np.fmax.accumulate(np.where(np.arange(speed.size) >= first, speed, np.nan))
+    below = (np.arange(speed.size) > first) & (speed < 0.15 * running_peak)
+    end = int(np.argmax(below))
+    assert list(kept[first:]) == [GRASP] * int(np.sum(speed[first:] > 0.06)) + [REST] * int(np.sum(speed[first:] <= 0.06))
+    assert list(ends[first:]) == [GRASP] * (end - first) + [REST] * (speed.size - end)
+    assert end < first + int(np.sum(speed[first:] > 0.06))  # it ends earlier than the rest band says
+    # the hold that follows is not a new grasp (regrasp after_motion), and a new open still is
+    wobble = fitted(stay_fraction=0.6, regrasp="after_motion", grasp_exit=0.15).predict(
+        np.vstack([rows, row([0.3] * 4, [0.3] * 2), row([-1.0] * 4, [1.0] * 2)]))
+    assert list(wobble[-2:]) == [REST, OPEN]
+
+
+def test_elbow_band_keeps_a_movement_whose_wrist_share_has_sunk_into_noise() -> None:
+    # An opening seen mostly by SBe: elbow falls at up to 5x its rest extreme, the wrist rises
+    # at only 1.5x its own. The two-band rule (h = 0.6) ends the opening where the wrist speed
+    # drops to 0.06; elbow_stay 0.8 keeps it while the elbow still falls faster than 0.08 and
+    # the wrist is not falling.
+    el, wr = minimum_jerk_slopes(20, 0.5), minimum_jerk_slopes(20, 0.15)
+    rows = np.column_stack([np.outer(-el, np.ones(4)), np.outer(wr, np.ones(2))])
+    both = fitted(undecided="rest", stay_fraction=0.6).predict(rows)
+    strong = fitted(undecided="rest", stay_fraction=0.6, elbow_stay=0.8).predict(rows)
+    first = int(np.argmax((el > 0.1) & (wr > 0.1)))
+    after = np.arange(el.size) >= first
+    two_band = after & (np.cumsum(after & ((el <= 0.06) | (wr <= 0.06))) == 0)
+    one_band = after & (np.cumsum(after & ~(((el > 0.06) & (wr > 0.06)) | ((el > 0.08) & (wr > 0)))) == 0)
+    assert np.array_equal(both == OPEN, two_band)
+    assert np.array_equal(strong == OPEN, one_band)
+    assert one_band.sum() > two_band.sum()
+    # the wrist moving against the movement ends it: elbow still falling, wrist falling too (a loosening)
+    loosen = np.vstack([rows[: first + 2], row([-0.2] * 4, [-0.05] * 2)])
+    assert fitted(undecided="rest", stay_fraction=0.6, elbow_stay=0.8).predict(loosen)[-1] == REST
 
 
 def test_improved_parameters_are_checked() -> None:
     for bad in ({"stay_fraction": 0.0}, {"stay_fraction": 1.5}, {"rest_band": "wide"}, {"regrasp": "never"},
-                {"onset": "one"}):
+                {"onset": "one"}, {"grasp_exit": 1.0}, {"grasp_exit": -0.1}, {"elbow_stay": 0.0}):
         with pytest.raises(ConfigError, match=next(iter(bad))):
             fitted(**bad)
 
@@ -193,3 +247,20 @@ def test_onset_lookback_catches_the_slow_start_of_a_movement() -> None:
     assert list(onset_lookback(seq, 2)) == [REST, CLOSE, CLOSE, CLOSE, CLOSE, GRASP, GRASP, OPEN, OPEN]
     with pytest.raises(ConfigError, match="windows"):
         onset_lookback(seq, 0)
+
+
+def test_confirmed_lookback_relabels_only_windows_that_already_show_the_pattern() -> None:
+    clf = fitted(stay_fraction=0.6)
+    early = row([-0.03] * 4, [0.03] * 2)   # an opening's first window: its pattern at 0.3 of the rest extremes
+    fidget = row([0.03] * 4, [0.03] * 2)   # a rest window of another shape just before an opening
+    opening, closing = row([-0.3] * 4, [0.3] * 2), row([0.3] * 4, [-0.3] * 2)
+    turning = row([0.3] * 4, [0.03] * 2)   # a grasp's first window: elbow rising, the wrist no longer falling
+    grasp = row([0.3] * 4, [0.3] * 2)
+    quiet = row([0.0] * 4, [0.0] * 2)
+    rows = np.array([early, opening, quiet, fidget, opening, quiet, closing, turning, grasp])
+    live = clf.predict(rows)
+    assert list(live) == [REST, OPEN, REST, REST, OPEN, REST, CLOSE, CLOSE, GRASP]
+    confirm = clf.rules(rows, gain=0.2)
+    assert list(onset_lookback(live, 1, confirm)) == [OPEN, OPEN, REST, REST, OPEN, REST, CLOSE, GRASP, GRASP]
+    # unconfirmed, every rest right before an onset is relabelled, and no close before a grasp
+    assert list(onset_lookback(live, 1)) == [OPEN, OPEN, REST, OPEN, OPEN, CLOSE, CLOSE, CLOSE, GRASP]

@@ -134,7 +134,8 @@ def rescore(trial: TrialResult, aggregation: str | None = None, undecided: str |
         arguments override them in turn. Protocol keys (``rest_posture``) are ignored: the
         thresholds are the trial's own. ``lookback_windows`` n applies
         :func:`~handctl.fmg.classifier.onset_lookback` to the decisions (an offline
-        relabelling that would delay a live decision by n windows).
+        relabelling that would delay a live decision by n windows); with ``lookback_gain`` g a
+        window is relabelled only where the motion's rule holds on it at gain ``g k``.
     :param truth: other truth labels per window (default the trial's).
     """
     live = trial.session.classifier
@@ -148,5 +149,7 @@ def rescore(trial: TrialResult, aggregation: str | None = None, undecided: str |
     predicted = clf.predict(slopes)
     lookback = int((params or {}).get("lookback_windows", 0))
     if lookback:
-        predicted = onset_lookback(predicted, lookback)
+        gain = (params or {}).get("lookback_gain")
+        confirm = None if gain is None else clf.rules(slopes, gain=float(gain) * float(clf.k))
+        predicted = onset_lookback(predicted, lookback, confirm)
     return scores(trial.truth if truth is None else truth, predicted, LABELS)
