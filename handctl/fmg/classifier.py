@@ -52,7 +52,14 @@ paper's (``rules`` ``"paper"`` of :data:`handctl.fmg.session.RULE_SETS`):
   past ``s k xi`` in the movement's direction and the wrist band does not move against it
   (open: wrist slope > 0; close: < 0). SBe over the muscle bellies carries most of the
   movement, so the last part of a movement is still plain on it when SBw's share has sunk
-  into its noise (``None``: off, the paper).
+  into its noise (``None``: off, the paper);
+* ``elbow_onset`` g: an opening or a closing is also entered on the elbow band alone when it
+  is past ``g k xi`` (g > 1: well outside its rest extremes) and the wrist band does not move
+  against it, for the same reason: the first windows of a movement show on SBe first;
+* ``grasp_turn``: from a closing, a grasp is entered as soon as the wrist band stops falling
+  while the elbow band still rises past ``k xi_max``: the fingers have met the object
+  (isotonic flexion, which pulls SBw down, is over) and the grip force is building (section
+  2.1), before the wrist has risen past its own rest extreme.
 
 Decisions are made window by window from the current slopes and a small state (the
 previous decision, the last motion, the grasp's peak elbow slope: :class:`DecisionState`),
@@ -119,6 +126,10 @@ class ThresholdClassifier:
         its peak in the grasp (0: off, the paper).
     :param elbow_stay: > 0 or ``None`` (off, the paper): keep an opening/closing while the elbow
         band alone is past ``elbow_stay k xi`` and the wrist band does not oppose it.
+    :param elbow_onset: > 0 or ``None`` (off, the paper): enter an opening/closing on the elbow
+        band alone past ``elbow_onset k xi``, the wrist band not opposing it.
+    :param grasp_turn: from a closing, enter a grasp when the wrist stops falling while the
+        elbow still rises past ``k xi_max`` (``False``: off, the paper).
 
     Learned by :meth:`fit`: ``xi_max_``, ``xi_min_`` ((C,) per-sensor rest slope extremes,
     signal unit / s) and ``n_rest_windows_``.
@@ -129,7 +140,8 @@ class ThresholdClassifier:
                  priority: Sequence[str] = ("grasp", "open", "close", "rest"), rest_band: RestBand = "one_sided",
                  stay_fraction: float = 1.0, regrasp: Literal["any", "after_motion"] = "any",
                  onset: Literal["both", "either"] = "both", grasp_exit: float = 0.0,
-                 elbow_stay: float | None = None) -> None:
+                 elbow_stay: float | None = None, elbow_onset: float | None = None,
+                 grasp_turn: bool = False) -> None:
         self.wrist_channels = wrist_channels
         self.elbow_channels = elbow_channels
         self.k = k
@@ -142,6 +154,8 @@ class ThresholdClassifier:
         self.onset = onset
         self.grasp_exit = grasp_exit
         self.elbow_stay = elbow_stay
+        self.elbow_onset = elbow_onset
+        self.grasp_turn = grasp_turn
 
     @classmethod
     def for_bands(cls, band_of_channel: Sequence[int], bands: Sequence[str] = ("SBe", "SBw"),
@@ -156,7 +170,8 @@ class ThresholdClassifier:
         return {"wrist_channels": tuple(self.wrist_channels), "elbow_channels": tuple(self.elbow_channels), "k": self.k,
                 "aggregation": self.aggregation, "undecided": self.undecided, "priority": tuple(self.priority),
                 "rest_band": self.rest_band, "stay_fraction": self.stay_fraction, "regrasp": self.regrasp,
-                "onset": self.onset, "grasp_exit": self.grasp_exit, "elbow_stay": self.elbow_stay}
+                "onset": self.onset, "grasp_exit": self.grasp_exit, "elbow_stay": self.elbow_stay,
+                "elbow_onset": self.elbow_onset, "grasp_turn": self.grasp_turn}
 
     def _check(self) -> None:
         if self.aggregation not in AGGREGATIONS:
@@ -177,6 +192,10 @@ class ThresholdClassifier:
             raise ConfigError(f"grasp_exit must be in [0, 1), got {self.grasp_exit!r}")
         if self.elbow_stay is not None and not (float(self.elbow_stay) > 0):
             raise ConfigError(f"elbow_stay must be positive or None, got {self.elbow_stay!r}")
+        if self.elbow_onset is not None and not (float(self.elbow_onset) > 0):
+            raise ConfigError(f"elbow_onset must be positive or None, got {self.elbow_onset!r}")
+        if not isinstance(self.grasp_turn, bool):
+            raise ConfigError(f"grasp_turn must be True or False, got {self.grasp_turn!r}")
         if sorted(self.priority) != sorted(LABELS):
             raise ConfigError(f"priority must order every label {LABELS}, got {tuple(self.priority)!r}")
         if not self.wrist_channels or not self.elbow_channels:
@@ -288,7 +307,8 @@ class ThresholdClassifier:
             previous, last_motion = state.previous, state.last_motion
         d = self.decide(slopes)
         plain = (float(self.stay_fraction) >= 1.0 and self.regrasp == "any" and self.onset == "both"
-                 and float(self.grasp_exit) == 0.0 and self.elbow_stay is None)
+                 and float(self.grasp_exit) == 0.0 and self.elbow_stay is None and self.elbow_onset is None
+                 and not self.grasp_turn)
         if plain:
             if self.undecided == "rest":
                 out = np.where(d == UNDECIDED, REST, d).astype(np.int64)
@@ -309,16 +329,25 @@ class ThresholdClassifier:
             h = self.rules(x, gain=k, elbow_gain=hk) | self.rules(x, gain=hk, elbow_gain=k)
             h[:, REST] = False
             d = np.where((d == UNDECIDED) | (d == REST), np.where(h.any(axis=1), self._first(h), d), d)
-        if self.elbow_stay is not None:  # the strong band alone, the wrist not against it
-            w, e = list(self.wrist_channels), list(self.elbow_channels)
-            g, zero = float(self.elbow_stay) * k, np.zeros(self.xi_max_.shape)
+        w, e = list(self.wrist_channels), list(self.elbow_channels)
+        zero = np.zeros(self.xi_max_.shape)
 
-            def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
-                passed = {">": x > limit, "<": x < limit}[op]
-                return self._band(passed, x, limit, cols, op)
+        def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
+            passed = {">": x > limit, "<": x < limit}[op]
+            return self._band(passed, x, limit, cols, op)
 
-            stay[:, OPEN] |= band(e, "<", g * self.xi_min_) & band(w, ">", zero)
-            stay[:, CLOSE] |= band(e, ">", g * self.xi_max_) & band(w, "<", zero)
+        def elbow_led(g: float) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:  # SBe past g xi, SBw not against
+            return (band(e, "<", g * self.xi_min_) & band(w, ">", zero), band(e, ">", g * self.xi_max_) & band(w, "<", zero))
+
+        if self.elbow_onset is not None:
+            opening, closing = elbow_led(float(self.elbow_onset) * k)
+            free = (d == UNDECIDED) | (d == REST)
+            d = np.where(free & opening, OPEN, np.where(free & closing, CLOSE, d))
+        if self.elbow_stay is not None:
+            opening, closing = elbow_led(float(self.elbow_stay) * k)
+            stay[:, OPEN] |= opening
+            stay[:, CLOSE] |= closing
+        turned = band(e, ">", k * self.xi_max_) & band(w, ">", zero) if self.grasp_turn else np.zeros(d.size, bool)
         elbow = x[:, list(self.elbow_channels)].mean(axis=1)
         exit_r = float(self.grasp_exit)
         motion = (d != UNDECIDED) & (d != REST)
@@ -328,7 +357,9 @@ class ThresholdClassifier:
         peak = state.grasp_peak if state is not None else math.nan
         for i in range(d.size):  # the state is the previous decisions: a short sequential pass
             m = int(d[i])
-            entering = bool(motion[i]) and not (m == GRASP and self.regrasp == "after_motion" and moved == GRASP
+            if last == CLOSE and turned[i]:  # the closing hand met the object: the grip builds
+                m = GRASP
+            entering = (bool(motion[i]) or m == GRASP) and not (m == GRASP and self.regrasp == "after_motion" and moved == GRASP
                                                 and last != GRASP)
             if entering and m != last:
                 last = m

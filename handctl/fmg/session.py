@@ -59,13 +59,14 @@ RestPosture = Literal["table", "lifted"]
 #: the per-band aggregation and the no-rule case open: band mean and hold, as measured in
 #: docs/fmg.md); ``"improved"`` adds the changes measured one by one in docs/fmg.md
 #: ("Improved rules"), chosen on development seed 98 only (never on 0-3); ``grasp_exit`` and
-#: ``elbow_stay`` were added later, chosen on tuning seeds 90-93
+#: ``elbow_stay``, ``elbow_onset`` and ``grasp_turn`` were added later, chosen on tuning seeds 90-93
 RULE_SETS: dict[str, dict[str, object]] = {
     "paper": {"rest_posture": "table", "k": 1.0, "aggregation": "mean", "undecided": "hold", "rest_band": "one_sided",
-              "stay_fraction": 1.0, "regrasp": "any", "onset": "both", "grasp_exit": 0.0, "elbow_stay": None},
+              "stay_fraction": 1.0, "regrasp": "any", "onset": "both", "grasp_exit": 0.0, "elbow_stay": None,
+              "elbow_onset": None, "grasp_turn": False},
     "improved": {"rest_posture": "lifted", "k": 1.0, "aggregation": "mean", "undecided": "hold", "rest_band": "one_sided",
                  "stay_fraction": 0.6, "regrasp": "after_motion", "onset": "either", "grasp_exit": 0.15,
-                 "elbow_stay": 0.8},
+                 "elbow_stay": 0.8, "elbow_onset": 2.0, "grasp_turn": True},
 }
 
 
@@ -116,7 +117,8 @@ class FMGSession:
     :param fsr: the open sensor bands. :param hand: an open, enabled assist-force hand, or ``None``.
     :param cue: called with ``(posture, duration_s)`` at each cue (print it for a person).
     :param k: / :param aggregation: / :param undecided: / :param rest_band: / :param stay_fraction: / :param regrasp:
-        / :param onset: / :param grasp_exit: / :param elbow_stay:
+        / :param onset: / :param grasp_exit: / :param elbow_stay: / :param elbow_onset:
+        / :param grasp_turn:
         classifier parameters (:class:`~handctl.fmg.classifier.ThresholdClassifier`).
     :param gain_per_v: assistance gain K, level per V of net SBe RMS.
     :param rest_posture: where the rest thresholds are recorded (:data:`REST_POSTURES`).
@@ -128,7 +130,7 @@ class FMGSession:
                  undecided: Literal["hold", "rest"] = "hold", rest_band: Literal["one_sided", "two_sided"] = "one_sided",
                  stay_fraction: float = 1.0, regrasp: Literal["any", "after_motion"] = "any",
                  onset: Literal["both", "either"] = "both", grasp_exit: float = 0.0, elbow_stay: float | None = None,
-                 gain_per_v: float = 0.1,
+                 elbow_onset: float | None = None, grasp_turn: bool = False, gain_per_v: float = 0.1,
                  out_of_range: Literal["saturate", "refuse"] = "saturate",
                  calibrate_kw: dict[str, float] | None = None, rest_posture: RestPosture = "table") -> None:
         self.fsr, self.hand = fsr, hand
@@ -145,7 +147,8 @@ class FMGSession:
         self.classifier = ThresholdClassifier.for_bands(self.band_of_channel, self.bands, k=k, aggregation=aggregation,
                                                         undecided=undecided, rest_band=rest_band,
                                                         stay_fraction=stay_fraction, regrasp=regrasp, onset=onset,
-                                                        grasp_exit=grasp_exit, elbow_stay=elbow_stay)
+                                                        grasp_exit=grasp_exit, elbow_stay=elbow_stay,
+                                                        elbow_onset=elbow_onset, grasp_turn=grasp_turn)
         self.gain_per_v, self.out_of_range = gain_per_v, out_of_range
         self.calibrate_kw = dict(calibrate_kw or {})
         self.calibration: FMGCalibration | None = None

@@ -152,11 +152,13 @@ def test_no_new_grasp_while_holding_until_the_hand_moves() -> None:
 @given(live=arrays(np.float64, (30, 6), elements=st.floats(-0.5, 0.5)), h=st.floats(0.2, 1.0),
        undecided=st.sampled_from(["hold", "rest"]), regrasp=st.sampled_from(["any", "after_motion"]),
        onset=st.sampled_from(["both", "either"]), grasp_exit=st.sampled_from([0.0, 0.15, 0.5]),
-       elbow_stay=st.sampled_from([None, 0.5, 0.8]))
+       elbow_stay=st.sampled_from([None, 0.5, 0.8]), elbow_onset=st.sampled_from([None, 1.0, 2.0]),
+       grasp_turn=st.booleans())
 def test_batch_prediction_equals_window_by_window(live: np.ndarray, h: float, undecided: str, regrasp: str,
-                                                  onset: str, grasp_exit: float, elbow_stay: float | None) -> None:
+                                                  onset: str, grasp_exit: float, elbow_stay: float | None,
+                                                  elbow_onset: float | None, grasp_turn: bool) -> None:
     clf = fitted(undecided=undecided, stay_fraction=h, regrasp=regrasp, onset=onset, grasp_exit=grasp_exit,
-                 elbow_stay=elbow_stay)
+                 elbow_stay=elbow_stay, elbow_onset=elbow_onset, grasp_turn=grasp_turn)
     batch = clf.predict(live)
     state = DecisionState()
     one = [int(clf.predict(r, state=state)[0]) for r in live]
@@ -220,7 +222,8 @@ def test_elbow_band_keeps_a_movement_whose_wrist_share_has_sunk_into_noise() -> 
 
 def test_improved_parameters_are_checked() -> None:
     for bad in ({"stay_fraction": 0.0}, {"stay_fraction": 1.5}, {"rest_band": "wide"}, {"regrasp": "never"},
-                {"onset": "one"}, {"grasp_exit": 1.0}, {"grasp_exit": -0.1}, {"elbow_stay": 0.0}):
+                {"onset": "one"}, {"grasp_exit": 1.0}, {"grasp_exit": -0.1}, {"elbow_stay": 0.0}, {"elbow_onset": -1.0},
+                {"grasp_turn": "yes"}):
         with pytest.raises(ConfigError, match=next(iter(bad))):
             fitted(**bad)
 
@@ -264,3 +267,20 @@ def test_confirmed_lookback_relabels_only_windows_that_already_show_the_pattern(
     assert list(onset_lookback(live, 1, confirm)) == [OPEN, OPEN, REST, REST, OPEN, REST, CLOSE, GRASP, GRASP]
     # unconfirmed, every rest right before an onset is relabelled, and no close before a grasp
     assert list(onset_lookback(live, 1)) == [OPEN, OPEN, REST, OPEN, OPEN, CLOSE, CLOSE, CLOSE, GRASP]
+
+
+def test_elbow_band_alone_starts_a_movement_and_a_closing_hand_that_meets_an_object_grasps() -> None:
+    clf = fitted(undecided="rest", stay_fraction=0.6, elbow_onset=2.0, grasp_turn=True)
+    strong_open = row([-0.25] * 4, [0.01] * 2)    # elbow falls at 2.5x its rest extreme, wrist barely rising
+    weak_open = row([-0.15] * 4, [0.01] * 2)      # 1.5x: inside what elbow_onset 2 accepts
+    loosening = row([-0.25] * 4, [-0.01] * 2)     # both falling: the wrist is against an opening
+    strong_close = row([0.25] * 4, [-0.01] * 2)
+    for r, want in ((strong_open, OPEN), (weak_open, REST), (loosening, REST), (strong_close, CLOSE)):
+        assert clf.predict(r[None], previous=REST)[0] == want
+        assert fitted(undecided="rest", stay_fraction=0.6).predict(r[None], previous=REST)[0] == REST  # both bands needed
+    # a closing, then the wrist stops falling while the elbow keeps rising: the object is met
+    closing, met = row([0.4] * 4, [-0.3] * 2), row([0.3] * 4, [0.02] * 2)
+    assert list(clf.predict(np.array([closing, met]))) == [CLOSE, GRASP]
+    assert list(fitted(undecided="rest", stay_fraction=0.6).predict(np.array([closing, met]))) == [CLOSE, REST]
+    # the same window after an opening or at rest is no grasp: only a closing hand meets an object
+    assert clf.predict(met[None], previous=REST)[0] == REST
