@@ -14,13 +14,13 @@ Depends only on :mod:`handctl.interfaces` and plain data, never on a driver or a
 
 from .assistance import AssistStep, GraspAssistant
 from .calibration import BandCalibration, FMGCalibration, calibrate_band, record, resolution
-from .classifier import LABELS, ThresholdClassifier
+from .classifier import LABELS, DecisionState, ThresholdClassifier
 from .features import FeatureBlock, FeatureStream, WindowSpec, extract
 from .metrics import class_scores, confusion, scores
 from .session import CueTiming, FMGSession, SessionLog, calibration_cues
 
 __all__ = [
     "AssistStep", "GraspAssistant", "BandCalibration", "FMGCalibration", "calibrate_band", "record", "resolution",
-    "LABELS", "ThresholdClassifier", "FeatureBlock", "FeatureStream", "WindowSpec", "extract",
+    "LABELS", "DecisionState", "ThresholdClassifier", "FeatureBlock", "FeatureStream", "WindowSpec", "extract",
     "class_scores", "confusion", "scores", "CueTiming", "FMGSession", "SessionLog", "calibration_cues",
 ]

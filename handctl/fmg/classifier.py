@@ -26,7 +26,7 @@ a motion the sensors do show beats the absence of one). When **no** rule holds (
 the wrist band moves), ``undecided`` says what to report: ``"hold"`` repeats the previous
 decision (a controller keeps its mode), ``"rest"`` reports rest.
 
-Two further parameters are **not** in the paper; with their defaults the classifier is the
+The further parameters are **not** in the paper; with their defaults the classifier is the
 paper's (``rules`` ``"paper"`` of :data:`handctl.fmg.session.RULE_SETS`):
 
 * ``rest_band="two_sided"`` reads "the slopes stay within what rest produced" literally,
