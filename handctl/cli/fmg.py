@@ -59,6 +59,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--gain", type=float, default=0.1, help="assistance gain K, level per V of net SBe RMS")
     p.add_argument("--electrical-noise-v", type=float, default=0.003,
                    help="amplifier/ADC noise of the simulated bands, V RMS (default 0.003)")
+    p.add_argument("--skip", choices=("placement", "assistance"), action="append", default=[],
+                   help="leave out an experiment (repeatable); identification always runs first and its figures "
+                        "are the same either way (placement and assistance start fresh worlds of their own)")
     p.set_defaults(func=_main)
 
 
@@ -135,7 +138,8 @@ LAST_SESSION = {
 
 def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repetitions: int = 10,
              aggregation: str | None = None, undecided: str | None = None, k: float | None = None, gain: float = 0.1,
-             electrical_noise_v: float = 0.003, show_progress: bool = True, rules: str = "improved") -> dict[str, Any]:
+             electrical_noise_v: float = 0.003, show_progress: bool = True, rules: str = "improved",
+             skip: tuple[str, ...] = ()) -> dict[str, Any]:
     """Run the three experiments; returns the JSON-ready figures.
 
     Identification runs each subject twice, with the rest thresholds recorded on the table
@@ -193,21 +197,23 @@ def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repet
                 for n, base, over, end in ABLATIONS]
     best = max(AGGREGATIONS, key=lambda a: aggregation_table[a]["macro"]["f1"] if np.isfinite(aggregation_table[a]["macro"]["f1"]) else -1)
     # 2. placement
-    placement: dict[str, Any] = {}
-    for place in progress(("A", "B", "C"), 3, "placement", enabled=show_progress):
+    placement: dict[str, Any] | None = {} if "placement" not in skip else None
+    for place in progress(("A", "B", "C") if placement is not None else (), 3, "placement", enabled=show_progress):
         runs = [rescore(run_trial(seed, i, "placement", placement=place, repetitions=placement_repetitions, params=params,
                                   fsr_options=fsr), aggregation, undecided) for i in range(subjects)]
         summary = _summary(runs, LABELS)
+        assert placement is not None
         placement[place] = {"accuracy": summary["accuracy"], "overall_accuracy": summary["overall_accuracy"],
                             "per_class": {c: {m: summary["per_class"][c][m] for m in METRICS} for c in LABELS}}
-    placement["per_class_accuracy_over_placements"] = {
-        c: float(np.mean([placement[p]["per_class"][c]["accuracy"] for p in "ABC"])) for c in LABELS}
-    placement["paper_per_class_accuracy"] = PAPER["placement_per_class_accuracy"]
+    if placement is not None:
+        placement["per_class_accuracy_over_placements"] = {
+            c: float(np.mean([placement[p]["per_class"][c]["accuracy"] for p in "ABC"])) for c in LABELS}
+        placement["paper_per_class_accuracy"] = PAPER["placement_per_class_accuracy"]
     # 3. assistance
-    assistance = _assistance(seed, subjects, params, fsr, show_progress)
+    assistance = _assistance(seed, subjects, params, fsr, show_progress) if "assistance" not in skip else None
     return {
         "seed": seed, "subjects": subjects, "repetitions": repetitions,
-        "rules": rules,
+        "rules": rules, "skipped": sorted(skip),
         "classifier": {key: v for key, v in params.items() if key != "gain_per_v"},
         "electrical_noise_v": electrical_noise_v,
         "identification": identification,
@@ -313,16 +319,20 @@ def _text(r: dict[str, Any]) -> str:
     lines.append("aggregation of per-sensor comparisons (accuracy mean one-vs-rest, multi-class, macro F1):")
     for a, v in r["aggregation"]["comparison"].items():
         lines.append(f"  {a:<8} {v['accuracy']:.3f}  {v['overall_accuracy']:.3f}  {v['macro']['f1']:.3f}")
-    pl = r["placement"]
-    lines.append("placement accuracy (mean one-vs-rest; multi-class): " + ", ".join(
+    pl = r["placement"] or {}
+    lines.append("placement: skipped" if not pl else "placement accuracy (mean one-vs-rest; multi-class): " + ", ".join(
         f"{p} {pl[p]['accuracy']:.3f}; {pl[p]['overall_accuracy']:.3f}" for p in "ABC"))
-    lines.append("  per class over placements: " + ", ".join(
-        f"{c} {v:.3f} (paper {r['placement']['paper_per_class_accuracy'][c]:.3f})"
-        for c, v in pl["per_class_accuracy_over_placements"].items()))
+    if pl:
+        lines.append("  per class over placements: " + ", ".join(
+            f"{c} {v:.3f} (paper {pl['paper_per_class_accuracy'][c]:.3f})"
+            for c, v in pl["per_class_accuracy_over_placements"].items()))
     for band, v in r["calibration"].items():
         lines.append(f"calibration {band}: resolution {v['resolution_before']:.1f} -> {v['resolution_after']:.1f} "
                      f"(paper {v['paper']['before']} -> {v['paper']['after']}), Vin {v['excitation_v_mean']:.3f} V")
     a = r["assistance"]
+    if a is None:
+        lines.append("assistance: skipped")
+        return "\n".join(lines)
     lines.append(f"assistance: grasps detected {a['grasps_detected']}/{a['grasps']}, force rises with payload: "
                  f"{a['force_rises_with_payload']}")
     for p, v in a["payloads"].items():
@@ -334,6 +344,6 @@ def _text(r: dict[str, Any]) -> str:
 def _main(args: argparse.Namespace) -> int:
     result = evaluate(args.seed, args.subjects, args.repetitions, args.placement_repetitions, args.aggregation,
                       args.undecided, args.k, args.gain, args.electrical_noise_v, show_progress=not args.json,
-                      rules=args.rules)
+                      rules=args.rules, skip=tuple(args.skip))
     emit(args, result, _text)
     return 0
