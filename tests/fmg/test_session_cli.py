@@ -92,6 +92,13 @@ def test_evaluate_prints_the_contract_keys(capsys: pytest.CaptureFixture[str]) -
     assert all(set(a["recall"]) == {"rest", "open", "close", "grasp"} for a in r["ablation"])
     paper = next(a for a in r["ablation"] if a["name"] == "paper")
     assert paper["accuracy"] == r["rules_comparison"]["paper"]["accuracy"]
+    # identification alone gives the same figures, bit for bit
+    assert main(["fmg", "evaluate", "--subjects", "1", "--repetitions", "1", "--placement-repetitions", "1", "--json",
+                 "--skip", "placement", "--skip", "assistance"]) == 0
+    alone = json.loads(capsys.readouterr().out)
+    assert alone["placement"] is None and alone["assistance"] is None and alone["skipped"] == ["assistance", "placement"]
+    for key in ("identification", "rules_comparison", "ablation", "aggregation", "calibration"):
+        assert json.dumps(alone[key], sort_keys=True) == json.dumps(r[key], sort_keys=True)  # NaN-safe
 
 
 def test_bench_checks_identity_and_counts_windows() -> None:
