@@ -69,9 +69,10 @@ so :meth:`predict` on a batch equals calling it row by row with one ``state``.
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -89,6 +90,8 @@ UNDECIDED = -1
 AGGREGATIONS = ("all", "any", "majority", "mean")
 Aggregation = Literal["all", "any", "majority", "mean"]
 REST_BANDS = ("one_sided", "two_sided")
+#: the comparison of each rule's operator (elementwise on arrays, as ``x <= limit`` etc.)
+_OPS = {"<=": operator.le, ">=": operator.ge, ">": operator.gt, "<": operator.lt}
 RestBand = Literal["one_sided", "two_sided"]
 
 
@@ -240,6 +243,23 @@ class ThresholdClassifier:
         m, lim = slopes[:, cols].mean(axis=1), limit[cols].mean()
         return {"<=": m <= lim, ">=": m >= lim, ">": m > lim, "<": m < lim}[op]
 
+    def _band_mean(self, x: NDArray[np.float64], limit: NDArray[np.float64], cols: list[int], op: str,
+                   memo: dict[tuple[int, tuple[int, ...]], tuple[NDArray[np.float64], Any]]) -> NDArray[np.bool_]:
+        """:meth:`_band` for ``aggregation="mean"`` with each band mean computed once per call.
+
+        The same ``mean`` calls on the same arrays as :meth:`_band` (so the same bits); ``memo``
+        lives for one :meth:`rules` / :meth:`predict` call and keeps every array it has seen
+        alive, so an ``id`` cannot be reused by a new temporary while it is in use.
+        """
+        key = tuple(cols)
+        hit = memo.get((id(x), key))
+        if hit is None:
+            hit = memo[(id(x), key)] = (x, x[:, cols].mean(axis=1))
+        lim = memo.get((id(limit), key))
+        if lim is None:
+            lim = memo[(id(limit), key)] = (limit, limit[cols].mean())
+        return np.asarray(_OPS[op](hit[1], lim[1]))
+
     def rules(self, slopes: ArrayLike, gain: float | None = None, elbow_gain: float | None = None) -> NDArray[np.bool_]:
         """(n, 4) truth of H_R, H_O, H_C, H_G (columns in :data:`LABELS` order).
 
@@ -258,9 +278,12 @@ class ThresholdClassifier:
         hi, lo = scale * self.xi_max_, scale * self.xi_min_
         w, e = list(self.wrist_channels), list(self.elbow_channels)
 
+        memo: dict[tuple[int, tuple[int, ...]], tuple[NDArray[np.float64], Any]] = {}
+
         def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
-            passed = {"<=": x <= limit, ">=": x >= limit, ">": x > limit, "<": x < limit}[op]
-            return self._band(passed, x, limit, cols, op)
+            if self.aggregation == "mean":
+                return self._band_mean(x, limit, cols, op, memo)
+            return self._band(np.asarray(_OPS[op](x, limit)), x, limit, cols, op)
 
         h_r = band(w, "<=", hi) & band(e, "<=", hi)
         if self.rest_band == "two_sided":
@@ -332,9 +355,12 @@ class ThresholdClassifier:
         w, e = list(self.wrist_channels), list(self.elbow_channels)
         zero = np.zeros(self.xi_max_.shape)
 
+        memo: dict[tuple[int, tuple[int, ...]], tuple[NDArray[np.float64], Any]] = {}
+
         def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
-            passed = {">": x > limit, "<": x < limit}[op]
-            return self._band(passed, x, limit, cols, op)
+            if self.aggregation == "mean":
+                return self._band_mean(x, limit, cols, op, memo)
+            return self._band(np.asarray(_OPS[op](x, limit)), x, limit, cols, op)
 
         def elbow_led(g: float) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:  # SBe past g xi, SBw not against
             return (band(e, "<", g * self.xi_min_) & band(w, ">", zero), band(e, ">", g * self.xi_max_) & band(w, "<", zero))
