@@ -4,11 +4,11 @@ oracle of the exactness tests (``tests/p2gi/test_speed_exact.py``).
 This is P2GI's decision code as it was before its speed work (main at 38abe63), copied here
 so that the library can change under it: the point-cloud map's update and view
 (:class:`ReferencePointCloudMap`), the finger planner's plan and the plan's joints
-(:class:`ReferencePlanner`, :func:`reference_joints_at`), the tracker on filterpy's
-``KalmanFilter`` (:class:`ReferenceTracker`), the perceptrons' forward pass
+(:class:`ReferencePlanner`, :func:`reference_joints_at`), the perceptrons' forward pass
 (:func:`reference_predict_proba`, :func:`reference_predict`) and the controller's step
 (:class:`ReferenceController`, a :class:`~handctl.p2gi.P2GIController` whose parts are
-these). The library must give the same records bit for bit.
+these; its tracker is the library's, which is filterpy's ``KalmanFilter`` unchanged).
+The library must give the same records bit for bit.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
 from ...errors import ConfigError
@@ -31,7 +30,7 @@ from ...p2gi.planning import GraspPlan
 from ...p2gi.segment import object_mask
 from ...types import Pose, ProximityFrame
 
-__all__ = ["ReferencePointCloudMap", "ReferencePlanner", "ReferenceTracker", "ReferenceController",
+__all__ = ["ReferencePointCloudMap", "ReferencePlanner", "ReferenceController",
            "reference_joints_at", "reference_predict_proba", "reference_predict"]
 
 F = NDArray[np.float64]
@@ -258,54 +257,6 @@ def reference_joints_at(plan: GraspPlan, phase: float) -> F:
     return np.asarray(np.clip(q, np.minimum(plan.q_open, plan.q_target), np.maximum(plan.q_open, plan.q_target)))
 
 
-class ReferenceTracker:
-
-    def __init__(self, measurement_sd_m: ArrayLike = (0.004, 0.004, 0.004, 0.006), *,
-                 process_sd_m_per_sqrt_s: float = 0.01, initial_sd_m: float = 0.05) -> None:
-        self.measurement_sd_m = np.asarray(measurement_sd_m, dtype=np.float64).reshape(4)
-        self.process_sd = float(process_sd_m_per_sqrt_s)
-        self.initial_sd = float(initial_sd_m)
-        self.reset()
-
-    def reset(self) -> None:
-        kf = KalmanFilter(dim_x=4, dim_z=4)
-        kf.F = np.eye(4)
-        kf.H = np.eye(4)
-        kf.R = np.diag(self.measurement_sd_m ** 2)
-        kf.P = np.eye(4) * self.initial_sd ** 2
-        self._kf = kf
-        self._t: float | None = None
-
-    @property
-    def initialised(self) -> bool:
-        return self._t is not None
-
-    def update(self, t: float, centre_world_m: ArrayLike, size_m: float) -> tuple[F, float]:
-        z = np.append(np.asarray(centre_world_m, dtype=np.float64), float(size_m))
-        kf = self._kf
-        if self._t is None:
-            kf.x = z.reshape(4, 1).copy()
-        else:
-            dt = max(t - self._t, 0.0)
-            kf.Q = np.eye(4) * self.process_sd ** 2 * dt
-            kf.predict()
-            kf.update(z.reshape(4, 1))
-        self._t = t
-        return self.centre_m, self.size_m
-
-    @property
-    def centre_m(self) -> F:
-        return np.asarray(self._kf.x[:3, 0], dtype=np.float64).copy()
-
-    @property
-    def size_m(self) -> float:
-        return float(self._kf.x[3, 0])
-
-    @property
-    def covariance(self) -> F:
-        return np.asarray(self._kf.P, dtype=np.float64).copy()
-
-
 def _reference_forward(model: MLP, x: F) -> F:
     h = (x - model._x_mean) / model._x_scale
     last = len(model.weights) - 1
@@ -347,9 +298,6 @@ class ReferenceController(P2GIController):
         super().__init__(*args, **kwargs)
         self.map = ReferencePointCloudMap(self.description, self.map.config)  # type: ignore[assignment]
         self.planner = ReferencePlanner(self.description)
-        t = self.tracker
-        self.tracker = ReferenceTracker(t.measurement_sd_m, process_sd_m_per_sqrt_s=t.process_sd,  # type: ignore[assignment]
-                                        initial_sd_m=t.initial_sd)
         if hasattr(self.output, "hand") and type(self.output).__name__ == "JointPositionOutput":
             self.output = _ReferenceJointOutput(self.output.hand)  # type: ignore[assignment]
 
