@@ -68,46 +68,26 @@ so :meth:`predict` on a batch equals calling it row by row with one ``state``.
 
 from __future__ import annotations
 
-import math
 import operator
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
+from .band_mean import BandMeans
+from .decision import CLOSE, GRASP, LABELS, OPEN, REST, UNDECIDED, DecisionState, carry
 
 __all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "AGGREGATIONS", "REST_BANDS", "DecisionState",
            "ThresholdClassifier", "onset_lookback"]
 
-#: decision labels, index = label code
-LABELS = ("rest", "open", "close", "grasp")
-REST, OPEN, CLOSE, GRASP = range(4)
-#: code of a window where no rule holds (before ``undecided`` is applied)
-UNDECIDED = -1
 AGGREGATIONS = ("all", "any", "majority", "mean")
 Aggregation = Literal["all", "any", "majority", "mean"]
 REST_BANDS = ("one_sided", "two_sided")
 #: the comparison of each rule's operator (elementwise on arrays, as ``x <= limit`` etc.)
 _OPS = {"<=": operator.le, ">=": operator.ge, ">": operator.gt, "<": operator.lt}
 RestBand = Literal["one_sided", "two_sided"]
-
-
-@dataclass
-class DecisionState:
-    """What a live loop carries from one window to the next (:meth:`ThresholdClassifier.predict` updates it).
-
-    :ivar previous: the last decision (label code).
-    :ivar last_motion: the last open/close/grasp decided, ``None`` before any.
-    :ivar grasp_peak: the largest band-mean elbow slope since the current grasp began
-        (signal unit / s; ``nan`` outside a grasp).
-    """
-
-    previous: int = 0
-    last_motion: int | None = None
-    grasp_peak: float = math.nan
 
 
 class ThresholdClassifier:
@@ -232,33 +212,31 @@ class ThresholdClassifier:
         self.n_rest_windows_ = int(x.shape[0])
         return self
 
-    def _band(self, passed: NDArray[np.bool_], slopes: NDArray[np.float64], limit: NDArray[np.float64],
-              cols: list[int], op: str) -> NDArray[np.bool_]:
+    def _band(self, passed: NDArray[np.bool_], cols: list[int]) -> NDArray[np.bool_]:
+        """A band's truth from its per-sensor comparisons (``all``, ``any``, ``majority``)."""
         if self.aggregation == "all":
             return np.asarray(passed[:, cols].all(axis=1), dtype=bool)
         if self.aggregation == "any":
             return np.asarray(passed[:, cols].any(axis=1), dtype=bool)
-        if self.aggregation == "majority":
-            return passed[:, cols].sum(axis=1) * 2 > len(cols)
-        m, lim = slopes[:, cols].mean(axis=1), limit[cols].mean()
-        return {"<=": m <= lim, ">=": m >= lim, ">": m > lim, "<": m < lim}[op]
+        return passed[:, cols].sum(axis=1) * 2 > len(cols)
 
-    def _band_mean(self, x: NDArray[np.float64], limit: NDArray[np.float64], cols: list[int], op: str,
-                   memo: dict[tuple[int, tuple[int, ...]], tuple[NDArray[np.float64], Any]]) -> NDArray[np.bool_]:
-        """:meth:`_band` for ``aggregation="mean"`` with each band mean computed once per call.
+    def _prepared(self) -> BandMeans | None:
+        """Check the classifier once per parameter set; the ``mean`` aggregation's limits.
 
-        The same ``mean`` calls on the same arrays as :meth:`_band` (so the same bits); ``memo``
-        lives for one :meth:`rules` / :meth:`predict` call and keeps every array it has seen
-        alive, so an ``id`` cannot be reused by a new temporary while it is in use.
+        :raises ConfigError: before :meth:`fit` or for bad parameters.
         """
-        key = tuple(cols)
-        hit = memo.get((id(x), key))
-        if hit is None:
-            hit = memo[(id(x), key)] = (x, x[:, cols].mean(axis=1))
-        lim = memo.get((id(limit), key))
-        if lim is None:
-            lim = memo[(id(limit), key)] = (limit, limit[cols].mean())
-        return np.asarray(_OPS[op](hit[1], lim[1]))
+        if not hasattr(self, "xi_max_"):
+            raise ConfigError("ThresholdClassifier is not fitted: call fit(rest_slopes) first")
+        key = (tuple(self.wrist_channels), tuple(self.elbow_channels), self.k, self.aggregation, self.undecided,
+               tuple(self.priority), self.rest_band, self.stay_fraction, self.regrasp, self.onset, self.grasp_exit,
+               self.elbow_stay, self.elbow_onset, self.grasp_turn, type(self.grasp_turn),
+               np.asarray(self.xi_max_).tobytes(), np.asarray(self.xi_min_).tobytes())
+        cached = self.__dict__.get("_prepared_for")
+        if cached is None or cached[0] != key:
+            self._check()
+            means = BandMeans(self) if self.aggregation == "mean" else None
+            cached = self._prepared_for = (key, means)
+        return cached[1]
 
     def rules(self, slopes: ArrayLike, gain: float | None = None, elbow_gain: float | None = None) -> NDArray[np.bool_]:
         """(n, 4) truth of H_R, H_O, H_C, H_G (columns in :data:`LABELS` order).
@@ -267,30 +245,27 @@ class ThresholdClassifier:
         :param elbow_gain: the elbow band's gain when it differs from the wrist band's (default ``gain``).
         :raises ConfigError: before :meth:`fit` or for a wrong shape.
         """
-        if not hasattr(self, "xi_max_"):
-            raise ConfigError("ThresholdClassifier is not fitted: call fit(rest_slopes) first")
-        self._check()
+        means = self._prepared()
         x = self._rows(slopes)
         g = float(self.k if gain is None else gain)
         ge = g if elbow_gain is None else float(elbow_gain)
-        scale = np.full(self.xi_max_.shape, g)
-        scale[list(self.elbow_channels)] = ge
-        hi, lo = scale * self.xi_max_, scale * self.xi_min_
-        w, e = list(self.wrist_channels), list(self.elbow_channels)
+        if means is not None:
+            h_r, h_o, h_c, h_g = means.rules_arrays(*means.of(x), g, ge)
+        else:
+            scale = np.full(self.xi_max_.shape, g)
+            scale[list(self.elbow_channels)] = ge
+            hi, lo = scale * self.xi_max_, scale * self.xi_min_
+            w, e = list(self.wrist_channels), list(self.elbow_channels)
 
-        memo: dict[tuple[int, tuple[int, ...]], tuple[NDArray[np.float64], Any]] = {}
+            def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
+                return self._band(np.asarray(_OPS[op](x, limit)), cols)
 
-        def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
-            if self.aggregation == "mean":
-                return self._band_mean(x, limit, cols, op, memo)
-            return self._band(np.asarray(_OPS[op](x, limit)), x, limit, cols, op)
-
-        h_r = band(w, "<=", hi) & band(e, "<=", hi)
-        if self.rest_band == "two_sided":
-            h_r &= band(w, ">=", lo) & band(e, ">=", lo)
-        h_o = band(w, ">", hi) & band(e, "<", lo)
-        h_c = band(w, "<", lo) & band(e, ">", hi)
-        h_g = band(w, ">", hi) & band(e, ">", hi)
+            h_r = band(w, "<=", hi) & band(e, "<=", hi)
+            if self.rest_band == "two_sided":
+                h_r &= band(w, ">=", lo) & band(e, ">=", lo)
+            h_o = band(w, ">", hi) & band(e, "<", lo)
+            h_c = band(w, "<", lo) & band(e, ">", hi)
+            h_g = band(w, ">", hi) & band(e, ">", hi)
         out = np.column_stack([h_r, h_o, h_c, h_g])
         out &= np.all(np.isfinite(x), axis=1)[:, None]  # a window without a slope decides nothing
         return out
@@ -305,6 +280,12 @@ class ThresholdClassifier:
     def decide(self, slopes: ArrayLike) -> NDArray[np.int64]:
         """Label code per row from the rules alone (gain ``k``, no hysteresis): :data:`UNDECIDED` where none holds."""
         return self._first(self.rules(slopes))
+
+    def _plain(self) -> bool:
+        """Whether every parameter beyond the paper's is off (no state beyond the last decision)."""
+        return (float(self.stay_fraction) >= 1.0 and self.regrasp == "any" and self.onset == "both"
+                and float(self.grasp_exit) == 0.0 and self.elbow_stay is None and self.elbow_onset is None
+                and not self.grasp_turn)
 
     def predict(self, slopes: ArrayLike, previous: int = REST, last_motion: int | None = None,
                 state: DecisionState | None = None) -> NDArray[np.int64]:
@@ -325,14 +306,16 @@ class ThresholdClassifier:
         :param state: a live loop's :class:`DecisionState`, read instead of ``previous`` /
             ``last_motion`` and updated in place, so that row-by-row calls equal one batch
             call (``grasp_exit`` needs the grasp's peak, which the decisions do not show).
+        :raises ConfigError: before :meth:`fit`, for bad parameters or a wrong shape.
         """
+        means = self._prepared()
         if state is not None:
             previous, last_motion = state.previous, state.last_motion
-        d = self.decide(slopes)
-        plain = (float(self.stay_fraction) >= 1.0 and self.regrasp == "any" and self.onset == "both"
-                 and float(self.grasp_exit) == 0.0 and self.elbow_stay is None and self.elbow_onset is None
-                 and not self.grasp_turn)
-        if plain:
+        x = self._rows(slopes)
+        if means is not None:
+            return means.predict(x, int(previous), last_motion, state)
+        d = self._first(self.rules(x))
+        if self._plain():
             if self.undecided == "rest":
                 out = np.where(d == UNDECIDED, REST, d).astype(np.int64)
             else:
@@ -345,7 +328,6 @@ class ThresholdClassifier:
                 motions = out[out != REST]
                 state.last_motion = int(motions[-1]) if motions.size else state.last_motion
             return out
-        x = self._rows(slopes)
         k, hk = float(self.k), float(self.stay_fraction) * float(self.k)
         stay = self.rules(x, gain=hk)
         if self.onset == "either":  # one band past k xi, the other past h k xi, same pattern
@@ -355,12 +337,8 @@ class ThresholdClassifier:
         w, e = list(self.wrist_channels), list(self.elbow_channels)
         zero = np.zeros(self.xi_max_.shape)
 
-        memo: dict[tuple[int, tuple[int, ...]], tuple[NDArray[np.float64], Any]] = {}
-
         def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
-            if self.aggregation == "mean":
-                return self._band_mean(x, limit, cols, op, memo)
-            return self._band(np.asarray(_OPS[op](x, limit)), x, limit, cols, op)
+            return self._band(np.asarray(_OPS[op](x, limit)), cols)
 
         def elbow_led(g: float) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:  # SBe past g xi, SBw not against
             return (band(e, "<", g * self.xi_min_) & band(w, ">", zero), band(e, ">", g * self.xi_max_) & band(w, "<", zero))
@@ -374,42 +352,11 @@ class ThresholdClassifier:
             stay[:, OPEN] |= opening
             stay[:, CLOSE] |= closing
         turned = band(e, ">", k * self.xi_max_) & band(w, ">", zero) if self.grasp_turn else np.zeros(d.size, bool)
-        elbow = x[:, list(self.elbow_channels)].mean(axis=1)
-        exit_r = float(self.grasp_exit)
-        motion = (d != UNDECIDED) & (d != REST)
-        out = np.empty_like(d)
-        last = int(previous)
-        moved = last if last != REST else (UNDECIDED if last_motion is None else int(last_motion))
-        peak = state.grasp_peak if state is not None else math.nan
-        for i in range(d.size):  # the state is the previous decisions: a short sequential pass
-            m = int(d[i])
-            if last == CLOSE and turned[i]:  # the closing hand met the object: the grip builds
-                m = GRASP
-            entering = (bool(motion[i]) or m == GRASP) and not (m == GRASP and self.regrasp == "after_motion" and moved == GRASP
-                                                and last != GRASP)
-            if entering and m != last:
-                last = m
-                peak = float(elbow[i]) if m == GRASP else math.nan
-            elif last != REST and (entering or stay[i, last]):
-                if last == GRASP and exit_r > 0:
-                    if not math.isfinite(peak):  # a grasp carried in from before: its peak starts here
-                        peak = float(elbow[i])
-                    if elbow[i] < exit_r * peak:  # the grip's rise is over: a hold (rest)
-                        last, peak = REST, math.nan
-                    else:
-                        peak = max(peak, float(elbow[i]))
-            elif m == REST or self.undecided == "rest":
-                last, peak = REST, math.nan
-            out[i] = last
-            if last != REST:
-                moved = last
-            if last != GRASP:
-                peak = math.nan
-        if state is not None:
-            state.previous = last
-            state.last_motion = None if moved == UNDECIDED else moved
-            state.grasp_peak = peak
-        return out
+        elbow = x[:, e].mean(axis=1)
+        return np.asarray(carry(d.tolist(), stay.tolist(), turned.tolist(), elbow.tolist(), previous=int(previous),
+                                last_motion=last_motion, state=state, regrasp_after_motion=self.regrasp == "after_motion",
+                                grasp_exit=float(self.grasp_exit), undecided_rest=self.undecided == "rest"),
+                          dtype=np.int64)
 
 
 def onset_lookback(labels: ArrayLike, windows: int = 1, confirm: NDArray[np.bool_] | None = None) -> NDArray[np.int64]:

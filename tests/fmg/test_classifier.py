@@ -284,25 +284,3 @@ def test_elbow_band_alone_starts_a_movement_and_a_closing_hand_that_meets_an_obj
     assert list(fitted(undecided="rest", stay_fraction=0.6).predict(np.array([closing, met]))) == [CLOSE, REST]
     # the same window after an opening or at rest is no grasp: only a closing hand meets an object
     assert clf.predict(met[None], previous=REST)[0] == REST
-
-
-# -- the "mean" aggregation's memo: the same bits as the straightforward _band ----------------------
-_OPS_REF = {"<=": np.less_equal, ">=": np.greater_equal, ">": np.greater, "<": np.less}
-
-
-@settings(max_examples=80, deadline=None)
-@given(x=arrays(np.float64, (5, 12), elements=st.floats(-1, 1) | st.just(np.nan)),
-       limits=arrays(np.float64, (3, 12), elements=st.floats(-1, 1)),
-       calls=st.lists(st.tuples(st.sampled_from([(8, 9, 10, 11), tuple(range(8)), (0, 3)]),
-                                st.sampled_from(["<=", ">=", ">", "<"]), st.integers(0, 2)), min_size=1, max_size=12))
-def test_band_mean_memo_equals_the_unmemoised_band(x: np.ndarray, limits: np.ndarray,
-                                                    calls: list[tuple[tuple[int, ...], str, int]]) -> None:
-    clf = ThresholdClassifier(aggregation="mean")
-    memo: dict = {}  # type: ignore[type-arg]
-    for cols, op, which in calls:
-        # a fresh temporary limit per call, as the rules build them (g * xi_max_): a reused id must
-        # not return another array's mean
-        limit = limits[which] * 1.0
-        got = clf._band_mean(x, limit, list(cols), op, memo)
-        ref = clf._band(_OPS_REF[op](x, limit), x, limit, list(cols), op)
-        assert np.array_equal(got, ref)
