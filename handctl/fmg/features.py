@@ -23,6 +23,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
 
+try:  # np.einsum without optimize calls this kernel; its dispatch wrapper costs as much as a block's sum
+    from numpy._core.multiarray import c_einsum as _einsum
+except ImportError:  # pragma: no cover - numpy 1.x keeps it in numpy.core, a later numpy may move it
+    try:
+        from numpy.core.multiarray import c_einsum as _einsum  # type: ignore[no-redef]
+    except ImportError:
+        _einsum = np.einsum
+
 __all__ = ["WindowSpec", "FeatureBlock", "FeatureStream", "extract"]
 
 FloatArray = NDArray[np.float64]
@@ -93,7 +101,7 @@ class FeatureBlock:
     @staticmethod
     def concat(blocks: list[FeatureBlock], n_channels: int) -> FeatureBlock:
         """Join blocks in order (an empty list gives an empty block of ``n_channels``)."""
-        blocks = [b for b in blocks if b.index.shape[0]]  # a stream fed sample by sample returns mostly empty ones
+        blocks = [b for b in blocks if b.index.size]  # a stream fed sample by sample returns mostly empty ones
         if not blocks:
             idx, end = np.zeros(0, np.int64), np.zeros(0, np.int64)
             rms, slope = np.zeros((0, n_channels)), np.zeros((0, n_channels))
@@ -128,7 +136,7 @@ def _sums_of_squares(x: FloatArray, g: int) -> FloatArray:
     nb, c = x.shape[0] // g, x.shape[1]
     if c > 1 and g > 1:
         blocks = np.ascontiguousarray(x[: nb * g]).reshape(nb, g, c)
-        return np.einsum("bjc,bjc->bc", blocks, blocks)
+        return _einsum("bjc,bjc->bc", blocks, blocks)  # type: ignore[no-any-return]
     whole = x[: nb * g]
     return _block_sums(whole * whole, g)
 
@@ -226,6 +234,7 @@ class FeatureStream:
         self._shape_1d, self._shape_row = (self.n_channels,), (1, self.n_channels)
         # a push of exactly one block takes the einsum path (as _sums_of_squares, which needs C, g > 1)
         self._shape_block = (self._g, self.n_channels) if self._g > 1 and self.n_channels > 1 else None
+        self._strides_block = (8 * self.n_channels, 8)
         self._nan_row = np.full((1, self.n_channels), np.nan)
         self._nan_row.flags.writeable = False
         self.reset()
@@ -234,8 +243,9 @@ class FeatureStream:
         """Forget every sample (the next one starts window 0)."""
         g, c = self._g, self.n_channels
         self._pending = np.zeros((g, c))  # samples not yet forming a whole block
-        self._rows = list(self._pending)  # a view of each of its rows: the one-sample push writes one
-        self._views = [memoryview(r) for r in self._rows]  # type: ignore[arg-type]  # read back as Python floats
+        # per row of _pending: a view of it (the one-sample push writes one), the same row as a
+        # memoryview (read back as Python floats) and whether a block still needs rows after it
+        self._slots = [(r, memoryview(r), i + 1 < g) for i, r in enumerate(self._pending)]  # type: ignore[arg-type]
         self._k = 0  # rows of _pending in use
         self._blocks = 0  # whole blocks taken
         # Block sums still needed by future windows: a ring that is compacted (not
@@ -268,22 +278,25 @@ class FeatureStream:
         shape = getattr(samples, "shape", None)
         if shape == self._shape_row or shape == self._shape_1d:  # one sample: a sample-by-sample feed
             k = self._k
-            self._rows[k][...] = samples  # written (as float64), not taken until checked: a refused push consumes nothing
+            row, view, more = self._slots[k]
+            row[...] = samples  # written (as float64), not taken until checked: a refused push consumes nothing
             # a nan or inf value makes the sum nan or inf, so ``total - total`` is not 0 (finite
             # values whose sum overflows pass the exact check); summing the row's buffer as
             # Python floats is the cheapest check there is for a dozen values
-            total = sum(self._views[k])
-            if total - total != 0.0 and not np.isfinite(self._rows[k]).all():
+            total = sum(view)
+            if total - total != 0.0 and not np.isfinite(row).all():
                 raise ConfigError(_NAN_MESSAGE)
-            if k + 1 < self._g:
+            if more:
                 self._k = k + 1
                 return self._empty
             self._k = 0
             self._blocks += 1
             return self._take(_sums_of_squares(self._pending, self._g)[0])
-        if shape == self._shape_block and self._k == 0 and type(samples) is np.ndarray and samples.dtype == _F64:
-            # exactly one block (the live session's push): the fewest calls
-            sums = np.einsum("jc,jc->c", samples, samples)  # as _sums_of_squares adds a block
+        if (shape == self._shape_block and self._k == 0 and type(samples) is np.ndarray and samples.dtype is _F64
+                and samples.strides == self._strides_block):
+            # exactly one C-contiguous block (the live session's push): the fewest calls. (einsum
+            # follows the memory order, so another layout would add the rows in another order.)
+            sums = _einsum("jc,jc->c", samples, samples)  # as _sums_of_squares adds a block
             total = sum(sums.tolist())  # nan/inf in, nan/inf out (see the one-sample check)
             if total - total != 0.0 and not np.isfinite(samples).all():
                 raise ConfigError(_NAN_MESSAGE)
@@ -353,8 +366,9 @@ class FeatureStream:
             acc = buf[o:o + 1].copy()
         else:
             acc = buf[o:o + 1] + buf[o + 1]
-            for j in range(2, per_window):
-                acc += buf[o + j]
+            if per_window > 2:
+                for j in range(2, per_window):
+                    acc += buf[o + j]
         acc /= self._window
         rms = np.sqrt(acc, out=acc)
         prev = self._last_rms

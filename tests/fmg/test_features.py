@@ -130,3 +130,58 @@ def test_what_a_caller_does_with_pushed_and_returned_arrays_changes_nothing_afte
         reused[0] = np.nan  # and the buffer is overwritten after the push
     assert np.array_equal(np.vstack([r for r, _ in got]), want.rms)
     assert np.array_equal(np.vstack([sl for _, sl in got]), want.slope, equal_nan=True)
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+@settings(max_examples=80, deadline=None)
+@given(blocks=st.integers(0, 14), kinds=st.lists(st.sampled_from(["view", "reused", "fortran", "strided", "big_endian",
+                                                                  "float32", "nan", "split"]), min_size=14, max_size=14),
+       seed=st.integers(0, 2**31), scale=st.sampled_from([1.0, 1e150]))
+def test_whole_block_pushes_of_every_layout_are_bit_identical_to_the_reference(blocks: int, kinds: list[str], seed: int,
+                                                                              scale: float) -> None:
+    """The live session pushes exactly one block (50 samples) at a time: the fast path for
+    that takes C-contiguous native float64 blocks; any other layout or dtype goes the general
+    way, a block with a nan is refused whole, and a reused buffer changes nothing after."""
+    from handctl.cli.experiments import fmg_features_reference as ref
+
+    g, c = 50, 12
+    rng = np.random.default_rng(seed)
+    data = rng.normal(1.0, 0.5, (blocks * g, c)) * scale
+    s = FeatureStream(c)
+    reused = np.empty((g, c))
+    wide = np.empty((g, 2 * c))
+    got = []
+    for b in range(blocks):
+        block, kind = data[b * g:(b + 1) * g], kinds[b]
+        if kind == "nan":
+            bad = block.copy()
+            bad[rng.integers(0, g), rng.integers(0, c)] = np.nan
+            seen = s.samples_seen
+            with pytest.raises(ConfigError, match="nan"):
+                s.push(bad)
+            assert s.samples_seen == seen
+        if kind == "reused":
+            reused[...] = block
+            push = reused
+        elif kind == "fortran":
+            push = np.asfortranarray(block)
+        elif kind == "strided":
+            wide[:, ::2] = block
+            push = wide[:, ::2]
+        elif kind == "big_endian":
+            push = block.astype(">f8")
+        elif kind == "float32" and scale < 1e30:  # rounded to float32 and back: the reference gets the same values
+            data[b * g:(b + 1) * g] = block.astype(np.float32).astype(np.float64)
+            push = data[b * g:(b + 1) * g].astype(np.float32)
+        else:
+            push = block
+        if kind == "split":
+            got += [s.push(push[:17]), s.push(push[17:])]
+        else:
+            got.append(s.push(push))
+        reused[...] = np.nan
+    want = ref.extract(data)
+    streamed = FeatureBlock.concat(got, c)
+    assert np.array_equal(want.index, streamed.index)
+    assert np.array_equal(want.rms, streamed.rms, equal_nan=True)
+    assert np.array_equal(want.slope, streamed.slope, equal_nan=True)
