@@ -221,6 +221,7 @@ class FeatureStream:
     """
 
     _RING_WINDOWS = 64  # block sums kept before the ring is compacted, in windows
+    _RING_VIEWS = 4096  # the most ring rows that get views of their own
 
     def __init__(self, n_channels: int, spec: WindowSpec | None = None) -> None:
         if n_channels < 1:
@@ -250,13 +251,21 @@ class FeatureStream:
         self._blocks = 0  # whole blocks taken
         # Block sums still needed by future windows: a ring that is compacted (not
         # reallocated) once every _RING_WINDOWS windows in the steady state.
-        self._sums = np.zeros((self._RING_WINDOWS * self._per_step + self._per_window, c))
+        self._ring(np.zeros((self._RING_WINDOWS * self._per_step + self._per_window, c)))
         self._n_sums = 0
         self._offset = 0  # row of self._sums where the next window starts
         self._next_window = 0
         self._last_rms: FloatArray | None = None
         self._numbers_from = -1  # window number of self._index_cache[0]
         self._index_cache = self._end_cache = np.zeros(0, np.int64)
+
+    def _ring(self, sums: FloatArray) -> None:
+        """Use ``sums`` as the ring of block sums, with a view of each row as (C,) and as (1, C)
+        (a window's sum starts from one and adds the others: list look-ups, not slicing)."""
+        self._sums = sums
+        views = sums.shape[0] <= self._RING_VIEWS  # a ring grown for one huge push is sliced instead
+        self._ring_rows: list[FloatArray] | FloatArray = list(sums) if views else sums
+        self._ring_heads = [sums[i:i + 1] for i in range(sums.shape[0])] if views else None
 
     @property
     def samples_seen(self) -> int:
@@ -291,7 +300,9 @@ class FeatureStream:
                 return self._empty
             self._k = 0
             self._blocks += 1
-            return self._take(_sums_of_squares(self._pending, self._g)[0])
+            if self._shape_block is None:
+                return self._take(_sums_of_squares(self._pending, self._g)[0])
+            return self._take(_einsum("jc,jc->c", self._pending, self._pending))  # as a one-block push
         if (shape == self._shape_block and self._k == 0 and type(samples) is np.ndarray and samples.dtype is _F64
                 and samples.strides == self._strides_block):
             # exactly one C-contiguous block (the live session's push): the fewest calls. (einsum
@@ -345,7 +356,7 @@ class FeatureStream:
         if keep + rows > self._sums.shape[0]:  # a push of many samples at once: grow, then keep the size
             grown = np.zeros((keep + rows + self._sums.shape[0], self.n_channels))
             grown[:keep] = self._sums[:keep]
-            self._sums = grown
+            self._ring(grown)
 
     def _take(self, sums: FloatArray) -> FeatureBlock:
         """Take the (C,) sums of one newly completed block; the window it completes, if any."""
@@ -353,7 +364,8 @@ class FeatureStream:
         if n_s == buf.shape[0]:
             self._room(1)
             buf, n_s = self._sums, self._n_sums
-        buf[n_s] = sums
+        rows = self._ring_rows
+        rows[n_s][...] = sums
         n_s += 1
         self._n_sums = n_s
         # Window w covers stream blocks [w * per_step, w * per_step + per_window); one new
@@ -362,13 +374,15 @@ class FeatureStream:
         if n_s - o < per_window:
             return self._empty
         # the same additions, in the same order, as _window_rms
+        heads = self._ring_heads
+        head = buf[o:o + 1] if heads is None else heads[o]
         if per_window == 1:
-            acc = buf[o:o + 1].copy()
+            acc = head.copy()
         else:
-            acc = buf[o:o + 1] + buf[o + 1]
+            acc = head + rows[o + 1]
             if per_window > 2:
                 for j in range(2, per_window):
-                    acc += buf[o + j]
+                    acc += rows[o + j]
         acc /= self._window
         rms = np.sqrt(acc, out=acc)
         prev = self._last_rms

@@ -185,3 +185,17 @@ def test_whole_block_pushes_of_every_layout_are_bit_identical_to_the_reference(b
     assert np.array_equal(want.index, streamed.index)
     assert np.array_equal(want.rms, streamed.rms, equal_nan=True)
     assert np.array_equal(want.slope, streamed.slope, equal_nan=True)
+
+
+def test_a_ring_grown_by_one_huge_push_keeps_giving_the_reference_bits() -> None:
+    """Past a few thousand block sums the ring gets no per-row views and is sliced instead."""
+    from handctl.cli.experiments import fmg_features_reference as ref
+
+    spec = WindowSpec(1000.0, 0.010, 0.001)  # one-sample blocks: 6,000 block sums in the first push
+    data = np.random.default_rng(5).normal(1.0, 0.5, (6500, 4))
+    s = FeatureStream(4, spec)
+    got = [s.push(data[:6000])] + [s.push(data[i:i + 1]) for i in range(6000, 6500)]
+    assert s._sums.shape[0] > FeatureStream._RING_VIEWS  # the sliced path was taken
+    want = ref.extract(data, ref.WindowSpec(1000.0, 0.010, 0.001))
+    streamed = FeatureBlock.concat(got, 4)
+    assert np.array_equal(want.rms, streamed.rms) and np.array_equal(want.slope, streamed.slope, equal_nan=True)
