@@ -44,7 +44,7 @@ from .robolimb_table import RANGE_DEG, TRAVEL_S
 from .types import DigitMotion, DigitStatus, DigitTravel
 
 __all__ = ["MotionSegment", "MotionSegmenter", "DigitTiming", "ListenerCalibration", "NOMINAL_TIMING",
-           "CurrentListener", "MotionEstimate"]
+           "CurrentListener", "MotionEstimate", "TravelTimeFilter", "SPEED_TRACKING"]
 
 _CLOSING = (DigitStatus.CLOSING, DigitStatus.STALLED_CLOSED)
 _OPENING = (DigitStatus.OPENING, DigitStatus.STALLED_OPEN)
@@ -221,6 +221,15 @@ class ListenerCalibration(VersionedModel):
                                rest_s=self.rest_s)
 
 
+#: the :class:`TravelTimeFilter` settings of ``CurrentListener(track_speed=True)``: the
+#: common walk covers a battery's sag (the thesis profile's 8 %/h is 0.08 in one hour, so
+#: 0.1 per sqrt(hour) leaves it inside one s.d.), the load prior a few percent per digit,
+#: and a step change is the median of the last 12 full runs (two minutes at most, two
+#: digits at least) 7 % or more off their predictions (below that the walk follows it).
+SPEED_TRACKING: dict[str, Any] = {"common_sd_per_h": 0.1, "load_sd": 0.02, "change_runs": 12,
+                                    "change_window_s": 120.0, "change_min": 0.07}
+
+
 @dataclass(frozen=True)
 class MotionEstimate:
     """What the listener concluded from one motion.
@@ -252,6 +261,29 @@ class TravelTimeFilter:
     prior, runs of a single motion pin a travel time, runs of several motions the coast,
     and a small random walk on the times lets them follow battery droop.
 
+    Optional, for a hand whose speed changes after calibration (all off by default):
+
+    * **a hand-wide speed** (``common_sd_per_h``): the digits share one battery, so its sag
+      slows all of them by the same factor. The times then also walk together: a random
+      walk of relative s.d. ``common_sd_per_h`` per square-root hour of the run's clock,
+      fully correlated across digits (process noise ``q T T^T``), so a full run of the thumb
+      that reads slow lengthens the index's times too, even if the index never reaches an
+      end stop (its covariance with the thumb carries the update).
+    * **load** (``load_sd``): the same battery's internal resistance slows a digit while
+      others draw current. The measurement model becomes: run = time x share - coasted x
+      coast + k x (sum over the run's motions of unobstructed time x mean number of other
+      digits moving during it), with the slowdown per other moving digit ``k`` a state of
+      the filter (prior 0, s.d. ``load_sd``); the listener scales every motion's time by
+      (1 - k x that number).
+    * **a step change** (``change_runs``): one run far from its prediction is an obstacle or
+      a missed stop, and one run is noisy (per-motion speed variation, load: single runs
+      spread by 5-7 % on the thesis profile); but when the median ratio of measured to
+      predicted time over the last ``change_runs`` full runs (every digit, fitting the gate
+      or not, within ``change_window_s`` s, from at least two digits) is ``change_min`` or
+      more from 1, the hand's speed has changed: every time is multiplied by that median
+      and the times' covariance reset to the prior's relative s.d. (the median of 12 runs
+      of 7 % s.d. has ~2.5 % s.d., so a 7 % threshold is ~3 s.d. from a false alarm).
+
     :param times: prior (open_s, close_s) per digit (the calibration), s.
     :param coast_s: prior coast, s.
     :param time_sd: relative s.d. of the prior times (calibration error).
@@ -259,32 +291,67 @@ class TravelTimeFilter:
     :param drift: relative s.d. of the times' random walk per measurement.
     :param noise: relative s.d. of one run's summed time (per-motion speed variation).
     :param gate: measurements further than this many s.d. from the prediction are ignored.
+    :param common_sd_per_h: relative s.d. of the common speed walk per sqrt(hour).
+    :param load_sd: prior s.d. of the slowdown per other moving digit (0: not modelled).
+    :param change_runs: full runs whose median ratio decides a step change (0: never).
+    :param change_window_s: how far back those runs may be, s.
+    :param change_min: the median ratio must differ from 1 by at least this (relative).
     """
 
     def __init__(self, times: dict[str, tuple[float, float]], coast_s: float = 0.0, *, time_sd: float = 0.03,
-                 coast_sd: float = 0.02, drift: float = 0.002, noise: float = 0.04, gate: float = 3.0) -> None:
+                 coast_sd: float = 0.02, drift: float = 0.002, noise: float = 0.04, gate: float = 3.0,
+                 common_sd_per_h: float = 0.0, load_sd: float = 0.0, change_runs: int = 0,
+                 change_window_s: float = 120.0, change_min: float = 0.07) -> None:
         self._index = {(d, k): 2 * i + k for i, d in enumerate(times) for k in (0, 1)}
         prior = [t for d in times for t in times[d]]
-        self.state = np.array([*prior, coast_s], dtype=float)
-        self.cov = np.diag([(time_sd * t) ** 2 for t in prior] + [coast_sd ** 2])
+        self._n = len(prior)
+        self._k = self._n + 1  # index of the load slowdown in the state
+        self.state = np.array([*prior, coast_s, 0.0], dtype=float)
+        self.cov = np.diag([(time_sd * t) ** 2 for t in prior] + [coast_sd ** 2, load_sd ** 2])
+        self.time_sd = time_sd
         self.drift, self.noise, self.gate = drift, noise, gate
+        self.common_sd_per_h = common_sd_per_h
+        self.change_runs, self.change_window_s = int(change_runs), float(change_window_s)
+        self.change_min = float(change_min)
+        self._last_t: float | None = None
+        #: recent full runs for the step-change test: (time s, digit, measured / predicted)
+        self._recent: list[tuple[float, str, float]] = []
+        #: step changes taken: (time s, ratio)
+        self.changes: list[tuple[float, float]] = []
 
     @property
     def coast_s(self) -> float:
-        return max(0.0, float(self.state[-1]))
+        return max(0.0, float(self.state[self._n]))
+
+    @property
+    def load_slowdown(self) -> float:
+        """Learned relative slowdown per other moving digit, clipped to 0..0.2."""
+        return min(0.2, max(0.0, float(self.state[self._k])))
 
     def times(self, digit: str) -> tuple[float, float]:
         return float(self.state[self._index[digit, 0]]), float(self.state[self._index[digit, 1]])
 
-    def observe(self, digit: str, closing: bool, run_s: float, coasted: int, share: float = 1.0) -> bool:
+    def _predict(self, t: float | None) -> None:
+        n = self._n
+        self.cov[np.arange(n), np.arange(n)] += (self.drift * self.state[:n]) ** 2
+        if t is not None and self.common_sd_per_h > 0:
+            if self._last_t is not None and t > self._last_t:
+                q = self.common_sd_per_h ** 2 * (t - self._last_t) / 3600.0
+                times = self.state[:n]
+                self.cov[:n, :n] += q * np.outer(times, times)
+            self._last_t = t if self._last_t is None else max(self._last_t, t)
+
+    def observe(self, digit: str, closing: bool, run_s: float, coasted: int, share: float = 1.0, *,
+                t: float | None = None, load_s: float = 0.0) -> bool:
         """One run of ``digit`` (closing or opening) over ``share`` of its full travel (1:
         between the end stops): ``run_s`` summed unobstructed time, ``coasted`` motions in
-        it ended on a stop. False if gated out."""
+        it ended on a stop, ``load_s`` the sum of its motions' unobstructed time x mean
+        number of other digits moving, s; ``t`` the time it ended, s (for the common speed
+        walk and the step-change test). False if gated out."""
         i = self._index[digit, int(closing)]
-        n = len(self.state) - 1
-        self.cov[np.arange(n), np.arange(n)] += (self.drift * self.state[:n]) ** 2
+        self._predict(t)
         h = np.zeros(len(self.state))
-        h[i], h[-1] = float(share), -float(coasted)
+        h[i], h[self._n], h[self._k] = float(share), -float(coasted), float(load_s)
         predicted = float(h @ self.state)
         s = float(h @ self.cov @ h) + (self.noise * run_s) ** 2 + 0.01 ** 2
         innovation = run_s - predicted
@@ -293,6 +360,26 @@ class TravelTimeFilter:
         gain = self.cov @ h / s
         self.state = self.state + gain * innovation
         self.cov = self.cov - np.outer(gain, h @ self.cov)
+        return True
+
+    def note_run(self, digit: str, ratio: float, t: float | None) -> bool:
+        """Keep one full run (its measured / predicted time ``ratio``) for the step-change
+        test; True if it completed a step change (every time was rescaled)."""
+        if self.change_runs <= 0 or t is None or not math.isfinite(ratio) or ratio <= 0:
+            return False
+        recent = [r for r in self._recent if t - r[0] <= self.change_window_s] + [(t, digit, ratio)]
+        self._recent = recent[-self.change_runs:]
+        med = float(np.median([r[2] for r in self._recent]))
+        if (len(self._recent) < self.change_runs or len({r[1] for r in self._recent}) < 2
+                or abs(med - 1.0) < self.change_min):
+            return False
+        n = self._n
+        self.state[:n] *= med
+        self.cov[:n, :] = 0.0
+        self.cov[:, :n] = 0.0
+        self.cov[np.arange(n), np.arange(n)] = (self.time_sd * self.state[:n]) ** 2
+        self.changes.append((t, med))
+        self._recent = []
         return True
 
 
@@ -330,12 +417,18 @@ class CurrentListener:
         episode's yield. A closing motion that ends at the closed stop adds none.
     :param yield_rate: starting yield speed during contact, fraction of free speed (0: none).
     :param yield_cap: starting limit of one episode's yield, closure.
+    :param track_speed: follow a speed that changes after calibration (needs ``learn_coast``):
+        the filter's hand-wide speed walk, learned load slowdown and step-change test
+        (:class:`TravelTimeFilter`, settings in :data:`SPEED_TRACKING`). Each motion's load is
+        the mean number of other digits drawing current while it ran, from their own
+        segments; its time counts (1 - k x load) towards the closure.
     """
 
     def __init__(self, calibration: ListenerCalibration | None = None, *, initial_closure: float = 0.0,
                  snap_margin: float = 0.05, adapt_rate: float = 0.0, adapt_tolerance: float = 0.1,
                  gate_stopped: bool = False, coast_s: float = 0.0, learn_coast: bool = False,
-                 learn_yield: bool = False, yield_rate: float = 0.0, yield_cap: float = 1.0) -> None:
+                 learn_yield: bool = False, yield_rate: float = 0.0, yield_cap: float = 1.0,
+                 track_speed: bool = False) -> None:
         self.calibration = calibration if calibration is not None else ListenerCalibration.nominal()
         self.snap_margin = snap_margin
         self.adapt_rate, self.adapt_tolerance = float(adapt_rate), float(adapt_tolerance)
@@ -356,12 +449,16 @@ class CurrentListener:
                                                  for d in names}
         self._run_s: dict[str, float] = {d: 0.0 for d in names}
         self._run_m: dict[str, int] = {d: 0 for d in names}
+        #: the run's sum of unobstructed time x load (other digits moving), s
+        self._run_load: dict[str, float] = {d: 0.0 for d in names}
+        #: recent (start s, end s) of each digit's motions, for the load of the others
+        self._intervals: dict[str, list[tuple[float, float]]] = {d: [] for d in names}
         #: contact exposure (contact s / close s) and yield added since the digit was last seen open
         self._exposure: dict[str, float] = {d: 0.0 for d in names}
         self._yielded: dict[str, float] = {d: 0.0 for d in names}
         #: closing since the digit was last at its open stop, free of contact: (unobstructed s, motions that coasted)
-        self._closed: dict[str, tuple[float, int] | None] = {d: ((0.0, 0) if initial_closure == 0.0 else None)
-                                                            for d in names}
+        self._closed: dict[str, tuple[float, int, float] | None] = {
+            d: ((0.0, 0, 0.0) if initial_closure == 0.0 else None) for d in names}
         #: an opening run in progress: (closure estimate when it began, unobstructed s so far)
         self._opening: dict[str, tuple[float, float] | None] = {d: None for d in names}
         self._segmenters: dict[str, MotionSegmenter] = {}
@@ -370,7 +467,9 @@ class CurrentListener:
             seg.gate_stopped = gate_stopped
             self._segmenters[d] = seg
         self._closure: dict[str, float] = {d: float(initial_closure) for d in names}
-        self._filter = TravelTimeFilter(self.times, self.coast_s) if learn_coast else None
+        self.track_speed = bool(track_speed)
+        tracking = SPEED_TRACKING if track_speed else {}
+        self._filter = TravelTimeFilter(self.times, self.coast_s, **tracking) if learn_coast else None
         self.estimates: list[MotionEstimate] = []
 
     @classmethod
@@ -382,6 +481,16 @@ class CurrentListener:
         settings.update(options)
         return cls(calibration, **settings)
 
+    @classmethod
+    def tracking(cls, calibration: ListenerCalibration | None = None, **options: Any) -> CurrentListener:
+        """:meth:`adaptive` plus ``track_speed``: the hand-wide speed walk, the learned load
+        slowdown and the step-change test of :class:`TravelTimeFilter` (issue 17; settings in
+        :data:`SPEED_TRACKING`, chosen before the tuning runs on seeds 20-27; ``docs/listener.md``).
+        ``options`` override."""
+        settings: dict[str, Any] = {"track_speed": True}
+        settings.update(options)
+        return cls.adaptive(calibration, **settings)
+
     @property
     def digits(self) -> tuple[str, ...]:
         return tuple(self._segmenters)
@@ -392,9 +501,10 @@ class CurrentListener:
             seg.reset()
             self._closure[d] = float(closure)
             self._anchor[d] = float(closure) if closure in (0.0, 1.0) else None
-            self._run_s[d], self._run_m[d] = 0.0, 0
+            self._run_s[d], self._run_m[d], self._run_load[d] = 0.0, 0, 0.0
             self._exposure[d], self._yielded[d], self._opening[d] = 0.0, 0.0, None
-            self._closed[d] = (0.0, 0) if closure == 0.0 else None
+            self._closed[d] = (0.0, 0, 0.0) if closure == 0.0 else None
+            self._intervals[d] = []
 
     def update(self, digit: str, t: float, status: int, current_a: float) -> MotionEstimate | None:
         """Feed one feedback sample of ``digit``; returns an estimate when a motion ends.
@@ -407,26 +517,50 @@ class CurrentListener:
         done = seg.update(t, status, current_a)
         if done is None:
             return None
-        est = self._apply(done)
+        load = self._load_of(done)
+        self._intervals[digit] = [*self._intervals[digit][-7:], (done.start_s, done.end_s)]
+        est = self._apply(done, load)
         self.estimates.append(est)
         del self.estimates[:-1000]
         return est
 
-    def _apply(self, seg: MotionSegment) -> MotionEstimate:
+    @property
+    def load_slowdown(self) -> float:
+        """Relative slowdown per other moving digit in use (0 unless ``track_speed``)."""
+        return self._filter.load_slowdown if self._filter is not None and self.track_speed else 0.0
+
+    def _load_of(self, seg: MotionSegment) -> float:
+        """Mean number of other digits drawing current while ``seg`` ran (0 unless ``track_speed``)."""
+        span = seg.end_s - seg.start_s
+        if not self.track_speed or span <= 0:
+            return 0.0
+        overlap = 0.0
+        for other, spans in self._intervals.items():
+            if other == seg.digit:
+                continue
+            running = self._segmenters[other].start_s
+            extra = [(running, seg.end_s)] if running is not None else []
+            for a, b in (*spans, *extra):
+                overlap += max(0.0, min(b, seg.end_s) - max(a, seg.start_s))
+        return overlap / span
+
+    def _apply(self, seg: MotionSegment, load: float = 0.0) -> MotionEstimate:
         d = seg.digit
         timing = self.calibration.digits[d]
         open_s, close_s = self.times[d]
         c = self._closure[d]
-        anchor, run_s, run_m = self._anchor[d], self._run_s[d], self._run_m[d]
+        anchor, run_s, run_m, run_load = self._anchor[d], self._run_s[d], self._run_m[d], self._run_load[d]
         # a motion that ended on a stop command, not pushing on something, coasted on
         coasted = not seg.stalled and seg.unobstructed_s > 0
-        moved_s = seg.unobstructed_s + (self.coast_s if coasted else 0.0)
+        k = self.load_slowdown
+        moved_s = seg.unobstructed_s * (1.0 - k * load) + (self.coast_s if coasted else 0.0)
         # unobstructed time summed over motions in one direction away from a known end stop
         away = (anchor == 0.0 and seg.direction == DigitMotion.CLOSE) or (anchor == 1.0 and seg.direction == DigitMotion.OPEN)
         if seg.direction != DigitMotion.STOP:
             if away:
                 run_s += seg.unobstructed_s
                 run_m += int(coasted)
+                run_load += seg.unobstructed_s * load
             else:
                 anchor = None
         if seg.direction == DigitMotion.CLOSE:
@@ -436,18 +570,19 @@ class CurrentListener:
             closed = self._closed[d]
             if closed is not None:
                 # contact (an object or the closed stop) ends the free record
-                self._closed[d] = None if seg.contact_s > 0 else (closed[0] + seg.unobstructed_s, closed[1] + int(coasted))
+                self._closed[d] = None if seg.contact_s > 0 else (closed[0] + seg.unobstructed_s, closed[1] + int(coasted),
+                                                                  closed[2] + seg.unobstructed_s * load)
             c = min(1.0, c + moved_s / close_s)
             # a stall after a run from the open stop as long as a full close (within the
             # tolerance) is the closed stop too, even when the estimate falls short of it
-            full = run_s + run_m * self.coast_s
+            full = run_s + run_m * self.coast_s - k * run_load
             full_run = self.adapt_rate > 0 and anchor == 0.0 and abs(full / close_s - 1.0) <= self.adapt_tolerance
             if seg.stalled and (c >= 1.0 - self.snap_margin or full_run):
                 c = 1.0
                 self._closed[d] = None
                 if anchor == 0.0:
-                    close_s = self._adapt(d, True, close_s, run_s, run_m)
-                anchor, run_s, run_m = 1.0, 0.0, 0
+                    close_s = self._adapt(d, True, close_s, run_s, run_m, run_load, seg.end_s)
+                anchor, run_s, run_m, run_load = 1.0, 0.0, 0, 0.0
             elif seg.contact_s > 0 and self.learn_yield:
                 # pushing on something that is not the closed stop: a soft object gives
                 before = self._yield_of(self._exposure[d])
@@ -467,7 +602,7 @@ class CurrentListener:
                 if self._filter is not None and closed is not None and share > 0.15 and anchor != 1.0:
                     # closes from the open stop, then an opening into it that measured how far
                     # they went: a measurement of the close time (drift correction at the stop)
-                    self._filter.observe(d, True, closed[0], closed[1], share)
+                    self._filter.observe(d, True, closed[0], closed[1], share, t=seg.end_s, load_s=closed[2])
                     self._sync_filter(d)
                     close_s = self._filter.times(d)[1]
                 if self.learn_yield and self._exposure[d] > 0:
@@ -477,23 +612,34 @@ class CurrentListener:
                     self._learn_yield(d, self._exposure[d] * close_s, opened_s, free_s)
                 c = 0.0
                 if anchor == 1.0:
-                    open_s = self._adapt(d, False, open_s, run_s, run_m)
-                anchor, run_s, run_m = 0.0, 0.0, 0
+                    open_s = self._adapt(d, False, open_s, run_s, run_m, run_load, seg.end_s)
+                anchor, run_s, run_m, run_load = 0.0, 0.0, 0, 0.0
                 self._exposure[d], self._yielded[d], self._opening[d] = 0.0, 0.0, None
-                self._closed[d] = (0.0, 0)
-        self._anchor[d], self._run_s[d], self._run_m[d] = anchor, run_s, run_m
+                self._closed[d] = (0.0, 0, 0.0)
+        self._anchor[d], self._run_s[d], self._run_m[d], self._run_load[d] = anchor, run_s, run_m, run_load
+        if self._filter is not None and self.track_speed:
+            # the common walk and a step change move both of this digit's times
+            open_s, close_s = self._filter.times(d)
+            self.coast_s = self._filter.coast_s
         self.times[d] = (open_s, close_s)
         self._closure[d] = c
         return MotionEstimate(seg, c, c * timing.range_deg, (1.0 - c) * close_s, c * open_s)
 
-    def _adapt(self, digit: str, closing: bool, current_s: float, run_s: float, coasted: int) -> float:
-        """A new full-travel time from one end-stop-to-end-stop run of ``digit``."""
-        measured_s = run_s + coasted * self.coast_s
-        if self.adapt_rate <= 0 or abs(measured_s / current_s - 1.0) > self.adapt_tolerance:
+    def _adapt(self, digit: str, closing: bool, current_s: float, run_s: float, coasted: int,
+               load_s: float = 0.0, t: float | None = None) -> float:
+        """A new full-travel time from one end-stop-to-end-stop run of ``digit`` that ended at ``t`` (s)."""
+        measured_s = run_s + coasted * self.coast_s - self.load_slowdown * load_s
+        if self.adapt_rate <= 0:
             return current_s
+        if self._filter is not None and self._filter.note_run(digit, measured_s / current_s, t):
+            # the recent runs of every digit say the hand's speed changed: all times rescaled
+            self._sync_filter(digit)
+            return self._filter.times(digit)[int(closing)]
+        if abs(measured_s / current_s - 1.0) > self.adapt_tolerance:
+            return current_s  # an obstacle or a missed stop
         if self._filter is None:
             return current_s + self.adapt_rate * (measured_s - current_s)
-        self._filter.observe(digit, closing, run_s, coasted)
+        self._filter.observe(digit, closing, run_s, coasted, t=t, load_s=load_s)
         self._sync_filter(digit)
         return self._filter.times(digit)[int(closing)]
 
@@ -535,6 +681,9 @@ class CurrentListener:
             return c
         open_s, close_s = self.times[digit]
         moved = max(0.0, t - seg.start_s - seg.contact_until(t))
+        k = self.load_slowdown
+        if k > 0:
+            moved *= 1.0 - k * sum(1 for o, other in self._segmenters.items() if o != digit and other.active)
         direction = seg.direction()
         if direction == DigitMotion.CLOSE:
             return min(1.0, c + moved / close_s)

@@ -53,6 +53,8 @@ from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, HandStat
 __all__ = ["run_listener_experiment", "THESIS_WITHIN_5DEG", "preshape_plan"]
 
 DIGITS = tuple(codec.DIGITS.values())
+#: the listeners the evaluation can score (``run_listener_experiment(listener=...)``)
+LISTENERS = ("thesis", "adaptive", "tracking")
 #: thesis Table 4.1, share of moves within 5 degrees
 THESIS_WITHIN_5DEG: dict[str | None, dict[str, float]] = {None: {"thumb": 0.805, "index": 0.918}, "index": {"index": 0.645}}
 
@@ -174,7 +176,8 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
                             progress: Callable[[Iterable[int], int, str], Iterable[int]] | None = None,
                             emulation: str | EmulationProfile = "ideal", adapt_rate: float | None = None,
                             listener: str = "thesis", listener_options: dict[str, Any] | None = None,
-                            yield_oracle: bool = False, trace: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+                            yield_oracle: bool = False, trace: list[dict[str, Any]] | None = None,
+                            speed_change: float = 0.0) -> dict[str, Any]:
     """Run Experiment I; returns per-digit ``mae_deg`` and ``within_5deg`` (see the module docstring).
 
     :param emulation: the emulation profile (:mod:`handctl.sim.robolimb.profile`): ``"ideal"``
@@ -185,7 +188,10 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
         between the end stops (:class:`~handctl.listener.CurrentListener`); 0: fixed times.
 
     :param listener: ``"thesis"`` (:class:`~handctl.listener.CurrentListener` with
-        ``listener_options``) or ``"adaptive"`` (``CurrentListener.adaptive``).
+        ``listener_options``), ``"adaptive"`` (``CurrentListener.adaptive``) or ``"tracking"``
+        (``CurrentListener.tracking``: adaptive plus the hand-wide speed, load and step changes).
+    :param speed_change: relative change of every motion's speed from the end of the
+        calibration on (-0.15: 15 % slower, a weaker battery or a heavier load); 0: none.
     :param yield_oracle: a bound, not a listener: after each closing motion of the obstacle
         digit the listener is told how far the object truly gave in it
         (``CurrentListener.credit``), so what is left is every error except the yield.
@@ -220,11 +226,15 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     firmware.faults.drop_rate = prof.drop_rate
     calibration = (calibrate_hand(host, clock=clock, repeats=calibration_repeats, average=calibration_average)
                    if calibrate else ListenerCalibration.nominal())
+    firmware.speed_scale = 1.0 + float(speed_change)
     options = dict(listener_options or {})
     if adapt_rate is not None:
         options["adapt_rate"] = adapt_rate
     # calibration leaves every digit fully open
+    if listener not in LISTENERS:
+        raise ConfigError(f"listener must be one of {LISTENERS}, got {listener!r}")
     est = (CurrentListener.adaptive(calibration, **options) if listener == "adaptive"
+           else CurrentListener.tracking(calibration, **options) if listener == "tracking"
            else CurrentListener(calibration, **options))
     adapt_rate = est.adapt_rate
     host.listener = est
@@ -294,7 +304,7 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     result: dict[str, Any] = {"trials": trials, "seed": seed, "obstacle": obstacle, "digits": {},
                               "spurious": sorted(spurious), "via_driver": via_driver, "profile": prof.name,
                               "adapt_rate": adapt_rate, "listener": listener,
-                              "yield_oracle": yield_oracle}
+                              "yield_oracle": yield_oracle, "speed_change": float(speed_change)}
     if plan:
         result["preshapes"] = dict(sorted(shown.items()))
     for d, errs in errors.items():
@@ -309,6 +319,9 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     result["calibration"] = {d: {"open_s": t.open_s, "close_s": t.close_s} for d, t in calibration.digits.items()}
     if est.learn_coast or est.learn_yield:
         result["learned"] = {"coast_s": est.coast_s, "yield_rate": est.yield_rate, "yield_cap": est.yield_cap}
+    if est.track_speed:
+        result["learned"]["load_slowdown"] = est.load_slowdown
+        result["learned"]["speed_changes"] = len(est._filter.changes) if est._filter is not None else 0
     if adapt_rate > 0:
         result["adapted_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in est.times.items()}
     result["true_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in firmware.travel_s.items()}

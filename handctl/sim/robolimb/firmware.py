@@ -113,6 +113,10 @@ class RoboLimbFirmware:
         only once a compliant object has given all it will). A number: the firmware, which
         judges a stall from the current (thesis section 2.3.1), reports STALLED_CLOSED once
         the digit has pushed on an object this long, s, while a soft object may still give.
+
+    :ivar speed_scale: every new motion's speed is multiplied by this (1: as calibrated). The
+        listener evaluation's speed-change case sets it after calibration, as a battery
+        swapped for a weaker one or a heavier load would (issue 17: 10-17 %).
     """
 
     def __init__(self, clock: SimClock, transmit: Transmit, *, seed: int = 0, unit_variation: float = 0.0,
@@ -134,6 +138,7 @@ class RoboLimbFirmware:
         self.load_slowdown = load_slowdown
         self.coast_s = coast_s
         self.contact_stall_s = contact_stall_s
+        self.speed_scale = 1.0
         self._coasting: dict[str, TimerHandle] = {}
         self._t0 = clock.now()
         self.faults = FirmwareFaults()
@@ -245,6 +250,7 @@ class RoboLimbFirmware:
             factor = 1.0 + self.speed_jitter * float(self._rng.standard_normal())
             if self.battery_droop_per_h or self.load_slowdown:
                 factor *= self.speed_factor(digit, now)
+            velocity = velocity * self.speed_scale
             velocity = velocity * max(0.5, factor)
         kin.command(motion, velocity, now)
 
