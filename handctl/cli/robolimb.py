@@ -27,9 +27,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="relative s.d. of the unit's travel times (default: the profile's, 0.03)")
     p.add_argument("--speed-jitter", type=float, default=None,
                    help="relative s.d. of each motion's speed (default: the profile's, thesis 0.05, ideal 0.02)")
-    p.add_argument("--listener", choices=["adaptive", "thesis"], default="adaptive",
-                   help="'adaptive' (online re-estimation of travel times, coast and soft-object yield, "
-                        "status-gated segmentation; default) or 'thesis' (fixed calibrated times); both are reported")
+    p.add_argument("--listener", choices=["tracking", "adaptive", "thesis"], default="tracking",
+                   help="'tracking' (adaptive, plus a hand-wide speed, the load of other moving digits and "
+                        "step changes of speed learned online; default), 'adaptive' (online re-estimation of travel "
+                        "times, coast and soft-object yield, status-gated segmentation) or 'thesis' (fixed "
+                        "calibrated times); all are reported")
+    p.add_argument("--speed-change", type=float, action="append", default=None, metavar="F",
+                   help="also run every listener with each motion this much faster after calibration "
+                        "(relative, repeatable; default -0.10 and -0.17: 10 %% and 17 %% slower)")
     p.add_argument("--adapt-rate", type=float, default=None,
                    help="override the listener's travel-time re-estimation rate (0..1; thesis listener "
                         "default 0: fixed times; adaptive 0.2)")
@@ -55,10 +60,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from .experiments.robolimb_listener import evaluate_listeners
+    from .experiments.robolimb_listener import SPEED_CHANGES, evaluate_listeners
 
     if args.trials <= 0:
         raise ConfigError("--trials must be positive")
+    if args.speed_change is not None and not all(-0.5 < f < 0.5 for f in args.speed_change):
+        raise ConfigError(f"--speed-change must be in -0.5..0.5 (relative), got {args.speed_change}")
     if args.adapt_rate is not None and not 0.0 <= args.adapt_rate <= 1.0:
         raise ConfigError(f"--adapt-rate must be in 0..1, got {args.adapt_rate}")
 
@@ -71,7 +78,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         args.trials, args.seed, args.obstacle, profile_name=args.profile, listener=args.listener, bars=bars,
         unit_variation=args.unit_variation, speed_jitter=args.speed_jitter, calibrate=not args.no_calibrate,
         spurious=args.spurious, via_driver=args.via_driver, adapt_rate=args.adapt_rate,
-        calibration_repeats=args.calibration_repeats, calibration_average=args.calibration_average)
+        calibration_repeats=args.calibration_repeats, calibration_average=args.calibration_average,
+        speed_changes=SPEED_CHANGES if args.speed_change is None else tuple(args.speed_change))
     emit(args, result, _text)
     return 0
 

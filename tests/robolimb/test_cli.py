@@ -24,6 +24,9 @@ def test_evaluate_listener_json_contract_and_determinism() -> None:
     for d in ("thumb", "index", "middle", "ring", "little", "rotator"):
         v = r["digits"][d]
         assert 0 <= v["within_5deg"] <= 1 and v["mae_deg"] >= 0
+    assert r["listener"] == "tracking" and set(r["listeners"]) == {"thesis", "adaptive", "tracking"}
+    assert set(r["speed_change"]) == {"-0.10", "-0.17"}  # the 10-17 % change, after calibration
+    assert set(r["speed_change"]["-0.17"]) == {"thesis", "adaptive", "tracking"}
     blocked = json.loads(run("robolimb", "evaluate-listener", "--trials", "30", "--obstacle", "index", "--json"))
     assert blocked["obstacle"] == "index"
 

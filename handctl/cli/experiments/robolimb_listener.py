@@ -24,7 +24,9 @@ stop, feedback lag and drops, thumb bursts, softer objects and tracker error.
 
 The thesis profile's firmware also judges a stall from the current, so its status byte
 says stalled while a soft object still gives. ``listener="adaptive"`` scores
-``CurrentListener.adaptive`` instead of the thesis's fixed-time listener, and
+``CurrentListener.adaptive`` instead of the thesis's fixed-time listener, ``"tracking"``
+``CurrentListener.tracking`` (adaptive, and following a hand whose speed changes after
+calibration; ``speed_change`` makes it change), and
 ``yield_oracle`` turns a run into a bound: the listener is told each contact's true yield.
 
 With ``spurious`` digits the firmware also shows the thesis's "sporadic failure": bursts
@@ -50,7 +52,8 @@ from ...sim.robolimb.firmware import Obstacle, RoboLimbFirmware
 from ...sim.robolimb.profile import EmulationProfile, profile
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, HandState
 
-__all__ = ["run_listener_experiment", "THESIS_WITHIN_5DEG", "preshape_plan"]
+__all__ = ["run_listener_experiment", "evaluate_listeners", "THESIS_WITHIN_5DEG", "preshape_plan", "LISTENERS",
+           "SPEED_CHANGES"]
 
 DIGITS = tuple(codec.DIGITS.values())
 #: the listeners the evaluation can score (``run_listener_experiment(listener=...)``)
@@ -340,23 +343,31 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
 BarFactory = Callable[[str], Callable[[Iterable[int], int, str], Iterable[int]] | None]
 
 
+#: the speed changes after calibration the evaluation also runs (issue 17: "calibration that
+#: survives a 10-17 % speed change"): every motion 10 % and 17 % slower than calibrated
+SPEED_CHANGES: tuple[float, ...] = (-0.10, -0.17)
+
+
 def evaluate_listeners(trials: int, seed: int, obstacle: str | None, *, profile_name: str = "thesis",
-                       listener: str = "adaptive", bars: BarFactory = lambda suffix: None,
-                       **options: Any) -> dict[str, Any]:
-    """``handctl robolimb evaluate-listener``: Experiment I on both emulation profiles with both
-    listeners, the chosen pair's full result at the top level.
+                       listener: str = "tracking", bars: BarFactory = lambda suffix: None,
+                       speed_changes: Sequence[float] = SPEED_CHANGES, **options: Any) -> dict[str, Any]:
+    """``handctl robolimb evaluate-listener``: Experiment I on both emulation profiles with every
+    listener (:data:`LISTENERS`), the chosen pair's full result at the top level.
 
     :param profile_name: the profile whose result is reported in full (``"thesis"`` or ``"ideal"``).
-    :param listener: the listener reported in full (``"adaptive"`` or ``"thesis"``).
+    :param listener: the listener reported in full (``"tracking"``, ``"adaptive"`` or ``"thesis"``).
     :param bars: gives each run's progress callable from a label suffix.
+    :param speed_changes: relative speed changes after calibration to run every listener at,
+        on ``profile_name`` (``()``: none).
     :param options: passed to :func:`run_listener_experiment` (``unit_variation``,
         ``speed_jitter``, ``calibrate``, ``spurious``, ``via_driver``, ``adapt_rate``).
     :returns: the chosen run's result plus ``profiles`` (per-digit share within 5 deg per profile,
-        chosen listener), ``listeners`` (the same per listener) and, with an obstacle and not via
-        the driver, ``yield_oracle_within_5deg`` (the listener told each contact's true give).
+        chosen listener), ``listeners`` (the same per listener), ``speed_change`` (per change,
+        per listener, on ``profile_name``) and, with an obstacle and not via the driver,
+        ``yield_oracle_within_5deg`` (the chosen listener told each contact's true give).
     """
     runs: dict[tuple[str, str], dict[str, Any]] = {}
-    order = [(profile_name, listener)] + [(p, ls) for p in ("thesis", "ideal") for ls in ("adaptive", "thesis")
+    order = [(profile_name, listener)] + [(p, ls) for p in ("thesis", "ideal") for ls in LISTENERS
                                           if (p, ls) != (profile_name, listener)]
     for name, kind in order:
         runs[name, kind] = run_listener_experiment(trials, seed, obstacle, emulation=name, listener=kind,
@@ -368,7 +379,12 @@ def evaluate_listeners(trials: int, seed: int, obstacle: str | None, *, profile_
 
     result["profiles"] = {name: shares(r) for (name, kind), r in runs.items() if kind == listener}
     result["listeners"] = {kind: {name: shares(r) for (name, k), r in runs.items() if k == kind}
-                           for kind in ("adaptive", "thesis")}
+                           for kind in LISTENERS}
+    result["speed_change"] = {
+        f"{change:+.2f}": {kind: shares(run_listener_experiment(
+            trials, seed, obstacle, emulation=profile_name, listener=kind, speed_change=change,
+            progress=bars(f"speed {change:+.0%}, {kind} listener"), **options)) for kind in LISTENERS}
+        for change in speed_changes}
     if obstacle is not None and not options.get("via_driver", False):
         oracle_options = {k: v for k, v in options.items() if k != "via_driver"}
         oracle = run_listener_experiment(trials, seed, obstacle, emulation=profile_name, listener=listener,
