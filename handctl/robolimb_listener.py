@@ -421,14 +421,17 @@ class CurrentListener:
         the filter's hand-wide speed walk, learned load slowdown and step-change test
         (:class:`TravelTimeFilter`, settings in :data:`SPEED_TRACKING`). Each motion's load is
         the mean number of other digits drawing current while it ran, from their own
-        segments; its time counts (1 - k x load) towards the closure.
+        segments (the battery sags while they draw current); its time counts (1 - k x load)
+        towards the closure.
+    :param learn_load: with ``track_speed``, learn the load slowdown ``k`` (off: ``k`` = 0, the
+        ablation in ``docs/listener.md``).
     """
 
     def __init__(self, calibration: ListenerCalibration | None = None, *, initial_closure: float = 0.0,
                  snap_margin: float = 0.05, adapt_rate: float = 0.0, adapt_tolerance: float = 0.1,
                  gate_stopped: bool = False, coast_s: float = 0.0, learn_coast: bool = False,
                  learn_yield: bool = False, yield_rate: float = 0.0, yield_cap: float = 1.0,
-                 track_speed: bool = False) -> None:
+                 track_speed: bool = False, learn_load: bool = True) -> None:
         self.calibration = calibration if calibration is not None else ListenerCalibration.nominal()
         self.snap_margin = snap_margin
         self.adapt_rate, self.adapt_tolerance = float(adapt_rate), float(adapt_tolerance)
@@ -468,7 +471,9 @@ class CurrentListener:
             self._segmenters[d] = seg
         self._closure: dict[str, float] = {d: float(initial_closure) for d in names}
         self.track_speed = bool(track_speed)
-        tracking = SPEED_TRACKING if track_speed else {}
+        self.learn_load = bool(learn_load)
+        tracking = ({**SPEED_TRACKING, "load_sd": SPEED_TRACKING["load_sd"] if learn_load else 0.0}
+                    if track_speed else {})
         self._filter = TravelTimeFilter(self.times, self.coast_s, **tracking) if learn_coast else None
         self.estimates: list[MotionEstimate] = []
 

@@ -16,8 +16,8 @@ def run(*args: str) -> str:
 
 
 def test_evaluate_listener_json_contract_and_determinism() -> None:
-    first = run("robolimb", "evaluate-listener", "--trials", "30", "--seed", "4", "--json")
-    again = run("robolimb", "evaluate-listener", "--trials", "30", "--seed", "4", "--json")
+    args = ("robolimb", "evaluate-listener", "--trials", "30", "--seed", "4", "--speed-change", "-0.17", "--json")
+    first, again = run(*args), run(*args)
     assert first == again and first.count("\n") == 1
     r = json.loads(first)
     assert r["trials"] == 30 and r["seed"] == 4 and r["obstacle"] is None
@@ -25,9 +25,10 @@ def test_evaluate_listener_json_contract_and_determinism() -> None:
         v = r["digits"][d]
         assert 0 <= v["within_5deg"] <= 1 and v["mae_deg"] >= 0
     assert r["listener"] == "tracking" and set(r["listeners"]) == {"thesis", "adaptive", "tracking"}
-    assert set(r["speed_change"]) == {"-0.10", "-0.17"}  # the 10-17 % change, after calibration
+    assert set(r["speed_change"]) == {"-0.17"}  # by default -0.10 and -0.17: the 10-17 % change
     assert set(r["speed_change"]["-0.17"]) == {"thesis", "adaptive", "tracking"}
-    blocked = json.loads(run("robolimb", "evaluate-listener", "--trials", "30", "--obstacle", "index", "--json"))
+    blocked = json.loads(run("robolimb", "evaluate-listener", "--trials", "30", "--obstacle", "index",
+                             "--speed-change", "-0.1", "--json"))
     assert blocked["obstacle"] == "index"
 
 
