@@ -24,7 +24,9 @@ stop, feedback lag and drops, thumb bursts, softer objects and tracker error.
 
 The thesis profile's firmware also judges a stall from the current, so its status byte
 says stalled while a soft object still gives. ``listener="adaptive"`` scores
-``CurrentListener.adaptive`` instead of the thesis's fixed-time listener, and
+``CurrentListener.adaptive`` instead of the thesis's fixed-time listener, ``"tracking"``
+``CurrentListener.tracking`` (adaptive, and following a hand whose speed changes after
+calibration; ``speed_change`` makes it change), and
 ``yield_oracle`` turns a run into a bound: the listener is told each contact's true yield.
 
 With ``spurious`` digits the firmware also shows the thesis's "sporadic failure": bursts
@@ -50,9 +52,12 @@ from ...sim.robolimb.firmware import Obstacle, RoboLimbFirmware
 from ...sim.robolimb.profile import EmulationProfile, profile
 from ...types import CommandMode, DeviceInfo, DigitMotion, DigitStatus, HandState
 
-__all__ = ["run_listener_experiment", "THESIS_WITHIN_5DEG", "preshape_plan"]
+__all__ = ["run_listener_experiment", "evaluate_listeners", "THESIS_WITHIN_5DEG", "preshape_plan", "LISTENERS",
+           "SPEED_CHANGES"]
 
 DIGITS = tuple(codec.DIGITS.values())
+#: the listeners the evaluation can score (``run_listener_experiment(listener=...)``)
+LISTENERS = ("thesis", "adaptive", "tracking")
 #: thesis Table 4.1, share of moves within 5 degrees
 THESIS_WITHIN_5DEG: dict[str | None, dict[str, float]] = {None: {"thumb": 0.805, "index": 0.918}, "index": {"index": 0.645}}
 
@@ -174,7 +179,8 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
                             progress: Callable[[Iterable[int], int, str], Iterable[int]] | None = None,
                             emulation: str | EmulationProfile = "ideal", adapt_rate: float | None = None,
                             listener: str = "thesis", listener_options: dict[str, Any] | None = None,
-                            yield_oracle: bool = False, trace: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+                            yield_oracle: bool = False, trace: list[dict[str, Any]] | None = None,
+                            speed_change: float = 0.0) -> dict[str, Any]:
     """Run Experiment I; returns per-digit ``mae_deg`` and ``within_5deg`` (see the module docstring).
 
     :param emulation: the emulation profile (:mod:`handctl.sim.robolimb.profile`): ``"ideal"``
@@ -185,7 +191,10 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
         between the end stops (:class:`~handctl.listener.CurrentListener`); 0: fixed times.
 
     :param listener: ``"thesis"`` (:class:`~handctl.listener.CurrentListener` with
-        ``listener_options``) or ``"adaptive"`` (``CurrentListener.adaptive``).
+        ``listener_options``), ``"adaptive"`` (``CurrentListener.adaptive``) or ``"tracking"``
+        (``CurrentListener.tracking``: adaptive plus the hand-wide speed, load and step changes).
+    :param speed_change: relative change of every motion's speed from the end of the
+        calibration on (-0.15: 15 % slower, a weaker battery or a heavier load); 0: none.
     :param yield_oracle: a bound, not a listener: after each closing motion of the obstacle
         digit the listener is told how far the object truly gave in it
         (``CurrentListener.credit``), so what is left is every error except the yield.
@@ -220,11 +229,15 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     firmware.faults.drop_rate = prof.drop_rate
     calibration = (calibrate_hand(host, clock=clock, repeats=calibration_repeats, average=calibration_average)
                    if calibrate else ListenerCalibration.nominal())
+    firmware.speed_scale = 1.0 + float(speed_change)
     options = dict(listener_options or {})
     if adapt_rate is not None:
         options["adapt_rate"] = adapt_rate
     # calibration leaves every digit fully open
+    if listener not in LISTENERS:
+        raise ConfigError(f"listener must be one of {LISTENERS}, got {listener!r}")
     est = (CurrentListener.adaptive(calibration, **options) if listener == "adaptive"
+           else CurrentListener.tracking(calibration, **options) if listener == "tracking"
            else CurrentListener(calibration, **options))
     adapt_rate = est.adapt_rate
     host.listener = est
@@ -294,7 +307,7 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     result: dict[str, Any] = {"trials": trials, "seed": seed, "obstacle": obstacle, "digits": {},
                               "spurious": sorted(spurious), "via_driver": via_driver, "profile": prof.name,
                               "adapt_rate": adapt_rate, "listener": listener,
-                              "yield_oracle": yield_oracle}
+                              "yield_oracle": yield_oracle, "speed_change": float(speed_change)}
     if plan:
         result["preshapes"] = dict(sorted(shown.items()))
     for d, errs in errors.items():
@@ -309,6 +322,9 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
     result["calibration"] = {d: {"open_s": t.open_s, "close_s": t.close_s} for d, t in calibration.digits.items()}
     if est.learn_coast or est.learn_yield:
         result["learned"] = {"coast_s": est.coast_s, "yield_rate": est.yield_rate, "yield_cap": est.yield_cap}
+    if est.track_speed:
+        result["learned"]["load_slowdown"] = est.load_slowdown
+        result["learned"]["speed_changes"] = len(est._filter.changes) if est._filter is not None else 0
     if adapt_rate > 0:
         result["adapted_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in est.times.items()}
     result["true_travel_s"] = {d: {"open_s": o, "close_s": c} for d, (o, c) in firmware.travel_s.items()}
@@ -327,23 +343,31 @@ def run_listener_experiment(trials: int = 450, seed: int = 0, obstacle: str | No
 BarFactory = Callable[[str], Callable[[Iterable[int], int, str], Iterable[int]] | None]
 
 
+#: the speed changes after calibration the evaluation also runs (issue 17: "calibration that
+#: survives a 10-17 % speed change"): every motion 10 % and 17 % slower than calibrated
+SPEED_CHANGES: tuple[float, ...] = (-0.10, -0.17)
+
+
 def evaluate_listeners(trials: int, seed: int, obstacle: str | None, *, profile_name: str = "thesis",
-                       listener: str = "adaptive", bars: BarFactory = lambda suffix: None,
-                       **options: Any) -> dict[str, Any]:
-    """``handctl robolimb evaluate-listener``: Experiment I on both emulation profiles with both
-    listeners, the chosen pair's full result at the top level.
+                       listener: str = "tracking", bars: BarFactory = lambda suffix: None,
+                       speed_changes: Sequence[float] = SPEED_CHANGES, **options: Any) -> dict[str, Any]:
+    """``handctl robolimb evaluate-listener``: Experiment I on both emulation profiles with every
+    listener (:data:`LISTENERS`), the chosen pair's full result at the top level.
 
     :param profile_name: the profile whose result is reported in full (``"thesis"`` or ``"ideal"``).
-    :param listener: the listener reported in full (``"adaptive"`` or ``"thesis"``).
+    :param listener: the listener reported in full (``"tracking"``, ``"adaptive"`` or ``"thesis"``).
     :param bars: gives each run's progress callable from a label suffix.
+    :param speed_changes: relative speed changes after calibration to run every listener at,
+        on ``profile_name`` (``()``: none).
     :param options: passed to :func:`run_listener_experiment` (``unit_variation``,
         ``speed_jitter``, ``calibrate``, ``spurious``, ``via_driver``, ``adapt_rate``).
     :returns: the chosen run's result plus ``profiles`` (per-digit share within 5 deg per profile,
-        chosen listener), ``listeners`` (the same per listener) and, with an obstacle and not via
-        the driver, ``yield_oracle_within_5deg`` (the listener told each contact's true give).
+        chosen listener), ``listeners`` (the same per listener), ``speed_change`` (per change,
+        per listener, on ``profile_name``) and, with an obstacle and not via the driver,
+        ``yield_oracle_within_5deg`` (the chosen listener told each contact's true give).
     """
     runs: dict[tuple[str, str], dict[str, Any]] = {}
-    order = [(profile_name, listener)] + [(p, ls) for p in ("thesis", "ideal") for ls in ("adaptive", "thesis")
+    order = [(profile_name, listener)] + [(p, ls) for p in ("thesis", "ideal") for ls in LISTENERS
                                           if (p, ls) != (profile_name, listener)]
     for name, kind in order:
         runs[name, kind] = run_listener_experiment(trials, seed, obstacle, emulation=name, listener=kind,
@@ -355,7 +379,12 @@ def evaluate_listeners(trials: int, seed: int, obstacle: str | None, *, profile_
 
     result["profiles"] = {name: shares(r) for (name, kind), r in runs.items() if kind == listener}
     result["listeners"] = {kind: {name: shares(r) for (name, k), r in runs.items() if k == kind}
-                           for kind in ("adaptive", "thesis")}
+                           for kind in LISTENERS}
+    result["speed_change"] = {
+        f"{change:+.2f}": {kind: shares(run_listener_experiment(
+            trials, seed, obstacle, emulation=profile_name, listener=kind, speed_change=change,
+            progress=bars(f"speed {change:+.0%}, {kind} listener"), **options)) for kind in LISTENERS}
+        for change in speed_changes}
     if obstacle is not None and not options.get("via_driver", False):
         oracle_options = {k: v for k, v in options.items() if k != "via_driver"}
         oracle = run_listener_experiment(trials, seed, obstacle, emulation=profile_name, listener=listener,
