@@ -211,14 +211,14 @@ class P2GIController:
         q = state.joint_angles_rad if state.joint_angles_rad is not None else self._joints_fallback
         t0 = self.timer() if self.timer is not None else 0.0
         self.map.update(frame, pose, q)
-        view = self.map.view(pose)
+        cloud = self.map.object_points(pose)  # view(pose).object_hand_m
         rot = self.map.rotation(pose)  # matrix_from_quat, as the map computed it for this pose
-        pts = view.object_hand_m[object_mask(view.object_hand_m, rot[2], self.support_rule)]  # segment.py
+        pts = cloud[object_mask(cloud, rot[2], self.support_rule)]  # segment.py
         pin = posture_features(pts, frame.distance_mm, self.phase, self.map.config.max_range_mm)
         sin = shape_features(pin, q)
         if self.decoders.posture is not None:
             probs = self.decoders.posture.predict_proba(pin)[0]
-            decided = POSTURES[int(np.argmax(probs))]
+            decided = POSTURES[int(probs.argmax())]
         else:
             probs = np.full(3, np.nan)
             decided = POSTURES[0]
@@ -239,7 +239,7 @@ class P2GIController:
             centre_w, size_tracked = rot @ np.array([0.06, 0.0, 0.06]) + pos, self.default_size_m
         centre_h = rot.T @ (centre_w - pos)
         axis = None
-        if have_cloud and pin[6] > 1.8 * max(pin[10], 1e-6):  # the first principal axis, from the input
+        if have_cloud and float(pin[6]) > 1.8 * max(float(pin[10]), 1e-6):  # the first principal axis, from the input
             axis = pin[3:6]
         plan = self.planner.plan(posture, centre_h, size_tracked, axis)
         latency = (self.timer() - t0) if self.timer is not None else float("nan")

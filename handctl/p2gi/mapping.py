@@ -38,6 +38,7 @@ sample-and-hold repeat) add nothing.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -198,7 +199,9 @@ class PointCloudMap:
     def readings_to_hand(self, distance_mm: ArrayLike, valid: ArrayLike, joints_rad: ArrayLike) -> tuple[F, NDArray[np.bool_]]:
         """Hand-frame points (N, 3) m of every sensor and which readings are usable."""
         d = np.asarray(distance_mm, dtype=np.float64)
-        ok = np.asarray(valid, dtype=bool) & np.isfinite(d) & (d < self.config.max_range_mm) & (d >= 0)
+        # finite, below the range and not negative: ``d < max`` is False for nan and +inf,
+        # ``d >= 0`` for -inf, so no isfinite pass is needed
+        ok = np.asarray(valid, dtype=bool) & (d < self.config.max_range_mm) & (d >= 0)
         org, beam = self.sensor_rays(joints_rad)
         pts = org + np.where(ok, d, 0.0)[:, None] * 1e-3 * beam
         return pts, ok
@@ -232,7 +235,8 @@ class PointCloudMap:
         if frame.timestamp <= self._last_ts:
             return MapUpdate(0, 0, 0, 0, True)
         self._last_ts = frame.timestamp
-        pts_h, ok = self.readings_to_hand(frame.distance_mm, frame.valid, joints_rad)
+        d = np.asarray(frame.distance_mm, dtype=np.float64)
+        pts_h, ok = self.readings_to_hand(d, frame.valid, joints_rad)
         n_ok = int(np.count_nonzero(ok))
         inside = ok & self.graspable(pts_h)
         n_in = int(np.count_nonzero(inside))
@@ -245,23 +249,33 @@ class PointCloudMap:
         pos = np.asarray(pose.position_m, dtype=np.float64)
         world = pts_h @ rot.T + pos
         if n_out and keep:
-            outside = ok & ~inside
-            slots = (self._n_rejected + np.arange(n_out)) % keep
-            self._rejected[slots[-keep:]] = world[outside][-keep:]
+            rows = world[ok ^ inside]  # ok and not inside (inside is a subset of ok)
+            start = self._n_rejected % keep
+            if n_out <= keep - start:  # one contiguous run of the ring (the usual case)
+                self._rejected[start:start + n_out] = rows
+            else:
+                slots = (self._n_rejected + np.arange(n_out)) % keep
+                self._rejected[slots[-keep:]] = rows[-keep:]
         self._n_rejected += n_out
         added = too_close = 0
         if n_in:
             org, beam = self._last_rays
             # rule 3's floor height (on every sensor, as the products and the vectorised
             # trigonometry give the same bits only on the same array shapes)
-            beam_z = beam @ rot[2]  # world z of each beam
-            theta = np.arccos(np.minimum(np.maximum(-beam_z, -1.0), 1.0))
+            up = rot[2]
+            theta = np.arccos(np.minimum(np.maximum(-(beam @ up), -1.0), 1.0))  # beam @ up: world z of each beam
             phi = np.maximum(theta - self._cone_half_rad, 0.0)
-            d = np.asarray(frame.distance_mm, dtype=np.float64)
-            cand_zf = ((org @ rot[2] + pos[2]) - d * 1e-3 * np.cos(phi))[inside]
+            cand_zf = ((org @ up + pos[2]) - d * 1e-3 * np.cos(phi))[inside]
             cand = world[inside]
             spacing2 = self.config.min_spacing_m ** 2
             near = self._near_stored(cand, spacing2)
+            if n_in == 1:  # nothing of this frame to be near
+                if near[0]:
+                    too_close = 1
+                else:
+                    self._store(cand, cand_zf)
+                    added = 1
+                return MapUpdate(added, too_close, n_out, n_sensors - n_ok, False)
             pair = (np.add.reduce((cand[:, None, :] - cand[None, :, :]) ** 2, axis=-1) < spacing2).tolist()
             kept: list[int] = []
             for i, ni in enumerate(near.tolist()):
@@ -299,7 +313,7 @@ class PointCloudMap:
         nearest = np.minimum.reduce(approx, axis=1)
         tol = 1e-9 * (1.0 + float(sq_c.max()) + float(sq_s.max()))
         near = nearest < spacing2 - tol
-        unsure = ~near & (nearest < spacing2 + tol)
+        unsure = (nearest < spacing2 + tol) ^ near  # not near, yet within tol of the threshold
         if unsure.any():
             rows = np.flatnonzero(unsure)
             exact = np.min(np.sum((cand[rows][:, None, :] - stored[None, :, :]) ** 2, axis=-1), axis=1) < spacing2
@@ -314,7 +328,11 @@ class PointCloudMap:
             self._next = (self._next + m - cap) % cap
             self._count = cap
             pts, zfloor, m = pts[-cap:], zfloor[-cap:], cap
-        slots = (self._next + np.arange(m)) % cap
+        start = self._next
+        if start + m <= cap:  # one contiguous run of the ring (the usual case)
+            slots: slice | NDArray[np.intp] = slice(start, start + m)
+        else:
+            slots = (start + np.arange(m)) % cap
         self._pts[slots] = pts
         self._zfloor[slots] = zfloor
         self._sq[slots] = np.add.reduce(pts * pts, axis=1)
@@ -339,8 +357,8 @@ class PointCloudMap:
         # stray low points (at most a quarter of the layer's count) may lie below it
         counts = np.searchsorted(zs, zs + c.floor_band_m, side="right") - np.arange(len(zs))
         low = zs <= zs[0] + c.floor_search_m
-        need = max(c.floor_min_points, int(np.ceil(0.5 * int(counts[low].max()))))
-        full = np.flatnonzero(counts >= need)
+        need = max(c.floor_min_points, math.ceil(0.5 * int(counts[low].max())))
+        full = (counts >= need).nonzero()[0]
         if full.size == 0:
             return none
         lo = float(zs[full[0]])
@@ -351,7 +369,10 @@ class PointCloudMap:
         i1 = int(np.searchsorted(zs, top, side="right"))
         if i0 > 0.25 * (i1 - i0):
             return none  # much of the cloud lies below the layer: a band around an object, not its support
-        cand = np.column_stack([world_m[band, :2], z[band]])
+        xy_band = world_m[band, :2]
+        cand = np.empty((len(xy_band), 3))  # np.column_stack([world_m[band, :2], z[band]])
+        cand[:, :2] = xy_band
+        cand[:, 2] = z[band]
         key = cand.tobytes()
         cached = self._layer_cache
         if cached is not None and cached[0] == key:  # the same layer as last time: the same verdict
@@ -367,7 +388,7 @@ class PointCloudMap:
         if not flat:
             return none
         m = i1 - i0  # np.median of the band: the middle one, or the mean of the middle two
-        if not np.isfinite(zs[i1 - 1]):
+        if not math.isfinite(float(zs[i1 - 1])):
             height = float(np.median(cand[:, 2]))
         elif m % 2:
             height = float(zs[i0 + m // 2])
@@ -375,8 +396,9 @@ class PointCloudMap:
             height = (float(zs[i0 + m // 2 - 1]) + float(zs[i0 + m // 2])) / 2
         return np.asarray(z <= top), height
 
-    def view(self, pose: Pose) -> CloudView:
-        """The stored points split into object / floor / outside, in the hand frame of ``pose``."""
+    def _split(self, pose: Pose) -> tuple[F, NDArray[np.bool_], NDArray[np.bool_], float]:
+        """The stored points in the hand frame of ``pose``, which are floor, which are in
+        the graspable space, and the floor height (what :meth:`view` splits)."""
         world = self._pts[: self._count]
         rot = self._poses.rot(pose)
         pos = np.asarray(pose.position_m, dtype=np.float64)
@@ -386,5 +408,14 @@ class PointCloudMap:
             cached = (self._version, *self.floor_mask(world, self._zfloor[: self._count]))
             self._floor_cache = cached
         _, floor, height = cached
-        inside = self.graspable(hand)
+        return hand, floor, self.graspable(hand), height
+
+    def object_points(self, pose: Pose) -> F:
+        """``view(pose).object_hand_m`` alone: the target points in the hand frame of ``pose``, m."""
+        hand, floor, inside, _ = self._split(pose)
+        return hand[inside > floor]  # inside and not floor
+
+    def view(self, pose: Pose) -> CloudView:
+        """The stored points split into object / floor / outside, in the hand frame of ``pose``."""
+        hand, floor, inside, height = self._split(pose)
         return CloudView(hand[inside & ~floor], hand[floor], hand[~inside & ~floor], height)

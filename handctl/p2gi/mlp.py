@@ -137,9 +137,17 @@ class MLP:
                 np.maximum(h, 0.0, out=h)
         return h
 
+    @staticmethod
+    def _rows(x: ArrayLike) -> F:
+        # ``np.atleast_2d(np.asarray(x, dtype=np.float64))`` without the wrappers for the
+        # common case, one float64 input vector (a view, as atleast_2d gives)
+        if type(x) is np.ndarray and x.dtype == np.float64:
+            return x[None, :] if x.ndim == 1 else np.atleast_2d(x)
+        return np.atleast_2d(np.asarray(x, dtype=np.float64))
+
     def predict_proba(self, x: ArrayLike) -> F:
         """Class probabilities (B, C) (softmax; a binary sklearn output is expanded)."""
-        z = self._forward(np.atleast_2d(np.asarray(x, dtype=np.float64)))
+        z = self._forward(self._rows(x))
         np.subtract(z, np.maximum.reduce(z, axis=1, keepdims=True), out=z)
         e = np.exp(z)  # out of place, as before: a vectorised exp may take another path in place
         np.divide(e, np.add.reduce(e, axis=1, keepdims=True), out=e)
@@ -147,7 +155,7 @@ class MLP:
 
     def predict(self, x: ArrayLike) -> F:
         """A regressor's outputs (B, K) in their units."""
-        z = self._forward(np.atleast_2d(np.asarray(x, dtype=np.float64)))
+        z = self._forward(self._rows(x))
         assert self._y_mean is not None and self._y_scale is not None
         np.multiply(z, self._y_scale, out=z)
         np.add(z, self._y_mean, out=z)

@@ -89,7 +89,7 @@ class GraspPlan:
 
     def joints_at(self, phase: float) -> F:
         """Joints at grasp phase ``phase`` (0 aperture .. 1 target), rad."""
-        s = float(np.clip(phase, 0.0, 1.0))
+        s = min(max(float(phase), 0.0), 1.0)  # np.clip's result on a scalar, nan included
         q = self.q_open + s * (self.q_target - self.q_open)
         # never past either end by a rounding error (the ends are within the joint limits)
         return np.minimum(np.maximum(q, np.minimum(self.q_open, self.q_target)), np.maximum(self.q_open, self.q_target))

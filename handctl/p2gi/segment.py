@@ -36,6 +36,8 @@ Cost: one sort of the cloud's heights, ``O(K log K)`` for K points.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field
@@ -82,8 +84,8 @@ def object_mask(points_hand_m: ArrayLike, up_hand: ArrayLike, rule: SupportRule 
     up = np.asarray(up_hand, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3 or up.shape != (3,):
         raise ConfigError(f"object_mask: points must be (K, 3) and up (3,), got {p.shape} and {up.shape}")
-    norm = float(np.sqrt(up @ up))
-    if not (np.isfinite(norm) and abs(norm - 1.0) < 1e-3):
+    norm = math.sqrt(float(up @ up))  # the same correctly rounded square root as np.sqrt
+    if not (math.isfinite(norm) and abs(norm - 1.0) < 1e-3):
         raise ConfigError(f"object_mask: up_hand must be a unit vector (the world's up in the points' frame), "
                           f"its length is {norm:.6g}")
     up = up / norm
@@ -93,7 +95,7 @@ def object_mask(points_hand_m: ArrayLike, up_hand: ArrayLike, rule: SupportRule 
     h = p @ up
     order = np.argsort(h, kind="stable")
     hs = h[order]
-    breaks = np.flatnonzero(np.diff(hs) > r.gap_m)
+    breaks = ((hs[1:] - hs[:-1]) > r.gap_m).nonzero()[0]  # np.diff is this subtraction
     if breaks.size == 0:
         return np.ones(k, dtype=bool)
     starts = np.concatenate([[0], breaks + 1])

@@ -43,6 +43,8 @@ class ObjectTracker:
         kf.R = np.diag(self.measurement_sd_m ** 2)
         kf.P = np.eye(4) * self.initial_sd ** 2
         self._kf = kf
+        self._q_per_s = np.eye(4) * self.process_sd ** 2  # Q = this * dt, as (eye * sd**2) * dt
+        self._z = np.empty((4, 1))
         self._t: float | None = None
 
     @property
@@ -51,15 +53,17 @@ class ObjectTracker:
 
     def update(self, t: float, centre_world_m: ArrayLike, size_m: float) -> tuple[F, float]:
         """Fuse one measurement taken at ``t`` s; returns the filtered ``(centre, size)``."""
-        z = np.append(np.asarray(centre_world_m, dtype=np.float64), float(size_m))
+        z = self._z  # the measurement column [x, y, z, size] (filterpy keeps a copy)
+        z[:3, 0] = centre_world_m
+        z[3, 0] = float(size_m)
         kf = self._kf
         if self._t is None:
-            kf.x = z.reshape(4, 1).copy()
+            kf.x = z.copy()
         else:
             dt = max(t - self._t, 0.0)
-            kf.Q = np.eye(4) * self.process_sd ** 2 * dt
+            kf.Q = self._q_per_s * dt
             kf.predict()
-            kf.update(z.reshape(4, 1))
+            kf.update(z)
         self._t = t
         return self.centre_m, self.size_m
 
