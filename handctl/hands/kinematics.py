@@ -88,6 +88,7 @@ class AllegroKinematics:
         self._eye = np.eye(3)
         # the offset of each frame from the previous one in that frame's parent link:
         # origins of joints 1..3, then the fingertip centre, as column vectors (4, 4, 3, 1)
+        self._memo: tuple[bytes, NDArray[np.float64], NDArray[np.float64]] | None = None  # see forward()
         self._offsets = np.ascontiguousarray(
             np.concatenate([self.origins[:, 1:], self.tip_offset[:, None]], axis=1)[..., None])
 
@@ -147,7 +148,17 @@ class AllegroKinematics:
         Joint values are used as given (limits are the caller's business, see
         :meth:`check`), so the reference can be evaluated anywhere.
         """
-        qb = np.asarray(q, dtype=np.float64).reshape(-1, 4, 4)  # (B, finger, joint)
+        qa = np.asarray(q, dtype=np.float64)
+        key = qa.tobytes() if qa.shape == (16,) else None
+        if key is not None:
+            # one joint vector equal byte for byte to the last single one gets copies of its
+            # frames: in a closed loop the simulated sensors and the controller's map ask
+            # for the same joints in turn (a deterministic function of the bytes, so the
+            # same values; copies, so a caller may still write into what it gets)
+            memo = self._memo
+            if memo is not None and memo[0] == key:
+                return HandFrames(rot=memo[1].copy(), pos=memo[2].copy())
+        qb = qa.reshape(-1, 4, 4)  # (B, finger, joint)
         bsz = qb.shape[0]
         rot = np.empty((bsz, 4, N_FRAMES, 3, 3))
         pos = np.empty((bsz, 4, N_FRAMES, 3))
@@ -155,6 +166,8 @@ class AllegroKinematics:
         # value depends on its own joint vector only, so the chunking changes nothing
         for b in range(0, bsz, _CHUNK):
             self._chain(qb[b:b + _CHUNK], rot[b:b + _CHUNK], pos[b:b + _CHUNK])
+        if key is not None:
+            self._memo = (key, rot.copy(), pos.copy())
         return HandFrames(rot=rot, pos=pos)
 
     def _chain(self, qb: NDArray[np.float64], rot: NDArray[np.float64], pos: NDArray[np.float64]) -> None:

@@ -107,6 +107,17 @@ class CloudView:
     floor_height_m: float
 
 
+def _cov_rows(m: F) -> F:
+    """``np.cov(m)`` for a real (3, n) array, n >= 2: the same operations on the same
+    layouts (``numpy/lib/_function_base_impl.py``: a copy, the row means, the centred
+    product with its transpose, scaled by ``1 / (n - 1)``) without its argument handling."""
+    x = np.array(m, ndmin=2, dtype=np.float64)
+    x -= x.mean(axis=1)[:, None]
+    c = np.dot(x, x.T.conj())
+    c *= np.true_divide(1, x.shape[1] - 1)
+    return c
+
+
 class _PoseCache:
     """The rotation of the last pose seen (a step reads one pose and uses it several times)."""
 
@@ -379,10 +390,12 @@ class PointCloudMap:
             flat = cached[1]
         else:
             xy = cand[:, :2]
-            extent = float(np.max(np.linalg.norm(xy - xy.mean(axis=0), axis=1))) * 2.0
+            dxy = xy - xy.mean(axis=0)
+            # np.linalg.norm(., axis=1) of real rows is sqrt(add.reduce(x * x, axis=1))
+            extent = float(np.sqrt(np.add.reduce(dxy * dxy, axis=1)).max()) * 2.0
             flat = extent >= c.floor_min_extent_m
             if flat:
-                evals, evecs = np.linalg.eigh(np.cov(cand.T))
+                evals, evecs = np.linalg.eigh(_cov_rows(cand.T))
                 flat = abs(float(evecs[2, 0])) >= 0.9  # else the flattest direction is not vertical: not a floor
             self._layer_cache = (key, flat)
         if not flat:

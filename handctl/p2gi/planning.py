@@ -135,6 +135,7 @@ class FingerPlanner:
             self._probes_c[posture] = np.ascontiguousarray(probes.transpose(3, 2, 0, 1))
         self._c_list: list[float] = self._c.tolist()
         self._radii_c = self._radii[:, None, None]
+        self._thresholds = np.array([0.0, -self.press_depth_m])[:, None, None]
 
     def path(self, posture: GraspPosture) -> tuple[F, F]:
         """The posture's (widest, closed) joint vectors, within the hand's limits, rad."""
@@ -149,34 +150,36 @@ class FingerPlanner:
         # shapes (a BLAS product rounds by its own order). The per-finger search and
         # interpolation run on Python floats, which round exactly as numpy's float64
         # scalars (IEEE double, one operation at a time).
-        p = GraspPosture(posture)
+        p = posture if type(posture) is GraspPosture else GraspPosture(posture)
         c = np.asarray(centre_hand_m, dtype=np.float64)
         if axis_hand is not None:
             rel = self._probes[p] - c
             a = np.asarray(axis_hand, dtype=np.float64)
-            a = a / (np.linalg.norm(a) or 1.0)
-            rel = rel - (rel @ a)[..., None] * a  # (K, 4, P, 3)
+            # np.linalg.norm of a vector is sqrt(dot(a, a))
+            a = a / (math.sqrt(float(a.dot(a))) or 1.0)
+            # rel @ a as one (K * 4 * P, 3) product: the same 3-term dot per row as the
+            # stacked product (checked bit for bit against it in tests/p2gi/test_speed_exact.py)
+            rel = rel - (rel.reshape(-1, 3) @ a).reshape(rel.shape[:-1])[..., None] * a  # (K, 4, P, 3)
             rx, ry, rz = (rel[..., i].transpose(2, 0, 1) for i in range(3))  # (P, K, 4) views
         else:
             pc = self._probes_c[p]
-            rx, ry, rz = pc[0] - c[0], pc[1] - c[1], pc[2] - c[2]
+            cx, cy, cz = c.tolist()
+            rx, ry, rz = pc[0] - cx, pc[1] - cy, pc[2] - cz
         size = max(float(size_m), 0.0)
         # np.linalg.norm(rel, axis=-1) is sqrt(add.reduce(rel * rel)), which adds the three
         # squares left to right
         clearance = np.sqrt((rx * rx + ry * ry) + rz * rz) - 0.5 * size - self._radii_c  # (P, K, 4)
         gap = np.minimum.reduce(clearance, axis=0)  # (K, 4) per finger
-        thresholds = np.array([0.0, -self.press_depth_m])[:, None, None]
-        below = gap <= thresholds  # (2, K, 4): touching, and pressed in by press_depth_m
-        first = np.argmax(below, axis=1).tolist()
+        below = gap <= self._thresholds  # (2, K, 4): touching, and pressed in by press_depth_m
+        first = below.argmax(axis=1).tolist()
         reached = below.any(axis=1).tolist()
         cs = self._c_list
         margin = self.aperture_margin_m
         probes_c = self._probes_c[p]
         closure = [1.0] * 4
         c_open = [0.0] * 4
-        c_deep = [cs[first[1][f]] if reached[1][f] else 1.0 for f in range(4)]
         hit = reached[0]
-        contacts = np.full((4, 3), np.nan)
+        contacts = [[math.nan] * 3 for _ in range(4)]
         for f in range(4):
             if not hit[f]:  # never reaches the object: open widest, close fully (out of the way)
                 continue
@@ -204,16 +207,19 @@ class FingerPlanner:
             while i >= 0 and not g[i] >= margin:  # the last sample before contact with the margin free
                 i -= 1
             c_open[f] = cs[i] if i >= 0 else 0.0
-        closure_a = np.array(closure)
-        c_target = np.minimum(np.maximum(closure_a + self.squeeze, np.array(c_deep)), 1.0)
-        c_target = np.where(np.array(hit), c_target, 1.0)
+        # the target closure per finger on Python floats (np.minimum / np.maximum of the same
+        # non-nan values), each repeated over the finger's four joints; both joint vectors
+        # from one (2, M) array: the same element-wise operations as one vector at a time
+        squeeze = self.squeeze
+        c_target = [min(max(closure[f] + squeeze, cs[first[1][f]] if reached[1][f] else 1.0), 1.0)
+                    if hit[f] else 1.0 for f in range(4)]
         lo, _ = self._paths[p]
         span, box_lo, box_hi = self._span[p]
-        c4o = np.repeat(np.array(c_open), 4)
-        c4t = np.repeat(c_target, 4)
-        q_open = np.minimum(np.maximum(lo + c4o * span, box_lo), box_hi)
-        q_target = np.minimum(np.maximum(lo + c4t * span, box_lo), box_hi)
-        return GraspPlan(p, q_open, q_target, contacts, closure_a)
+        ends = np.array([[x for x in c_open for _ in range(4)], [x for x in c_target for _ in range(4)]])
+        q = np.minimum(np.maximum(lo + ends * span, box_lo), box_hi)
+        q_open, q_target = q[0], q[1]
+        closure_a = np.array(closure)
+        return GraspPlan(p, q_open, q_target, np.array(contacts), closure_a)
 
 
 class VelocityRamp:
