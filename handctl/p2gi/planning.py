@@ -120,6 +120,7 @@ class FingerPlanner:
         self._radii = np.array([r_link, r_link, r_link, r_tip])
         self._span: dict[GraspPosture, tuple[F, F, F]] = {}
         self._probes_c: dict[GraspPosture, F] = {}
+        self._probes_pk: dict[GraspPosture, F] = {}
         for posture, (q0, q1) in POSTURE_PATHS.items():
             lo, hi = kin.clamp(q0), kin.clamp(q1)
             self._paths[posture] = (lo, hi)
@@ -133,6 +134,7 @@ class FingerPlanner:
             # component by component, probe-major (3, P, K, 4): the ball case's arithmetic on
             # contiguous blocks, the minimum over probes along the first axis
             self._probes_c[posture] = np.ascontiguousarray(probes.transpose(3, 2, 0, 1))
+            self._probes_pk[posture] = np.ascontiguousarray(probes.transpose(2, 0, 1, 3))  # (P, K, 4, 3)
         self._c_list: list[float] = self._c.tolist()
         self._radii_c = self._radii[:, None, None]
         self._thresholds = np.array([0.0, -self.press_depth_m])[:, None, None]
@@ -152,19 +154,24 @@ class FingerPlanner:
         # scalars (IEEE double, one operation at a time).
         p = posture if type(posture) is GraspPosture else GraspPosture(posture)
         c = np.asarray(centre_hand_m, dtype=np.float64)
+        cx, cy, cz = c.tolist()
+        pc = self._probes_c[p]
+        rx, ry, rz = pc[0] - cx, pc[1] - cy, pc[2] - cz  # (P, K, 4) each, contiguous
         if axis_hand is not None:
-            rel = self._probes[p] - c
             a = np.asarray(axis_hand, dtype=np.float64)
             # np.linalg.norm of a vector is sqrt(dot(a, a))
             a = a / (math.sqrt(float(a.dot(a))) or 1.0)
-            # rel @ a as one (K * 4 * P, 3) product: the same 3-term dot per row as the
-            # stacked product (checked bit for bit against it in tests/p2gi/test_speed_exact.py)
-            rel = rel - (rel.reshape(-1, 3) @ a).reshape(rel.shape[:-1])[..., None] * a  # (K, 4, P, 3)
-            rx, ry, rz = (rel[..., i].transpose(2, 0, 1) for i in range(3))  # (P, K, 4) views
-        else:
-            pc = self._probes_c[p]
-            cx, cy, cz = c.tolist()
-            rx, ry, rz = pc[0] - cx, pc[1] - cy, pc[2] - cz
+            # the projection on the axis is the straightforward ``rel @ a`` on (K, 4, P, 3),
+            # taken as one (P * K * 4, 3) product over the same rows in probe-major order
+            # (the same 3-term dot per row: checked bit for bit in
+            # tests/p2gi/test_speed_exact.py); then each component minus its part along the
+            # axis, element by element
+            rel = self._probes_pk[p] - c  # (P, K, 4, 3): the straightforward rel, probe-major
+            proj_c = (rel.reshape(-1, 3) @ a).reshape(rel.shape[:-1])  # (P, K, 4)
+            ax_, ay_, az_ = a.tolist()
+            rx = rx - proj_c * ax_
+            ry = ry - proj_c * ay_
+            rz = rz - proj_c * az_
         size = max(float(size_m), 0.0)
         # np.linalg.norm(rel, axis=-1) is sqrt(add.reduce(rel * rel)), which adds the three
         # squares left to right
