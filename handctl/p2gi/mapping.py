@@ -151,6 +151,7 @@ class PointCloudMap:
         # both boxes at once, (2, 3) corners: graspable() is one broadcast comparison
         self._box_lo = np.stack([b[0] for b in self._boxes])
         self._box_hi = np.stack([b[1] for b in self._boxes])
+        self._box_list = [(tuple(b[0].tolist()), tuple(b[1].tolist())) for b in self._boxes]
         self._cone_half_rad = np.radians(c.cone_half_angle_deg)
         self._poses = _PoseCache()
         # the sensor rays of the last joint vector (a hand holding still repeats it)
@@ -203,8 +204,23 @@ class PointCloudMap:
 
     def graspable(self, points_hand_m: ArrayLike) -> NDArray[np.bool_]:
         """Which hand-frame points lie in the graspable space (rule 2)."""
-        p = np.asarray(points_hand_m, dtype=np.float64)[..., None, :]
-        inside = (p >= self._box_lo) & (p <= self._box_hi)  # (..., box, axis)
+        p = np.asarray(points_hand_m, dtype=np.float64)
+        if p.ndim == 2 and p.shape[0] > 64 and p.shape[1] == 3:
+            # many points (the stored cloud): the same comparisons column by column, as a
+            # reduction over a length-3 axis is slow in numpy
+            x, y, z = p[:, 0], p[:, 1], p[:, 2]
+            out: NDArray[np.bool_] | None = None
+            for (x0, y0, z0), (x1, y1, z1) in self._box_list:
+                r = (x >= x0) & (x <= x1)
+                r &= y >= y0
+                r &= y <= y1
+                r &= z >= z0
+                r &= z <= z1
+                out = r if out is None else (out | r)
+            assert out is not None
+            return out
+        q = p[..., None, :]
+        inside = (q >= self._box_lo) & (q <= self._box_hi)  # (..., box, axis)
         return np.asarray(np.logical_and.reduce(inside, axis=-1).any(axis=-1))
 
     def readings_to_hand(self, distance_mm: ArrayLike, valid: ArrayLike, joints_rad: ArrayLike) -> tuple[F, NDArray[np.bool_]]:
