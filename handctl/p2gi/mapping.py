@@ -382,13 +382,27 @@ class PointCloudMap:
         # the lowest window floor_band_m tall that holds floor_min_points heights and at
         # least half as many as the densest window of the bottom floor_search_m; a few
         # stray low points (at most a quarter of the layer's count) may lie below it
-        counts = np.searchsorted(zs, zs + c.floor_band_m, side="right") - np.arange(len(zs))
-        low = zs <= zs[0] + c.floor_search_m
-        need = max(c.floor_min_points, math.ceil(0.5 * int(counts[low].max())))
-        full = (counts >= need).nonzero()[0]
-        if full.size == 0:
-            return none
-        lo = float(zs[full[0]])
+        #
+        # The window counts are needed only over the bottom floor_search_m (a prefix of the
+        # sorted heights), unless no window there reaches floor_min_points: then the first
+        # qualifying window may lie higher up and every count is taken, as before.
+        n_low = int(np.count_nonzero(zs <= zs[0] + c.floor_search_m))
+        first = -1
+        if n_low:
+            counts_low = np.searchsorted(zs, zs[:n_low] + c.floor_band_m, side="right") - np.arange(n_low)
+            densest = int(counts_low.max())
+            need = max(c.floor_min_points, math.ceil(0.5 * densest))
+            if densest >= need:
+                first = int((counts_low >= need).argmax())
+        if first < 0:
+            counts = np.searchsorted(zs, zs + c.floor_band_m, side="right") - np.arange(len(zs))
+            low = zs <= zs[0] + c.floor_search_m
+            need = max(c.floor_min_points, math.ceil(0.5 * int(counts[low].max())))
+            full = (counts >= need).nonzero()[0]
+            if full.size == 0:
+                return none
+            first = int(full[0])
+        lo = float(zs[first])
         top = lo + c.floor_band_m
         band = (z >= lo) & (z <= top)
         # the band in sorted order is zs[i0:i1] (counts, not a scan of z)
