@@ -7,7 +7,11 @@ so that the library can change under it: the point-cloud map's update and view
 (:class:`ReferencePlanner`, :func:`reference_joints_at`), the perceptrons' forward pass
 (:func:`reference_predict_proba`, :func:`reference_predict`) and the controller's step
 (:class:`ReferenceController`, a :class:`~handctl.p2gi.P2GIController` whose parts are
-these; its tracker is the library's, which is filterpy's ``KalmanFilter`` unchanged).
+these). Since the support rule (merge of p2giacc) the reference also keeps main's
+:func:`reference_object_mask` and its tracker's measurement handling
+(:class:`ReferenceTracker`: the same filterpy ``KalmanFilter`` calls, fed as main fed
+them), and its map computes forward kinematics on every update as main did (a one-row
+batch, which the kinematics' memo of the last single joint vector does not serve).
 The library must give the same records bit for bit.
 """
 
@@ -27,11 +31,13 @@ from ...p2gi.features import posture_features, shape_features
 from ...p2gi.mapping import CloudView, MapConfig, MapUpdate, _PoseCache
 from ...p2gi.mlp import MLP
 from ...p2gi.planning import GraspPlan
-from ...p2gi.segment import object_mask
+from ...p2gi.segment import _DEFAULT as _DEFAULT_RULE
+from ...p2gi.segment import SupportRule
+from ...p2gi.tracking import ObjectTracker
 from ...types import Pose, ProximityFrame
 
-__all__ = ["ReferencePointCloudMap", "ReferencePlanner", "ReferenceController",
-           "reference_joints_at", "reference_predict_proba", "reference_predict"]
+__all__ = ["ReferencePointCloudMap", "ReferencePlanner", "ReferenceController", "ReferenceTracker",
+           "reference_joints_at", "reference_predict_proba", "reference_predict", "reference_object_mask"]
 
 F = NDArray[np.float64]
 
@@ -93,14 +99,15 @@ class ReferencePointCloudMap:
     def readings_to_hand(self, distance_mm: ArrayLike, valid: ArrayLike, joints_rad: ArrayLike) -> tuple[F, NDArray[np.bool_]]:
         d = np.asarray(distance_mm, dtype=np.float64)
         ok = np.asarray(valid, dtype=bool) & np.isfinite(d) & (d < self.config.max_range_mm) & (d >= 0)
-        org, beam = self.hand.sensor_poses(joints_rad)
+        # a one-row batch: forward kinematics every call, as main computed it
+        org, beam = self.hand.sensor_poses(np.asarray(joints_rad, dtype=np.float64)[None, :])
         self._last_rays = (org[0], beam[0])
         pts = org[0] + np.where(ok, d, 0.0)[:, None] * 1e-3 * beam[0]
         return pts, ok
 
     def sensor_rays(self, joints_rad: ArrayLike) -> tuple[F, F]:
         # what the trial's label code computed before (forward kinematics every call)
-        org, beam = self.hand.sensor_poses(joints_rad)
+        org, beam = self.hand.sensor_poses(np.asarray(joints_rad, dtype=np.float64)[None, :])
         return org[0], beam[0]
 
     def update(self, frame: ProximityFrame, pose: Pose, joints_rad: ArrayLike) -> MapUpdate:
@@ -282,6 +289,55 @@ def reference_predict(model: MLP, x: ArrayLike) -> F:
     return np.asarray(z * model._y_scale + model._y_mean)
 
 
+def reference_object_mask(points_hand_m: ArrayLike, up_hand: ArrayLike,
+                          rule: SupportRule | None = None) -> NDArray[np.bool_]:
+    """Main's ``handctl.p2gi.segment.object_mask`` (the support rule)."""
+    r = rule if rule is not None else _DEFAULT_RULE
+    p = np.asarray(points_hand_m, dtype=np.float64)
+    up = np.asarray(up_hand, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or up.shape != (3,):
+        raise ConfigError(f"object_mask: points must be (K, 3) and up (3,), got {p.shape} and {up.shape}")
+    norm = float(np.sqrt(up @ up))
+    if not (np.isfinite(norm) and abs(norm - 1.0) < 1e-3):
+        raise ConfigError(f"object_mask: up_hand must be a unit vector, its length is {norm:.6g}")
+    up = up / norm
+    k = len(p)
+    if not r.enabled or k < 2:
+        return np.ones(k, dtype=bool)
+    h = p @ up
+    order = np.argsort(h, kind="stable")
+    hs = h[order]
+    breaks = np.flatnonzero(np.diff(hs) > r.gap_m)
+    if breaks.size == 0:
+        return np.ones(k, dtype=bool)
+    starts = np.concatenate([[0], breaks + 1])
+    ends = np.concatenate([breaks + 1, [k]])
+    big = np.flatnonzero(ends - starts >= r.min_points)
+    piece = int(big[-1]) if big.size else len(starts) - 1
+    mask = np.zeros(k, dtype=bool)
+    mask[order[starts[piece]:ends[piece]]] = True
+    return mask
+
+
+class ReferenceTracker(ObjectTracker):
+    """:class:`~handctl.p2gi.tracking.ObjectTracker` with main's ``update``: the same
+    filterpy ``predict`` / ``update`` calls, the measurement built with ``np.append`` and
+    the process noise from ``np.eye`` on every call."""
+
+    def update(self, t: float, centre_world_m: ArrayLike, size_m: float) -> tuple[F, float]:
+        z = np.append(np.asarray(centre_world_m, dtype=np.float64), float(size_m))
+        kf = self._kf
+        if self._t is None:
+            kf.x = z.reshape(4, 1).copy()
+        else:
+            dt = max(t - self._t, 0.0)
+            kf.Q = np.eye(4) * self.process_sd ** 2 * dt
+            kf.predict()
+            kf.update(z.reshape(4, 1))
+        self._t = t
+        return self.centre_m, self.size_m
+
+
 class _ReferenceJointOutput:
     def __init__(self, hand: Any) -> None:
         self.hand = hand
@@ -298,6 +354,9 @@ class ReferenceController(P2GIController):
         super().__init__(*args, **kwargs)
         self.map = ReferencePointCloudMap(self.description, self.map.config)  # type: ignore[assignment]
         self.planner = ReferencePlanner(self.description)
+        tr = self.tracker
+        self.tracker = ReferenceTracker(tr.measurement_sd_m, process_sd_m_per_sqrt_s=tr.process_sd,
+                                        initial_sd_m=tr.initial_sd)
         if hasattr(self.output, "hand") and type(self.output).__name__ == "JointPositionOutput":
             self.output = _ReferenceJointOutput(self.output.hand)  # type: ignore[assignment]
 
@@ -313,7 +372,7 @@ class ReferenceController(P2GIController):
         self.map.update(frame, pose, q)
         view = self.map.view(pose)
         rot = matrix_from_quat(pose.orientation_xyzw)
-        pts = view.object_hand_m[object_mask(view.object_hand_m, rot[2], self.support_rule)]
+        pts = view.object_hand_m[reference_object_mask(view.object_hand_m, rot[2], self.support_rule)]
         pin = posture_features(pts, frame.distance_mm, self.phase, self.map.config.max_range_mm)
         sin = shape_features(pin, q)
         if self.decoders.posture is not None:

@@ -1,0 +1,112 @@
+"""The P2GI speed work, part by part, against main's code or numpy's own functions.
+
+Each fast path is compared bit for bit with an oracle it did not produce: numpy's
+``np.cov``, the reference map's and planner's straightforward code
+(``handctl.cli.experiments.p2gi_reference``, main's code), main's support rule and
+tracker glue, and a second, memo-free evaluation of the forward kinematics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from handctl.cli.experiments.p2gi_reference import ReferencePointCloudMap, ReferenceTracker, reference_object_mask
+from handctl.hands import allegro_p2gi
+from handctl.hands.kinematics import AllegroKinematics
+from handctl.p2gi import PointCloudMap, load_baseline
+from handctl.p2gi.mapping import MapConfig, _cov_rows
+from handctl.p2gi.segment import SupportRule, object_mask
+from handctl.p2gi.tracking import ObjectTracker
+
+HAND = allegro_p2gi()
+FAST = settings(max_examples=60, deadline=None)
+_CFG = MapConfig()
+#: every corner coordinate of the two graspable boxes: points exactly on a face
+_FACES = sorted({v for box in (_CFG.palmar_box_m, _CFG.lateral_box_m) for corner in box for v in corner})
+coordinate = st.floats(-0.1, 0.2) | st.sampled_from(_FACES) | st.just(float("nan"))
+
+
+@FAST
+@given(points=hnp.arrays(np.float64, st.tuples(st.integers(0, 300), st.just(3)), elements=coordinate))
+def test_graspable_equals_the_reference_for_small_and_large_clouds(points: np.ndarray) -> None:
+    # more than 64 points take the column-by-column path
+    fast, ref = PointCloudMap(HAND), ReferencePointCloudMap(HAND)
+    assert np.array_equal(fast.graspable(points), ref.graspable(points))
+
+
+@FAST
+@given(m=hnp.arrays(np.float64, st.tuples(st.just(3), st.integers(2, 200)), elements=st.floats(-1.0, 1.0)))
+def test_floor_covariance_is_numpys_cov(m: np.ndarray) -> None:
+    assert np.array_equal(_cov_rows(m), np.cov(m))
+    assert np.array_equal(_cov_rows(np.ascontiguousarray(m.T).T), np.cov(np.ascontiguousarray(m.T).T))
+
+
+def test_floor_layer_above_a_sparse_bottom_is_found_as_before() -> None:
+    # nothing of floor_min_points within floor_search_m of the lowest height: the first
+    # qualifying window lies higher up (the branch that takes every window count)
+    rng = np.random.default_rng(4)
+    low = np.column_stack([rng.uniform(-0.05, 0.05, (3, 2)), [0.0, 0.015, 0.03]])
+    table = np.column_stack([rng.uniform(-0.06, 0.06, (30, 2)), 0.06 + rng.normal(0, 0.001, 30)])
+    pts = np.vstack([low, table])
+    fast, ref = PointCloudMap(HAND), ReferencePointCloudMap(HAND)
+    (ma, ha), (mb, hb) = fast.floor_mask(pts), ref.floor_mask(pts)
+    assert np.array_equal(ma, mb) and np.array_equal(ha, hb, equal_nan=True)
+
+
+@FAST
+@given(q=hnp.arrays(np.float64, 16, elements=st.floats(-1.0, 2.0)), other=hnp.arrays(np.float64, 16,
+                                                                                  elements=st.floats(-1.0, 2.0)))
+def test_forward_kinematics_memo_gives_fresh_copies_of_the_same_values(q: np.ndarray, other: np.ndarray) -> None:
+    kin = AllegroKinematics()
+    first = kin.forward(q)
+    first.rot[...] = 0.0  # a caller writing into its frames must not change the next answer
+    again = kin.forward(q.copy())  # the memo: same bytes
+    batch = AllegroKinematics().forward(q[None, :])  # no memo: a one-row batch on a fresh object
+    assert np.array_equal(again.rot, batch.rot) and np.array_equal(again.pos, batch.pos)
+    assert again.rot.flags.writeable and not np.shares_memory(again.rot, first.rot)
+    moved = kin.forward(other)
+    fresh = AllegroKinematics().forward(other[None, :])
+    assert np.array_equal(moved.rot, fresh.rot) and np.array_equal(moved.pos, fresh.pos)
+
+
+heights = st.floats(-0.1, 0.1) | st.sampled_from([0.0, 0.012, 0.024, 0.0241])
+
+
+@FAST
+@given(z=st.lists(heights, min_size=0, max_size=60), xy=st.floats(-0.05, 0.05),
+       tilt=st.sampled_from([0.0, 0.4, 1.3]), gap=st.sampled_from([0.005, 0.012]), enabled=st.booleans())
+def test_support_rule_equals_mains(z: list[float], xy: float, tilt: float, gap: float, enabled: bool) -> None:
+    c, s = np.cos(tilt), np.sin(tilt)
+    up = np.array([s, 0.0, c])
+    pts = np.array([[xy + 0.001 * i, -xy, h] for i, h in enumerate(z)]).reshape(-1, 3)
+    pts = pts @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]).T  # heights along ``up``
+    rule = SupportRule(gap_m=gap, enabled=enabled)
+    assert np.array_equal(object_mask(pts, up, rule), reference_object_mask(pts, up, rule))
+
+
+@FAST
+@given(steps=st.lists(st.tuples(st.floats(0.0, 0.05), hnp.arrays(np.float64, 3, elements=st.floats(-0.5, 0.5)),
+                                st.floats(0.0, 0.15)), min_size=1, max_size=30))
+def test_tracker_equals_mains_measurement_handling(steps: list[tuple[float, np.ndarray, float]]) -> None:
+    fast, ref = ObjectTracker((0.004, 0.005, 0.003, 0.006)), ReferenceTracker((0.004, 0.005, 0.003, 0.006))
+    t = 0.0
+    for dt, centre, size in steps:
+        t += dt
+        (ca, sa), (cb, sb) = fast.update(t, centre, size), ref.update(t, centre, size)
+        assert np.array_equal(ca, cb) and sa == sb
+        assert np.array_equal(fast.covariance, ref.covariance)
+
+
+def test_decoders_take_lists_and_other_dtypes_as_before() -> None:
+    dec = load_baseline()
+    assert dec.posture is not None and dec.shape is not None
+    x = np.linspace(-3.0, 3.0, 32)
+    for same in (x.tolist(), x[None, :]):
+        assert np.array_equal(dec.posture.predict_proba(same), dec.posture.predict_proba(x))
+    x32 = x.astype(np.float32)  # converted to float64 first, as before
+    assert np.array_equal(dec.posture.predict_proba(x32), dec.posture.predict_proba(x32.astype(np.float64)))
+    xs = np.linspace(-1.0, 1.0, 48)
+    assert np.array_equal(dec.shape.predict(list(xs)), dec.shape.predict(xs))
