@@ -192,6 +192,44 @@ class AllegroKinematics:
         np.matmul(rot[:, :, :4], self._offsets, out=step[:, :, 1:])
         np.add.accumulate(step[..., 0], axis=2, out=pos)
 
+    def finger_frames(self, q: ArrayLike, finger: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """One finger's frames: ``forward(q).rot[:, finger]`` (B, 5, 3, 3) and
+        ``forward(q).pos[:, finger]`` (B, 5, 3), without the other three fingers' chains.
+
+        The same values bit for bit: the sines and cosines are taken over every joint in
+        the same chunks as :meth:`forward` (a vectorised function may round by array
+        length), then the finger's products are the same 3x3 matrix calls on the same data.
+
+        :param finger: 0 index .. 3 thumb.
+        """
+        f = int(finger)
+        if not 0 <= f < 4:
+            raise ConfigError(f"finger must be 0..3 (index, middle, ring, thumb), got {finger}")
+        qb = np.asarray(q, dtype=np.float64).reshape(-1, 4, 4)
+        bsz = qb.shape[0]
+        rot = np.empty((bsz, N_FRAMES, 3, 3))
+        pos = np.empty((bsz, N_FRAMES, 3))
+        for b in range(0, bsz, _CHUNK):
+            self._finger_chain(qb[b:b + _CHUNK], f, rot[b:b + _CHUNK], pos[b:b + _CHUNK])
+        return rot, pos
+
+    def _finger_chain(self, qb: NDArray[np.float64], f: int, rot: NDArray[np.float64],
+                      pos: NDArray[np.float64]) -> None:
+        """:meth:`_chain` for finger ``f`` only: ``rot`` (B, 5, 3, 3), ``pos`` (B, 5, 3)."""
+        c = np.cos(qb)[:, f, :, None, None]  # every joint, as _chain; then the finger's four
+        s = np.sin(qb)[:, f, :, None, None]
+        rj = s * self._k[f]
+        rj += self._eye
+        rj += (1.0 - c) * self._kk[f]  # (B, 4, 3, 3)
+        np.matmul(self.base_rot[f], rj[:, 0], out=rot[:, 0])
+        for j in range(1, 4):
+            np.matmul(rot[:, j - 1], rj[:, j], out=rot[:, j])
+        rot[:, 4] = rot[:, 3]
+        step = np.empty((qb.shape[0], N_FRAMES, 3, 1))
+        step[:, 0, :, 0] = self.base_pos[f]
+        np.matmul(rot[:, :4], self._offsets[f], out=step[:, 1:])
+        np.add.accumulate(step[..., 0], axis=1, out=pos)
+
     def fingertips(self, q: ArrayLike) -> NDArray[np.float64]:
         """(B, 4, 3) fingertip sphere centres in the palm frame, m."""
         return self.forward(q).pos[:, :, 4]

@@ -110,3 +110,14 @@ def test_decoders_take_lists_and_other_dtypes_as_before() -> None:
     assert np.array_equal(dec.posture.predict_proba(x32), dec.posture.predict_proba(x32.astype(np.float64)))
     xs = np.linspace(-1.0, 1.0, 48)
     assert np.array_equal(dec.shape.predict(list(xs)), dec.shape.predict(xs))
+
+
+@FAST
+@given(q=hnp.arrays(np.float64, st.tuples(st.sampled_from([1, 2, 33, 64, 65, 130]), st.just(16)),
+                    elements=st.floats(-3.0, 3.0)), finger=st.integers(0, 3))
+def test_one_fingers_frames_are_the_whole_hands(q: np.ndarray, finger: int) -> None:
+    # batches across the 64-row chunks of forward(); the simulator's probes use this path
+    kin = AllegroKinematics()
+    rot, pos = kin.finger_frames(q, finger)
+    whole = AllegroKinematics().forward(q)
+    assert np.array_equal(rot, whole.rot[:, finger]) and np.array_equal(pos, whole.pos[:, finger])

@@ -70,9 +70,9 @@ def probe_points(kin: AllegroKinematics, rot: F, pos: F, q: F, finger: int) -> t
     """World centres (B, P, 3), radii (P,) and frames (P,) of a finger's probe spheres for
     joint vectors ``q`` (B, 16) and a hand pose ``(rot, pos)``."""
     frames, offs, radii = _probes(kin)[finger]
-    fr = kin.forward(q)
-    r = fr.rot[:, finger, frames]  # (B, P, 3, 3)
-    c_palm = fr.pos[:, finger, frames] + r[..., :, 2] * offs[None, :, None]
+    f_rot, f_pos = kin.finger_frames(q, finger)  # forward(q) of this finger only, same bits
+    r = f_rot[:, frames]  # (B, P, 3, 3)
+    c_palm = f_pos[:, frames] + r[..., :, 2] * offs[None, :, None]
     return c_palm @ rot.T + pos, radii, frames
 
 
