@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
-from .kinematics import AllegroKinematics, default_kinematics
+from .kinematics import N_FRAMES, AllegroKinematics, default_kinematics
 from .layout import p2gi_layout
 from .mount import SensorMount
 
@@ -42,6 +42,9 @@ class HandDescription:
         object.__setattr__(self, "_finger", f)
         object.__setattr__(self, "_frame", np.array([i[1] for i in idx], dtype=np.int64))
         object.__setattr__(self, "_on_palm", f < 0)
+        object.__setattr__(self, "_any_palm", bool((f < 0).any()))
+        # frame (finger, k) as one index into the 4 * N_FRAMES frames of a finger-major batch
+        object.__setattr__(self, "_flat_frame", f * N_FRAMES + np.array([i[1] for i in idx], dtype=np.int64))
         object.__setattr__(self, "_pos_l", np.array([m.position_m for m in self.mounts], dtype=np.float64))
         object.__setattr__(self, "_dir_l", np.array([m.beam_direction for m in self.mounts], dtype=np.float64))
 
@@ -64,9 +67,11 @@ class HandDescription:
         f, k, palm = self._finger, self._frame, self._on_palm  # type: ignore[attr-defined]
         pos_l, dir_l = self._pos_l, self._dir_l  # type: ignore[attr-defined]
         bsz = frames.rot.shape[0]
-        if not palm.any():
-            rot = frames.rot[:, f, k]
-            org = frames.pos[:, f, k]
+        if not self._any_palm:  # type: ignore[attr-defined]
+            # frames.rot[:, f, k] and frames.pos[:, f, k], gathered through one flat index
+            flat = self._flat_frame  # type: ignore[attr-defined]
+            rot = np.take(frames.rot.reshape(bsz, -1, 3, 3), flat, axis=1)
+            org = np.take(frames.pos.reshape(bsz, -1, 3), flat, axis=1)
         else:
             rot = np.empty((bsz, len(f), 3, 3))
             org = np.empty((bsz, len(f), 3))

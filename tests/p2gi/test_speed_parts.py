@@ -121,3 +121,19 @@ def test_one_fingers_frames_are_the_whole_hands(q: np.ndarray, finger: int) -> N
     rot, pos = kin.finger_frames(q, finger)
     whole = AllegroKinematics().forward(q)
     assert np.array_equal(rot, whole.rot[:, finger]) and np.array_equal(pos, whole.pos[:, finger])
+
+
+@FAST
+@given(q=hnp.arrays(np.float64, st.tuples(st.sampled_from([1, 2, 70]), st.just(16)), elements=st.floats(-3.0, 3.0)))
+def test_sensor_poses_are_mains_gather_and_products(q: np.ndarray) -> None:
+    # main's sensor_poses: frames gathered by (finger, frame) pairs, then the mount offsets
+    # and beams rotated by one (3, 3) @ (3, 1) product per sensor
+    fr = AllegroKinematics().forward(q)
+    f = np.array([HAND.kinematics.link_frame(m.link)[0] for m in HAND.mounts])
+    k = np.array([HAND.kinematics.link_frame(m.link)[1] for m in HAND.mounts])
+    rot, org = fr.rot[:, f, k], fr.pos[:, f, k]
+    pos_l = np.array([m.position_m for m in HAND.mounts])
+    dir_l = np.array([m.beam_direction for m in HAND.mounts])
+    origins, beams = HAND.sensor_poses(q)
+    assert np.array_equal(origins, (rot @ pos_l[:, :, None])[..., 0] + org)
+    assert np.array_equal(beams, (rot @ dir_l[:, :, None])[..., 0])
