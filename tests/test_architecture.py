@@ -49,13 +49,15 @@ def test_drivers_never_import_sim() -> None:
 
 def test_drivers_never_import_algorithm_packages() -> None:
     """A driver needs only the interfaces, types, clock and device data (top-level modules such
-    as robolimb_table and robolimb_listener); what an algorithm would give it is injected
-    through a small Protocol (e.g. the Robo-Limb's ClosureEstimator). Two packages are not
-    algorithms and sit below the drivers: ``hands`` (hand descriptions as data: kinematics,
-    sensor mounts) and ``recording`` (the frame <-> channel layout recordings, XDF and LSL
-    share; its replay backend is itself a backend)."""
+    as robolimb_table); what an algorithm would give it is injected through a small Protocol
+    (e.g. the Robo-Limb's ClosureEstimator). Three packages are not algorithms and sit below
+    the drivers: ``hands`` (hand descriptions as data: kinematics, sensor mounts),
+    ``recording`` (the frame <-> channel layout recordings, XDF and LSL share; its replay
+    backend is itself a backend) and ``robolimb_listener`` (the current listener the
+    Robo-Limb driver runs to report closure: pure computation on the feedback stream, one
+    package only because it is too long for one module)."""
     packages = {p.name for p in PKG.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
-    allowed = {"drivers", "hands", "recording"}
+    allowed = {"drivers", "hands", "recording", "robolimb_listener"}
     offenders = []
     for path in (PKG / "drivers").rglob("*.py"):
         for name in _imports(path):
