@@ -15,8 +15,9 @@ One differential sEMG signal becomes a 2-D cursor:
 6. for display, ``interpolation_points`` (7) points linearly interpolated between
    successive updates: 32 Hz, each update fully shown 0.25 s after it was computed.
 
-Every filter is a ``scipy.signal.sosfilt`` cascade with its state carried between calls,
-and each update's power is summed over one contiguous buffer of exactly that period, so
+Every filter is a ``scipy.signal.sosfilt`` cascade with its state carried between calls
+(through :class:`~handctl.triggers.SOSStream`, SciPy's compiled kernel without the public
+function's per-call checks: the same bits), and each update's power is summed over one contiguous buffer of exactly that period, so
 any chunking of the input gives the same output, bit for bit, as one batch call. Update
 boundaries sit at absolute sample indices ``floor(k * fs / update_hz)``, so a sample rate
 that is not a multiple of 4 Hz still updates at 4 Hz on average.
@@ -26,11 +27,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
+
+if TYPE_CHECKING:
+    from ..triggers.sosstream import SOSStream
 
 __all__ = ["ChainConfig", "BandGains", "ChainOutput", "BandPowerChain", "equation_1", "EQUATION_1",
            "notch_sos", "bandpass_sos"]
@@ -163,9 +168,9 @@ def bandpass_sos(config: ChainConfig, band: int) -> NDArray[np.float64]:
 
 @dataclass
 class _State:
-    notch: NDArray[np.float64]
-    bands: list[NDArray[np.float64]]
-    lowpass: NDArray[np.float64]
+    notch: SOSStream | None
+    bands: list[SOSStream]
+    lowpass: SOSStream
     partial: list[NDArray[np.float64]] = field(default_factory=list)  # squared band outputs of the open update
     sample_index: int = 0
     updates: int = 0
@@ -193,9 +198,14 @@ class BandPowerChain:
 
     def reset(self) -> None:
         """Forget all filter state (as at power-up: zero state, cursor at the origin)."""
-        self._s = _State(notch=np.zeros((self._sos_notch.shape[0], 2)),
-                         bands=[np.zeros((s.shape[0], 2)) for s in self._sos_bands],
-                         lowpass=np.zeros((self._sos_lowpass.shape[0], 2, 2)))
+        from ..triggers.sosstream import SOSStream  # imports SciPy's signal package: on first use
+
+        # SOSStream: SciPy's compiled sosfilt kernel with the state carried in its own layout,
+        # bit for bit the public ``sosfilt(sos, x, zi=...)`` (which spends most of a short
+        # chunk's call on checks and axis moves)
+        self._s = _State(notch=SOSStream(self._sos_notch) if self._sos_notch.shape[0] else None,
+                         bands=[SOSStream(s) for s in self._sos_bands],
+                         lowpass=SOSStream(self._sos_lowpass, n_signals=2))
 
     @property
     def sample_index(self) -> int:
@@ -215,18 +225,18 @@ class BandPowerChain:
     def filter_bands(self, samples: ArrayLike) -> NDArray[np.float64]:
         """Advance the notch and band-pass filters over ``samples`` and return the two band
         signals, (n, 2) V. Used by :meth:`process`; exposed for inspection and plots."""
-        from scipy import signal
-
         x = np.asarray(samples, dtype=np.float64)
         if x.ndim == 2:
             x = x[:, self.config.channel]
         s = self._s
-        if self._sos_notch.shape[0]:
-            x, s.notch = signal.sosfilt(self._sos_notch, x, zi=s.notch)
-        out = np.empty((x.size, 2))
-        for i, sos in enumerate(self._sos_bands):
-            out[:, i], s.bands[i] = signal.sosfilt(sos, x, zi=s.bands[i])
-        return out
+        notched = np.array(x, dtype=np.float64, order="C", ndmin=2)  # (1, n), a copy filtered in place
+        if s.notch is not None:
+            s.notch.filter_rows(notched)
+        rows = np.empty((2, x.size))
+        for i, band in enumerate(s.bands):
+            rows[i] = notched[0]
+            band.filter_rows(rows[i:i + 1])
+        return rows.T
 
     def process(self, samples: ArrayLike) -> ChainOutput:
         """Feed consecutive samples, (n,) or (n, channels) V; return the updates completed.
@@ -234,8 +244,6 @@ class BandPowerChain:
         :raises ValueError: for a non-finite sample (an electrode fault must be caught
             before the chain, see :class:`~handctl.cursor.electrode.ElectrodeGuard`).
         """
-        from scipy import signal
-
         x = np.asarray(samples, dtype=np.float64)
         if x.ndim == 2:
             x = x[:, self.config.channel]
@@ -245,7 +253,8 @@ class BandPowerChain:
         # (2, n) C-contiguous: each update's power is then a sum over one contiguous row of
         # exactly that update's samples, whatever the chunking (numpy's pairwise sum
         # depends only on the row's length and values)
-        squared = np.ascontiguousarray((self.filter_bands(x) ** 2).T)
+        squared = self.filter_bands(x).T  # (2, n) C-contiguous: filter_bands' rows
+        squared **= 2
         start = s.sample_index
         end = start + x.size
         s.sample_index = end
@@ -272,10 +281,8 @@ class BandPowerChain:
         g = self.gains
         norm = p / np.array([g.g1_v2, g.g2_v2]) if g is not None else p
         raw = equation_1(norm[:, 0], norm[:, 1]).reshape(-1, 2)
-        if raw.shape[0]:
-            xy, s.lowpass = signal.sosfilt(self._sos_lowpass, raw, axis=0, zi=s.lowpass)
-        else:
-            xy = raw.copy()
+        # x and y as two signals, filtered in place in a copy (raw is returned as it is)
+        xy = np.ascontiguousarray(s.lowpass.filter_rows(np.array(raw.T, order="C")).T)
         display = self._interpolate(xy)
         return ChainOutput(np.array(indices, np.int64), np.array(ends, np.int64), p, raw, xy, display)
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -40,24 +41,52 @@ SHAPE_GRIPS: dict[str, tuple[str, ...]] = {
 
 def _unit(v: ArrayLike) -> NDArray[np.float64]:
     a = np.asarray(v, dtype=np.float64)
-    n = float(np.linalg.norm(a))
+    # np.linalg.norm's own steps for the 2-norm of a flattened array, sqrt(x . x), without
+    # its dispatch (this runs tens of thousands of times per grasp; same bits)
+    flat = a.ravel(order="K")
+    n = math.sqrt(float(flat.dot(flat)))
     if n == 0:
         raise ConfigError("an approach direction must be non-zero")
     return a / n
 
 
+def _angle_of_units(ua: NDArray[np.float64], ub: NDArray[np.float64]) -> float:
+    """:func:`angle_deg` of two directions already through :func:`_unit`."""
+    c = float(ua.dot(ub))
+    c = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)  # np.clip's result, NaN passed through
+    return math.degrees(math.acos(c))
+
+
 def angle_deg(a: ArrayLike, b: ArrayLike) -> float:
     """Angle between two directions, degrees."""
-    return math.degrees(math.acos(float(np.clip(np.dot(_unit(a), _unit(b)), -1.0, 1.0))))
+    return _angle_of_units(_unit(a), _unit(b))
+
+
+@lru_cache(maxsize=512)
+def _rotation_x(deg: float) -> NDArray[np.float64]:
+    ax = math.radians(deg)
+    out = np.array([[1, 0, 0], [0, math.cos(ax), -math.sin(ax)], [0, math.sin(ax), math.cos(ax)]])
+    out.flags.writeable = False
+    return out
+
+
+@lru_cache(maxsize=512)
+def _rotation_z(deg: float) -> NDArray[np.float64]:
+    az = math.radians(deg)
+    out = np.array([[math.cos(az), -math.sin(az), 0], [math.sin(az), math.cos(az), 0], [0, 0, 1]])
+    out.flags.writeable = False
+    return out
+
+
+def _rotate_unit(unit: NDArray[np.float64], rx_deg: float, rz_deg: float) -> NDArray[np.float64]:
+    """:func:`rotate_about_object` of a direction already through :func:`_unit`."""
+    return np.asarray(_rotation_z(rz_deg) @ _rotation_x(rx_deg) @ unit)
 
 
 def rotate_about_object(direction: ArrayLike, rx_deg: float, rz_deg: float) -> NDArray[np.float64]:
     """``direction`` rotated by ``rx_deg`` about the object's x axis, then ``rz_deg`` about
     its z axis (the demonstration hand's two guides, seed Fig. 4b)."""
-    ax, az = math.radians(rx_deg), math.radians(rz_deg)
-    rx = np.array([[1, 0, 0], [0, math.cos(ax), -math.sin(ax)], [0, math.sin(ax), math.cos(ax)]])
-    rz = np.array([[math.cos(az), -math.sin(az), 0], [math.sin(az), math.cos(az), 0], [0, 0, 1]])
-    return np.asarray(rz @ rx @ _unit(direction))
+    return _rotate_unit(_unit(direction), rx_deg, rz_deg)
 
 
 @dataclass(frozen=True)

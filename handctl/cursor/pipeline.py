@@ -37,6 +37,8 @@ from .grasps import (
     GripDatabase,
     SceneObject,
     TableScene,
+    _angle_of_units,
+    _unit,
     angle_deg,
     check_reachability,
     demonstration_unreachable,
@@ -269,7 +271,9 @@ class GraspPipeline:
     def _ranked(cands: list[GraspCandidate], demo: np.ndarray | None) -> list[GraspCandidate]:
         """Reachable first; among them by angle to the demonstration (when there is one),
         then quality; unreachable ones at the end, in the same order."""
+        ud = _unit(demo) if demo is not None else None  # once, not once per candidate: same bits
+
         def key(c: GraspCandidate) -> tuple[int, float, float]:
-            ang = angle_deg(c.palm_normal, demo) if demo is not None else 0.0
+            ang = _angle_of_units(_unit(c.palm_normal), ud) if ud is not None else 0.0
             return (0 if c.reachable else 1, round(ang, 6), -c.quality)
         return sorted(cands, key=key)

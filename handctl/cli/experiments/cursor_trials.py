@@ -25,7 +25,7 @@ import numpy as np
 from ...cursor.calibration import calibrate_gains
 from ...cursor.controller import CursorController, DisplayFrame
 from ...cursor.dsp import BandGains, ChainConfig
-from ...cursor.grasps import GraspCandidate, SceneObject, TableScene, angle_deg, rotate_about_object
+from ...cursor.grasps import GraspCandidate, SceneObject, TableScene, _angle_of_units, _rotate_unit, _unit, angle_deg
 from ...cursor.pipeline import BACK_INPUT, GraspPipeline, Stage, Transition
 from ...cursor.selectors import Activation, FourTargetSelector, ScanningSelector, Selector
 from ...sim import SimWorld
@@ -225,9 +225,12 @@ def _rotation_plan(pipeline: GraspPipeline, desired: np.ndarray, step: float = 5
     the demonstration hand closest to ``desired`` with the least turning."""
     base = pipeline.demo_base or (1.0, 0.0, 0.0)
     best: tuple[float, float, float, float] | None = None
+    # angle_deg(rotate_about_object(base, rx, rz), desired) with base and desired normalised
+    # once for the whole grid instead of once per cell (the same bits)
+    unit_base, unit_desired = _unit(base), _unit(desired)
     for rx in np.arange(0.0, 360.0, step):
         for rz in np.arange(0.0, 360.0, step):
-            ang = angle_deg(rotate_about_object(base, rx, rz), desired)
+            ang = _angle_of_units(_unit(_rotate_unit(unit_base, rx, rz)), unit_desired)
             turn = (rx - pipeline.demo_rx_deg) % 360 + (rz - pipeline.demo_rz_deg) % 360
             key = (round(ang / 5.0), turn, float(rx), float(rz))
             if best is None or key < best:
