@@ -19,6 +19,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,7 +27,7 @@ from scipy import ndimage
 
 from ..errors import BackendUnavailableError, ConfigError
 
-__all__ = ["ViewConditions", "QRScene", "render_label", "render_view", "qr_modules", "damage_beyond_capacity",
+__all__ = ["ViewConditions", "QRScene", "RenderBuffers", "render_label", "render_view", "qr_modules", "damage_beyond_capacity",
            "codeword_order_v1"]
 
 QUIET_MODULES = 4
@@ -126,6 +127,27 @@ def _rotation(yaw: float, pitch: float, roll: float) -> NDArray[np.float64]:
     return ry @ rx @ rz
 
 
+class RenderBuffers:
+    """Scratch arrays :func:`render_view` reuses from one frame to the next.
+
+    A fresh 640 x 480 float array costs more to map and fault in than to fill (~1.5 ms per
+    frame here, against ~3.5 ms for drawing the frame's sensor noise), so a scene that
+    renders every camera frame keeps its scratch space. Only working arrays live here: every
+    frame returned is a new array. Not for use by two renders at once.
+    """
+
+    def __init__(self) -> None:
+        self._arrays: dict[tuple[str, tuple[int, ...], str], NDArray[Any]] = {}
+
+    def get(self, name: str, shape: tuple[int, ...], dtype: type[np.generic]) -> NDArray[Any]:
+        """The uninitialised scratch array ``name`` of ``shape`` and ``dtype``."""
+        key = (name, shape, np.dtype(dtype).str)
+        arr = self._arrays.get(key)
+        if arr is None:
+            arr = self._arrays[key] = np.empty(shape, dtype=dtype)
+        return arr
+
+
 def render_label(payload: str | None, cond: ViewConditions, rng: np.random.Generator, width: int = 640,
                  height: int = 480, hfov_deg: float = 60.0, supersample: int = 2) -> NDArray[np.uint8]:
     """One BGR frame (``height`` x ``width`` x 3, uint8) showing ``payload``'s label
@@ -134,18 +156,32 @@ def render_label(payload: str | None, cond: ViewConditions, rng: np.random.Gener
 
 
 def render_view(payload: str | None, cond: ViewConditions, rng: np.random.Generator, width: int = 640,
-                height: int = 480, hfov_deg: float = 60.0,
-                supersample: int = 2) -> tuple[NDArray[np.uint8], NDArray[np.uint8] | None]:
+                height: int = 480, hfov_deg: float = 60.0, supersample: int = 2,
+                buffers: RenderBuffers | None = None) -> tuple[NDArray[np.uint8], NDArray[np.uint8] | None]:
     """:func:`render_label`, also returning the printed (damaged) module matrix with its quiet
     zone (``None`` without a payload), so an evaluation can tell which frames no decoder could
-    read (:func:`damage_beyond_capacity`). Same random draws as :func:`render_label`."""
+    read (:func:`damage_beyond_capacity`). Same random draws as :func:`render_label`.
+
+    :param buffers: scratch space kept between frames (:class:`RenderBuffers`); the frame is
+        the same with or without it."""
+    scratch = buffers if buffers is not None else RenderBuffers()
     f = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
     modules = None
-    scene = np.full((height, width), 0.55, dtype=np.float64)  # a mid-grey table, reflectance 0..1
-    # a faint texture on the table, drawn coarse and enlarged (cheap, still seeded)
+    # The table: mid-grey reflectance 0.55 with a faint texture drawn coarse (one value per
+    # 16 x 16 px cell, cheap and still seeded). Every pixel of a cell has the same reflectance,
+    # so the lit table, (0.55 + 0.02 z) * light(column) * 255, is computed once per cell row
+    # and column and then copied down the cell's 16 rows: the same operations on the same
+    # values as lighting every pixel, without full-frame temporaries.
     coarse = rng.standard_normal((height // 16 + 1, width // 16 + 1))
-    # (np.repeat gives np.kron(coarse, np.ones((16, 16)))'s values, without the multiplications)
-    scene += 0.02 * np.repeat(np.repeat(coarse, 16, axis=0), 16, axis=1)[:height, :width]
+    cells = 0.55 + 0.02 * coarse
+    cell_col = np.arange(width) // 16
+    xs_norm = (np.arange(width) - width / 2.0) / (width / 2.0)
+    light = cond.light * (1.0 + cond.light_gradient * xs_norm)
+    lit_rows = cells[:, cell_col] * light
+    lit_rows *= 255.0
+    rows = scratch.get("lit", (lit_rows.shape[0] * 16, width), np.float64)
+    rows.reshape(lit_rows.shape[0], 16, width)[...] = lit_rows[:, None, :]  # each cell row 16 times
+    img = rows[:height]
     if payload is not None:
         modules = _damage(np.asarray(qr_modules(payload)), cond.damage, rng)
         modules.flags.writeable = False
@@ -174,25 +210,25 @@ def render_view(payload: str | None, cond: ViewConditions, rng: np.random.Genera
                 vi = np.clip(v.astype(int), 0, m - 1)
                 # paper white 0.9, ink 0.08 (reflectance)
                 label = np.where(modules[vi, ui] == 1, 0.08, 0.9)
-                hi_res = np.repeat(np.repeat(scene[y0:y1, x0:x1], s, axis=0), s, axis=1)  # = np.kron(.., ones((s, s)))
+                table = cells[np.arange(y0, y1) // 16][:, cell_col[x0:x1]]  # the box's table reflectance
+                hi_res = np.repeat(np.repeat(table, s, axis=0), s, axis=1)  # = np.kron(table, ones((s, s)))
                 hi_res = np.where(inside, label, hi_res)
-                scene[y0:y1, x0:x1] = hi_res.reshape(y1 - y0, s, x1 - x0, s).mean(axis=(1, 3))
-    xs_norm = (np.arange(width) - width / 2.0) / (width / 2.0)
-    light = cond.light * (1.0 + cond.light_gradient * xs_norm)[None, :]
-    img = scene * light
-    img *= 255.0
+                box = hi_res.reshape(y1 - y0, s, x1 - x0, s).mean(axis=(1, 3))
+                box *= light[x0:x1]
+                box *= 255.0
+                img[y0:y1, x0:x1] = box  # relit: the label's pixels are no longer their cell's
     if cond.blur_px > 0:
-        img = ndimage.gaussian_filter(img, cond.blur_px)
+        img = ndimage.gaussian_filter(img, cond.blur_px, output=scratch.get("blurred", (height, width), np.float64))
     if cond.noise > 0:
-        noise = rng.standard_normal(img.shape, dtype=np.float32)
+        noise = rng.standard_normal(dtype=np.float32, out=scratch.get("noise", (height, width), np.float32))
         noise *= np.float32(cond.noise)  # float32 x float32, as the expression it replaces computed it
         img += noise
     np.round(img, out=img)
     np.clip(img, 0, 255, out=img)
+    grey = img.astype(np.uint8)  # exact: integers in 0..255
     out = np.empty((height, width, 3), dtype=np.uint8)
-    out[:, :, 0] = img  # exact: integers in 0..255
-    out[:, :, 1] = out[:, :, 0]
-    out[:, :, 2] = out[:, :, 0]
+    for channel in range(3):
+        out[:, :, channel] = grey
     return out, modules
 
 
@@ -276,6 +312,7 @@ class QRScene:
     def __init__(self, view: ViewFn | None = None, hfov_deg: float = 60.0) -> None:
         self.view: ViewFn = view if view is not None else (lambda t: (None, ViewConditions()))
         self.hfov_deg = hfov_deg
+        self._buffers = RenderBuffers()
 
     def attach(self, world: object) -> QRScene:
         """Make ``world``'s fake cameras render this scene; returns ``self``."""
@@ -284,4 +321,4 @@ class QRScene:
 
     def __call__(self, t: float, rng: np.random.Generator, width: int, height: int) -> NDArray[np.uint8]:
         payload, cond = self.view(t)
-        return render_label(payload, cond, rng, width, height, self.hfov_deg)
+        return render_view(payload, cond, rng, width, height, self.hfov_deg, buffers=self._buffers)[0]

@@ -23,7 +23,8 @@ from numpy.typing import NDArray
 from ..errors import BackendUnavailableError, ConfigError
 
 __all__ = ["QRDetection", "QRDecoder", "ZXingDecoder", "CascadeDecoder", "PyzbarDecoder", "OpenCVDecoder",
-           "available_decoders", "make_decoder", "DECODER_NAMES", "unsharp_mask", "upscale2", "wiener_deblur"]
+           "available_decoders", "make_decoder", "DECODER_NAMES", "unsharp_mask", "upscale2", "wiener_deblur",
+           "shows_print_contrast", "GATE_RATIO", "GATE_WINDOW_PX"]
 
 log = logging.getLogger(__name__)
 #: every decoder :func:`make_decoder` can build, in the order ``"auto"`` prefers them
@@ -242,38 +243,84 @@ _UPSCALED = {"upscale2", "deblur3"}
 _DEBLURS: dict[str, tuple[float, float, bool]] = {"deblur2": (2.0, 100.0, False), "deblur3": (3.0, 3000.0, True)}
 
 
+#: the gate's window, px: about one finder pattern (7 modules) at the module sizes the cascade
+#: reads (2-4 px), so a window on it holds the dark centre and the light ring or quiet zone
+GATE_WINDOW_PX = 16
+#: the gate's brightness ratio: a window must hold a pixel at least this many times as bright as
+#: another, counting grey levels from 1 (``(max + 1) >= GATE_RATIO * (min + 1)``)
+GATE_RATIO = 2
+
+
+def shows_print_contrast(grey: NDArray[np.uint8], window_px: int = GATE_WINDOW_PX) -> bool:
+    """Whether any ``window_px`` x ``window_px`` window of ``grey`` holds a pixel at least
+    :data:`GATE_RATIO` times as bright as another (grey levels counted from 1).
+
+    The cascade's gate: a printed code is dark ink on light paper, ~10x apart in reflectance
+    (0.08 and 0.9 in :mod:`handctl.sim.qr_scene`; laser print on office paper is similar), and a
+    ratio of reflectances does not depend on how brightly the scene is lit. A plain surface's
+    texture and the sensor's noise stay below 2x (up to 1.7x on the simulated table at noise
+    sigma 3) except in very dim frames, where the gate simply lets the frame through; frames the
+    clean-up stages decoded showed 5x or more (simulated, 16 px window; chosen on seeds 6-7 of
+    ``demo preshape``, 123 and 321 of the ``vision evaluate`` sweep and 555 of a random
+    condition mix, not on the evaluation seeds). A code blurred until no window shows 2x is
+    rejected too: none of those was readable by any stage in those runs. Two cheap OpenCV passes
+    (a grey dilation and erosion).
+
+    :raises BackendUnavailableError: without OpenCV.
+    """
+    cv2 = _cv2()
+    kernel = np.ones((window_px, window_px), np.uint8)
+    brightest, darkest = cv2.dilate(grey, kernel), cv2.erode(grey, kernel)
+    # (max + 1) >= 2 (min + 1)  <=>  max - min > min, in uint8 without overflow (max >= min)
+    return bool(cv2.countNonZero(cv2.compare(cv2.subtract(brightest, darkest), darkest, cv2.CMP_GT)))
+
+
 class CascadeDecoder:
     """zxing-cpp on the raw frame, then on cleaned-up versions of it until one decodes.
 
     Stages: the raw frame; an unsharp mask; a 2x upscale of the sharpened frame; Wiener
     deblurs for a ~2 px and a ~3 px defocus (the latter upscaled). A clear frame costs one
     zxing call (~1-2 ms); only frames the earlier stages cannot read pay for the later ones
-    (a frame with no code at all runs every stage, ~30-60 ms here). Corners found on an
-    upscaled frame are mapped back to the original's pixels. :attr:`last_stage` names the stage
-    that decoded the last frame (``None``: nothing found).
+    (~30-60 ms here for all of them). Corners found on an upscaled frame are mapped back to the
+    original's pixels. :attr:`last_stage` names the stage that decoded the last frame (``None``:
+    nothing found).
+
+    A camera watching for labels mostly sees none, so after the raw stage a cheap **gate**
+    (:func:`shows_print_contrast`) decides whether the clean-ups can have anything to work on:
+    a frame without a window where one pixel is twice as bright as another (ink next to paper)
+    skips them (:attr:`last_gated` is then true). On the ``vision evaluate`` sweep the gate
+    passes every frame, and on ``demo preshape`` it stops only frames that show just the table;
+    ``gate=False`` runs every stage on every frame.
 
     :param stages: how many stages after the raw one to try (0..4; fewer bounds the cost of an
         empty frame in a live loop).
+    :param gate: skip the clean-up stages on frames without print contrast (default on).
     :raises BackendUnavailableError: without zxing-cpp or OpenCV.
     :raises ConfigError: for ``stages`` outside 0..4.
     """
 
     name = "cascade"
 
-    def __init__(self, stages: int = len(CASCADE_STAGES)) -> None:
+    def __init__(self, stages: int = len(CASCADE_STAGES), *, gate: bool = True) -> None:
         if not 0 <= stages <= len(CASCADE_STAGES):
             raise ConfigError(f"stages must be 0..{len(CASCADE_STAGES)}, got {stages}")
         self._zxing = ZXingDecoder()
         _cv2()
         self._stages = CASCADE_STAGES[:stages]
+        self.gate = gate
         self.last_stage: str | None = None
+        self.last_gated = False
 
     def decode(self, image: NDArray[np.uint8]) -> list[QRDetection]:
+        self.last_gated = False
         found = self._zxing.decode(image)  # the raw stage reads the frame as it is
         if found:
             self.last_stage = "raw"
             return found
         grey = _grey(image)
+        if self.gate and self._stages and not shows_print_contrast(grey):
+            self.last_stage, self.last_gated = None, True
+            return []
         frames = {"grey": grey}
         spectrum: tuple[NDArray[np.complex128], float] | None = None
         for stage, source, prepare in self._stages:

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from handctl.sim.qr_scene import ViewConditions, render_view
+from handctl.sim.qr_scene import RenderBuffers, ViewConditions, render_view
 from handctl.vision import decoders
 
 from .render_reference import grey_reference, render_view_reference, wiener_deblur_reference
@@ -31,6 +31,22 @@ def test_render_view_matches_the_reference_bit_for_bit(payload: str | None, cond
     assert (m_fast is None) == (m_ref is None)
     if m_ref is not None:
         assert np.array_equal(m_fast, m_ref)
+
+
+@settings(max_examples=10, deadline=None)
+@given(frames=st.lists(st.tuples(st.sampled_from([None, "cup", "handctl:grip/power"]), conditions,
+                                 st.sampled_from([(64, 48), (320, 240), (100, 37)])), min_size=2, max_size=6),
+       seed=st.integers(0, 2**32 - 1))
+def test_scratch_buffers_kept_between_frames_change_no_frame(frames: list, seed: int) -> None:
+    buffers = RenderBuffers()
+    kept = []
+    for k, (payload, cond, (w, h)) in enumerate(frames):
+        fast, _ = render_view(payload, cond, np.random.default_rng(seed + k), w, h, buffers=buffers)
+        ref, _ = render_view_reference(payload, cond, np.random.default_rng(seed + k), w, h)
+        assert np.array_equal(fast, ref)
+        kept.append((fast, ref))
+    # every frame returned is its own array: later renders did not write into earlier frames
+    assert all(np.array_equal(a, b) for a, b in kept)
 
 
 def test_grey_of_an_equal_channel_frame_is_the_weighted_luma_for_every_level() -> None:
