@@ -205,15 +205,28 @@ def _wiener_filter(shape: tuple[int, int], sigma_px: float, snr: float) -> NDArr
 def _centred_spectrum(grey: NDArray[np.uint8]) -> tuple[NDArray[np.complex128], float]:
     """The real FFT of ``grey`` minus its mean, and the mean (the part of :func:`wiener_deblur`
     that does not depend on the blur width, so the cascade computes it once per frame)."""
+    from scipy import fft
+
     g = grey.astype(np.float64)
     mean = g.mean()
-    return np.fft.rfft2(g - mean), float(mean)
+    g -= mean
+    # SciPy's pocketfft gives numpy.fft.rfft2's bits here (checked in tests/vision against
+    # numpy), faster
+    return fft.rfft2(g), float(mean)
 
 
 def _wiener_apply(spectrum: NDArray[np.complex128], mean: float, shape: tuple[int, int], sigma_px: float,
                   snr: float) -> NDArray[np.uint8]:
-    restored = np.fft.irfft2(spectrum * _wiener_filter(shape, float(sigma_px), float(snr)), s=shape) + mean
-    return np.clip(np.round(restored), 0, 255).astype(np.uint8)
+    from scipy import fft
+
+    filtered = spectrum * _wiener_filter(shape, float(sigma_px), float(snr))
+    # numpy.fft.irfft2 is an inverse FFT down the columns, then a real inverse FFT along the rows,
+    # each scaled by 1 / its length: the same two SciPy transforms give its bits (tests/vision)
+    restored = fft.irfft(fft.ifft(filtered, axis=0, overwrite_x=True), n=shape[1], axis=1)
+    restored += mean
+    np.round(restored, out=restored)
+    np.clip(restored, 0, 255, out=restored)
+    return restored.astype(np.uint8)
 
 
 def wiener_deblur(grey: NDArray[np.uint8], sigma_px: float = 2.0, snr: float = 100.0) -> NDArray[np.uint8]:

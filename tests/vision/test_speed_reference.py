@@ -87,3 +87,22 @@ def test_the_cascade_decodes_the_frames_the_stage_table_decodes() -> None:
             stage, out = name, decoders.ZXingDecoder().decode(frames[name])
         assert [d.payload for d in found] == [d.payload for d in out]
         assert cascade.last_stage == (stage if out else None)
+
+
+@settings(max_examples=25, deadline=None)
+@given(shape=st.sampled_from([(48, 64), (37, 50), (241, 319), (480, 640)]), seed=st.integers(0, 2**32 - 1),
+       sigma_snr=st.sampled_from([(2.0, 100.0), (3.0, 3000.0), (1.3, 30.0)]), rendered=st.booleans())
+def test_scipy_transforms_give_numpys_deblur_bit_for_bit(shape: tuple[int, int], seed: int,
+                                                         sigma_snr: tuple[float, float], rendered: bool) -> None:
+    rng = np.random.default_rng(seed)
+    if rendered:  # a camera frame, blurred, with its texture and noise
+        cond = ViewConditions(distance_m=float(rng.uniform(0.15, 0.9)), blur_px=float(rng.uniform(0, 3)), noise=3.0)
+        grey = render_view("cup", cond, rng, shape[1], shape[0])[0][..., 0].copy()
+    else:
+        grey = rng.integers(0, 256, shape, dtype=np.uint8)
+    sigma, snr = sigma_snr
+    g = grey.astype(np.float64)
+    spectrum, mean = decoders._centred_spectrum(grey)
+    assert np.array_equal(spectrum, np.fft.rfft2(g - g.mean())) and mean == g.mean()
+    assert np.array_equal(decoders._wiener_apply(spectrum, mean, shape, sigma, snr),
+                          wiener_deblur_reference(grey, sigma, snr))
