@@ -17,8 +17,9 @@ One differential sEMG signal becomes a 2-D cursor:
 
 Every filter is a ``scipy.signal.sosfilt`` cascade with its state carried between calls
 (through :class:`~handctl.triggers.SOSStream`, SciPy's compiled kernel without the public
-function's per-call checks: the same bits), and each update's power is summed over one contiguous buffer of exactly that period, so
-any chunking of the input gives the same output, bit for bit, as one batch call. Update
+function's per-call checks: the same bits), and each update's power is summed over one
+contiguous buffer of exactly that period, so any chunking of the input gives the same
+output, bit for bit, as one batch call. Update
 boundaries sit at absolute sample indices ``floor(k * fs / update_hz)``, so a sample rate
 that is not a multiple of 4 Hz still updates at 4 Hz on average.
 """
