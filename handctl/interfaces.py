@@ -70,6 +70,16 @@ class Sensor(Device, Protocol[FrameT_co]):
         """
         ...
 
+    def poll(self) -> FrameT_co | None:
+        """The next frame if one has already arrived, else ``None``, at once: what
+        ``read(timeout=0)`` returns, with ``None`` where it would raise
+        :class:`~handctl.errors.DeviceTimeoutError` (a loop that checks a device on every
+        tick pays no exception for the ticks with nothing new).
+
+        :raises NotOpenError: when the device is not open.
+        """
+        ...
+
     def __iter__(self) -> Iterator[FrameT_co]:
         """Frames until the device is closed."""
         ...

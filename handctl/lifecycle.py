@@ -19,7 +19,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .clock import Clock, WallClock
-from .errors import CommandRangeError, ConfigError, NotEnabledError, NotOpenError, SafetyFaultError, UnsupportedCommandError
+from .errors import (
+    CommandRangeError,
+    ConfigError,
+    DeviceTimeoutError,
+    NotEnabledError,
+    NotOpenError,
+    SafetyFaultError,
+    UnsupportedCommandError,
+)
 from .types import LATCHING_FAULTS, ArmState, CommandMode, DeviceInfo, DigitMotion, FaultKind, HandFault, HandState
 
 __all__ = ["DeviceBase", "SensorBase", "ActuatorBase", "HandBase", "ArmBase", "check_timeout", "DIAGNOSTIC_EVENTS_KEPT"]
@@ -113,6 +121,23 @@ class SensorBase(DeviceBase, Generic[FrameT]):
 
     def _read(self, timeout: float | None) -> FrameT:
         raise NotImplementedError
+
+    def poll(self) -> FrameT | None:
+        """The next frame if one has already arrived, else ``None``, without waiting:
+        ``read(timeout=0)`` with ``None`` where that raises :class:`DeviceTimeoutError`.
+
+        :raises NotOpenError: when the device is not open.
+        """
+        self._require_open()
+        return self._poll()
+
+    def _poll(self) -> FrameT | None:
+        """Hook for :meth:`poll`; a backend that can tell cheaply that nothing is there
+        overrides it (and must return what ``_read(0.0)`` would)."""
+        try:
+            return self._read(0.0)
+        except DeviceTimeoutError:
+            return None
 
     def __iter__(self) -> Iterator[FrameT]:
         while self._is_open:

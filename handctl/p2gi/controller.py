@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..clock import Clock
-from ..errors import ConfigError, DeviceStateError, DeviceTimeoutError
+from ..errors import ConfigError, DeviceStateError
 from ..hands import GraspPosture, HandDescription, allegro_p2gi
 from ..interfaces import EMGChannel, Hand, PoseTracker, ProximityArray
 from ..triggers.envelope import EnvelopeDetector, HysteresisTrigger, TriggerState
@@ -116,9 +116,8 @@ class EMGCloseOpen:
         """Process the EMG that arrived; True while the user contracts (close)."""
         if self._trig is None:
             raise DeviceStateError("EMGCloseOpen: call calibrate() or give on_v and off_v first")
-        try:
-            chunk = self.emg.read(timeout=0.0)
-        except DeviceTimeoutError:
+        chunk = self.emg.poll()  # (no exception for the ticks with no new packet)
+        if chunk is None:
             return self._trig.state is TriggerState.HIGH
         env = self._env.process(chunk)[:, self.channel]
         self._trig.update(env, chunk.sample_times())

@@ -234,7 +234,7 @@ def _charged(fn: Callable[..., Any], meter: _Meter, args: tuple[Any, ...], kwarg
 class _Metered:
     """Forwards everything to ``target``; the CPU time of its method calls goes to ``meter``.
 
-    With ``keep`` the values returned by ``read`` are kept in :attr:`frames`.
+    With ``keep`` the frames returned by ``read`` and ``poll`` are kept in :attr:`frames`.
     """
 
     def __init__(self, target: Any, meter: _Meter, *, keep: bool = False) -> None:
@@ -245,11 +245,11 @@ class _Metered:
         value = getattr(self._target, name)
         if not callable(value):
             return value
-        meter, frames = self._meter, (self.frames if name == "read" else None)
+        meter, frames = self._meter, (self.frames if name in ("read", "poll") else None)
 
         def metered(*args: Any, **kwargs: Any) -> Any:
             out = _charged(value, meter, args, kwargs)
-            if frames is not None:
+            if frames is not None and out is not None:  # (poll: None when nothing was there)
                 frames.append(out)
             return out
 
@@ -519,7 +519,6 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
     from ... import open_hand
     from ...drivers.emg.driver import EMGSerial
     from ...drivers.vl6180x import VL6180XArray, VL6180XLayout
-    from ...errors import DeviceTimeoutError
     from ...p2gi import EMGCloseOpen, P2GIController, load_baseline
     from ...sim import SimWorld
     from ...sim.world import wait_until
@@ -581,10 +580,9 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
                 wait_until(clock, target)
             pose_latest.frame = pose_m.read()
             trig_closing()  # at most one EMG packet per call: 200 calls/s drain 62.5 packets/s
-            try:  # every range frame (the sensors' 20 ms period) as soon as it is due
-                prox_latest.frame = prox_m.read(timeout=0.0)
-            except DeviceTimeoutError:
-                pass
+            frame = prox_m.poll()  # every range frame (the sensors' 20 ms period) as soon as it is due
+            if frame is not None:
+                prox_latest.frame = frame
             if k % 5 == 0:  # 40 Hz
                 decisions.append(step())
         cpu = time.process_time() - cpu0

@@ -483,7 +483,10 @@ class BridgeLink:
             if want != self._port_timeout:
                 port.timeout = want
                 self._port_timeout = want
-            data = port.read(max(1, port.in_waiting))
+            waiting = port.in_waiting
+            if not waiting and not want:
+                return  # a read that may not wait, with nothing there, returns nothing: spare it
+            data = port.read(max(1, waiting))
             if data and port.in_waiting:
                 data += port.read(port.in_waiting)
         except OSError as exc:

@@ -105,6 +105,17 @@ class BridgeStreamReader(Generic[F]):
                 raise DeviceTimeoutError(f"{self._backend}: no {self._unit} within {timeout:g} s (bridge stalled?)")
         return self._queue.popleft()
 
+    def _poll_queued(self) -> F | None:
+        """:meth:`_read_queued` with ``timeout=0``, returning ``None`` where that raises
+        :class:`DeviceTimeoutError` (nothing queued, nothing arrived, or the link down)."""
+        if not self._queue:
+            if not self._ensure_link(0.0):
+                return None
+            self._ingest(self.link.receive(0.0))
+            if not self._queue:
+                return None
+        return self._queue.popleft()
+
     def _ensure_link(self, remaining: float) -> bool:
         """Keep the link up; after a replug or a reboot identify the bridge again (its HELLO
         may have been lost) and configure it as ``open()`` did. False while it is down."""

@@ -176,6 +176,9 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
     def _read(self, timeout: float | None) -> EMGChunk:
         return self._read_queued(timeout)
 
+    def _poll(self) -> EMGChunk | None:
+        return self._poll_queued()
+
     def _ingest(self, frames: list[Any]) -> None:
         ticks = self._ticks
         if ticks is None or not frames:

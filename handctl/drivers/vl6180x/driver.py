@@ -342,7 +342,7 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         self._bring_up(slot, raise_ce=False, at_target=True)
 
     # -- frames -------------------------------------------------------------------------
-    def _poll(self, slot: _Slot) -> RangeReading | None:
+    def _poll_sensor(self, slot: _Slot) -> RangeReading | None:
         drv = slot.driver
         ready = None
         if slot.irq is not None:
@@ -361,6 +361,12 @@ class VL6180XArray(SensorBase[ProximityFrame]):
             return None
         drv.write(Reg.SYSTEM__INTERRUPT_CLEAR, [INT_CLEAR_ALL])
         return decode_reading(block.status, data[-1], drv.scale, self.clock.now())
+
+    def _poll(self) -> ProximityFrame | None:
+        # the one case where _read(0.0) raises: the next frame is not due yet
+        if self._t0 + (self._k + 1) * self.period_s - self.clock.now() > 1e-9:
+            return None
+        return self._read(0.0)
 
     def _read(self, timeout: float | None) -> ProximityFrame:
         now = self.clock.now()
@@ -416,7 +422,7 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                 if not slot.up:
                     return False
                 # back and still ranging: its pending sample belongs in this frame
-            reading = self._poll(slot)
+            reading = self._poll_sensor(slot)
             if reading is not None:
                 slot.last, slot.last_new_s = reading, t
                 return False
