@@ -52,6 +52,8 @@ def test_json_has_the_figures(capsys) -> None:  # type: ignore[no-untyped-def]
     # the band driver with runs and frame by frame, in the same run, on the same tape
     assert out["fmg_band_driver_runs_identical"] is True
     assert out["fmg_band_driver_cpu_fraction"] > 0 and out["fmg_band_driver_frame_by_frame_cpu_fraction"] > 0
+    if out.get("proximity_i2c_transport") == "smbus2":  # the I2C transport against the smbus2 path, same run
+        assert out["i2c_transport_cpu_us_per_transaction"] > 0 and out["i2c_transport_speedup"] > 0
 
 
 def test_proximity_replay_delivers_the_live_frames_bit_for_bit() -> None:
@@ -72,3 +74,21 @@ def test_i2c_replay_refuses_a_transaction_it_did_not_record() -> None:
     first = live["tapes"]["i2c"][0]
     with pytest.raises(ConfigError, match="diverged"):
         bus.write(first.address, first.written + b"\x00")
+
+
+def test_the_replayed_array_runs_on_the_real_i2c_dev_transport_with_the_kernel_stood_in() -> None:
+    pytest.importorskip("smbus2")
+    from handctl.cli.experiments.session_bench import TapeI2CKernel
+    from handctl.drivers.i2c.bus import SMBus2Bus
+
+    live = proximity_session(6, 0.1)
+    replay = proximity_session(6, 0.1, tapes=live["tapes"])
+    assert replay["i2c_transport"] == "smbus2" and replay["i2c_transactions"] > 100
+    assert replay["i2c_kernel_cpu_s"] > 0 and _frames_equal(live["frames"], replay["frames"])
+    log = live["tapes"]["i2c"]
+    bus = SMBus2Bus(1, ioctl=TapeI2CKernel(ReplayI2CBus(log, SimClock(), 400_000.0)))
+    first = log[0]
+    bus.write(first.address, first.written) if first.kind == "write" else bus.write_read(first.address, first.written,
+                                                                                         len(first.read))
+    with pytest.raises(ConfigError, match="diverged"):  # the kernel stand-in checks what the block asks
+        bus.write(0x70, b"\x55")

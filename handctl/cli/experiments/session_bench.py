@@ -8,7 +8,12 @@ seed:
 2. **replay**: the same drivers, fed those bytes from memory by :class:`ReplaySerial` (a
    pyserial-compatible port, the drivers' ``port=`` seam) on a fresh
    :class:`~handctl.clock.SimClock`. No emulator runs, so the CPU time spent is what a
-   real rig's host pays: drivers, features, classifier, controller.
+   real rig's host pays: drivers, features, classifier, controller. The VL6180X array
+   runs on the real i2c-dev transport (:class:`~handctl.drivers.i2c.bus.SMBus2Bus`, its
+   ioctl blocks built by smbus2), with only the kernel's ``I2C_RDWR`` answered from the
+   recorded transactions (:class:`TapeI2CKernel`): that stand-in (and the wire time it lets
+   pass on the clock, which a rig spends asleep in the ioctl) is measured again on its own
+   and taken off, like the simulated hand the controller drives.
 
 CPU is ``time.process_time()`` (this process, all threads) over a simulated span of
 session time; a fraction is CPU seconds per session second (1.0 = one core busy). The live
@@ -31,6 +36,7 @@ before a read's sample frames were framed together), alternated with the default
 from __future__ import annotations
 
 import gc
+import importlib.util
 import math
 import time
 from collections.abc import Callable
@@ -454,6 +460,62 @@ class ReplayI2CBus:
         return bytes(self._next("write_read", address, data).read)
 
 
+class TapeI2CKernel:
+    """The kernel's ``ioctl(fd, I2C_RDWR, block)`` answered from a :class:`ReplayI2CBus`, for
+    :class:`~handctl.drivers.i2c.bus.SMBus2Bus` (its ``ioctl=`` seam): the replayed driver
+    runs on the real i2c-dev transport code, and only the kernel and the wire are stood in.
+
+    The block is read as the kernel reads it (``struct i2c_rdwr_ioctl_data`` of
+    ``linux/i2c-dev.h``: one write message, or a write and a read joined by a repeated
+    START), checked against the recording and answered into the read buffer. What a block
+    says is remembered by its identity (SMBus2Bus reuses the blocks of repeated
+    transactions; the blocks are kept alive so an identity is never reused).
+    """
+
+    def __init__(self, replay: ReplayI2CBus) -> None:
+        self.replay = replay
+        self._seen: dict[int, tuple[Any, int, bytes, int, int]] = {}
+        #: every block in the order it came (for :meth:`cpu_s`)
+        self.blocks: list[Any] = []
+
+    def cpu_s(self, lo: int, hi: int) -> float:
+        """CPU seconds this stand-in spent on calls ``lo..hi - 1``, measured by doing that
+        work again on a fresh replay of the same recording (a tight loop runs warmer than
+        the session did, so this slightly understates what is subtracted with it)."""
+        again = TapeI2CKernel(ReplayI2CBus(self.replay._log, SimClock(), self.replay.bus_hz))
+        blocks = self.blocks
+        for block in blocks[:lo]:
+            again(-1, 0, block)
+        cpu0 = time.process_time()
+        for block in blocks[lo:hi]:
+            again(-1, 0, block)
+        return time.process_time() - cpu0
+
+    def __call__(self, fd: int, request: int, block: Any) -> int:
+        import ctypes
+
+        self.blocks.append(block)
+        seen = self._seen.get(id(block))
+        if seen is None:
+            msgs = block.msgs
+            write = msgs[0]
+            written = ctypes.string_at(write.buf, write.len)
+            n, dst = -1, 0
+            if block.nmsgs == 2:
+                n = msgs[1].len
+                dst = ctypes.cast(msgs[1].buf, ctypes.c_void_p).value or 0
+            seen = (block, write.addr, written, n, dst)
+            if len(self._seen) > 4096:
+                self._seen.clear()
+            self._seen[id(block)] = seen
+        _, address, written, n, dst = seen
+        if n < 0:
+            self.replay.write(address, written)
+        else:
+            ctypes.memmove(dst, self.replay.write_read(address, written, n), n)
+        return 0
+
+
 class _Latest:
     """What the controller reads: the newest frame the session loop read from a device."""
 
@@ -541,12 +603,21 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
         emg_port: Any = make_emg_port(world, channels=1, sample_rate_hz=1000.0, seed=seed)
         recorded: dict[str, Any] = {"emg": record_port(emg_port), "i2c": bus.log,
                                     "pose": _pose_frames(seed, seconds)}
-    else:
-        bus = ReplayI2CBus(tapes["i2c"], clock, 400_000.0)
-        emg_port = ReplaySerial(tapes["emg"], clock, name="replay-emg")
-        recorded = tapes
     names = ("vl6180x_driver", "emg_driver", "pose", "trigger", "controller", "excluded_hand_fake")
     meters = {name: _Meter(metered or name == "excluded_hand_fake") for name in names}
+    transport, kernel = "sim", None
+    if tapes is not None:
+        # the real i2c-dev transport (smbus2's ioctl blocks) with the kernel answering from the tape
+        from ...drivers.i2c.bus import SMBus2Bus
+
+        replay_bus = ReplayI2CBus(tapes["i2c"], clock, 400_000.0)
+        if importlib.util.find_spec("smbus2") is not None:
+            kernel = TapeI2CKernel(replay_bus)
+            bus, transport = SMBus2Bus(1, ioctl=kernel), "smbus2"
+        else:  # without the i2c extra: the tape as the bus (cheaper than the real transport)
+            bus, transport = replay_bus, "tape"
+        emg_port = ReplaySerial(tapes["emg"], clock, name="replay-emg")
+        recorded = tapes
     array = VL6180XArray(bus=bus, clock=clock, layout=VL6180XLayout.behind_muxes(16, muxes), period_ms=20)
     emg = EMGSerial(port=emg_port, clock=clock, sample_rate_hz=1000.0)
     hand = open_hand("sim://hand/allegro", world=world)
@@ -572,6 +643,7 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
                              trig, decoders=decoders, clock=clock, rate_hz=40.0, keep_records=False)
         step = _metered_function(ctl.step, meters["controller"])
         _quiet_heap()
+        k0 = len(kernel.blocks) if kernel is not None else 0
         t0, cpu0 = clock.now(), time.process_time()
         decisions = []
         for k in range(1, int(round(seconds / _PROX_TICK_S)) + 1):
@@ -587,16 +659,71 @@ def proximity_session(seed: int, seconds: float, *, tapes: dict[str, Any] | None
                 decisions.append(step())
         cpu = time.process_time() - cpu0
         span = clock.now() - t0
+        k1 = len(kernel.blocks) if kernel is not None else 0
     finally:
         gc.unfreeze()
         for dev in (emg, array, hand):
             dev.close()
+    # the kernel stand-in is not host code a rig runs (there the wire time passes in the
+    # ioctl, asleep): what it cost in the span comes off the VL6180X driver and the session
+    kernel_s = kernel.cpu_s(k0, k1) if kernel is not None else 0.0
     components = {k: m.cpu_s for k, m in meters.items()}
     excluded = components.pop("excluded_hand_fake")
-    components["loop"] = max(0.0, cpu - excluded - sum(components.values()))
-    return {"cpu_s": cpu - excluded, "excluded_cpu_s": excluded, "span_s": span, "components_cpu_s": components,
+    if metered:
+        components["vl6180x_driver"] = max(0.0, components["vl6180x_driver"] - kernel_s)
+    components["loop"] = max(0.0, cpu - excluded - kernel_s - sum(components.values()))
+    return {"cpu_s": cpu - excluded - kernel_s, "excluded_cpu_s": excluded, "i2c_kernel_cpu_s": kernel_s,
+            "i2c_transactions": k1 - k0, "i2c_transport": transport, "span_s": span, "components_cpu_s": components,
             "tapes": recorded, "frames": prox_m.frames, "emg": emg_m.frames, "written": bytes(emg_port.host_written),
             "decisions": [(d.t, d.posture, d.phase, d.size_m, d.closing) for d in decisions]}
+
+
+def i2c_transport_figures(log: list[Any], repeats: int = 3) -> dict[str, Any]:
+    """Host CPU per I2C transaction of :class:`~handctl.drivers.i2c.bus.SMBus2Bus` on the
+    session's recorded transactions, against the straightforward smbus2 path it replaced
+    (new ``i2c_msg`` objects and ``i2c_rdwr_ioctl_data.create`` on every call, as
+    ``SMBus.i2c_rdwr`` does), both with the ioctl itself a no-op: what the transport's
+    Python costs, without the system call. The least of ``repeats`` each, alternated."""
+    if importlib.util.find_spec("smbus2") is None:
+        return {}
+    from smbus2 import smbus2 as impl
+
+    from ...drivers.i2c.bus import SMBus2Bus
+
+    def no_kernel(fd: int, request: int, block: Any) -> int:
+        return 0
+
+    ops = [(t.kind == "write", t.address, t.written, len(t.read)) for t in log if t.kind in ("write", "write_read")]
+
+    def kept() -> None:
+        bus = SMBus2Bus(1, ioctl=no_kernel)
+        for is_write, address, data, n in ops:
+            if is_write:
+                bus.write(address, data)
+            else:
+                bus.write_read(address, data, n)
+
+    def fresh() -> None:
+        msg, create, request = impl.i2c_msg, impl.i2c_rdwr_ioctl_data.create, impl.I2C_RDWR
+        for is_write, address, data, n in ops:
+            if is_write:
+                no_kernel(-1, request, create(msg.write(address, bytes(data))))
+            else:
+                w, r = msg.write(address, bytes(data)), msg.read(address, n)
+                no_kernel(-1, request, create(w, r))
+                bytes(r)
+
+    def cpu(fn: Callable[[], None]) -> float:
+        t0 = time.process_time()
+        fn()
+        return time.process_time() - t0
+
+    pairs = [(cpu(fresh), cpu(kept)) for _ in range(repeats)]
+    ref, new = min(p[0] for p in pairs), min(p[1] for p in pairs)
+    n = max(1, len(ops))
+    return {"i2c_transport_cpu_us_per_transaction": new / n * 1e6,
+            "i2c_transport_smbus2_rdwr_cpu_us_per_transaction": ref / n * 1e6,
+            "i2c_transport_speedup": ref / new if new > 0 else math.inf}
 
 
 def proximity_figures(seed: int, seconds: float, repeats: int = 3) -> dict[str, Any]:
@@ -614,11 +741,15 @@ def proximity_figures(seed: int, seconds: float, repeats: int = 3) -> dict[str, 
         "proximity_live_over_replay": baseline / fraction if fraction > 0 else math.inf,
         "proximity_replay_identical": identical,
         "proximity_excluded_hand_fake_cpu_fraction": replay["excluded_cpu_s"] / replay["span_s"],
+        "proximity_excluded_i2c_kernel_standin_cpu_fraction": replay["i2c_kernel_cpu_s"] / replay["span_s"],
+        "proximity_i2c_transport": replay["i2c_transport"],
+        "proximity_i2c_transactions": replay["i2c_transactions"],
         "proximity_session_s": replay["span_s"],
         "proximity_range_frames": len(replay["frames"]),
         "proximity_emg_chunks": len(replay["emg"]),
         "proximity_decisions": len(replay["decisions"]),
         "proximity_decisions_closing": sum(1 for d in replay["decisions"] if d[4]),
+        **i2c_transport_figures(live["tapes"]["i2c"], repeats),
     }
 
 

@@ -14,7 +14,9 @@ Two operations cover what register-based sensors need:
 
 from __future__ import annotations
 
+import ctypes
 import errno
+from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
 from ...errors import BackendUnavailableError, ConfigError, DeviceError, DeviceNotFoundError
@@ -78,11 +80,26 @@ class SMBus2Bus:
 
     The bus device is opened on first use (constructing does no I/O); ``close()`` releases it.
 
+    Every transaction is one ``I2C_RDWR`` ioctl built from smbus2's message structures
+    (``i2c_msg``, ``i2c_rdwr_ioctl_data``, the kernel's ``i2c.h`` / ``i2c-dev.h`` layout).
+    A driver polling a sensor repeats the same few transactions (the same address, index
+    bytes and length) hundreds of times a second, and building those structures costs more
+    than the ioctl itself, so each distinct transaction is built once and kept (at most
+    :attr:`CACHE_SIZE` of them; then the cache starts again): a repeated read only copies
+    its answer out. Only for a genuine ``smbus2.SMBus``; any other object smbus2's
+    ``SMBus`` name stands for (a test's bridge) gets ``i2c_rdwr(*msgs)``, as before. One
+    thread at a time per bus (the kept buffers are reused).
+
     :param bus: bus number (``1`` for ``/dev/i2c-1``) or a device path.
+    :param ioctl: stands in for the kernel's ``ioctl(fd, I2C_RDWR, data)`` (a replay, a
+        test); with it no bus device is opened and ``fd`` is -1.
     :raises BackendUnavailableError: (on first use) when smbus2 is not installed.
     """
 
-    def __init__(self, bus: int | str) -> None:
+    #: distinct transactions kept built
+    CACHE_SIZE = 256
+
+    def __init__(self, bus: int | str, *, ioctl: Callable[[int, int, Any], Any] | None = None) -> None:
         if isinstance(bus, str):
             digits = bus.rsplit("-", 1)[-1]
             if not (bus.startswith("/dev/i2c-") and digits.isdigit()):
@@ -91,15 +108,24 @@ class SMBus2Bus:
         self.bus_number = int(bus)
         self._smbus: Any = None
         self._msg: Any = None
+        self._given_ioctl = ioctl
+        self._ioctl: Callable[[int, int, Any], Any] | None = None  # set when transactions go straight to ioctl
+        self._fd = -1
+        self._built: dict[tuple[int, bytes, int], tuple[Any, Any, Any, int]] = {}
 
     def _bus(self) -> Any:
         if self._smbus is None:
             try:
                 import smbus2
+                from smbus2 import smbus2 as impl
             except ImportError as exc:
                 raise BackendUnavailableError(
                     "the I2C transport needs smbus2, which is not installed: pip install 'handctl[i2c]'",
                     extra="i2c", name="smbus2") from exc
+            self._msg, self._rdwr_data, self._rdwr = smbus2.i2c_msg, impl.i2c_rdwr_ioctl_data, impl.I2C_RDWR
+            if self._given_ioctl is not None:
+                self._smbus, self._ioctl, self._fd = _NoDevice(), self._given_ioctl, -1
+                return self._smbus
             path = f"/dev/i2c-{self.bus_number}"
             try:
                 self._smbus = smbus2.SMBus(self.bus_number)
@@ -114,8 +140,39 @@ class SMBus2Bus:
             except OSError as exc:
                 raise DeviceError(f"cannot open {path}: {exc.strerror or exc} (errno {exc.errno}); "
                                   "`i2cdetect -l` lists the buses there are") from exc
-            self._msg = smbus2.i2c_msg
+            if type(self._smbus) is impl.SMBus:  # what SMBus.i2c_rdwr does, without rebuilding the structures
+                import fcntl
+
+                fd = self._smbus.fd
+                self._ioctl, self._fd = fcntl.ioctl, (-1 if fd is None else fd)
         return self._smbus
+
+    def _build(self, address: int, data: bytes, n: int) -> tuple[Any, Any, Any, int]:
+        """The ioctl block of one transaction (``n`` < 0: a write only): ``(block, messages,
+        read message, read buffer address)``; the messages keep the buffers alive."""
+        msg = self._msg
+        read = msg.read(address, n) if n >= 0 else None
+        msgs: tuple[Any, ...] = (msg.write(address, data),) if read is None else (msg.write(address, data), read)
+        block = self._rdwr_data.create(*msgs)
+        entry = (block, msgs, read, ctypes.addressof(read.buf.contents) if read is not None and n else 0)
+        built = self._built
+        if len(built) >= self.CACHE_SIZE:
+            built.clear()
+        built[(address, data, n)] = entry
+        return entry
+
+    def _transfer(self, address: int, data: bytes, n: int) -> Any:
+        if type(data) is not bytes:
+            data = bytes(data)
+        entry = self._built.get((address, data, n))
+        if entry is None:
+            self._bus()
+            entry = self._build(address, data, n)
+        if self._ioctl is not None:
+            self._ioctl(self._fd, self._rdwr, entry[0])
+        else:
+            self._smbus.i2c_rdwr(*entry[1])
+        return entry
 
     def open(self) -> None:
         """Open the bus device now (otherwise the first transaction does).
@@ -127,16 +184,12 @@ class SMBus2Bus:
         self._bus()
 
     def write(self, address: int, data: bytes) -> None:
-        bus = self._bus()
-        bus.i2c_rdwr(self._msg.write(address, bytes(data)))
+        self._transfer(address, data, -1)
 
     def write_read(self, address: int, data: bytes, n: int) -> bytes:
-        bus = self._bus()
-        # Both messages in one i2c_rdwr call: the kernel joins them with a repeated START.
-        w = self._msg.write(address, bytes(data))
-        r = self._msg.read(address, n)
-        bus.i2c_rdwr(w, r)
-        return bytes(r)
+        # both messages in one I2C_RDWR: the kernel joins them with a repeated START
+        entry = self._transfer(address, data, n)
+        return ctypes.string_at(entry[3], n) if entry[3] else bytes(entry[2])
 
     def close(self) -> None:
         """Release the bus device. Idempotent."""
@@ -144,7 +197,17 @@ class SMBus2Bus:
             try:
                 self._smbus.close()
             finally:
-                self._smbus = None
+                self._smbus, self._ioctl, self._fd = None, None, -1
+                self._built.clear()
 
     def __repr__(self) -> str:
         return f"SMBus2Bus({self.bus_number})"
+
+
+class _NoDevice:
+    """The bus device of an :class:`SMBus2Bus` whose ioctl is a stand-in: nothing to close."""
+
+    fd = -1
+
+    def close(self) -> None:
+        """Nothing was opened."""
