@@ -474,9 +474,18 @@ class TapeI2CKernel:
 
     def __init__(self, replay: ReplayI2CBus) -> None:
         self.replay = replay
-        self._seen: dict[int, tuple[Any, int, bytes, int, int]] = {}
+        self._seen: dict[int, tuple[Any, tuple[bool, int, bytes], int, int]] = {}
         #: every block in the order it came (for :meth:`cpu_s`)
         self.blocks: list[Any] = []
+        # the recording as flat lists: this stand-in should cost little next to the driver
+        log = replay._log
+        self._expect = [(t.kind == "write", t.address, t.written) for t in log]
+        self._wire_s = [t.clocks / replay.bus_hz for t in log]
+        self._acked = [t.acked for t in log]
+        self._answers = [t.read for t in log]
+        clock = replay.clock
+        # SimClock.sleep(dt) is advance_to(now + dt): the same float, two calls fewer
+        self._advance_to = clock.advance_to if isinstance(clock, SimClock) else None
 
     def cpu_s(self, lo: int, hi: int) -> float:
         """CPU seconds this stand-in spent on calls ``lo..hi - 1``, measured by doing that
@@ -504,15 +513,34 @@ class TapeI2CKernel:
             if block.nmsgs == 2:
                 n = msgs[1].len
                 dst = ctypes.cast(msgs[1].buf, ctypes.c_void_p).value or 0
-            seen = (block, write.addr, written, n, dst)
+            seen = (block, (n < 0, int(write.addr), written), n, dst)
             if len(self._seen) > 4096:
                 self._seen.clear()
             self._seen[id(block)] = seen
-        _, address, written, n, dst = seen
-        if n < 0:
-            self.replay.write(address, written)
+        _, asked, n, dst = seen
+        replay = self.replay
+        i = replay._i
+        if i >= len(self._expect) or self._expect[i] != asked:  # diverged: the bus says how
+            is_write, address, written = asked
+            if is_write:
+                replay.write(address, written)
+            else:
+                replay.write_read(address, written, n)
+            raise AssertionError("unreachable: the replay bus accepted a transaction the tape does not have")
+        replay._i = i + 1
+        clock = replay.clock
+        if self._advance_to is not None:
+            self._advance_to(clock.now() + self._wire_s[i])
         else:
-            ctypes.memmove(dst, self.replay.write_read(address, written, n), n)
+            clock.sleep(self._wire_s[i])
+        if not self._acked[i]:
+            import errno
+            import os
+
+            raise OSError(errno.EREMOTEIO, os.strerror(errno.EREMOTEIO))
+        if n > 0:
+            answer = self._answers[i]
+            ctypes.memmove(dst, answer, min(n, len(answer)))
         return 0
 
 
@@ -704,7 +732,8 @@ def i2c_transport_figures(log: list[Any], repeats: int = 3) -> dict[str, Any]:
                 bus.write_read(address, data, n)
 
     def fresh() -> None:
-        msg, create, request = impl.i2c_msg, impl.i2c_rdwr_ioctl_data.create, impl.I2C_RDWR
+        msg, request = impl.i2c_msg, impl.I2C_RDWR
+        create: Any = impl.i2c_rdwr_ioctl_data.create  # (its stub types each argument as a sequence)
         for is_write, address, data, n in ops:
             if is_write:
                 no_kernel(-1, request, create(msg.write(address, bytes(data))))

@@ -111,7 +111,7 @@ class SMBus2Bus:
         self._given_ioctl = ioctl
         self._ioctl: Callable[[int, int, Any], Any] | None = None  # set when transactions go straight to ioctl
         self._fd = -1
-        self._built: dict[tuple[int, bytes, int], tuple[Any, Any, Any, int]] = {}
+        self._built: dict[tuple[int, bytes, int], tuple[Any, Any, Any, Any]] = {}
 
     def _bus(self) -> Any:
         if self._smbus is None:
@@ -147,31 +147,20 @@ class SMBus2Bus:
                 self._ioctl, self._fd = fcntl.ioctl, (-1 if fd is None else fd)
         return self._smbus
 
-    def _build(self, address: int, data: bytes, n: int) -> tuple[Any, Any, Any, int]:
+    def _build(self, address: int, data: bytes, n: int) -> tuple[Any, Any, Any, Any]:
         """The ioctl block of one transaction (``n`` < 0: a write only): ``(block, messages,
-        read message, read buffer address)``; the messages keep the buffers alive."""
+        read message, view of the read buffer)``; the messages keep the buffers alive."""
         msg = self._msg
         read = msg.read(address, n) if n >= 0 else None
         msgs: tuple[Any, ...] = (msg.write(address, data),) if read is None else (msg.write(address, data), read)
         block = self._rdwr_data.create(*msgs)
-        entry = (block, msgs, read, ctypes.addressof(read.buf.contents) if read is not None and n else 0)
+        # a view of the read buffer: ``.raw`` copies the answer out (ctypes.string_at costs 20x more)
+        view = (ctypes.c_char * n).from_address(ctypes.addressof(read.buf.contents)) if read is not None and n else None
+        entry = (block, msgs, read, view)
         built = self._built
         if len(built) >= self.CACHE_SIZE:
             built.clear()
         built[(address, data, n)] = entry
-        return entry
-
-    def _transfer(self, address: int, data: bytes, n: int) -> Any:
-        if type(data) is not bytes:
-            data = bytes(data)
-        entry = self._built.get((address, data, n))
-        if entry is None:
-            self._bus()
-            entry = self._build(address, data, n)
-        if self._ioctl is not None:
-            self._ioctl(self._fd, self._rdwr, entry[0])
-        else:
-            self._smbus.i2c_rdwr(*entry[1])
         return entry
 
     def open(self) -> None:
@@ -183,13 +172,34 @@ class SMBus2Bus:
         """
         self._bus()
 
+    # write and write_read each spell out the look-up and the ioctl: they run for every
+    # register access of every sensor, where one more call level costs what the ioctl does
     def write(self, address: int, data: bytes) -> None:
-        self._transfer(address, data, -1)
+        if type(data) is not bytes:
+            data = bytes(data)
+        entry = self._built.get((address, data, -1))
+        if entry is None:
+            self._bus()
+            entry = self._build(address, data, -1)
+        if self._ioctl is not None:
+            self._ioctl(self._fd, self._rdwr, entry[0])
+        else:
+            self._smbus.i2c_rdwr(*entry[1])
 
     def write_read(self, address: int, data: bytes, n: int) -> bytes:
         # both messages in one I2C_RDWR: the kernel joins them with a repeated START
-        entry = self._transfer(address, data, n)
-        return ctypes.string_at(entry[3], n) if entry[3] else bytes(entry[2])
+        if type(data) is not bytes:
+            data = bytes(data)
+        entry = self._built.get((address, data, n))
+        if entry is None:
+            self._bus()
+            entry = self._build(address, data, n)
+        if self._ioctl is not None:
+            self._ioctl(self._fd, self._rdwr, entry[0])
+        else:
+            self._smbus.i2c_rdwr(*entry[1])
+        view = entry[3]
+        return view.raw if view is not None else bytes(entry[2])
 
     def close(self) -> None:
         """Release the bus device. Idempotent."""
