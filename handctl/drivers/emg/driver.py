@@ -206,18 +206,30 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
             return
         # headers with struct (a read usually brings one packet), counts with one numpy view
         heads = [_PACKET_HEAD.unpack_from(p) for p in payloads]
-        counts = np.frombuffer(b"".join(payloads) if len(payloads) > 1 else payloads[0], _COUNTS_LE,
-                               count=len(payloads) * (size // 2)).reshape(len(payloads), size // 2)[:, 5:]
-        counts = counts.reshape(len(payloads), spp, channels)
+        m = len(payloads)
+        if m == 1:
+            counts = np.frombuffer(payloads[0], _COUNTS_LE, count=size // 2)[5:].reshape(1, spp, channels)
+        else:
+            counts = np.frombuffer(b"".join(payloads), _COUNTS_LE, count=m * (size // 2)).reshape(m, size // 2)[:, 5:]
+            counts = counts.reshape(m, spp, channels)
         lo, hi = lay.count_range
+        # each packet's per-channel extremes, the only statistics the checks below need: for
+        # a packet or two, Python's max/min over the listed counts cost less than numpy's
+        # reductions on arrays this small (integers: the same values either way)
+        if counts.size <= 256:
+            listed = counts.tolist()
+            high = [[max(col) for col in zip(*packet)] for packet in listed]
+            low = [[min(col) for col in zip(*packet)] for packet in listed]
+        else:
+            high, low = counts.max(axis=1).tolist(), counts.min(axis=1).tolist()
         good = [n == spp and not status & _RESERVED_STATUS for _, _, status, n in heads]
         if lay.adc_bits < 16:  # an i16 count is always inside a 16-bit ADC's range
-            low, high = counts.min(axis=(1, 2)).tolist(), counts.max(axis=(1, 2)).tolist()
-            good = [g and low[k] >= lo and high[k] <= hi for k, g in enumerate(good)]
+            good = [g and min(low[k]) >= lo and max(high[k]) <= hi for k, g in enumerate(good)]
         if not all(good):
             self.link.counters.bad_payloads += good.count(False)
             keep = [k for k, g in enumerate(good) if g]
             heads, counts, arrivals = [heads[k] for k in keep], counts[keep], [arrivals[k] for k in keep]
+            high, low = [high[k] for k in keep], [low[k] for k in keep]
             if not heads:
                 return
         # map the tick of each packet's *last* sample (the earliest the packet can leave the
@@ -226,8 +238,8 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
         span_s = (spp - 1) / c.sample_rate_hz
         span_ticks = round(span_s * ticks.tick_hz)
         stamps = [t - span_s for t in ticks.to_host([(h[0] + span_ticks) % (1 << 32) for h in heads], arrivals)]
-        volts = counts.astype(np.float64) * lay.volts_per_count(c.pga_gain)
-        self._watch_electrodes(counts, [h[2] for h in heads], stamps)
+        volts = np.multiply(counts, lay.volts_per_count(c.pga_gain), dtype=np.float64)  # = astype, then *
+        self._watch_electrodes(counts, high, low, [h[2] for h in heads], stamps)
         queue, rate = self._queue, c.sample_rate_hz
         for k, (_, first, _, _) in enumerate(heads):
             if self._next_sample is not None:
@@ -237,27 +249,28 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
                 self.dropped_by_reader += 1
             queue.append(EMGChunk(timestamp=stamps[k], samples_v=volts[k], sample_rate_hz=rate))
 
-    def _watch_electrodes(self, counts: np.ndarray, statuses: list[int], stamps: list[float]) -> None:
+    def _watch_electrodes(self, counts: np.ndarray, high: list[list[int]], low: list[list[int]], statuses: list[int],
+                          stamps: list[float]) -> None:
         """Electrode state of every channel after each of the packets ``counts`` (packets,
-        n, channels) with their status bytes and first-sample times; a fault per change to
-        a bad state. The per-packet numbers are computed for all packets at once."""
+        n, channels), given each packet's per-channel ``high`` and ``low`` count, its status
+        byte and first-sample time; a fault per change to a bad state."""
         c, lay = self.config, self._layout
         lo, hi = lay.count_range
         n = counts.shape[1]
-        high, low = counts.max(axis=1), counts.min(axis=1)
-        ptp = (high.astype(np.int64) - low).tolist()
-        if high.max() >= hi or low.min() <= lo:  # something on a rail: count how much
+        if max(map(max, high)) >= hi or min(map(min, low)) <= lo:  # something on a rail: count how much
             on_rail = np.maximum((counts >= hi).sum(axis=1), (counts <= lo).sum(axis=1)).tolist()
         else:
-            on_rail = [[0] * lay.channels] * len(statuses)
+            on_rail = None
         flat_needed = max(1, int(c.flat_window_s * c.sample_rate_hz))
         rail_needed = max(1, c.rail_fraction * n)
-        flat_run = self._flat_run
+        flat_counts = c.flat_counts
+        flat_run, electrode = self._flat_run, self._electrode
         for k, status in enumerate(statuses):
             lead_off, clipped = status & _LEAD_OFF, status & _CLIPPED
+            high_k, low_k = high[k], low[k]
             for ch in range(lay.channels):
-                flat_run[ch] = flat_run[ch] + n if ptp[k][ch] <= c.flat_counts else 0
-                rail = on_rail[k][ch]
+                flat_run[ch] = flat_run[ch] + n if high_k[ch] - low_k[ch] <= flat_counts else 0
+                rail = on_rail[k][ch] if on_rail is not None else 0
                 if lead_off:
                     state = "lead_off"
                 elif rail >= rail_needed or (clipped and rail):
@@ -266,12 +279,12 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
                     state = "flat_line"
                 else:
                     state = "ok"
-                if state != self._electrode[ch]:
+                if state != electrode[ch]:
                     if state != "ok":
                         what = "electrode-off: flat line" if state == "flat_line" else (
                             "electrode-off: lead-off detector" if state == "lead_off" else "saturation")
                         self._faults.append(HandFault(FaultKind.SENSOR, stamps[k], None, f"{what} on emg{ch}"))
-                    self._electrode[ch] = state
+                    electrode[ch] = state
 
     # -- diagnostics -------------------------------------------------------------------------
     def electrode_status(self) -> dict[str, str]:
