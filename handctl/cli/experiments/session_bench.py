@@ -21,12 +21,13 @@ run's fraction is the baseline measured in the same run (it includes the emulato
 the ratio says how much of it was emulation. The replayed frames must equal the live ones
 bit for bit (``replay_identical``), or the replay measured something else.
 
-Per-component figures come from a second replay with each device wrapped in
-:class:`_Metered`, which charges the CPU time of its method calls (exclusive of metered calls
-nested inside) to a meter; metering costs a few us per call, so ``*_session_cpu_fraction`` is
-taken from unmetered replays (the least of ``repeats``, as CPU time on a shared machine only
-ever grows with disturbance) and ``*_session_cpu_fraction_metered`` (the components'
-sum) shows what the metering added. The live baseline is metered.
+Per-component figures come from replays with each device wrapped in :class:`_Metered`,
+which charges the CPU time of its method calls (exclusive of metered calls nested inside) to
+a meter, each component's least over ``repeats`` metered replays (CPU time on a shared
+machine only ever grows with disturbance); metering costs a few us per call, so
+``*_session_cpu_fraction`` is taken from unmetered replays (the least of ``repeats``) and
+``*_session_cpu_fraction_metered`` (the least metered total) shows what the metering added.
+The live baseline is metered.
 
 The band driver is also replayed with its framing one frame at a time (runs off, the path
 before a read's sample frames were framed together), alternated with the default, so
@@ -378,13 +379,21 @@ def _fractions(run: dict[str, Any]) -> dict[str, float]:
 
 def _three_runs(session: Callable[..., dict[str, Any]], seed: int, seconds: float,
                repeats: int) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
-    """``session`` live on the emulators (recording the tapes), replayed from them once metered
-    per component, and replayed ``repeats`` times unmetered, keeping the least disturbed run
-    (a shared machine): ``(live, replay, bare)``."""
+    """``session`` live on the emulators (recording the tapes), then replayed from them
+    ``repeats`` times metered per component and ``repeats`` times unmetered, alternated:
+    ``(live, replay, bare)``. CPU time on a shared machine only grows with disturbance, so
+    ``bare`` is the least disturbed unmetered run, and ``replay`` the first metered run
+    with each component's (and the total's) least CPU over the metered runs."""
     live = session(seed, seconds)
-    replay = session(seed, seconds, tapes=live["tapes"])
-    bare = min((session(seed, seconds, tapes=live["tapes"], metered=False) for _ in range(repeats)),
-               key=lambda r: r["cpu_s"])
+    replays, bares = [], []
+    for _ in range(repeats):
+        replays.append(session(seed, seconds, tapes=live["tapes"]))
+        bares.append(session(seed, seconds, tapes=live["tapes"], metered=False))
+    replay = dict(replays[0])
+    replay["components_cpu_s"] = {k: min(r["components_cpu_s"][k] for r in replays)
+                                  for k in replays[0]["components_cpu_s"]}
+    replay["cpu_s"] = min(r["cpu_s"] for r in replays)
+    bare = min(bares, key=lambda r: r["cpu_s"])
     return live, replay, bare
 
 
