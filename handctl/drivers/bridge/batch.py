@@ -32,7 +32,6 @@ __all__ = ["FrameRun", "decode_run", "trailers_for", "MIN_RUN"]
 #: fewer pieces than this are decoded one by one (the array set-up costs ~40 us)
 MIN_RUN = 8
 _SEQ_MOD = 1 << 16
-_FIXED_HEADER = [0, 1, 4, 5]
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,15 +127,22 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
     if (version != PROTOCOL_VERSION or frame_type not in run_types or frame_type in reset_types
             or length != payload_size or (last_boot is not None and boot != last_boot)):
         return None  # (another boot: a restart or a stale frame, the one-by-one decoder decides)
-    fixed = body[:, _FIXED_HEADER]  # version, type, boot, length: the same in every frame
+    # the header as three little-endian u16 per frame: version | type << 8, seq, boot | length << 8
+    head = np.ascontiguousarray(body[:, :HEADER_SIZE]).view("<u2")
+    fixed = head[:, ::2]  # version, type, boot, length: the same in every frame
     if not (fixed == fixed[0]).all():
         return None
-    seq = body[:, 2].astype(np.int64) | (body[:, 3].astype(np.int64) << 8)
     # every frame must be ahead of the one before it (0 < ahead < 2**15): never a
-    # duplicate, a repeat of the previous frame or a stale one
-    ahead = (np.diff(seq) if last_seq is None else np.diff(seq, prepend=last_seq)) % _SEQ_MOD
-    if ahead.size and not ((ahead > 0) & (ahead < _SEQ_MOD // 2)).all():
-        return None
-    gaps = int(ahead.sum()) - int(ahead.size)
-    run = FrameRun(frame_type, boot, version, tuple(seq.tolist()), payload_size, body[:, HEADER_SIZE:].tobytes())
+    # duplicate, a repeat of the previous frame or a stale one; a few dozen numbers, so in
+    # Python (numpy's set-up per call costs more here)
+    seq = head[:, 1].tolist()
+    gaps = 0
+    previous = seq[0] if last_seq is None else last_seq
+    for s in seq if last_seq is not None else seq[1:]:
+        ahead = (s - previous) % _SEQ_MOD
+        if not 0 < ahead < _SEQ_MOD // 2:
+            return None
+        gaps += ahead - 1
+        previous = s
+    run = FrameRun(frame_type, boot, version, tuple(seq), payload_size, body[:, HEADER_SIZE:].tobytes())
     return run, gaps
