@@ -483,7 +483,7 @@ class TapeI2CKernel:
 
     def __init__(self, replay: ReplayI2CBus) -> None:
         self.replay = replay
-        self._seen: dict[int, tuple[Any, tuple[bool, int, bytes], int, int]] = {}
+        self._seen: dict[int, tuple[Any, tuple[bool, int, bytes], int, Any]] = {}
         #: every block in the order it came (for :meth:`cpu_s`)
         self.blocks: list[Any] = []
         # the recording as flat lists: this stand-in should cost little next to the driver
@@ -518,10 +518,12 @@ class TapeI2CKernel:
             msgs = block.msgs
             write = msgs[0]
             written = ctypes.string_at(write.buf, write.len)
-            n, dst = -1, 0
+            n, dst = -1, None
             if block.nmsgs == 2:
                 n = msgs[1].len
-                dst = ctypes.cast(msgs[1].buf, ctypes.c_void_p).value or 0
+                address = ctypes.cast(msgs[1].buf, ctypes.c_void_p).value
+                if n and address:  # the read buffer, written through a view (cheaper than memmove)
+                    dst = (ctypes.c_char * n).from_address(address)
             seen = (block, (n < 0, int(write.addr), written), n, dst)
             if len(self._seen) > 4096:
                 self._seen.clear()
@@ -547,9 +549,9 @@ class TapeI2CKernel:
             import os
 
             raise OSError(errno.EREMOTEIO, os.strerror(errno.EREMOTEIO))
-        if n > 0:
-            answer = self._answers[i]
-            ctypes.memmove(dst, answer, min(n, len(answer)))
+        if dst is not None:
+            answer = self._answers[i][:n]
+            dst[:len(answer)] = answer
         return 0
 
 

@@ -43,7 +43,16 @@ class ChannelSelector:
         :raises OSError: when ``mux`` does not acknowledge (its state is then forgotten); a
             NACK from another multiplexer while disconnecting it is not an error.
         """
-        if self._selected == (mux, channel):
+        selected = self._selected
+        if selected is not None and selected[0] == mux:
+            if selected[1] == channel:
+                return
+            # another channel of the one multiplexer connected, every other one known off:
+            # one control byte (what the general case below comes to, without its loops)
+            if not 0 <= channel <= 7:
+                raise ConfigError(f"TCA9548A channels are 0..7, got {channel}")
+            self._write(mux, 1 << channel)
+            self._selected = (mux, channel)
             return
         if mux not in self._state:
             raise ConfigError(f"multiplexer {mux:#x} is not one of {[hex(m) for m in self.muxes]}")

@@ -174,6 +174,7 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                    "muxes": [hex(m) for m in self.layout.muxes], "settings": c.settings, "readout": c.readout},
         )
         self._slots: list[_Slot] = []
+        self._lean = c.readout == "lean"
         self.sim_bus: Any = None  # set by sim://vl6180x: the simulated bus and chips
         self.sim_chips: list[Any] = []
 
@@ -422,7 +423,8 @@ class VL6180XArray(SensorBase[ProximityFrame]):
                 if not slot.up:
                     return False
                 # back and still ranging: its pending sample belongs in this frame
-            reading = self._poll_sensor(slot)
+            # the default lean readout without an interrupt line: straight to the sensor's poll
+            reading = slot.driver.poll(None) if self._lean and slot.irq is None else self._poll_sensor(slot)
             if reading is not None:
                 slot.last, slot.last_new_s = reading, t
                 return False
