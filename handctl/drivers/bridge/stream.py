@@ -15,11 +15,37 @@ from typing import Any, Generic, TypeVar
 
 from ...clock import Clock
 from ...errors import DeviceError, DeviceTimeoutError
+from .batch import FrameRun
 from .link import BridgeLink
 
-__all__ = ["BridgeStreamReader"]
+__all__ = ["BridgeStreamReader", "sample_payloads"]
 
 F = TypeVar("F")
+
+
+def sample_payloads(frames: list[tuple[Any, float]], frame_type: int, size: int,
+                    counters: Any) -> tuple[bytes, list[float]]:
+    """The payloads of the ``frame_type`` frames among ``frames`` (what
+    :meth:`BridgeLink.receive` returned: frames and :class:`~.batch.FrameRun` s, with their
+    arrival times), joined end to end, and each payload's arrival time. A frame whose payload
+    is not ``size`` bytes is skipped and counted in ``counters.bad_payloads``."""
+    parts: list[bytes] = []
+    arrivals: list[float] = []
+    for frame, arrived in frames:
+        if frame.type != frame_type:
+            continue
+        if isinstance(frame, FrameRun):
+            if frame.payload_size == size:
+                parts.append(frame.payloads)
+                arrivals += [arrived] * len(frame)
+            else:
+                counters.bad_payloads += len(frame)
+        elif len(frame.payload) == size:
+            parts.append(frame.payload)
+            arrivals.append(arrived)
+        else:
+            counters.bad_payloads += 1
+    return (parts[0] if len(parts) == 1 else b"".join(parts)), arrivals
 
 
 class BridgeStreamReader(Generic[F]):

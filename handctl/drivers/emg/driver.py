@@ -31,11 +31,10 @@ from ...errors import ConfigError, DeviceError, ProtocolError
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, EMGChunk, FaultKind, HandFault
-from ..bridge.batch import FrameRun
 from ..bridge.codec import AckStatus
 from ..bridge.config import BridgeConfig
 from ..bridge.link import BridgeLink, SerialPort, TickMapper
-from ..bridge.stream import BridgeStreamReader
+from ..bridge.stream import BridgeStreamReader, sample_payloads
 from .codec import MAX_SAMPLE_VALUES, SAMPLE_PERIOD_US_RANGE, EMGConfigure, EMGLayout, EMGProtocol, EMGStatus
 
 __all__ = ["EMGSerial", "EMGSerialConfig"]
@@ -186,31 +185,16 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
         lay, c = self._layout, self.config
         channels, spp = lay.channels, c.samples_per_packet
         size = 10 + 2 * spp * channels
-        kind = self.protocol.EMG_SAMPLES
-        payloads, arrivals = [], []
-        for frame, arrived in frames:
-            if frame.type != kind:
-                continue
-            if isinstance(frame, FrameRun):
-                if frame.payload_size == size:
-                    payloads += [frame.payload(i) for i in range(len(frame))]
-                    arrivals += [arrived] * len(frame)
-                else:
-                    self.link.counters.bad_payloads += len(frame)
-            elif len(frame.payload) == size:
-                payloads.append(frame.payload)
-                arrivals.append(arrived)
-            else:
-                self.link.counters.bad_payloads += 1
-        if not payloads:
+        blob, arrivals = sample_payloads(frames, self.protocol.EMG_SAMPLES, size, self.link.counters)
+        m = len(arrivals)
+        if not m:
             return
         # headers with struct (a read usually brings one packet), counts with one numpy view
-        heads = [_PACKET_HEAD.unpack_from(p) for p in payloads]
-        m = len(payloads)
+        heads = [_PACKET_HEAD.unpack_from(blob, k * size) for k in range(m)]
         if m == 1:
-            counts = np.frombuffer(payloads[0], _COUNTS_LE, count=size // 2)[5:].reshape(1, spp, channels)
+            counts = np.frombuffer(blob, _COUNTS_LE, count=size // 2)[5:].reshape(1, spp, channels)
         else:
-            counts = np.frombuffer(b"".join(payloads), _COUNTS_LE, count=m * (size // 2)).reshape(m, size // 2)[:, 5:]
+            counts = np.frombuffer(blob, _COUNTS_LE, count=m * (size // 2)).reshape(m, size // 2)[:, 5:]
             counts = counts.reshape(m, spp, channels)
         lo, hi = lay.count_range
         # each packet's per-channel extremes, the only statistics the checks below need: for

@@ -35,12 +35,11 @@ from ...errors import CommandRangeError, ConfigError, DeviceError, ProtocolError
 from ...lifecycle import SensorBase
 from ...registry import BackendURL, config_from_url, url_form_of
 from ...types import DeviceInfo, FSRFrame, HandFault
-from ..bridge.batch import FrameRun
 from ..bridge.codec import AckStatus
 from ..bridge.config import BridgeConfig
 from ..bridge.framing import HEADER_SIZE, TRAILER_SIZE
 from ..bridge.link import BridgeLink, SerialPort, TickMapper
-from ..bridge.stream import BridgeStreamReader
+from ..bridge.stream import BridgeStreamReader, sample_payloads
 from .codec import FSRBandLayout, FSRBandProtocol
 
 __all__ = ["FSRBandSerial", "FSRBandConfig", "BAND_NAMES"]
@@ -260,24 +259,10 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
             return
         bands, n = len(lay.sensors), lay.n_sensors
         size = 4 + 2 * bands + 2 * n
-        samples, payloads, arrivals = self.protocol.SAMPLES, [], []
-        for frame, arrived in frames:
-            if frame.type != samples:
-                continue
-            if isinstance(frame, FrameRun):
-                if frame.payload_size == size:
-                    payloads.append(frame.payloads)
-                    arrivals += [arrived] * len(frame)
-                else:
-                    self.link.counters.bad_payloads += len(frame)
-            elif len(frame.payload) == size:
-                payloads.append(frame.payload)
-                arrivals.append(arrived)
-            else:
-                self.link.counters.bad_payloads += 1
-        if not payloads:
+        blob, arrivals = sample_payloads(frames, self.protocol.SAMPLES, size, self.link.counters)
+        if not arrivals:
             return
-        tick, vin_mv, counts = self.protocol.decode_samples_batch(b"".join(payloads), lay)
+        tick, vin_mv, counts = self.protocol.decode_samples_batch(blob, lay)
         if counts.size and counts.max() >= 1 << lay.adc_bits:  # a count beyond the ADC's range: a bad payload
             good = counts.max(axis=1) < (1 << lay.adc_bits)
             self.link.counters.bad_payloads += int(np.count_nonzero(~good))
