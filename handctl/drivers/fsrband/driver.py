@@ -274,7 +274,14 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         # a new run wherever Vin changes or a sample is missing (a tick step off the period)
         period = ticks.tick_hz / self._rate
         step = (tick[1:] - tick[:-1]) % (1 << 32)
-        cut = (np.flatnonzero((np.abs(step - period) > period / 2) | (vin_mv[1:] != vin_mv[:-1]).any(axis=1)) + 1).tolist()
+        half = period / 2
+        # usually no cut: every step within half a period of it (the extremes are, and the
+        # test is an interval) and one Vin throughout; else find each cut
+        if not step.size or (abs(int(step.min()) - period) <= half and abs(int(step.max()) - period) <= half
+                             and (vin_mv == vin_mv[0]).all()):
+            cut: list[int] = []
+        else:
+            cut = (np.flatnonzero((np.abs(step - period) > half) | (vin_mv[1:] != vin_mv[:-1]).any(axis=1)) + 1).tolist()
         last = self._queue[-1] if self._queue else None
         for a, b in zip([0, *cut], [*cut, int(tick.size)]):
             vin = tuple(vin_mv[a].tolist())
