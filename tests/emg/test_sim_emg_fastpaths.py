@@ -142,7 +142,7 @@ class _ReferenceSubject(BandPowerSubject):
 def test_band_power_subject_is_the_block_by_block_reference(key: int, reads: list[int], channels: int, fs: float,
                                                             script: list[tuple[float, float, float, str | None]]) -> None:
     fast, slow = BandPowerSubject(key, fs, channels=channels), _ReferenceSubject(key, fs, channels=channels)
-    for at, p1, p2, fault in sorted(script):
+    for at, p1, p2, fault in sorted(script, key=lambda e: e[:3]):  # (None and a fault name do not compare)
         for s in (fast, slow):
             s.set_powers(at, p1, p2)
             s.set_fault(at, fault)  # type: ignore[arg-type]
