@@ -103,7 +103,30 @@ class LowerClampingFSR(SimFSRBand):
         super().set_excitation(band, abs(float(volts)))
 
 
+class StalePollEMG(SimEMG):
+    """poll() hands back the first chunk it ever read instead of the next one."""
+
+    _first: Any = None
+
+    def _read(self, timeout: float | None) -> Any:
+        chunk = super()._read(timeout)
+        self._first = chunk if self._first is None else self._first
+        return chunk
+
+    def _poll(self) -> Any:
+        return self._first
+
+
+class PollWhenClosedEMG(SimEMG):
+    """poll() skips the open check: a closed device answers None instead of NotOpenError."""
+
+    def poll(self) -> Any:
+        return self._poll() if self.is_open else None
+
+
 @pytest.mark.parametrize(("cls", "message"), [
+    (StalePollEMG, "poll\\(\\) returned a frame older"),
+    (PollWhenClosedEMG, "poll\\(\\) after close"),
     (ClampingHand, "CommandRangeError"),
     (OpenOnConstructEMG, "constructors do no I/O"),
     (UnseededEMG, "same seed"),

@@ -396,6 +396,12 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
             frame = next(iter(device))  # type: ignore[call-overload]
             _check_frame(device.info, frame)
             report.passed.append(f"{reads + 1} frames match info; timestamps monotonic; iterator yields frames")
+            # poll(): at once, None or the next frame (read(timeout=0) without the exception)
+            polled = device.poll()  # type: ignore[attr-defined]
+            if polled is not None:
+                _check_frame(device.info, polled)
+                assert polled.timestamp >= frame.timestamp, "poll() returned a frame older than the last read"
+            report.passed.append("poll() returns None or a frame that matches info")
             if info.interface == "FSRBand":
                 lo, hi = info.limit("excitation_v")
                 band = info.extra["bands"][0]
@@ -413,6 +419,8 @@ def check_backend(make: Callable[[int], Any], *, seed: int = 0, reads: int = 3, 
     device.close()
     assert not device.is_open, "is_open must be False after close()"
     _expect(NotOpenError, "read() after close()", lambda: device.read(timeout=timeout))
+    if not (is_hand or is_arm):
+        _expect(NotOpenError, "poll() after close()", device.poll)  # type: ignore[attr-defined]
     if is_hand:
         assert not device.is_enabled, "is_enabled must be False after close()"
         for mode, command in _valid_commands(info).items():
