@@ -100,3 +100,60 @@ def fitted_diameter_mm(points_m: np.ndarray, shape: str) -> float:
     c, *_ = np.linalg.lstsq(a, (q ** 2).sum(axis=1), rcond=None)
     r2 = float(c[-1] + np.sum(c[:-1] ** 2))
     return 2e3 * float(np.sqrt(max(r2, 0.0)))
+
+
+#: bins of the posture diagnostic: object points in the map, grasp phase, distance (mm)
+#: from the palm frame's origin to the true grasp centre
+POINT_BINS = (0, 1, 3, 8, 16, 10**9)
+PHASE_BINS = (0.0, 0.25, 0.5, 0.75, 1.01)
+DISTANCE_BINS_MM = (0.0, 60.0, 80.0, 100.0, 130.0, 1e9)
+
+
+def _bin(v: float, edges: tuple[float, ...]) -> str:
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        if lo <= v < hi:
+            return f"[{lo:g},{hi:g})" if hi < 1e8 else f">={lo:g}"
+    return "?"
+
+
+def posture_steps(tasks: Any, decoders: Decoders, *, subjects: Any, trials: Any, seed: int) -> list[dict[str, Any]]:
+    """One row per step in which the fingers moved (the decisions that count, seed 000
+    section III-B): task, intended and decided posture, object points in the map, grasp
+    phase, distance from the palm to the true grasp centre (simulator knowledge: this
+    diagnostic only), and whether the object had been seen at all yet."""
+    rows: list[dict[str, Any]] = []
+    for subject in subjects:
+        for spec, p in tasks:
+            for k in trials:
+                r = run_trial(spec, p, decoders, subject=subject, trial=k, seed=seed)
+                for i in r.moving:
+                    rec = r.records[i]
+                    rows.append({"task": f"{spec}/{GraspPosture(p).value}", "true": GraspPosture(p).value,
+                                 "decided": rec.posture.value, "n_points": rec.n_points, "phase": rec.phase,
+                                 "distance_mm": float(np.linalg.norm(r.centre_true_hand_mm[i])),
+                                 "subject": subject, "trial": k})
+    return rows
+
+
+def posture_confusion(rows: list[dict[str, Any]], by: str) -> dict[str, dict[str, Any]]:
+    """Accuracy and decided-posture counts of :func:`posture_steps` rows grouped by
+    ``"task"``, ``"points"``, ``"phase"`` or ``"distance"``."""
+    out: dict[str, dict[str, Any]] = {}
+    for row in rows:
+        if by == "task":
+            key = row["task"]
+        elif by == "points":
+            key = _bin(row["n_points"], POINT_BINS)
+        elif by == "phase":
+            key = _bin(row["phase"], PHASE_BINS)
+        elif by == "distance":
+            key = _bin(row["distance_mm"], DISTANCE_BINS_MM)
+        else:
+            raise ValueError(f"group by {by!r}: expected task, points, phase or distance")
+        g = out.setdefault(key, {"steps": 0, "correct": 0, "power": 0, "precision": 0, "lateral": 0})
+        g["steps"] += 1
+        g["correct"] += int(row["decided"] == row["true"])
+        g[row["decided"]] += 1
+    for g in out.values():
+        g["accuracy"] = round(g["correct"] / max(g["steps"], 1), 3)
+    return out
