@@ -51,7 +51,8 @@ def _train(args: argparse.Namespace) -> int:
         "weights_sha256": hashes,
         "data_sha256": {"posture": decoders.posture.meta.data_sha256, "shape": decoders.shape.meta.data_sha256},
         "samples": {"posture": len(data.xp), "shape": len(data.xs)},
-        "config": {"stage1_trials": cfg.stage1_trials, "stage2_trials": cfg.stage2_trials, "max_iter": cfg.max_iter},
+        "config": {"stage1_trials": cfg.stage1_trials, "stage2_trials": cfg.stage2_trials, "max_iter": cfg.max_iter,
+                   "wrong_trials": cfg.wrong_trials},
     }
     emit(args, result)
     return 0

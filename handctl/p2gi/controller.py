@@ -35,6 +35,7 @@ from ..hands import GraspPosture, HandDescription, allegro_p2gi
 from ..interfaces import EMGChannel, Hand, PoseTracker, ProximityArray
 from ..triggers.envelope import EnvelopeDetector, HysteresisTrigger, TriggerState
 from ..types import Pose
+from .decision import PostureDecision
 from .features import FeatureSchema, posture_features, shape_features
 from .mapping import MapConfig, PointCloudMap
 from .mlp import MLP
@@ -151,7 +152,7 @@ class P2GIController:
                  map_config: MapConfig | None = None, close_rate_per_s: float = 2.0, open_rate_per_s: float = 2.0,
                  ramp_decisions: int = 8, default_size_m: float = 0.05, min_points: int = 3,
                  timer: Callable[[], float] | None = None, keep_records: bool = True,
-                 support_rule: SupportRule | None = None) -> None:
+                 support_rule: SupportRule | None = None, decision: PostureDecision | None = None) -> None:
         if rate_hz <= 0:
             raise ConfigError(f"rate_hz must be > 0, got {rate_hz}")
         self.hand, self.proximity, self.pose, self.trigger = hand, proximity, pose, trigger
@@ -174,6 +175,7 @@ class P2GIController:
         self.support_rule = support_rule if support_rule is not None else SupportRule()  # see segment.py
         self.planner = FingerPlanner(d)
         self.ramp = VelocityRamp(ramp_decisions)
+        self.decision = decision if decision is not None else PostureDecision(min_points)  # see decision.py
         sd = (0.004, 0.004, 0.004, 0.006)
         if decoders.shape is not None and decoders.shape.meta.residual_sd:
             r = np.asarray(decoders.shape.meta.residual_sd) * 1e-3
@@ -197,6 +199,7 @@ class P2GIController:
         self.map.reset()
         self.tracker.reset()
         self.ramp.reset()
+        self.decision.reset()
         self.records = []
         self.phase = 0.0
         self._last_t = None
@@ -218,11 +221,9 @@ class P2GIController:
         sin = shape_features(pin, q)
         if self.decoders.posture is not None:
             probs = self.decoders.posture.predict_proba(pin)[0]
-            decided = POSTURES[int(np.argmax(probs))]
         else:
             probs = np.full(3, np.nan)
-            decided = POSTURES[0]
-        posture = self.assigned if self.assigned is not None else decided
+        posture, ready = self.decision.decide(probs, len(pts), self.assigned)  # decision.py
         cloud_c = pin[:3] * 1e-3
         have_cloud = len(pts) >= self.min_points
         if self.decoders.shape is not None:
@@ -244,7 +245,7 @@ class P2GIController:
         plan = self.planner.plan(posture, centre_h, size_tracked, axis)
         latency = (self.timer() - t0) if self.timer is not None else float("nan")
         closing = self.trigger.closing()
-        gain = self.ramp.update(posture)
+        gain = self.decision.gain(self.ramp, posture, ready)
         dt = self.period_s if self._last_t is None else max(t - self._last_t, 0.0)
         self._last_t = t
         before = self.phase

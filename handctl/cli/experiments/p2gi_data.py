@@ -55,6 +55,7 @@ F = NDArray[np.float64]
 MIN_SHAPE_POINTS = 3
 TRAINING_TASKS: tuple[tuple[str, GraspPosture], ...] = P2GI_TASKS
 EXPERIMENTER = 0
+_POSTURES = (GraspPosture.POWER, GraspPosture.PRECISION, GraspPosture.LATERAL)
 #: which offset the shape regressor learns (see the module docstring): "cloud" or "note7"
 OFFSET_LABEL = "cloud"
 
@@ -102,20 +103,35 @@ class TrainConfig:
     stage1_trials: int = 4
     stage2_trials: int = 4
     max_iter: int = 200
+    #: stage 1b: trials per task and per *other* posture in which the hand follows a wrong
+    #: pre-assigned decision while the experimenter reaches with the task's intent (labels:
+    #: the intent); 0 disables it (see :func:`train_staged`)
+    wrong_trials: int = 1
 
     @classmethod
     def quick(cls) -> TrainConfig:
-        return cls(stage1_trials=1, stage2_trials=1, max_iter=40)
+        return cls(stage1_trials=1, stage2_trials=1, max_iter=40, wrong_trials=1)
 
 
 def collect(tasks: Sequence[tuple[str, GraspPosture]], decoders: Decoders, *, subject: int, trials: Sequence[int],
-            seed: int, assigned: bool, desc: str = "trials", quiet: bool = False,
+            seed: int, assigned: bool | str, desc: str = "trials", quiet: bool = False,
             on_trial: Callable[[TrialResult], None] | None = None) -> Dataset:
-    """Run ``tasks`` x ``trials`` for one subject and gather every sample."""
+    """Run ``tasks`` x ``trials`` for one subject and gather every sample.
+
+    ``assigned``: ``True`` the hand follows the task's posture, ``False`` the decoders
+    decide, ``"wrong"`` the hand follows each of the two *other* postures in turn (one run
+    per trial and wrong posture) while the subject still reaches with the task's intent.
+    """
     data = Dataset()
-    jobs = [(spec, p, k) for spec, p in tasks for k in trials]
-    for spec, p, k in progress(jobs, len(jobs), desc, enabled=not quiet):
-        r = run_trial(spec, p, decoders, subject=subject, trial=k, seed=seed, assigned=p if assigned else None)
+    jobs: list[tuple[str, GraspPosture, int, GraspPosture | None]] = []
+    for spec, p in tasks:
+        for k in trials:
+            if assigned == "wrong":
+                jobs += [(spec, p, k, w) for w in GraspPosture if w is not p and w in _POSTURES]
+            else:
+                jobs.append((spec, p, k, p if assigned else None))
+    for spec, p, k, a in progress(jobs, len(jobs), desc, enabled=not quiet):
+        r = run_trial(spec, p, decoders, subject=subject, trial=k, seed=seed, assigned=a)
         data.add_trial(r)
         if on_trial is not None:
             on_trial(r)
@@ -137,9 +153,15 @@ def train_staged(seed: int = 0, config: TrainConfig | None = None, *, quiet: boo
     c = config if config is not None else TrainConfig()
     d1 = collect(TRAINING_TASKS, Decoders(None, None), subject=EXPERIMENTER, trials=range(c.stage1_trials),
                  seed=seed, assigned=True, desc="stage 1 (pre-assigned)", quiet=quiet)
+    n1 = c.stage1_trials
+    if c.wrong_trials:
+        d1 = d1 + collect(TRAINING_TASKS, Decoders(None, None), subject=EXPERIMENTER,
+                          trials=range(n1, n1 + c.wrong_trials), seed=seed, assigned="wrong",
+                          desc="stage 1b (wrong pre-assigned)", quiet=quiet)
+        n1 += c.wrong_trials
     initial = fit(d1, seed=seed, max_iter=c.max_iter, stage="initial")
     d2 = collect(TRAINING_TASKS, initial, subject=EXPERIMENTER,
-                 trials=range(c.stage1_trials, c.stage1_trials + c.stage2_trials), seed=seed, assigned=False,
+                 trials=range(n1, n1 + c.stage2_trials), seed=seed, assigned=False,
                  desc="stage 2 (closed loop)", quiet=quiet)
     both = d1 + d2
     return fit(both, seed=seed, max_iter=c.max_iter, stage="baseline"), both

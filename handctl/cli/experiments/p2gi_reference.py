@@ -22,7 +22,6 @@ from ...errors import ConfigError
 from ...hands import GraspPosture, HandDescription
 from ...hands.frames import matrix_from_quat
 from ...p2gi import FingerPlanner, P2GIController, StepRecord
-from ...p2gi.controller import POSTURES
 from ...p2gi.features import posture_features, shape_features
 from ...p2gi.mapping import CloudView, MapConfig, MapUpdate, _PoseCache
 from ...p2gi.mlp import MLP
@@ -318,11 +317,9 @@ class ReferenceController(P2GIController):
         sin = shape_features(pin, q)
         if self.decoders.posture is not None:
             probs = reference_predict_proba(self.decoders.posture, pin)[0]
-            decided = POSTURES[int(np.argmax(probs))]
         else:
             probs = np.full(3, np.nan)
-            decided = POSTURES[0]
-        posture = self.assigned if self.assigned is not None else decided
+        posture, ready = self.decision.decide(probs, len(pts), self.assigned)  # decision.py
         cloud_c = pin[:3] * 1e-3
         have_cloud = len(pts) >= self.min_points
         if self.decoders.shape is not None:
@@ -344,7 +341,7 @@ class ReferenceController(P2GIController):
         plan = self.planner.plan(posture, centre_h, size_tracked, axis)
         latency = (self.timer() - t0) if self.timer is not None else float("nan")
         closing = self.trigger.closing()
-        gain = self.ramp.update(posture)
+        gain = self.decision.gain(self.ramp, posture, ready)
         dt = self.period_s if self._last_t is None else max(t - self._last_t, 0.0)
         self._last_t = t
         before = self.phase

@@ -1,0 +1,72 @@
+"""The decision gate (``handctl.p2gi.decision``): no decision without a cloud, the fingers
+do not close while undecided, and the optional probability smoothing is an exponential
+average (checked against the recurrence written out by hand)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handctl.errors import ConfigError, HandctlError
+from handctl.hands import GraspPosture
+from handctl.p2gi import VelocityRamp
+from handctl.p2gi.decision import PostureDecision
+
+LATERAL = np.array([0.1, 0.2, 0.7])
+PRECISION = np.array([0.1, 0.8, 0.1])
+
+
+def test_undecided_below_min_points_plans_the_neutral_preshape() -> None:
+    d = PostureDecision(3, neutral=GraspPosture.PRECISION)
+    assert d.decide(LATERAL, 2) == (GraspPosture.PRECISION, False)
+    assert d.decide(LATERAL, 3) == (GraspPosture.LATERAL, True)
+
+
+def test_assigned_decisions_wait_for_the_cloud_too() -> None:
+    d = PostureDecision(3)
+    nan = np.full(3, np.nan)
+    assert d.decide(nan, 0, GraspPosture.LATERAL) == (GraspPosture.POWER, False)
+    assert d.decide(nan, 5, GraspPosture.LATERAL) == (GraspPosture.LATERAL, True)
+
+
+def test_without_the_gate_an_empty_cloud_is_decided() -> None:
+    d = PostureDecision(3, gate=False)
+    assert d.decide(LATERAL, 0) == (GraspPosture.LATERAL, True)
+
+
+def test_no_closing_while_undecided_and_the_ramp_restarts() -> None:
+    ramp = VelocityRamp(4)
+    for _ in range(6):
+        assert PostureDecision.gain(ramp, GraspPosture.POWER, True) <= 1.0
+    assert PostureDecision.gain(ramp, GraspPosture.POWER, False) == 0.0
+    # the first decision after an undecided step is the ramp's first step: 1/4
+    assert PostureDecision.gain(ramp, GraspPosture.POWER, True) == pytest.approx(0.25)
+
+
+def test_smoothing_is_the_exponential_average() -> None:
+    a = 0.6
+    d = PostureDecision(1, smoothing=a)
+    seq = [LATERAL, PRECISION, PRECISION, LATERAL]
+    avg = seq[0]
+    expected = [GraspPosture.LATERAL]
+    for p in seq[1:]:
+        avg = a * avg + (1 - a) * p  # 0.6 * old + 0.4 * new
+        expected.append((GraspPosture.POWER, GraspPosture.PRECISION, GraspPosture.LATERAL)[int(np.argmax(avg))])
+    got = [d.decide(p, 10)[0] for p in seq]
+    assert got == expected
+    # one precision step does not overturn a held lateral decision: 0.6*0.7+0.4*0.1 = 0.46 > 0.6*0.2+0.4*0.8 = 0.44
+    assert got[1] is GraspPosture.LATERAL
+
+
+def test_losing_the_cloud_forgets_the_average() -> None:
+    d = PostureDecision(2, smoothing=0.9)
+    d.decide(LATERAL, 5)
+    d.decide(LATERAL, 0)
+    assert d.decide(PRECISION, 5)[0] is GraspPosture.PRECISION
+
+
+@pytest.mark.parametrize("kw", [{"min_points": 0}, {"smoothing": 1.0}, {"smoothing": -0.1}])
+def test_bad_parameters_are_refused(kw: dict[str, float]) -> None:
+    with pytest.raises(ConfigError) as e:
+        PostureDecision(**kw)  # type: ignore[arg-type]
+    assert isinstance(e.value, HandctlError)
