@@ -23,7 +23,7 @@ def test_undecided_below_min_points_plans_the_neutral_preshape() -> None:
 
 
 def test_assigned_decisions_wait_for_the_cloud_too() -> None:
-    d = PostureDecision(3)
+    d = PostureDecision(3, neutral=GraspPosture.POWER)
     nan = np.full(3, np.nan)
     assert d.decide(nan, 0, GraspPosture.LATERAL) == (GraspPosture.POWER, False)
     assert d.decide(nan, 5, GraspPosture.LATERAL) == (GraspPosture.LATERAL, True)
@@ -41,6 +41,11 @@ def test_no_closing_while_undecided_and_the_ramp_restarts() -> None:
     assert PostureDecision.gain(ramp, GraspPosture.POWER, False) == 0.0
     # the first decision after an undecided step is the ramp's first step: 1/4
     assert PostureDecision.gain(ramp, GraspPosture.POWER, True) == pytest.approx(0.25)
+
+
+def test_defaults_are_the_documented_ones() -> None:
+    d = PostureDecision()
+    assert (d.min_points, d.neutral, d.smoothing, d.gate) == (3, GraspPosture.PRECISION, 0.6, True)
 
 
 def test_smoothing_is_the_exponential_average() -> None:

@@ -157,3 +157,22 @@ def posture_confusion(rows: list[dict[str, Any]], by: str) -> dict[str, dict[str
     for g in out.values():
         g["accuracy"] = round(g["correct"] / max(g["steps"], 1), 3)
     return out
+
+
+def open_loop_accuracy(spec: str, posture: GraspPosture | str, decoders: Decoders, *, subject: int, trial: int,
+                       seed: int) -> dict[str, float]:
+    """The decoder's accuracy on the same reach in closed loop (its decisions move the
+    fingers, as in use) and with the hand held to the intended posture (``assigned``; the
+    decoder only watches): the gap is what the decoder's own decisions do to what the
+    finger-mounted sensors see."""
+    p = GraspPosture(posture)
+    assert decoders.posture is not None
+    out = {}
+    for name, assigned in (("closed_loop", None), ("intended_preshape", p)):
+        r = run_trial(spec, p, decoders, subject=subject, trial=trial, seed=seed, assigned=assigned)
+        idx = r.moving or [len(r.records) - 1]
+        x = np.array([r.records[i].posture_input for i in idx])
+        pred = decoders.posture.predict_proba(x).argmax(axis=1)
+        classes = [GraspPosture(c) for c in decoders.posture.meta.classes]
+        out[name] = float(np.mean([classes[k] is p for k in pred]))
+    return out
