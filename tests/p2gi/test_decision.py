@@ -75,3 +75,27 @@ def test_bad_parameters_are_refused(kw: dict[str, float]) -> None:
     with pytest.raises(ConfigError) as e:
         PostureDecision(**kw)  # type: ignore[arg-type]
     assert isinstance(e.value, HandctlError)
+
+
+def test_in_closed_loop_the_fingers_close_only_on_a_cloud() -> None:
+    from handctl.cli.experiments.p2gi_sim import run_trial
+    from handctl.p2gi import load_baseline
+
+    r = run_trial("MC", "lateral", load_baseline(), subject=1, trial=0, seed=31)
+    closing_moves = [rec for rec in r.records if rec.moving and rec.closing]
+    assert closing_moves, "the hand closed during the trial"
+    assert all(rec.n_points >= 3 for rec in closing_moves)
+    # before the first decision the closing speed is 0 whatever the EMG says
+    assert all(rec.ramp_gain == 0.0 for rec in r.records if rec.n_points < 3)
+
+
+def test_stage_1b_follows_the_wrong_postures_and_labels_the_intent() -> None:
+    from handctl.cli.experiments.p2gi_data import collect
+    from handctl.p2gi import Decoders
+
+    executed: list[set[str]] = []
+    data = collect([("MC", GraspPosture.LATERAL)], Decoders(None, None), subject=0, trials=[0], seed=31,
+                   assigned="wrong", quiet=True,
+                   on_trial=lambda r: executed.append({rec.posture.value for rec in r.records if rec.ramp_gain > 0}))
+    assert executed == [{"power"}, {"precision"}]
+    assert data.yp and set(data.yp) == {"lateral"}
