@@ -45,14 +45,16 @@ FAST = settings(max_examples=60, deadline=None)
 #: (object, posture, subject, trial, seed, self_occlusion, assigned) -> sha256 of the trial.
 #: First recorded on main at 38abe63 before any speed work; re-recorded once when the support
 #: rule and the retrained baseline changed the algorithm (merge of p2giacc), from
-#: ReferenceController (main's straightforward step plus the support rule), not the fast path.
+#: ReferenceController (main's straightforward step plus the support rule), not the fast path;
+#: re-recorded again from ReferenceController when the decision gate (decision.py) and the
+#: retrained baseline changed the algorithm (p2giacc4).
 RECORDED = [
-    ("SS", "precision", 2, 1, 5, False, False, "956551c3986e638c3fccf698f4804f539743aec5ced65a81be19b053be5e9882"),
-    ("MC", "lateral", 1, 0, 0, False, False, "3956afb4503a9e80d9c32ef9a8fe64f15ea3eb9ed2f5fad96f242aa63af22541"),
-    ("pencil", "power", 0, 0, 3, False, False, "fb2080ee389c83897f533356d987081c42cc23d801e8b0ba2dea92888ede64c3"),
-    ("PL", "precision", 3, 2, 1, False, False, "27a9a76e010c4e2f5268644825ea704682e75099ee2ad21967b11ad976ce4817"),
-    ("LS", "power", 1, 0, 2, True, False, "3dcdc32d9f46f57b6285fd9de7613751ef8111f6d8e8130434f47015e30a9c12"),
-    ("MC", "power", 1, 0, 0, False, True, "5704c2d7a895cdf64331829471a3afa9c28d3c3e0e226545abe464640223d083"),
+    ("SS", "precision", 2, 1, 5, False, False, "81d23fadc40e51deba991f89941f8b8574b7da8c9e9798c26031d2fc00378d58"),
+    ("MC", "lateral", 1, 0, 0, False, False, "9a1bdc547100edb24db6fb08f28faa98744514cf8d0ee42b53ab2453e1325237"),
+    ("pencil", "power", 0, 0, 3, False, False, "4484fb028b586c19c728716eebcb884c296ff22729cf2fe3bef4346ed5241b8b"),
+    ("PL", "precision", 3, 2, 1, False, False, "56c24becaebba9c769a2861dcc557268310c1788e84f4785576a658462055f3f"),
+    ("LS", "power", 1, 0, 2, True, False, "733e864e27981472f88beb5504b142e91eb0eeeb37f1243d17ee1350a0e359ef"),
+    ("MC", "power", 1, 0, 0, False, True, "c5a26bba887177beedb2cc4f09356ee4573ee09e9a7e1167701ff18ffbd3c95f"),
 ]
 
 
