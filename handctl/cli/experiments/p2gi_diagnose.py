@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ...errors import ConfigError
 from ...hands import GraspPosture
 from ...hands.frames import matrix_from_quat
 from ...p2gi import Decoders, P2GIController
@@ -149,7 +150,7 @@ def posture_confusion(rows: list[dict[str, Any]], by: str) -> dict[str, dict[str
         elif by == "distance":
             key = _bin(row["distance_mm"], DISTANCE_BINS_MM)
         else:
-            raise ValueError(f"group by {by!r}: expected task, points, phase or distance")
+            raise ConfigError(f"group by {by!r}: expected task, points, phase or distance")
         g = out.setdefault(key, {"steps": 0, "correct": 0, "power": 0, "precision": 0, "lateral": 0})
         g["steps"] += 1
         g["correct"] += int(row["decided"] == row["true"])
