@@ -15,21 +15,13 @@ from handctl.robolimb_listener import TravelTimeFilter
 from handctl.sim.robolimb import Obstacle, RoboLimbFirmware
 from handctl.types import DigitMotion, DigitStatus
 
-P = 0.02  # the Robo-Limb's feedback period, s
+from .traces import P, feed_motion
 
 
 def feed(listener: CurrentListener, t: float, moving: int, stall: int, status: int, stall_status: int,
          digit: str = "index") -> float:
     """``moving`` samples at running current, ``stall`` at blocked current, then 5 at rest."""
-    for k in range(moving):
-        listener.update(digit, t + k * P, status, 0.03)
-    t += moving * P
-    for k in range(stall):
-        listener.update(digit, t + k * P, stall_status, 0.15)
-    t += stall * P
-    for k in range(5):
-        listener.update(digit, t + k * P, 0, 0.0)
-    return t + 5 * P
+    return feed_motion(listener, t, digit, moving, stall, status, stall_status)
 
 
 def test_current_with_a_stopped_status_neither_starts_nor_prolongs_a_motion() -> None:

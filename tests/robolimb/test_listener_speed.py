@@ -12,22 +12,15 @@ from handctl.listener import CurrentListener, ListenerCalibration
 from handctl.robolimb_listener import SPEED_TRACKING, TravelTimeFilter
 from handctl.robolimb_table import TRAVEL_S
 
-P = 0.02  # the Robo-Limb's feedback period, s
+from .traces import P, feed_motion
+
 OTHERS = ("thumb", "middle", "ring", "little", "rotator")
 
 
 def feed(listener: CurrentListener, t: float, digit: str, moving: int, stall: int, closing: bool) -> float:
     """``moving`` samples at running current, ``stall`` at blocked current, then 5 at rest."""
     status, stalled = (1, 3) if closing else (2, 4)
-    for k in range(moving):
-        listener.update(digit, t + k * P, status, 0.03)
-    t += moving * P
-    for k in range(stall):
-        listener.update(digit, t + k * P, stalled, 0.15)
-    t += stall * P
-    for k in range(5):
-        listener.update(digit, t + k * P, 0, 0.0)
-    return t + 5 * P
+    return feed_motion(listener, t, digit, moving, stall, status, stalled)
 
 
 def full_runs(listener: CurrentListener, t: float, speed: float, cycles: int, rng: np.random.Generator,
