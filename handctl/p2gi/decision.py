@@ -17,8 +17,10 @@ evaluation (``p2gi_diagnose.posture_steps``, tuning seeds 21-22):
 
 :class:`PostureDecision` therefore makes the decision a function of the cloud: with fewer
 than ``min_points`` object points the controller is **undecided**, the plan is the neutral
-pre-shape (``neutral``, the flat open hand, which is what the hand showed before any
-decision), and the closing speed is 0 (the EMG cannot close a hand that has not seen the
+pre-shape (``neutral``, by default the precision pre-shape: on the tuning seeds a flat
+power or a curled lateral pre-shape kept some objects out of the sensors' view, so no
+decision ever came; the paper does not say what the hand does before its first
+decision, so this is our choice), and the closing speed is 0 (the EMG cannot close a hand that has not seen the
 object; the ramp restarts when a decision exists). The same rule holds for pre-assigned
 decisions (the staged protocol's first stage), so the training reaches show the sensors
 the same early views as the reaches in use. Once decided, the class probabilities can be
