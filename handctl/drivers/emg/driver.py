@@ -191,11 +191,8 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
             return
         # headers with struct (a read usually brings one packet), counts with one numpy view
         heads = [_PACKET_HEAD.unpack_from(blob, k * size) for k in range(m)]
-        if m == 1:
-            counts = np.frombuffer(blob, _COUNTS_LE, count=size // 2)[5:].reshape(1, spp, channels)
-        else:
-            counts = np.frombuffer(blob, _COUNTS_LE, count=m * (size // 2)).reshape(m, size // 2)[:, 5:]
-            counts = counts.reshape(m, spp, channels)
+        counts = np.frombuffer(blob, _COUNTS_LE, count=m * (size // 2)).reshape(m, size // 2)[:, 5:]
+        counts = counts.reshape(m, spp, channels)
         lo, hi = lay.count_range
         # each packet's per-channel extremes, the only statistics the checks below need: for
         # a packet or two, Python's max/min over the listed counts cost less than numpy's

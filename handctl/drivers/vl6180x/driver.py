@@ -363,15 +363,19 @@ class VL6180XArray(SensorBase[ProximityFrame]):
         drv.write(Reg.SYSTEM__INTERRUPT_CLEAR, [INT_CLEAR_ALL])
         return decode_reading(block.status, data[-1], drv.scale, self.clock.now())
 
+    def _due_s(self) -> float:
+        """When the next frame is due on the clock, s."""
+        return self._t0 + (self._k + 1) * self.period_s
+
     def _poll(self) -> ProximityFrame | None:
         # the one case where _read(0.0) raises: the next frame is not due yet
-        if self._t0 + (self._k + 1) * self.period_s - self.clock.now() > 1e-9:
+        if self._due_s() - self.clock.now() > 1e-9:
             return None
         return self._read(0.0)
 
     def _read(self, timeout: float | None) -> ProximityFrame:
         now = self.clock.now()
-        due = self._t0 + (self._k + 1) * self.period_s
+        due = self._due_s()
         if due > now:
             if timeout is not None and due - now > timeout + 1e-9:
                 self.clock.sleep(timeout)

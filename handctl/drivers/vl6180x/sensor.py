@@ -254,9 +254,7 @@ class VL6180X:
         0 or 255 or an error interrupt is raised: a failed measurement reads 255, or 0 for
         the underflows 12 and 14 (AN4545 Table 1), so any other value is a valid range.
         """
-        selector = self.selector  # (select(), spelled out: this runs for every sensor every frame)
-        if selector is not None and self.mux is not None:
-            selector.select(*self.mux)
+        self.select()
         bus, address = self.bus, self.address
         errors = 0
         if ready is None:
