@@ -197,15 +197,15 @@ def evaluate(seed: int, subjects: int = 6, repetitions: int = 6, placement_repet
                 for n, base, over, end in ABLATIONS]
     best = max(AGGREGATIONS, key=lambda a: aggregation_table[a]["macro"]["f1"] if np.isfinite(aggregation_table[a]["macro"]["f1"]) else -1)
     # 2. placement
-    placement: dict[str, Any] | None = {} if "placement" not in skip else None
-    for place in progress(("A", "B", "C") if placement is not None else (), 3, "placement", enabled=show_progress):
-        runs = [rescore(run_trial(seed, i, "placement", placement=place, repetitions=placement_repetitions, params=params,
-                                  fsr_options=fsr), aggregation, undecided) for i in range(subjects)]
-        summary = _summary(runs, LABELS)
-        assert placement is not None
-        placement[place] = {"accuracy": summary["accuracy"], "overall_accuracy": summary["overall_accuracy"],
-                            "per_class": {c: {m: summary["per_class"][c][m] for m in METRICS} for c in LABELS}}
-    if placement is not None:
+    placement: dict[str, Any] | None = None
+    if "placement" not in skip:
+        placement = {}
+        for place in progress(("A", "B", "C"), 3, "placement", enabled=show_progress):
+            runs = [rescore(run_trial(seed, i, "placement", placement=place, repetitions=placement_repetitions,
+                                      params=params, fsr_options=fsr), aggregation, undecided) for i in range(subjects)]
+            summary = _summary(runs, LABELS)
+            placement[place] = {"accuracy": summary["accuracy"], "overall_accuracy": summary["overall_accuracy"],
+                                "per_class": {c: {m: summary["per_class"][c][m] for m in METRICS} for c in LABELS}}
         placement["per_class_accuracy_over_placements"] = {
             c: float(np.mean([placement[p]["per_class"][c]["accuracy"] for p in "ABC"])) for c in LABELS}
         placement["paper_per_class_accuracy"] = PAPER["placement_per_class_accuracy"]

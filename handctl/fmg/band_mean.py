@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from .decision import CLOSE, LABELS, OPEN, REST, UNDECIDED, DecisionState, carry
+from .decision import CLOSE, LABELS, OPEN, REST, UNDECIDED, DecisionState, carry, settle
 
 if TYPE_CHECKING:
     from .classifier import ThresholdClassifier
@@ -121,10 +121,7 @@ class BandMeans:
                 if d != UNDECIDED:
                     last = d
                 out.append(last if hold else (REST if d == UNDECIDED else d))
-            if state is not None and out:
-                state.previous = out[-1]
-                motions = [m for m in out if m != REST]
-                state.last_motion = motions[-1] if motions else state.last_motion
+            settle(state, out)
             return np.asarray(out, dtype=np.int64)
         low, either, wrist_k, elbow_k = self.low, self.either, self.wrist_k, self.elbow_k
         onset, keep, turn = self.onset, self.keep, self.turn

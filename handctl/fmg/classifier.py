@@ -77,7 +77,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
 from .band_mean import BandMeans
-from .decision import CLOSE, GRASP, LABELS, OPEN, REST, UNDECIDED, DecisionState, carry
+from .decision import CLOSE, GRASP, LABELS, OPEN, REST, UNDECIDED, DecisionState, carry, settle
 
 __all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "AGGREGATIONS", "REST_BANDS", "DecisionState",
            "ThresholdClassifier", "onset_lookback"]
@@ -220,6 +220,11 @@ class ThresholdClassifier:
             return np.asarray(passed[:, cols].any(axis=1), dtype=bool)
         return passed[:, cols].sum(axis=1) * 2 > len(cols)
 
+    def _compare(self, x: NDArray[np.float64], cols: list[int], op: str,
+                 limit: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """A band's truth of ``x op limit`` (per sensor, then aggregated over ``cols``)."""
+        return self._band(np.asarray(_OPS[op](x, limit)), cols)
+
     def _prepared(self) -> BandMeans | None:
         """Check the classifier once per parameter set; the ``mean`` aggregation's limits.
 
@@ -257,15 +262,12 @@ class ThresholdClassifier:
             hi, lo = scale * self.xi_max_, scale * self.xi_min_
             w, e = list(self.wrist_channels), list(self.elbow_channels)
 
-            def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
-                return self._band(np.asarray(_OPS[op](x, limit)), cols)
-
-            h_r = band(w, "<=", hi) & band(e, "<=", hi)
+            h_r = self._compare(x, w, "<=", hi) & self._compare(x, e, "<=", hi)
             if self.rest_band == "two_sided":
-                h_r &= band(w, ">=", lo) & band(e, ">=", lo)
-            h_o = band(w, ">", hi) & band(e, "<", lo)
-            h_c = band(w, "<", lo) & band(e, ">", hi)
-            h_g = band(w, ">", hi) & band(e, ">", hi)
+                h_r &= self._compare(x, w, ">=", lo) & self._compare(x, e, ">=", lo)
+            h_o = self._compare(x, w, ">", hi) & self._compare(x, e, "<", lo)
+            h_c = self._compare(x, w, "<", lo) & self._compare(x, e, ">", hi)
+            h_g = self._compare(x, w, ">", hi) & self._compare(x, e, ">", hi)
         out = np.column_stack([h_r, h_o, h_c, h_g])
         out &= np.all(np.isfinite(x), axis=1)[:, None]  # a window without a slope decides nothing
         return out
@@ -323,10 +325,7 @@ class ThresholdClassifier:
                 idx = np.where(d != UNDECIDED, np.arange(d.size), -1)
                 last_idx = np.maximum.accumulate(idx) if d.size else idx
                 out = np.where(last_idx >= 0, d[np.maximum(last_idx, 0)], int(previous)).astype(np.int64)
-            if state is not None and out.size:
-                state.previous = int(out[-1])
-                motions = out[out != REST]
-                state.last_motion = int(motions[-1]) if motions.size else state.last_motion
+            settle(state, out)
             return out
         k, hk = float(self.k), float(self.stay_fraction) * float(self.k)
         stay = self.rules(x, gain=hk)
@@ -337,11 +336,10 @@ class ThresholdClassifier:
         w, e = list(self.wrist_channels), list(self.elbow_channels)
         zero = np.zeros(self.xi_max_.shape)
 
-        def band(cols: list[int], op: str, limit: NDArray[np.float64]) -> NDArray[np.bool_]:
-            return self._band(np.asarray(_OPS[op](x, limit)), cols)
-
         def elbow_led(g: float) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:  # SBe past g xi, SBw not against
-            return (band(e, "<", g * self.xi_min_) & band(w, ">", zero), band(e, ">", g * self.xi_max_) & band(w, "<", zero))
+            opening = self._compare(x, e, "<", g * self.xi_min_) & self._compare(x, w, ">", zero)
+            closing = self._compare(x, e, ">", g * self.xi_max_) & self._compare(x, w, "<", zero)
+            return opening, closing
 
         if self.elbow_onset is not None:
             opening, closing = elbow_led(float(self.elbow_onset) * k)
@@ -351,7 +349,10 @@ class ThresholdClassifier:
             opening, closing = elbow_led(float(self.elbow_stay) * k)
             stay[:, OPEN] |= opening
             stay[:, CLOSE] |= closing
-        turned = band(e, ">", k * self.xi_max_) & band(w, ">", zero) if self.grasp_turn else np.zeros(d.size, bool)
+        if self.grasp_turn:
+            turned = self._compare(x, e, ">", k * self.xi_max_) & self._compare(x, w, ">", zero)
+        else:
+            turned = np.zeros(d.size, bool)
         elbow = x[:, e].mean(axis=1)
         return np.asarray(carry(d.tolist(), stay.tolist(), turned.tolist(), elbow.tolist(), previous=int(previous),
                                 last_motion=last_motion, state=state, regrasp_after_motion=self.regrasp == "after_motion",

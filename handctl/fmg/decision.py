@@ -14,7 +14,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "DecisionState", "carry"]
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["LABELS", "REST", "OPEN", "CLOSE", "GRASP", "UNDECIDED", "DecisionState", "carry", "settle"]
 
 #: decision labels, index = label code
 LABELS = ("rest", "open", "close", "grasp")
@@ -36,6 +39,18 @@ class DecisionState:
     previous: int = 0
     last_motion: int | None = None
     grasp_peak: float = math.nan
+
+
+def settle(state: DecisionState | None, out: Sequence[int] | NDArray[np.int64]) -> None:
+    """Update ``state`` after ``out``, decisions of the paper's rules alone (they carry only
+    the last decision and the last motion; no grasp peak)."""
+    if state is None or not len(out):
+        return
+    state.previous = int(out[-1])
+    for m in reversed(out):
+        if m != REST:
+            state.last_motion = int(m)
+            break
 
 
 def carry(d: Sequence[int], stay: Sequence[Sequence[bool]], turned: Sequence[bool], elbow: Sequence[float], *,

@@ -380,9 +380,8 @@ class FeatureStream:
             acc = head.copy()
         else:
             acc = head + rows[o + 1]
-            if per_window > 2:
-                for j in range(2, per_window):
-                    acc += rows[o + j]
+            for j in range(2, per_window):
+                acc += rows[o + j]
         acc /= self._window
         rms = np.sqrt(acc, out=acc)
         prev = self._last_rms
