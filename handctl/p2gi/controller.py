@@ -47,7 +47,6 @@ from .tracking import ObjectTracker
 __all__ = ["P2GIController", "StepRecord", "EMGCloseOpen", "Decoders"]
 
 F = NDArray[np.float64]
-POSTURES = (GraspPosture.POWER, GraspPosture.PRECISION, GraspPosture.LATERAL)
 
 
 @dataclass(frozen=True)

@@ -38,10 +38,11 @@ from ..errors import ConfigError
 from ..hands import GraspPosture
 from .planning import VelocityRamp
 
-__all__ = ["PostureDecision"]
+__all__ = ["PostureDecision", "POSTURES"]
 
 F = NDArray[np.float64]
-_CLASSES = (GraspPosture.POWER, GraspPosture.PRECISION, GraspPosture.LATERAL)
+#: the posture decoder's class order (``training.py``'s default ``classes``)
+POSTURES = (GraspPosture.POWER, GraspPosture.PRECISION, GraspPosture.LATERAL)
 
 
 class PostureDecision:
@@ -87,11 +88,11 @@ class PostureDecision:
             return assigned, True
         p = np.asarray(probabilities, dtype=np.float64)
         if not np.all(np.isfinite(p)):  # no decoder (an assigned stage without assignment)
-            return _CLASSES[0], True
+            return POSTURES[0], True
         if self.smoothing > 0.0:
             self._avg = p.copy() if self._avg is None else self.smoothing * self._avg + (1.0 - self.smoothing) * p
             p = self._avg
-        return _CLASSES[int(np.argmax(p))], True
+        return POSTURES[int(np.argmax(p))], True
 
     @staticmethod
     def gain(ramp: VelocityRamp, posture: GraspPosture, decided: bool) -> float:

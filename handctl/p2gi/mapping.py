@@ -296,22 +296,15 @@ class PointCloudMap:
             cand = world[inside]
             spacing2 = self.config.min_spacing_m ** 2
             near = self._near_stored(cand, spacing2)
-            if n_in == 1:  # nothing of this frame to be near
-                if near[0]:
-                    too_close = 1
-                else:
-                    self._store(cand, cand_zf)
-                    added = 1
-                return MapUpdate(added, too_close, n_out, n_sensors - n_ok, False)
-            pair = (np.add.reduce((cand[:, None, :] - cand[None, :, :]) ** 2, axis=-1) < spacing2).tolist()
+            # one candidate has nothing of its own frame to be near: no pair table
+            pair = (np.add.reduce((cand[:, None, :] - cand[None, :, :]) ** 2, axis=-1) < spacing2).tolist() if n_in > 1 else []
             kept: list[int] = []
             for i, ni in enumerate(near.tolist()):
                 if ni:
                     too_close += 1
                     continue
-                row = pair[i]
                 for j in kept:
-                    if row[j]:
+                    if pair[i][j]:
                         too_close += 1
                         break
                 else:
@@ -387,21 +380,17 @@ class PointCloudMap:
         # sorted heights), unless no window there reaches floor_min_points: then the first
         # qualifying window may lie higher up and every count is taken, as before.
         n_low = int(np.count_nonzero(zs <= zs[0] + c.floor_search_m))
-        first = -1
-        if n_low:
-            counts_low = np.searchsorted(zs, zs[:n_low] + c.floor_band_m, side="right") - np.arange(n_low)
-            densest = int(counts_low.max())
-            need = max(c.floor_min_points, math.ceil(0.5 * densest))
-            if densest >= need:
-                first = int((counts_low >= need).argmax())
-        if first < 0:
-            counts = np.searchsorted(zs, zs + c.floor_band_m, side="right") - np.arange(len(zs))
-            low = zs <= zs[0] + c.floor_search_m
-            need = max(c.floor_min_points, math.ceil(0.5 * int(counts[low].max())))
-            full = (counts >= need).nonzero()[0]
+        counts_low = np.searchsorted(zs, zs[:n_low] + c.floor_band_m, side="right") - np.arange(n_low)
+        densest = int(counts_low.max())
+        need = max(c.floor_min_points, math.ceil(0.5 * densest))
+        if densest >= need:
+            first = int((counts_low >= need).argmax())
+        else:  # none in the prefix: the counts of the windows above it, the same comparisons
+            above = np.searchsorted(zs, zs[n_low:] + c.floor_band_m, side="right") - np.arange(n_low, len(zs))
+            full = (above >= need).nonzero()[0]
             if full.size == 0:
                 return none
-            first = int(full[0])
+            first = n_low + int(full[0])
         lo = float(zs[first])
         top = lo + c.floor_band_m
         band = (z >= lo) & (z <= top)

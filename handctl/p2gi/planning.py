@@ -182,7 +182,6 @@ class FingerPlanner:
         reached = below.any(axis=1).tolist()
         cs = self._c_list
         margin = self.aperture_margin_m
-        probes_c = self._probes_c[p]
         closure = [1.0] * 4
         c_open = [0.0] * 4
         hit = reached[0]
@@ -207,7 +206,7 @@ class FingerPlanner:
             closure[f] = ck
             # the touching probe's direction from the centre (or axis), interpolated to the
             # touching instant; the contact is where that direction meets the surface
-            pr = probes_c[:, j, k, f].tolist()
+            pr = pc[:, j, k, f].tolist()
             n = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) or 1.0
             contacts[f] = [(pr[i] - r1[i]) + r[i] / n * 0.5 * size for i in range(3)]
             i = k

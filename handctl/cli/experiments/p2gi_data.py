@@ -55,7 +55,6 @@ F = NDArray[np.float64]
 MIN_SHAPE_POINTS = 3
 TRAINING_TASKS: tuple[tuple[str, GraspPosture], ...] = P2GI_TASKS
 EXPERIMENTER = 0
-_POSTURES = (GraspPosture.POWER, GraspPosture.PRECISION, GraspPosture.LATERAL)
 #: which offset the shape regressor learns (see the module docstring): "cloud" or "note7"
 OFFSET_LABEL = "cloud"
 
@@ -127,7 +126,7 @@ def collect(tasks: Sequence[tuple[str, GraspPosture]], decoders: Decoders, *, su
     for spec, p in tasks:
         for k in trials:
             if assigned == "wrong":
-                jobs += [(spec, p, k, w) for w in GraspPosture if w is not p and w in _POSTURES]
+                jobs += [(spec, p, k, w) for w in GraspPosture if w is not p]
             else:
                 jobs.append((spec, p, k, p if assigned else None))
     for spec, p, k, a in progress(jobs, len(jobs), desc, enabled=not quiet):
