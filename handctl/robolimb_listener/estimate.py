@@ -236,7 +236,7 @@ class CurrentListener:
             c = min(1.0, c + moved_s / close_s)
             # a stall after a run from the open stop as long as a full close (within the
             # tolerance) is the closed stop too, even when the estimate falls short of it
-            full = run_s + run_m * self.coast_s - k * run_load
+            full = self._measured_s(run_s, run_m, run_load)
             full_run = self.adapt_rate > 0 and anchor == 0.0 and abs(full / close_s - 1.0) <= self.adapt_tolerance
             if seg.stalled and (c >= 1.0 - self.snap_margin or full_run):
                 c = 1.0
@@ -286,10 +286,16 @@ class CurrentListener:
         self._closure[d] = c
         return MotionEstimate(seg, c, c * timing.range_deg, (1.0 - c) * close_s, c * open_s)
 
+    def _measured_s(self, run_s: float, coasted: int, load_s: float) -> float:
+        """Full-speed travel time, s, of a run: its unobstructed time ``run_s`` plus the coast of
+        its ``coasted`` motions that ended on a stop command, less the slowdown its ``load_s``
+        (s x other moving digits) caused."""
+        return run_s + coasted * self.coast_s - self.load_slowdown * load_s
+
     def _adapt(self, digit: str, closing: bool, current_s: float, run_s: float, coasted: int,
                load_s: float = 0.0, t: float | None = None) -> float:
         """A new full-travel time from one end-stop-to-end-stop run of ``digit`` that ended at ``t`` (s)."""
-        measured_s = run_s + coasted * self.coast_s - self.load_slowdown * load_s
+        measured_s = self._measured_s(run_s, coasted, load_s)
         if self.adapt_rate <= 0:
             return current_s
         if self._filter is not None and self._filter.note_run(digit, measured_s / current_s, t):
