@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import ConfigError
 
 __all__ = ["SceneObject", "TableScene", "GraspCandidate", "CandidateSource", "GripDatabase",
-           "demonstration_unreachable", "rotate_about_object", "angle_deg", "SHAPE_GRIPS"]
+           "demonstration_unreachable", "demonstration_rotation", "rotate_about_object", "angle_deg", "SHAPE_GRIPS"]
 
 #: which library grips suit which object shape (the grips' taxonomy, thesis Table 3.1)
 SHAPE_GRIPS: dict[str, tuple[str, ...]] = {
@@ -87,6 +87,34 @@ def rotate_about_object(direction: ArrayLike, rx_deg: float, rz_deg: float) -> N
     """``direction`` rotated by ``rx_deg`` about the object's x axis, then ``rz_deg`` about
     its z axis (the demonstration hand's two guides, seed Fig. 4b)."""
     return _rotate_unit(_unit(direction), rx_deg, rz_deg)
+
+
+def demonstration_rotation(base: ArrayLike, desired: ArrayLike, *, current_rx_deg: float = 0.0,
+                           current_rz_deg: float = 0.0, step_deg: float = 5.0) -> tuple[float, float]:
+    """The demonstration hand's two guide rotations, degrees, that bring its palm normal
+    ``base`` closest to ``desired``, turning the least from where the guides are now.
+
+    The guides turn one way only (inputs 3 / 4 of the cursor), so a rotation is reached by
+    going forward from ``current_rx_deg`` / ``current_rz_deg``. Candidates lie on a
+    ``step_deg`` grid over [0, 360); among those within the same 5-degree band of angle to
+    ``desired``, the one with the least forward turning wins (ties: the smaller angles).
+
+    :returns: ``(rx_deg, rz_deg)`` for :func:`rotate_about_object`.
+    :raises ConfigError: when ``base`` or ``desired`` is the zero vector.
+    """
+    best: tuple[float, float, float, float] | None = None
+    # angle_deg(rotate_about_object(base, rx, rz), desired) with both directions normalised
+    # once for the whole grid instead of once per cell (the same bits)
+    unit_base, unit_desired = _unit(base), _unit(desired)
+    for rx in np.arange(0.0, 360.0, step_deg):
+        for rz in np.arange(0.0, 360.0, step_deg):
+            ang = _angle_of_units(_unit(_rotate_unit(unit_base, rx, rz)), unit_desired)
+            turn = (rx - current_rx_deg) % 360 + (rz - current_rz_deg) % 360
+            key = (round(ang / 5.0), turn, float(rx), float(rz))
+            if best is None or key < best:
+                best = key
+    assert best is not None
+    return best[2], best[3]
 
 
 @dataclass(frozen=True)

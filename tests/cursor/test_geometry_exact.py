@@ -59,3 +59,21 @@ def test_rotation_plan_picks_what_the_reference_grid_picks(base: tuple[float, fl
     want = rotation_plan_reference(b, demo_rx, demo_rz, np.asarray(desired))
     plan = _rotation_plan(SimpleNamespace(demo_base=b, demo_rx_deg=demo_rx, demo_rz_deg=demo_rz), np.asarray(desired))
     assert (plan.rx_deg, plan.rz_deg) == want
+
+
+def test_demonstration_rotation_turns_the_palm_onto_the_target_by_hand() -> None:
+    import pytest
+
+    from handctl.cursor.grasps import demonstration_rotation
+    from handctl.errors import ConfigError
+
+    # (1, 0, 0) is unchanged by a turn about x; a quarter turn about z makes it (0, 1, 0), and
+    # the least forward turning from (0, 0) spends nothing on x
+    assert demonstration_rotation((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)) == (0.0, 90.0)
+    # the guides turn forward only: from rz = 100 the way to 90 is 350 degrees, still the only one
+    assert demonstration_rotation((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), current_rz_deg=100.0) == (0.0, 90.0)
+    # (0, 0, 1) is unchanged by any turn about z, so rz stays where it is; every turn about x
+    # moves it, so rx must come round to 0 (forward from 30: 330 degrees)
+    assert demonstration_rotation((0.0, 0.0, 1.0), (0.0, 0.0, 1.0), current_rx_deg=30.0, current_rz_deg=40.0) == (0.0, 40.0)
+    with pytest.raises(ConfigError):
+        demonstration_rotation((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))

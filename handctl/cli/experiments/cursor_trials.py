@@ -25,7 +25,7 @@ import numpy as np
 from ...cursor.calibration import calibrate_gains
 from ...cursor.controller import CursorController, DisplayFrame
 from ...cursor.dsp import BandGains, ChainConfig
-from ...cursor.grasps import GraspCandidate, SceneObject, TableScene, _angle_of_units, _rotate_unit, _unit, angle_deg
+from ...cursor.grasps import GraspCandidate, SceneObject, TableScene, angle_deg, demonstration_rotation
 from ...cursor.pipeline import BACK_INPUT, GraspPipeline, Stage, Transition
 from ...cursor.selectors import Activation, FourTargetSelector, ScanningSelector, Selector
 from ...sim import SimWorld
@@ -223,20 +223,10 @@ class _Plan:
 def _rotation_plan(pipeline: GraspPipeline, desired: np.ndarray, step: float = 5.0) -> _Plan:
     """The demonstration rotations (forward only, as inputs 3 / 4 turn one way) that bring
     the demonstration hand closest to ``desired`` with the least turning."""
-    base = pipeline.demo_base or (1.0, 0.0, 0.0)
-    best: tuple[float, float, float, float] | None = None
-    # angle_deg(rotate_about_object(base, rx, rz), desired) with base and desired normalised
-    # once for the whole grid instead of once per cell (the same bits)
-    unit_base, unit_desired = _unit(base), _unit(desired)
-    for rx in np.arange(0.0, 360.0, step):
-        for rz in np.arange(0.0, 360.0, step):
-            ang = _angle_of_units(_unit(_rotate_unit(unit_base, rx, rz)), unit_desired)
-            turn = (rx - pipeline.demo_rx_deg) % 360 + (rz - pipeline.demo_rz_deg) % 360
-            key = (round(ang / 5.0), turn, float(rx), float(rz))
-            if best is None or key < best:
-                best = key
-    assert best is not None
-    return _Plan(best[2], best[3])
+    rx, rz = demonstration_rotation(pipeline.demo_base or (1.0, 0.0, 0.0), desired,
+                                    current_rx_deg=pipeline.demo_rx_deg,
+                                    current_rz_deg=pipeline.demo_rz_deg, step_deg=step)
+    return _Plan(rx, rz)
 
 
 def _acceptable(c: GraspCandidate | None, task: GraspTask, tolerance: float) -> bool:
