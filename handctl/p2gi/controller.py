@@ -125,6 +125,33 @@ class EMGCloseOpen:
         return self._trig.state is TriggerState.HIGH
 
 
+class _LastOutput:
+    """One decoder's output for the last input vector it was given, reused (as a copy)
+    when the next step's input is the same bytes: the forward pass is a deterministic
+    function of the input and the weights, so this is the value it would compute again.
+    In the closed-loop trials ~40 % of the posture inputs and ~27 % of the shape inputs
+    repeat the previous step's (no cloud yet: zero centre and axes, every distance at the
+    range limit; the phase unchanged). A decoder's weights must not be changed in place
+    while a controller uses it (fine-tuning makes a new :class:`MLP`).
+
+    :param method: ``"predict_proba"`` or ``"predict"``.
+    """
+
+    def __init__(self, method: str) -> None:
+        self.method = method
+        self._model: MLP | None = None
+        self._key = b""
+        self._out: F = np.empty(0)
+
+    def get(self, model: MLP, x: F) -> F:
+        """``getattr(model, method)(x)[0]`` for one input vector ``x`` (float64)."""
+        key = x.tobytes()
+        if model is not self._model or key != self._key:
+            self._out = getattr(model, self.method)(x)[0]
+            self._model, self._key = model, key
+        return self._out.copy()
+
+
 class P2GIController:
     """The 40 Hz P2GI loop on the interfaces.
 
@@ -191,6 +218,8 @@ class P2GIController:
         self.phase = 0.0
         self._last_t: float | None = None
         self._joints_fallback = self.planner.path(GraspPosture.POWER)[0]
+        self._posture_memo = _LastOutput("predict_proba")
+        self._shape_memo = _LastOutput("predict")
 
     def reset(self) -> None:
         """Start a new reach: forget the map, the tracked object and the records; phase 0."""
@@ -218,14 +247,14 @@ class P2GIController:
         pin = posture_features(pts, frame.distance_mm, self.phase, self.map.config.max_range_mm)
         sin = shape_features(pin, q)
         if self.decoders.posture is not None:
-            probs = self.decoders.posture.predict_proba(pin)[0]
+            probs = self._posture_memo.get(self.decoders.posture, pin)
         else:
             probs = np.full(3, np.nan)
         posture, ready = self.decision.decide(probs, len(pts), self.assigned)  # decision.py
         cloud_c = pin[:3] * 1e-3
         have_cloud = len(pts) >= self.min_points
         if self.decoders.shape is not None:
-            est = self.decoders.shape.predict(sin)[0]
+            est = self._shape_memo.get(self.decoders.shape, sin)
             size_m, offset = max(float(est[0]) * 1e-3, 0.0), est[1:4] * 1e-3
         else:
             size_m, offset = self.default_size_m, np.zeros(3)

@@ -12,6 +12,7 @@ out of the filter; the planner reads the estimate back in the hand frame.
 from __future__ import annotations
 
 import numpy as np
+from numpy import dot
 from filterpy.kalman import KalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
@@ -53,7 +54,7 @@ class ObjectTracker:
 
     def update(self, t: float, centre_world_m: ArrayLike, size_m: float) -> tuple[F, float]:
         """Fuse one measurement taken at ``t`` s; returns the filtered ``(centre, size)``."""
-        z = self._z  # the measurement column [x, y, z, size] (filterpy keeps a copy)
+        z = self._z  # the measurement column [x, y, z, size]
         z[:3, 0] = centre_world_m
         z[3, 0] = float(size_m)
         kf = self._kf
@@ -62,10 +63,30 @@ class ObjectTracker:
         else:
             dt = max(t - self._t, 0.0)
             kf.Q = self._q_per_s * dt
-            kf.predict()
-            kf.update(z)
+            self._predict_update(kf, z)
         self._t = t
         return self.centre_m, self.size_m
+
+    @staticmethod
+    def _predict_update(kf: KalmanFilter, z: F) -> None:
+        """filterpy's ``kf.predict()`` then ``kf.update(z)`` for this filter (no control
+        input, ``z`` a (4, 1) column): the same ``dot`` calls on the same arrays in the same
+        order, so the same state and covariance bit for bit, without the per-call
+        bookkeeping (the prior and posterior copies, a deep copy of ``z``, the likelihood
+        resets) that costs about as much as the arithmetic. Only ``x`` and ``P`` are kept
+        (``tests/p2gi/test_speed_parts.py`` compares with filterpy's own methods)."""
+        f, h, r = kf.F, kf.H, kf.R
+        # predict: x = F x; P = alpha^2 F P F' + Q
+        x = dot(f, kf.x)
+        p = kf._alpha_sq * dot(dot(f, kf.P), f.T) + kf.Q
+        # update
+        y = z - dot(h, x)
+        pht = dot(p, h.T)
+        s = dot(h, pht) + r
+        k = dot(pht, kf.inv(s))
+        kf.x = x + dot(k, y)
+        i_kh = kf._I - dot(k, h)
+        kf.P = dot(dot(i_kh, p), i_kh.T) + dot(dot(k, r), k.T)
 
     @property
     def centre_m(self) -> F:
