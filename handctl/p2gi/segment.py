@@ -93,6 +93,12 @@ def object_mask(points_hand_m: ArrayLike, up_hand: ArrayLike, rule: SupportRule 
     if not r.enabled or k < 2:
         return np.ones(k, dtype=bool)
     h = p @ up
+    # No gap can exceed the whole height range: the sorted differences are each at most
+    # ``max - min`` exactly, and rounding is monotonic, so when the rounded range is not
+    # above ``gap_m`` no rounded difference is either (a nan height fails this test and
+    # takes the sort below). The common case, a cloud with no vertical hole, skips the sort.
+    if float(h.max()) - float(h.min()) <= r.gap_m:
+        return np.ones(k, dtype=bool)
     order = np.argsort(h, kind="stable")
     hs = h[order]
     breaks = ((hs[1:] - hs[:-1]) > r.gap_m).nonzero()[0]  # np.diff is this subtraction

@@ -12,8 +12,8 @@ out of the filter; the planner reads the estimate back in the hand frame.
 from __future__ import annotations
 
 import numpy as np
-from numpy import dot
 from filterpy.kalman import KalmanFilter
+from numpy import dot
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["ObjectTracker"]

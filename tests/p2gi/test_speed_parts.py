@@ -9,6 +9,7 @@ tracker glue, and a second, memo-free evaluation of the forward kinematics.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -137,3 +138,62 @@ def test_sensor_poses_are_mains_gather_and_products(q: np.ndarray) -> None:
     origins, beams = HAND.sensor_poses(q)
     assert np.array_equal(origins, (rot @ pos_l[:, :, None])[..., 0] + org)
     assert np.array_equal(beams, (rot @ dir_l[:, :, None])[..., 0])
+
+
+@FAST
+@given(sd=hnp.arrays(np.float64, 4, elements=st.floats(1e-4, 0.05)), process=st.floats(0.0, 0.1),
+       initial=st.floats(1e-3, 0.2),
+       steps=st.lists(st.tuples(st.floats(0.0, 0.2), hnp.arrays(np.float64, 3, elements=st.floats(-2.0, 2.0)),
+                                st.floats(0.0, 0.3)), min_size=2, max_size=40))
+def test_tracker_is_filterpys_predict_and_update_for_any_noise(sd: np.ndarray, process: float, initial: float,
+                                                               steps: list[tuple[float, np.ndarray, float]]) -> None:
+    # the fast tracker evaluates filterpy's equations itself; the reference calls
+    # KalmanFilter.predict() and .update(), so the state and covariance must match bit for bit
+    fast = ObjectTracker(sd, process_sd_m_per_sqrt_s=process, initial_sd_m=initial)
+    ref = ReferenceTracker(sd, process_sd_m_per_sqrt_s=process, initial_sd_m=initial)
+    t = 0.0
+    for dt, centre, size in steps:
+        t += dt
+        (ca, sa), (cb, sb) = fast.update(t, centre, size), ref.update(t, centre, size)
+        assert np.array_equal(ca, cb) and sa == sb
+        assert np.array_equal(fast.covariance, ref.covariance)
+
+
+def test_decoder_output_is_reused_only_for_the_same_input_and_model() -> None:
+    from handctl.p2gi.controller import _LastOutput
+
+    dec = load_baseline()
+    assert dec.posture is not None and dec.shape is not None
+    rng = np.random.default_rng(3)
+    xs = [rng.normal(size=32) for _ in range(3)]
+    memo = _LastOutput("predict_proba")
+    # repeats, a changed input, a change of -0.0 / 0.0 (other bytes: computed again)
+    seq = [xs[0], xs[0].copy(), xs[1], xs[1], xs[0], np.zeros(32), -np.zeros(32), xs[2]]
+    outs = []
+    for x in seq:
+        got = memo.get(dec.posture, x)
+        assert np.array_equal(got, dec.posture.predict_proba(x)[0])
+        outs.append(got)
+    outs[0][...] = 0.0  # a record's probabilities are its own: writing one changes no other
+    assert np.array_equal(outs[1], dec.posture.predict_proba(xs[0])[0])
+    shape = _LastOutput("predict")
+    s = rng.normal(size=48)
+    assert np.array_equal(shape.get(dec.shape, s), dec.shape.predict(s)[0])
+    other = load_baseline().shape  # another model object: never the first one's output
+    assert other is not None
+    assert np.array_equal(shape.get(other, s), other.predict(s)[0])
+
+
+tight = st.floats(-0.013, 0.013) | st.sampled_from([0.0, 0.012, -0.012, float("nan"), float("inf"), -float("inf")])
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered in subtract:RuntimeWarning")  # inf - inf, both
+@FAST
+@given(z=st.lists(tight, min_size=2, max_size=40), gap=st.sampled_from([0.005, 0.012, 0.024]))
+def test_support_rule_on_clouds_without_a_hole_equals_mains(z: list[float], gap: float) -> None:
+    # clouds whose whole height range is about the gap (the no-sort shortcut) or just over
+    # it, with nan and infinite heights, and points exactly gap_m apart
+    pts = np.array([[0.001 * i, 0.0, h] for i, h in enumerate(z)])
+    rule = SupportRule(gap_m=gap, min_points=2)
+    up = np.array([0.0, 0.0, 1.0])
+    assert np.array_equal(object_mask(pts, up, rule), reference_object_mask(pts, up, rule))
