@@ -286,20 +286,16 @@ class PointCloudMap:
         self._n_rejected += n_out
         added = too_close = 0
         if n_in:
-            org, beam = self._last_rays
-            # rule 3's floor height (on every sensor, as the products and the vectorised
-            # trigonometry give the same bits only on the same array shapes)
-            up = rot[2]
-            theta = np.arccos(np.minimum(np.maximum(-(beam @ up), -1.0), 1.0))  # beam @ up: world z of each beam
-            phi = np.maximum(theta - self._cone_half_rad, 0.0)
-            cand_zf = ((org @ up + pos[2]) - d * 1e-3 * np.cos(phi))[inside]
             cand = world[inside]
             spacing2 = self.config.min_spacing_m ** 2
-            near = self._near_stored(cand, spacing2)
-            # one candidate has nothing of its own frame to be near: no pair table
-            pair = (np.add.reduce((cand[:, None, :] - cand[None, :, :]) ** 2, axis=-1) < spacing2).tolist() if n_in > 1 else []
+            near_l = self._near_stored(cand, spacing2).tolist()
+            # the pair table is read only between candidates that are not near a stored
+            # point (kept ones, and the one being tested): with at most one such candidate
+            # it is never read (a hand lingering over a scanned surface)
+            pair = (np.add.reduce((cand[:, None, :] - cand[None, :, :]) ** 2, axis=-1) < spacing2).tolist() \
+                if n_in - sum(near_l) > 1 else []
             kept: list[int] = []
-            for i, ni in enumerate(near.tolist()):
+            for i, ni in enumerate(near_l):
                 if ni:
                     too_close += 1
                     continue
@@ -310,6 +306,14 @@ class PointCloudMap:
                 else:
                     kept.append(i)
             if kept:
+                # rule 3's floor height, only for a frame that stores points (most frames of
+                # a closing hand store none); on every sensor, as the products and the
+                # vectorised trigonometry give the same bits only on the same array shapes
+                org, beam = self._last_rays
+                up = rot[2]
+                theta = np.arccos(np.minimum(np.maximum(-(beam @ up), -1.0), 1.0))  # beam @ up: world z of each beam
+                phi = np.maximum(theta - self._cone_half_rad, 0.0)
+                cand_zf = ((org @ up + pos[2]) - d * 1e-3 * np.cos(phi))[inside]
                 self._store(cand[kept], cand_zf[kept])
                 added = len(kept)
         return MapUpdate(added, too_close, n_out, n_sensors - n_ok, False)
