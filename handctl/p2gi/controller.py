@@ -41,7 +41,7 @@ from .mapping import MapConfig, PointCloudMap
 from .mlp import MLP
 from .output import output_for
 from .planning import FingerPlanner, GraspPlan, VelocityRamp
-from .segment import SupportRule, object_mask
+from .segment import SupportRule, object_rows
 from .tracking import ObjectTracker
 
 __all__ = ["P2GIController", "StepRecord", "EMGCloseOpen", "Decoders"]
@@ -243,7 +243,8 @@ class P2GIController:
         self.map.update(frame, pose, q)
         cloud = self.map.object_points(pose)  # view(pose).object_hand_m
         rot = self.map.rotation(pose)  # matrix_from_quat, as the map computed it for this pose
-        pts = cloud[object_mask(cloud, rot[2], self.support_rule)]  # segment.py
+        keep = object_rows(cloud, rot[2], self.support_rule)  # segment.py; None: every point
+        pts = cloud if keep is None else cloud[keep]
         pin = posture_features(pts, frame.distance_mm, self.phase, self.map.config.max_range_mm)
         sin = shape_features(pin, q)
         if self.decoders.posture is not None:

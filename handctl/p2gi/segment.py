@@ -44,7 +44,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ..errors import ConfigError
 
-__all__ = ["SupportRule", "object_mask"]
+__all__ = ["SupportRule", "object_mask", "object_rows"]
 
 F = NDArray[np.float64]
 
@@ -79,6 +79,18 @@ def object_mask(points_hand_m: ArrayLike, up_hand: ArrayLike, rule: SupportRule 
         with no vertical gap.
     :raises ConfigError: when the shapes are wrong or ``up_hand`` is not a unit vector (within 1e-3).
     """
+    p = np.asarray(points_hand_m, dtype=np.float64)
+    mask = object_rows(p, up_hand, rule)
+    return np.ones(len(p), dtype=bool) if mask is None else mask
+
+
+def object_rows(points_hand_m: ArrayLike, up_hand: ArrayLike,
+                rule: SupportRule | None = None) -> NDArray[np.bool_] | None:
+    """:func:`object_mask`, with ``None`` for "every point" (no copy of the cloud needed:
+    the controller's common case).
+
+    :raises ConfigError: as :func:`object_mask`.
+    """
     r = rule if rule is not None else _DEFAULT
     p = np.asarray(points_hand_m, dtype=np.float64)
     up = np.asarray(up_hand, dtype=np.float64)
@@ -91,19 +103,19 @@ def object_mask(points_hand_m: ArrayLike, up_hand: ArrayLike, rule: SupportRule 
     up = up / norm
     k = len(p)
     if not r.enabled or k < 2:
-        return np.ones(k, dtype=bool)
+        return None
     h = p @ up
     # No gap can exceed the whole height range: the sorted differences are each at most
     # ``max - min`` exactly, and rounding is monotonic, so when the rounded range is not
     # above ``gap_m`` no rounded difference is either (a nan height fails this test and
     # takes the sort below). The common case, a cloud with no vertical hole, skips the sort.
     if float(h.max()) - float(h.min()) <= r.gap_m:
-        return np.ones(k, dtype=bool)
+        return None
     order = np.argsort(h, kind="stable")
     hs = h[order]
     breaks = ((hs[1:] - hs[:-1]) > r.gap_m).nonzero()[0]  # np.diff is this subtraction
     if breaks.size == 0:
-        return np.ones(k, dtype=bool)
+        return None
     starts = np.concatenate([[0], breaks + 1])
     ends = np.concatenate([breaks + 1, [k]])
     big = np.flatnonzero(ends - starts >= r.min_points)

@@ -19,7 +19,7 @@ from handctl.hands import allegro_p2gi
 from handctl.hands.kinematics import AllegroKinematics
 from handctl.p2gi import PointCloudMap, load_baseline
 from handctl.p2gi.mapping import MapConfig, _cov_rows
-from handctl.p2gi.segment import SupportRule, object_mask
+from handctl.p2gi.segment import SupportRule, object_mask, object_rows
 from handctl.p2gi.tracking import ObjectTracker
 
 HAND = allegro_p2gi()
@@ -85,7 +85,10 @@ def test_support_rule_equals_mains(z: list[float], xy: float, tilt: float, gap: 
     pts = np.array([[xy + 0.001 * i, -xy, h] for i, h in enumerate(z)]).reshape(-1, 3)
     pts = pts @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]).T  # heights along ``up``
     rule = SupportRule(gap_m=gap, enabled=enabled)
-    assert np.array_equal(object_mask(pts, up, rule), reference_object_mask(pts, up, rule))
+    ref = reference_object_mask(pts, up, rule)
+    assert np.array_equal(object_mask(pts, up, rule), ref)
+    rows = object_rows(pts, up, rule)
+    assert ref.all() if rows is None else np.array_equal(rows, ref)
 
 
 @FAST
@@ -196,4 +199,7 @@ def test_support_rule_on_clouds_without_a_hole_equals_mains(z: list[float], gap:
     pts = np.array([[0.001 * i, 0.0, h] for i, h in enumerate(z)])
     rule = SupportRule(gap_m=gap, min_points=2)
     up = np.array([0.0, 0.0, 1.0])
-    assert np.array_equal(object_mask(pts, up, rule), reference_object_mask(pts, up, rule))
+    ref = reference_object_mask(pts, up, rule)
+    assert np.array_equal(object_mask(pts, up, rule), ref)
+    rows = object_rows(pts, up, rule)  # the controller's form: None for every point
+    assert ref.all() if rows is None else np.array_equal(rows, ref)
