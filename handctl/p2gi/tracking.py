@@ -11,6 +11,8 @@ out of the filter; the planner reads the estimate back in the hand frame.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from numpy import dot
@@ -47,6 +49,12 @@ class ObjectTracker:
         self._q_per_s = np.eye(4) * self.process_sd ** 2  # Q = this * dt, as (eye * sd**2) * dt
         self._z = np.empty((4, 1))
         self._t: float | None = None
+        # the filter per component (see _components): the diagonals of R, Q per second, P and x
+        self._r = np.diag(kf.R).tolist()
+        self._q = np.diag(self._q_per_s).tolist()
+        self._p = np.diag(kf.P).tolist()
+        self._x: list[float] = []
+        self._scalar = True  # False once a measurement the per-component form does not cover arrived
 
     @property
     def initialised(self) -> bool:
@@ -58,14 +66,43 @@ class ObjectTracker:
         z[:3, 0] = centre_world_m
         z[3, 0] = float(size_m)
         kf = self._kf
+        zl = z[:, 0].tolist()
+        # finite and no -0.0 (whose sign a product with the identity does not keep)
+        self._scalar = self._scalar and all(math.isfinite(v) and (v != 0.0 or math.copysign(1.0, v) > 0) for v in zl)
         if self._t is None:
             kf.x = z.copy()
-        else:
-            dt = max(t - self._t, 0.0)
-            kf.Q = self._q_per_s * dt
+            self._x = zl
+        elif self._scalar:
+            self._components(zl, max(t - self._t, 0.0))
+        else:  # the matrix form (kf.x and kf.P are always the current state)
+            kf.Q = self._q_per_s * max(t - self._t, 0.0)
             self._predict_update(kf, z)
         self._t = t
         return self.centre_m, self.size_m
+
+    def _components(self, z: list[float], dt: float) -> None:
+        """filterpy's ``predict`` + ``update`` per component, on Python floats.
+
+        Every matrix of this filter is diagonal (F = H = I; Q, R and the prior P diagonal),
+        so P stays diagonal and the four components are four scalar filters. Each matrix
+        product's diagonal then has one non-zero term, so numpy's (BLAS's) result is that
+        one rounded product whatever order it sums in, the inverse of the diagonal S is the
+        reciprocal of each entry, and a product with the identity returns its argument for
+        finite values other than -0.0 (the only measurements taken here). Per component,
+        as filterpy computes it: ``p += q dt; s = p + r; k = p (1 / s);
+        x += k (z - x); p = ((1 - k) p)(1 - k) + (k r) k``; the same doubles
+        (``tests/p2gi/test_speed_parts.py`` checks them against filterpy's own methods).
+        """
+        xs, ps, r, q = self._x, self._p, self._r, self._q
+        for i in range(4):
+            p = ps[i] + q[i] * dt
+            k = p * (1.0 / (p + r[i]))
+            xs[i] = xs[i] + k * (z[i] - xs[i])
+            a = 1.0 - k
+            ps[i] = (a * p) * a + (k * r[i]) * k
+        kf = self._kf
+        kf.x = np.array(xs)[:, None]
+        kf.P = np.diag(ps)
 
     @staticmethod
     def _predict_update(kf: KalmanFilter, z: F) -> None:

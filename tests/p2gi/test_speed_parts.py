@@ -150,16 +150,33 @@ def test_sensor_poses_are_mains_gather_and_products(q: np.ndarray) -> None:
                                 st.floats(0.0, 0.3)), min_size=2, max_size=40))
 def test_tracker_is_filterpys_predict_and_update_for_any_noise(sd: np.ndarray, process: float, initial: float,
                                                                steps: list[tuple[float, np.ndarray, float]]) -> None:
-    # the fast tracker evaluates filterpy's equations itself; the reference calls
-    # KalmanFilter.predict() and .update(), so the state and covariance must match bit for bit
+    # the fast tracker evaluates filterpy's equations itself, per component while every
+    # measurement is finite and not -0.0 (then in matrix form); the reference calls
+    # KalmanFilter.predict() and .update(): state and covariance must match byte for byte
     fast = ObjectTracker(sd, process_sd_m_per_sqrt_s=process, initial_sd_m=initial)
     ref = ReferenceTracker(sd, process_sd_m_per_sqrt_s=process, initial_sd_m=initial)
     t = 0.0
     for dt, centre, size in steps:
         t += dt
         (ca, sa), (cb, sb) = fast.update(t, centre, size), ref.update(t, centre, size)
-        assert np.array_equal(ca, cb) and sa == sb
-        assert np.array_equal(fast.covariance, ref.covariance)
+        assert ca.tobytes() == cb.tobytes() and np.float64(sa).tobytes() == np.float64(sb).tobytes()
+        assert fast.covariance.tobytes() == ref.covariance.tobytes()
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # nan and inf in both filters' arithmetic
+@FAST
+@given(steps=st.lists(st.tuples(st.floats(0.0, 0.05), hnp.arrays(np.float64, 3, elements=st.sampled_from(
+    [0.0, -0.0, 0.1, -0.3, float("nan"), float("inf")]) | st.floats(-1.0, 1.0)), st.sampled_from([0.0, -0.0, 0.05])),
+    min_size=1, max_size=12))
+def test_tracker_takes_the_matrix_form_for_zero_signs_and_non_finite_values(
+        steps: list[tuple[float, np.ndarray, float]]) -> None:
+    fast, ref = ObjectTracker(), ReferenceTracker()
+    t = 0.0
+    for dt, centre, size in steps:
+        t += dt
+        (ca, sa), (cb, sb) = fast.update(t, centre, size), ref.update(t, centre, size)
+        assert ca.tobytes() == cb.tobytes() and np.float64(sa).tobytes() == np.float64(sb).tobytes()
+        assert fast.covariance.tobytes() == ref.covariance.tobytes()
 
 
 def test_decoder_output_is_reused_only_for_the_same_input_and_model() -> None:
