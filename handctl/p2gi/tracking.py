@@ -11,8 +11,11 @@ out of the filter; the planner reads the estimate back in the hand frame.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from filterpy.kalman import KalmanFilter
+from numpy import dot
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["ObjectTracker"]
@@ -46,6 +49,12 @@ class ObjectTracker:
         self._q_per_s = np.eye(4) * self.process_sd ** 2  # Q = this * dt, as (eye * sd**2) * dt
         self._z = np.empty((4, 1))
         self._t: float | None = None
+        # the filter per component (see _components): the diagonals of R, Q per second, P and x
+        self._r = np.diag(kf.R).tolist()
+        self._q = np.diag(self._q_per_s).tolist()
+        self._p = np.diag(kf.P).tolist()
+        self._x: list[float] = []
+        self._scalar = True  # False once a measurement the per-component form does not cover arrived
 
     @property
     def initialised(self) -> bool:
@@ -53,19 +62,68 @@ class ObjectTracker:
 
     def update(self, t: float, centre_world_m: ArrayLike, size_m: float) -> tuple[F, float]:
         """Fuse one measurement taken at ``t`` s; returns the filtered ``(centre, size)``."""
-        z = self._z  # the measurement column [x, y, z, size] (filterpy keeps a copy)
+        z = self._z  # the measurement column [x, y, z, size]
         z[:3, 0] = centre_world_m
         z[3, 0] = float(size_m)
         kf = self._kf
+        zl = z[:, 0].tolist()
+        # finite and no -0.0 (whose sign a product with the identity does not keep)
+        self._scalar = self._scalar and all(math.isfinite(v) and (v != 0.0 or math.copysign(1.0, v) > 0) for v in zl)
         if self._t is None:
             kf.x = z.copy()
-        else:
-            dt = max(t - self._t, 0.0)
-            kf.Q = self._q_per_s * dt
-            kf.predict()
-            kf.update(z)
+            self._x = zl
+        elif self._scalar:
+            self._components(zl, max(t - self._t, 0.0))
+        else:  # the matrix form (kf.x and kf.P are always the current state)
+            kf.Q = self._q_per_s * max(t - self._t, 0.0)
+            self._predict_update(kf, z)
         self._t = t
         return self.centre_m, self.size_m
+
+    def _components(self, z: list[float], dt: float) -> None:
+        """filterpy's ``predict`` + ``update`` per component, on Python floats.
+
+        Every matrix of this filter is diagonal (F = H = I; Q, R and the prior P diagonal),
+        so P stays diagonal and the four components are four scalar filters. Each matrix
+        product's diagonal then has one non-zero term, so numpy's (BLAS's) result is that
+        one rounded product whatever order it sums in, the inverse of the diagonal S is the
+        reciprocal of each entry, and a product with the identity returns its argument for
+        finite values other than -0.0 (the only measurements taken here). Per component,
+        as filterpy computes it: ``p += q dt; s = p + r; k = p (1 / s);
+        x += k (z - x); p = ((1 - k) p)(1 - k) + (k r) k``; the same doubles
+        (``tests/p2gi/test_speed_parts.py`` checks them against filterpy's own methods).
+        """
+        xs, ps, r, q = self._x, self._p, self._r, self._q
+        for i in range(4):
+            p = ps[i] + q[i] * dt
+            k = p * (1.0 / (p + r[i]))
+            xs[i] = xs[i] + k * (z[i] - xs[i])
+            a = 1.0 - k
+            ps[i] = (a * p) * a + (k * r[i]) * k
+        kf = self._kf
+        kf.x = np.array(xs)[:, None]
+        kf.P = np.diag(ps)
+
+    @staticmethod
+    def _predict_update(kf: KalmanFilter, z: F) -> None:
+        """filterpy's ``kf.predict()`` then ``kf.update(z)`` for this filter (no control
+        input, ``z`` a (4, 1) column): the same ``dot`` calls on the same arrays in the same
+        order, so the same state and covariance bit for bit, without the per-call
+        bookkeeping (the prior and posterior copies, a deep copy of ``z``, the likelihood
+        resets) that costs about as much as the arithmetic. Only ``x`` and ``P`` are kept
+        (``tests/p2gi/test_speed_parts.py`` compares with filterpy's own methods)."""
+        f, h, r = kf.F, kf.H, kf.R
+        # predict: x = F x; P = alpha^2 F P F' + Q
+        x = dot(f, kf.x)
+        p = kf._alpha_sq * dot(dot(f, kf.P), f.T) + kf.Q
+        # update
+        y = z - dot(h, x)
+        pht = dot(p, h.T)
+        s = dot(h, pht) + r
+        k = dot(pht, kf.inv(s))
+        kf.x = x + dot(k, y)
+        i_kh = kf._I - dot(k, h)
+        kf.P = dot(dot(i_kh, p), i_kh.T) + dot(dot(k, r), k.T)
 
     @property
     def centre_m(self) -> F:
