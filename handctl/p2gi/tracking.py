@@ -15,7 +15,6 @@ import math
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
-from numpy import dot
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["ObjectTracker"]
@@ -74,9 +73,10 @@ class ObjectTracker:
             self._x = zl
         elif self._scalar:
             self._components(zl, max(t - self._t, 0.0))
-        else:  # the matrix form (kf.x and kf.P are always the current state)
+        else:  # filterpy's own methods (kf.x and kf.P are always the current state)
             kf.Q = self._q_per_s * max(t - self._t, 0.0)
-            self._predict_update(kf, z)
+            kf.predict()
+            kf.update(z)
         self._t = t
         return self.centre_m, self.size_m
 
@@ -103,27 +103,6 @@ class ObjectTracker:
         kf = self._kf
         kf.x = np.array(xs)[:, None]
         kf.P = np.diag(ps)
-
-    @staticmethod
-    def _predict_update(kf: KalmanFilter, z: F) -> None:
-        """filterpy's ``kf.predict()`` then ``kf.update(z)`` for this filter (no control
-        input, ``z`` a (4, 1) column): the same ``dot`` calls on the same arrays in the same
-        order, so the same state and covariance bit for bit, without the per-call
-        bookkeeping (the prior and posterior copies, a deep copy of ``z``, the likelihood
-        resets) that costs about as much as the arithmetic. Only ``x`` and ``P`` are kept
-        (``tests/p2gi/test_speed_parts.py`` compares with filterpy's own methods)."""
-        f, h, r = kf.F, kf.H, kf.R
-        # predict: x = F x; P = alpha^2 F P F' + Q
-        x = dot(f, kf.x)
-        p = kf._alpha_sq * dot(dot(f, kf.P), f.T) + kf.Q
-        # update
-        y = z - dot(h, x)
-        pht = dot(p, h.T)
-        s = dot(h, pht) + r
-        k = dot(pht, kf.inv(s))
-        kf.x = x + dot(k, y)
-        i_kh = kf._I - dot(k, h)
-        kf.P = dot(dot(i_kh, p), i_kh.T) + dot(dot(k, r), k.T)
 
     @property
     def centre_m(self) -> F:

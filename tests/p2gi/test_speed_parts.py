@@ -151,7 +151,7 @@ def test_sensor_poses_are_mains_gather_and_products(q: np.ndarray) -> None:
 def test_tracker_is_filterpys_predict_and_update_for_any_noise(sd: np.ndarray, process: float, initial: float,
                                                                steps: list[tuple[float, np.ndarray, float]]) -> None:
     # the fast tracker evaluates filterpy's equations itself, per component while every
-    # measurement is finite and not -0.0 (then in matrix form); the reference calls
+    # measurement is finite and not -0.0 (after that, filterpy's own methods); the reference calls
     # KalmanFilter.predict() and .update(): state and covariance must match byte for byte
     fast = ObjectTracker(sd, process_sd_m_per_sqrt_s=process, initial_sd_m=initial)
     ref = ReferenceTracker(sd, process_sd_m_per_sqrt_s=process, initial_sd_m=initial)
