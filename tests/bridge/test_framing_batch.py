@@ -159,7 +159,7 @@ def test_prepare_run_builds_the_table_decode_uses() -> None:
     """The table made ahead (at a driver's configure) is the one a run of that size needs."""
     dec = fast.FrameDecoder(run_types=frozenset({SAMPLES}))
     dec.prepare_run(32)
-    assert list(dec._trailers) == [6 + 32 + 1 + 4]
+    assert list(dec._tables) == [6 + 32 + 1 + 4]
     wire = b"".join(ref.encode_frame(SAMPLES, k, bytes([k, 0]) * 16, boot=1) for k in range(20))
     (run,) = dec.feed_runs(wire)
-    assert isinstance(run, batch.FrameRun) and len(run) == 20 and list(dec._trailers) == [43]
+    assert isinstance(run, batch.FrameRun) and len(run) == 20 and list(dec._tables) == [43]

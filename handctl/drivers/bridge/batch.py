@@ -4,10 +4,11 @@ A streaming bridge sends a steady train of frames of one type and one size (an F
 SAMPLES at 1 kHz), and a reader that comes back every 50 ms finds fifty of them waiting.
 Decoding them one by one costs a few microseconds of Python each (trailer, CRC, COBS,
 header, sequence check, a :class:`~.framing.Frame` object), more than the device's whole
-budget. :func:`decode_run` does the same checks on the whole train at once (each CRC and
-trailer with one table look-up and the COBS walk in one tight loop, the headers and
-sequence numbers as numpy arrays) and returns one :class:`FrameRun` holding the payloads
-side by side.
+budget. :func:`decode_run` does the same checks on the whole train at once, as numpy
+operations on the (frames, bytes) array of the train: every CRC from a table of each byte
+position's share in it (:class:`RunTables`), every trailer with one look-up, the headers
+and sequence numbers as columns; only the COBS walk is a loop (a few code bytes a frame).
+It returns one :class:`FrameRun` holding the payloads side by side.
 
 It is only a fast path: it either proves that every piece is a well-formed frame that the
 frame-by-frame decoder would accept with no counter but ``frames`` and ``sequence_gaps``
@@ -24,14 +25,16 @@ import binascii
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .framing import HEADER_SIZE, PROTOCOL_VERSION, TRAILER_SIZE, Frame
 
-__all__ = ["FrameRun", "decode_run", "trailers_for", "MIN_RUN"]
+__all__ = ["FrameRun", "RunTables", "decode_run", "trailers_for", "MIN_RUN"]
 
-#: fewer pieces than this are decoded one by one (the array set-up costs ~40 us)
+#: fewer pieces than this are decoded one by one (the array set-up costs ~20 us)
 MIN_RUN = 8
 _SEQ_MOD = 1 << 16
+_ONES = np.ones(1 << 12, "<u2").tobytes()  # steps of one frame each, as u16 bytes
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,9 +80,49 @@ def trailers_for(stuffed_n: int) -> bytes:
     return groups.tobytes()
 
 
+class RunTables:
+    """What :func:`decode_run` looks up for frames of ``stuffed_n`` stuffed bytes (~300 KiB,
+    built in ~1 ms).
+
+    CRC-16/CCITT-FALSE is affine in the message bits: the CRC of ``n`` bytes is the CRC of
+    ``n`` zero bytes (init 0xFFFF) xor, for each position ``j``, the CRC (init 0) of byte
+    ``b_j`` followed by ``n - 1 - j`` zeros. :attr:`terms` holds that share for every
+    position and byte value (row ``j``, column ``b``, flattened), so a frame's CRC is one
+    gather and one xor-reduction. :attr:`trailers` is indexed by the xor of a frame's
+    shares: the trailer (as a little-endian u32 of its four bytes) of the CRC that xor
+    stands for.
+
+    :ivar stuffed_n: the frames' stuffed length (1..4095).
+    :ivar terms: (stuffed_n * 256,) u16. :ivar offsets: (stuffed_n,) start of each row.
+    :ivar trailers: (65536,) u32.
+    """
+
+    def __init__(self, stuffed_n: int) -> None:
+        if not 1 <= stuffed_n <= 0xFFF:
+            raise ValueError(f"stuffed length must be 1..4095, got {stuffed_n}")
+        self.stuffed_n = stuffed_n
+        # one byte's CRC (init 0), then each zero byte after it: crc' = (crc << 8) ^ T[crc >> 8]
+        byte = np.array([binascii.crc_hqx(bytes([b]), 0) for b in range(256)], np.uint16)
+        terms = np.empty((stuffed_n, 256), np.uint16)
+        row = byte
+        for j in range(stuffed_n - 1, -1, -1):
+            terms[j] = row
+            row = (row << 8) ^ byte[row >> 8]
+        self.terms: NDArray[np.uint16] = terms.ravel()
+        self.offsets: NDArray[np.intp] = np.arange(stuffed_n, dtype=np.intp) * 256
+        zeros = binascii.crc_hqx(bytes(stuffed_n), 0xFFFF)
+        by_crc = np.frombuffer(trailers_for(stuffed_n), "<u4")
+        self.trailers: NDArray[np.uint32] = by_crc[np.arange(1 << 16) ^ zeros]
+
+    def crc(self, stuffed: NDArray[np.uint8]) -> NDArray[np.uint16]:
+        """CRC-16/CCITT-FALSE of each row of ``stuffed`` (m, stuffed_n)."""
+        zeros = binascii.crc_hqx(bytes(self.stuffed_n), 0xFFFF)
+        return np.bitwise_xor.reduce(self.terms.take(stuffed + self.offsets), axis=1) ^ np.uint16(zeros)
+
+
 def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
                reset_types: frozenset[int], run_types: frozenset[int],
-               trailers: bytes) -> tuple[FrameRun, int] | None:
+               tables: RunTables) -> tuple[FrameRun, int] | None:
     """Decode ``pieces`` (each the bytes between two delimiters, all of one length, none
     empty or holding 0x00) as one run, if they are one.
 
@@ -87,7 +130,7 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
         (``None`` before any frame).
     :param reset_types: the decoder's reset frame types. :param run_types: frame types that
         may be returned as a run.
-    :param trailers: :func:`trailers_for` the pieces' stuffed length.
+    :param tables: :class:`RunTables` of the pieces' stuffed length.
     :returns: ``(run, sequence_gaps)``, or ``None`` when any piece would take another branch
         of the frame-by-frame decoder (damage, another type or boot, a duplicate, a stale or
         reset frame): then nothing was decided and the pieces must be decoded one by one.
@@ -97,18 +140,20 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
         return None
     width = len(pieces[0])
     stuffed_n = width - TRAILER_SIZE
-    if stuffed_n - 1 < HEADER_SIZE or stuffed_n > 0xFFF or len(trailers) != TRAILER_SIZE << 16:
+    if stuffed_n - 1 < HEADER_SIZE or stuffed_n != tables.stuffed_n:
         return None
-    # the trailer is a function of the CRC and the length: one look-up in the table checks
-    # its four bit-7 flags, its length field and its CRC field at once
-    crc = binascii.crc_hqx
-    if not all(map(trailers.startswith, [p[stuffed_n:] for p in pieces],
-                   [crc(p[:stuffed_n], 0xFFFF) << 2 for p in pieces])):
+    joined = bytearray(b"".join(pieces))
+    rows = np.frombuffer(joined, np.uint8).reshape(m, width)
+    # the trailer is a function of the CRC and the length: one look-up of each frame's CRC
+    # shares checks its four bit-7 flags, its length field and its CRC field at once
+    shares = np.bitwise_xor.reduce(tables.terms.take(rows[:, :stuffed_n] + tables.offsets), axis=1)
+    trailer = np.ndarray((m,), "<u4", joined, stuffed_n, (width,))
+    if tables.trailers.take(shares).tobytes() != trailer.tobytes():
         return None
     # COBS, in place: each code byte becomes the zero it stands for (the first one is
     # dropped below). A chain that overruns its frame, or a 0xFF block, is left to the
-    # one-by-one decoder; below 255 stuffed bytes a 0xFF code always overruns.
-    joined = bytearray(b"".join(pieces))
+    # one-by-one decoder; below 255 stuffed bytes a 0xFF code always overruns. (In Python:
+    # a few code bytes per frame, where numpy's set-up per step costs more than the walk.)
     check_ff = stuffed_n >= 0xFF
     for start in range(0, m * width, width):
         end = start + stuffed_n
@@ -121,28 +166,30 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
             i += code
         if i != end:
             return None
-    body = np.frombuffer(joined, np.uint8).reshape(m, width)[:, 1:stuffed_n]
-    version, frame_type, _, _, boot, length = body[0, :HEADER_SIZE].tolist()
+    version, frame_type, seq_lo, seq_hi, boot, length = joined[1:1 + HEADER_SIZE]
     payload_size = stuffed_n - 1 - HEADER_SIZE
     if (version != PROTOCOL_VERSION or frame_type not in run_types or frame_type in reset_types
             or length != payload_size or (last_boot is not None and boot != last_boot)):
         return None  # (another boot: a restart or a stale frame, the one-by-one decoder decides)
     # the header as three little-endian u16 per frame: version | type << 8, seq, boot | length << 8
-    head = np.ascontiguousarray(body[:, :HEADER_SIZE]).view("<u2")
-    fixed = head[:, ::2]  # version, type, boot, length: the same in every frame
-    if not (fixed == fixed[0]).all():
+    head = np.ndarray((m, 3), "<u2", joined, 1, (width, 2))
+    if head[:, ::2].tobytes() != head[0, ::2].tobytes() * m:  # version, type, boot, length: the same in every frame
         return None
-    # every frame must be ahead of the one before it (0 < ahead < 2**15): never a
-    # duplicate, a repeat of the previous frame or a stale one; a few dozen numbers, so in
-    # Python (numpy's set-up per call costs more here)
-    seq = head[:, 1].tolist()
+    # every frame must be ahead of the one before it (0 < ahead < 2**15, modulo 2**16):
+    # never a duplicate, a repeat of the previous frame or a stale one
+    seq = head[:, 1]
     gaps = 0
-    previous = seq[0] if last_seq is None else last_seq
-    for s in seq if last_seq is not None else seq[1:]:
-        ahead = (s - previous) % _SEQ_MOD
+    if last_seq is not None:
+        ahead = ((seq_lo | seq_hi << 8) - last_seq) % _SEQ_MOD
         if not 0 < ahead < _SEQ_MOD // 2:
             return None
-        gaps += ahead - 1
-        previous = s
-    run = FrameRun(frame_type, boot, version, tuple(seq), payload_size, body[:, HEADER_SIZE:].tobytes())
+        gaps = ahead - 1
+    if m > 1:
+        steps = seq[1:] - seq[:-1]  # u16: the step modulo 2**16
+        if steps.tobytes() != _ONES[:2 * (m - 1)]:  # not simply one after another: look closer
+            if steps.view(np.int16).min() <= 0:
+                return None
+            gaps += int(steps.sum(dtype=np.int64)) - (m - 1)
+    run = FrameRun(frame_type, boot, version, tuple(seq.tolist()), payload_size,
+                   rows[:, 1 + HEADER_SIZE:stuffed_n].tobytes())
     return run, gaps

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING
 from ...errors import ProtocolError
 
 if TYPE_CHECKING:
-    from .batch import FrameRun
+    from .batch import FrameRun, RunTables
 
 __all__ = [
     "PROTOCOL_VERSION",
@@ -304,19 +304,19 @@ class FrameDecoder:
         self._last_seq: int | None = None
         self._last_boot: int | None = None
         self._last_frame: Frame | None = None
-        self._trailers: dict[int, bytes] = {}  # per piece length, for decode_run
+        self._tables: dict[int, RunTables] = {}  # per piece length, for decode_run
 
     def prepare_run(self, payload_size: int) -> None:
-        """Build now, not at the first run, the table that checks runs of frames with
+        """Build now, not at the first run, the tables that check runs of frames with
         ``payload_size``-byte payloads (~1-5 ms once; below 248 bytes, where the frame's
         length does not depend on its bytes). Nothing changes in what is decoded."""
-        from .batch import trailers_for
+        from .batch import RunTables
 
         body = HEADER_SIZE + payload_size
         if self.run_types and 0 <= payload_size and body < 254:  # COBS adds exactly one byte
             width = body + 1 + TRAILER_SIZE
-            if width not in self._trailers:
-                self._trailers[width] = trailers_for(width - TRAILER_SIZE)
+            if width not in self._tables:
+                self._tables[width] = RunTables(width - TRAILER_SIZE)
 
     def reset(self) -> None:
         """Forget buffered bytes and the sequence state (e.g. after reopening a port)."""
@@ -389,7 +389,7 @@ class FrameDecoder:
         """Decode the complete ``pieces`` in order into ``out``: a piece longer than any
         frame is counted oversize, runs of one length go to :func:`~.batch.decode_run`
         when :attr:`run_types` asks for runs, everything else one by one."""
-        from .batch import MIN_RUN, decode_run, trailers_for  # here: batch.py builds on this module
+        from .batch import MIN_RUN, RunTables, decode_run  # here: batch.py builds on this module
 
         if not self.run_types or len(pieces) < MIN_RUN:
             for piece in pieces:
@@ -404,12 +404,12 @@ class FrameDecoder:
         for lo, hi in spans:
             group = pieces[lo:hi]
             decoded = None
-            if hi - lo >= MIN_RUN and lengths[lo] <= MAX_WIRE_SIZE:
-                trailers = self._trailers.get(lengths[lo])
-                if trailers is None:
-                    trailers = self._trailers[lengths[lo]] = trailers_for(lengths[lo] - TRAILER_SIZE)
+            if hi - lo >= MIN_RUN and HEADER_SIZE + 1 + TRAILER_SIZE <= lengths[lo] <= MAX_WIRE_SIZE:
+                tables = self._tables.get(lengths[lo])
+                if tables is None:
+                    tables = self._tables[lengths[lo]] = RunTables(lengths[lo] - TRAILER_SIZE)
                 decoded = decode_run(group, self._last_seq, self._last_boot, self.reset_types, self.run_types,
-                                     trailers)
+                                     tables)
             if decoded is None:
                 for piece in group:
                     self._accept_one(piece, out)

@@ -146,32 +146,47 @@ class TickMapper:
             out.append(self._last_t)
         return out
 
-    def to_host_array(self, ticks: NDArray[np.int64], arrivals: NDArray[np.float64]) -> NDArray[np.float64]:
+    def to_host_array(self, ticks: NDArray[np.integer[Any]], arrivals: NDArray[np.float64] | float, *,
+                      steps: NDArray[np.integer[Any]] | None = None) -> NDArray[np.float64]:
         """:meth:`to_host` for a whole batch at once, with numpy: bit-identical results
-        (``ticks`` and ``arrivals`` as arrays, the same state carried between calls)."""
-        ticks = np.asarray(ticks, dtype=np.int64)
+        (``ticks`` and ``arrivals`` as arrays, the same state carried between calls).
+
+        :param arrivals: (n,) s, or one float when every frame arrived at that time (one read).
+        :param steps: ``(ticks[1:] - ticks[:-1]) % 2**wrap_bits`` when the caller has them
+            already (non-negative integers; e.g. u32 differences of u32 ticks).
+        """
+        ticks = np.asarray(ticks)
         if ticks.size == 0:
             return np.zeros(0)
-        steps = np.empty(ticks.size, dtype=np.int64)
-        if self._last_tick is None:
-            steps[0] = ticks[0]
-            base = 0
-        else:
-            steps[0] = (int(ticks[0]) - self._last_tick) % self._modulus
-            base = self._ticks
-        steps[1:] = (ticks[1:] - ticks[:-1]) % self._modulus
-        total = base + np.cumsum(steps)
+        if steps is None:
+            wide = ticks.astype(np.int64)
+            steps = (wide[1:] - wide[:-1]) % self._modulus
+        first = int(ticks[0])
+        start = first if self._last_tick is None else self._ticks + (first - self._last_tick) % self._modulus
+        # the unwrapped tick count of each frame: integers, so any order of summing is exact
+        total = np.empty(ticks.size, dtype=np.int64)
+        total[0] = start
+        np.cumsum(steps, dtype=np.int64, out=total[1:])
+        total[1:] += start
         self._ticks, self._last_tick = int(total[-1]), int(ticks[-1])
         extended = total / self.tick_hz
-        arrivals = np.asarray(arrivals, dtype=np.float64)
-        candidate = float((arrivals - extended).min())
-        host_now = float(arrivals.max())
+        if isinstance(arrivals, float):
+            # every step >= 0, so extended never decreases and the smallest arrival - device
+            # time is the last frame's (subtraction is monotone under rounding: exact)
+            candidate = arrivals - float(extended[-1])
+            host_now = arrivals
+        else:
+            arrivals = np.asarray(arrivals, dtype=np.float64)
+            candidate = float((arrivals - extended).min())
+            host_now = float(arrivals.max())
         if self._offset is None:
             self._offset = candidate
         else:
             self._offset = min(self._offset + self._drift * max(0.0, host_now - self._last_host), candidate)
         self._last_host = host_now
-        out = np.maximum.accumulate(np.maximum(self._offset + extended, self._last_t))
+        # non-decreasing already (offset + a non-decreasing extended, then a floor): the
+        # running maximum of the per-frame rule changes nothing
+        out = np.maximum(self._offset + extended, self._last_t)
         self._last_t = float(out[-1])
         return out
 
@@ -439,14 +454,16 @@ class BridgeLink:
         """
         deadline = self.clock.now() + timeout
         generation = self.generation
+        drained = False  # the last pump read the port empty (it looks again after reading)
         # stop waiting early when the bridge rebooted: the driver must configure it again
         while not self._has_data() and self.connected and self.generation == generation:
             self._probe_if_silent()
             remaining = deadline - self.clock.now()
             if remaining <= 0:
                 break
-            self._pump(remaining)
-        self._pump(0.0)  # whatever else is already buffered
+            drained = self._pump(remaining)
+        if not drained:
+            self._pump(0.0)  # whatever else is already buffered
         # an ACK still here belongs to a request that already gave up: drop it
         out = [(f, t) for f, t in self._pending if f.type != self.protocol.ACK]
         self._pending.clear()
@@ -473,27 +490,31 @@ class BridgeLink:
                 return True
         return False
 
-    def _pump(self, wait_s: float) -> None:
-        """Read what the port has, waiting up to ``wait_s`` for the first byte."""
+    def _pump(self, wait_s: float) -> bool:
+        """Read what the port has, waiting up to ``wait_s`` for the first byte. True when
+        bytes were read (and the port looked at again after them: what it had is read)."""
         port = self._port
         if port is None or not self.connected:
-            return
+            return False
         try:
             want = min(self.poll_s, max(wait_s, 0.0))
-            if want != self._port_timeout:
+            waiting = port.in_waiting
+            if not want:
+                if not waiting:
+                    return False  # a read that may not wait, with nothing there, returns nothing: spare it
+                # the bytes are there, so read(waiting) returns at once whatever the port's
+                # timeout: leave it (setting it costs pyserial a termios round trip)
+            elif want != self._port_timeout:
                 port.timeout = want
                 self._port_timeout = want
-            waiting = port.in_waiting
-            if not waiting and not want:
-                return  # a read that may not wait, with nothing there, returns nothing: spare it
             data = port.read(max(1, waiting))
             if data and port.in_waiting:
                 data += port.read(port.in_waiting)
         except OSError as exc:
             self._lost(exc)
-            return
+            return False
         if not data:
-            return
+            return False
         now = self.clock.now()
         restarts = self.decoder.stats.restarts
         frames = self.decoder.feed_runs(data)
@@ -520,6 +541,7 @@ class BridgeLink:
                 self._hello_boot = frame.boot
                 continue
             self._pending.append((frame, now))
+        return True
 
     def _rebooted(self, frame: Frame | FrameRun, is_hello: bool) -> None:
         how = "its HELLO" if is_hello else f"a frame of type 0x{frame.type:02X}; its HELLO was lost"

@@ -115,13 +115,23 @@ class FSRBandProtocol(BridgeProtocol):
         :returns: ``(tick (m,), vin_mv (m, bands), counts (m, sensors))``.
         :raises ProtocolError: for a length that is not a whole number of payloads.
         """
+        tick, vin_mv, counts = self.sample_columns(payloads, layout)
+        return tick.astype(np.int64), vin_mv.astype(np.int64), counts.astype(np.int64)
+
+    def sample_columns(self, payloads: bytes, layout: FSRBandLayout
+                       ) -> tuple[NDArray[np.uint32], NDArray[np.uint16], NDArray[np.uint16]]:
+        """:meth:`decode_samples_batch` without the conversion to int64: read-only views
+        of ``payloads`` as the wire's own unsigned integers (the same values, no copy).
+
+        :returns: ``(tick (m,) u32, vin_mv (m, bands) u16, counts (m, sensors) u16)``.
+        :raises ProtocolError: for a length that is not a whole number of payloads.
+        """
         bands, n = len(layout.sensors), layout.n_sensors
         size = 4 + 2 * bands + 2 * n
         if len(payloads) % size:
             raise ProtocolError(f"{len(payloads)} bytes are not whole {size}-byte SAMPLES payloads")
-        rows = np.frombuffer(payloads, np.dtype([("tick", "<u4"), ("words", "<u2", (bands + n,))]))
-        words = rows["words"].astype(np.int64)
-        return rows["tick"].astype(np.int64), words[:, :bands], words[:, bands:]
+        rows = np.frombuffer(payloads, np.dtype([("tick", "<u4"), ("vin", "<u2", (bands,)), ("counts", "<u2", (n,))]))
+        return rows["tick"], rows["vin"], rows["counts"]
 
     def encode_set_excitation(self, band: int, vin_mv: int) -> bytes:
         return pack("<BH", band, vin_mv, what="SET_EXCITATION")

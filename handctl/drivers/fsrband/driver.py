@@ -53,10 +53,10 @@ class _Run:
 
     __slots__ = ("t0", "vin_mv", "parts", "n", "last_tick")
 
-    def __init__(self, t0: float, vin_mv: tuple[int, ...], counts: NDArray[np.int64], last_tick: int) -> None:
+    def __init__(self, t0: float, vin_mv: tuple[int, ...], counts: NDArray[np.integer[Any]], last_tick: int) -> None:
         self.t0, self.vin_mv, self.parts, self.n, self.last_tick = t0, vin_mv, [counts], int(counts.shape[0]), last_tick
 
-    def extend(self, counts: NDArray[np.int64], last_tick: int) -> None:
+    def extend(self, counts: NDArray[np.integer[Any]], last_tick: int) -> None:
         self.parts.append(counts)
         self.n += int(counts.shape[0])
         self.last_tick = last_tick
@@ -262,7 +262,9 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         blob, arrivals = sample_payloads(frames, self.protocol.SAMPLES, size, self.link.counters)
         if not arrivals:
             return
-        tick, vin_mv, counts = self.protocol.decode_samples_batch(blob, lay)
+        # the wire's u32 ticks and u16 words as views of the payloads (no int64 copies: the
+        # same values, and a u32 difference is the step modulo 2**32)
+        tick, vin_mv, counts = self.protocol.sample_columns(blob, lay)
         if counts.size and counts.max() >= 1 << lay.adc_bits:  # a count beyond the ADC's range: a bad payload
             good = counts.max(axis=1) < (1 << lay.adc_bits)
             self.link.counters.bad_payloads += int(np.count_nonzero(~good))
@@ -270,15 +272,18 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
             arrivals = [a for a, g in zip(arrivals, good) if g]
             if not tick.size:
                 return
-        stamps = ticks.to_host_array(tick, np.asarray(arrivals))
+        step = tick[1:] - tick[:-1]
+        # one read's frames usually arrived together: then one arrival time for them all
+        first = arrivals[0]
+        stamps = ticks.to_host_array(tick, first if min(arrivals) == max(arrivals) else np.asarray(arrivals),
+                                     steps=step)
         # a new run wherever Vin changes or a sample is missing (a tick step off the period)
         period = ticks.tick_hz / self._rate
-        step = (tick[1:] - tick[:-1]) % (1 << 32)
         half = period / 2
         # usually no cut: every step within half a period of it (the extremes are, and the
         # test is an interval) and one Vin throughout; else find each cut
         if not step.size or (abs(int(step.min()) - period) <= half and abs(int(step.max()) - period) <= half
-                             and (vin_mv == vin_mv[0]).all()):
+                             and vin_mv.tobytes() == vin_mv[0].tobytes() * len(vin_mv)):
             cut: list[int] = []
         else:
             cut = (np.flatnonzero((np.abs(step - period) > half) | (vin_mv[1:] != vin_mv[:-1]).any(axis=1)) + 1).tolist()
