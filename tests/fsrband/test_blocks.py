@@ -95,3 +95,30 @@ def test_property_array_tick_mapping_is_the_per_frame_mapping(steps: list[list[t
         want = ref.to_host(ticks, arrivals)
         got = fast.to_host_array(np.array(ticks, dtype=np.int64), np.array(arrivals))
         assert got.tolist() == want  # bit for bit
+
+
+@settings(max_examples=60, deadline=None)
+@given(batches=st.lists(st.tuples(st.lists(st.integers(0, 3000), min_size=1, max_size=30), st.floats(0, 0.01),
+                                  st.booleans()), min_size=1, max_size=6),
+       start=st.integers(0, 2**32 - 1), tick_hz=st.sampled_from([1_000_000, 32768, 1000]))
+def test_property_one_arrival_and_first_stamp_paths_are_the_per_frame_mapping(
+        batches: list[tuple[list[int], float, bool]], start: int, tick_hz: int) -> None:
+    """The shortcuts the band driver takes for a read whose frames arrived together (one
+    arrival time; only the first frame's stamp when the block has no cut), with u32 steps
+    passed in, leave the same stamps and the same state as the per-frame loop."""
+    ref, array, first = TickMapper(tick_hz), TickMapper(tick_hz), TickMapper(tick_hz)
+    tick, host = start, 5.0
+    for dts, lag, whole in batches:
+        ticks = []
+        for dt in dts:
+            tick = (tick + dt) % (1 << 32)  # wraps
+            ticks.append(tick)
+        host += sum(dts) / tick_hz + lag
+        want = ref.to_host(ticks, [host] * len(ticks))
+        u32 = np.array(ticks, dtype=np.uint32)
+        steps = u32[1:] - u32[:-1]
+        got = array.to_host_array(u32, host, steps=steps if whole else None)
+        assert got.tolist() == want  # bit for bit
+        assert first.to_host_first(ticks[0], ticks[-1], steps, host) == want[0]
+    for m in (array, first):
+        assert vars(m) == vars(ref)

@@ -34,7 +34,6 @@ __all__ = ["FrameRun", "RunTables", "decode_run", "trailers_for", "MIN_RUN"]
 #: fewer pieces than this are decoded one by one (the array set-up costs ~20 us)
 MIN_RUN = 8
 _SEQ_MOD = 1 << 16
-_ONES = np.ones(1 << 12, "<u2").tobytes()  # steps of one frame each, as u16 bytes
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,7 +165,7 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
             i += code
         if i != end:
             return None
-    version, frame_type, seq_lo, seq_hi, boot, length = joined[1:1 + HEADER_SIZE]
+    version, frame_type, _, _, boot, length = joined[1:1 + HEADER_SIZE]
     payload_size = stuffed_n - 1 - HEADER_SIZE
     if (version != PROTOCOL_VERSION or frame_type not in run_types or frame_type in reset_types
             or length != payload_size or (last_boot is not None and boot != last_boot)):
@@ -178,18 +177,19 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
     # every frame must be ahead of the one before it (0 < ahead < 2**15, modulo 2**16):
     # never a duplicate, a repeat of the previous frame or a stale one
     seq = head[:, 1]
+    numbers = seq.tolist()
     gaps = 0
     if last_seq is not None:
-        ahead = ((seq_lo | seq_hi << 8) - last_seq) % _SEQ_MOD
+        ahead = (numbers[0] - last_seq) % _SEQ_MOD
         if not 0 < ahead < _SEQ_MOD // 2:
             return None
         gaps = ahead - 1
-    if m > 1:
+    s0 = numbers[0]
+    if m > 1 and not (s0 + m <= _SEQ_MOD and numbers == list(range(s0, s0 + m))):  # not simply one after another
         steps = seq[1:] - seq[:-1]  # u16: the step modulo 2**16
-        if steps.tobytes() != _ONES[:2 * (m - 1)]:  # not simply one after another: look closer
-            if steps.view(np.int16).min() <= 0:
-                return None
-            gaps += int(steps.sum(dtype=np.int64)) - (m - 1)
-    run = FrameRun(frame_type, boot, version, tuple(seq.tolist()), payload_size,
+        if steps.view(np.int16).min() <= 0:
+            return None
+        gaps += int(steps.sum(dtype=np.int64)) - (m - 1)
+    run = FrameRun(frame_type, boot, version, tuple(numbers), payload_size,
                    rows[:, 1 + HEADER_SIZE:stuffed_n].tobytes())
     return run, gaps

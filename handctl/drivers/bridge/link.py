@@ -191,6 +191,30 @@ class TickMapper:
         return out
 
 
+    def to_host_first(self, first_tick: int, last_tick: int, steps: NDArray[np.integer[Any]], arrival: float) -> float:
+        """:meth:`to_host_array` for frames that all arrived at ``arrival`` (s) when only
+        the first one's host time is wanted: that time, bit-identical, and the same state
+        left for the next call, without the array of the others.
+
+        :param first_tick: and ``last_tick``: the first and the last frame's tick.
+        :param steps: as for :meth:`to_host_array` (empty for one frame).
+        """
+        start = first_tick if self._last_tick is None else self._ticks + (first_tick - self._last_tick) % self._modulus
+        end = start + int(steps.sum(dtype=np.int64))
+        self._ticks, self._last_tick = end, last_tick
+        # int -> float is correctly rounded in Python as in numpy, and so is each operation
+        # below, so these are the array's own numbers (the last frame waited least: steps >= 0)
+        candidate = arrival - end / self.tick_hz
+        if self._offset is None:
+            self._offset = candidate
+        else:
+            self._offset = min(self._offset + self._drift * max(0.0, arrival - self._last_host), candidate)
+        self._last_host = arrival
+        stamp = max(self._offset + start / self.tick_hz, self._last_t)
+        self._last_t = max(self._offset + end / self.tick_hz, self._last_t)
+        return stamp
+
+
 @dataclass
 class LinkCounters:
     """Link events beyond the decoder's :class:`~.serial_framing.LinkStats`."""

@@ -126,6 +126,7 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         self._ticks: TickMapper | None = None
         self._info = self._make_info(None)
         self._excitation_cache: tuple[tuple[int, ...], NDArray[np.float64]] | None = None
+        self._steady: tuple[tuple[float, int], bytes] | None = None
 
     @classmethod
     def from_url(cls, url: BackendURL, **kwargs: Any) -> FSRBandSerial:
@@ -273,20 +274,24 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
             if not tick.size:
                 return
         step = tick[1:] - tick[:-1]
-        # one read's frames usually arrived together: then one arrival time for them all
-        first = arrivals[0]
-        stamps = ticks.to_host_array(tick, first if min(arrivals) == max(arrivals) else np.asarray(arrivals),
-                                     steps=step)
         # a new run wherever Vin changes or a sample is missing (a tick step off the period)
         period = ticks.tick_hz / self._rate
         half = period / 2
-        # usually no cut: every step within half a period of it (the extremes are, and the
-        # test is an interval) and one Vin throughout; else find each cut
-        if not step.size or (abs(int(step.min()) - period) <= half and abs(int(step.max()) - period) <= half
+        # usually no cut: every step the period (or within half a period of it: the extremes
+        # are, and the test is an interval) and one Vin throughout; else find each cut
+        if not step.size or ((step.tobytes() == self._steady_steps(period, step.size)
+                              or (abs(int(step.min()) - period) <= half and abs(int(step.max()) - period) <= half))
                              and vin_mv.tobytes() == vin_mv[0].tobytes() * len(vin_mv)):
             cut: list[int] = []
         else:
             cut = (np.flatnonzero((np.abs(step - period) > half) | (vin_mv[1:] != vin_mv[:-1]).any(axis=1)) + 1).tolist()
+        # one read's frames usually arrived together, and with no cut only the first
+        # sample's time is wanted
+        first = arrivals[0]
+        if not cut and min(arrivals) == max(arrivals):
+            stamps: Any = [ticks.to_host_first(int(tick[0]), int(tick[-1]), step, first)]
+        else:
+            stamps = ticks.to_host_array(tick, np.asarray(arrivals), steps=step)
         last = self._queue[-1] if self._queue else None
         for a, b in zip([0, *cut], [*cut, int(tick.size)]):
             vin = tuple(vin_mv[a].tolist())
@@ -303,6 +308,16 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
                 self._queue.popleft()
             self._queued -= cut_n
             self.dropped_by_reader += cut_n
+
+    def _steady_steps(self, period: float, n: int) -> bytes:
+        """``n`` tick steps of exactly ``period`` as the u32 bytes ``_ingest`` compares
+        (nothing matches a period that is not a whole number of ticks)."""
+        key = (period, n)
+        cached = self._steady
+        if cached is None or cached[0] != key:
+            whole = period.is_integer() and 0 < period < 1 << 32
+            cached = self._steady = (key, np.full(n, period, "<u4").tobytes() if whole else b"")
+        return cached[1]
 
     @property
     def _lsb(self) -> float:
