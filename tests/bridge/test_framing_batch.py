@@ -163,3 +163,21 @@ def test_prepare_run_builds_the_table_decode_uses() -> None:
     wire = b"".join(ref.encode_frame(SAMPLES, k, bytes([k, 0]) * 16, boot=1) for k in range(20))
     (run,) = dec.feed_runs(wire)
     assert isinstance(run, batch.FrameRun) and len(run) == 20 and list(dec._tables) == [43]
+
+
+@settings(max_examples=200, deadline=None)
+@given(stuffed_n=st.integers(1, 300), data=st.data())
+def test_crc_tables_are_binascii_crc_hqx(stuffed_n: int, data: st.DataObject) -> None:
+    """The per-position CRC shares of ``RunTables`` give CRC-16/CCITT-FALSE of every row, as
+    ``binascii.crc_hqx`` (an independent C implementation) computes it from 0xFFFF; and the
+    trailer looked up from a row's shares is the one the reference encoder writes."""
+    import binascii
+
+    tables = batch.RunTables(stuffed_n)
+    rows = data.draw(st.lists(st.binary(min_size=stuffed_n, max_size=stuffed_n), min_size=1, max_size=5))
+    block = np.frombuffer(b"".join(rows), np.uint8).reshape(len(rows), stuffed_n)
+    assert tables.crc(block).tolist() == [binascii.crc_hqx(r, 0xFFFF) for r in rows]
+    shares = np.bitwise_xor.reduce(tables.terms.take(block + tables.offsets), axis=1)
+    for row, looked_up in zip(rows, tables.trailers.take(shares).tolist()):
+        assert looked_up.to_bytes(4, "little") == ref._trailer(row)
+    assert binascii.crc_hqx(b"123456789", 0xFFFF) == 0x29B1  # the check value the protocol names

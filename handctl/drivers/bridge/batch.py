@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ...errors import ProtocolError
 from .framing import HEADER_SIZE, PROTOCOL_VERSION, TRAILER_SIZE, Frame
 
 __all__ = ["FrameRun", "RunTables", "decode_run", "trailers_for", "MIN_RUN"]
@@ -94,11 +95,12 @@ class RunTables:
     :ivar stuffed_n: the frames' stuffed length (1..4095).
     :ivar terms: (stuffed_n * 256,) u16. :ivar offsets: (stuffed_n,) start of each row.
     :ivar trailers: (65536,) u32.
+    :raises ProtocolError: for a length outside 1..4095.
     """
 
     def __init__(self, stuffed_n: int) -> None:
         if not 1 <= stuffed_n <= 0xFFF:
-            raise ValueError(f"stuffed length must be 1..4095, got {stuffed_n}")
+            raise ProtocolError(f"a frame's stuffed length is 1..4095 bytes (the trailer's 12-bit field), got {stuffed_n}")
         self.stuffed_n = stuffed_n
         # one byte's CRC (init 0), then each zero byte after it: crc' = (crc << 8) ^ T[crc >> 8]
         byte = np.array([binascii.crc_hqx(bytes([b]), 0) for b in range(256)], np.uint16)

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING
 from ...errors import ProtocolError
 
 if TYPE_CHECKING:
-    from .batch import FrameRun, RunTables
+    from .batch import FrameRun
 
 __all__ = [
     "PROTOCOL_VERSION",
@@ -304,19 +304,17 @@ class FrameDecoder:
         self._last_seq: int | None = None
         self._last_boot: int | None = None
         self._last_frame: Frame | None = None
-        self._tables: dict[int, RunTables] = {}  # per piece length, for decode_run
+        self._tables: dict[int, _batch.RunTables] = {}  # per piece length, for decode_run
 
     def prepare_run(self, payload_size: int) -> None:
         """Build now, not at the first run, the tables that check runs of frames with
         ``payload_size``-byte payloads (~1-5 ms once; below 248 bytes, where the frame's
         length does not depend on its bytes). Nothing changes in what is decoded."""
-        from .batch import RunTables
-
         body = HEADER_SIZE + payload_size
         if self.run_types and 0 <= payload_size and body < 254:  # COBS adds exactly one byte
             width = body + 1 + TRAILER_SIZE
             if width not in self._tables:
-                self._tables[width] = RunTables(width - TRAILER_SIZE)
+                self._tables[width] = _batch.RunTables(width - TRAILER_SIZE)
 
     def reset(self) -> None:
         """Forget buffered bytes and the sequence state (e.g. after reopening a port)."""
@@ -389,36 +387,36 @@ class FrameDecoder:
         """Decode the complete ``pieces`` in order into ``out``: a piece longer than any
         frame is counted oversize, runs of one length go to :func:`~.batch.decode_run`
         when :attr:`run_types` asks for runs, everything else one by one."""
-        from .batch import MIN_RUN, RunTables, decode_run  # here: batch.py builds on this module
-
-        if not self.run_types or len(pieces) < MIN_RUN:
+        if not self.run_types or len(pieces) < _batch.MIN_RUN:
             for piece in pieces:
                 self._accept_one(piece, out)
             return
         lengths = list(map(len, pieces))
-        if min(lengths) == max(lengths):
+        if lengths.count(lengths[0]) == len(lengths):
             spans = [(0, len(pieces))]
         else:  # runs of one length
             cuts = [i for i in range(1, len(lengths)) if lengths[i] != lengths[i - 1]]
             spans = list(zip([0, *cuts], [*cuts, len(pieces)]))
         for lo, hi in spans:
-            group = pieces[lo:hi]
+            group = pieces[lo:hi] if len(spans) > 1 else pieces
             decoded = None
-            if hi - lo >= MIN_RUN and HEADER_SIZE + 1 + TRAILER_SIZE <= lengths[lo] <= MAX_WIRE_SIZE:
+            if hi - lo >= _batch.MIN_RUN and HEADER_SIZE + 1 + TRAILER_SIZE <= lengths[lo] <= MAX_WIRE_SIZE:
                 tables = self._tables.get(lengths[lo])
                 if tables is None:
-                    tables = self._tables[lengths[lo]] = RunTables(lengths[lo] - TRAILER_SIZE)
-                decoded = decode_run(group, self._last_seq, self._last_boot, self.reset_types, self.run_types,
+                    tables = self._tables[lengths[lo]] = _batch.RunTables(lengths[lo] - TRAILER_SIZE)
+                decoded = _batch.decode_run(group, self._last_seq, self._last_boot, self.reset_types, self.run_types,
                                      tables)
             if decoded is None:
                 for piece in group:
                     self._accept_one(piece, out)
                 continue
             run, gaps = decoded
+            n = hi - lo
             self.stats.sequence_gaps += gaps
-            self.stats.frames += len(run)
-            self._last_seq, self._last_boot = run.seq[-1], run.boot
-            self._last_frame = Frame(run.type, run.seq[-1], run.payload(len(run) - 1), run.boot, run.version)
+            self.stats.frames += n
+            last = run.seq[-1]
+            self._last_seq, self._last_boot = last, run.boot
+            self._last_frame = Frame(run.type, last, run.payloads[(n - 1) * run.payload_size:], run.boot, run.version)
             out.append(run)
 
     def _accept_one(self, piece: bytes, out: list[Frame | FrameRun]) -> None:
@@ -482,3 +480,8 @@ class FrameDecoder:
         self._last_frame = frame
         self.stats.frames += 1
         return frame
+
+
+# the batch path builds on the names above, so it is imported last, as a module (a cycle:
+# its names are looked up when a decoder runs, whichever of the two was imported first)
+from . import batch as _batch  # noqa: E402
