@@ -36,6 +36,7 @@ before a read's sample frames were framed together), alternated with the default
 
 from __future__ import annotations
 
+import ctypes
 import gc
 import importlib.util
 import math
@@ -510,8 +511,6 @@ class TapeI2CKernel:
         return time.process_time() - cpu0
 
     def __call__(self, fd: int, request: int, block: Any) -> int:
-        import ctypes
-
         self.blocks.append(block)
         seen = self._seen.get(id(block))
         if seen is None:

@@ -476,16 +476,20 @@ class BridgeLink:
 
         :raises DeviceError: when the port is gone.
         """
-        deadline = self.clock.now() + timeout
-        generation = self.generation
         drained = False  # the last pump read the port empty (it looks again after reading)
-        # stop waiting early when the bridge rebooted: the driver must configure it again
-        while not self._has_data() and self.connected and self.generation == generation:
-            self._probe_if_silent()
-            remaining = deadline - self.clock.now()
-            if remaining <= 0:
-                break
-            drained = self._pump(remaining)
+        if timeout <= 0:  # the loop below, which then only probes a silent bridge
+            if self.connected and not self._has_data():
+                self._probe_if_silent()
+        else:
+            deadline = self.clock.now() + timeout
+            generation = self.generation
+            # stop waiting early when the bridge rebooted: the driver must configure it again
+            while not self._has_data() and self.connected and self.generation == generation:
+                self._probe_if_silent()
+                remaining = deadline - self.clock.now()
+                if remaining <= 0:
+                    break
+                drained = self._pump(remaining)
         if not drained:
             self._pump(0.0)  # whatever else is already buffered
         # an ACK still here belongs to a request that already gave up: drop it

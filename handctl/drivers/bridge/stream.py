@@ -135,9 +135,11 @@ class BridgeStreamReader(Generic[F]):
         """:meth:`_read_queued` with ``timeout=0``, returning ``None`` where that raises
         :class:`DeviceTimeoutError` (nothing queued, nothing arrived, or the link down)."""
         if not self._queue:
-            if not self._ensure_link(0.0):
+            link = self.link
+            # (a link up and configured, as it nearly always is, needs nothing of _ensure_link)
+            if not (link.connected and self._configured == link.generation) and not self._ensure_link(0.0):
                 return None
-            self._ingest(self.link.receive(0.0))
+            self._ingest(link.receive(0.0))
             if not self._queue:
                 return None
         return self._queue.popleft()

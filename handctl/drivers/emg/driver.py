@@ -191,8 +191,7 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
             return
         # headers with struct (a read usually brings one packet), counts with one numpy view
         heads = [_PACKET_HEAD.unpack_from(blob, k * size) for k in range(m)]
-        counts = np.frombuffer(blob, _COUNTS_LE, count=m * (size // 2)).reshape(m, size // 2)[:, 5:]
-        counts = counts.reshape(m, spp, channels)
+        counts = np.ndarray((m, spp, channels), _COUNTS_LE, blob, 10, (size, 2 * channels, 2))  # a view
         lo, hi = lay.count_range
         # each packet's per-channel extremes, the only statistics the checks below need: for
         # a packet or two, Python's max/min over the listed counts cost less than numpy's
@@ -219,7 +218,8 @@ class EMGSerial(BridgeStreamReader[EMGChunk], SensorBase[EMGChunk]):
         span_s = (spp - 1) / c.sample_rate_hz
         span_ticks = round(span_s * ticks.tick_hz)
         stamps = [t - span_s for t in ticks.to_host([(h[0] + span_ticks) % (1 << 32) for h in heads], arrivals)]
-        volts = np.multiply(counts, lay.volts_per_count(c.pga_gain), dtype=np.float64)  # = astype, then *
+        volts = counts.astype(np.float64)  # exact, then one rounding per sample: np.multiply(..., dtype=float64)
+        volts *= lay.volts_per_count(c.pga_gain)
         self._watch_electrodes(counts, high, low, [h[2] for h in heads], stamps)
         queue, rate = self._queue, c.sample_rate_hz
         for k, (_, first, _, _) in enumerate(heads):
