@@ -181,3 +181,26 @@ def test_crc_tables_are_binascii_crc_hqx(stuffed_n: int, data: st.DataObject) ->
     for row, looked_up in zip(rows, tables.trailers.take(shares).tolist()):
         assert looked_up.to_bytes(4, "little") == ref._trailer(row)
     assert binascii.crc_hqx(b"123456789", 0xFFFF) == 0x29B1  # the check value the protocol names
+
+
+@settings(max_examples=150, deadline=None)
+@given(start=st.integers(0, 65535), steps=st.lists(st.sampled_from([1, 1, 1, 0, 2, 7, 32767, 32768, 40000, 65535]),
+                                                    min_size=batch.MIN_RUN, max_size=40),
+       zeros=st.lists(st.integers(0, 31), max_size=6), seed=st.integers(0, 2**32))
+def test_sequence_and_cobs_branches_of_a_run_are_the_reference(start: int, steps: list[int], zeros: list[int],
+                                                               seed: int) -> None:
+    """One chunk of same-size sample frames whose sequence numbers step by 1 (the bytes
+    shortcut), by gaps, by 0 (a repeat), by half the sequence space or more (stale) and across
+    the 65535 -> 0 wrap, with zero bytes at random places in the payloads (so frames differ in
+    their COBS code bytes): the batch decoder's frames and counters are the reference's."""
+    rng = random.Random(seed)
+    seq, wire = start, bytearray()
+    for step in steps:
+        payload = bytearray(rng.randrange(1, 256) for _ in range(32))
+        for z in zeros:
+            if rng.random() < 0.5:
+                payload[z] = 0
+        wire += ref.encode_frame(SAMPLES, seq, bytes(payload), boot=3)
+        seq = (seq + step) % 65536
+    _same_as_reference(bytes(wire), [])
+    _same_as_reference(bytes(wire), [len(wire) // 2])
