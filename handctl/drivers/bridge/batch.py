@@ -22,7 +22,9 @@ reference path, and the two cannot disagree (property-tested in
 from __future__ import annotations
 
 import binascii
+import struct
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -121,6 +123,13 @@ class RunTables:
         return np.bitwise_xor.reduce(self.terms.take(stuffed + self.offsets), axis=1) ^ np.uint16(zeros)
 
 
+@lru_cache(maxsize=64)
+def _seq_reader(width: int, m: int) -> struct.Struct:
+    """Reads the little-endian sequence number (header bytes 2-3, after the COBS code byte)
+    of each of ``m`` decoded rows of ``width`` bytes in one call."""
+    return struct.Struct("<" + f"3xH{width - 5}x" * (m - 1) + "3xH")
+
+
 def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
                reset_types: frozenset[int], run_types: frozenset[int],
                tables: RunTables) -> tuple[FrameRun, int] | None:
@@ -172,14 +181,15 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
     if (version != PROTOCOL_VERSION or frame_type not in run_types or frame_type in reset_types
             or length != payload_size or (last_boot is not None and boot != last_boot)):
         return None  # (another boot: a restart or a stale frame, the one-by-one decoder decides)
-    # the header as three little-endian u16 per frame: version | type << 8, seq, boot | length << 8
-    head = np.ndarray((m, 3), "<u2", joined, 1, (width, 2))
-    if head[:, ::2].tobytes() != head[0, ::2].tobytes() * m:  # version, type, boot, length: the same in every frame
-        return None
+    # version, type, boot and length the same in every frame: each a column of the rows,
+    # sliced with a stride (after the code byte: header byte k is at 1 + k)
+    for k in (0, 1, 4, 5):
+        column = joined[1 + k::width]
+        if column.count(column[0]) != m:
+            return None
     # every frame must be ahead of the one before it (0 < ahead < 2**15, modulo 2**16):
     # never a duplicate, a repeat of the previous frame or a stale one
-    seq = head[:, 1]
-    numbers = seq.tolist()
+    numbers = _seq_reader(width, m).unpack_from(joined)
     gaps = 0
     if last_seq is not None:
         ahead = (numbers[0] - last_seq) % _SEQ_MOD
@@ -187,11 +197,12 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
             return None
         gaps = ahead - 1
     s0 = numbers[0]
-    if m > 1 and not (s0 + m <= _SEQ_MOD and numbers == list(range(s0, s0 + m))):  # not simply one after another
+    if m > 1 and not (s0 + m <= _SEQ_MOD and numbers == tuple(range(s0, s0 + m))):  # not simply one after another
+        seq = np.array(numbers, np.uint16)
         steps = seq[1:] - seq[:-1]  # u16: the step modulo 2**16
         if steps.view(np.int16).min() <= 0:
             return None
         gaps += int(steps.sum(dtype=np.int64)) - (m - 1)
-    run = FrameRun(frame_type, boot, version, tuple(numbers), payload_size,
+    run = FrameRun(frame_type, boot, version, numbers, payload_size,
                    rows[:, 1 + HEADER_SIZE:stuffed_n].tobytes())
     return run, gaps

@@ -72,7 +72,8 @@ class _Run:
     def frame(self, lsb_v: float, excitation_v: NDArray[np.float64], rate_hz: float) -> FSRFrame:
         """The run as one block; ``excitation_v``: its Vin per channel, V."""
         counts = np.concatenate(self.parts) if len(self.parts) > 1 else self.parts[0]
-        volts = np.multiply(counts, lsb_v, dtype=np.float64)
+        volts = counts.astype(np.float64)  # exact, then one rounding per sample: np.multiply(..., dtype=float64)
+        volts *= lsb_v
         return FSRFrame(timestamp=self.t0, voltage_v=volts, excitation_v=excitation_v, sample_rate_hz=rate_hz)
 
 
