@@ -304,6 +304,7 @@ class FrameDecoder:
         self._last_seq: int | None = None
         self._last_boot: int | None = None
         self._last_frame: Frame | None = None
+        self._last_run: FrameRun | None = None  # when the newest frame came in a run: built on demand
         self._tables: dict[int, _batch.RunTables] = {}  # per piece length, for decode_run
 
     def prepare_run(self, payload_size: int) -> None:
@@ -323,6 +324,7 @@ class FrameDecoder:
         self._last_seq = None
         self._last_boot = None
         self._last_frame = None
+        self._last_run = None
 
     def feed(self, data: bytes) -> list[Frame]:
         """Consume ``data`` and return the frames it completed, in order."""
@@ -416,7 +418,7 @@ class FrameDecoder:
             self.stats.frames += n
             last = run.seq[-1]
             self._last_seq, self._last_boot = last, run.boot
-            self._last_frame = Frame(run.type, last, run.payloads[(n - 1) * run.payload_size:], run.boot, run.version)
+            self._last_frame, self._last_run = None, run
             out.append(run)
 
     def _accept_one(self, piece: bytes, out: list[Frame | FrameRun]) -> None:
@@ -444,6 +446,9 @@ class FrameDecoder:
             return None
         last = self._last_seq
         previous = self._last_frame
+        if self._last_run is not None:  # the run's last frame, as frame-by-frame decoding made it
+            run, self._last_run = self._last_run, None
+            previous = self._last_frame = Frame(run.type, run.seq[-1], run.payload(len(run) - 1), run.boot, run.version)
         if previous is not None and frame.seq == previous.seq and frame == previous:
             # an exact repeat of the previous frame, reset frames included (a repeated
             # HELLO must not look like a second reboot)

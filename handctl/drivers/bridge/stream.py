@@ -117,9 +117,11 @@ class BridgeStreamReader(Generic[F]):
             reconnected, or the bridge stalled).
         """
         deadline = math.inf if timeout is None else self.clock.now() + timeout
+        link = self.link
         while not self._queue:
             remaining = deadline - self.clock.now()
-            if not self._ensure_link(remaining):
+            # (a link up and configured, as it nearly always is, needs nothing of _ensure_link)
+            if not (link.connected and self._configured == link.generation) and not self._ensure_link(remaining):
                 if remaining <= 0:
                     raise DeviceTimeoutError(f"{self._backend}: no {self._unit} within {timeout:g} s: serial port lost, "
                                              "reconnecting")

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import ClassVar
 
 import numpy as np
@@ -60,6 +61,12 @@ class FSRSamples:
     tick: int
     vin_mv: NDArray[np.int64]
     counts: NDArray[np.int64]
+
+
+@lru_cache(maxsize=16)
+def _samples_dtype(bands: int, sensors: int) -> np.dtype[np.void]:
+    """One SAMPLES payload as a numpy record (built once per layout: ~3 us each time)."""
+    return np.dtype([("tick", "<u4"), ("vin", "<u2", (bands,)), ("counts", "<u2", (sensors,))])
 
 
 class FSRBandProtocol(BridgeProtocol):
@@ -126,11 +133,10 @@ class FSRBandProtocol(BridgeProtocol):
         :returns: ``(tick (m,) u32, vin_mv (m, bands) u16, counts (m, sensors) u16)``.
         :raises ProtocolError: for a length that is not a whole number of payloads.
         """
-        bands, n = len(layout.sensors), layout.n_sensors
-        size = 4 + 2 * bands + 2 * n
-        if len(payloads) % size:
-            raise ProtocolError(f"{len(payloads)} bytes are not whole {size}-byte SAMPLES payloads")
-        rows = np.frombuffer(payloads, np.dtype([("tick", "<u4"), ("vin", "<u2", (bands,)), ("counts", "<u2", (n,))]))
+        rows_dtype = _samples_dtype(len(layout.sensors), layout.n_sensors)
+        if len(payloads) % rows_dtype.itemsize:
+            raise ProtocolError(f"{len(payloads)} bytes are not whole {rows_dtype.itemsize}-byte SAMPLES payloads")
+        rows = np.frombuffer(payloads, rows_dtype)
         return rows["tick"], rows["vin"], rows["counts"]
 
     def encode_set_excitation(self, band: int, vin_mv: int) -> bytes:
