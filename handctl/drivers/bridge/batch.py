@@ -164,18 +164,28 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
     # dropped below). A chain that overruns its frame, or a 0xFF block, is left to the
     # one-by-one decoder; below 255 stuffed bytes a 0xFF code always overruns. (In Python:
     # a few code bytes per frame, where numpy's set-up per step costs more than the walk.)
-    check_ff = stuffed_n >= 0xFF
-    for start in range(0, m * width, width):
-        end = start + stuffed_n
-        i = start
-        while i < end:
-            code = joined[i]
-            if check_ff and code == 0xFF:
+    if stuffed_n >= 0xFF:
+        for start in range(0, m * width, width):
+            end = start + stuffed_n
+            i = start
+            while i < end:
+                code = joined[i]
+                if code == 0xFF:
+                    return None
+                joined[i] = 0
+                i += code
+            if i != end:
                 return None
-            joined[i] = 0
-            i += code
-        if i != end:
-            return None
+    else:
+        for start in range(0, m * width, width):
+            end = start + stuffed_n
+            i = start + joined[start]  # (the first code byte is dropped: it need not become 0)
+            while i < end:
+                code = joined[i]
+                joined[i] = 0
+                i += code
+            if i != end:
+                return None
     version, frame_type, _, _, boot, length = joined[1:1 + HEADER_SIZE]
     payload_size = stuffed_n - 1 - HEADER_SIZE
     if (version != PROTOCOL_VERSION or frame_type not in run_types or frame_type in reset_types
