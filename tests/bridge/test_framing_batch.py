@@ -204,3 +204,19 @@ def test_sequence_and_cobs_branches_of_a_run_are_the_reference(start: int, steps
         seq = (seq + step) % 65536
     _same_as_reference(bytes(wire), [])
     _same_as_reference(bytes(wire), [len(wire) // 2])
+
+
+@settings(max_examples=120, deadline=None)
+@given(seed=st.integers(0, 2**32), n=st.integers(8, 120), size=st.sampled_from([7, 32, 40, 120, 247, 248]),
+       damage=st.sampled_from([0.0, 0.02, 0.1, 0.3]), data=st.data())
+def test_chunks_of_whole_frames_are_the_reference(seed: int, n: int, size: int, damage: float,
+                                                  data: st.DataObject) -> None:
+    """Chunks cut right after delimiters, as a streaming bridge's reads usually are, so the
+    decoder's whole-chunk path (``decode_chunk``: no split, no join) is taken whenever a
+    chunk is whole frames of one size, and everything it declines (damage, a merged or
+    truncated frame, garbage, idle delimiters, another type, a new boot) goes the general
+    way: the frames, counters and errors are the reference's."""
+    wire = _stream(random.Random(seed), n, size, damage)
+    ends = [i + 1 for i, b in enumerate(wire) if b == 0]
+    cuts = sorted(data.draw(st.lists(st.sampled_from(ends), max_size=12, unique=True))) if ends else []
+    _same_as_reference(wire, cuts)

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from ...errors import ProtocolError
 from .framing import HEADER_SIZE, PROTOCOL_VERSION, TRAILER_SIZE, Frame
 
-__all__ = ["FrameRun", "RunTables", "decode_run", "trailers_for", "MIN_RUN"]
+__all__ = ["FrameRun", "RunTables", "decode_run", "decode_chunk", "trailers_for", "MIN_RUN"]
 
 #: fewer pieces than this are decoded one by one (the array set-up costs ~20 us)
 MIN_RUN = 8
@@ -124,10 +124,10 @@ class RunTables:
 
 
 @lru_cache(maxsize=64)
-def _seq_reader(width: int, m: int) -> struct.Struct:
+def _seq_reader(stride: int, m: int) -> struct.Struct:
     """Reads the little-endian sequence number (header bytes 2-3, after the COBS code byte)
-    of each of ``m`` decoded rows of ``width`` bytes in one call."""
-    return struct.Struct("<" + f"3xH{width - 5}x" * (m - 1) + "3xH")
+    of each of ``m`` decoded rows that start every ``stride`` bytes, in one call."""
+    return struct.Struct("<" + f"3xH{stride - 5}x" * (m - 1) + "3xH")
 
 
 def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
@@ -149,15 +149,31 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
     if m == 0:
         return None
     width = len(pieces[0])
+    return _decode(bytearray(b"".join(pieces)), m, width, width, last_seq, last_boot, reset_types, run_types, tables)
+
+
+def decode_chunk(chunk: bytes, m: int, width: int, last_seq: int | None, last_boot: int | None,
+                 reset_types: frozenset[int], run_types: frozenset[int],
+                 tables: RunTables) -> tuple[FrameRun, int] | None:
+    """:func:`decode_run` for a chunk that is exactly ``m`` pieces of ``width`` bytes, each
+    followed by its delimiter (the caller has checked that its only 0x00 bytes are those
+    delimiters): the same answer, without cutting the chunk into pieces and joining them."""
+    return _decode(bytearray(chunk), m, width, width + 1, last_seq, last_boot, reset_types, run_types, tables)
+
+
+def _decode(joined: bytearray, m: int, width: int, stride: int, last_seq: int | None, last_boot: int | None,
+            reset_types: frozenset[int], run_types: frozenset[int],
+            tables: RunTables) -> tuple[FrameRun, int] | None:
+    """The run check on ``m`` pieces of ``width`` bytes that start every ``stride`` bytes of
+    ``joined`` (decoded there in place)."""
     stuffed_n = width - TRAILER_SIZE
-    if stuffed_n - 1 < HEADER_SIZE or stuffed_n != tables.stuffed_n:
+    if m == 0 or stuffed_n - 1 < HEADER_SIZE or stuffed_n != tables.stuffed_n:
         return None
-    joined = bytearray(b"".join(pieces))
-    rows = np.frombuffer(joined, np.uint8).reshape(m, width)
+    rows = np.frombuffer(joined, np.uint8).reshape(m, stride)
     # the trailer is a function of the CRC and the length: one look-up of each frame's CRC
     # shares checks its four bit-7 flags, its length field and its CRC field at once
     shares = np.bitwise_xor.reduce(tables.terms.take(rows[:, :stuffed_n] + tables.offsets), axis=1)
-    trailer = np.ndarray((m,), "<u4", joined, stuffed_n, (width,))
+    trailer = np.ndarray((m,), "<u4", joined, stuffed_n, (stride,))
     if tables.trailers.take(shares).tobytes() != trailer.tobytes():
         return None
     # COBS, in place: each code byte becomes the zero it stands for (the first one is
@@ -165,7 +181,7 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
     # one-by-one decoder; below 255 stuffed bytes a 0xFF code always overruns. (In Python:
     # a few code bytes per frame, where numpy's set-up per step costs more than the walk.)
     if stuffed_n >= 0xFF:
-        for start in range(0, m * width, width):
+        for start in range(0, m * stride, stride):
             end = start + stuffed_n
             i = start
             while i < end:
@@ -177,7 +193,7 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
             if i != end:
                 return None
     else:
-        for start in range(0, m * width, width):
+        for start in range(0, m * stride, stride):
             end = start + stuffed_n
             i = start + joined[start]  # (the first code byte is dropped: it need not become 0)
             while i < end:
@@ -194,12 +210,12 @@ def decode_run(pieces: list[bytes], last_seq: int | None, last_boot: int | None,
     # version, type, boot and length the same in every frame: each a column of the rows,
     # sliced with a stride (after the code byte: header byte k is at 1 + k)
     for k in (0, 1, 4, 5):
-        column = joined[1 + k::width]
+        column = joined[1 + k::stride]
         if column.count(column[0]) != m:
             return None
     # every frame must be ahead of the one before it (0 < ahead < 2**15, modulo 2**16):
     # never a duplicate, a repeat of the previous frame or a stale one
-    numbers = _seq_reader(width, m).unpack_from(joined)
+    numbers = _seq_reader(stride, m).unpack_from(joined)
     gaps = 0
     if last_seq is not None:
         ahead = (numbers[0] - last_seq) % _SEQ_MOD

@@ -344,9 +344,12 @@ class FrameDecoder:
         size, same boot, each ahead of the last) may come as one
         :class:`~.batch.FrameRun`, decoded together with numpy. Expanded, the runs are
         exactly the frames :meth:`feed` returns, with the same counters and errors."""
+        data = bytes(data)
         self.stats.bytes += len(data)
         out: list[Frame | FrameRun] = []
-        parts = bytes(data).split(b"\x00")  # the pieces between delimiters, split in C
+        if self.run_types and not self._buffer and not self._discarding and self._take_chunk(data, out):
+            return out
+        parts = data.split(b"\x00")  # the pieces between delimiters, split in C
         buffer = self._buffer
         if len(parts) == 1:  # no delimiter yet
             self._hold(parts[0])
@@ -412,14 +415,38 @@ class FrameDecoder:
                 for piece in group:
                     self._accept_one(piece, out)
                 continue
-            run, gaps = decoded
-            n = hi - lo
-            self.stats.sequence_gaps += gaps
-            self.stats.frames += n
-            last = run.seq[-1]
-            self._last_seq, self._last_boot = last, run.boot
-            self._last_frame, self._last_run = None, run
-            out.append(run)
+            self._take_run(*decoded, out)
+
+    def _take_chunk(self, data: bytes, out: list[Frame | FrameRun]) -> bool:
+        """The usual chunk of a streaming bridge, nothing held from the last one: whole
+        frames of one size, each with its delimiter and no other 0x00 (no idle delimiters).
+        Decoded as one run where :meth:`_accept_all` would make one of its pieces; False
+        (nothing changed) for anything else, which takes the general path."""
+        n = len(data)
+        m = data.count(0)
+        if m < _batch.MIN_RUN or n % m or data[-1]:
+            return False
+        stride = n // m
+        width = stride - 1
+        if not HEADER_SIZE + 1 + TRAILER_SIZE <= width <= MAX_WIRE_SIZE or data[width::stride].count(0) != m:
+            return False
+        tables = self._tables.get(width)
+        if tables is None:
+            tables = self._tables[width] = _batch.RunTables(width - TRAILER_SIZE)
+        decoded = _batch.decode_chunk(data, m, width, self._last_seq, self._last_boot, self.reset_types,
+                                      self.run_types, tables)
+        if decoded is None:
+            return False
+        self._take_run(*decoded, out)
+        return True
+
+    def _take_run(self, run: FrameRun, gaps: int, out: list[Frame | FrameRun]) -> None:
+        """Account for an accepted run and deliver it."""
+        self.stats.sequence_gaps += gaps
+        self.stats.frames += len(run.seq)
+        self._last_seq, self._last_boot = run.seq[-1], run.boot
+        self._last_frame, self._last_run = None, run
+        out.append(run)
 
     def _accept_one(self, piece: bytes, out: list[Frame | FrameRun]) -> None:
         if len(piece) > MAX_WIRE_SIZE:
