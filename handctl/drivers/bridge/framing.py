@@ -409,8 +409,8 @@ class FrameDecoder:
                 tables = self._tables.get(lengths[lo])
                 if tables is None:
                     tables = self._tables[lengths[lo]] = _batch.RunTables(lengths[lo] - TRAILER_SIZE)
-                decoded = _batch.decode_run(group, self._last_seq, self._last_boot, self.reset_types, self.run_types,
-                                     tables)
+                decoded = _batch.decode_run(group, self._last_seq, self._last_boot, self.reset_types,
+                                            self.run_types, tables)
             if decoded is None:
                 for piece in group:
                     self._accept_one(piece, out)
@@ -418,10 +418,11 @@ class FrameDecoder:
             self._take_run(*decoded, out)
 
     def _take_chunk(self, data: bytes, out: list[Frame | FrameRun]) -> bool:
-        """The usual chunk of a streaming bridge, nothing held from the last one: whole
-        frames of one size, each with its delimiter and no other 0x00 (no idle delimiters).
-        Decoded as one run where :meth:`_accept_all` would make one of its pieces; False
-        (nothing changed) for anything else, which takes the general path."""
+        """The usual chunk of a streaming bridge, with nothing held from the last one: whole
+        frames of one size, each followed by its delimiter, and no other 0x00 (no idle
+        delimiters). Decoded in place as the one run :meth:`_accept_all` would make of its
+        pieces; False, with nothing changed, for anything else (a damaged chunk is then cut
+        and checked again by the general path, which decodes it frame by frame)."""
         n = len(data)
         m = data.count(0)
         if m < _batch.MIN_RUN or n % m or data[-1]:

@@ -190,7 +190,6 @@ class TickMapper:
         self._last_t = float(out[-1])
         return out
 
-
     def to_host_first(self, first_tick: int, last_tick: int, steps: NDArray[np.integer[Any]], arrival: float) -> float:
         """:meth:`to_host_array` for frames that all arrived at ``arrival`` (s) when only
         the first one's host time is wanted: that time, bit-identical, and the same state
