@@ -159,7 +159,64 @@ def test_prepare_run_builds_the_table_decode_uses() -> None:
     """The table made ahead (at a driver's configure) is the one a run of that size needs."""
     dec = fast.FrameDecoder(run_types=frozenset({SAMPLES}))
     dec.prepare_run(32)
-    assert list(dec._trailers) == [6 + 32 + 1 + 4]
+    assert list(dec._tables) == [6 + 32 + 1 + 4]
     wire = b"".join(ref.encode_frame(SAMPLES, k, bytes([k, 0]) * 16, boot=1) for k in range(20))
     (run,) = dec.feed_runs(wire)
-    assert isinstance(run, batch.FrameRun) and len(run) == 20 and list(dec._trailers) == [43]
+    assert isinstance(run, batch.FrameRun) and len(run) == 20 and list(dec._tables) == [43]
+
+
+@settings(max_examples=200, deadline=None)
+@given(stuffed_n=st.integers(1, 300), data=st.data())
+def test_crc_tables_are_binascii_crc_hqx(stuffed_n: int, data: st.DataObject) -> None:
+    """The per-position CRC shares of ``RunTables`` give CRC-16/CCITT-FALSE of every row, as
+    ``binascii.crc_hqx`` (an independent C implementation) computes it from 0xFFFF; and the
+    trailer looked up from a row's shares is the one the reference encoder writes."""
+    import binascii
+
+    tables = batch.RunTables(stuffed_n)
+    rows = data.draw(st.lists(st.binary(min_size=stuffed_n, max_size=stuffed_n), min_size=1, max_size=5))
+    block = np.frombuffer(b"".join(rows), np.uint8).reshape(len(rows), stuffed_n)
+    assert tables.crc(block).tolist() == [binascii.crc_hqx(r, 0xFFFF) for r in rows]
+    shares = np.bitwise_xor.reduce(tables.terms.take(block + tables.offsets), axis=1)
+    for row, looked_up in zip(rows, tables.trailers.take(shares).tolist()):
+        assert looked_up.to_bytes(4, "little") == ref._trailer(row)
+    assert binascii.crc_hqx(b"123456789", 0xFFFF) == 0x29B1  # the check value the protocol names
+
+
+@settings(max_examples=150, deadline=None)
+@given(start=st.integers(0, 65535), steps=st.lists(st.sampled_from([1, 1, 1, 0, 2, 7, 32767, 32768, 40000, 65535]),
+                                                    min_size=batch.MIN_RUN, max_size=40),
+       zeros=st.lists(st.integers(0, 31), max_size=6), seed=st.integers(0, 2**32))
+def test_sequence_and_cobs_branches_of_a_run_are_the_reference(start: int, steps: list[int], zeros: list[int],
+                                                               seed: int) -> None:
+    """One chunk of same-size sample frames whose sequence numbers step by 1 (the bytes
+    shortcut), by gaps, by 0 (a repeat), by half the sequence space or more (stale) and across
+    the 65535 -> 0 wrap, with zero bytes at random places in the payloads (so frames differ in
+    their COBS code bytes): the batch decoder's frames and counters are the reference's."""
+    rng = random.Random(seed)
+    seq, wire = start, bytearray()
+    for step in steps:
+        payload = bytearray(rng.randrange(1, 256) for _ in range(32))
+        for z in zeros:
+            if rng.random() < 0.5:
+                payload[z] = 0
+        wire += ref.encode_frame(SAMPLES, seq, bytes(payload), boot=3)
+        seq = (seq + step) % 65536
+    _same_as_reference(bytes(wire), [])
+    _same_as_reference(bytes(wire), [len(wire) // 2])
+
+
+@settings(max_examples=120, deadline=None)
+@given(seed=st.integers(0, 2**32), n=st.integers(8, 120), size=st.sampled_from([7, 32, 40, 120, 247, 248]),
+       damage=st.sampled_from([0.0, 0.02, 0.1, 0.3]), data=st.data())
+def test_chunks_of_whole_frames_are_the_reference(seed: int, n: int, size: int, damage: float,
+                                                  data: st.DataObject) -> None:
+    """Chunks cut right after delimiters, as a streaming bridge's reads usually are, so the
+    decoder's whole-chunk path (``decode_chunk``: no split, no join) is taken whenever a
+    chunk is whole frames of one size, and everything it declines (damage, a merged or
+    truncated frame, garbage, idle delimiters, another type, a new boot) goes the general
+    way: the frames, counters and errors are the reference's."""
+    wire = _stream(random.Random(seed), n, size, damage)
+    ends = [i + 1 for i, b in enumerate(wire) if b == 0]
+    cuts = sorted(data.draw(st.lists(st.sampled_from(ends), max_size=12, unique=True))) if ends else []
+    _same_as_reference(wire, cuts)

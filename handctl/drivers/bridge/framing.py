@@ -304,19 +304,18 @@ class FrameDecoder:
         self._last_seq: int | None = None
         self._last_boot: int | None = None
         self._last_frame: Frame | None = None
-        self._trailers: dict[int, bytes] = {}  # per piece length, for decode_run
+        self._last_run: FrameRun | None = None  # when the newest frame came in a run: built on demand
+        self._tables: dict[int, _batch.RunTables] = {}  # per piece length, for decode_run
 
     def prepare_run(self, payload_size: int) -> None:
-        """Build now, not at the first run, the table that checks runs of frames with
+        """Build now, not at the first run, the tables that check runs of frames with
         ``payload_size``-byte payloads (~1-5 ms once; below 248 bytes, where the frame's
         length does not depend on its bytes). Nothing changes in what is decoded."""
-        from .batch import trailers_for
-
         body = HEADER_SIZE + payload_size
         if self.run_types and 0 <= payload_size and body < 254:  # COBS adds exactly one byte
             width = body + 1 + TRAILER_SIZE
-            if width not in self._trailers:
-                self._trailers[width] = trailers_for(width - TRAILER_SIZE)
+            if width not in self._tables:
+                self._tables[width] = _batch.RunTables(width - TRAILER_SIZE)
 
     def reset(self) -> None:
         """Forget buffered bytes and the sequence state (e.g. after reopening a port)."""
@@ -325,6 +324,7 @@ class FrameDecoder:
         self._last_seq = None
         self._last_boot = None
         self._last_frame = None
+        self._last_run = None
 
     def feed(self, data: bytes) -> list[Frame]:
         """Consume ``data`` and return the frames it completed, in order."""
@@ -344,9 +344,12 @@ class FrameDecoder:
         size, same boot, each ahead of the last) may come as one
         :class:`~.batch.FrameRun`, decoded together with numpy. Expanded, the runs are
         exactly the frames :meth:`feed` returns, with the same counters and errors."""
+        data = bytes(data)
         self.stats.bytes += len(data)
         out: list[Frame | FrameRun] = []
-        parts = bytes(data).split(b"\x00")  # the pieces between delimiters, split in C
+        if self.run_types and not self._buffer and not self._discarding and self._take_chunk(data, out):
+            return out
+        parts = data.split(b"\x00")  # the pieces between delimiters, split in C
         buffer = self._buffer
         if len(parts) == 1:  # no delimiter yet
             self._hold(parts[0])
@@ -389,37 +392,62 @@ class FrameDecoder:
         """Decode the complete ``pieces`` in order into ``out``: a piece longer than any
         frame is counted oversize, runs of one length go to :func:`~.batch.decode_run`
         when :attr:`run_types` asks for runs, everything else one by one."""
-        from .batch import MIN_RUN, decode_run, trailers_for  # here: batch.py builds on this module
-
-        if not self.run_types or len(pieces) < MIN_RUN:
+        if not self.run_types or len(pieces) < _batch.MIN_RUN:
             for piece in pieces:
                 self._accept_one(piece, out)
             return
         lengths = list(map(len, pieces))
-        if min(lengths) == max(lengths):
+        if lengths.count(lengths[0]) == len(lengths):
             spans = [(0, len(pieces))]
         else:  # runs of one length
             cuts = [i for i in range(1, len(lengths)) if lengths[i] != lengths[i - 1]]
             spans = list(zip([0, *cuts], [*cuts, len(pieces)]))
         for lo, hi in spans:
-            group = pieces[lo:hi]
+            group = pieces[lo:hi] if len(spans) > 1 else pieces
             decoded = None
-            if hi - lo >= MIN_RUN and lengths[lo] <= MAX_WIRE_SIZE:
-                trailers = self._trailers.get(lengths[lo])
-                if trailers is None:
-                    trailers = self._trailers[lengths[lo]] = trailers_for(lengths[lo] - TRAILER_SIZE)
-                decoded = decode_run(group, self._last_seq, self._last_boot, self.reset_types, self.run_types,
-                                     trailers)
+            if hi - lo >= _batch.MIN_RUN and HEADER_SIZE + 1 + TRAILER_SIZE <= lengths[lo] <= MAX_WIRE_SIZE:
+                tables = self._tables.get(lengths[lo])
+                if tables is None:
+                    tables = self._tables[lengths[lo]] = _batch.RunTables(lengths[lo] - TRAILER_SIZE)
+                decoded = _batch.decode_run(group, self._last_seq, self._last_boot, self.reset_types,
+                                            self.run_types, tables)
             if decoded is None:
                 for piece in group:
                     self._accept_one(piece, out)
                 continue
-            run, gaps = decoded
-            self.stats.sequence_gaps += gaps
-            self.stats.frames += len(run)
-            self._last_seq, self._last_boot = run.seq[-1], run.boot
-            self._last_frame = Frame(run.type, run.seq[-1], run.payload(len(run) - 1), run.boot, run.version)
-            out.append(run)
+            self._take_run(*decoded, out)
+
+    def _take_chunk(self, data: bytes, out: list[Frame | FrameRun]) -> bool:
+        """The usual chunk of a streaming bridge, with nothing held from the last one: whole
+        frames of one size, each followed by its delimiter, and no other 0x00 (no idle
+        delimiters). Decoded in place as the one run :meth:`_accept_all` would make of its
+        pieces; False, with nothing changed, for anything else (a damaged chunk is then cut
+        and checked again by the general path, which decodes it frame by frame)."""
+        n = len(data)
+        m = data.count(0)
+        if m < _batch.MIN_RUN or n % m or data[-1]:
+            return False
+        stride = n // m
+        width = stride - 1
+        if not HEADER_SIZE + 1 + TRAILER_SIZE <= width <= MAX_WIRE_SIZE or data[width::stride].count(0) != m:
+            return False
+        tables = self._tables.get(width)
+        if tables is None:
+            tables = self._tables[width] = _batch.RunTables(width - TRAILER_SIZE)
+        decoded = _batch.decode_chunk(data, m, width, self._last_seq, self._last_boot, self.reset_types,
+                                      self.run_types, tables)
+        if decoded is None:
+            return False
+        self._take_run(*decoded, out)
+        return True
+
+    def _take_run(self, run: FrameRun, gaps: int, out: list[Frame | FrameRun]) -> None:
+        """Account for an accepted run and deliver it."""
+        self.stats.sequence_gaps += gaps
+        self.stats.frames += len(run.seq)
+        self._last_seq, self._last_boot = run.seq[-1], run.boot
+        self._last_frame, self._last_run = None, run
+        out.append(run)
 
     def _accept_one(self, piece: bytes, out: list[Frame | FrameRun]) -> None:
         if len(piece) > MAX_WIRE_SIZE:
@@ -446,6 +474,9 @@ class FrameDecoder:
             return None
         last = self._last_seq
         previous = self._last_frame
+        if self._last_run is not None:  # the run's last frame, as frame-by-frame decoding made it
+            run, self._last_run = self._last_run, None
+            previous = self._last_frame = Frame(run.type, run.seq[-1], run.payload(len(run) - 1), run.boot, run.version)
         if previous is not None and frame.seq == previous.seq and frame == previous:
             # an exact repeat of the previous frame, reset frames included (a repeated
             # HELLO must not look like a second reboot)
@@ -482,3 +513,8 @@ class FrameDecoder:
         self._last_frame = frame
         self.stats.frames += 1
         return frame
+
+
+# the batch path builds on the names above, so it is imported last, as a module (a cycle:
+# its names are looked up when a decoder runs, whichever of the two was imported first)
+from . import batch as _batch  # noqa: E402

@@ -53,10 +53,10 @@ class _Run:
 
     __slots__ = ("t0", "vin_mv", "parts", "n", "last_tick")
 
-    def __init__(self, t0: float, vin_mv: tuple[int, ...], counts: NDArray[np.int64], last_tick: int) -> None:
+    def __init__(self, t0: float, vin_mv: tuple[int, ...], counts: NDArray[np.integer[Any]], last_tick: int) -> None:
         self.t0, self.vin_mv, self.parts, self.n, self.last_tick = t0, vin_mv, [counts], int(counts.shape[0]), last_tick
 
-    def extend(self, counts: NDArray[np.int64], last_tick: int) -> None:
+    def extend(self, counts: NDArray[np.integer[Any]], last_tick: int) -> None:
         self.parts.append(counts)
         self.n += int(counts.shape[0])
         self.last_tick = last_tick
@@ -72,7 +72,8 @@ class _Run:
     def frame(self, lsb_v: float, excitation_v: NDArray[np.float64], rate_hz: float) -> FSRFrame:
         """The run as one block; ``excitation_v``: its Vin per channel, V."""
         counts = np.concatenate(self.parts) if len(self.parts) > 1 else self.parts[0]
-        volts = np.multiply(counts, lsb_v, dtype=np.float64)
+        volts = counts.astype(np.float64)  # exact, then one rounding per sample: np.multiply(..., dtype=float64)
+        volts *= lsb_v
         return FSRFrame(timestamp=self.t0, voltage_v=volts, excitation_v=excitation_v, sample_rate_hz=rate_hz)
 
 
@@ -126,6 +127,7 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         self._ticks: TickMapper | None = None
         self._info = self._make_info(None)
         self._excitation_cache: tuple[tuple[int, ...], NDArray[np.float64]] | None = None
+        self._steady: tuple[tuple[float, int], bytes] | None = None
 
     @classmethod
     def from_url(cls, url: BackendURL, **kwargs: Any) -> FSRBandSerial:
@@ -262,7 +264,9 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
         blob, arrivals = sample_payloads(frames, self.protocol.SAMPLES, size, self.link.counters)
         if not arrivals:
             return
-        tick, vin_mv, counts = self.protocol.decode_samples_batch(blob, lay)
+        # the wire's u32 ticks and u16 words as views of the payloads (no int64 copies: the
+        # same values, and a u32 difference is the step modulo 2**32)
+        tick, vin_mv, counts = self.protocol.sample_columns(blob, lay)
         if counts.size and counts.max() >= 1 << lay.adc_bits:  # a count beyond the ADC's range: a bad payload
             good = counts.max(axis=1) < (1 << lay.adc_bits)
             self.link.counters.bad_payloads += int(np.count_nonzero(~good))
@@ -270,18 +274,25 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
             arrivals = [a for a, g in zip(arrivals, good) if g]
             if not tick.size:
                 return
-        stamps = ticks.to_host_array(tick, np.asarray(arrivals))
+        step = tick[1:] - tick[:-1]
         # a new run wherever Vin changes or a sample is missing (a tick step off the period)
         period = ticks.tick_hz / self._rate
-        step = (tick[1:] - tick[:-1]) % (1 << 32)
         half = period / 2
-        # usually no cut: every step within half a period of it (the extremes are, and the
-        # test is an interval) and one Vin throughout; else find each cut
-        if not step.size or (abs(int(step.min()) - period) <= half and abs(int(step.max()) - period) <= half
-                             and (vin_mv == vin_mv[0]).all()):
+        # usually no cut: every step the period (or within half a period of it: the extremes
+        # are, and the test is an interval) and one Vin throughout; else find each cut
+        if not step.size or ((step.tobytes() == self._steady_steps(period, step.size)
+                              or (abs(int(step.min()) - period) <= half and abs(int(step.max()) - period) <= half))
+                             and vin_mv.tobytes() == vin_mv[0].tobytes() * len(vin_mv)):
             cut: list[int] = []
         else:
             cut = (np.flatnonzero((np.abs(step - period) > half) | (vin_mv[1:] != vin_mv[:-1]).any(axis=1)) + 1).tolist()
+        # one read's frames usually arrived together, and with no cut only the first
+        # sample's time is wanted
+        first = arrivals[0]
+        if not cut and min(arrivals) == max(arrivals):
+            stamps: Any = [ticks.to_host_first(int(tick[0]), int(tick[-1]), step, first)]
+        else:
+            stamps = ticks.to_host_array(tick, np.asarray(arrivals), steps=step)
         last = self._queue[-1] if self._queue else None
         for a, b in zip([0, *cut], [*cut, int(tick.size)]):
             vin = tuple(vin_mv[a].tolist())
@@ -298,6 +309,16 @@ class FSRBandSerial(BridgeStreamReader[_Run], SensorBase[FSRFrame]):
                 self._queue.popleft()
             self._queued -= cut_n
             self.dropped_by_reader += cut_n
+
+    def _steady_steps(self, period: float, n: int) -> bytes:
+        """``n`` tick steps of exactly ``period`` as the u32 bytes ``_ingest`` compares
+        (nothing matches a period that is not a whole number of ticks)."""
+        key = (period, n)
+        cached = self._steady
+        if cached is None or cached[0] != key:
+            whole = period.is_integer() and 0 < period < 1 << 32
+            cached = self._steady = (key, np.full(n, period, "<u4").tobytes() if whole else b"")
+        return cached[1]
 
     @property
     def _lsb(self) -> float:
