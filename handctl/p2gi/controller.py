@@ -23,6 +23,7 @@ III-B): a record says whether the phase changed in its step (``moving``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -41,6 +42,7 @@ from .mapping import MapConfig, PointCloudMap
 from .mlp import MLP
 from .output import output_for
 from .planning import FingerPlanner, GraspPlan, VelocityRamp
+from .rod import rod_of
 from .segment import SupportRule, object_mask
 from .tracking import ObjectTracker
 
@@ -237,10 +239,8 @@ class P2GIController:
         else:  # nothing seen yet: an object just beyond the palm, for a plan to exist
             centre_w, size_tracked = rot @ np.array([0.06, 0.0, 0.06]) + pos, self.default_size_m
         centre_h = rot.T @ (centre_w - pos)
-        axis = None
-        if have_cloud and float(pin[6]) > 1.8 * max(float(pin[10]), 1e-6):  # the first principal axis, from the input
-            axis = pin[3:6]
-        plan = self.planner.plan(posture, centre_h, size_tracked, axis)
+        axis, half = rod_of(pts, pin, size_tracked) if have_cloud else (None, math.inf)  # rod.py: ball, or a finite rod
+        plan = self.planner.plan(posture, centre_h, size_tracked, axis, half)
         latency = (self.timer() - t0) if self.timer is not None else float("nan")
         closing = self.trigger.closing()
         gain = self.decision.gain(self.ramp, posture, ready)

@@ -144,9 +144,10 @@ class FingerPlanner:
         return self._paths[GraspPosture(posture)]
 
     def plan(self, posture: GraspPosture | str, centre_hand_m: ArrayLike, size_m: float,
-             axis_hand: ArrayLike | None = None) -> GraspPlan:
+             axis_hand: ArrayLike | None = None, half_length_m: float = math.inf) -> GraspPlan:
         """Plan the closing onto an object of diameter ``size_m`` at ``centre_hand_m``
-        (hand frame, m), a rod along ``axis_hand`` when given, else a ball."""
+        (hand frame, m), a rod along ``axis_hand`` when given (a capsule reaching
+        ``half_length_m`` either side of the centre, :mod:`handctl.p2gi.rod`), else a ball."""
         # Element-wise arithmetic (exact in any layout) on probes stored component by
         # component; the product with a rod's axis keeps the straightforward version's
         # shapes (a BLAS product rounds by its own order). The per-finger search and
@@ -168,6 +169,8 @@ class FingerPlanner:
             # axis, element by element
             rel = self._probes_pk[p] - c  # (P, K, 4, 3): the straightforward rel, probe-major
             proj_c = (rel.reshape(-1, 3) @ a).reshape(rel.shape[:-1])  # (P, K, 4)
+            if half_length_m < math.inf:  # a capsule: the nearest point of a finite segment
+                proj_c = np.clip(proj_c, -half_length_m, half_length_m)
             ax_, ay_, az_ = a.tolist()
             rx = rx - proj_c * ax_
             ry = ry - proj_c * ay_

@@ -96,7 +96,7 @@ def fit_posture_decoder(x: ArrayLike, labels: Sequence[str], schema: FeatureSche
 
 
 def fit_shape_estimator(x: ArrayLike, targets: ArrayLike, schema: FeatureSchema, *, seed: int = 0,
-                        layers: tuple[int, ...] = SHAPE_LAYERS, max_iter: int = 120,
+                        layers: tuple[int, ...] = SHAPE_LAYERS, max_iter: int = 120, alpha: float = 1e-4,
                         extra: dict[str, str | int | float] | None = None) -> MLP:
     """Fit the shape regressor on rows ``x`` and targets (B, 4): size and offset, mm.
 
@@ -110,7 +110,7 @@ def fit_shape_estimator(x: ArrayLike, targets: ArrayLike, schema: FeatureSchema,
         raise ConfigError(f"shape data: x {xa.shape}, y {ya.shape}; expected (B, {schema.size}), (B, 4)")
     mean, scale = _scaler(xa)
     ym, ys = _scaler(ya)
-    reg = nn.MLPRegressor(hidden_layer_sizes=layers, activation="relu", solver="adam", alpha=1e-4,
+    reg = nn.MLPRegressor(hidden_layer_sizes=layers, activation="relu", solver="adam", alpha=alpha,
                           batch_size=256, learning_rate_init=1e-3, max_iter=max_iter, shuffle=True,
                           random_state=seed, tol=1e-6, n_iter_no_change=max_iter)
     import warnings
@@ -124,5 +124,5 @@ def fit_shape_estimator(x: ArrayLike, targets: ArrayLike, schema: FeatureSchema,
                      x_mean=tuple(mean.tolist()), x_scale=tuple(scale.tolist()), y_mean=tuple(ym.tolist()),
                      y_scale=tuple(ys.tolist()), residual_sd=tuple(float(r) for r in resid), training_seed=seed,
                      n_samples=len(xa), data_sha256=data_sha256(xa, ya),
-                     training={"solver": "adam", "max_iter": max_iter, "alpha": 1e-4, **(extra or {})})
+                     training={"solver": "adam", "max_iter": max_iter, "alpha": alpha, **(extra or {})})
     return MLP([np.asarray(w) for w in reg.coefs_], [np.asarray(b) for b in reg.intercepts_], meta)

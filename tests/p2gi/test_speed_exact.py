@@ -47,14 +47,16 @@ FAST = settings(max_examples=60, deadline=None)
 #: rule and the retrained baseline changed the algorithm (merge of p2giacc), from
 #: ReferenceController (main's straightforward step plus the support rule), not the fast path;
 #: re-recorded again from ReferenceController when the decision gate (decision.py) and the
-#: retrained baseline changed the algorithm (p2giacc4).
+#: retrained baseline changed the algorithm (p2giacc4); and again from ReferenceController when
+#: the planner's rod became a capsule as long as the scan (handctl/p2gi/rod.py) and the
+#: baseline was retrained with it (p2giacc5).
 RECORDED = [
-    ("SS", "precision", 2, 1, 5, False, False, "81d23fadc40e51deba991f89941f8b8574b7da8c9e9798c26031d2fc00378d58"),
-    ("MC", "lateral", 1, 0, 0, False, False, "9a1bdc547100edb24db6fb08f28faa98744514cf8d0ee42b53ab2453e1325237"),
-    ("pencil", "power", 0, 0, 3, False, False, "4484fb028b586c19c728716eebcb884c296ff22729cf2fe3bef4346ed5241b8b"),
-    ("PL", "precision", 3, 2, 1, False, False, "56c24becaebba9c769a2861dcc557268310c1788e84f4785576a658462055f3f"),
-    ("LS", "power", 1, 0, 2, True, False, "733e864e27981472f88beb5504b142e91eb0eeeb37f1243d17ee1350a0e359ef"),
-    ("MC", "power", 1, 0, 0, False, True, "c5a26bba887177beedb2cc4f09356ee4573ee09e9a7e1167701ff18ffbd3c95f"),
+    ("SS", "precision", 2, 1, 5, False, False, "567ae7679e50b318b21886a430a2559ecfcf85e29c9f15fdffd03a9d1c128b15"),
+    ("MC", "lateral", 1, 0, 0, False, False, "f736b36490407ae9b978ba2edeb3b852074b0c1afaad6b1111222563348fdd2f"),
+    ("pencil", "power", 0, 0, 3, False, False, "e8c49bdabf975320d43bec0b3a1b2cc199c8b15ef5aa37a4cf52acf1496fba55"),
+    ("PL", "precision", 3, 2, 1, False, False, "182adec854fa12291b04f3733a69c7b48c0a1c102a8be81c1a7e8031e706501c"),
+    ("LS", "power", 1, 0, 2, True, False, "f6df5277998372e1206c48d8f478c9a7f74d2924ada5f26dc8e3cedf655fde9c"),
+    ("MC", "power", 1, 0, 0, False, True, "c265c5a69ac919a13bbdbe37be8a31ef561b8c5479925e0f8d9f1563708fafe6"),
 ]
 
 

@@ -20,9 +20,9 @@ from ...hands import GraspPosture
 from ...hands.frames import matrix_from_quat
 from ...p2gi import Decoders, P2GIController
 from ...p2gi.segment import object_mask
-from .p2gi_sim import reach_for, run_trial
+from .p2gi_sim import TOUCH_M, reach_for, run_trial
 
-__all__ = ["diagnose_trial", "point_owners"]
+__all__ = ["diagnose_trial", "point_owners", "centre_steps", "centre_table", "failure_causes"]
 
 
 def point_owners(spec: str, posture: str, subject: int, trial: int, seed: int, world_m: np.ndarray) -> np.ndarray:
@@ -176,4 +176,140 @@ def open_loop_accuracy(spec: str, posture: GraspPosture | str, decoders: Decoder
         pred = decoders.posture.predict_proba(x).argmax(axis=1)
         classes = [GraspPosture(c) for c in decoders.posture.meta.classes]
         out[name] = float(np.mean([classes[k] is p for k in pred]))
+    return out
+
+
+def _surface_feet(obj: Any, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each world point moved onto the nearest surface (a part of ``obj`` or the table at
+    z = 0), and which it was (``len(obj.parts)``: the table); central differences of the
+    nearest part's signed distance give the normal."""
+    sd = np.stack([part.sdf(w) for part in obj.parts] + [w[:, 2]], axis=1)
+    near = np.argmin(np.abs(sd), axis=1)
+    feet = w.copy()
+    h = 1e-5
+    for j, part in enumerate(obj.parts):
+        m = near == j
+        if not m.any():
+            continue
+        q = w[m]
+        g = np.stack([(part.sdf(q + h * e) - part.sdf(q - h * e)) / (2 * h) for e in np.eye(3)], axis=1)
+        g /= np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-12)
+        feet[m] = q - sd[m, j][:, None] * g
+    feet[near == len(obj.parts), 2] = 0.0
+    return feet, near
+
+
+def centre_steps(tasks: Any, decoders: Decoders, *, subjects: Any, trials: Any, seed: int) -> list[dict[str, Any]]:
+    """The tracked centre's error taken apart, one row per moving step with at least 3
+    object points (mm, hand frame). With the simulator's geometry (this diagnostic only):
+
+    * ``cloud_vs_surface``: the cloud centre against the centroid of the same points each
+      moved onto the nearest surface of the scene (the cone blur: a VL6180X point lies up
+      to ~20 mm off the surface it measured); ``foreign``: the share of the points nearest
+      something other than the grasped part (a support, the table);
+    * ``label``: the regressor's own target (true centre - cloud centre), and
+      ``label_step``: how far it moved since the previous row of the trial (the moving
+      target);
+    * ``regressor``: cloud centre + estimated offset - true centre (= estimate - label),
+      the error of the measurement the tracker is given;
+    * ``tracked``: tracked centre - true centre, and ``filter``: tracked centre - that
+      measurement (what the Kalman filter adds: lag, early measurements held);
+    * the grasp phase, the object points and the distance from the palm to the true centre.
+    """
+    rows: list[dict[str, Any]] = []
+    for subject in subjects:
+        for spec, posture in tasks:
+            p = GraspPosture(posture)
+            for k in trials:
+                obj, _ = reach_for(spec, p.value, subject, k, seed)
+                clouds: list[tuple[np.ndarray, np.ndarray]] = []
+
+                def grab(ctl: P2GIController, clouds: list[tuple[np.ndarray, np.ndarray]] = clouds) -> None:
+                    pose = ctl.last_pose
+                    assert pose is not None
+                    rot = matrix_from_quat(pose.orientation_xyzw)
+                    cloud = ctl.map.object_points(pose)
+                    pts = cloud[object_mask(cloud, rot[2], ctl.support_rule)]
+                    clouds.append((pts @ rot.T + np.asarray(pose.position_m, dtype=np.float64), rot))
+
+                r = run_trial(spec, p, decoders, subject=subject, trial=k, seed=seed, on_step=grab)
+                prev = None
+                for i in r.moving:
+                    rec, (w, rot) = r.records[i], clouds[i]
+                    if rec.n_points < 3:
+                        continue
+                    true_c = r.centre_true_hand_mm[i]
+                    cloud_c = rec.cloud_centre_hand_m * 1e3
+                    label = true_c - cloud_c
+                    meas = cloud_c + rec.offset_hand_m * 1e3
+                    feet, near = _surface_feet(obj, w)
+                    surf_c = cloud_c + 1e3 * (rot.T @ (feet.mean(axis=0) - w.mean(axis=0)))
+                    rows.append({
+                        "task": f"{spec}/{p.value}", "subject": subject, "trial": k, "phase": rec.phase,
+                        "n_points": rec.n_points, "distance_mm": float(np.linalg.norm(true_c)),
+                        "cloud_vs_surface": float(np.linalg.norm(cloud_c - surf_c)),
+                        "foreign": float(np.mean(near != obj.grasp_part)),
+                        "label": float(np.linalg.norm(label)),
+                        "label_step": float(np.linalg.norm(label - prev)) if prev is not None else float("nan"),
+                        "regressor": float(np.linalg.norm(meas - true_c)),
+                        "tracked": float(np.linalg.norm(rec.centre_hand_m * 1e3 - true_c)),
+                        "filter": float(np.linalg.norm(rec.centre_hand_m * 1e3 - meas)),
+                        "success": bool(r.success)})
+                    prev = label
+    return rows
+
+
+def centre_table(rows: list[dict[str, Any]], by: str) -> dict[str, dict[str, float]]:
+    """RMS of each :func:`centre_steps` error grouped by ``"task"``, ``"points"``,
+    ``"phase"`` or ``"distance"`` (``foreign``: mean share; ``steps``: rows)."""
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for row in rows:
+        if by == "task":
+            key = row["task"]
+        elif by == "points":
+            key = _bin(row["n_points"], POINT_BINS)
+        elif by == "phase":
+            key = _bin(row["phase"], PHASE_BINS)
+        elif by == "distance":
+            key = _bin(row["distance_mm"], DISTANCE_BINS_MM)
+        else:
+            raise ConfigError(f"group by {by!r}: expected task, points, phase or distance")
+        groups.setdefault(key, []).append(row)
+    out: dict[str, dict[str, float]] = {}
+    for key, g in groups.items():
+        t: dict[str, float] = {"steps": float(len(g)), "foreign": round(float(np.mean([x["foreign"] for x in g])), 3)}
+        for name in ("cloud_vs_surface", "label", "label_step", "regressor", "filter", "tracked"):
+            v = np.array([x[name] for x in g], dtype=np.float64)
+            v = v[np.isfinite(v)]
+            t[name] = round(float(np.sqrt(np.mean(v ** 2))), 1) if v.size else float("nan")
+        out[key] = t
+    return out
+
+
+def failure_causes(tasks: Any, decoders: Decoders, *, subjects: Any, trials: Any, seed: int) -> list[dict[str, Any]]:
+    """Every failed trial with which parts of the task-success criterion
+    (:func:`~handctl.cli.experiments.p2gi_sim.grasp_success`) it missed: ``posture``,
+    ``closed`` (phase short of 1 at the end of the hold), ``thumb`` / ``finger`` (no
+    contact), ``opposed`` (no antipodal pair), ``aperture`` (a finger > 5 mm inside the
+    object at the planned aperture); with the tracked centre's error at the end (mm, hand
+    frame) and the tracked and true sizes."""
+    out: list[dict[str, Any]] = []
+    for subject in subjects:
+        for spec, posture in tasks:
+            for k in trials:
+                r = run_trial(spec, posture, decoders, subject=subject, trial=k, seed=seed)
+                if r.success:
+                    continue
+                d, last = r.success_detail, r.records[-1]
+                touching = list(d["touching"])  # type: ignore[call-overload]
+                missed = [name for name, bad in (
+                    ("posture", not d["posture_ok"]), ("closed", not d["closed"]),
+                    ("thumb", "thumb" not in touching), ("finger", not [f for f in touching if f != "thumb"]),
+                    ("opposed", not d["opposed"]),
+                    ("aperture", float(d["aperture_penetration_mm"]) > 1e3 * TOUCH_M))  # type: ignore[arg-type]
+                    if bad]
+                out.append({"task": f"{spec}/{GraspPosture(posture).value}", "subject": subject, "trial": k,
+                            "missed": missed, "centre_err_mm": (last.centre_hand_m * 1e3
+                                                                - r.centre_true_hand_mm[-1]).round(1).tolist(),
+                            "size_mm": round(last.size_m * 1e3, 1), "size_true_mm": r.size_true_mm})
     return out

@@ -17,6 +17,7 @@ The library must give the same records bit for bit.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,7 @@ from ...p2gi.features import posture_features, shape_features
 from ...p2gi.mapping import CloudView, MapConfig, MapUpdate, _PoseCache
 from ...p2gi.mlp import MLP
 from ...p2gi.planning import GraspPlan
+from ...p2gi.rod import rod_of
 from ...p2gi.segment import _DEFAULT as _DEFAULT_RULE
 from ...p2gi.segment import SupportRule
 from ...p2gi.tracking import ObjectTracker
@@ -208,7 +210,7 @@ class ReferencePlanner(FingerPlanner):
     """:class:`~handctl.p2gi.FingerPlanner` with main's ``plan``."""
 
     def plan(self, posture: GraspPosture | str, centre_hand_m: ArrayLike, size_m: float,
-             axis_hand: ArrayLike | None = None) -> GraspPlan:
+             axis_hand: ArrayLike | None = None, half_length_m: float = math.inf) -> GraspPlan:
         p = GraspPosture(posture)
         probes = self._probes[p]
         c = np.asarray(centre_hand_m, dtype=np.float64)
@@ -216,7 +218,7 @@ class ReferencePlanner(FingerPlanner):
         if axis_hand is not None:
             a = np.asarray(axis_hand, dtype=np.float64)
             a = a / (np.linalg.norm(a) or 1.0)
-            rel = rel - (rel @ a)[..., None] * a
+            rel = rel - np.clip(rel @ a, -half_length_m, half_length_m)[..., None] * a
         clearance = np.linalg.norm(rel, axis=-1) - 0.5 * max(float(size_m), 0.0) - self._radii  # (K, 4, P)
         gap = clearance.min(axis=-1)  # (K, 4) per finger
         touching = gap <= 0.0
@@ -394,10 +396,8 @@ class ReferenceController(P2GIController):
         else:  # nothing seen yet: an object just beyond the palm, for a plan to exist
             centre_w, size_tracked = rot @ np.array([0.06, 0.0, 0.06]) + pos, self.default_size_m
         centre_h = rot.T @ (centre_w - pos)
-        axis = None
-        if have_cloud and pin[6] > 1.8 * max(pin[10], 1e-6):  # the first principal axis, from the input
-            axis = pin[3:6]
-        plan = self.planner.plan(posture, centre_h, size_tracked, axis)
+        axis, half = rod_of(pts, pin, size_tracked) if have_cloud else (None, math.inf)
+        plan = self.planner.plan(posture, centre_h, size_tracked, axis, half)
         latency = (self.timer() - t0) if self.timer is not None else float("nan")
         closing = self.trigger.closing()
         gain = self.decision.gain(self.ramp, posture, ready)
