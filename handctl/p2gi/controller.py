@@ -23,7 +23,6 @@ III-B): a record says whether the phase changed in its step (``moving``).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -42,7 +41,7 @@ from .mapping import MapConfig, PointCloudMap
 from .mlp import MLP
 from .output import output_for
 from .planning import FingerPlanner, GraspPlan, VelocityRamp
-from .rod import rod_of
+from .rod import BALL, rod_of
 from .segment import SupportRule, object_mask
 from .tracking import ObjectTracker
 
@@ -239,8 +238,8 @@ class P2GIController:
         else:  # nothing seen yet: an object just beyond the palm, for a plan to exist
             centre_w, size_tracked = rot @ np.array([0.06, 0.0, 0.06]) + pos, self.default_size_m
         centre_h = rot.T @ (centre_w - pos)
-        axis, half = rod_of(pts, pin, size_tracked) if have_cloud else (None, math.inf)  # rod.py: ball, or a finite rod
-        plan = self.planner.plan(posture, centre_h, size_tracked, axis, half)
+        axis, half, axis2, half2 = rod_of(pts, pin, size_tracked) if have_cloud else BALL  # rod.py
+        plan = self.planner.plan(posture, centre_h, size_tracked, axis, half, axis2, half2)
         latency = (self.timer() - t0) if self.timer is not None else float("nan")
         closing = self.trigger.closing()
         gain = self.decision.gain(self.ramp, posture, ready)

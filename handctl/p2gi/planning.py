@@ -144,10 +144,13 @@ class FingerPlanner:
         return self._paths[GraspPosture(posture)]
 
     def plan(self, posture: GraspPosture | str, centre_hand_m: ArrayLike, size_m: float,
-             axis_hand: ArrayLike | None = None, half_length_m: float = math.inf) -> GraspPlan:
+             axis_hand: ArrayLike | None = None, half_length_m: float = math.inf,
+             plane_axis_hand: ArrayLike | None = None, plane_half_m: float = math.inf) -> GraspPlan:
         """Plan the closing onto an object of diameter ``size_m`` at ``centre_hand_m``
         (hand frame, m), a rod along ``axis_hand`` when given (a capsule reaching
-        ``half_length_m`` either side of the centre, :mod:`handctl.p2gi.rod`), else a ball."""
+        ``half_length_m`` either side of the centre, :mod:`handctl.p2gi.rod`), a slab when
+        ``plane_axis_hand`` (orthogonal to the axis) and its ``plane_half_m`` are given too,
+        else a ball."""
         # Element-wise arithmetic (exact in any layout) on probes stored component by
         # component; the product with a rod's axis keeps the straightforward version's
         # shapes (a BLAS product rounds by its own order). The per-finger search and
@@ -175,6 +178,8 @@ class FingerPlanner:
             rx = rx - proj_c * ax_
             ry = ry - proj_c * ay_
             rz = rz - proj_c * az_
+            if plane_axis_hand is not None:  # a slab: the same again along the second axis (rod.py)
+                rx, ry, rz = _minus_along(rx, ry, rz, plane_axis_hand, plane_half_m)
         size = max(float(size_m), 0.0)
         # np.linalg.norm(rel, axis=-1) is sqrt(add.reduce(rel * rel)), which adds the three
         # squares left to right
@@ -229,6 +234,17 @@ class FingerPlanner:
         q_open, q_target = q[0], q[1]
         closure_a = np.array(closure)
         return GraspPlan(p, q_open, q_target, np.array(contacts), closure_a)
+
+
+def _minus_along(rx: F, ry: F, rz: F, axis: ArrayLike, half_m: float) -> tuple[F, F, F]:
+    """The components minus their part along ``axis`` clipped to ``half_m`` (the same
+    arithmetic as the first axis in :meth:`FingerPlanner.plan`)."""
+    b = np.asarray(axis, dtype=np.float64)
+    b = b / (math.sqrt(float(b.dot(b))) or 1.0)
+    rel = np.stack([rx, ry, rz], axis=-1)
+    proj = np.clip((rel.reshape(-1, 3) @ b).reshape(rel.shape[:-1]), -half_m, half_m)
+    bx, by, bz = b.tolist()
+    return rx - proj * bx, ry - proj * by, rz - proj * bz
 
 
 class VelocityRamp:

@@ -1,8 +1,8 @@
-"""The planner's object model (``handctl.p2gi.rod``): a ball, or a capsule as long as the scan.
+"""The planner's object model (``handctl.p2gi.rod``): a ball, a capsule or a slab as big as the scan.
 
-Oracles: the closed-form distance from a point to a segment, and point sets generated on
-known surfaces (a band across a sphere, a stretch along a cylinder) whose extent is known
-from the generator, not from the code.
+Oracles: the closed-form distance from a point to a segment and to a rectangle, and point
+sets generated on known surfaces (a band across a sphere, a stretch along a cylinder, a
+patch of a plate) whose extent is known from the generator, not from the code.
 """
 
 from __future__ import annotations
@@ -63,12 +63,16 @@ def test_a_short_capsule_does_not_stop_fingers_beyond_its_end() -> None:
        centre=st.tuples(*[st.floats(-0.1, 0.2, allow_nan=False)] * 3),
        size=st.floats(0.0, 0.12, allow_nan=False),
        axis=st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3),
-       half=st.floats(0.0, 0.2, allow_nan=False))
-def test_capsule_plan_equals_the_reference_planner(posture: GraspPosture, centre: tuple[float, float, float],
-                                                   size: float, axis: tuple[float, float, float],
-                                                   half: float) -> None:
-    a = PLANNER.plan(posture, centre, size, axis, half)
-    b = REF.plan(posture, centre, size, axis, half)
+       half=st.floats(0.0, 0.2, allow_nan=False),
+       second=st.none() | st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3),
+       half2=st.floats(0.0, 0.2, allow_nan=False))
+def test_capsule_and_slab_plans_equal_the_reference_planner(posture: GraspPosture,
+                                                            centre: tuple[float, float, float], size: float,
+                                                            axis: tuple[float, float, float], half: float,
+                                                            second: tuple[float, float, float] | None,
+                                                            half2: float) -> None:
+    a = PLANNER.plan(posture, centre, size, axis, half, second, half2)
+    b = REF.plan(posture, centre, size, axis, half, second, half2)
     for x, y in ((a.q_open, b.q_open), (a.q_target, b.q_target), (a.contacts_hand_m, b.contacts_hand_m),
                  (a.closure_at_contact, b.closure_at_contact)):
         assert np.array_equal(x, y, equal_nan=True)
@@ -85,8 +89,7 @@ def test_a_strip_across_a_ball_is_a_ball() -> None:
     pts = _band_on_sphere(0.025, 60, np.random.default_rng(3))
     pin = posture_features(pts, DIST, 0.0)
     assert pin[6] > 1.8 * pin[10]  # elongated: the old rule made it an endless rod
-    axis, half = rod_of(pts, pin, 0.05)
-    assert axis is None and half == math.inf
+    assert rod_of(pts, pin, 0.05) == (None, math.inf, None, math.inf)
 
 
 def test_a_long_scan_of_a_cylinder_is_a_capsule_as_long_as_the_scan() -> None:
@@ -96,8 +99,36 @@ def test_a_long_scan_of_a_cylinder_is_a_capsule_as_long_as_the_scan() -> None:
     th = rng.uniform(-0.8, 0.8, 80)
     pts = np.stack([0.1 - r * np.cos(th), r * np.sin(th), z], axis=1)
     pin = posture_features(pts, DIST, 0.0)
-    axis, half = rod_of(pts, pin, 2 * r)
-    assert axis is not None
+    axis, half, plane, _ = rod_of(pts, pin, 2 * r)
+    assert axis is not None and plane is None
     assert abs(abs(axis[2]) - 1.0) < 1e-3
     expected = np.max(np.abs(z - z.mean()))  # the generator's extent about the cloud centre
     assert abs(half - expected) < 1e-3
+
+
+def test_slab_contacts_lie_on_the_slab_surface() -> None:
+    centre = _tips_midpoint("power", 0.7, 1)
+    a, b = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])  # a plate in the hand's y-z plane
+    ha, hb, t = 0.03, 0.02, 0.01
+    plan = PLANNER.plan("power", centre, t, a, ha, b, hb)
+    touching = np.isfinite(plan.contacts_hand_m[:, 0])
+    assert touching.sum() >= 2
+    rel = plan.contacts_hand_m[touching] - centre
+    foot = np.clip(rel @ a, -ha, ha)[:, None] * a + np.clip(rel @ b, -hb, hb)[:, None] * b
+    np.testing.assert_allclose(np.linalg.norm(rel - foot, axis=1), t / 2, atol=1.5e-3)
+
+
+def test_a_patch_of_a_plate_is_a_slab_as_wide_as_the_patch() -> None:
+    rng = np.random.default_rng(5)
+    # the face of a plate facing the palm, scanned over 80 x 30 mm (half 40 x 15)
+    z, y = rng.uniform(-0.04, 0.04, 120), rng.uniform(-0.015, 0.015, 120)
+    pts = np.stack([np.full(120, 0.095) + rng.normal(0, 1e-3, 120), y, z], axis=1)
+    pin = posture_features(pts, DIST, 0.0)
+    axis, half, plane, half2 = rod_of(pts, pin, 0.006)  # 15 mm >= 2 x 6 mm: a slab
+    assert axis is not None and plane is not None
+    assert abs(abs(axis[2]) - 1.0) < 1e-2 and abs(abs(plane[1]) - 1.0) < 1e-2  # a sample's principal axes
+    # the generator's extents, within the sample axes' tilt (<= 0.07 rad x 40 mm)
+    assert abs(half - np.max(np.abs(z - z.mean()))) < 3e-3 and abs(half2 - np.max(np.abs(y - y.mean()))) < 3e-3
+    axis, _, plane, _ = rod_of(pts, pin, 0.01)  # 15 mm < 2 x 10 mm, 40 mm >= 10 mm: a rod
+    assert axis is not None and plane is None
+    assert rod_of(pts, pin, 0.05) == (None, math.inf, None, math.inf)  # 40 mm < 50 mm: a ball

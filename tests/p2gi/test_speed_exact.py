@@ -51,11 +51,11 @@ FAST = settings(max_examples=60, deadline=None)
 #: the planner's rod became a capsule as long as the scan (handctl/p2gi/rod.py) and the
 #: baseline was retrained with it (p2giacc5).
 RECORDED = [
-    ("SS", "precision", 2, 1, 5, False, False, "567ae7679e50b318b21886a430a2559ecfcf85e29c9f15fdffd03a9d1c128b15"),
-    ("MC", "lateral", 1, 0, 0, False, False, "f736b36490407ae9b978ba2edeb3b852074b0c1afaad6b1111222563348fdd2f"),
-    ("pencil", "power", 0, 0, 3, False, False, "e8c49bdabf975320d43bec0b3a1b2cc199c8b15ef5aa37a4cf52acf1496fba55"),
-    ("PL", "precision", 3, 2, 1, False, False, "182adec854fa12291b04f3733a69c7b48c0a1c102a8be81c1a7e8031e706501c"),
-    ("LS", "power", 1, 0, 2, True, False, "f6df5277998372e1206c48d8f478c9a7f74d2924ada5f26dc8e3cedf655fde9c"),
+    ("SS", "precision", 2, 1, 5, False, False, "6ddbd1595e7d4663b464dee98294a7f449bf3efd7d4202362121831fc3d667c1"),
+    ("MC", "lateral", 1, 0, 0, False, False, "c4fc76c67d2545c3a3c7d2ac0c3d4a95f4bca8c17c5d139e7112c329d29b4bd9"),
+    ("pencil", "power", 0, 0, 3, False, False, "52de7c61d630d3d46af2021e442983b1aa3ab9c59c7b7061ca47970d44ea617f"),
+    ("PL", "precision", 3, 2, 1, False, False, "d88f42b2c470d0d630f82019e831792a356ad84fb3461f2aa0c64f573dfcb977"),
+    ("LS", "power", 1, 0, 2, True, False, "f28ff49fdb90ecd7c235e50b864058f6a705e7bc874bb0273dd618661cd97363"),
     ("MC", "power", 1, 0, 0, False, True, "c265c5a69ac919a13bbdbe37be8a31ef561b8c5479925e0f8d9f1563708fafe6"),
 ]
 

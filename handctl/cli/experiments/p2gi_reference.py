@@ -31,6 +31,7 @@ from ...p2gi.features import posture_features, shape_features
 from ...p2gi.mapping import CloudView, MapConfig, MapUpdate, _PoseCache
 from ...p2gi.mlp import MLP
 from ...p2gi.planning import GraspPlan
+from ...p2gi.rod import BALL as _BALL
 from ...p2gi.rod import rod_of
 from ...p2gi.segment import _DEFAULT as _DEFAULT_RULE
 from ...p2gi.segment import SupportRule
@@ -210,7 +211,8 @@ class ReferencePlanner(FingerPlanner):
     """:class:`~handctl.p2gi.FingerPlanner` with main's ``plan``."""
 
     def plan(self, posture: GraspPosture | str, centre_hand_m: ArrayLike, size_m: float,
-             axis_hand: ArrayLike | None = None, half_length_m: float = math.inf) -> GraspPlan:
+             axis_hand: ArrayLike | None = None, half_length_m: float = math.inf,
+             plane_axis_hand: ArrayLike | None = None, plane_half_m: float = math.inf) -> GraspPlan:
         p = GraspPosture(posture)
         probes = self._probes[p]
         c = np.asarray(centre_hand_m, dtype=np.float64)
@@ -219,6 +221,10 @@ class ReferencePlanner(FingerPlanner):
             a = np.asarray(axis_hand, dtype=np.float64)
             a = a / (np.linalg.norm(a) or 1.0)
             rel = rel - np.clip(rel @ a, -half_length_m, half_length_m)[..., None] * a
+            if plane_axis_hand is not None:
+                b = np.asarray(plane_axis_hand, dtype=np.float64)
+                b = b / (np.linalg.norm(b) or 1.0)
+                rel = rel - np.clip(rel @ b, -plane_half_m, plane_half_m)[..., None] * b
         clearance = np.linalg.norm(rel, axis=-1) - 0.5 * max(float(size_m), 0.0) - self._radii  # (K, 4, P)
         gap = clearance.min(axis=-1)  # (K, 4) per finger
         touching = gap <= 0.0
@@ -396,8 +402,8 @@ class ReferenceController(P2GIController):
         else:  # nothing seen yet: an object just beyond the palm, for a plan to exist
             centre_w, size_tracked = rot @ np.array([0.06, 0.0, 0.06]) + pos, self.default_size_m
         centre_h = rot.T @ (centre_w - pos)
-        axis, half = rod_of(pts, pin, size_tracked) if have_cloud else (None, math.inf)
-        plan = self.planner.plan(posture, centre_h, size_tracked, axis, half)
+        axis, half, axis2, half2 = rod_of(pts, pin, size_tracked) if have_cloud else _BALL
+        plan = self.planner.plan(posture, centre_h, size_tracked, axis, half, axis2, half2)
         latency = (self.timer() - t0) if self.timer is not None else float("nan")
         closing = self.trigger.closing()
         gain = self.decision.gain(self.ramp, posture, ready)
