@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConfigError
 from ..hands import GraspPosture, HandDescription
+from .rod import minus_along
 
 __all__ = ["FingerPlanner", "GraspPlan", "VelocityRamp", "POSTURE_PATHS", "PATH_SAMPLES"]
 
@@ -179,7 +180,7 @@ class FingerPlanner:
             ry = ry - proj_c * ay_
             rz = rz - proj_c * az_
             if plane_axis_hand is not None:  # a slab: the same again along the second axis (rod.py)
-                rx, ry, rz = _minus_along(rx, ry, rz, plane_axis_hand, plane_half_m)
+                rx, ry, rz = minus_along(rx, ry, rz, plane_axis_hand, plane_half_m)
         size = max(float(size_m), 0.0)
         # np.linalg.norm(rel, axis=-1) is sqrt(add.reduce(rel * rel)), which adds the three
         # squares left to right
@@ -234,17 +235,6 @@ class FingerPlanner:
         q_open, q_target = q[0], q[1]
         closure_a = np.array(closure)
         return GraspPlan(p, q_open, q_target, np.array(contacts), closure_a)
-
-
-def _minus_along(rx: F, ry: F, rz: F, axis: ArrayLike, half_m: float) -> tuple[F, F, F]:
-    """The components minus their part along ``axis`` clipped to ``half_m`` (the same
-    arithmetic as the first axis in :meth:`FingerPlanner.plan`)."""
-    b = np.asarray(axis, dtype=np.float64)
-    b = b / (math.sqrt(float(b.dot(b))) or 1.0)
-    rel = np.stack([rx, ry, rz], axis=-1)
-    proj = np.clip((rel.reshape(-1, 3) @ b).reshape(rel.shape[:-1]), -half_m, half_m)
-    bx, by, bz = b.tolist()
-    return rx - proj * bx, ry - proj * by, rz - proj * bz
 
 
 class VelocityRamp:

@@ -42,9 +42,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["rod_of", "ELONGATION", "MIN_LENGTH_RATIO", "SLAB_RATIO", "BALL"]
+__all__ = ["rod_of", "minus_along", "ELONGATION", "MIN_LENGTH_RATIO", "SLAB_RATIO", "BALL"]
 
 F = NDArray[np.float64]
 #: a cloud may be a rod when its first principal spread is this many times its second
@@ -93,3 +93,15 @@ def rod_of(points_hand_m: F, posture_input: F, size_m: float,
     if not elongated:
         return BALL
     return pin[3:6], halves[0], None, math.inf
+
+
+def minus_along(rx: F, ry: F, rz: F, axis: ArrayLike, half_m: float) -> tuple[F, F, F]:
+    """The planner's probe-to-centre components ``rx, ry, rz`` (each (P, K, 4), m) minus
+    their part along ``axis`` clipped to ``half_m`` m: the slab's second axis, with the same
+    arithmetic as the rod's axis in :meth:`~handctl.p2gi.planning.FingerPlanner.plan`."""
+    b = np.asarray(axis, dtype=np.float64)
+    b = b / (math.sqrt(float(b.dot(b))) or 1.0)
+    rel = np.stack([rx, ry, rz], axis=-1)
+    proj = np.clip((rel.reshape(-1, 3) @ b).reshape(rel.shape[:-1]), -half_m, half_m)
+    bx, by, bz = b.tolist()
+    return rx - proj * bx, ry - proj * by, rz - proj * bz
