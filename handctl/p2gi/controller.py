@@ -41,6 +41,7 @@ from .mapping import MapConfig, PointCloudMap
 from .mlp import MLP
 from .output import output_for
 from .planning import FingerPlanner, GraspPlan, VelocityRamp
+from .rod import BALL, rod_of
 from .segment import SupportRule, object_rows
 from .tracking import ObjectTracker
 
@@ -267,10 +268,8 @@ class P2GIController:
         else:  # nothing seen yet: an object just beyond the palm, for a plan to exist
             centre_w, size_tracked = rot @ np.array([0.06, 0.0, 0.06]) + pos, self.default_size_m
         centre_h = rot.T @ (centre_w - pos)
-        axis = None
-        if have_cloud and float(pin[6]) > 1.8 * max(float(pin[10]), 1e-6):  # the first principal axis, from the input
-            axis = pin[3:6]
-        plan = self.planner.plan(posture, centre_h, size_tracked, axis)
+        axis, half, axis2, half2 = rod_of(pts, pin, size_tracked) if have_cloud else BALL  # rod.py
+        plan = self.planner.plan(posture, centre_h, size_tracked, axis, half, axis2, half2)
         latency = (self.timer() - t0) if self.timer is not None else float("nan")
         closing = self.trigger.closing()
         gain = self.decision.gain(self.ramp, posture, ready)

@@ -47,14 +47,16 @@ FAST = settings(max_examples=60, deadline=None)
 #: rule and the retrained baseline changed the algorithm (merge of p2giacc), from
 #: ReferenceController (main's straightforward step plus the support rule), not the fast path;
 #: re-recorded again from ReferenceController when the decision gate (decision.py) and the
-#: retrained baseline changed the algorithm (p2giacc4).
+#: retrained baseline changed the algorithm (p2giacc4); and again from ReferenceController when
+#: the planner's rod became a capsule as long as the scan (handctl/p2gi/rod.py) and the
+#: baseline was retrained with it (p2giacc5).
 RECORDED = [
-    ("SS", "precision", 2, 1, 5, False, False, "81d23fadc40e51deba991f89941f8b8574b7da8c9e9798c26031d2fc00378d58"),
-    ("MC", "lateral", 1, 0, 0, False, False, "9a1bdc547100edb24db6fb08f28faa98744514cf8d0ee42b53ab2453e1325237"),
-    ("pencil", "power", 0, 0, 3, False, False, "4484fb028b586c19c728716eebcb884c296ff22729cf2fe3bef4346ed5241b8b"),
-    ("PL", "precision", 3, 2, 1, False, False, "56c24becaebba9c769a2861dcc557268310c1788e84f4785576a658462055f3f"),
-    ("LS", "power", 1, 0, 2, True, False, "733e864e27981472f88beb5504b142e91eb0eeeb37f1243d17ee1350a0e359ef"),
-    ("MC", "power", 1, 0, 0, False, True, "c5a26bba887177beedb2cc4f09356ee4573ee09e9a7e1167701ff18ffbd3c95f"),
+    ("SS", "precision", 2, 1, 5, False, False, "6ddbd1595e7d4663b464dee98294a7f449bf3efd7d4202362121831fc3d667c1"),
+    ("MC", "lateral", 1, 0, 0, False, False, "c4fc76c67d2545c3a3c7d2ac0c3d4a95f4bca8c17c5d139e7112c329d29b4bd9"),
+    ("pencil", "power", 0, 0, 3, False, False, "52de7c61d630d3d46af2021e442983b1aa3ab9c59c7b7061ca47970d44ea617f"),
+    ("PL", "precision", 3, 2, 1, False, False, "d88f42b2c470d0d630f82019e831792a356ad84fb3461f2aa0c64f573dfcb977"),
+    ("LS", "power", 1, 0, 2, True, False, "f28ff49fdb90ecd7c235e50b864058f6a705e7bc874bb0273dd618661cd97363"),
+    ("MC", "power", 1, 0, 0, False, True, "c265c5a69ac919a13bbdbe37be8a31ef561b8c5479925e0f8d9f1563708fafe6"),
 ]
 
 
