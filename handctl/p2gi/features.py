@@ -80,18 +80,22 @@ def cloud_pca(points_m: ArrayLike) -> tuple[F, F, F]:
     Fewer than two points give zero values (and the axes of the hand frame).
     """
     p = np.asarray(points_m, dtype=np.float64).reshape(-1, 3) * 1000.0
-    if len(p) == 0:
+    n = len(p)
+    if n == 0:
         return np.zeros(3), np.eye(3), np.zeros(3)
-    centre = p.mean(axis=0)
-    if len(p) < 2:
+    # np.mean's own steps (a sum over the rows, divided by the count), without its dispatch
+    centre = np.add.reduce(p, axis=0) / n
+    if n < 2:
         return centre, np.eye(3), np.zeros(3)
-    cov = (p - centre).T @ (p - centre) / len(p)
+    rel = p - centre
+    cov = rel.T @ rel / n
     evals, evecs = np.linalg.eigh(cov)
     order = np.argsort(evals)[::-1]
     vecs = evecs[:, order].T.copy()
     signs = np.where(vecs.sum(axis=1) < 0, -1.0, 1.0)
     vecs *= signs[:, None]
-    return centre, vecs, np.sqrt(np.clip(evals[order], 0.0, None))
+    # np.clip(x, 0, None) is np.maximum(x, 0) (numpy's own _clip for a missing upper bound)
+    return centre, vecs, np.sqrt(np.maximum(evals[order], 0.0))
 
 
 def posture_features(points_hand_m: ArrayLike, distance_mm: ArrayLike, grasp_phase: float,
@@ -104,9 +108,17 @@ def posture_features(points_hand_m: ArrayLike, distance_mm: ArrayLike, grasp_pha
     """
     centre, vecs, sd = cloud_pca(points_hand_m)
     d = np.asarray(distance_mm, dtype=np.float64)
-    d = np.where(np.isfinite(d), np.minimum(d, max_range_mm), max_range_mm)
-    pcs = np.concatenate([np.append(vecs[k], sd[k]) for k in range(3)])
-    return np.concatenate([centre, pcs, d, [float(np.clip(grasp_phase, 0.0, 1.0))]])
+    n = d.shape[0]
+    # the layout written in place: centre, the three (vector, sd) rows, distances, phase
+    out = np.empty(16 + n)
+    out[:3] = centre
+    pcs = out[3:15].reshape(3, 4)
+    pcs[:, :3] = vecs
+    pcs[:, 3] = sd
+    out[15:15 + n] = np.where(np.isfinite(d), np.minimum(d, max_range_mm), max_range_mm)
+    # np.clip on one float, as Python: NaN and -0.0 come through as they do there
+    out[15 + n] = min(max(float(grasp_phase), 0.0), 1.0)
+    return out
 
 
 def shape_features(posture_input: ArrayLike, joints_rad: ArrayLike) -> F:
