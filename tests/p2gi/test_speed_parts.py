@@ -143,6 +143,17 @@ def test_sensor_poses_are_mains_gather_and_products(q: np.ndarray) -> None:
     assert np.array_equal(beams, (rot @ dir_l[:, :, None])[..., 0])
 
 
+def _assert_same_track(fast: ObjectTracker, ref: ObjectTracker, steps: list[tuple[float, np.ndarray, float]]) -> None:
+    """Feed both trackers the same measurements (dt s, centre m, size m): state and
+    covariance equal byte for byte after every one."""
+    t = 0.0
+    for dt, centre, size in steps:
+        t += dt
+        (ca, sa), (cb, sb) = fast.update(t, centre, size), ref.update(t, centre, size)
+        assert ca.tobytes() == cb.tobytes() and np.float64(sa).tobytes() == np.float64(sb).tobytes()
+        assert fast.covariance.tobytes() == ref.covariance.tobytes()
+
+
 @FAST
 @given(sd=hnp.arrays(np.float64, 4, elements=st.floats(1e-4, 0.05)), process=st.floats(0.0, 0.1),
        initial=st.floats(1e-3, 0.2),
@@ -155,12 +166,7 @@ def test_tracker_is_filterpys_predict_and_update_for_any_noise(sd: np.ndarray, p
     # KalmanFilter.predict() and .update(): state and covariance must match byte for byte
     fast = ObjectTracker(sd, process_sd_m_per_sqrt_s=process, initial_sd_m=initial)
     ref = ReferenceTracker(sd, process_sd_m_per_sqrt_s=process, initial_sd_m=initial)
-    t = 0.0
-    for dt, centre, size in steps:
-        t += dt
-        (ca, sa), (cb, sb) = fast.update(t, centre, size), ref.update(t, centre, size)
-        assert ca.tobytes() == cb.tobytes() and np.float64(sa).tobytes() == np.float64(sb).tobytes()
-        assert fast.covariance.tobytes() == ref.covariance.tobytes()
+    _assert_same_track(fast, ref, steps)
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # nan and inf in both filters' arithmetic
@@ -168,15 +174,10 @@ def test_tracker_is_filterpys_predict_and_update_for_any_noise(sd: np.ndarray, p
 @given(steps=st.lists(st.tuples(st.floats(0.0, 0.05), hnp.arrays(np.float64, 3, elements=st.sampled_from(
     [0.0, -0.0, 0.1, -0.3, float("nan"), float("inf")]) | st.floats(-1.0, 1.0)), st.sampled_from([0.0, -0.0, 0.05])),
     min_size=1, max_size=12))
-def test_tracker_takes_the_matrix_form_for_zero_signs_and_non_finite_values(
+def test_tracker_hands_zero_signs_and_non_finite_values_to_filterpy(
         steps: list[tuple[float, np.ndarray, float]]) -> None:
     fast, ref = ObjectTracker(), ReferenceTracker()
-    t = 0.0
-    for dt, centre, size in steps:
-        t += dt
-        (ca, sa), (cb, sb) = fast.update(t, centre, size), ref.update(t, centre, size)
-        assert ca.tobytes() == cb.tobytes() and np.float64(sa).tobytes() == np.float64(sb).tobytes()
-        assert fast.covariance.tobytes() == ref.covariance.tobytes()
+    _assert_same_track(fast, ref, steps)
 
 
 def test_decoder_output_is_reused_only_for_the_same_input_and_model() -> None:

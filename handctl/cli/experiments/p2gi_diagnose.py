@@ -136,21 +136,25 @@ def posture_steps(tasks: Any, decoders: Decoders, *, subjects: Any, trials: Any,
     return rows
 
 
+def _group_key(row: dict[str, Any], by: str) -> str:
+    """The group of a per-step row: its task, or the bin of its points, phase or distance."""
+    if by == "task":
+        return str(row["task"])
+    if by == "points":
+        return _bin(row["n_points"], POINT_BINS)
+    if by == "phase":
+        return _bin(row["phase"], PHASE_BINS)
+    if by == "distance":
+        return _bin(row["distance_mm"], DISTANCE_BINS_MM)
+    raise ConfigError(f"group by {by!r}: expected task, points, phase or distance")
+
+
 def posture_confusion(rows: list[dict[str, Any]], by: str) -> dict[str, dict[str, Any]]:
     """Accuracy and decided-posture counts of :func:`posture_steps` rows grouped by
     ``"task"``, ``"points"``, ``"phase"`` or ``"distance"``."""
     out: dict[str, dict[str, Any]] = {}
     for row in rows:
-        if by == "task":
-            key = row["task"]
-        elif by == "points":
-            key = _bin(row["n_points"], POINT_BINS)
-        elif by == "phase":
-            key = _bin(row["phase"], PHASE_BINS)
-        elif by == "distance":
-            key = _bin(row["distance_mm"], DISTANCE_BINS_MM)
-        else:
-            raise ConfigError(f"group by {by!r}: expected task, points, phase or distance")
+        key = _group_key(row, by)
         g = out.setdefault(key, {"steps": 0, "correct": 0, "power": 0, "precision": 0, "lateral": 0})
         g["steps"] += 1
         g["correct"] += int(row["decided"] == row["true"])
@@ -264,16 +268,7 @@ def centre_table(rows: list[dict[str, Any]], by: str) -> dict[str, dict[str, flo
     ``"phase"`` or ``"distance"`` (``foreign``: mean share; ``steps``: rows)."""
     groups: dict[str, list[dict[str, Any]]] = {}
     for row in rows:
-        if by == "task":
-            key = row["task"]
-        elif by == "points":
-            key = _bin(row["n_points"], POINT_BINS)
-        elif by == "phase":
-            key = _bin(row["phase"], PHASE_BINS)
-        elif by == "distance":
-            key = _bin(row["distance_mm"], DISTANCE_BINS_MM)
-        else:
-            raise ConfigError(f"group by {by!r}: expected task, points, phase or distance")
+        key = _group_key(row, by)
         groups.setdefault(key, []).append(row)
     out: dict[str, dict[str, float]] = {}
     for key, g in groups.items():
