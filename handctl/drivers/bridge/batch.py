@@ -96,6 +96,7 @@ class RunTables:
 
     :ivar stuffed_n: the frames' stuffed length (1..4095).
     :ivar terms: (stuffed_n * 256,) u16. :ivar offsets: (stuffed_n,) start of each row.
+    :ivar zeros: the CRC of ``stuffed_n`` zero bytes.
     :ivar trailers: (65536,) u32.
     :raises ProtocolError: for a length outside 1..4095.
     """
@@ -113,14 +114,19 @@ class RunTables:
             row = (row << 8) ^ byte[row >> 8]
         self.terms: NDArray[np.uint16] = terms.ravel()
         self.offsets: NDArray[np.intp] = np.arange(stuffed_n, dtype=np.intp) * 256
-        zeros = binascii.crc_hqx(bytes(stuffed_n), 0xFFFF)
+        #: the CRC of ``stuffed_n`` zero bytes: a frame's CRC is this xor its shares
+        self.zeros = binascii.crc_hqx(bytes(stuffed_n), 0xFFFF)
         by_crc = np.frombuffer(trailers_for(stuffed_n), "<u4")
-        self.trailers: NDArray[np.uint32] = by_crc[np.arange(1 << 16) ^ zeros]
+        self.trailers: NDArray[np.uint32] = by_crc[np.arange(1 << 16) ^ self.zeros]
+
+    def shares(self, stuffed: NDArray[np.uint8]) -> NDArray[np.uint16]:
+        """The xor of each row's per-position shares (``stuffed``: (m, stuffed_n) bytes, or
+        a strided view of them): the index into :attr:`trailers`."""
+        return np.bitwise_xor.reduce(self.terms.take(stuffed + self.offsets), axis=1)
 
     def crc(self, stuffed: NDArray[np.uint8]) -> NDArray[np.uint16]:
         """CRC-16/CCITT-FALSE of each row of ``stuffed`` (m, stuffed_n)."""
-        zeros = binascii.crc_hqx(bytes(self.stuffed_n), 0xFFFF)
-        return np.bitwise_xor.reduce(self.terms.take(stuffed + self.offsets), axis=1) ^ np.uint16(zeros)
+        return self.shares(stuffed) ^ np.uint16(self.zeros)
 
 
 @lru_cache(maxsize=64)
@@ -172,7 +178,7 @@ def _decode(joined: bytearray, m: int, width: int, stride: int, last_seq: int | 
     rows = np.frombuffer(joined, np.uint8).reshape(m, stride)
     # the trailer is a function of the CRC and the length: one look-up of each frame's CRC
     # shares checks its four bit-7 flags, its length field and its CRC field at once
-    shares = np.bitwise_xor.reduce(tables.terms.take(rows[:, :stuffed_n] + tables.offsets), axis=1)
+    shares = tables.shares(rows[:, :stuffed_n])
     trailer = np.ndarray((m,), "<u4", joined, stuffed_n, (stride,))
     if tables.trailers.take(shares).tobytes() != trailer.tobytes():
         return None

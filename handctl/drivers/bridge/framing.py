@@ -313,9 +313,7 @@ class FrameDecoder:
         length does not depend on its bytes). Nothing changes in what is decoded."""
         body = HEADER_SIZE + payload_size
         if self.run_types and 0 <= payload_size and body < 254:  # COBS adds exactly one byte
-            width = body + 1 + TRAILER_SIZE
-            if width not in self._tables:
-                self._tables[width] = _batch.RunTables(width - TRAILER_SIZE)
+            self._tables_for(body + 1 + TRAILER_SIZE)
 
     def reset(self) -> None:
         """Forget buffered bytes and the sequence state (e.g. after reopening a port)."""
@@ -406,11 +404,8 @@ class FrameDecoder:
             group = pieces[lo:hi] if len(spans) > 1 else pieces
             decoded = None
             if hi - lo >= _batch.MIN_RUN and HEADER_SIZE + 1 + TRAILER_SIZE <= lengths[lo] <= MAX_WIRE_SIZE:
-                tables = self._tables.get(lengths[lo])
-                if tables is None:
-                    tables = self._tables[lengths[lo]] = _batch.RunTables(lengths[lo] - TRAILER_SIZE)
                 decoded = _batch.decode_run(group, self._last_seq, self._last_boot, self.reset_types,
-                                            self.run_types, tables)
+                                            self.run_types, self._tables_for(lengths[lo]))
             if decoded is None:
                 for piece in group:
                     self._accept_one(piece, out)
@@ -431,15 +426,19 @@ class FrameDecoder:
         width = stride - 1
         if not HEADER_SIZE + 1 + TRAILER_SIZE <= width <= MAX_WIRE_SIZE or data[width::stride].count(0) != m:
             return False
-        tables = self._tables.get(width)
-        if tables is None:
-            tables = self._tables[width] = _batch.RunTables(width - TRAILER_SIZE)
         decoded = _batch.decode_chunk(data, m, width, self._last_seq, self._last_boot, self.reset_types,
-                                      self.run_types, tables)
+                                      self.run_types, self._tables_for(width))
         if decoded is None:
             return False
         self._take_run(*decoded, out)
         return True
+
+    def _tables_for(self, width: int) -> _batch.RunTables:
+        """The run tables for pieces of ``width`` bytes, built on first use and kept."""
+        tables = self._tables.get(width)
+        if tables is None:
+            tables = self._tables[width] = _batch.RunTables(width - TRAILER_SIZE)
+        return tables
 
     def _take_run(self, run: FrameRun, gaps: int, out: list[Frame | FrameRun]) -> None:
         """Account for an accepted run and deliver it."""

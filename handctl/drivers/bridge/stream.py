@@ -117,11 +117,9 @@ class BridgeStreamReader(Generic[F]):
             reconnected, or the bridge stalled).
         """
         deadline = math.inf if timeout is None else self.clock.now() + timeout
-        link = self.link
         while not self._queue:
             remaining = deadline - self.clock.now()
-            # (a link up and configured, as it nearly always is, needs nothing of _ensure_link)
-            if not (link.connected and self._configured == link.generation) and not self._ensure_link(remaining):
+            if not self._ensure_link(remaining):
                 if remaining <= 0:
                     raise DeviceTimeoutError(f"{self._backend}: no {self._unit} within {timeout:g} s: serial port lost, "
                                              "reconnecting")
@@ -137,11 +135,9 @@ class BridgeStreamReader(Generic[F]):
         """:meth:`_read_queued` with ``timeout=0``, returning ``None`` where that raises
         :class:`DeviceTimeoutError` (nothing queued, nothing arrived, or the link down)."""
         if not self._queue:
-            link = self.link
-            # (a link up and configured, as it nearly always is, needs nothing of _ensure_link)
-            if not (link.connected and self._configured == link.generation) and not self._ensure_link(0.0):
+            if not self._ensure_link(0.0):
                 return None
-            self._ingest(link.receive(0.0))
+            self._ingest(self.link.receive(0.0))
             if not self._queue:
                 return None
         return self._queue.popleft()
@@ -149,9 +145,12 @@ class BridgeStreamReader(Generic[F]):
     def _ensure_link(self, remaining: float) -> bool:
         """Keep the link up; after a replug or a reboot identify the bridge again (its HELLO
         may have been lost) and configure it as ``open()`` did. False while it is down."""
-        if not self.link.maintain(max(0.0, min(remaining, self.config.connect_timeout_s))):
+        link = self.link
+        if link.connected and self._configured == link.generation:
+            return True  # up and configured, as it nearly always is: nothing to do
+        if not link.maintain(max(0.0, min(remaining, self.config.connect_timeout_s))):
             return False
-        if self._configured != self.link.generation:
+        if self._configured != link.generation:
             try:
                 hello = self.link.reidentify(self.config.connect_timeout_s)
                 self._adopt(hello.layout)
